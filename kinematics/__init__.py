@@ -1,0 +1,24 @@
+"""Robot model, forward and closed-form inverse kinematics, and validation.
+
+Units everywhere inside robolang: metres, radians, seconds. The language (mm, degrees) and the
+robot file (units in its key names) are converted at the edges.
+"""
+
+from .arm import Arm, PoseSolution
+from .failure import FailureKind, IKFailure
+from .forward import Poses, forward, forward_dh, tip_positions, tool_rotations
+from .inverse import BRANCH_NAMES, IKBatch, Solver, solve_batch
+from .inverse_scalar import IKSolution, solve_one
+from .orientation import OrientationProjection, project, rotation_angles, rpy_matrices
+from .robot import DH, ArmGeometry, Gripper, Joint, RobotModel
+from .robot_file import RobotFileError, RobotFileProblem, default_robot, load_robot, parse_robot
+from .singularity import SingularityMeasure, singularity_measure
+
+__all__ = [
+    "Arm", "PoseSolution", "FailureKind", "IKFailure", "Poses", "forward", "forward_dh",
+    "tip_positions", "tool_rotations", "BRANCH_NAMES", "IKBatch", "Solver", "solve_batch",
+    "IKSolution", "solve_one", "OrientationProjection", "project", "rotation_angles",
+    "rpy_matrices", "DH", "ArmGeometry", "Gripper", "Joint", "RobotModel", "RobotFileError",
+    "RobotFileProblem", "default_robot", "load_robot", "parse_robot", "SingularityMeasure",
+    "singularity_measure",
+]

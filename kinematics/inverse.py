@@ -1,0 +1,237 @@
+"""Closed-form inverse kinematics (the paper's MCI and Validate blocks), vectorised over poses.
+
+Input per pose: tip position, ACL pitch P (tool elevation above the horizontal) and roll, i.e.
+the five values a 5-DOF arm can always honour when in reach; `orientation.py` turns a full
+roll-pitch-yaw request into these. Every pose gets four candidates (front/back base branch times
+elbow up/down), wrapped into the joint limits, and the valid one nearest the seed is chosen.
+
+Documented behaviour at the edges:
+- tip on the base axis (x = y = 0 within `AXIS_EPS`): the base angle is free; the seed's is kept.
+- arm fully stretched or folded (|cos q3| = 1 within `REACH_EPS`): both elbows coincide; q3 = 0 or
+  pi, no NaN.
+- on a joint limit: values within `LIMIT_EPS` of a limit count as inside and are clamped onto it.
+- failed poses return the seed as joints (never NaN) and say why in `kind`, `amount`, `joint`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .failure import FailureKind, IKFailure
+from .robot import RobotModel
+
+AXIS_EPS = 1e-12  # m: tip this close to the base axis leaves the base angle to the seed
+REACH_EPS = 1e-12  # slack on |cos q3| <= 1 for poses exactly at full stretch
+LIMIT_EPS = 1e-9  # rad: joint values this close outside a limit are clamped onto it
+TWO_PI = 2.0 * math.pi
+CHUNK = 32768  # poses per vectorised block: large enough to amortise numpy call overhead
+
+BRANCH_NAMES = ("front, elbow up", "front, elbow down", "back, elbow up", "back, elbow down")
+
+
+@dataclass(frozen=True)
+class Solver:
+    """Constants of one arm, prepared once; solving is then pure arithmetic."""
+
+    d1: float
+    a1: float
+    a2: float
+    a3: float
+    d5: float
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
+    full_turn: tuple[bool, ...]  # joint range spans 2 pi or more: choose the winding nearest the seed
+
+    @classmethod
+    def from_model(cls, model: RobotModel) -> "Solver":
+        g = model.geometry
+        return cls(g.d1, g.a1, g.a2, g.a3, g.d5, model.lower, model.upper,
+                   tuple(u - l >= TWO_PI for l, u in zip(model.lower, model.upper)))
+
+
+@dataclass(frozen=True)
+class IKBatch:
+    """Solutions for N poses. Failed rows hold the seed in `joints` and the reason alongside."""
+
+    joints: np.ndarray  # (N, 5)
+    ok: np.ndarray  # (N,) bool
+    branch: np.ndarray  # (N,) int8: index into BRANCH_NAMES, -1 when failed
+    kind: np.ndarray  # (N,) int8 FailureKind
+    amount: np.ndarray  # (N,) metres (reach) or radians (limits)
+    joint: np.ndarray  # (N,) int8 offending joint, -1 if none
+    limit: np.ndarray  # (N,) the crossed limit, radians (NaN if none)
+    too_close: np.ndarray  # (N,) bool
+
+    def failure(self, i: int) -> IKFailure | None:
+        kind = FailureKind(int(self.kind[i]))
+        if kind is FailureKind.NONE:
+            return None
+        joint = int(self.joint[i])
+        return IKFailure(kind, float(self.amount[i]), joint if joint >= 0 else None,
+                         float(self.limit[i]) if joint >= 0 else None, bool(self.too_close[i]))
+
+
+def candidates(solver: Solver, positions, pitch, roll, seed_base) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Raw joint values of the four branches, joint-major (5, 4, N), before wrapping.
+
+    Returns (raw, reach_excess, too_close): reach_excess (2, N) per base branch (front, back) is
+    how far (m) the wrist centre lies outside the annulus the upper arm and forearm can reach
+    (<= 0: reachable); too_close says it lies inside the inner circle rather than beyond reach.
+    """
+    s = solver
+    x, y, z = positions[:, 0], positions[:, 1], positions[:, 2]
+    rho = np.hypot(x, y)
+    base = np.where(rho < AXIS_EPS, seed_base, np.arctan2(y, x))
+    cp, sp = np.cos(pitch), np.sin(pitch)
+    zw = z - s.d1 - s.d5 * sp
+    xw = np.stack((rho - s.a1 - s.d5 * cp, -rho - s.a1 + s.d5 * cp))  # (2, N): front, back
+    dist = np.hypot(xw, zw)
+    outer = dist - (s.a2 + s.a3)
+    inner = abs(s.a2 - s.a3) - dist
+    with np.errstate(over="ignore", invalid="ignore"):
+        c3 = (dist * dist - (s.a2 * s.a2 + s.a3 * s.a3)) / (2.0 * s.a2 * s.a3)
+    np.clip(c3, -1.0, 1.0, out=c3)
+    c3[np.isnan(c3)] = 1.0
+    q3 = np.arccos(c3)
+    shoulder = np.arctan2(zw, xw)
+    k = np.arctan2(s.a3 * np.sin(q3), s.a2 + s.a3 * c3)
+
+    n = positions.shape[0]
+    raw = np.empty((5, 4, n))
+    raw[0, 0:2] = base
+    raw[0, 2:4] = base + math.pi
+    raw[4, 0:2] = roll
+    raw[4, 2:4] = roll + math.pi
+    for b, plane_pitch in ((0, pitch), (1, math.pi - pitch)):
+        up, down = 2 * b, 2 * b + 1  # elbow up: q3 < 0
+        raw[1, up] = shoulder[b] + k[b]
+        raw[1, down] = shoulder[b] - k[b]
+        raw[2, up] = -q3[b]
+        raw[2, down] = q3[b]
+        raw[3, up] = plane_pitch - raw[1, up] + q3[b]
+        raw[3, down] = plane_pitch - raw[1, down] - q3[b]
+    return raw, np.maximum(outer, inner), inner > outer
+
+
+def _wrap_joint(solver: Solver, j: int, v: np.ndarray, seed_j: np.ndarray) -> np.ndarray:
+    """The winding of joint j nearest its limits' centre, or, for joints that turn fully, the seed."""
+    lo, hi = solver.lower[j], solver.upper[j]
+    centre = seed_j if solver.full_turn[j] else 0.5 * (lo + hi)
+    w = v - TWO_PI * np.rint((v - centre) * (1.0 / TWO_PI))
+    if solver.full_turn[j]:
+        w = np.where(w > hi + LIMIT_EPS, w - TWO_PI, w)
+        w = np.where(w < lo - LIMIT_EPS, w + TWO_PI, w)
+    return w
+
+
+def _limit_violation(solver: Solver, j: int, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """How far (rad) the wrapped joint j lies outside its limits (<= 0 inside), and which limit.
+
+    For a joint that turns less than fully the distance is the shorter way round the circle.
+    """
+    lo, hi = solver.lower[j], solver.upper[j]
+    over, under = w - hi, lo - w
+    inside = np.where(over >= under, over, under), np.where(over >= under, hi, lo)
+    if solver.full_turn[j]:
+        return inside
+    round_to_lo, round_to_hi = under + TWO_PI, over + TWO_PI
+    above, below = over > 0, under > 0
+    amount = np.where(above, np.minimum(over, round_to_lo),
+                      np.where(below, np.minimum(under, round_to_hi), inside[0]))
+    crossed = np.where(above, np.where(over <= round_to_lo, hi, lo),
+                       np.where(below, np.where(under <= round_to_hi, lo, hi), inside[1]))
+    return amount, crossed
+
+
+def _solve_block(solver: Solver, positions, pitch, roll, seed) -> IKBatch:
+    n = positions.shape[0]
+    finite = np.isfinite(positions).all(axis=1) & np.isfinite(pitch) & np.isfinite(roll)
+    all_finite = bool(finite.all())
+    if not all_finite:
+        positions = np.where(finite[:, None], positions, 0.0)
+        pitch = np.where(finite, pitch, 0.0)
+        roll = np.where(finite, roll, 0.0)
+    seed_t = np.ascontiguousarray(seed.T)
+    raw, excess, too_close = candidates(solver, positions, pitch, roll, seed_t[0])
+    reachable = excess <= REACH_EPS * (solver.a2 + solver.a3)  # (2, N)
+    valid = np.empty((4, n), dtype=bool)
+    valid[0:2], valid[2:4] = reachable[0], reachable[1]
+    dist = np.zeros((4, n))
+    wrapped = np.empty_like(raw)
+    unclipped = np.empty_like(raw)
+    for j in range(5):
+        w = unclipped[j] = _wrap_joint(solver, j, raw[j], seed_t[j])
+        lo, hi = solver.lower[j], solver.upper[j]
+        valid &= (w >= lo - LIMIT_EPS) & (w <= hi + LIMIT_EPS)
+        np.clip(w, lo, hi, out=wrapped[j])
+        d = wrapped[j] - seed_t[j]
+        dist += d * d
+    dist[~valid] = np.inf
+    best = dist.argmin(axis=0)
+    cols = np.arange(n)
+    ok = valid[best, cols]
+    if not all_finite:
+        ok &= finite
+    joints = wrapped[:, best, cols].T
+    if not ok.all():
+        joints = np.where(ok[:, None], joints, seed)
+    branch = np.where(ok, best, -1).astype(np.int8)
+
+    kind = np.zeros(n, dtype=np.int8)
+    amount = np.zeros(n)
+    joint = np.full(n, -1, dtype=np.int8)
+    limit = np.full(n, np.nan)
+    close = np.zeros(n, dtype=bool)
+    failed = np.flatnonzero(~ok)
+    if failed.size:
+        _explain(solver, failed, unclipped, reachable, excess, too_close, finite,
+                 kind, amount, joint, limit, close)
+    return IKBatch(joints, ok, branch, kind, amount, joint, limit, close)
+
+
+def _explain(solver, failed, unclipped, reachable, excess, too_close, finite,
+             kind, amount, joint, limit, close) -> None:
+    """Fill in why each failed pose failed (only the failed rows pay for this)."""
+    viol = np.empty((5, 4, failed.size))
+    crossed = np.empty_like(viol)
+    for j in range(5):
+        viol[j], crossed[j] = _limit_violation(solver, j, unclipped[j][:, failed])
+    reach4 = np.repeat(reachable[:, failed], 2, axis=0)  # (4, F)
+    worst = np.where(reach4, viol.max(axis=0), np.inf)  # (4, F)
+    cand = worst.argmin(axis=0)
+    cols = np.arange(failed.size)
+    worst_joint = viol[:, cand, cols].argmax(axis=0)
+    limited = reach4.any(axis=0)
+    rows = failed[limited]
+    kind[rows] = FailureKind.JOINT_LIMIT
+    amount[rows] = worst[cand, cols][limited]
+    joint[rows] = worst_joint[limited]
+    limit[rows] = crossed[worst_joint, cand, cols][limited]
+    far = failed[~limited]
+    nearest = excess[:, far].argmin(axis=0)
+    kind[far] = FailureKind.OUT_OF_REACH
+    amount[far] = excess[nearest, far]
+    close[far] = too_close[nearest, far]
+    bad = failed[~finite[failed]]
+    kind[bad] = FailureKind.NON_FINITE
+    amount[bad] = 0.0
+    joint[bad] = -1
+    close[bad] = False
+
+
+def solve_batch(solver: Solver, positions, pitch, roll, seed) -> IKBatch:
+    """Solve N poses: positions (N, 3) m, pitch and roll (N,) rad, seed (N, 5) or (5,)."""
+    positions = np.asarray(positions, dtype=float).reshape(-1, 3)
+    n = positions.shape[0]
+    pitch = np.broadcast_to(np.asarray(pitch, dtype=float), (n,))
+    roll = np.broadcast_to(np.asarray(roll, dtype=float), (n,))
+    seed = np.broadcast_to(np.asarray(seed, dtype=float), (n, 5))
+    if n <= CHUNK:
+        return _solve_block(solver, positions, pitch, roll, seed)
+    blocks = [_solve_block(solver, positions[i:i + CHUNK], pitch[i:i + CHUNK], roll[i:i + CHUNK],
+                           seed[i:i + CHUNK]) for i in range(0, n, CHUNK)]
+    return IKBatch(*(np.concatenate([getattr(b, f) for b in blocks])
+                     for f in IKBatch.__dataclass_fields__))

@@ -1,0 +1,129 @@
+"""The same closed-form inverse kinematics for one pose, in plain Python floats.
+
+For a single pose numpy's per-call overhead dominates (about 1 us per operation), so the checker
+and the per-target paths use this; the tests hold it equal to `inverse.solve_batch`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .failure import FailureKind, IKFailure
+from .inverse import AXIS_EPS, LIMIT_EPS, REACH_EPS, TWO_PI, Solver
+
+
+@dataclass(frozen=True)
+class IKSolution:
+    joints: tuple[float, ...]  # the seed when the solve failed
+    branch: int  # index into inverse.BRANCH_NAMES, -1 when failed
+    failure: IKFailure | None
+
+    @property
+    def ok(self) -> bool:
+        return self.failure is None
+
+
+def _fit(solver: Solver, raw: tuple[float, ...], seed) -> list[float] | None:
+    """Wrap a candidate into the joint limits (clamping within LIMIT_EPS); None if it does not fit."""
+    out = []
+    for v, lo, hi, full, q in zip(raw, solver.lower, solver.upper, solver.full_turn, seed):
+        if full:
+            w = q + math.remainder(v - q, TWO_PI)
+            if w > hi + LIMIT_EPS:
+                w -= TWO_PI
+            elif w < lo - LIMIT_EPS:
+                w += TWO_PI
+        else:
+            centre = 0.5 * (lo + hi)
+            w = centre + math.remainder(v - centre, TWO_PI)
+        if w > hi:
+            if w > hi + LIMIT_EPS:
+                return None
+            w = hi
+        elif w < lo:
+            if w < lo - LIMIT_EPS:
+                return None
+            w = lo
+        out.append(w)
+    return out
+
+
+def _worst_violation(solver: Solver, raw: tuple[float, ...], seed) -> tuple[float, int, float]:
+    """(radians, joint, limit) of the joint furthest outside its limits, for the failure report."""
+    worst = (-math.inf, -1, 0.0)
+    for j, (v, q) in enumerate(zip(raw, seed)):
+        lo, hi = solver.lower[j], solver.upper[j]
+        if solver.full_turn[j]:
+            w = q + math.remainder(v - q, TWO_PI)
+            w = w - TWO_PI if w > hi + LIMIT_EPS else (w + TWO_PI if w < lo - LIMIT_EPS else w)
+        else:
+            w = 0.5 * (lo + hi) + math.remainder(v - 0.5 * (lo + hi), TWO_PI)
+        amount, limit = _violation(solver, j, w)
+        if amount > worst[0]:
+            worst = (amount, j, limit)
+    return worst
+
+
+def _violation(solver: Solver, j: int, w: float) -> tuple[float, float]:
+    """(radians outside the limits, the limit crossed); <= 0 inside. Mirrors inverse._limit_violation."""
+    lo, hi = solver.lower[j], solver.upper[j]
+    over, under = w - hi, lo - w
+    if solver.full_turn[j] or (over <= 0 and under <= 0):
+        return (over, hi) if over >= under else (under, lo)
+    if over > 0:
+        return (over, hi) if over <= under + TWO_PI else (under + TWO_PI, lo)
+    return (under, lo) if under <= over + TWO_PI else (over + TWO_PI, hi)
+
+
+def solve_one(solver: Solver, x: float, y: float, z: float, pitch: float, roll: float,
+              seed: tuple[float, ...]) -> IKSolution:
+    """Solve one pose (metres, radians); choose the valid branch nearest `seed`."""
+    s = solver
+    if not all(math.isfinite(v) for v in (x, y, z, pitch, roll)):
+        return IKSolution(tuple(seed), -1, IKFailure(FailureKind.NON_FINITE))
+    rho = math.hypot(x, y)
+    base = seed[0] if rho < AXIS_EPS else math.atan2(y, x)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    zw = z - s.d1 - s.d5 * sp
+    best: tuple[float, ...] | None = None
+    best_dist = math.inf
+    best_branch = -1
+    nearest_reach: tuple[float, bool] = (math.inf, False)
+    least_violation: tuple[float, int, float] = (math.inf, -1, 0.0)
+    reach_tol = REACH_EPS * (s.a2 + s.a3)
+    for b in (0, 1):
+        xw = (rho - s.a1 - s.d5 * cp) if b == 0 else (-rho - s.a1 + s.d5 * cp)
+        dist = math.hypot(xw, zw)
+        outer, inner = dist - (s.a2 + s.a3), abs(s.a2 - s.a3) - dist
+        excess = max(outer, inner)
+        if excess > reach_tol:
+            if excess < nearest_reach[0]:
+                nearest_reach = (excess, inner > outer)
+            continue
+        c3 = (dist * dist - (s.a2 * s.a2 + s.a3 * s.a3)) / (2.0 * s.a2 * s.a3)
+        c3 = min(1.0, max(-1.0, c3))
+        q3 = math.acos(c3)
+        shoulder = math.atan2(zw, xw)
+        k = math.atan2(s.a3 * math.sin(q3), s.a2 + s.a3 * c3)
+        plane_pitch = pitch if b == 0 else math.pi - pitch
+        for e, sign in ((0, -1.0), (1, 1.0)):
+            q2 = shoulder - sign * k
+            raw = (base + b * math.pi, q2, sign * q3, plane_pitch - q2 - sign * q3, roll + b * math.pi)
+            cand = _fit(s, raw, seed)
+            if cand is None:
+                worst = _worst_violation(s, raw, seed)
+                if worst[0] < least_violation[0]:
+                    least_violation = worst
+                continue
+            d = ((cand[0] - seed[0]) ** 2 + (cand[1] - seed[1]) ** 2 + (cand[2] - seed[2]) ** 2
+                 + (cand[3] - seed[3]) ** 2 + (cand[4] - seed[4]) ** 2)
+            if d < best_dist:
+                best, best_dist, best_branch = tuple(cand), d, 2 * b + e
+    if best is not None:
+        return IKSolution(best, best_branch, None)
+    if least_violation[1] >= 0:
+        amount, j, lim = least_violation
+        return IKSolution(tuple(seed), -1, IKFailure(FailureKind.JOINT_LIMIT, amount, j, lim))
+    return IKSolution(tuple(seed), -1, IKFailure(FailureKind.OUT_OF_REACH, nearest_reach[0],
+                                                 too_close=nearest_reach[1]))

@@ -1,0 +1,97 @@
+"""Orientation for a 5-DOF arm: the roll-pitch-yaw convention and projection onto what it reaches.
+
+Convention (the paper's delta, beta, gamma): a six-value target's orientation is the tool frame
+R = Rz(yaw) · Ry(pitch) · Rx(roll), i.e. `Rotation.from_euler("xyz", [roll, pitch, yaw])`
+(extrinsic x, y, z), with the tool frame of `forward.py`: x along the approach axis. So the tool
+points straight down at pitch = +90 deg, and ACL's pitch (elevation) is the negated RPY pitch.
+
+The arm reaches at a position p only the frames Rz(phi) · Ry(-P) · Rx(R) with phi the azimuth
+of p: the tool axis stays in the vertical plane through the base axis and the tip. A general
+request is projected onto that two-parameter set (the rotation nearest in angle) and the
+leftover angle is reported; the caller decides whether to reject or accept within a tolerance.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .forward import tool_rotations
+from .inverse import AXIS_EPS
+
+
+def rpy_matrices(roll, pitch, yaw) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) of roll-pitch-yaw angles in this project's convention."""
+    return tool_rotations(yaw, -np.asarray(pitch, dtype=float), roll)
+
+
+def rotation_angles(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angle (rad) of the rotation between matrices a and b, accurate for tiny angles too."""
+    rel = np.einsum("...ji,...jk->...ik", a, b)
+    sin = 0.5 * np.sqrt((rel[..., 2, 1] - rel[..., 1, 2]) ** 2 + (rel[..., 0, 2] - rel[..., 2, 0]) ** 2
+                        + (rel[..., 1, 0] - rel[..., 0, 1]) ** 2)
+    cos = 0.5 * (rel[..., 0, 0] + rel[..., 1, 1] + rel[..., 2, 2] - 1.0)
+    return np.arctan2(sin, cos)
+
+
+@dataclass(frozen=True)
+class OrientationProjection:
+    """The reachable orientation nearest a request, as ACL pitch/roll plus the angle left over."""
+
+    pitch: np.ndarray  # (N,) ACL pitch, radians
+    roll: np.ndarray  # (N,)
+    azimuth: np.ndarray  # (N,) the arm plane used
+    residual: np.ndarray  # (N,) radians between requested and reachable
+
+    def nearest_rpy(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The projected orientation as (roll, pitch, yaw) in the six-value convention."""
+        return self.roll, -self.pitch, self.azimuth
+
+
+def project(positions, rotations, seed_base=0.0) -> OrientationProjection:
+    """Nearest reachable orientation at each position (N, 3) for requested rotations (N, 3, 3).
+
+    Closed form: a reachable frame must have its approach axis in the arm plane, and any rotation
+    that moves the approach axis by an angle turns at least that far, so the nearest reachable
+    frame is the request turned by the great-circle rotation that takes its approach axis onto
+    its projection into the plane. The residual is the angle between axis and plane. An approach
+    axis normal to the plane (90 deg off) is turned toward the horizontal direction of the tip.
+    On the base axis the plane is free: it follows the requested tool axis, or, if that is
+    vertical too, the seed's base angle.
+    """
+    positions = np.asarray(positions, dtype=float).reshape(-1, 3)
+    rotations = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
+    n = positions.shape[0]
+    seed_base = np.broadcast_to(np.asarray(seed_base, dtype=float), (n,))
+    x, y = positions[:, 0], positions[:, 1]
+    approach = rotations[:, :, 0]
+    on_axis = np.hypot(x, y) < AXIS_EPS
+    vertical = np.hypot(approach[:, 0], approach[:, 1]) < 1e-12
+    azimuth = np.where(on_axis, np.where(vertical, seed_base, np.arctan2(approach[:, 1], approach[:, 0])),
+                       np.arctan2(y, x))
+    ca, sa = np.cos(azimuth), np.sin(azimuth)
+    m = np.empty_like(rotations)  # Rz(-azimuth) @ R: the arm plane becomes the x-z plane
+    m[:, 0] = ca[:, None] * rotations[:, 0] + sa[:, None] * rotations[:, 1]
+    m[:, 1] = -sa[:, None] * rotations[:, 0] + ca[:, None] * rotations[:, 1]
+    m[:, 2] = rotations[:, 2]
+    a = m[:, :, 0]
+    in_plane = np.hypot(a[:, 0], a[:, 2])
+    normal_to_plane = in_plane < 1e-15
+    target = np.zeros_like(a)  # the approach axis projected into the plane, unit length
+    safe = np.where(normal_to_plane, 1.0, in_plane)
+    target[:, 0] = np.where(normal_to_plane, 1.0, a[:, 0] / safe)
+    target[:, 2] = np.where(normal_to_plane, 0.0, a[:, 2] / safe)
+    # Rodrigues with the unnormalised axis k = a x target: G v = c v + k x v + k (k.v) / (1 + c)
+    k = np.cross(a, target)
+    c = np.einsum("ij,ij->i", a, target)[:, None]
+    columns = np.moveaxis(m, 2, 0)  # (3, N, 3): the frame's axes
+    turned = (c * columns + np.cross(k, columns)
+              + k * (np.einsum("ij,cij->ci", k, columns)[..., None] / (1.0 + c)))
+    q = np.moveaxis(turned, 0, 2)  # nearest reachable frame, in plane coordinates
+    pitch = np.arctan2(target[:, 2], target[:, 0])
+    # roll from Rx(roll) = Ry(pitch) Q: entries (2,1) and (1,1)
+    cp, sp = np.cos(pitch), np.sin(pitch)
+    roll = np.arctan2(-sp * q[:, 0, 1] + cp * q[:, 2, 1], q[:, 1, 1])
+    residual = np.arctan2(np.abs(a[:, 1]), in_plane)
+    return OrientationProjection(pitch, roll, azimuth, residual)

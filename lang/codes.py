@@ -1,0 +1,49 @@
+"""The stable diagnostic codes and their one-line meaning (documented in docs/diagnostics.md).
+
+Codes never change meaning once released; retired codes are not reused.
+E0xx errors stop the program from running; W0xx warnings do not (unless --strict).
+"""
+
+from __future__ import annotations
+
+CODES: dict[str, str] = {
+    # reading and syntax
+    "E001": "syntax error",
+    "E002": "file cannot be read or is not UTF-8 text",
+    "E003": "number is not finite or not a plain decimal",
+    # names and structure
+    "E010": "undefined name",
+    "E011": "name defined twice",
+    "E012": "wrong number of arguments",
+    "E013": "wrong kind of argument",
+    "E014": "recursive procedure call",
+    "E015": "included file not found or included twice in a cycle",
+    "E016": "program too large or nested too deeply",
+    "E017": "unit not allowed here",
+    # values
+    "E050": "SPEED outside (0, 100] percent",
+    "E051": "DELAY negative or not finite",
+    "E052": "loop count not a positive whole number",
+    # targets (kinematics)
+    "E020": "target out of reach",
+    "E021": "point along a path is unreachable",
+    "E022": "inverse-kinematics branch jump along a path",
+    "E023": "target outside joint limits",
+    "E024": "orientation not reachable with 5 DOF",
+    "E030": "joint speed limit exceeded",
+    "E031": "joint acceleration limit exceeded",
+    # arcs
+    "E040": "MOVEC points are colinear",
+    "E041": "MOVEC arc radius beyond reach",
+    "E043": "MOVEC points coincide",
+    # warnings
+    "W010": "position defined but never used",
+    "W011": "procedure defined but never called",
+    "W032": "target near a singularity",
+    "W033": "path slowed below the requested speed",
+    "W042": "MOVEC arc angle large",
+    "W060": "zero-length move",
+    "W061": "number without a unit where the unit is ambiguous",
+    # the tool itself
+    "E999": "internal error (a bug in robolang, not in the script)",
+}

@@ -1,0 +1,138 @@
+"""The intermediate representation: a flat, typed, immutable program in SI units.
+
+Names are resolved, loops and procedure calls expanded, offsets applied. Every instruction
+carries an `Origin`: the span of the statement and the chain of calls and loop passes that led to
+it, so a problem found later (IK failing mid-arc in the third loop pass) points at the right line.
+Units: metres, radians, seconds; speeds as fractions of the arm's limits (0 < f <= 1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, Union
+
+from .source import Span
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One step of the chain that led to an instruction: a procedure call or a loop pass."""
+
+    kind: Literal["call", "loop"]
+    name: str  # procedure name, or "REPEAT"
+    span: Span  # the CALL statement, or the REPEAT header
+    iteration: int | None = None  # 1-based pass, for loops
+
+
+@dataclass(frozen=True)
+class Origin:
+    span: Span
+    chain: tuple[Frame, ...] = ()  # outermost first
+
+
+# --- targets -------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RPY:
+    """The paper's six-value orientation: R = Rz(yaw) Ry(pitch) Rx(roll) of the tool frame.
+
+    Same as `scipy.spatial.transform.Rotation.from_euler("xyz", [roll, pitch, yaw])`.
+    """
+
+    roll: float
+    pitch: float
+    yaw: float
+
+
+@dataclass(frozen=True)
+class PitchRoll:
+    """ACL's five-value orientation: tool pitch above the horizontal (negative = down), roll."""
+
+    pitch: float
+    roll: float
+
+
+@dataclass(frozen=True)
+class PoseTarget:
+    position: tuple[float, float, float]
+    orientation: Union[RPY, PitchRoll]
+    span: Span  # where the target was written (a name or a literal)
+    name: str | None = None
+
+
+@dataclass(frozen=True)
+class JointTarget:
+    joints: tuple[float, ...]
+    span: Span
+    name: str | None = None
+
+
+Target = Union[PoseTarget, JointTarget]
+
+
+@dataclass(frozen=True)
+class Speed:
+    """A speed for one move: a fraction of the arm's limits, or a tool speed in m/s."""
+
+    fraction: float | None = None
+    linear: float | None = None  # m/s, Cartesian moves only
+
+
+# --- instructions ----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class MoveJ:
+    target: Target
+    origin: Origin
+    speed: Speed | None = None
+
+
+@dataclass(frozen=True)
+class MoveS:
+    target: PoseTarget
+    origin: Origin
+    speed: Speed | None = None
+
+
+@dataclass(frozen=True)
+class MoveC:
+    target: PoseTarget
+    via: PoseTarget
+    origin: Origin
+    speed: Speed | None = None
+
+
+@dataclass(frozen=True)
+class Home:
+    origin: Origin
+    speed: Speed | None = None
+
+
+@dataclass(frozen=True)
+class SetSpeed:
+    fraction: float  # SPEED n  ->  n / 100
+    origin: Origin
+
+
+@dataclass(frozen=True)
+class Delay:
+    seconds: float
+    origin: Origin
+
+
+@dataclass(frozen=True)
+class Grip:
+    close: bool  # True for CLOSE, False for OPEN
+    origin: Origin
+
+
+Instruction = Union[MoveJ, MoveS, MoveC, Home, SetSpeed, Delay, Grip]
+Move = Union[MoveJ, MoveS, MoveC, Home]
+
+
+@dataclass(frozen=True)
+class Program:
+    instructions: tuple[Instruction, ...]
+    files: tuple[str, ...]  # every file read, the main one first

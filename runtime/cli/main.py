@@ -1,0 +1,53 @@
+"""The `robolang` command: turns the phases' data into output and exit codes.
+
+Exit codes: 0 success, 1 problems found (diagnostics, failed solve, failed run), 2 usage error,
+bad robot file or internal error. Subcommand modules import their heavy dependencies inside
+their handlers so that `robolang check` starts fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from . import kin_cmd
+
+SUBCOMMAND_MODULES = (kin_cmd,)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="robolang",
+        description="Check, dry-run and simulate .robot scripts for robot arms "
+                    "(default arm: SCORBOT-ER V plus).",
+        epilog="Lengths are in mm and angles in degrees on the command line and in scripts.")
+    parser.add_argument("--robot", metavar="FILE", default=None,
+                        help="robot description (TOML); default: the built-in SCORBOT-ER V plus")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for module in SUBCOMMAND_MODULES:
+        module.register(subparsers)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    from kinematics.robot_file import RobotFileError
+
+    try:
+        return args.func(args)
+    except RobotFileError as exc:
+        print(f"robolang: error: bad robot file\n{exc.render()}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("robolang: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

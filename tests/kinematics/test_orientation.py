@@ -1,0 +1,104 @@
+"""Orientation: projection onto what a 5-DOF arm reaches, and the residual it leaves."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
+
+from kinematics import Arm, FailureKind, default_robot, project, rotation_angles, rpy_matrices, tool_rotations
+
+ARM = Arm.from_model(default_robot())
+angles = st.floats(-math.pi, math.pi, allow_nan=False)
+coordinate = st.floats(-0.6, 0.6, allow_nan=False)
+
+
+def brute_force_residual(position, rotation, steps=241):
+    azimuth = math.atan2(position[1], position[0])
+    grid = np.linspace(-math.pi, math.pi, steps)
+    pitch, roll = np.meshgrid(grid, grid)
+    frames = tool_rotations(np.full(pitch.size, azimuth), pitch.ravel(), roll.ravel())
+    return rotation_angles(frames, np.broadcast_to(rotation, frames.shape)).min()
+
+
+@settings(max_examples=60)
+@given(st.tuples(coordinate, coordinate, coordinate).filter(lambda p: math.hypot(p[0], p[1]) > 1e-3),
+       angles, angles, angles)
+def test_projection_is_no_worse_than_a_fine_grid(position, roll, pitch, yaw):
+    rotation = rpy_matrices(roll, pitch, yaw)
+    result = project(np.array(position), rotation)
+    # the exact optimum can only beat the grid, never lose to it
+    assert result.residual[0] <= brute_force_residual(position, rotation) + 1e-9
+    reached = tool_rotations(result.azimuth, result.pitch, result.roll)
+    assert rotation_angles(reached, rotation[None])[0] == pytest.approx(result.residual[0], abs=1e-12)
+
+
+def test_residual_equals_scipy_rotation_magnitude():
+    rng = np.random.default_rng(0)
+    positions = rng.uniform(-0.5, 0.5, (2000, 3))
+    rotations = Rotation.random(2000, random_state=1)
+    result = project(positions, rotations.as_matrix())
+    reached = Rotation.from_matrix(tool_rotations(result.azimuth, result.pitch, result.roll))
+    assert np.abs((reached.inv() * rotations).magnitude() - result.residual).max() < 1e-12
+
+
+def test_reachable_orientations_project_onto_themselves():
+    rng = np.random.default_rng(2)
+    positions = rng.uniform(-0.5, 0.5, (5000, 3))
+    azimuth = np.arctan2(positions[:, 1], positions[:, 0])
+    pitch, roll = rng.uniform(-math.pi, math.pi, (2, 5000))
+    result = project(positions, tool_rotations(azimuth, pitch, roll))
+    assert result.residual.max() < 1e-12
+    assert np.abs(np.angle(np.exp(1j * (result.pitch - pitch)))).max() < 1e-12
+    assert np.abs(np.angle(np.exp(1j * (result.roll - roll)))).max() < 1e-12
+
+
+def test_yaw_off_the_arm_plane_leaves_that_angle():
+    # horizontal tool at y = 0 asked to point 30 deg sideways: 30 deg residual, pitch 0
+    result = ARM.project_rpy(np.array([0.4, 0.0, 0.3]), 0.0, 0.0, math.radians(30))
+    assert math.degrees(result.residual[0]) == pytest.approx(30)
+    assert result.pitch[0] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_pointing_down_is_reachable_anywhere():
+    result = ARM.project_rpy(np.array([0.3, 0.2, 0.1]), 0.4, math.pi / 2, 1.0)
+    assert result.residual[0] < 1e-12
+    assert result.pitch[0] == pytest.approx(-math.pi / 2)
+
+
+def test_tool_axis_normal_to_the_arm_plane_is_deterministic():
+    result = ARM.project_rpy(np.array([0.4, 0.0, 0.3]), 0.0, 0.0, math.pi / 2)
+    assert math.degrees(result.residual[0]) == pytest.approx(90)
+    assert result.pitch[0] == pytest.approx(0.0)
+    assert np.isfinite(result.roll).all()
+
+
+def test_on_the_base_axis_the_plane_follows_the_tool():
+    result = ARM.project_rpy(np.array([0.0, 0.0, 0.9]), 0.0, -0.3, 0.8)
+    assert result.residual[0] < 1e-12 and result.azimuth[0] == pytest.approx(0.8)
+
+
+def test_back_branch_frame_identity():
+    # Rz(q1 + pi) Ry(-(pi - P)) Rx(R + pi) = Rz(q1) Ry(-P) Rx(R): the two base branches agree
+    rng = np.random.default_rng(3)
+    q1, p, r = rng.uniform(-math.pi, math.pi, (3, 100))
+    assert np.allclose(tool_rotations(q1 + math.pi, math.pi - p, r + math.pi), tool_rotations(q1, p, r))
+
+
+def test_solve_rpy_rejects_or_projects_by_tolerance():
+    position = (0.4, 0.0, 0.3)
+    projected = ARM.solve_rpy(position, 0.0, 0.0, math.radians(10))
+    assert projected.ok and math.degrees(projected.residual) == pytest.approx(10)
+    rejected = ARM.solve_rpy(position, 0.0, 0.0, math.radians(10), tolerance=math.radians(1))
+    assert not rejected.ok
+    assert rejected.solution.failure.kind is FailureKind.ORIENTATION
+    assert "10.00 deg" in rejected.solution.failure.describe(ARM.model)
+    exact = ARM.solve_rpy(position, 0.0, 0.0, 0.0, tolerance=1e-9)
+    assert exact.ok
+
+
+def test_solve_rpy_with_nan_fails_cleanly():
+    result = ARM.solve_rpy((math.nan, 0, 0), 0, 0, 0)
+    assert result.solution.failure.kind is FailureKind.NON_FINITE
