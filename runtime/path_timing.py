@@ -1,0 +1,299 @@
+"""Time-optimal time scaling of a sampled geometric path (MOVES / MOVEC).
+
+The paper derives a MOVES step count from a difference of vector norms and ignores joint
+limits. Here the path is given as joint-space samples on a grid of the path parameter s (arc
+length in metres, say) and we find the fastest s(t), at rest at both ends, such that
+
+    |dq/ds · ṡ| <= v_max,   |dq/ds · s̈ + d²q/ds² · ṡ²| <= a_max,   ṡ <= max_path_speed,
+    |s̈| <= max_path_accel (optional).
+
+Method: reachability analysis as in TOPP-RA (Pham & Pham 2018), written from scratch. With
+x = ṡ² and u = s̈ the constraints are linear in (u, x) at each grid point, and u is constant
+on each segment, so x_{i+1} = x_i + 2 u_i Δs_i. A backward pass computes the largest
+controllable x at every grid point (each stage is a 2-D LP, solved in closed form as the
+tightest pairwise intersection of its constraints); a forward pass then takes the largest u
+that stays controllable. Acceleration constraints use the *interpolation* discretisation:
+on segment i they are enforced at both s_i and s_{i+1}, so at every grid point the joint
+acceleration on both sides (with the piecewise-constant s̈ actually returned) is within the
+limits. Between grid points the joint rates follow the caller's geometry, which is not known
+here; for smooth paths the excess is O(Δs²) and the caller controls Δs.
+
+Limit codes (`PathTiming.limiting`, per grid point: what stops ṡ from being higher there):
+``0`` path speed cap; ``k`` (1..n) joint k-1 velocity limit; ``-k`` joint k-1 acceleration
+limit; ``n+1`` the path acceleration cap. Use `describe_limit` to turn one into words.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+LIMIT_PATH_SPEED = 0
+_SINGLE_SEGMENT_SPLIT = 32
+
+
+def describe_limit(code: int, n_joints: int) -> str:
+    """Human-readable name of a `PathTiming.limiting` code (joints numbered from 1)."""
+    if code == LIMIT_PATH_SPEED:
+        return "requested path speed"
+    if 1 <= code <= n_joints:
+        return f"joint {code} velocity limit"
+    if -n_joints <= code <= -1:
+        return f"joint {-code} acceleration limit"
+    if code == n_joints + 1:
+        return "path acceleration limit"
+    raise ValueError(f"unknown limit code {code} for {n_joints} joints")
+
+
+@dataclass(frozen=True, eq=False)
+class PathTimingProblem:
+    """A sampled path and its limits. Arrays: s (K+1,), q, dq_ds, d2q_ds2 (K+1, n);
+    max_velocity, max_acceleration (n,). s must be strictly increasing (or all equal: a
+    zero-length path)."""
+
+    s: np.ndarray
+    q: np.ndarray
+    dq_ds: np.ndarray
+    d2q_ds2: np.ndarray
+    max_velocity: np.ndarray
+    max_acceleration: np.ndarray
+    max_path_speed: float
+    max_path_accel: float | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class PathTiming:
+    """The time scaling: ṡ at grid points, constant s̈ per segment, grid-point times."""
+
+    s: np.ndarray  # (K+1,) grid, as given (possibly with one inserted midpoint, see plan)
+    s_dot: np.ndarray  # (K+1,) path speed at each grid point; 0 at both ends
+    s_ddot: np.ndarray  # (K,) constant path acceleration on each segment
+    times: np.ndarray  # (K+1,) time at which each grid point is reached
+    limiting: np.ndarray  # (K+1,) int limit codes, see the module docstring
+    n_joints: int
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1])
+
+    def at(self, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(s, ṡ, s̈) at times `t` (vectorised; clamped to the rest states outside [0, T])."""
+        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        if tt.ndim != 1 or not np.all(np.isfinite(tt)):
+            raise ValueError("t must be a finite scalar or 1-D array")
+        s0, s_end = self.s[0], self.s[-1]
+        if self.s_ddot.size == 0 or self.duration <= 0.0:
+            return np.full(tt.shape, s_end), np.zeros(tt.shape), np.zeros(tt.shape)
+        K = self.s_ddot.size
+        i = np.clip(np.searchsorted(self.times, tt, side="right") - 1, 0, K - 1)
+        tau = np.clip(tt - self.times[i], 0.0, self.times[i + 1] - self.times[i])
+        sd0, acc = self.s_dot[i], self.s_ddot[i]
+        s = np.clip(self.s[i] + tau * (sd0 + 0.5 * acc * tau), self.s[i], self.s[i + 1])
+        sd = np.clip(sd0 + acc * tau, np.minimum(sd0, self.s_dot[i + 1]), np.maximum(sd0, self.s_dot[i + 1]))
+        sdd = acc.copy()
+        before, after = tt <= 0.0, tt >= self.duration
+        s[before], sd[before], sdd[before] = s0, 0.0, 0.0
+        s[after], sd[after], sdd[after] = s_end, 0.0, 0.0
+        return s, sd, sdd
+
+
+def _check_array(name: str, arr, shape: tuple[int, ...]) -> np.ndarray:
+    a = np.asarray(arr, dtype=float)
+    if a.shape != shape:
+        raise ValueError(f"{name} has shape {a.shape}, expected {shape}")
+    if not np.all(np.isfinite(a)):
+        idx = tuple(int(i) for i in np.argwhere(~np.isfinite(a))[0])
+        raise ValueError(f"{name}{list(idx)} is {a[idx]}; every value must be finite")
+    return a
+
+
+def _positive(name: str, value: np.ndarray) -> None:
+    bad = np.flatnonzero(~(value > 0.0))
+    if bad.size:
+        raise ValueError(f"{name}[{bad[0]}] is {value[bad[0]]}; limits must be positive")
+
+
+def plan_path_timing(problem: PathTimingProblem) -> PathTiming:
+    """Fastest rest-to-rest s(t) within the joint and path limits (see the module docstring).
+
+    The result is conservative by O(Δs): on a uniform grid of K segments expect roughly 1/K
+    relative extra time at worst (less where the grid hits the phase changes); K >= 100 per
+    move keeps it under 1 %. A path given as one segment is split into
+    `_SINGLE_SEGMENT_SPLIT` (derivatives interpolated linearly), because rest-to-rest motion
+    with one constant s̈ per segment needs at least two segments.
+    """
+    s = np.atleast_1d(np.asarray(problem.s, dtype=float))
+    if s.ndim != 1 or s.size == 0:
+        raise ValueError(f"s must be a non-empty 1-D grid, got shape {s.shape}")
+    vmax = np.atleast_1d(np.asarray(problem.max_velocity, dtype=float))
+    n = vmax.size
+    shape = (s.size, n)
+    s = _check_array("s", s, (s.size,))
+    q = _check_array("q", problem.q, shape)
+    a = _check_array("dq_ds", problem.dq_ds, shape)
+    b = _check_array("d2q_ds2", problem.d2q_ds2, shape)
+    vmax = _check_array("max_velocity", vmax, (n,))
+    amax = _check_array("max_acceleration", problem.max_acceleration, (n,))
+    _positive("max_velocity", vmax)
+    _positive("max_acceleration", amax)
+    cap = float(problem.max_path_speed)
+    if not (math.isfinite(cap) and cap > 0.0):
+        raise ValueError(f"max_path_speed is {cap}; it must be finite and positive")
+    ap = problem.max_path_accel
+    if ap is not None:
+        ap = float(ap)
+        if not (math.isfinite(ap) and ap > 0.0):
+            raise ValueError(f"max_path_accel is {ap}; it must be finite and positive (or None)")
+
+    ds = np.diff(s)
+    if s.size == 1 or np.all(ds == 0.0):  # zero-length path: nothing to time
+        z = np.zeros(s.size)
+        return PathTiming(s, z, np.zeros(s.size - 1), z.copy(), np.zeros(s.size, dtype=int), n)
+    if np.any(ds <= 0.0):
+        i = int(np.flatnonzero(ds <= 0.0)[0])
+        raise ValueError(f"s must be strictly increasing; s[{i + 1}] = {s[i + 1]} <= s[{i}] = {s[i]}")
+    if s.size == 2:
+        w = np.linspace(0.0, 1.0, _SINGLE_SEGMENT_SPLIT + 1)[:, None]
+        s = s[0] + w[:, 0] * (s[1] - s[0])
+        s[-1] = problem.s[-1]
+        q, a, b = (m[0] + w * (m[1] - m[0]) for m in (q, a, b))
+        ds = np.diff(s)
+
+    x, u, codes = _reachability(ds, a, b, vmax, amax, cap, ap)
+    sd = np.sqrt(x)
+    denom = sd[:-1] + sd[1:]
+    if np.any(denom <= 0.0):
+        i = int(np.flatnonzero(denom <= 0.0)[0])
+        raise ValueError(
+            f"the limits allow no motion on segment {i} (s = {s[i]} .. {s[i + 1]}); "
+            "they are too small to represent"
+        )
+    dt = 2.0 * ds / denom
+    times = np.concatenate([[0.0], np.cumsum(dt)])
+    return PathTiming(s=s, s_dot=sd, s_ddot=u, times=times, limiting=codes, n_joints=n)
+
+
+def _reachability(ds, a, b, vmax, amax, cap, ap):
+    """Backward controllable sets, then greedy forward pass. Returns x (K+1,), u (K,), codes."""
+    K = ds.size
+    n = vmax.size
+    two_ds = 2.0 * ds[:, None]
+
+    # Velocity ceiling at every grid point: x <= min(cap², (v_k / |dq_k/ds|)²).
+    with np.errstate(divide="ignore", over="ignore"):
+        xv_joint = np.where(a != 0.0, (vmax / np.abs(a)) ** 2, np.inf)
+    kv = np.argmin(xv_joint, axis=1)
+    xv_j = xv_joint[np.arange(K + 1), kv]
+    xv = np.minimum(xv_j, cap * cap)
+    xv_code = np.where(xv_j < cap * cap, kv + 1, LIMIT_PATH_SPEED)
+
+    # Constraint lines per stage i: -γ <= α u + β x <= γ, normalised to α >= 0.
+    alpha = [a[:-1], a[1:] + two_ds * b[1:]]  # at s_i, and at s_{i+1} with x_{i+1} = x + 2Δu
+    beta = [b[:-1], b[1:]]
+    gamma = [np.broadcast_to(amax, (K, n))] * 2
+    line_code = [-(np.arange(n) + 1)] * 2
+    if ap is not None:
+        alpha.append(np.ones((K, 1)))
+        beta.append(np.zeros((K, 1)))
+        gamma.append(np.full((K, 1), ap))
+        line_code.append(np.array([n + 1]))
+    al, be, ga = (np.concatenate(m, axis=1) for m in (alpha, beta, gamma))
+    code = np.concatenate(line_code)
+    sgn = np.where(al < 0.0, -1.0, 1.0)
+    al, be = al * sgn, be * sgn  # now al >= 0: upper row (al, be, ga), lower row (-al, -be, ga)
+
+    # Lower rows additionally include x_{i+1} >= 0:  -2Δ u - x <= 0  (al = 2Δ, be = 1, ga = 0).
+    lo_al = np.concatenate([al, two_ds], axis=1)
+    lo_be = np.concatenate([be, np.ones((K, 1))], axis=1)
+    lo_ga = np.concatenate([ga, np.zeros((K, 1))], axis=1)
+
+    # Static x bound: every (lower j, upper l) pair gives c x <= d with
+    # c = al_j be_l - al_l be_j,  d = ga_j al_l + ga_l al_j  (d >= 0 because (0, 0) is feasible).
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        c = lo_al[:, :, None] * be[:, None, :] - al[:, None, :] * lo_be[:, :, None]
+        d = lo_ga[:, :, None] * al[:, None, :] + ga[:, None, :] * lo_al[:, :, None]
+        pair = np.where(c > 0.0, d / np.where(c > 0.0, c, 1.0), np.inf)
+        # Lines with α = 0 are plain x bounds: |β| x <= γ.
+        direct = np.where((al == 0.0) & (be != 0.0), ga / np.abs(be), np.inf)
+    m_up = al.shape[1]
+    flat = pair.reshape(K, -1)
+    jl = np.argmin(flat, axis=1)
+    pair_min = flat[np.arange(K), jl]
+    j_idx, l_idx = np.divmod(jl, m_up)
+    # Label a pair by its lower row's constraint, or the upper's when the lower is x_{i+1} >= 0.
+    pair_code = np.where(j_idx == m_up, code[l_idx], code[np.minimum(j_idx, m_up - 1)])
+    kd = np.argmin(direct, axis=1)
+    direct_min = direct[np.arange(K), kd]
+    xs = xv[:-1].copy()
+    xs_code = xv_code[:-1].copy()
+    for cand, cc in ((pair_min, pair_code), (direct_min, code[kd])):
+        better = cand < xs
+        xs[better] = cand[better]
+        xs_code[better] = cc[better]
+
+    # Dynamic part (x_{i+1} <= hi_{i+1}) against each lower row j:
+    # x <= (2Δ ga_j + hi al_j) / (al_j - 2Δ be_j)  when the denominator is positive.
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        den = al - two_ds * be
+        ok = den > 0.0
+        safe = np.where(ok, den, 1.0)
+        dyn_A = np.where(ok, two_ds * ga / safe, np.inf)
+        dyn_B = np.where(ok, al / safe, 0.0)
+        # Forward pass: u <= (ga_l - be_l x) / al_l for every upper row with al_l > 0.
+        up_ok = al > 0.0
+        safe_al = np.where(up_ok, al, 1.0)
+        fw_G = np.where(up_ok, ga / safe_al, np.inf)
+        fw_H = np.where(up_ok, be / safe_al, 0.0)
+
+    # The two passes are sequential over stages; plain Python floats on lists are faster here
+    # than numpy ops on rows of ~2n+1 entries.
+    A_rows, B_rows = dyn_A.tolist(), dyn_B.tolist()
+    G_rows, H_rows = fw_G.tolist(), fw_H.tolist()
+    xs_l, xs_code_l, code_l, ds_l = xs.tolist(), xs_code.tolist(), code.tolist(), ds.tolist()
+
+    # Backward pass: largest controllable x at each grid point (x_K = 0: stop at the end).
+    hi = [0.0] * (K + 1)
+    hi_code = [0] * (K + 1)
+    dyn_code = [0] * K  # the deceleration constraint that binds on segment i
+    h = 0.0
+    for i in range(K - 1, -1, -1):
+        cand = [p + r * h for p, r in zip(A_rows[i], B_rows[i])]
+        best = min(cand)
+        j = cand.index(best)
+        dyn_code[i] = code_l[j] if best != math.inf else 0
+        if best < xs_l[i]:
+            h, hi_code[i] = best, code_l[j]
+        else:
+            h, hi_code[i] = xs_l[i], xs_code_l[i]
+        if h < 0.0:
+            h = 0.0
+        hi[i] = h
+
+    # Forward pass: from rest, take the largest u that keeps x_{i+1} controllable.
+    x = [0.0] * (K + 1)
+    codes = [0] * (K + 1)
+    xi = 0.0
+    for i in range(K):
+        cand = [g - r * xi for g, r in zip(G_rows[i], H_rows[i])]
+        u_static = min(cand)
+        dsi2 = 2.0 * ds_l[i]
+        h = hi[i + 1]
+        if h - xi <= dsi2 * u_static:  # the controllable set binds: brake (or follow it)
+            xn, codes[i + 1] = h, hi_code[i + 1]
+        else:
+            xn, codes[i + 1] = xi + dsi2 * u_static, code_l[cand.index(u_static)]
+        if xn < 0.0:
+            xn = 0.0
+        elif xn > h:
+            xn = h
+        x[i + 1] = xn
+        xi = xn
+    x[K] = 0.0
+    codes[0] = codes[1]  # leaving rest: labelled by what limits the first segment
+    # Arriving at rest: the deceleration limit of the last segment (if any constraint has one).
+    codes[K] = dyn_code[K - 1] if dyn_A[K - 1].min() < math.inf else codes[K - 1]
+    x_arr = np.asarray(x)
+    u = (x_arr[1:] - x_arr[:-1]) / (2.0 * ds)
+    return x_arr, u, np.asarray(codes, dtype=int)

@@ -1,0 +1,212 @@
+"""Synchronised time-optimal point-to-point joint moves (MOVEJ).
+
+The paper's MOVEJ steps every joint independently, so joints arrive at different times and the
+tool wanders. Here every joint starts and stops together, at rest, with a trapezoidal (or
+triangular) velocity profile inside its own velocity and acceleration limits.
+
+Two synchronisations are offered (`JointMoveProblem.synchronization`):
+
+* ``"phase"`` (default): every joint shares the same accelerate / cruise / decelerate phase
+  times, i.e. ``q(t) = start + (goal - start) * sigma(t)`` for one normalised trapezoid
+  ``sigma``. The arm therefore moves along the straight line in joint space, which makes the
+  motion predictable, lets the checker sample one curve, and means every joint's velocity and
+  acceleration are proportional (a single SPEED / ACCEL override scales them all alike). The
+  duration is the minimum over all phase-synchronised trapezoids: with ``d_k = |goal_k -
+  start_k|``, ``t_v = max_k d_k / v_k`` and ``t_a2 = max_k d_k / a_k``::
+
+      T = 2 sqrt(t_a2)                if t_v**2 <= t_a2   (triangle)
+      T = t_v + t_a2 / t_v            otherwise           (trapezoid, accel phase t_a2 / t_v)
+
+  It equals the slowest joint's own optimum when one joint binds both its limits, and is at
+  most 25 % longer than ``"time"`` when one joint binds velocity and another acceleration.
+* ``"time"``: T is the slowest joint's own time-optimal duration; every other joint keeps its
+  full acceleration and lowers its cruise velocity to finish at T. Joints arrive together but
+  the path in joint space is not straight.
+
+The API is shaped like ruckig: a problem, a planner function, a trajectory queried by time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+Synchronization = Literal["phase", "time"]
+
+
+@dataclass(frozen=True)
+class JointMoveProblem:
+    """A rest-to-rest joint move; limits are already scaled by SPEED / ACCEL (rad, rad/s, rad/s²)."""
+
+    start: tuple[float, ...]
+    goal: tuple[float, ...]
+    max_velocity: tuple[float, ...]
+    max_acceleration: tuple[float, ...]
+    synchronization: Synchronization = "phase"
+
+
+@dataclass(frozen=True)
+class JointMove:
+    """A planned move. Each joint k follows a trapezoid with accel/decel phase `accel_time[k]`
+    and cruise velocity `peak_velocity[k]` (signed); all joints share `duration`."""
+
+    start: tuple[float, ...]
+    goal: tuple[float, ...]
+    duration: float
+    accel_time: tuple[float, ...]
+    peak_velocity: tuple[float, ...]
+    synchronization: Synchronization
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.start)
+
+    @property
+    def peak_acceleration(self) -> tuple[float, ...]:
+        """Signed acceleration during each joint's first phase (0 for joints that do not move)."""
+        return tuple(v / ta if ta > 0.0 else 0.0 for v, ta in zip(self.peak_velocity, self.accel_time))
+
+    def at(self, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position, velocity, acceleration at times `t`, each shaped (len(t), n_joints).
+
+        Times outside [0, duration] give the start or goal at rest. `at(duration)` returns
+        `goal` exactly and `at(0)` returns `start` exactly.
+        """
+        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        if tt.ndim != 1:
+            raise ValueError(f"t must be a scalar or 1-D array, got shape {tt.shape}")
+        if not np.all(np.isfinite(tt)):
+            raise ValueError("t contains NaN or infinity")
+        start = np.asarray(self.start, dtype=float)
+        goal = np.asarray(self.goal, dtype=float)
+        T = self.duration
+        shape = (tt.size, start.size)
+        if T <= 0.0:
+            return np.broadcast_to(goal, shape).copy(), np.zeros(shape), np.zeros(shape)
+
+        ta = np.asarray(self.accel_time, dtype=float)[None, :]
+        vp = np.asarray(self.peak_velocity, dtype=float)[None, :]
+        tau = np.clip(tt, 0.0, T)[:, None]
+        back = T - tau  # time remaining; exact 0 at the end
+        moving = ta > 0.0
+        safe_ta = np.where(moving, ta, 1.0)
+        acc = np.where(moving, vp / safe_ta, 0.0)  # per-joint phase acceleration
+
+        in_acc = tau < ta
+        in_dec = back < ta
+        # Fractions of the accel phase, in [0, 1]: no overflow even for denormal phase times.
+        r_acc = np.minimum(tau, ta) / safe_ta
+        r_dec = np.minimum(back, ta) / safe_ta
+        q_acc = start + 0.5 * vp * np.minimum(tau, ta) * r_acc
+        q_dec = goal - 0.5 * vp * np.minimum(back, ta) * r_dec
+        q_cru = start + vp * (tau - 0.5 * ta)
+        q = np.where(in_dec, q_dec, np.where(in_acc, q_acc, q_cru))
+        qd = np.where(in_dec, vp * r_dec, np.where(in_acc, vp * r_acc, vp))
+        qdd = np.where(in_dec, -acc, np.where(in_acc, acc, 0.0))
+        # Outside [0, T] the arm is at rest; a non-moving joint never leaves its start.
+        rest = (tt <= 0.0) | (tt >= T)
+        q = np.where(~moving, start, q)
+        q[tt >= T] = goal
+        q[tt <= 0.0] = start
+        qd[rest] = 0.0
+        qdd[rest] = 0.0
+        qd = np.where(moving, qd, 0.0)
+        qdd = np.where(moving, qdd, 0.0)
+        return q, qd, qdd
+
+
+def _as_vector(name: str, values: tuple[float, ...], n: int | None) -> np.ndarray:
+    arr = np.asarray(values, dtype=float)
+    if arr.ndim != 1:
+        raise ValueError(f"{name} must be a flat sequence of numbers, got shape {arr.shape}")
+    if n is not None and arr.size != n:
+        raise ValueError(f"{name} has {arr.size} values, expected {n} (one per joint)")
+    bad = np.flatnonzero(~np.isfinite(arr))
+    if bad.size:
+        raise ValueError(f"{name}[{bad[0]}] is {arr[bad[0]]}; every value must be finite")
+    return arr
+
+
+def _single_joint_time(d: float, v: float, a: float) -> float:
+    """Time-optimal rest-to-rest duration for distance d >= 0 with limits v, a."""
+    if d <= 0.0:
+        return 0.0
+    tv = d / v
+    ta2 = d / a
+    if tv * tv <= ta2:
+        return 2.0 * math.sqrt(ta2)
+    return tv + ta2 / tv
+
+
+def plan_joint_move(problem: JointMoveProblem) -> JointMove:
+    """Plan the synchronised time-optimal rest-to-rest move (see the module docstring)."""
+    start = _as_vector("start", problem.start, None)
+    n = start.size
+    goal = _as_vector("goal", problem.goal, n)
+    vmax = _as_vector("max_velocity", problem.max_velocity, n)
+    amax = _as_vector("max_acceleration", problem.max_acceleration, n)
+    for name, lim in (("max_velocity", vmax), ("max_acceleration", amax)):
+        bad = np.flatnonzero(lim <= 0.0)
+        if bad.size:
+            raise ValueError(f"{name}[{bad[0]}] is {lim[bad[0]]}; limits must be positive")
+    if problem.synchronization not in ("phase", "time"):
+        raise ValueError(f"synchronization must be 'phase' or 'time', got {problem.synchronization!r}")
+    with np.errstate(over="ignore"):
+        disp = goal - start
+    if not np.all(np.isfinite(disp)):
+        raise ValueError("goal - start overflows; joint values are far outside any real range")
+    dist = np.abs(disp)
+    moving = dist > 0.0
+
+    def result(T: float, ta: np.ndarray, vp: np.ndarray) -> JointMove:
+        return JointMove(
+            start=tuple(float(x) for x in start),
+            goal=tuple(float(x) for x in goal),
+            duration=float(T),
+            accel_time=tuple(float(x) for x in ta),
+            peak_velocity=tuple(float(x) for x in vp),
+            synchronization=problem.synchronization,
+        )
+
+    zeros = np.zeros(n)
+    if not np.any(moving):
+        return result(0.0, zeros, zeros)
+
+    if problem.synchronization == "phase":
+        tv = float(np.max(dist / vmax))
+        ta2 = float(np.max(dist / amax))
+        if tv * tv <= ta2:  # triangle: the acceleration limit binds before cruise speed is reached
+            t_acc = math.sqrt(ta2)
+            T = 2.0 * t_acc
+        else:
+            t_acc = ta2 / tv
+            T = tv + t_acc
+        if not (T > 0.0 and t_acc > 0.0 and math.isfinite(T)):
+            # Only reachable for sub-denormal displacements: nothing measurable moves.
+            return result(0.0, zeros, zeros)
+        ta = np.where(moving, t_acc, 0.0)
+        vp = disp / (T - t_acc)
+        return result(T, ta, vp)
+
+    # Time synchronisation: T from the slowest joint; others keep full acceleration.
+    times = [_single_joint_time(d, v, a) for d, v, a in zip(dist, vmax, amax)]
+    T = max(times)
+    if not (T > 0.0 and math.isfinite(T)):
+        return result(0.0, zeros, zeros)
+    ta = np.zeros(n)
+    vp = np.zeros(n)
+    for k in np.flatnonzero(moving):
+        d, a = float(dist[k]), float(amax[k])
+        # Cruise speed w solving d = w (T - w / a); the stable root of the quadratic.
+        disc = max(T * T - 4.0 * (d / a), 0.0)
+        w = 2.0 * d / (T + math.sqrt(disc))
+        w = min(w, float(vmax[k]))
+        t_k = w / a
+        if t_k <= 0.0:
+            continue
+        ta[k] = t_k
+        vp[k] = math.copysign(d / (T - t_k), disp[k])  # exact-distance form of w
+    return result(T, ta, vp)
