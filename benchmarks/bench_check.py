@@ -1,0 +1,111 @@
+"""Checker speed on a generated 10,000-line script, and `robolang check` from a cold start.
+
+Run: python benchmarks/bench_check.py [--lines N]
+Goals (issue 3): parsing at no less than 0.9 times bare Lark LALR on the same text; the full
+check including reachability of every target under 1 s; `robolang check` on a small script
+under 0.5 s wall from a cold start. Best of several repeats (the machine is shared and noisy).
+"""
+
+from __future__ import annotations
+
+import argparse
+import random
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+
+def generate(lines: int, seed: int = 0) -> str:
+    """A realistic program: named positions, moves of every kind, loops and procedures."""
+    rng = random.Random(seed)
+    out = ["# generated benchmark program", "SPEED 50", "JPOS park = JOINTS(0, 90, -90, -90, 0)",
+           "PROC pick(p)", "  MOVEJ OFFS(p, 0, 0, 60)", "  MOVES p SPEED 30%", "  CLOSE",
+           "  MOVES OFFS(p, 0, 0, 60)", "END"]
+    names = []
+    while len(out) < lines:
+        k = len(names)
+        x, y, z = rng.uniform(250, 420), rng.uniform(-150, 150), rng.uniform(80, 300)
+        if k < 200:
+            names.append(f"p{k}")
+            out.append(f"POS p{k} = XYZPR({x:.1f}, {y:.1f}, {z:.1f}, -90, 0)")
+            continue
+        choice = rng.random()
+        a, b = rng.choice(names), rng.choice(names)
+        if choice < 0.3:
+            out.append(f"MOVEJ {a}")
+        elif choice < 0.5:
+            out.append(f"MOVES XYZPR({x:.1f}, {y:.1f}, {z:.1f}, -90, 0) SPEED 40%")
+        elif choice < 0.6:
+            out.append(f"MOVEJ {rng.uniform(-40, 40):.1f}, {rng.uniform(60, 100):.1f}, "
+                       f"{rng.uniform(-100, -70):.1f}, -80, 0")
+        elif choice < 0.7:
+            out.append(f"CALL pick({a})")
+        elif choice < 0.8:
+            out += ["REPEAT 2", f"  MOVEJ {a}", f"  MOVEJ {b}", "  DELAY 0.1 s", "END"]
+        elif choice < 0.9:
+            out += [f"MOVEJ {a}", "OPEN", f"DELAY {rng.uniform(0, 1):.2f}"]
+        else:
+            out.append(f"MOVEJ OFFS({a}, 0, 0, 50)")
+    out.append("MOVEJ park")
+    return "\n".join(out[:lines]) + "\n"
+
+
+def best_of(repeats: int, fn) -> float:
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--lines", type=int, default=10_000)
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args()
+
+    from importlib import resources
+
+    from lark import Lark
+
+    from kinematics import default_robot
+    from lang.compiler import check_source, compile_source
+    from lang.parser import parse
+    from lang.source import SourceFile
+
+    text = generate(args.lines)
+    grammar = resources.files("lang").joinpath("grammar.lark").read_text(encoding="utf-8")
+    bare = Lark(grammar, parser="lalr")
+    source = SourceFile.from_text("bench.robot", text)
+    parse(source)  # build the parser once, as a process would
+    robot = default_robot()
+
+    t_bare = best_of(args.repeats, lambda: bare.parse(text + "\n"))
+    t_ours = best_of(args.repeats, lambda: parse(source))
+    t_compile = best_of(args.repeats, lambda: compile_source(text, "bench.robot"))
+    result = check_source(text, "bench.robot", robot)
+    t_check = best_of(args.repeats, lambda: check_source(text, "bench.robot", robot))
+    moves = sum(1 for i in result.program.instructions if type(i).__name__.startswith("Move"))
+
+    small = ROOT / "examples" / "pick_and_place.robot"
+    cold = best_of(args.repeats, lambda: subprocess.run(
+        [sys.executable, "-m", "runtime.cli.main", "check", str(small)], cwd=ROOT,
+        capture_output=True, check=True))
+
+    print(f"script: {args.lines:,} lines, {len(text):,} characters; {len(result.program.instructions):,} "
+          f"instructions after expansion ({moves:,} moves); {len(result.diagnostics)} diagnostics")
+    print(f"bare Lark LALR parse (tree only):          {t_bare * 1000:7.1f} ms")
+    print(f"robolang parse (tree + AST with spans):    {t_ours * 1000:7.1f} ms   "
+          f"speed ratio to bare Lark {t_bare / t_ours:.2f} (goal >= 0.9)")
+    print(f"compile (parse + resolve to IR):           {t_compile * 1000:7.1f} ms")
+    print(f"full check (compile + every target's IK):  {t_check * 1000:7.1f} ms   (goal < 1000 ms)")
+    print(f"robolang check {small.name}, cold process: {cold * 1000:7.1f} ms   (goal < 500 ms)")
+
+
+if __name__ == "__main__":
+    main()

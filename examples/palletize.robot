@@ -1,0 +1,34 @@
+# Stack parts from a feeder onto a 2 x 3 pallet, using PROC, REPEAT and OFFS.
+
+POS feeder = XYZPR(300, -150, 100, -90, 0)
+POS pallet = XYZPR(330, 20, 100, -90, 0)     # first pallet slot
+JPOS safe  = JOINTS(0, 110, -90, -90, 0)
+
+# Pick from `from`, place at `to`, approaching each from `clear` mm above.
+PROC transfer(from, to, clear)
+  MOVEJ OFFS(from, 0, 0, clear)
+  MOVES from SPEED 25%
+  CLOSE
+  MOVES OFFS(from, 0, 0, clear)
+  MOVEJ OFFS(to, 0, 0, clear)
+  MOVES to SPEED 60 mm/s
+  OPEN
+  MOVES OFFS(to, 0, 0, clear)
+END
+
+SPEED 60
+MOVEJ safe
+OPEN
+CALL transfer(feeder, pallet, 80)
+CALL transfer(feeder, OFFS(pallet, 50, 0, 0), 80)
+CALL transfer(feeder, OFFS(pallet, 100, 0, 0), 80)
+CALL transfer(feeder, OFFS(pallet, 0, 60, 0), 80)
+CALL transfer(feeder, OFFS(pallet, 50, 60, 0), 80)
+CALL transfer(feeder, OFFS(pallet, 100, 60, 0), 80)
+MOVEJ safe
+REPEAT 2                 # signal "pallet full" with the gripper
+  CLOSE
+  DELAY 0.2
+  OPEN
+END
+HOME

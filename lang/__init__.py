@@ -1,0 +1,24 @@
+"""robolang's language front end: parse, resolve and check scripts into the IR (lang.ir).
+
+The pipeline entry points are re-exported lazily, so importing `lang.ir` or `lang.diagnostics`
+(as the kinematics and runtime packages do) does not load the parser.
+"""
+
+from __future__ import annotations
+
+__all__ = ["CompileResult", "compile_source", "compile_file", "check", "check_file",
+           "check_source", "render", "program_to_json", "program_from_json"]
+
+_EXPORTS = {
+    "CompileResult": "compiler", "compile_source": "compiler", "compile_file": "compiler",
+    "check": "compiler", "check_file": "compiler", "check_source": "compiler",
+    "render": "render", "program_to_json": "ir_json", "program_from_json": "ir_json",
+}
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'lang' has no attribute {name!r}")
+    import importlib
+    return getattr(importlib.import_module(f".{module}", __name__), name)

@@ -1,0 +1,262 @@
+"""Motion checks before anything moves: every target reachable, inside limits, not degenerate.
+
+Walks the flat IR in execution order with the joint state a controller would have (the program
+starts at the robot's home pose), solving each target on the branch nearest the current joints,
+exactly as the trajectory generator will. Problems come back as diagnostics at the target's
+span, with the numbers and, where one exists, the fix.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from . import ir
+from .diagnostics import Diagnostic, Label, Severity
+from .source import Span
+
+# Orientation requests further than this from what 5 DOF reach are errors; closer ones are
+# projected silently (a hand-typed yaw of atan2(y, x) rounded to 0.1 deg must pass).
+ORIENTATION_TOLERANCE = math.radians(0.5)
+ZERO_MOVE = 1e-9  # m and rad: moves shorter than this are zero-length
+NEAR_SINGULAR_ELBOW = math.sin(math.radians(3.0))  # |sin q3| below this: elbow almost stretched
+NEAR_SINGULAR_AXIS = 0.010  # m: tip this close to the base axis
+
+
+@dataclass(frozen=True)
+class CheckOptions:
+    orientation_tolerance: float = ORIENTATION_TOLERANCE
+
+
+@dataclass(frozen=True)
+class ResolvedTarget:
+    """A target solved to joints (what the trajectory generator starts from)."""
+
+    joints: tuple[float, ...]
+    pitch: float | None = None  # ACL pitch/roll used for Cartesian targets
+    roll: float | None = None
+
+
+def _mm(v: float) -> str:
+    return f"{v * 1000:.1f}"
+
+
+def _deg(v: float) -> str:
+    return f"{math.degrees(v) + 0.0:.1f}".replace("-0.0", "0.0")
+
+
+class _Walker:
+    """Carries the joint state through the program and collects diagnostics."""
+
+    def __init__(self, robot, options: CheckOptions):
+        from kinematics import Arm
+
+        self.arm = Arm.from_model(robot)
+        self.robot = robot
+        self.options = options
+        self.joints: tuple[float, ...] = tuple(robot.home)
+        self.diagnostics: list[Diagnostic] = []
+        self._seen: set[tuple] = set()
+        # After a move fails the arm's position is unknown: checks that compare with the
+        # current position (zero-length moves, arcs from here) wait for the next known state.
+        self.known = True
+
+    # -- reporting -------------------------------------------------------------------------
+
+    def report(self, code: str, severity: Severity, message: str, span: Span, label: str,
+               origin: ir.Origin, *, notes: tuple[str, ...] = (), help: str | None = None,
+               fix: tuple = (), labels: tuple[Label, ...] = ()) -> None:
+        key = (code, span, message)
+        if key in self._seen:  # the same target in every loop pass: say it once
+            return
+        self._seen.add(key)
+        secondary = labels + ((Label(origin.span, "in this command"),) if origin.span != span else ())
+        self.diagnostics.append(Diagnostic(code, severity, message, Label(span, label), secondary,
+                                           notes, help, fix, origin.chain))
+
+    # -- solving -----------------------------------------------------------------------------
+
+    def solve(self, target: ir.Target, origin: ir.Origin) -> ResolvedTarget | None:
+        """Joints for a target from the current state, or None after reporting why not."""
+        if isinstance(target, ir.JointTarget):
+            return self._check_joint_target(target, origin)
+        return self._solve_pose(target, origin)
+
+    def _check_joint_target(self, target: ir.JointTarget, origin: ir.Origin) -> ResolvedTarget | None:
+        ok = True
+        for k, (value, joint) in enumerate(zip(target.joints, self.robot.joints)):
+            if joint.lower <= value <= joint.upper:
+                continue
+            ok = False
+            limit = joint.upper if value > joint.upper else joint.lower
+            side = "upper" if value > joint.upper else "lower"
+            self.report("E023", Severity.ERROR,
+                        f"joint {k + 1} ({joint.name}) {_deg(value)} deg is outside its limits "
+                        f"[{_deg(joint.lower)}, {_deg(joint.upper)}] deg",
+                        target.span, f"past the {side} limit by {_deg(abs(value - limit))} deg", origin,
+                        help=f"the nearest allowed value is {_deg(limit)} deg",
+                        fix=(("joint", k + 1), ("value_deg", round(math.degrees(limit), 3))))
+        return ResolvedTarget(tuple(target.joints)) if ok else None
+
+    def _solve_pose(self, target: ir.PoseTarget, origin: ir.Origin) -> ResolvedTarget | None:
+        from kinematics import FailureKind
+
+        o = target.orientation
+        if isinstance(o, ir.RPY):
+            pose = self.arm.solve_rpy(target.position, o.roll, o.pitch, o.yaw, self.joints,
+                                      self.options.orientation_tolerance)
+            solution, pitch, roll = pose.solution, pose.pitch, pose.roll
+            if not pose.ok and solution.failure.kind is FailureKind.ORIENTATION:
+                yaw = math.atan2(target.position[1], target.position[0])
+                self.report("E024", Severity.ERROR,
+                            f"orientation not reachable with 5 DOF: {math.degrees(pose.residual):.2f} deg "
+                            f"from the nearest reachable one",
+                            target.span, "this orientation", origin,
+                            notes=("a 5-DOF arm keeps its tool axis in the vertical plane through "
+                                   "the base axis and the tip",),
+                            help=f"the nearest reachable orientation is roll {_deg(roll)}, pitch "
+                                 f"{_deg(-pitch)}, yaw {_deg(yaw)} (ACL pitch {_deg(pitch)}, roll {_deg(roll)})",
+                            fix=(("roll_deg", round(math.degrees(roll), 3)),
+                                 ("pitch_deg", round(-math.degrees(pitch), 3)),
+                                 ("yaw_deg", round(math.degrees(yaw), 3))))
+                return None
+        else:
+            pitch, roll = o.pitch, o.roll
+            solution = self.arm.solve(target.position, pitch, roll, self.joints)
+        if solution.ok:
+            return ResolvedTarget(solution.joints, pitch, roll)
+        failure = solution.failure
+        if failure.kind is FailureKind.OUT_OF_REACH:
+            self.report("E020", Severity.ERROR, f"target {failure.describe(self.robot)}",
+                        target.span, "cannot be reached", origin,
+                        notes=(f"the wrist centre must lie within {_mm(self.robot.geometry.wrist_reach_max)} mm "
+                               f"of the shoulder at this pitch",),
+                        **self._nearest_reachable(target.position, pitch, roll))
+        elif failure.kind is FailureKind.JOINT_LIMIT:
+            joint = self.robot.joints[failure.joint]
+            self.report("E023", Severity.ERROR, f"target outside joint limits: {failure.describe(self.robot)}",
+                        target.span, f"joint {failure.joint + 1} ({joint.name}) out of limits", origin,
+                        notes=("no arm configuration (front or back, elbow up or down) reaches it "
+                               "inside the limits",))
+        else:
+            self.report("E003", Severity.ERROR, "target has a coordinate that is not a finite number",
+                        target.span, "not finite", origin)
+        return None
+
+    def _nearest_reachable(self, position, pitch: float, roll: float) -> dict:
+        """Help with the nearest reachable point on the line to the shoulder, by bisection."""
+        g = self.robot.geometry
+        shoulder = (0.0, 0.0, g.d1)
+        inside = None
+        for fraction in (0.5, 0.25, 0.75, 0.1, 0.9):
+            p = tuple(s + fraction * (t - s) for s, t in zip(shoulder, position))
+            if self.arm.solve(p, pitch, roll, self.joints).ok:
+                inside = fraction
+                break
+        if inside is None:
+            return {"help": "move the target closer to the arm"}
+        lo, hi = inside, 1.0
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            p = tuple(s + mid * (t - s) for s, t in zip(shoulder, position))
+            lo, hi = (mid, hi) if self.arm.solve(p, pitch, roll, self.joints).ok else (lo, mid)
+        lo -= 2e-4 / max(math.dist(shoulder, position), 1e-9)  # 0.2 mm inside: survives rounding
+        point = tuple(s + lo * (t - s) for s, t in zip(shoulder, position))
+        text = ", ".join(_mm(v) for v in point)
+        return {"help": f"the nearest reachable point toward the shoulder at this pitch is ({text}) mm",
+                "fix": (("position_mm", [round(v * 1000, 1) for v in point]),)}
+
+    # -- per instruction ---------------------------------------------------------------------
+
+    def lost(self) -> None:
+        self.known = False
+
+    def move_to(self, resolved: ResolvedTarget, target_span: Span, origin: ir.Origin,
+                warn_zero: bool = True) -> None:
+        if warn_zero and self.known and max(abs(a - b) for a, b in zip(resolved.joints, self.joints)) < ZERO_MOVE:
+            self.report("W060", Severity.WARNING, "zero-length move: the arm is already there",
+                        target_span, "same as the current position", origin,
+                        help="remove this move, or check that the right position is used")
+        self._warn_singular(resolved.joints, target_span, origin)
+        self.joints = resolved.joints
+        self.known = True
+
+    def _warn_singular(self, joints, span: Span, origin: ir.Origin) -> None:
+        m = self.arm.singularity(joints)
+        elbow, axis = float(m.elbow[0]), float(m.axis_distance[0])
+        if elbow < NEAR_SINGULAR_ELBOW:
+            self.report("W032", Severity.WARNING,
+                        "target near a singularity: the elbow is almost fully stretched or folded",
+                        span, f"elbow at {_deg(joints[2])} deg", origin,
+                        notes=("near a singularity small tool motions need large joint motions",))
+        elif axis < NEAR_SINGULAR_AXIS:
+            self.report("W032", Severity.WARNING,
+                        f"target near a singularity: the tip is {_mm(axis)} mm from the base axis",
+                        span, "on the base axis the base angle is undetermined", origin)
+
+    def tip(self):
+        pose = self.arm.forward(self.joints)
+        return tuple(float(v) for v in pose.positions[0])
+
+    def check_arc(self, move: ir.MoveC) -> bool:
+        """Reject arcs whose three points do not define a circle the arm can follow."""
+        from kinematics.arc import ArcProblem, arc_through
+
+        start = self.tip()
+        arc = arc_through(start, move.via.position, move.target.position)
+        if isinstance(arc, ArcProblem):
+            if arc.kind == "coincident":
+                which = " and ".join(arc.points)
+                on_via = "via" in arc.points
+                primary = move.via if on_via else move.target
+                self.report("E043", Severity.ERROR,
+                            f"MOVEC points coincide: {which} are {_mm(arc.distance)} mm apart",
+                            primary.span, f"same point as the {'start' if 'start' in arc.points else 'target'}",
+                            move.origin,
+                            help="a circle needs three distinct points: start, via and target")
+            else:
+                chord = max(math.dist(start, move.target.position), math.dist(start, move.via.position),
+                            math.dist(move.via.position, move.target.position))
+                self.report("E040", Severity.ERROR,
+                            f"MOVEC points are colinear: the via point lies {arc.colinearity * chord * 1000:.4f} mm "
+                            f"off the line through start and target",
+                            move.via.span, "on the line from the start to the target", move.origin,
+                            help="move the via point off the line, or use MOVES for a straight line")
+            return False
+        reach = self.robot.geometry.reach + self.robot.geometry.a1
+        if arc.radius > reach:
+            self.report("E041", Severity.ERROR,
+                        f"MOVEC arc radius {_mm(arc.radius)} mm is beyond the arm's reach ({_mm(reach)} mm)",
+                        move.via.span, "via point makes the circle too large", move.origin,
+                        help="move the via point further from the line between start and target")
+            return False
+        if arc.sweep > math.radians(270):
+            self.report("W042", Severity.WARNING,
+                        f"MOVEC arc sweeps {math.degrees(arc.sweep):.0f} deg",
+                        move.via.span, "via point", move.origin,
+                        notes=("arcs this long are often a mistaken via point",))
+        return True
+
+
+def check_motion(program: ir.Program, robot, options: CheckOptions | None = None) -> list[Diagnostic]:
+    """Every problem with the program's targets and arcs, in program order."""
+    walker = _Walker(robot, options or CheckOptions())
+    for instruction in program.instructions:
+        if isinstance(instruction, ir.Home):
+            walker.move_to(ResolvedTarget(tuple(robot.home)), instruction.origin.span,
+                           instruction.origin, warn_zero=False)
+        elif isinstance(instruction, (ir.MoveJ, ir.MoveS)):
+            resolved = walker.solve(instruction.target, instruction.origin)
+            if resolved is None:
+                walker.lost()
+            else:
+                walker.move_to(resolved, instruction.target.span, instruction.origin)
+        elif isinstance(instruction, ir.MoveC):
+            via_ok = walker.solve(instruction.via, instruction.origin) is not None
+            arc_ok = via_ok and (not walker.known or walker.check_arc(instruction))
+            resolved = walker.solve(instruction.target, instruction.origin) if arc_ok else None
+            if resolved is None:
+                walker.lost()
+            else:
+                walker.move_to(resolved, instruction.target.span, instruction.origin, warn_zero=False)
+    return walker.diagnostics

@@ -1,0 +1,128 @@
+"""`robolang check` and `robolang compile`: the front end on the command line.
+
+Exit codes: 0 clean (warnings allowed), 1 problems in a script (or warnings with --strict),
+2 usage or internal errors (a bad robot file, an E999). Only argparse/sys/os are imported at
+module level so that `robolang --help` stays fast; the language is loaded by the handlers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE = 0, 1, 2
+
+
+def register(subparsers) -> None:
+    """Add the `check` and `compile` subcommands to an argparse subparsers object."""
+    check = subparsers.add_parser(
+        "check", help="check scripts without running them",
+        description="Parse, resolve and check robolang scripts (syntax, names, units, reach, "
+                    "joint limits, arcs) and report every problem found.")
+    check.add_argument("files", nargs="+", metavar="FILE", help="robolang scripts (.robot)")
+    _format_option(check)
+    check.add_argument("--strict", action="store_true", help="treat warnings as problems (exit 1)")
+    check.set_defaults(func=check_handler)
+
+    compile_ = subparsers.add_parser(
+        "compile", help="compile a script to its IR",
+        description="Compile a robolang script and print its intermediate representation.")
+    compile_.add_argument("file", metavar="FILE", help="robolang script (.robot)")
+    compile_.add_argument("--emit", choices=("ir", "source"), default="ir",
+                          help="ir: the IR as JSON (default); source: the expanded flat script")
+    compile_.add_argument("-o", "--output", metavar="OUT", help="write to OUT instead of stdout")
+    _format_option(compile_)
+    compile_.set_defaults(func=compile_handler)
+
+
+def _format_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--format", choices=("human", "concise", "json"), default="human",
+                        help="how to print diagnostics (default: human)")
+
+
+def use_color(stream) -> bool:
+    """ANSI colour only on a terminal, and never when NO_COLOR is set (https://no-color.org)."""
+    if "NO_COLOR" in os.environ:
+        return False
+    isatty = getattr(stream, "isatty", None)
+    try:
+        return bool(isatty and isatty())
+    except (OSError, ValueError):
+        return False
+
+
+def _load_robot(args):
+    """The robot model, or (None, message) for a robot file that cannot be used."""
+    from kinematics import RobotFileError, load_robot
+    try:
+        return load_robot(getattr(args, "robot", None)), None
+    except RobotFileError as exc:
+        return None, exc.render()
+    except OSError as exc:
+        return None, f"error: cannot read robot file: {exc}"
+
+
+def check_handler(args) -> int:
+    from lang.compiler import check_file
+    from lang.render import render, summary_line
+
+    robot, problem = _load_robot(args)
+    if robot is None:
+        print(problem, file=sys.stderr)
+        return EXIT_USAGE
+    diagnostics = []
+    sources: dict = {}
+    for path in args.files:
+        result = check_file(path, robot)
+        diagnostics.extend(result.diagnostics)
+        sources.update(result.sources)
+    files = len(args.files)
+    if args.format == "json":
+        sys.stdout.write(render(diagnostics, sources, format="json", files=files))
+    else:
+        text = render(diagnostics, sources, format=args.format, color=use_color(sys.stdout))
+        sys.stdout.write(text)
+        if args.format == "human":
+            sys.stdout.write(summary_line(diagnostics, files) + "\n")
+    return _exit_code(diagnostics, args.strict)
+
+
+def compile_handler(args) -> int:
+    import json
+
+    from lang.compiler import compile_file
+    from lang.ir_json import program_to_json, program_to_source
+    from lang.render import render
+
+    result = compile_file(args.file)
+    if result.diagnostics:
+        stream = sys.stderr if result.program is not None else sys.stdout
+        stream.write(render(result.diagnostics, result.sources, format=args.format,
+                            color=use_color(stream), files=1))
+    if result.program is None:
+        return _exit_code(result.diagnostics, strict=False) or EXIT_PROBLEMS
+    if args.emit == "source":
+        text = program_to_source(result.program)
+    else:
+        text = json.dumps(program_to_json(result.program), indent=1) + "\n"
+    if args.output:
+        try:
+            with open(args.output, "w", encoding="utf-8") as handle:
+                handle.write(text)
+        except OSError as exc:
+            print(f"error: cannot write {args.output}: {exc.strerror or exc}", file=sys.stderr)
+            return EXIT_USAGE
+    else:
+        sys.stdout.write(text)
+    return EXIT_OK
+
+
+def _exit_code(diagnostics, strict: bool) -> int:
+    if any(d.code == "E999" for d in diagnostics):
+        return EXIT_USAGE
+    if any(d.is_error for d in diagnostics):
+        return EXIT_PROBLEMS
+    if strict and diagnostics:
+        return EXIT_PROBLEMS
+    return EXIT_OK

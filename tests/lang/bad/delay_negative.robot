@@ -1,0 +1,3 @@
+DELAY -1
+DELAY -250 ms
+DELAY 0

@@ -1,0 +1,7 @@
+PROC wave()
+  OPEN
+END
+PROC wave(a, a)
+  CLOSE
+END
+CALL wave()

@@ -1,0 +1,2 @@
+INCLUDE "include_cycle_b.robot"
+HOME

@@ -1,0 +1,2 @@
+INCLUDE "does_not_exist.robot"
+HOME

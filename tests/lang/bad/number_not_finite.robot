@@ -1,0 +1,4 @@
+MOVEJ 1e999, 90, -90, -90, 0
+MOVEJ nan, 90, -90, -90, 0
+DELAY inf
+MOVES 350, 0, 1e12, 0, 90, 0

@@ -1,0 +1,4 @@
+# an Arabic-Indic three where 3 was meant
+DELAY ٣
+REPEAT ３
+END

@@ -1,0 +1,5 @@
+REPEAT 2
+  PROC inner()
+    HOME
+  END
+END

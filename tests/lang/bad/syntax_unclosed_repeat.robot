@@ -1,0 +1,4 @@
+SPEED 50
+REPEAT 3
+  MOVEJ 0, 90, -90, -90, 0
+  OPEN

@@ -1,0 +1,203 @@
+REPEAT 2
+  REPEAT 2
+    REPEAT 2
+      REPEAT 2
+        REPEAT 2
+          REPEAT 2
+            REPEAT 2
+              REPEAT 2
+                REPEAT 2
+                  REPEAT 2
+                    REPEAT 2
+                      REPEAT 2
+                        REPEAT 2
+                          REPEAT 2
+                            REPEAT 2
+                              REPEAT 2
+                                REPEAT 2
+                                  REPEAT 2
+                                    REPEAT 2
+                                      REPEAT 2
+                                        REPEAT 2
+                                          REPEAT 2
+                                            REPEAT 2
+                                              REPEAT 2
+                                                REPEAT 2
+                                                  REPEAT 2
+                                                    REPEAT 2
+                                                      REPEAT 2
+                                                        REPEAT 2
+                                                          REPEAT 2
+                                                            REPEAT 2
+                                                              REPEAT 2
+                                                                REPEAT 2
+                                                                  REPEAT 2
+                                                                    REPEAT 2
+                                                                      REPEAT 2
+                                                                        REPEAT 2
+                                                                          REPEAT 2
+                                                                            REPEAT 2
+                                                                              REPEAT 2
+                                                                                REPEAT 2
+                                                                                  REPEAT 2
+                                                                                    REPEAT 2
+                                                                                      REPEAT 2
+                                                                                        REPEAT 2
+                                                                                          REPEAT 2
+                                                                                            REPEAT 2
+                                                                                              REPEAT 2
+                                                                                                REPEAT 2
+                                                                                                  REPEAT 2
+                                                                                                    REPEAT 2
+                                                                                                      REPEAT 2
+                                                                                                        REPEAT 2
+                                                                                                          REPEAT 2
+                                                                                                            REPEAT 2
+                                                                                                              REPEAT 2
+                                                                                                                REPEAT 2
+                                                                                                                  REPEAT 2
+                                                                                                                    REPEAT 2
+                                                                                                                      REPEAT 2
+                                                                                                                        REPEAT 2
+                                                                                                                          REPEAT 2
+                                                                                                                            REPEAT 2
+                                                                                                                              REPEAT 2
+                                                                                                                                REPEAT 2
+                                                                                                                                  REPEAT 2
+                                                                                                                                    REPEAT 2
+                                                                                                                                      REPEAT 2
+                                                                                                                                        REPEAT 2
+                                                                                                                                          REPEAT 2
+                                                                                                                                            REPEAT 2
+                                                                                                                                              REPEAT 2
+                                                                                                                                                REPEAT 2
+                                                                                                                                                  REPEAT 2
+                                                                                                                                                    REPEAT 2
+                                                                                                                                                      REPEAT 2
+                                                                                                                                                        REPEAT 2
+                                                                                                                                                          REPEAT 2
+                                                                                                                                                            REPEAT 2
+                                                                                                                                                              REPEAT 2
+                                                                                                                                                                REPEAT 2
+                                                                                                                                                                  REPEAT 2
+                                                                                                                                                                    REPEAT 2
+                                                                                                                                                                      REPEAT 2
+                                                                                                                                                                        REPEAT 2
+                                                                                                                                                                          REPEAT 2
+                                                                                                                                                                            REPEAT 2
+                                                                                                                                                                              REPEAT 2
+                                                                                                                                                                                REPEAT 2
+                                                                                                                                                                                  REPEAT 2
+                                                                                                                                                                                    REPEAT 2
+                                                                                                                                                                                      REPEAT 2
+                                                                                                                                                                                        REPEAT 2
+                                                                                                                                                                                          REPEAT 2
+                                                                                                                                                                                            REPEAT 2
+                                                                                                                                                                                              REPEAT 2
+                                                                                                                                                                                                REPEAT 2
+                                                                                                                                                                                                  REPEAT 2
+                                                                                                                                                                                                    REPEAT 2
+                                                                                                                                                                                                      REPEAT 2
+                                                                                                                                                                                                        REPEAT 2
+                                                                                                                                                                                                          OPEN
+                                                                                                                                                                                                        END
+                                                                                                                                                                                                      END
+                                                                                                                                                                                                    END
+                                                                                                                                                                                                  END
+                                                                                                                                                                                                END
+                                                                                                                                                                                              END
+                                                                                                                                                                                            END
+                                                                                                                                                                                          END
+                                                                                                                                                                                        END
+                                                                                                                                                                                      END
+                                                                                                                                                                                    END
+                                                                                                                                                                                  END
+                                                                                                                                                                                END
+                                                                                                                                                                              END
+                                                                                                                                                                            END
+                                                                                                                                                                          END
+                                                                                                                                                                        END
+                                                                                                                                                                      END
+                                                                                                                                                                    END
+                                                                                                                                                                  END
+                                                                                                                                                                END
+                                                                                                                                                              END
+                                                                                                                                                            END
+                                                                                                                                                          END
+                                                                                                                                                        END
+                                                                                                                                                      END
+                                                                                                                                                    END
+                                                                                                                                                  END
+                                                                                                                                                END
+                                                                                                                                              END
+                                                                                                                                            END
+                                                                                                                                          END
+                                                                                                                                        END
+                                                                                                                                      END
+                                                                                                                                    END
+                                                                                                                                  END
+                                                                                                                                END
+                                                                                                                              END
+                                                                                                                            END
+                                                                                                                          END
+                                                                                                                        END
+                                                                                                                      END
+                                                                                                                    END
+                                                                                                                  END
+                                                                                                                END
+                                                                                                              END
+                                                                                                            END
+                                                                                                          END
+                                                                                                        END
+                                                                                                      END
+                                                                                                    END
+                                                                                                  END
+                                                                                                END
+                                                                                              END
+                                                                                            END
+                                                                                          END
+                                                                                        END
+                                                                                      END
+                                                                                    END
+                                                                                  END
+                                                                                END
+                                                                              END
+                                                                            END
+                                                                          END
+                                                                        END
+                                                                      END
+                                                                    END
+                                                                  END
+                                                                END
+                                                              END
+                                                            END
+                                                          END
+                                                        END
+                                                      END
+                                                    END
+                                                  END
+                                                END
+                                              END
+                                            END
+                                          END
+                                        END
+                                      END
+                                    END
+                                  END
+                                END
+                              END
+                            END
+                          END
+                        END
+                      END
+                    END
+                  END
+                END
+              END
+            END
+          END
+        END
+      END
+    END
+  END
+END

@@ -1,0 +1,7 @@
+REPEAT 1000
+  REPEAT 1000
+    REPEAT 1000
+      OPEN
+    END
+  END
+END

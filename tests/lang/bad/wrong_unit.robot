@@ -1,0 +1,7 @@
+DELAY 5 mm
+MOVEJ 0, 90 mm, -90, -90, 0
+MOVEJ 0, 90, -90, -90, 0 SPEED 100 mm/s
+SPEED 200 mm/s
+REPEAT 2 s
+END
+MOVES 350, 0, 100, 0, 90 s, 0
