@@ -8,7 +8,7 @@ POS south = XYZPR(350, -60, 150, -90, 0)
 
 SPEED 40
 MOVEJ OFFS(east, 0, 0, 50)
-MOVES east
+MOVES east SPEED 100 mm/s
 MOVEC west VIA north SPEED 60 mm/s    # first half, through the north point
 MOVEC east VIA south SPEED 60 mm/s    # second half, back to the start
-MOVES OFFS(east, 0, 0, 50)
+MOVES OFFS(east, 0, 0, 50) SPEED 100 mm/s

@@ -7,13 +7,13 @@ JPOS safe  = JOINTS(0, 110, -90, -90, 0)
 # Pick from `from`, place at `to`, approaching each from `clear` mm above.
 PROC transfer(from, to, clear)
   MOVEJ OFFS(from, 0, 0, clear)
-  MOVES from SPEED 25%
+  MOVES from SPEED 20%
   CLOSE
-  MOVES OFFS(from, 0, 0, clear)
+  MOVES OFFS(from, 0, 0, clear) SPEED 100 mm/s
   MOVEJ OFFS(to, 0, 0, clear)
   MOVES to SPEED 60 mm/s
   OPEN
-  MOVES OFFS(to, 0, 0, clear)
+  MOVES OFFS(to, 0, 0, clear) SPEED 100 mm/s
 END
 
 SPEED 60

@@ -5,6 +5,7 @@
 
 SPEED 50
 MOVEJ 0, 90, -90, -90, 0
+SPEED 12                       # Cartesian moves: 12 % of 600 mm/s, what the joints allow here
 MOVES 350, 0, 200, 0, 90, 0
 MOVES 400, 0, 150, 0, 90, 0
 MOVEC 300, 0, 150, 0, 90, 0 VIA 350, 0, 200, 0, 90, 0

@@ -9,6 +9,7 @@ from .failure import FailureKind, IKFailure
 from .forward import Poses, forward, forward_dh, tip_positions, tool_rotations
 from .inverse import BRANCH_NAMES, IKBatch, Solver, solve_batch
 from .inverse_scalar import IKSolution, solve_one
+from .path_ik import PathSolution, solve_path
 from .orientation import OrientationProjection, project, rotation_angles, rpy_matrices
 from .robot import DH, ArmGeometry, Gripper, Joint, RobotModel
 from .robot_file import RobotFileError, RobotFileProblem, default_robot, load_robot, parse_robot
@@ -20,5 +21,5 @@ __all__ = [
     "IKSolution", "solve_one", "OrientationProjection", "project", "rotation_angles",
     "rpy_matrices", "DH", "ArmGeometry", "Gripper", "Joint", "RobotModel", "RobotFileError",
     "RobotFileProblem", "default_robot", "load_robot", "parse_robot", "SingularityMeasure",
-    "singularity_measure",
+    "singularity_measure", "PathSolution", "solve_path",
 ]

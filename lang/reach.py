@@ -11,8 +11,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from kinematics.cartesian_path import PLAN_RESOLUTION, Resolution
+
 from . import ir
 from .diagnostics import Diagnostic, Label, Severity
+from .path_check import FollowedPath, follow
 from .source import Span
 
 # Orientation requests further than this from what 5 DOF reach are errors; closer ones are
@@ -26,6 +29,26 @@ NEAR_SINGULAR_AXIS = 0.010  # m: tip this close to the base axis
 @dataclass(frozen=True)
 class CheckOptions:
     orientation_tolerance: float = ORIENTATION_TOLERANCE
+    resolution: Resolution = PLAN_RESOLUTION  # path samples: the same grid the planner times
+
+
+@dataclass(frozen=True)
+class Step:
+    """One instruction as the arm will execute it: joints before and after, and for MOVES and
+    MOVEC the followed path. `ok` is False when the instruction was reported as an error."""
+
+    instruction: ir.Instruction
+    start: tuple[float, ...]
+    end: tuple[float, ...]
+    speed: float  # the global SPEED fraction in force
+    path: FollowedPath | None = None
+    ok: bool = True
+
+
+@dataclass(frozen=True)
+class MotionResolution:
+    steps: tuple[Step, ...]
+    diagnostics: tuple[Diagnostic, ...]
 
 
 @dataclass(frozen=True)
@@ -198,7 +221,7 @@ class _Walker:
         pose = self.arm.forward(self.joints)
         return tuple(float(v) for v in pose.positions[0])
 
-    def check_arc(self, move: ir.MoveC) -> bool:
+    def check_arc(self, move: ir.MoveC):
         """Reject arcs whose three points do not define a circle the arm can follow."""
         from kinematics.arc import ArcProblem, arc_through
 
@@ -222,41 +245,74 @@ class _Walker:
                             f"off the line through start and target",
                             move.via.span, "on the line from the start to the target", move.origin,
                             help="move the via point off the line, or use MOVES for a straight line")
-            return False
+            return None
         reach = self.robot.geometry.reach + self.robot.geometry.a1
         if arc.radius > reach:
             self.report("E041", Severity.ERROR,
                         f"MOVEC arc radius {_mm(arc.radius)} mm is beyond the arm's reach ({_mm(reach)} mm)",
                         move.via.span, "via point makes the circle too large", move.origin,
                         help="move the via point further from the line between start and target")
-            return False
+            return None
         if arc.sweep > math.radians(270):
             self.report("W042", Severity.WARNING,
                         f"MOVEC arc sweeps {math.degrees(arc.sweep):.0f} deg",
                         move.via.span, "via point", move.origin,
                         notes=("arcs this long are often a mistaken via point",))
-        return True
+        return arc
+
+
+def resolve_motion(program: ir.Program, robot, options: CheckOptions | None = None) -> MotionResolution:
+    """Walk the program as the controller will: joints before and after every instruction,
+    paths for MOVES and MOVEC, and every problem found on the way, in program order."""
+    walker = _Walker(robot, options or CheckOptions())
+    steps = []
+    speed = robot.default_speed_percent / 100.0
+    for instruction in program.instructions:
+        start = walker.joints
+        path = None
+        ok = True
+        if isinstance(instruction, ir.SetSpeed):
+            speed = instruction.fraction
+        elif isinstance(instruction, ir.Home):
+            walker.move_to(ResolvedTarget(tuple(robot.home)), instruction.origin.span,
+                           instruction.origin, warn_zero=False)
+        elif isinstance(instruction, ir.MoveJ):
+            resolved = walker.solve(instruction.target, instruction.origin)
+            ok = resolved is not None
+            if ok:
+                walker.move_to(resolved, instruction.target.span, instruction.origin)
+        elif isinstance(instruction, (ir.MoveS, ir.MoveC)):
+            path = _follow_move(walker, instruction)
+            ok = path is not None
+        if not ok:
+            walker.lost()
+        steps.append(Step(instruction, start, walker.joints, speed, path, ok))
+    return MotionResolution(tuple(steps), tuple(walker.diagnostics))
+
+
+def _follow_move(walker: _Walker, move) -> FollowedPath | None:
+    """Check a MOVES or MOVEC: target, arc geometry, then the path; move the walker along it."""
+    arc = None
+    if isinstance(move, ir.MoveC):
+        if walker.solve(move.via, move.origin) is None:
+            return None
+        if not walker.known:
+            walker.solve(move.target, move.origin)
+            return None
+        arc = walker.check_arc(move)
+        if arc is None:
+            return None
+    resolved = walker.solve(move.target, move.origin)
+    if resolved is None or not walker.known:
+        return None
+    followed = follow(walker, move, arc, resolved.pitch, resolved.roll, walker.options.resolution)
+    if followed is None:
+        return None
+    end = ResolvedTarget(tuple(float(v) for v in followed.joints[-1]), resolved.pitch, resolved.roll)
+    walker.move_to(end, move.target.span, move.origin, warn_zero=isinstance(move, ir.MoveS))
+    return followed
 
 
 def check_motion(program: ir.Program, robot, options: CheckOptions | None = None) -> list[Diagnostic]:
-    """Every problem with the program's targets and arcs, in program order."""
-    walker = _Walker(robot, options or CheckOptions())
-    for instruction in program.instructions:
-        if isinstance(instruction, ir.Home):
-            walker.move_to(ResolvedTarget(tuple(robot.home)), instruction.origin.span,
-                           instruction.origin, warn_zero=False)
-        elif isinstance(instruction, (ir.MoveJ, ir.MoveS)):
-            resolved = walker.solve(instruction.target, instruction.origin)
-            if resolved is None:
-                walker.lost()
-            else:
-                walker.move_to(resolved, instruction.target.span, instruction.origin)
-        elif isinstance(instruction, ir.MoveC):
-            via_ok = walker.solve(instruction.via, instruction.origin) is not None
-            arc_ok = via_ok and (not walker.known or walker.check_arc(instruction))
-            resolved = walker.solve(instruction.target, instruction.origin) if arc_ok else None
-            if resolved is None:
-                walker.lost()
-            else:
-                walker.move_to(resolved, instruction.target.span, instruction.origin, warn_zero=False)
-    return walker.diagnostics
+    """Every problem with the program's targets, arcs and paths, in program order."""
+    return list(resolve_motion(program, robot, options).diagnostics)

@@ -19,7 +19,8 @@ def register(subparsers) -> None:
     check = subparsers.add_parser(
         "check", help="check scripts without running them",
         description="Parse, resolve and check robolang scripts (syntax, names, units, reach, "
-                    "joint limits, arcs) and report every problem found.")
+                    "joint limits, arcs, and every MOVES/MOVEC path: reachability, branch jumps, "
+                    "speed) and report every problem found. Nothing is simulated.")
     check.add_argument("files", nargs="+", metavar="FILE", help="robolang scripts (.robot)")
     _format_option(check)
     check.add_argument("--strict", action="store_true", help="treat warnings as problems (exit 1)")
@@ -64,8 +65,8 @@ def _load_robot(args):
 
 
 def check_handler(args) -> int:
-    from lang.compiler import check_file
     from lang.render import render, summary_line
+    from runtime.pipeline import check_file
 
     robot, problem = _load_robot(args)
     if robot is None:

@@ -1,0 +1,91 @@
+"""Tool paths for MOVES and MOVEC: position along a line or an arc, orientation by SLERP.
+
+A path is parameterised by u in [0, 1]. Orientation is `scipy.spatial.transform.Slerp` between
+the start and end frames; what the 5-DOF arm cannot follow of it is projected away later
+(`orientation.project`) and the residual reported. `grid` picks the samples the path is checked
+and timed on: spaced by length and by angle, so a long move or a large reorientation gets more
+samples (a fixed step count, as in the paper's MOVES, misses both).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .arc import Arc
+from .orientation import rotation_angles
+
+
+@dataclass(frozen=True)
+class Resolution:
+    """Sample spacing along a path: at most `length` metres and `angle` radians apart."""
+
+    length: float = 0.001
+    angle: float = math.radians(0.5)
+    min_samples: int = 16
+    max_samples: int = 20_000
+
+
+CHECK_RESOLUTION = Resolution(length=0.004, angle=math.radians(2.0), min_samples=8, max_samples=4000)
+PLAN_RESOLUTION = Resolution()
+
+
+@dataclass(frozen=True)
+class CartesianPath:
+    start: np.ndarray  # (3,)
+    end: np.ndarray  # (3,)
+    start_rotation: np.ndarray  # (3, 3)
+    end_rotation: np.ndarray  # (3, 3)
+    arc: Arc | None = None  # None: a straight line
+
+    @property
+    def length(self) -> float:
+        if self.arc is not None:
+            return self.arc.length
+        return float(np.linalg.norm(self.end - self.start))
+
+    @property
+    def angle(self) -> float:
+        """Total reorientation (rad) between the start and end frames."""
+        return float(rotation_angles(self.start_rotation[None], self.end_rotation[None])[0])
+
+    def positions(self, u) -> np.ndarray:
+        u = np.atleast_1d(np.asarray(u, dtype=float))
+        if self.arc is not None:
+            points = self.arc.point(u * self.arc.sweep)
+            points[u >= 1.0] = self.end  # the target exactly
+            return points
+        points = self.start + u[:, None] * (self.end - self.start)
+        points[u >= 1.0] = self.end
+        return points
+
+    def rotations(self, u) -> np.ndarray:
+        """SLERP between the start and end frames (scipy), (N, 3, 3)."""
+        u = np.atleast_1d(np.asarray(u, dtype=float))
+        if self.angle == 0.0:
+            return np.broadcast_to(self.start_rotation, (u.size, 3, 3)).copy()
+        from scipy.spatial.transform import Rotation, Slerp
+
+        slerp = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack((self.start_rotation, self.end_rotation))))
+        return slerp(np.clip(u, 0.0, 1.0)).as_matrix()
+
+    def grid(self, resolution: Resolution = PLAN_RESOLUTION) -> np.ndarray:
+        """Sample parameters u (K,), 0 and 1 included, spaced by length and angle."""
+        steps = max(self.length / resolution.length, self.angle / resolution.angle)
+        if steps == 0.0:
+            return np.array([0.0, 1.0])
+        count = int(min(max(math.ceil(steps), resolution.min_samples), resolution.max_samples))
+        return np.linspace(0.0, 1.0, count + 1)
+
+
+def line(start, end, start_rotation, end_rotation) -> CartesianPath:
+    return CartesianPath(np.asarray(start, dtype=float), np.asarray(end, dtype=float),
+                         np.asarray(start_rotation, dtype=float), np.asarray(end_rotation, dtype=float))
+
+
+def circular(arc: Arc, start_rotation, end_rotation) -> CartesianPath:
+    return CartesianPath(np.asarray(arc.start, dtype=float), np.asarray(arc.end, dtype=float),
+                         np.asarray(start_rotation, dtype=float), np.asarray(end_rotation, dtype=float),
+                         arc)

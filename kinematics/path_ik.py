@@ -1,0 +1,120 @@
+"""Inverse kinematics along a sampled tool path, on one branch, continuous, with jumps detected.
+
+The arm may not change branch inside a move: the branch is the one the move starts on, and each
+joint is unwrapped along the path so roll never snaps by 2 pi. A point the branch cannot reach
+(out of reach, past a joint limit) fails the path at that sample. A branch jump (the base
+flipping as the tip crosses the base axis, the elbow snapping through a stretched arm) is caught
+by the midpoint test: forward kinematics of the mid-point of two neighbouring joint samples must
+lie on the path (moveit#3618 does the same).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .failure import FailureKind, IKFailure
+from .forward import tip_positions
+from .inverse import LIMIT_EPS, REACH_EPS, TWO_PI, Solver, candidates
+from .robot import ArmGeometry
+
+JUMP_TOLERANCE = 0.001  # m: a joint-space midpoint this far off the path is a jump
+START_MATCH = 1e-6  # rad: how closely a branch must reproduce the start joints
+
+
+@dataclass(frozen=True)
+class PathSolution:
+    joints: np.ndarray  # (K, 5), continuous along the path on `branch`
+    branch: int
+    failure_index: int | None  # first sample that cannot be reached on this branch
+    failure: IKFailure | None
+    jump_index: int | None  # first segment [i, i+1] whose midpoint leaves the path
+    jump_deviation: float  # m, at jump_index
+
+    @property
+    def ok(self) -> bool:
+        return self.failure is None and self.jump_index is None
+
+
+def _tracks(solver: Solver, positions, pitch, roll, start) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """Continuous joint tracks (4, 5, K) of each branch anchored at the start, the reach excess
+    (2, K), and the branches that reproduce the start joints."""
+    k = positions.shape[0]
+    raw, excess, _ = candidates(solver, positions, pitch, roll, np.full(k, start[0]))
+    tracks = np.unwrap(np.transpose(raw, (1, 0, 2)), axis=2)  # (4, 5, K)
+    start = np.asarray(start, dtype=float)
+    shift = TWO_PI * np.round((start[None, :] - tracks[:, :, 0]) / TWO_PI)
+    tracks += shift[:, :, None]
+    error = np.abs(tracks[:, :, 0] - start[None, :]).max(axis=1)
+    matching = [int(b) for b in np.argsort(error) if error[b] < START_MATCH]
+    return tracks, excess, matching
+
+
+def _first_failure(solver: Solver, track: np.ndarray, excess: np.ndarray, geometry: ArmGeometry):
+    reach_tol = REACH_EPS * (geometry.a2 + geometry.a3)
+    lower = np.array(solver.lower)[:, None]
+    upper = np.array(solver.upper)[:, None]
+    over = track - upper
+    under = lower - track
+    violation = np.maximum(over, under)  # (5, K)
+    bad = (excess > reach_tol) | (violation.max(axis=0) > LIMIT_EPS)
+    if not bad.any():
+        return None, None
+    i = int(np.argmax(bad))
+    if excess[i] > reach_tol:
+        return i, IKFailure(FailureKind.OUT_OF_REACH, float(excess[i]))
+    j = int(np.argmax(violation[:, i]))
+    limit = float(upper[j, 0] if over[j, i] > 0 else lower[j, 0])
+    return i, IKFailure(FailureKind.JOINT_LIMIT, float(violation[j, i]), j, limit)
+
+
+def _first_jump(geometry: ArmGeometry, track: np.ndarray, midpoints: np.ndarray) -> tuple[int | None, float]:
+    if track.shape[1] < 2:
+        return None, 0.0
+    middle = 0.5 * (track[:, :-1] + track[:, 1:])
+    deviation = np.linalg.norm(tip_positions(geometry, middle.T) - midpoints, axis=1)
+    jumps = deviation > JUMP_TOLERANCE
+    if not jumps.any():
+        return None, 0.0
+    i = int(np.argmax(jumps))
+    return i, float(deviation[i])
+
+
+def solve_path(solver: Solver, geometry: ArmGeometry, positions, pitch, roll, midpoints,
+               start) -> PathSolution:
+    """Joints along a path sampled at `positions` (K, 3) with ACL pitch/roll (K,), starting from
+    the joints `start`; `midpoints` (K-1, 3) are the path's points halfway between samples."""
+    positions = np.asarray(positions, dtype=float)
+    tracks, excess, matching = _tracks(solver, positions, np.asarray(pitch, float),
+                                       np.asarray(roll, float), start)
+    if not matching:  # the start joints do not produce the path's first pose
+        raise ValueError("the path does not start at the pose of the start joints")
+    best = None
+    for b in matching:
+        index, failure = _first_failure(solver, tracks[b], excess[b // 2], geometry)
+        jump, deviation = (None, 0.0) if failure else _first_jump(geometry, tracks[b], midpoints)
+        solution = PathSolution(tracks[b].T.copy(), b, index, failure, jump, deviation)
+        if solution.ok:
+            return solution
+        progress = min(x for x in (index, jump, math.inf) if x is not None)
+        if best is None or progress > best[0]:
+            best = (progress, solution)
+    return best[1]
+
+
+def solve_on_branch(solver: Solver, positions, pitch, roll, branch: int, seeds) -> tuple[np.ndarray, np.ndarray]:
+    """Joints (N, 5) of poses on one branch, each joint on the winding nearest its seed (N, 5).
+
+    For sampling a path between the samples `solve_path` already followed: the seeds are the
+    neighbouring solutions, so the result continues them exactly. Returns (joints, reachable).
+    """
+    positions = np.asarray(positions, dtype=float).reshape(-1, 3)
+    seeds = np.asarray(seeds, dtype=float).reshape(-1, 5)
+    raw, excess, _ = candidates(solver, positions, np.asarray(pitch, float), np.asarray(roll, float),
+                                seeds[:, 0])
+    values = raw[:, branch, :].T  # (N, 5)
+    joints = values + TWO_PI * np.round((seeds - values) / TWO_PI)
+    reachable = excess[branch // 2] <= REACH_EPS * (solver.a2 + solver.a3)
+    return joints, reachable

@@ -1,0 +1,66 @@
+"""`robolang dryrun`: check, plan and sample a script without moving anything."""
+
+from __future__ import annotations
+
+import sys
+
+from .check_cmd import EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, _exit_code, _load_robot, use_color
+
+
+def register(subparsers) -> None:
+    dry = subparsers.add_parser(
+        "dryrun", help="timed joint setpoints and cycle time, without moving anything",
+        description="Check a script, plan every move within the arm's limits and print a row per "
+                    "executed command (line, duration, peak joint speed, tool speed) and the cycle "
+                    "time. With -o, write the setpoints at the controller rate.")
+    dry.add_argument("file", metavar="FILE", help="robolang script (.robot)")
+    dry.add_argument("-o", "--output", metavar="OUT",
+                     help="write setpoints to OUT: .csv, .json (ROS JointTrajectory) or .npz")
+    dry.add_argument("--output-format", choices=("csv", "json", "npz"), default=None,
+                     help="format of OUT (default: from its extension)")
+    dry.add_argument("--format", choices=("human", "json"), default="human",
+                     help="how to print the summary and diagnostics (default: human)")
+    dry.set_defaults(func=dryrun_handler)
+
+
+def dryrun_handler(args) -> int:
+    import json
+
+    from lang.render import render
+    from runtime.export import export, format_for
+    from runtime.pipeline import check_file
+    from runtime.summary import render_summary, summarize, summary_json
+
+    robot, problem = _load_robot(args)
+    if robot is None:
+        print(problem, file=sys.stderr)
+        return EXIT_USAGE
+    if args.output and args.output_format is None and format_for(args.output) is None:
+        print(f"error: cannot tell the format of `{args.output}`: use .csv, .json or .npz, "
+              "or --output-format", file=sys.stderr)
+        return EXIT_USAGE
+    checked = check_file(args.file, robot)
+    if checked.diagnostics and args.format == "human":
+        sys.stderr.write(render(checked.diagnostics, checked.sources, format="human",
+                                color=use_color(sys.stderr)))
+    if checked.plan is None:
+        if args.format == "json":
+            sys.stdout.write(render(checked.diagnostics, checked.sources, format="json", files=1))
+        return _exit_code(checked.diagnostics, strict=False) or EXIT_PROBLEMS
+    summary = summarize(checked.plan, checked.sources)
+    if args.output:
+        try:
+            export(args.output, checked.plan, checked.result.program, args.output_format)
+        except OSError as exc:
+            print(f"error: cannot write {args.output}: {exc.strerror or exc}", file=sys.stderr)
+            return EXIT_USAGE
+    if args.format == "json":
+        document = summary_json(summary)
+        document["diagnostics"] = [d.to_json() for d in checked.diagnostics]
+        document["output"] = args.output
+        sys.stdout.write(json.dumps(document, indent=1) + "\n")
+    else:
+        sys.stdout.write(render_summary(summary))
+        if args.output:
+            sys.stdout.write(f"wrote {summary.setpoints:,} setpoints to {args.output}\n")
+    return EXIT_OK

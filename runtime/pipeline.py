@@ -1,0 +1,60 @@
+"""The whole pipeline as one call: compile, check every target and path, plan the timing.
+
+`robolang check` and `robolang dryrun` share it, so the check reports exactly what the dry run
+would meet (peer lesson: plans that pass, then trip a limit at run time). Returns data; the CLI
+prints it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from lang.compiler import CompileResult, _internal_error, _sorted, compile_file, compile_source
+
+
+@dataclass(frozen=True, eq=False)
+class Checked:
+    result: CompileResult  # program (None if errors), every diagnostic, the sources read
+    plan: object | None  # runtime.planner.Plan when there were no errors
+
+    @property
+    def diagnostics(self):
+        return self.result.diagnostics
+
+    @property
+    def sources(self):
+        return self.result.sources
+
+    @property
+    def has_errors(self) -> bool:
+        return self.result.has_errors
+
+
+def check_compiled(result: CompileResult, robot) -> Checked:
+    """Motion checks and timing for a compile result (nothing more if it already has errors)."""
+    if result.program is None or result.has_errors:
+        return Checked(result, None)
+    try:
+        from lang.reach import resolve_motion
+
+        from .planner import build_plan
+
+        resolution = resolve_motion(result.program, robot)
+        diagnostics = result.diagnostics + resolution.diagnostics
+        plan = None
+        if not any(d.is_error for d in resolution.diagnostics):
+            plan = build_plan(result.program, resolution.steps, robot)
+            diagnostics += plan.diagnostics
+    except Exception as exc:  # noqa: BLE001 - a bug of ours: reported, never a traceback
+        name = result.program.files[0] if result.program.files else "<input>"
+        return Checked(_internal_error(exc, name, dict(result.sources), result.diagnostics), None)
+    program = result.program if plan is not None else None
+    return Checked(CompileResult(program, _sorted(diagnostics, result.sources), result.sources), plan)
+
+
+def check_file(path: str, robot) -> Checked:
+    return check_compiled(compile_file(path, dof=robot.dof), robot)
+
+
+def check_source(text: str, filename: str, robot) -> Checked:
+    return check_compiled(compile_source(text, filename, dof=robot.dof), robot)

@@ -1,0 +1,197 @@
+"""From the checked program to a timed plan: one motion per executed instruction.
+
+Input is `lang.reach.resolve_motion`'s steps (joints before and after each instruction, the
+followed path of every MOVES and MOVEC), so the plan moves exactly as the check walked. Each
+segment starts and ends at rest and lasts a whole number of controller periods. Limits come
+from the robot file, in one place: joint velocity (scaled by SPEED for joint moves) and
+acceleration for every move, the Cartesian speed for MOVES and MOVEC. The planner aims a hair
+inside them (`LIMIT_MARGIN`) so the sampled setpoints never exceed the real limits.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from lang import ir
+from lang.diagnostics import Diagnostic, Label, Severity
+
+from .motions import ROTATION_LENGTH, Hold, JointMotion, PathMotion, fit_to_ticks
+from .path_timing import PathTimingProblem, describe_limit, plan_path_timing
+from .profiles import JointMoveProblem, plan_joint_move
+
+LIMIT_MARGIN = 0.995  # plan to 99.5 % of every limit; samples between grid points stay inside
+SLOWED = 0.98  # a path whose top speed stays below this share of the request was slowed
+
+
+@dataclass(frozen=True)
+class PlanOptions:
+    synchronization: str = "time"  # MOVEJ: "time" (time-optimal) or "phase" (straight in joints)
+
+
+@dataclass(frozen=True, eq=False)
+class Segment:
+    index: int  # instruction index in the program
+    instruction: ir.Instruction
+    start_tick: int
+    ticks: int
+    motion: object  # a runtime.motions motion, or None for instructions that take no time
+    gripper_start: float  # opening, m
+    gripper_end: float
+    requested_speed: float | None = None  # m/s, MOVES/MOVEC
+    reached_speed: float | None = None  # m/s, the path's top tool speed
+    max_residual: float = 0.0  # rad, orientation projected along the path
+
+    @property
+    def end_tick(self) -> int:
+        return self.start_tick + self.ticks
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    robot: object
+    segments: tuple[Segment, ...]
+    period: float
+    diagnostics: tuple[Diagnostic, ...] = field(default=())
+
+    @property
+    def ticks(self) -> int:
+        return self.segments[-1].end_tick if self.segments else 0
+
+    @property
+    def duration(self) -> float:
+        return self.ticks * self.period
+
+
+def _speed_fraction(step, override: ir.Speed | None) -> float:
+    if override is not None and override.fraction is not None:
+        return override.fraction
+    return step.speed
+
+
+def _joint_motion(robot, start, end, fraction: float, options: PlanOptions) -> JointMotion:
+    problem = JointMoveProblem(
+        start=tuple(start), goal=tuple(end),
+        max_velocity=tuple(v * fraction * LIMIT_MARGIN for v in robot.max_speeds),
+        max_acceleration=tuple(a * LIMIT_MARGIN for a in robot.max_accels),
+        synchronization=options.synchronization)
+    return JointMotion(plan_joint_move(problem))
+
+
+def _path_motion(robot, solver, followed, tool_speed: float) -> PathMotion:
+    path = followed.path
+    length, angle = path.length, path.angle
+    scale = max(length, ROTATION_LENGTH * angle)
+    s = followed.u * scale
+    joints = followed.joints
+    if scale > 0 and len(s) > 2:
+        dq = np.gradient(joints, s, axis=0, edge_order=2)
+        d2q = np.gradient(dq, s, axis=0, edge_order=2)
+    else:
+        dq = np.zeros_like(joints)
+        d2q = np.zeros_like(joints)
+    cap = tool_speed * scale / length if length > 0 else 1e6
+    problem = PathTimingProblem(
+        s=s, q=joints, dq_ds=dq, d2q_ds2=d2q,
+        max_velocity=np.array(robot.max_speeds) * LIMIT_MARGIN,
+        max_acceleration=np.array(robot.max_accels) * LIMIT_MARGIN,
+        max_path_speed=cap)
+    return PathMotion(path, s, scale, joints, dq, d2q, followed.branch, plan_path_timing(problem), solver)
+
+
+def _slowed(segment: Segment, motion: PathMotion, robot) -> Diagnostic | None:
+    """W033 when a joint velocity limit, not the request, capped the path's top speed."""
+    if segment.requested_speed is None or motion.path.length == 0:
+        return None
+    reached = float(np.max(motion.timing.s_dot)) * motion.path.length / motion.scale
+    if reached >= SLOWED * segment.requested_speed:
+        return None
+    peak = int(np.argmax(motion.timing.s_dot))
+    code = int(motion.timing.limiting[peak])
+    if code <= 0 or code > robot.dof:  # acceleration-bound: a short move, not a slowed one
+        return None
+    instruction = segment.instruction
+    percent = math.floor(reached / robot.max_cartesian_speed * 100)
+    joint = robot.joints[code - 1]
+    where = float(motion.s[peak] / motion.scale * 100)
+    help_text = (f"the joints allow {reached * 1000:.0f} mm/s on this path: ask for that "
+                 f"(`SPEED {math.floor(reached * 1000)} mm/s` on the move, or SPEED {percent}) "
+                 "to get a steady speed") if percent >= 1 else None
+    return Diagnostic(
+        "W033", Severity.WARNING,
+        f"path slowed to {reached * 1000:.0f} mm/s of the requested "
+        f"{segment.requested_speed * 1000:.0f} mm/s by joint {code} ({joint.name})'s velocity limit",
+        Label(instruction.target.span, f"top speed at {where:.0f}% of the path"),
+        (Label(instruction.origin.span, "in this command"),),
+        (f"limited by the {describe_limit(code, robot.dof)} "
+         f"({math.degrees(joint.max_speed):.1f} deg/s)",),
+        help_text, (("speed_mm_s", round(reached * 1000, 1)),), instruction.origin.chain)
+
+
+def build_plan(program: ir.Program, steps, robot, options: PlanOptions | None = None) -> Plan:
+    """Time every step; `steps` must come from a resolution without errors."""
+    from kinematics import Solver
+
+    options = options or PlanOptions()
+    solver = Solver.from_model(robot)
+    period = robot.controller_period
+    gripper = robot.gripper.max_opening  # programs start with the gripper open
+    tick = 0
+    segments: list[Segment] = []
+    slowed_at: dict = {}  # span -> W033s: a line run many times is reported once
+    for index, step in enumerate(steps):
+        instruction = step.instruction
+        if not step.ok:
+            raise ValueError(f"instruction {index} failed its check; plan only checked programs")
+        requested = reached = None
+        residual = 0.0
+        grip_end = gripper
+        motion = None
+        if isinstance(instruction, (ir.MoveJ, ir.Home)):
+            fraction = _speed_fraction(step, instruction.speed)
+            motion = _joint_motion(robot, step.start, step.end, fraction, options)
+        elif isinstance(instruction, (ir.MoveS, ir.MoveC)):
+            override = instruction.speed
+            if override is not None and override.linear is not None:
+                requested = override.linear
+            else:
+                requested = _speed_fraction(step, override) * robot.max_cartesian_speed
+            motion = _path_motion(robot, solver, step.path, requested)
+            residual = step.path.max_residual
+        elif isinstance(instruction, ir.Delay):
+            motion = Hold(np.array(step.start), instruction.seconds)
+        elif isinstance(instruction, ir.Grip):
+            grip_end = 0.0 if instruction.close else robot.gripper.max_opening
+            seconds = robot.gripper.close_time if instruction.close else robot.gripper.open_time
+            motion = Hold(np.array(step.start), seconds)
+        ticks = 0
+        base = motion
+        if motion is not None:
+            motion, ticks = fit_to_ticks(motion, period)
+        segment = Segment(index, instruction, tick, ticks, motion if ticks else None, gripper,
+                          grip_end, requested, reached, residual)
+        if isinstance(base, PathMotion):
+            reached = (float(np.max(base.timing.s_dot)) * base.path.length / base.scale
+                       if base.scale > 0 else 0.0)
+            segment = Segment(index, instruction, tick, ticks, motion if ticks else None, gripper,
+                              grip_end, requested, reached, residual)
+            slowed = _slowed(segment, base, robot)
+            if slowed is not None:
+                slowed_at.setdefault(slowed.primary.span, []).append(slowed)
+        segments.append(segment)
+        tick += ticks
+        gripper = grip_end
+    return Plan(robot, tuple(segments), period, tuple(_once_per_line(slowed_at)))
+
+
+def _once_per_line(by_span: dict) -> list[Diagnostic]:
+    out = []
+    for found in by_span.values():
+        first = found[0]
+        if len(found) > 1:
+            first = replace(first, notes=first.notes + (
+                f"slowed the same way in {len(found) - 1} more execution(s) of this line",))
+        out.append(first)
+    return out

@@ -1,0 +1,118 @@
+"""The dry-run summary: a row per executed command and the total cycle time, as data.
+
+Peak joint speeds come from the plan itself (a joint move's cruise velocity; a path's joint
+rates at its timing grid), so the summary needs no sampling.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lang import ir
+
+from .motions import JointMotion, PathMotion, Stretched
+
+COMMANDS = {ir.MoveJ: "MOVEJ", ir.MoveS: "MOVES", ir.MoveC: "MOVEC", ir.Home: "HOME",
+            ir.SetSpeed: "SPEED", ir.Delay: "DELAY"}
+
+
+@dataclass(frozen=True)
+class Row:
+    file: str
+    line: int
+    command: str  # the statement as written (first line)
+    context: str  # "pass 2 of REPEAT at 12" / "in transfer", or ""
+    start: float  # s
+    duration: float  # s
+    peak_percent: float  # the fastest joint's peak speed, percent of its limit
+    peak_joint: str  # that joint's name ("" if the arm does not move)
+    tool_speed: float | None  # m/s reached, MOVES/MOVEC
+    requested_speed: float | None  # m/s requested
+
+
+@dataclass(frozen=True)
+class Summary:
+    rows: tuple[Row, ...]
+    cycle_time: float
+    setpoints: int
+    period: float
+
+
+def _peak_velocity(motion) -> np.ndarray:
+    factor = 1.0
+    while isinstance(motion, Stretched):
+        factor *= motion.factor
+        motion = motion.motion
+    if isinstance(motion, JointMotion):
+        return np.abs(np.array(motion.move.peak_velocity)) * factor
+    if isinstance(motion, PathMotion):
+        rates = np.abs(motion.dq_ds) * motion.timing.s_dot[:, None]
+        return rates.max(axis=0) * factor if rates.size else np.zeros(5)
+    return np.zeros(5)
+
+
+def _context(instruction) -> str:
+    parts = []
+    for frame in instruction.origin.chain:
+        if frame.kind == "loop":
+            parts.append(f"pass {frame.iteration} of REPEAT at {frame.span.line}")
+        else:
+            parts.append(f"in {frame.name} from {frame.span.line}")
+    return "; ".join(parts)
+
+
+def _statement_text(instruction, sources) -> str:
+    span = instruction.origin.span
+    source = sources.get(span.file)
+    if source is None:
+        return COMMANDS.get(type(instruction), type(instruction).__name__.upper())
+    text = source.text[span.start:span.end].split("\n", 1)[0].strip()
+    return " ".join(text.split())
+
+
+def summarize(plan, sources) -> Summary:
+    robot = plan.robot
+    limits = np.array(robot.max_speeds)
+    rows = []
+    for segment in plan.segments:
+        instruction = segment.instruction
+        if isinstance(instruction, ir.SetSpeed):
+            continue
+        peak = _peak_velocity(segment.motion) / limits if segment.motion is not None else np.zeros(5)
+        k = int(np.argmax(peak))
+        span = instruction.origin.span
+        rows.append(Row(span.file, span.line, _statement_text(instruction, sources),
+                        _context(instruction), segment.start_tick * plan.period,
+                        segment.ticks * plan.period, float(peak[k] * 100),
+                        robot.joints[k].name if peak[k] > 0 else "",
+                        segment.reached_speed, segment.requested_speed))
+    return Summary(tuple(rows), plan.duration, plan.ticks + 1, plan.period)
+
+
+def render_summary(summary: Summary, width: int = 44) -> str:
+    lines = [f"{'line':>5}  {'command':<{width}} {'start s':>8} {'time s':>7} {'peak':>6}  "
+             f"{'fastest joint':<13} {'tool mm/s':>15}"]
+    for row in summary.rows:
+        command = row.command if len(row.command) <= width else row.command[:width - 1] + "…"
+        speed = ""
+        if row.tool_speed is not None:
+            speed = f"{row.tool_speed * 1000:.0f}/{row.requested_speed * 1000:.0f}"
+        lines.append(f"{row.line:>5}  {command:<{width}} {row.start:>8.2f} {row.duration:>7.2f} "
+                     f"{row.peak_percent:>5.0f}%  {row.peak_joint:<13} {speed:>15}"
+                     + (f"  ({row.context})" if row.context else ""))
+    lines.append(f"cycle time {summary.cycle_time:.2f} s, {summary.setpoints:,} setpoints at "
+                 f"{1 / summary.period:.0f} Hz")
+    return "\n".join(lines) + "\n"
+
+
+def summary_json(summary: Summary) -> dict:
+    return {"cycle_time_s": summary.cycle_time, "setpoints": summary.setpoints,
+            "period_s": summary.period,
+            "rows": [{"file": r.file, "line": r.line, "command": r.command, "context": r.context,
+                      "start_s": r.start, "duration_s": r.duration,
+                      "peak_joint_speed_percent": r.peak_percent, "peak_joint": r.peak_joint,
+                      "tool_speed_mm_s": None if r.tool_speed is None else r.tool_speed * 1000,
+                      "requested_speed_mm_s": None if r.requested_speed is None else r.requested_speed * 1000}
+                     for r in summary.rows]}
