@@ -116,6 +116,34 @@ def candidates(solver: Solver, positions, pitch, roll, seed_base) -> tuple[np.nd
     return raw, np.maximum(outer, inner), inner > outer
 
 
+def branch_raw(solver: Solver, positions, pitch, roll, branch: int, seed_base) -> tuple[np.ndarray, np.ndarray]:
+    """Raw joints (5, N) of one branch only, and its reach excess (N,): `candidates` for one
+    column, for sampling a path whose branch is already known (a quarter of the work)."""
+    s = solver
+    back, down = divmod(branch, 2)
+    x, y, z = positions[:, 0], positions[:, 1], positions[:, 2]
+    rho = np.hypot(x, y)
+    base = np.where(rho < AXIS_EPS, seed_base, np.arctan2(y, x))
+    cp, sp = np.cos(pitch), np.sin(pitch)
+    zw = z - s.d1 - s.d5 * sp
+    xw = (-rho - s.a1 + s.d5 * cp) if back else (rho - s.a1 - s.d5 * cp)
+    dist = np.hypot(xw, zw)
+    excess = np.maximum(dist - (s.a2 + s.a3), abs(s.a2 - s.a3) - dist)
+    with np.errstate(over="ignore", invalid="ignore"):
+        c3 = (dist * dist - (s.a2 * s.a2 + s.a3 * s.a3)) / (2.0 * s.a2 * s.a3)
+    c3 = np.minimum(np.maximum(c3, -1.0), 1.0)
+    c3[np.isnan(c3)] = 1.0
+    q3 = np.arccos(c3) * (1.0 if down else -1.0)
+    q2 = np.arctan2(zw, xw) - np.arctan2(s.a3 * np.sin(q3), s.a2 + s.a3 * c3)
+    raw = np.empty((5, positions.shape[0]))
+    raw[0] = base + math.pi * back
+    raw[1] = q2
+    raw[2] = q3
+    raw[3] = (math.pi - pitch if back else pitch) - q2 - q3
+    raw[4] = roll + math.pi * back
+    return raw, excess
+
+
 def _wrap_joint(solver: Solver, j: int, v: np.ndarray, seed_j: np.ndarray) -> np.ndarray:
     """The winding of joint j nearest its limits' centre, or, for joints that turn fully, the seed."""
     lo, hi = solver.lower[j], solver.upper[j]

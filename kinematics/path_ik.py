@@ -16,11 +16,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from .failure import FailureKind, IKFailure
-from .forward import tip_positions
-from .inverse import LIMIT_EPS, REACH_EPS, TWO_PI, Solver, candidates
+from .forward import forward
+from .orientation import rotation_angles
+from .inverse import LIMIT_EPS, REACH_EPS, TWO_PI, Solver, branch_raw, candidates
 from .robot import ArmGeometry
 
 JUMP_TOLERANCE = 0.001  # m: a joint-space midpoint this far off the path is a jump
+JUMP_ANGLE = math.radians(1.0)  # rad: ... or whose tool frame turns this much out of the way
 START_MATCH = 1e-6  # rad: how closely a branch must reproduce the start joints
 
 
@@ -31,7 +33,8 @@ class PathSolution:
     failure_index: int | None  # first sample that cannot be reached on this branch
     failure: IKFailure | None
     jump_index: int | None  # first segment [i, i+1] whose midpoint leaves the path
-    jump_deviation: float  # m, at jump_index
+    jump_deviation: float  # m, at jump_index: how far the joint-space midpoint's tip leaves the path
+    jump_angle: float = 0.0  # rad, at jump_index: how far its tool frame turns out of the way
 
     @property
     def ok(self) -> bool:
@@ -66,20 +69,30 @@ def _first_failure(solver: Solver, track: np.ndarray, excess: np.ndarray, geomet
     if excess[i] > reach_tol:
         return i, IKFailure(FailureKind.OUT_OF_REACH, float(excess[i]))
     j = int(np.argmax(violation[:, i]))
+    side = over[j] if over[j, i] > 0 else under[j]
     limit = float(upper[j, 0] if over[j, i] > 0 else lower[j, 0])
-    return i, IKFailure(FailureKind.JOINT_LIMIT, float(violation[j, i]), j, limit)
+    return i, IKFailure(FailureKind.JOINT_LIMIT, float(side.max()), j, limit)  # the worst along the path
 
 
-def _first_jump(geometry: ArmGeometry, track: np.ndarray, midpoints: np.ndarray) -> tuple[int | None, float]:
+def _first_jump(geometry: ArmGeometry, track: np.ndarray, midpoints: np.ndarray) -> tuple[int | None, float, float]:
+    """First segment whose joint-space midpoint leaves the path: in position (its tip more than
+    JUMP_TOLERANCE from the path's midpoint) or in orientation (its tool frame not between the
+    frames at the two ends, by more than JUMP_ANGLE; a base flip with the tip on the axis moves
+    no position, only the frame)."""
     if track.shape[1] < 2:
-        return None, 0.0
+        return None, 0.0, 0.0
     middle = 0.5 * (track[:, :-1] + track[:, 1:])
-    deviation = np.linalg.norm(tip_positions(geometry, middle.T) - midpoints, axis=1)
-    jumps = deviation > JUMP_TOLERANCE
+    mid = forward(geometry, middle.T)
+    deviation = np.linalg.norm(mid.positions - midpoints, axis=1)
+    frames = forward(geometry, track.T).rotations
+    to_start = rotation_angles(frames[:-1], mid.rotations)
+    to_end = rotation_angles(mid.rotations, frames[1:])
+    detour = to_start + to_end - rotation_angles(frames[:-1], frames[1:])
+    jumps = (deviation > JUMP_TOLERANCE) | (detour > JUMP_ANGLE)
     if not jumps.any():
-        return None, 0.0
+        return None, 0.0, 0.0
     i = int(np.argmax(jumps))
-    return i, float(deviation[i])
+    return i, float(deviation[i]), float(max(to_start[i], to_end[i]))
 
 
 def solve_path(solver: Solver, geometry: ArmGeometry, positions, pitch, roll, midpoints,
@@ -94,8 +107,8 @@ def solve_path(solver: Solver, geometry: ArmGeometry, positions, pitch, roll, mi
     best = None
     for b in matching:
         index, failure = _first_failure(solver, tracks[b], excess[b // 2], geometry)
-        jump, deviation = (None, 0.0) if failure else _first_jump(geometry, tracks[b], midpoints)
-        solution = PathSolution(tracks[b].T.copy(), b, index, failure, jump, deviation)
+        jump, deviation, angle = (None, 0.0, 0.0) if failure else _first_jump(geometry, tracks[b], midpoints)
+        solution = PathSolution(tracks[b].T.copy(), b, index, failure, jump, deviation, angle)
         if solution.ok:
             return solution
         progress = min(x for x in (index, jump, math.inf) if x is not None)
@@ -112,9 +125,9 @@ def solve_on_branch(solver: Solver, positions, pitch, roll, branch: int, seeds) 
     """
     positions = np.asarray(positions, dtype=float).reshape(-1, 3)
     seeds = np.asarray(seeds, dtype=float).reshape(-1, 5)
-    raw, excess, _ = candidates(solver, positions, np.asarray(pitch, float), np.asarray(roll, float),
-                                seeds[:, 0])
-    values = raw[:, branch, :].T  # (N, 5)
+    raw, excess = branch_raw(solver, positions, np.asarray(pitch, float), np.asarray(roll, float),
+                             branch, seeds[:, 0])
+    values = raw.T  # (N, 5)
     joints = values + TWO_PI * np.round((seeds - values) / TWO_PI)
-    reachable = excess[branch // 2] <= REACH_EPS * (solver.a2 + solver.a3)
+    reachable = excess <= REACH_EPS * (solver.a2 + solver.a3)
     return joints, reachable

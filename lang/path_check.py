@@ -28,6 +28,8 @@ class FollowedPath:
     path: object  # kinematics.cartesian_path.CartesianPath
     u: np.ndarray  # (K,) sample parameters
     joints: np.ndarray  # (K, 5)
+    pitch: np.ndarray  # (K,) ACL pitch of the SLERP orientation projected onto the reachable set
+    roll: np.ndarray  # (K,) unwrapped along the path
     branch: int
     max_residual: float  # rad: largest orientation projection along the path
 
@@ -76,7 +78,8 @@ def follow(walker, move, arc, end_pitch: float, end_roll: float, resolution) -> 
         where = _where(0.5 * (u[i] + u[i + 1]), length, midpoints[i])
         walker.report("E022", Severity.ERROR,
                       f"the joints jump {where}: no continuous motion of this branch follows the path "
-                      f"(a joint-space step leaves the path by {solution.jump_deviation * 1000:.1f} mm)",
+                      f"(between two samples the arm would leave the path by {solution.jump_deviation * 1000:.1f} mm "
+                      f"and turn the tool {math.degrees(solution.jump_angle):.0f} deg away from it)",
                       move.target.span, "target of this path", move.origin,
                       notes=("this happens where the path passes through or near a singularity, "
                              "e.g. the tip crossing the base axis",),
@@ -93,7 +96,7 @@ def follow(walker, move, arc, end_pitch: float, end_roll: float, resolution) -> 
                       notes=("a 5-DOF arm keeps its tool axis in the vertical plane through the base "
                              "axis and the tip, which turns along this path",))
     return FollowedPath(path, u, np.clip(solution.joints, walker.robot.lower, walker.robot.upper),
-                        solution.branch, residual)
+                        np.unwrap(projection.pitch), np.unwrap(projection.roll), solution.branch, residual)
 
 
 def _where(u: float, length: float, point) -> str:

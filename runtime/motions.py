@@ -8,6 +8,7 @@ limits that held still hold.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -50,16 +51,20 @@ class JointMotion:
 class PathMotion:
     """MOVES and MOVEC: a tool path timed along its samples; every setpoint solved exactly.
 
-    Positions are exact IK of the path point at s(t) (so the tip is on the line or circle to
-    rounding), on the branch the move was checked on, each joint continuing its neighbouring
-    grid sample. Velocities and accelerations come from the grid's path derivatives and the
-    timing's s-dot and s-ddot.
+    Positions are exact: IK of the path point at s(t), so the tip is on the line or circle to
+    rounding, on the branch the move was checked on, each joint continuing its neighbouring grid
+    sample. The orientation at a setpoint is the grid's SLERP-projected pitch and roll
+    interpolated linearly in s (grid samples are at most 0.5 deg apart, so this differs from
+    evaluating SLERP there by well under 0.01 deg, and it keeps sampling vectorised and fast).
+    Velocities and accelerations come from the grid's path derivatives and the timing.
     """
 
     path: object  # kinematics.cartesian_path.CartesianPath
     s: np.ndarray  # (K,) path parameter of the grid samples, s = u * scale
     scale: float  # total path parameter
     joints: np.ndarray  # (K, 5) joints at the grid samples
+    pitch: np.ndarray  # (K,) ACL pitch at the grid samples
+    roll: np.ndarray  # (K,)
     dq_ds: np.ndarray  # (K, 5)
     d2q_ds2: np.ndarray  # (K, 5)
     branch: int
@@ -70,23 +75,38 @@ class PathMotion:
     def duration(self) -> float:
         return self.timing.duration
 
+    @functools.cached_property
+    def _table(self) -> np.ndarray:
+        """Grid columns interpolated together: joints, pitch, roll, dq/ds, d2q/ds2 (K, 17)."""
+        return np.column_stack((self.joints, self.pitch, self.roll, self.dq_ds, self.d2q_ds2))
+
+    def _weights(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Grid interval and position inside it for every s (linear interpolation)."""
+        right = np.minimum(np.maximum(np.searchsorted(self.s, s, side="right"), 1), self.s.size - 1)
+        left = right - 1
+        width = self.s[right] - self.s[left]
+        w = np.divide(s - self.s[left], width, out=np.zeros_like(s), where=width > 0)
+        return left, np.minimum(np.maximum(w, 0.0), 1.0)
+
     def at(self, t):
-        from kinematics import project
         from kinematics.path_ik import solve_on_branch
 
         t = np.atleast_1d(np.asarray(t, dtype=float))
         s, sd, sdd = self.timing.at(t)
-        s = np.clip(s, 0.0, self.scale)
+        s = np.minimum(np.maximum(s, 0.0), self.scale)
         u = s / self.scale if self.scale > 0 else np.ones_like(s)
-        seeds = np.stack([np.interp(s, self.s, self.joints[:, j]) for j in range(5)], axis=1)
-        positions = self.path.positions(u)
-        projection = project(positions, self.path.rotations(u), seeds[:, 0])
-        q, _ = solve_on_branch(self.solver, positions, projection.pitch, projection.roll,
-                               self.branch, seeds)
+        if self.s.size < 2:
+            q = np.broadcast_to(self.joints[-1], (t.size, 5)).copy()
+            return q, np.zeros_like(q), np.zeros_like(q)
+        left, w = self._weights(s)
+        table = self._table
+        w = w[:, None]
+        values = table[left] * (1.0 - w) + table[left + 1] * w  # one gather for every column
+        seeds, pitch, roll = values[:, 0:5], values[:, 5], values[:, 6]
+        d1, d2 = values[:, 7:12], values[:, 12:17]
+        q, _ = solve_on_branch(self.solver, self.path.positions(u), pitch, roll, self.branch, seeds)
         q[u >= 1.0] = self.joints[-1]
         q[u <= 0.0] = self.joints[0]
-        d1 = np.stack([np.interp(s, self.s, self.dq_ds[:, j]) for j in range(5)], axis=1)
-        d2 = np.stack([np.interp(s, self.s, self.d2q_ds2[:, j]) for j in range(5)], axis=1)
         qd = d1 * sd[:, None]
         qdd = d2 * (sd * sd)[:, None] + d1 * sdd[:, None]
         return q, qd, qdd

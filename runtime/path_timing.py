@@ -87,11 +87,13 @@ class PathTiming:
         if self.s_ddot.size == 0 or self.duration <= 0.0:
             return np.full(tt.shape, s_end), np.zeros(tt.shape), np.zeros(tt.shape)
         K = self.s_ddot.size
-        i = np.clip(np.searchsorted(self.times, tt, side="right") - 1, 0, K - 1)
-        tau = np.clip(tt - self.times[i], 0.0, self.times[i + 1] - self.times[i])
-        sd0, acc = self.s_dot[i], self.s_ddot[i]
-        s = np.clip(self.s[i] + tau * (sd0 + 0.5 * acc * tau), self.s[i], self.s[i + 1])
-        sd = np.clip(sd0 + acc * tau, np.minimum(sd0, self.s_dot[i + 1]), np.maximum(sd0, self.s_dot[i + 1]))
+        # np.minimum/np.maximum rather than np.clip: same result, far less per-call overhead
+        i = np.minimum(np.maximum(np.searchsorted(self.times, tt, side="right") - 1, 0), K - 1)
+        t_i = self.times[i]
+        tau = np.minimum(np.maximum(tt - t_i, 0.0), self.times[i + 1] - t_i)
+        sd0, acc, sd1 = self.s_dot[i], self.s_ddot[i], self.s_dot[i + 1]
+        s = np.minimum(np.maximum(self.s[i] + tau * (sd0 + 0.5 * acc * tau), self.s[i]), self.s[i + 1])
+        sd = np.minimum(np.maximum(sd0 + acc * tau, np.minimum(sd0, sd1)), np.maximum(sd0, sd1))
         sdd = acc.copy()
         before, after = tt <= 0.0, tt >= self.duration
         s[before], sd[before], sdd[before] = s0, 0.0, 0.0

@@ -24,6 +24,7 @@ from .profiles import JointMoveProblem, plan_joint_move
 
 LIMIT_MARGIN = 0.995  # plan to 99.5 % of every limit; samples between grid points stay inside
 SLOWED = 0.98  # a path whose top speed stays below this share of the request was slowed
+ZERO_PATH = 1e-9  # m (or m-equivalent of rotation): shorter paths are zero-length moves
 
 
 @dataclass(frozen=True)
@@ -80,10 +81,13 @@ def _joint_motion(robot, start, end, fraction: float, options: PlanOptions) -> J
     return JointMotion(plan_joint_move(problem))
 
 
-def _path_motion(robot, solver, followed, tool_speed: float) -> PathMotion:
+def _path_motion(robot, solver, followed, tool_speed: float) -> PathMotion | None:
+    """The timed path, or None for a zero-length move (nothing to do)."""
     path = followed.path
     length, angle = path.length, path.angle
     scale = max(length, ROTATION_LENGTH * angle)
+    if scale < ZERO_PATH:
+        return None
     s = followed.u * scale
     joints = followed.joints
     if scale > 0 and len(s) > 2:
@@ -98,7 +102,8 @@ def _path_motion(robot, solver, followed, tool_speed: float) -> PathMotion:
         max_velocity=np.array(robot.max_speeds) * LIMIT_MARGIN,
         max_acceleration=np.array(robot.max_accels) * LIMIT_MARGIN,
         max_path_speed=cap)
-    return PathMotion(path, s, scale, joints, dq, d2q, followed.branch, plan_path_timing(problem), solver)
+    return PathMotion(path, s, scale, joints, followed.pitch, followed.roll, dq, d2q, followed.branch,
+                      plan_path_timing(problem), solver)
 
 
 def _slowed(segment: Segment, motion: PathMotion, robot) -> Diagnostic | None:
@@ -159,7 +164,7 @@ def build_plan(program: ir.Program, steps, robot, options: PlanOptions | None = 
             else:
                 requested = _speed_fraction(step, override) * robot.max_cartesian_speed
             motion = _path_motion(robot, solver, step.path, requested)
-            residual = step.path.max_residual
+            residual = step.path.max_residual if motion is not None else 0.0
         elif isinstance(instruction, ir.Delay):
             motion = Hold(np.array(step.start), instruction.seconds)
         elif isinstance(instruction, ir.Grip):

@@ -1,0 +1,128 @@
+"""Trajectory generation: setpoints per second for MOVEJ, MOVES and MOVEC, and MOVES/MOVEC
+durations against TOPP-RA on the same paths and limits.
+
+Run: python benchmarks/bench_trajectory.py [--moves N]
+Goals (issue 4): >= 1 million setpoints/s for MOVES expansion including IK (vectorised over
+time); durations within 5 % of TOPP-RA's and never faster than the limits allow.
+`toppra` is a benchmark-only dependency (`pip install toppra`); without it that part is skipped.
+Best of several repeats (the machine is shared and noisy).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import math
+import random
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+
+from kinematics import default_robot  # noqa: E402
+from runtime.motions import PathMotion, Stretched  # noqa: E402
+from runtime.path_timing import PathTimingProblem, plan_path_timing  # noqa: E402
+from runtime.pipeline import check_source  # noqa: E402
+from runtime.planner import LIMIT_MARGIN  # noqa: E402
+
+
+def program(kind: str, moves: int, seed: int = 0) -> str:
+    rng = random.Random(seed)
+    lines = ["SPEED 50", "MOVEJ XYZPR(350, 0, 200, -90, 0)"]
+    for i in range(moves):
+        x, y, z = rng.uniform(280, 420), rng.uniform(-120, 120), rng.uniform(120, 280)
+        if kind == "MOVEJ":
+            lines.append(f"MOVEJ {rng.uniform(-40, 40):.2f}, {rng.uniform(60, 100):.2f}, "
+                         f"{rng.uniform(-100, -70):.2f}, {rng.uniform(-100, -60):.2f}, {rng.uniform(-90, 90):.2f}")
+        elif kind == "MOVES":
+            lines.append(f"MOVES XYZPR({x:.1f}, {y:.1f}, {z:.1f}, -90, {rng.uniform(-60, 60):.1f}) SPEED 100 mm/s")
+        else:
+            side = 1 if i % 2 == 0 else -1
+            lines.append("MOVES XYZPR(300, 0, 200, -90, 0) SPEED 100 mm/s")
+            lines.append(f"MOVEC XYZPR(400, 0, 200, -90, 0) VIA XYZPR(350, {50 * side}, 200, -90, 0) "
+                         "SPEED 100 mm/s")
+    return "\n".join(lines) + "\n"
+
+
+def best_of(repeats: int, fn) -> float:
+    best = math.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def expansion(robot, kind: str, moves: int, repeats: int) -> None:
+    checked = check_source(program(kind, moves), f"{kind}.robot", robot)
+    assert checked.plan is not None, [d.message for d in checked.diagnostics]
+    plan = checked.plan
+    wanted = {"MOVEJ": "MoveJ", "MOVES": "MoveS", "MOVEC": "MoveC"}[kind]
+    segments = [s for s in plan.segments if type(s.instruction).__name__ == wanted and s.ticks]
+    count = sum(s.ticks for s in segments)
+
+    def sample() -> None:
+        for segment in segments:
+            segment.motion.at(np.arange(1, segment.ticks + 1) * plan.period)
+
+    t_plan = best_of(1, lambda: check_source(program(kind, moves), f"{kind}.robot", robot))
+    t_sample = best_of(repeats, sample)
+    print(f"{kind}: {len(segments)} moves, {count:,} setpoints; sampling incl. IK "
+          f"{count / t_sample / 1e6:.2f} M setpoints/s; check + plan of the program {t_plan * 1000:.0f} ms")
+
+
+def toppra_ratio(robot) -> None:
+    if importlib.util.find_spec("toppra") is None:
+        print("TOPP-RA comparison skipped: `pip install toppra` to run it")
+        return
+    import toppra
+    import toppra.algorithm
+    import toppra.constraint
+
+    toppra.setup_logging("ERROR")
+    vmax = np.array(robot.max_speeds) * LIMIT_MARGIN
+    amax = np.array(robot.max_accels) * LIMIT_MARGIN
+    ratios = []
+    for path in sorted((ROOT / "examples").glob("*.robot")):
+        checked = check_source(path.read_text(), str(path), robot)
+        for segment in checked.plan.segments:
+            motion = segment.motion
+            while isinstance(motion, Stretched):
+                motion = motion.motion
+            if not isinstance(motion, PathMotion) or motion.scale == 0:
+                continue
+            # Same samples, same limits, no tool-speed cap (TOPP-RA has none): joint limits only.
+            ours = plan_path_timing(PathTimingProblem(
+                s=motion.s, q=motion.joints, dq_ds=motion.dq_ds, d2q_ds2=motion.d2q_ds2,
+                max_velocity=vmax, max_acceleration=amax, max_path_speed=1e6)).duration
+            spline = toppra.SplineInterpolator(motion.s, motion.joints)
+            constraints = [toppra.constraint.JointVelocityConstraint(np.stack((-vmax, vmax), axis=1)),
+                           toppra.constraint.JointAccelerationConstraint(np.stack((-amax, amax), axis=1))]
+            instance = toppra.algorithm.TOPPRA(constraints, spline, gridpoints=motion.s)
+            trajectory = instance.compute_trajectory(0, 0)
+            if trajectory is None:
+                continue
+            ratios.append((ours / trajectory.duration, path.name, segment.instruction.origin.span.line))
+    values = np.array([r for r, _, _ in ratios])
+    print(f"MOVES/MOVEC durations vs TOPP-RA, same paths (examples/, {len(values)} paths), same "
+          f"limits: ratio ours/toppra min {values.min():.4f}, median {np.median(values):.4f}, "
+          f"max {values.max():.4f}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--moves", type=int, default=60)
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    robot = default_robot()
+    for kind in ("MOVEJ", "MOVES", "MOVEC"):
+        expansion(robot, kind, args.moves, args.repeats)
+    toppra_ratio(robot)
+
+
+if __name__ == "__main__":
+    main()

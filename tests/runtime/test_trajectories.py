@@ -1,0 +1,216 @@
+"""Trajectories from scripts: limits, exact ends, straight lines, circles, edge cases by name."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation, Slerp
+
+from kinematics import Arm, default_robot
+from kinematics.cartesian_path import line
+from lang import ir
+from runtime.motions import PathMotion, Stretched
+from runtime.pipeline import check_file, check_source
+from runtime.planner import LIMIT_MARGIN
+from runtime.setpoints import collect
+
+ROBOT = default_robot()
+ARM = Arm.from_model(ROBOT)
+EXAMPLES = sorted((Path(__file__).resolve().parents[2] / "examples").glob("*.robot"))
+VMAX = np.array(ROBOT.max_speeds)
+AMAX = np.array(ROBOT.max_accels)
+# Sampled values may exceed what the planner aimed at (99.5 % of each limit) by interpolation
+# error between grid samples; they must never exceed the limits themselves.
+TOLERANCE = 1e-9
+
+
+def plan_of(text: str):
+    checked = check_source(text, "t.robot", ROBOT)
+    assert checked.plan is not None, [d.message for d in checked.diagnostics]
+    return checked.plan
+
+
+def base_motion(segment):
+    motion = segment.motion
+    while isinstance(motion, Stretched):
+        motion = motion.motion
+    return motion
+
+
+def rows_of(data, segment):
+    return (data.tick > segment.start_tick) & (data.tick <= segment.end_tick)
+
+
+def assert_plan_properties(plan):
+    data = collect(plan)
+    assert np.isfinite(data.q).all() and np.isfinite(data.qd).all() and np.isfinite(data.qdd).all()
+    # time strictly increases at the controller period
+    assert np.array_equal(data.tick, np.arange(data.tick.size))
+    assert np.allclose(np.diff(data.time), plan.period, rtol=0, atol=1e-12)
+    # positions, velocities, accelerations inside the limits
+    assert (data.q >= np.array(ROBOT.lower) - TOLERANCE).all()
+    assert (data.q <= np.array(ROBOT.upper) + TOLERANCE).all()
+    assert (np.abs(data.qd) <= VMAX * (1 + TOLERANCE)).all()
+    assert (np.abs(data.qdd) <= AMAX * (1 + TOLERANCE)).all()
+    # no jumps between consecutive setpoints: a step is at most what the speed limit allows
+    steps = np.abs(np.diff(data.q, axis=0))
+    assert (steps <= VMAX * plan.period * (1 + 1e-6) + 1e-12).all()
+    # every move ends exactly at its target, at rest
+    for segment in plan.segments:
+        if segment.ticks == 0:
+            continue
+        last = np.flatnonzero(data.tick == segment.end_tick)[0]
+        motion = base_motion(segment)
+        if isinstance(motion, PathMotion):
+            assert np.array_equal(data.q[last], motion.joints[-1])
+            assert np.abs(ARM.tip(data.q[last])[0] - motion.path.end).max() < 1e-12
+        assert np.abs(data.qd[last]).max() < 1e-9
+    return data
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)
+def test_examples_respect_limits_and_end_exactly(path):
+    checked = check_file(str(path), ROBOT)
+    assert checked.plan is not None
+    assert_plan_properties(checked.plan)
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)
+def test_moves_are_straight_and_movec_on_its_circle(path):
+    plan = check_file(str(path), ROBOT).plan
+    data = collect(plan)
+    for segment in plan.segments:
+        motion = base_motion(segment)
+        if not isinstance(motion, PathMotion) or segment.ticks == 0:
+            continue
+        tips = ARM.tip(data.q[rows_of(data, segment)])
+        if motion.path.arc is None:
+            a, b = motion.path.start, motion.path.end
+            direction = (b - a) / np.linalg.norm(b - a)
+            deviation = np.linalg.norm(np.cross(tips - a, direction), axis=1)
+        else:
+            arc = motion.path.arc
+            deviation = np.abs(np.linalg.norm(tips - np.array(arc.center), axis=1) - arc.radius)
+            assert np.abs(arc.point(arc.via_angle)[0] - np.array(arc.via)).max() < 1e-12
+            assert 0 < arc.via_angle < arc.sweep
+        assert deviation.max() < 1e-9  # metres: under 1e-6 mm
+
+
+def test_movej_duration_is_the_time_optimal_synchronised_trapezoid():
+    plan = plan_of("SPEED 50\nMOVEJ 30, 80, -80, -60, 90\nMOVEJ -10, 100, -60, -90, -45\n")
+    for segment in plan.segments[1:]:
+        motion = base_motion(segment)
+        start, goal = np.array(motion.move.start), np.array(motion.move.goal)
+        v = VMAX * 0.5 * LIMIT_MARGIN
+        a = AMAX * LIMIT_MARGIN
+        d = np.abs(goal - start)
+        # each joint alone: trapezoid if it reaches v, else triangle; the slowest sets the time
+        alone = np.where(d > v * v / a, d / v + v / a, 2 * np.sqrt(d / a))
+        assert motion.duration == pytest.approx(alone.max(), rel=1e-12)
+        assert segment.ticks == math.ceil(alone.max() / plan.period - 1e-9)
+
+
+def test_slerp_is_scipys():
+    rng = np.random.default_rng(0)
+    r0, r1 = Rotation.random(2, random_state=1).as_matrix()
+    path = line([0.3, 0, 0.2], [0.4, 0.1, 0.2], r0, r1)
+    u = rng.random(50)
+    expected = Slerp([0, 1], Rotation.from_matrix([r0, r1]))(u).as_matrix()
+    assert np.abs(path.rotations(u) - expected).max() < 1e-12
+
+
+def test_unreachable_slerp_is_projected_and_the_residual_reported():
+    plan = plan_of("MOVEJ XYZRPY(350, 0, 250, 0, 0, 0)\nMOVES 250, 250, 200, 0, 80, 45 SPEED 100 mm/s\n")
+    segment = plan.segments[-1]
+    assert math.degrees(segment.max_residual) == pytest.approx(5.9, abs=0.1)
+    assert_plan_properties(plan)
+
+
+def test_zero_length_move_takes_no_time_and_no_nan():
+    plan = plan_of("MOVEJ XYZPR(300, 0, 200, -90, 0)\nMOVES XYZPR(300, 0, 200, -90, 0)\n")
+    assert plan.segments[-1].ticks == 0
+    assert_plan_properties(plan)
+
+
+def test_orientation_only_move_keeps_the_tip_still():
+    plan = plan_of("MOVEJ XYZPR(300, 0, 200, -90, 0)\nMOVES XYZPR(300, 0, 200, -90, 90)\n")
+    segment = plan.segments[-1]
+    assert segment.ticks > 0
+    data = assert_plan_properties(plan)
+    tips = ARM.tip(data.q[rows_of(data, segment)])
+    assert np.abs(tips - [0.3, 0.0, 0.2]).max() < 1e-12
+    assert data.q[-1, 4] == pytest.approx(math.pi / 2)
+
+
+def test_very_short_move():
+    plan = plan_of("MOVEJ XYZPR(300, 0, 200, -90, 0)\nMOVES XYZPR(300.001, 0, 200, -90, 0)\n")
+    assert plan.segments[-1].ticks >= 1
+    assert_plan_properties(plan)
+
+
+def test_delay_and_gripper_hold_the_arm():
+    plan = plan_of("MOVEJ 0, 90, -90, -90, 0\nCLOSE\nDELAY 0.25 s\nOPEN\n")
+    data = assert_plan_properties(plan)
+    close, delay, opening = plan.segments[1:]
+    assert close.ticks == round(ROBOT.gripper.close_time / plan.period)
+    assert delay.ticks == 25
+    held = data.q[data.tick > close.start_tick]
+    assert np.abs(held - held[0]).max() == 0
+    assert data.gripper[close.end_tick] == 0.0
+    assert data.gripper[-1] == pytest.approx(ROBOT.gripper.max_opening)
+
+
+def test_per_move_speed_does_not_change_the_global_speed():
+    plan = plan_of("SPEED 10\nMOVEJ XYZPR(300, 0, 200, -90, 0)\n"
+                   "MOVES XYZPR(300, 0, 150, -90, 0) SPEED 50 mm/s\nMOVES XYZPR(300, 0, 200, -90, 0)\n")
+    slow, fast = plan.segments[-2], plan.segments[-1]
+    assert slow.requested_speed == pytest.approx(0.05)
+    assert fast.requested_speed == pytest.approx(0.1 * ROBOT.max_cartesian_speed)
+
+
+def test_slowed_path_is_reported_with_the_joint_and_a_speed_that_works():
+    checked = check_source("SPEED 50\nMOVEJ XYZPR(300, 0, 200, -90, 0)\nMOVES XYZPR(300, 0, 100, -90, 0)\n",
+                           "t.robot", ROBOT)
+    (warning,) = [d for d in checked.diagnostics if d.code == "W033"]
+    fix = dict(warning.fix)["speed_mm_s"]
+    assert "velocity limit" in warning.message
+    again = check_source(f"MOVEJ XYZPR(300, 0, 200, -90, 0)\nMOVES XYZPR(300, 0, 100, -90, 0) "
+                         f"SPEED {math.floor(fix)} mm/s\n", "t.robot", ROBOT)
+    assert not [d for d in again.diagnostics if d.code == "W033"]
+
+
+def test_loop_passes_report_a_slowed_line_once():
+    checked = check_source("SPEED 50\nREPEAT 3\n  MOVEJ XYZPR(300, 0, 200, -90, 0)\n"
+                           "  MOVES XYZPR(300, 0, 100, -90, 0)\nEND\n", "t.robot", ROBOT)
+    (warning,) = [d for d in checked.diagnostics if d.code == "W033"]
+    assert any("2 more execution" in note for note in warning.notes)
+
+
+corner = st.tuples(st.floats(260, 420), st.floats(-120, 120), st.floats(110, 300), st.floats(-60, 60))
+
+
+@settings(max_examples=25)
+@given(st.lists(st.one_of(
+    corner.map(lambda c: f"MOVES XYZPR({c[0]:.2f}, {c[1]:.2f}, {c[2]:.2f}, -90, {c[3]:.1f}) SPEED 80 mm/s"),
+    corner.map(lambda c: f"MOVEJ XYZPR({c[0]:.2f}, {c[1]:.2f}, {c[2]:.2f}, -90, {c[3]:.1f})"),
+    st.tuples(st.floats(-40, 40), st.floats(60, 100), st.floats(-100, -70)).map(
+        lambda j: f"MOVEJ {j[0]:.1f}, {j[1]:.1f}, {j[2]:.1f}, -80, 0"),
+    st.integers(1, 100).map(lambda n: f"SPEED {n}"),
+    st.sampled_from(["OPEN", "CLOSE", "DELAY 0.05 s", "HOME"]),
+), min_size=1, max_size=6))
+def test_random_programs_keep_every_property(statements):
+    text = "MOVEJ XYZPR(350, 0, 200, -90, 0)\n" + "\n".join(statements) + "\n"
+    checked = check_source(text, "t.robot", ROBOT)
+    if checked.plan is None:  # a random path may be unreachable: then it must say so
+        assert any(d.is_error for d in checked.diagnostics)
+        return
+    data = assert_plan_properties(checked.plan)
+    # the instruction column maps every setpoint to a real instruction, in program order
+    assert (np.diff(data.instruction) >= 0).all()
+    moves = [s for s in checked.plan.segments if isinstance(s.instruction, (ir.MoveJ, ir.MoveS))]
+    assert all(s.ticks >= 0 for s in moves)
