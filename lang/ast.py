@@ -15,7 +15,7 @@ from .source import Span
 # --- expressions ------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Number:
     """A literal; `text` is kept so E003 can quote `1e999` as written."""
 
@@ -24,7 +24,7 @@ class Number:
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Name:
     """A reference to a position or a procedure parameter."""
 
@@ -32,7 +32,7 @@ class Name:
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Neg:
     """Unary minus, so `-h` works for a numeric parameter `h`."""
 
@@ -40,7 +40,7 @@ class Neg:
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Apply:
     """A built-in constructor: XYZPR(...), XYZRPY(...), JOINTS(...), OFFS(...)."""
 
@@ -53,7 +53,7 @@ class Apply:
 Expr = Union[Number, Name, Neg, Apply]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Target:
     """A move target as written: one value (a name or constructor) or a bare number list."""
 
@@ -64,21 +64,21 @@ class Target:
 # --- statements -------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class MoveJ:
     target: Target
     speed: Expr | None
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class MoveS:
     target: Target
     speed: Expr | None
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class MoveC:
     target: Target
     via: Target
@@ -86,31 +86,31 @@ class MoveC:
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Home:
     speed: Expr | None
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class SetSpeed:
     value: Expr
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Delay:
     value: Expr
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Grip:
     close: bool
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class PosDef:
     """POS name = ... (Cartesian) or JPOS name = ... (joints); `joint` tells which was written."""
 
@@ -121,7 +121,7 @@ class PosDef:
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Repeat:
     count: Expr
     body: tuple["Statement", ...]
@@ -129,13 +129,13 @@ class Repeat:
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Param:
     name: str
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class ProcDef:
     name: str
     name_span: Span
@@ -145,7 +145,7 @@ class ProcDef:
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Call:
     name: str
     name_span: Span
@@ -153,14 +153,14 @@ class Call:
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Include:
     path: str
     path_span: Span
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Poison:
     """A line that failed to parse (only exists while collecting syntax errors)."""
 
@@ -171,7 +171,7 @@ Statement = Union[MoveJ, MoveS, MoveC, Home, SetSpeed, Delay, Grip, PosDef, Repe
                   Call, Include, Poison]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Module:
     """One parsed file."""
 

@@ -1,6 +1,7 @@
 """Text to syntax tree, with syntax errors as diagnostics that say what was expected in words.
 
-The Lark LALR parser is built once per process (`_lark`). On a syntax error the broken line is
+The Lark LALR parser is built once per process (`_lark`), with the AST built during the parse
+by an embedded transformer (no parse tree). On a syntax error the broken line is
 replaced by a POISON marker of the same length and the text is parsed again, so one run reports
 every independent syntax error (one per line) without follow-on errors, and offsets never move.
 """
@@ -9,16 +10,17 @@ from __future__ import annotations
 
 import difflib
 import functools
-from dataclasses import replace
+import threading
 import unicodedata
+from dataclasses import replace
 from importlib import resources
 
-from lark import Lark, Token, Transformer_NonRecursive, v_args
+from lark import Lark, Token
 from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
 
 from . import ast
 from .diagnostics import Diagnostic, Label, error
-from .source import SourceFile, Span
+from .source import SourceFile, Span, fast_constructor, make_span
 
 MAX_SYNTAX_ERRORS = 25
 
@@ -47,20 +49,30 @@ _UNITS = {"°": "deg"}
 
 
 @functools.cache
-def _lark() -> Lark:
-    """The parser, built on first use (not at import) and then shared by the whole process."""
+def _lark() -> tuple[Lark, "_ToAst"]:
+    """The parser and its embedded transformer, built on first use (not at import) and then
+    shared by the whole process."""
     grammar = resources.files(__package__).joinpath("grammar.lark").read_text(encoding="utf-8")
-    return Lark(grammar, parser="lalr", propagate_positions=True, maybe_placeholders=True)
+    to_ast = _ToAst()
+    return Lark(grammar, parser="lalr", maybe_placeholders=True, transformer=to_ast), to_ast
 
 
 def parse(source: SourceFile) -> tuple[ast.Module | None, list[Diagnostic]]:
     """Parse one file. Returns the module (None if there were syntax errors) and diagnostics."""
+    lark, to_ast = _lark()
+    with to_ast.lock:  # the transformer is shared: one parse at a time
+        to_ast.file = source.name
+        to_ast.plus = "+" in source.text
+        return _parse(lark, source)
+
+
+def _parse(lark: Lark, source: SourceFile) -> tuple[ast.Module | None, list[Diagnostic]]:
     text = source.text
     work = text.replace(POISON, "?").replace(POISON_BLOCK, "?") + "\n"
     diagnostics: list[Diagnostic] = []
     while True:
         try:
-            tree = _lark().parse(work)
+            module = lark.parse(work)
         except UnexpectedInput as exc:
             diagnostics.append(_syntax_diagnostic(exc, source, work))
             if len(diagnostics) >= MAX_SYNTAX_ERRORS:
@@ -75,7 +87,7 @@ def parse(source: SourceFile) -> tuple[ast.Module | None, list[Diagnostic]]:
             continue
         if diagnostics:
             return None, diagnostics
-        return _ToAst(source).transform(tree), []
+        return module, []
 
 
 # --- error recovery ---------------------------------------------------------------------------
@@ -255,126 +267,214 @@ def _with_note(diagnostic: Diagnostic, note: str) -> Diagnostic:
     return replace(diagnostic, notes=diagnostic.notes + (note,))
 
 
-# --- tree to AST ------------------------------------------------------------------------------
+# --- tokens to AST -----------------------------------------------------------------------------
+#
+# The transformer is embedded in the LALR parser: each method runs when its rule is reduced, so
+# no parse tree is built, and nothing recurses (1000-deep REPEAT nests are fine). A node's span
+# runs from its first to its last token, which is why RPAR, MINUS and PLUS are named terminals
+# in the grammar (quoted punctuation is dropped from the children). Line and column come from the
+# tokens: Lark counts them exactly as SourceFile.position does (1-based; a column counts
+# characters, tabs and '\r' included; the end column is that of the end offset).
+
+_Module = fast_constructor(ast.Module)
+_Number = fast_constructor(ast.Number)
+_Name = fast_constructor(ast.Name)
+_Neg = fast_constructor(ast.Neg)
+_Apply = fast_constructor(ast.Apply)
+_Target = fast_constructor(ast.Target)
+_MoveJ = fast_constructor(ast.MoveJ)
+_MoveS = fast_constructor(ast.MoveS)
+_MoveC = fast_constructor(ast.MoveC)
+_Home = fast_constructor(ast.Home)
+_SetSpeed = fast_constructor(ast.SetSpeed)
+_Delay = fast_constructor(ast.Delay)
+_Grip = fast_constructor(ast.Grip)
+_Repeat = fast_constructor(ast.Repeat)
+_Param = fast_constructor(ast.Param)
+_ProcDef = fast_constructor(ast.ProcDef)
+_Call = fast_constructor(ast.Call)
+_Include = fast_constructor(ast.Include)
+_PosDef = fast_constructor(ast.PosDef)
+_Poison = fast_constructor(ast.Poison)
 
 
-@v_args(meta=True)
-class _ToAst(Transformer_NonRecursive):
-    """Lark tree to ast.* (non-recursive, so 1000-deep REPEAT nests do not hit Python's stack)."""
+def _token_span(file: str, t: Token) -> Span:
+    return make_span(file, t.start_pos, t.end_pos, t.line, t.column, t.end_line, t.end_column)
 
-    def __init__(self, source: SourceFile):
-        super().__init__()
-        self._source = source
 
-    def _span(self, meta) -> Span:
-        return self._source.span(meta.start_pos, meta.end_pos)
+def _from_token(file: str, t: Token, last: Span) -> Span:
+    """From token `t` to the end of `last`."""
+    return make_span(file, t.start_pos, last.end, t.line, t.column, last.end_line,
+                     last.end_column)
 
-    def _tok(self, token: Token) -> Span:
-        return self._source.span(token.start_pos, token.end_pos)
 
-    def start(self, meta, children):
-        return ast.Module(self._source.name, tuple(children))
+def _tokens(file: str, t: Token, u: Token) -> Span:
+    """From token `t` to the end of token `u`."""
+    return make_span(file, t.start_pos, u.end_pos, t.line, t.column, u.end_line, u.end_column)
+
+
+def _spans(file: str, first: Span, last: Span) -> Span:
+    """From the start of `first` to the end of `last`."""
+    return make_span(file, first.start, last.end, first.line, first.column, last.end_line,
+                     last.end_column)
+
+
+def _values(children) -> tuple:
+    """The expressions among `children`, without the PLUS tokens of unary pluses."""
+    return tuple(c for c in children if c.__class__ is not Token)
+
+
+class _ToAst:
+    """Rule callbacks for the embedded transformer; `file` is set (under `lock`) per parse.
+
+    Deliberately not a lark.Transformer: Lark would route every rule without a method here (the
+    inlined `_expr`, `_stmt`, ...) through Transformer.__default__, two extra calls per reduction;
+    without it they get Lark's plain Tree constructor, as in a bare parse.
+    """
+
+    def __init__(self):
+        self.lock = threading.Lock()  # held for a whole parse: `file` and `plus` are per parse
+        self.file = ""  # the name of the file being parsed, for spans
+        self.plus = True  # whether the text has a '+': with none, no PLUS token to filter out
+
+    def start(self, children):
+        return _Module(self.file, tuple(children))
 
     # expressions
-    def number(self, meta, children):
-        unit = str(children[1]).lower() if len(children) > 1 and children[1] is not None else None
-        return ast.Number(str(children[0]), _UNITS.get(unit, unit), self._span(meta))
+    def number(self, children):
+        token = children[0]
+        if len(children) == 1:
+            return _Number(str(token), None, _token_span(self.file, token))
+        unit_token = children[1]
+        unit = str(unit_token).lower()
+        return _Number(str(token), _UNITS.get(unit, unit), _tokens(self.file, token, unit_token))
 
-    def name(self, meta, children):
-        return ast.Name(str(children[0]), self._tok(children[0]))
+    def name(self, children):
+        token = children[0]
+        return _Name(str(token), _token_span(self.file, token))
 
-    def neg(self, meta, children):
-        return ast.Neg(children[0], self._span(meta))
+    def neg(self, children):
+        operand = children[1]
+        return _Neg(operand, _from_token(self.file, children[0], operand.span))
 
-    def apply(self, meta, children):
+    def apply(self, children):
         func = children[0]
-        args = tuple(c for c in children[1:] if c is not None)
-        return ast.Apply(str(func), self._tok(func), args, self._span(meta))
+        file = self.file
+        args = _values(children[1:-1]) if self.plus else tuple(children[1:-1])
+        return _Apply(str(func), _token_span(file, func), args, _tokens(file, func, children[-1]))
 
-    def target(self, meta, children):
-        return ast.Target(tuple(children), self._span(meta))
+    def target(self, children):
+        first, last = children[0], children[-1]
+        if first.__class__ is Token:  # a unary plus: the target starts at the '+'
+            return _Target(_values(children), _from_token(self.file, first, last.span))
+        if len(children) == 1:
+            return _Target((first,), first.span)
+        if self.plus:
+            children = _values(children)
+        return _Target(tuple(children), _spans(self.file, first.span, last.span))
 
     # motion
-    def move_speed(self, meta, children):
-        return children[1]
+    def move_speed(self, children):
+        return children[-1]
 
-    def movej(self, meta, children):
-        return ast.MoveJ(children[1], _opt(children, 2), self._span(meta))
+    def movej(self, children):
+        last = children[-1]
+        speed = last if len(children) > 2 else None
+        return _MoveJ(children[1], speed, _from_token(self.file, children[0], last.span))
 
-    def moves(self, meta, children):
-        return ast.MoveS(children[1], _opt(children, 2), self._span(meta))
+    def moves(self, children):
+        last = children[-1]
+        speed = last if len(children) > 2 else None
+        return _MoveS(children[1], speed, _from_token(self.file, children[0], last.span))
 
-    def movec(self, meta, children):
-        return ast.MoveC(children[1], children[3], _opt(children, 4), self._span(meta))
+    def movec(self, children):
+        last = children[-1]
+        speed = last if len(children) > 4 else None
+        return _MoveC(children[1], children[3], speed,
+                      _from_token(self.file, children[0], last.span))
 
-    def home(self, meta, children):
-        return ast.Home(_opt(children, 1), self._span(meta))
+    def home(self, children):
+        keyword = children[0]
+        if len(children) == 1:
+            return _Home(None, _token_span(self.file, keyword))
+        speed = children[1]
+        return _Home(speed, _from_token(self.file, keyword, speed.span))
 
-    def speed(self, meta, children):
-        return ast.SetSpeed(children[1], self._span(meta))
+    def speed(self, children):
+        value = children[-1]
+        return _SetSpeed(value, _from_token(self.file, children[0], value.span))
 
-    def delay(self, meta, children):
-        return ast.Delay(children[1], self._span(meta))
+    def delay(self, children):
+        value = children[-1]
+        return _Delay(value, _from_token(self.file, children[0], value.span))
 
-    def open(self, meta, children):
-        return ast.Grip(False, self._span(meta))
+    def open(self, children):
+        return _Grip(False, _token_span(self.file, children[0]))
 
-    def close(self, meta, children):
-        return ast.Grip(True, self._span(meta))
+    def close(self, children):
+        return _Grip(True, _token_span(self.file, children[0]))
 
     # structure
-    def repeat(self, meta, children):
-        count = children[1]
-        header = self._source.span(meta.start_pos, count.span.end)
-        body = tuple(c for c in children[2:-1])
-        return ast.Repeat(count, body, header, self._span(meta))
+    def repeat(self, children):
+        keyword = children[0]
+        first = 2 if children[1].__class__ is Token else 1  # skip a unary plus
+        count = children[first]
+        file = self.file
+        return _Repeat(count, tuple(children[first + 1:-1]),
+                       _from_token(file, keyword, count.span),
+                       _tokens(file, keyword, children[-1]))
 
-    def proc_params(self, meta, children):
-        return tuple(ast.Param(str(t), self._tok(t)) for t in children if t is not None)
+    def proc_params(self, children):
+        file = self.file
+        params = tuple(_Param(str(t), _token_span(file, t)) for t in children[:-1]
+                       if t is not None)
+        return params, children[-1]
 
-    def proc(self, meta, children):
-        name = children[1]
-        rest = children[2:-1]
+    def proc(self, children):
+        keyword, name = children[0], children[1]
+        file = self.file
         params: tuple = ()
-        header_end = name.end_pos
-        if rest and isinstance(rest[0], tuple):
-            params, rest = rest[0], rest[1:]
-            header_end = _params_end(self._source.text, name.end_pos)
-        header = self._source.span(meta.start_pos, header_end)
-        return ast.ProcDef(str(name), self._tok(name), params, tuple(rest), header,
-                           self._span(meta))
+        header_end = name
+        body = children[2:-1]
+        if body and body[0].__class__ is tuple:
+            params, header_end = body[0]
+            body = body[1:]
+        return _ProcDef(str(name), _token_span(file, name), params, tuple(body),
+                        _tokens(file, keyword, header_end), _tokens(file, keyword, children[-1]))
 
-    def call_args(self, meta, children):
-        return tuple(c for c in children if c is not None)
+    def call_args(self, children):
+        args = _values(children[:-1]) if self.plus else tuple(children[:-1])
+        return args, children[-1]
 
-    def call(self, meta, children):
-        name = children[1]
-        args = children[2] if len(children) > 2 else ()
-        return ast.Call(str(name), self._tok(name), args, self._span(meta))
+    def call(self, children):
+        keyword, name = children[0], children[1]
+        file = self.file
+        if len(children) > 2:
+            args, end = children[2]
+        else:
+            args, end = (), name
+        return _Call(str(name), _token_span(file, name), args, _tokens(file, keyword, end))
 
-    def include(self, meta, children):
+    def include(self, children):
         token = children[1]
-        return ast.Include(str(token)[1:-1], self._tok(token), self._span(meta))
+        file = self.file
+        return _Include(str(token)[1:-1], _token_span(file, token),
+                        _tokens(file, children[0], token))
 
-    def pos_def(self, meta, children):
-        return ast.PosDef(False, str(children[1]), self._tok(children[1]), children[2],
-                          self._span(meta))
+    def pos_def(self, children):
+        name, value = children[1], children[2]
+        file = self.file
+        return _PosDef(False, str(name), _token_span(file, name), value,
+                       _from_token(file, children[0], value.span))
 
-    def jpos_def(self, meta, children):
-        return ast.PosDef(True, str(children[1]), self._tok(children[1]), children[2],
-                          self._span(meta))
+    def jpos_def(self, children):
+        name, value = children[1], children[2]
+        file = self.file
+        return _PosDef(True, str(name), _token_span(file, name), value,
+                       _from_token(file, children[0], value.span))
 
-    def poison(self, meta, children):
-        return ast.Poison(self._span(meta))
+    def poison(self, children):
+        return _Poison(_token_span(self.file, children[0]))
 
-    def poison_block(self, meta, children):
-        return ast.Poison(self._span(meta))
-
-
-def _opt(children: list, index: int):
-    return children[index] if len(children) > index else None
-
-
-def _params_end(text: str, after: int) -> int:
-    close = text.find(")", after)
-    return after if close < 0 else close + 1
+    def poison_block(self, children):
+        return _Poison(_tokens(self.file, children[0], children[-1]))

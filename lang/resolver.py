@@ -233,33 +233,34 @@ class _Resolver:
             self.statement(statement, scope, out)
 
     def statement(self, s: ast.Statement, scope: _Scope, out: list) -> None:
-        origin = ir.Origin(s.span, self.chain)
-        if isinstance(s, ast.MoveJ):
+        kind = s.__class__  # the AST classes are final: a type test is an isinstance test
+        if kind is ast.MoveJ:
             target = self.move_target(s.target, scope, "MOVEJ")
             speed = self.move_speed(s.speed, scope, linear_ok=False, command="MOVEJ")
             if target is not None and speed is not False:
-                out.append(ir.MoveJ(target.target, origin, speed))
-        elif isinstance(s, (ast.MoveS, ast.MoveC)):
-            command = "MOVES" if isinstance(s, ast.MoveS) else "MOVEC"
+                out.append(ir.MoveJ(target.target, ir.Origin(s.span, self.chain), speed))
+        elif kind is ast.MoveS or kind is ast.MoveC:
+            command = "MOVES" if kind is ast.MoveS else "MOVEC"
             target = self.move_target(s.target, scope, command)
-            via = self.move_target(s.via, scope, command + " VIA") if isinstance(s, ast.MoveC) \
+            via = self.move_target(s.via, scope, command + " VIA") if kind is ast.MoveC \
                 else None
             speed = self.move_speed(s.speed, scope, linear_ok=True, command=command)
-            if target is None or speed is False or (isinstance(s, ast.MoveC) and via is None):
+            if target is None or speed is False or (kind is ast.MoveC and via is None):
                 return
-            if isinstance(s, ast.MoveS):
-                out.append(ir.MoveS(target.target, origin, speed))
+            if kind is ast.MoveS:
+                out.append(ir.MoveS(target.target, ir.Origin(s.span, self.chain), speed))
             else:
-                out.append(ir.MoveC(target.target, via.target, origin, speed))
-        elif isinstance(s, ast.Home):
+                out.append(ir.MoveC(target.target, via.target, ir.Origin(s.span, self.chain),
+                                    speed))
+        elif kind is ast.Home:
             speed = self.move_speed(s.speed, scope, linear_ok=False, command="HOME")
             if speed is not False:
-                out.append(ir.Home(origin, speed))
-        elif isinstance(s, ast.SetSpeed):
+                out.append(ir.Home(ir.Origin(s.span, self.chain), speed))
+        elif kind is ast.SetSpeed:
             percent = self.percent(s.value, scope, "SPEED")
             if percent is not None:
-                out.append(ir.SetSpeed(percent / 100.0, origin))
-        elif isinstance(s, ast.Delay):
+                out.append(ir.SetSpeed(percent / 100.0, ir.Origin(s.span, self.chain)))
+        elif kind is ast.Delay:
             seconds = self.number(s.value, scope, "time")
             if isinstance(seconds, Unknown):
                 return
@@ -267,12 +268,12 @@ class _Resolver:
                 self.report(error("E051", f"DELAY cannot be negative ({_fmt(seconds)} s)",
                                   s.value.span, "negative", help="write DELAY 0.5 for half a second"))
             elif seconds is not None:
-                out.append(ir.Delay(seconds, origin))
-        elif isinstance(s, ast.Grip):
-            out.append(ir.Grip(s.close, origin))
-        elif isinstance(s, ast.Repeat):
+                out.append(ir.Delay(seconds, ir.Origin(s.span, self.chain)))
+        elif kind is ast.Grip:
+            out.append(ir.Grip(s.close, ir.Origin(s.span, self.chain)))
+        elif kind is ast.Repeat:
             self.repeat(s, scope, out)
-        elif isinstance(s, ast.Call):
+        elif kind is ast.Call:
             self.call(s, scope, out)
 
     def repeat(self, s: ast.Repeat, scope: _Scope, out: list) -> None:
@@ -361,20 +362,20 @@ class _Resolver:
         return self.pose(values, scope, target.span, rpy=True)
 
     def joints(self, args, scope: _Scope, span: Span) -> Value | None:
-        angles = [self.number(a, scope, "angle") for a in args]
-        if any(isinstance(a, Unknown) for a in angles):
-            return Unknown()
-        if any(a is None for a in angles):
-            return None
+        number = self.number
+        angles = [number(a, scope, "angle") for a in args]
+        checked = _checked(angles)
+        if checked is not True:
+            return checked
         return Joints(ir.JointTarget(tuple(angles), span))
 
     def pose(self, args, scope: _Scope, span: Span, rpy: bool) -> Value | None:
         slots = _BUILTINS["xyzrpy" if rpy else "xyzpr"][0]
-        numbers = [self.number(a, scope, slot) for a, slot in zip(args, slots)]
-        if any(isinstance(n, Unknown) for n in numbers):
-            return Unknown()
-        if any(n is None for n in numbers):
-            return None
+        number = self.number
+        numbers = [number(a, scope, slot) for a, slot in zip(args, slots)]
+        checked = _checked(numbers)
+        if checked is not True:
+            return checked
         x, y, z, *angles = numbers
         orientation = ir.RPY(*angles) if rpy else ir.PitchRoll(*angles)
         return Cart(ir.PoseTarget((x, y, z), orientation, span))
@@ -427,6 +428,15 @@ class _Resolver:
 
     def number(self, expr: ast.Expr, scope: _Scope, slot: str):
         """The SI value of a number slot, Unknown() for an unchecked parameter, or None."""
+        kind = expr.__class__
+        if kind is ast.Number or (kind is ast.Neg and expr.operand.__class__ is ast.Number):
+            # The common case, a literal that fits, without the detour through value() and Num;
+            # anything else takes the full path below, which reports what is wrong.
+            literal = expr if kind is ast.Number else expr.operand
+            convert = _SLOTS[slot][1].get(literal.unit)
+            number = float(literal.text)
+            if convert is not None and math.isfinite(number) and abs(number) <= MAX_MAGNITUDE:
+                return convert(number if kind is ast.Number else -number)
         value = self.value(expr, scope)
         if isinstance(value, Unknown):
             return value
@@ -459,14 +469,17 @@ class _Resolver:
         return False
 
     def value(self, expr: ast.Expr, scope: _Scope) -> Value | None:
-        if isinstance(expr, ast.Number):
+        kind = expr.__class__
+        if kind is ast.Name:
+            return self.lookup(expr, scope)
+        if kind is ast.Number:
             number = float(expr.text)
             if not math.isfinite(number):
                 self.report(error("E003", f"number `{expr.text}` is not finite", expr.span,
                                   "too large for a float", help="write a plain decimal number"))
                 return None
             return Num(number, expr.unit, expr.span)
-        if isinstance(expr, ast.Neg):
+        if kind is ast.Neg:
             inner = self.value(expr.operand, scope)
             if isinstance(inner, Num):
                 return Num(-inner.value, inner.unit, inner.span)
@@ -475,8 +488,6 @@ class _Resolver:
                                   help="use OFFS(p, dx, dy, dz) to shift a position"))
                 return None
             return inner
-        if isinstance(expr, ast.Name):
-            return self.lookup(expr, scope)
         return self.apply(expr, scope)
 
     def lookup(self, name: ast.Name, scope: _Scope) -> Value | None:
@@ -560,11 +571,22 @@ class _Resolver:
 
 
 def _respan(value: Value | None, span: Span) -> Value | None:
-    if isinstance(value, Cart):
-        return Cart(replace(value.target, span=span))
-    if isinstance(value, Joints):
-        return Joints(replace(value.target, span=span))
+    """The value as used at `span` (a named position points at where its name was written)."""
+    kind = value.__class__
+    if kind is Cart:
+        t = value.target
+        return Cart(ir.PoseTarget(t.position, t.orientation, span, t.name))
+    if kind is Joints:
+        t = value.target
+        return Joints(ir.JointTarget(t.joints, span, t.name))
     return value
+
+
+def _checked(numbers: list) -> bool | Unknown | None:
+    """True if every value is a number; else Unknown() if one is unknown, or None (failed)."""
+    if None in numbers or any(n.__class__ is Unknown for n in numbers):
+        return Unknown() if any(n.__class__ is Unknown for n in numbers) else None
+    return True
 
 
 def _renamed(value: Value | None, name: str) -> Value | None:

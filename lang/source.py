@@ -7,10 +7,10 @@ every later phase can point at the right place without holding the text itself.
 from __future__ import annotations
 
 import bisect
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Span:
     file: str
     start: int
@@ -25,6 +25,34 @@ class Span:
                 "column": self.column, "end_line": self.end_line, "end_column": self.end_column}
 
 
+def fast_constructor(cls):
+    """A positional constructor for a frozen, slotted dataclass `cls` (no defaults, no
+    __post_init__).
+
+    The generated __init__ of a frozen dataclass calls object.__setattr__ once per field; this
+    sets the slots through their descriptors instead, about twice as fast, which matters for the
+    parser: it makes a Span and a node for every piece of a program. The result is an ordinary
+    instance of `cls`: same fields, equality, hash and repr.
+    """
+    if "__slots__" not in cls.__dict__:
+        raise TypeError(f"{cls.__name__} needs @dataclass(slots=True)")
+    names = [f.name for f in fields(cls)]
+    namespace = {"new": object.__new__, "cls": cls}
+    for name in names:
+        namespace["set_" + name] = cls.__dict__[name].__set__
+    stores = "".join(f"    set_{name}(o, {name})\n" for name in names)
+    code = f"def make({', '.join(names)}):\n    o = new(cls)\n{stores}    return o\n"
+    exec(code, namespace)  # noqa: S102 - built from the field names, as dataclasses does
+    make = namespace["make"]
+    make.__qualname__ = f"{cls.__qualname__}.make"
+    make.__doc__ = f"{cls.__name__}({', '.join(names)}), without the frozen __init__."
+    return make
+
+
+#: Span(file, start, end, line, column, end_line, end_column), faster (see fast_constructor).
+make_span = fast_constructor(Span)
+
+
 @dataclass(frozen=True)
 class SourceFile:
     """One file's text with a line index, so offsets turn into line:col in O(log n)."""
@@ -36,7 +64,11 @@ class SourceFile:
     @classmethod
     def from_text(cls, name: str, text: str) -> "SourceFile":
         starts = [0]
-        starts.extend(i + 1 for i, ch in enumerate(text) if ch == "\n")
+        find, append = text.find, starts.append
+        newline = find("\n")
+        while newline >= 0:
+            append(newline + 1)
+            newline = find("\n", newline + 1)
         return cls(name=name, text=text, line_starts=tuple(starts))
 
     def position(self, offset: int) -> tuple[int, int]:

@@ -102,8 +102,17 @@ def unused_warnings(body, positions: dict[str, ast.PosDef],
     used_names: set[str] = set()
     used_procs: set[str] = set()
     for statement, params in walk(body):
-        for expr in exprs_of(statement):
-            used_names.update(n.name for n in names_in(expr) if n.name not in params)
+        stack = list(exprs_of(statement))  # names_in, inlined: it runs on every expression
+        while stack:
+            e = stack.pop()
+            kind = e.__class__
+            if kind is ast.Name:
+                if e.name not in params:
+                    used_names.add(e.name)
+            elif kind is ast.Neg:
+                stack.append(e.operand)
+            elif kind is ast.Apply:
+                stack.extend(e.args)
         if isinstance(statement, ast.Call):
             used_procs.add(statement.name)
     diagnostics = []
