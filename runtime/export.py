@@ -15,15 +15,13 @@ half-written file in place of a good one.
 
 from __future__ import annotations
 
-import io
 import json
-import os
-import tempfile
-import zipfile
 from pathlib import Path
 
 import numpy as np
 
+from .atomic import replaced_atomically
+from .npz import write_npz as write_npz_arrays
 from .setpoints import collect, iter_blocks
 
 FORMATS = ("csv", "json", "npz")
@@ -100,30 +98,13 @@ def write_npz(handle, plan, program) -> None:
               "gripper": data.gripper, "instruction": data.instruction,
               "line": lines[np.maximum(data.instruction, 0)],
               "joint_names": np.array(plan.robot.joint_names)}
-    with zipfile.ZipFile(handle, "w", compression=zipfile.ZIP_DEFLATED) as archive:
-        for name, array in arrays.items():
-            buffer = io.BytesIO()
-            np.lib.format.write_array(buffer, np.ascontiguousarray(array), allow_pickle=False)
-            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
-            info.compress_type = zipfile.ZIP_DEFLATED
-            archive.writestr(info, buffer.getvalue())
+    write_npz_arrays(handle, arrays)
 
 
 def export(path: str, plan, program, fmt: str | None = None) -> str:
     """Write the plan's setpoints to `path` atomically; returns the format used."""
     fmt = fmt or format_for(path) or "csv"
-    target = Path(path)
-    folder = target.parent if str(target.parent) else Path(".")
-    descriptor, temporary = tempfile.mkstemp(prefix=f".{target.name}.", dir=folder)
-    try:
-        if fmt == "npz":
-            with os.fdopen(descriptor, "wb") as handle:
-                write_npz(handle, plan, program)
-        else:
-            with os.fdopen(descriptor, "w", encoding="utf-8", newline="\n") as handle:
-                (write_json if fmt == "json" else write_csv)(handle, plan, program)
-        os.replace(temporary, target)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
+    writer = {"npz": write_npz, "json": write_json, "csv": write_csv}[fmt]
+    with replaced_atomically(path, binary=fmt == "npz") as handle:
+        writer(handle, plan, program)
     return fmt
