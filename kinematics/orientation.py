@@ -71,27 +71,29 @@ def project(positions, rotations, seed_base=0.0) -> OrientationProjection:
     azimuth = np.where(on_axis, np.where(vertical, seed_base, np.arctan2(approach[:, 1], approach[:, 0])),
                        np.arctan2(y, x))
     ca, sa = np.cos(azimuth), np.sin(azimuth)
-    m = np.empty_like(rotations)  # Rz(-azimuth) @ R: the arm plane becomes the x-z plane
-    m[:, 0] = ca[:, None] * rotations[:, 0] + sa[:, None] * rotations[:, 1]
-    m[:, 1] = -sa[:, None] * rotations[:, 0] + ca[:, None] * rotations[:, 1]
-    m[:, 2] = rotations[:, 2]
-    a = m[:, :, 0]
-    in_plane = np.hypot(a[:, 0], a[:, 2])
+    # Rz(-azimuth) @ R turns the arm plane into the x-z plane; only its x (approach) and y
+    # columns are needed: the approach fixes pitch and residual, the turned y axis the roll.
+    ax = ca * rotations[:, 0, 0] + sa * rotations[:, 1, 0]
+    ay = -sa * rotations[:, 0, 0] + ca * rotations[:, 1, 0]
+    az = rotations[:, 2, 0]
+    vx = ca * rotations[:, 0, 1] + sa * rotations[:, 1, 1]
+    vy = -sa * rotations[:, 0, 1] + ca * rotations[:, 1, 1]
+    vz = rotations[:, 2, 1]
+    in_plane = np.hypot(ax, az)
     normal_to_plane = in_plane < 1e-15
-    target = np.zeros_like(a)  # the approach axis projected into the plane, unit length
     safe = np.where(normal_to_plane, 1.0, in_plane)
-    target[:, 0] = np.where(normal_to_plane, 1.0, a[:, 0] / safe)
-    target[:, 2] = np.where(normal_to_plane, 0.0, a[:, 2] / safe)
-    # Rodrigues with the unnormalised axis k = a x target: G v = c v + k x v + k (k.v) / (1 + c)
-    k = np.cross(a, target)
-    c = np.einsum("ij,ij->i", a, target)[:, None]
-    columns = np.moveaxis(m, 2, 0)  # (3, N, 3): the frame's axes
-    turned = (c * columns + np.cross(k, columns)
-              + k * (np.einsum("ij,cij->ci", k, columns)[..., None] / (1.0 + c)))
-    q = np.moveaxis(turned, 0, 2)  # nearest reachable frame, in plane coordinates
-    pitch = np.arctan2(target[:, 2], target[:, 0])
-    # roll from Rx(roll) = Ry(pitch) Q: entries (2,1) and (1,1)
-    cp, sp = np.cos(pitch), np.sin(pitch)
-    roll = np.arctan2(-sp * q[:, 0, 1] + cp * q[:, 2, 1], q[:, 1, 1])
-    residual = np.arctan2(np.abs(a[:, 1]), in_plane)
+    # the approach axis projected into the plane, unit length: (tx, 0, tz) = (cos P, 0, sin P)
+    tx = np.where(normal_to_plane, 1.0, ax / safe)
+    tz = np.where(normal_to_plane, 0.0, az / safe)
+    # Rodrigues with the unnormalised axis k = a x t: G v = c v + k x v + k (k.v) / (1 + c)
+    c = ax * tx + az * tz
+    kx, ky, kz = ay * tz, az * tx - ax * tz, -ay * tx
+    f = (kx * vx + ky * vy + kz * vz) / (1.0 + c)
+    qx = c * vx + (ky * vz - kz * vy) + kx * f
+    qy = c * vy + (kz * vx - kx * vz) + ky * f
+    qz = c * vz + (kx * vy - ky * vx) + kz * f
+    pitch = np.arctan2(tz, tx)
+    # roll from Rx(roll) = Ry(pitch) Q, using the turned y axis (qx, qy, qz)
+    roll = np.arctan2(-tz * qx + tx * qz, qy)
+    residual = np.arctan2(np.abs(ay), in_plane)
     return OrientationProjection(pitch, roll, azimuth, residual)

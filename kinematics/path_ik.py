@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .failure import FailureKind, IKFailure
-from .forward import forward
+from .forward import tip_positions, tool_rotations
 from .orientation import rotation_angles
 from .inverse import LIMIT_EPS, REACH_EPS, TWO_PI, Solver, branch_raw, candidates
 from .robot import ArmGeometry
@@ -41,12 +41,24 @@ class PathSolution:
         return self.failure is None and self.jump_index is None
 
 
+def unwrap(values: np.ndarray) -> np.ndarray:
+    """Remove 2 pi jumps along the last axis (numpy.unwrap without its generality, and cheaper).
+
+    Adds whole turns to the values instead of re-summing their steps, so a track without jumps
+    comes back bit for bit."""
+    turns = -np.round(np.diff(values, axis=-1) * (1.0 / TWO_PI))
+    out = values.copy()
+    if turns.any():
+        out[..., 1:] += TWO_PI * np.cumsum(turns, axis=-1)
+    return out
+
+
 def _tracks(solver: Solver, positions, pitch, roll, start) -> tuple[np.ndarray, np.ndarray, list[int]]:
     """Continuous joint tracks (4, 5, K) of each branch anchored at the start, the reach excess
     (2, K), and the branches that reproduce the start joints."""
     k = positions.shape[0]
     raw, excess, _ = candidates(solver, positions, pitch, roll, np.full(k, start[0]))
-    tracks = np.unwrap(np.transpose(raw, (1, 0, 2)), axis=2)  # (4, 5, K)
+    tracks = unwrap(np.transpose(raw, (1, 0, 2)))  # (4, 5, K)
     start = np.asarray(start, dtype=float)
     shift = TWO_PI * np.round((start[None, :] - tracks[:, :, 0]) / TWO_PI)
     tracks += shift[:, :, None]
@@ -82,11 +94,11 @@ def _first_jump(geometry: ArmGeometry, track: np.ndarray, midpoints: np.ndarray)
     if track.shape[1] < 2:
         return None, 0.0, 0.0
     middle = 0.5 * (track[:, :-1] + track[:, 1:])
-    mid = forward(geometry, middle.T)
-    deviation = np.linalg.norm(mid.positions - midpoints, axis=1)
-    frames = forward(geometry, track.T).rotations
-    to_start = rotation_angles(frames[:-1], mid.rotations)
-    to_end = rotation_angles(mid.rotations, frames[1:])
+    deviation = np.linalg.norm(tip_positions(geometry, middle.T) - midpoints, axis=1)
+    frames = tool_rotations(track[0], track[1] + track[2] + track[3], track[4])
+    mid_frames = tool_rotations(middle[0], middle[1] + middle[2] + middle[3], middle[4])
+    to_start = rotation_angles(frames[:-1], mid_frames)
+    to_end = rotation_angles(mid_frames, frames[1:])
     detour = to_start + to_end - rotation_angles(frames[:-1], frames[1:])
     jumps = (deviation > JUMP_TOLERANCE) | (detour > JUMP_ANGLE)
     if not jumps.any():

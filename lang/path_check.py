@@ -46,6 +46,7 @@ def end_rotation(target: ir.PoseTarget, pitch: float, roll: float) -> np.ndarray
 def follow(walker, move, arc, end_pitch: float, end_roll: float, resolution) -> FollowedPath | None:
     """Solve the path of `move` from the walker's joints; report and return None if it fails."""
     from kinematics import cartesian_path, project, solve_path
+    from kinematics.path_ik import unwrap
 
     pose = walker.arm.forward(walker.joints)
     start_rotation = pose.rotations[0]
@@ -96,7 +97,7 @@ def follow(walker, move, arc, end_pitch: float, end_roll: float, resolution) -> 
                       notes=("a 5-DOF arm keeps its tool axis in the vertical plane through the base "
                              "axis and the tip, which turns along this path",))
     return FollowedPath(path, u, np.clip(solution.joints, walker.robot.lower, walker.robot.upper),
-                        np.unwrap(projection.pitch), np.unwrap(projection.roll), solution.branch, residual)
+                        unwrap(projection.pitch), unwrap(projection.roll), solution.branch, residual)
 
 
 def _where(u: float, length: float, point) -> str:
