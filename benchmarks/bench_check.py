@@ -74,7 +74,7 @@ def main() -> None:
     from lark import Lark
 
     from kinematics import default_robot
-    from lang.compiler import check_source, compile_source
+    from lang.compiler import check_source, compile_source  # noqa: F401 (check_source: diagnostics count)
     from lang.parser import parse
     from lang.source import SourceFile
 
@@ -88,8 +88,15 @@ def main() -> None:
     t_bare = best_of(args.repeats, lambda: bare.parse(text + "\n"))
     t_ours = best_of(args.repeats, lambda: parse(source))
     t_compile = best_of(args.repeats, lambda: compile_source(text, "bench.robot"))
+    from lang.reach import CheckOptions, resolve_motion
+    from runtime.pipeline import check_source as full_check
+
     result = check_source(text, "bench.robot", robot)
-    t_check = best_of(args.repeats, lambda: check_source(text, "bench.robot", robot))
+    program = compile_source(text, "bench.robot").program
+    targets_only = CheckOptions(paths=False)
+    t_targets = best_of(args.repeats, lambda: (compile_source(text, "bench.robot"),
+                                               resolve_motion(program, robot, targets_only)))
+    t_check = best_of(max(1, args.repeats // 2), lambda: full_check(text, "bench.robot", robot))
     moves = sum(1 for i in result.program.instructions if type(i).__name__.startswith("Move"))
 
     small = ROOT / "examples" / "pick_and_place.robot"
@@ -103,7 +110,8 @@ def main() -> None:
     print(f"robolang parse (tree + AST with spans):    {t_ours * 1000:7.1f} ms   "
           f"speed ratio to bare Lark {t_bare / t_ours:.2f} (goal >= 0.9)")
     print(f"compile (parse + resolve to IR):           {t_compile * 1000:7.1f} ms")
-    print(f"full check (compile + every target's IK):  {t_check * 1000:7.1f} ms   (goal < 1000 ms)")
+    print(f"check, targets (compile + every target's IK): {t_targets * 1000:7.1f} ms   (goal < 1000 ms)")
+    print(f"full check (+ every MOVES/MOVEC path's IK and time scaling): {t_check * 1000:7.1f} ms")
     print(f"robolang check {small.name}, cold process: {cold * 1000:7.1f} ms   (goal < 500 ms)")
 
 

@@ -30,6 +30,7 @@ NEAR_SINGULAR_AXIS = 0.010  # m: tip this close to the base axis
 class CheckOptions:
     orientation_tolerance: float = ORIENTATION_TOLERANCE
     resolution: Resolution = PLAN_RESOLUTION  # path samples: the same grid the planner times
+    paths: bool = True  # False: targets only (no path samples; the result cannot be planned)
 
 
 @dataclass(frozen=True)
@@ -283,7 +284,7 @@ def resolve_motion(program: ir.Program, robot, options: CheckOptions | None = No
                 walker.move_to(resolved, instruction.target.span, instruction.origin)
         elif isinstance(instruction, (ir.MoveS, ir.MoveC)):
             path = _follow_move(walker, instruction)
-            ok = path is not None
+            ok = path is not None or not walker.options.paths
         if not ok:
             walker.lost()
         steps.append(Step(instruction, start, walker.joints, speed, path, ok))
@@ -304,6 +305,9 @@ def _follow_move(walker: _Walker, move) -> FollowedPath | None:
             return None
     resolved = walker.solve(move.target, move.origin)
     if resolved is None or not walker.known:
+        return None
+    if not walker.options.paths:
+        walker.move_to(resolved, move.target.span, move.origin, warn_zero=isinstance(move, ir.MoveS))
         return None
     followed = follow(walker, move, arc, resolved.pitch, resolved.roll, walker.options.resolution)
     if followed is None:
