@@ -7,9 +7,7 @@ the derived quantities that several phases need.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from types import MappingProxyType
-from typing import Mapping
+from dataclasses import dataclass
 
 
 @dataclass(frozen=True)
@@ -23,6 +21,89 @@ class DH:
 
 
 @dataclass(frozen=True)
+class LinkDynamics:
+    """The rigid link that joint i moves, in DH frame i (the frame at the link's far end, as in
+    Corke's Robotics Toolbox): centre of mass (m), principal inertia about the centre of mass
+    along frame i's axes (kg·m²), joint viscous damping (N·m·s/rad), Coulomb friction (N·m)."""
+
+    mass: float
+    com: tuple[float, float, float]
+    inertia: tuple[float, float, float]
+    damping: float
+    friction: float
+
+
+@dataclass(frozen=True)
+class Motor:
+    """A DC motor with its gear train, as a straight torque-speed line at `voltage`.
+
+    Only the line's two ends are needed: k_t/R = stall_torque/voltage and
+    k_e = voltage/no_load_speed. The joint sees gear_ratio · efficiency · motor torque and the
+    motor turns gear_ratio times faster than the joint.
+    """
+
+    stall_torque: float  # N·m at the motor shaft, at `voltage`
+    no_load_speed: float  # rad/s at the motor shaft, at `voltage`
+    voltage: float  # V, supply (the controller saturates at ±voltage)
+    gear_ratio: float  # motor turns per joint turn (all stages multiplied)
+    efficiency: float  # of the gear train, (0, 1]
+    rotor_inertia: float  # kg·m², at the motor shaft
+    encoder_counts_per_rad: float  # at the joint
+
+    @property
+    def torque_per_volt(self) -> float:
+        """k_t / R at the motor shaft, N·m/V."""
+        return self.stall_torque / self.voltage
+
+    @property
+    def back_emf(self) -> float:
+        """k_e, V·s/rad at the motor shaft."""
+        return self.voltage / self.no_load_speed
+
+    @property
+    def joint_torque_per_volt(self) -> float:
+        """Joint torque per volt at standstill, N·m/V."""
+        return self.gear_ratio * self.efficiency * self.torque_per_volt
+
+    @property
+    def joint_emf_damping(self) -> float:
+        """Back-EMF damping seen at the joint, N·m·s/rad: joint torque lost per rad/s of speed."""
+        return self.gear_ratio ** 2 * self.efficiency * self.torque_per_volt * self.back_emf
+
+    @property
+    def joint_stall_torque(self) -> float:
+        return self.gear_ratio * self.efficiency * self.stall_torque
+
+    @property
+    def joint_no_load_speed(self) -> float:
+        return self.no_load_speed / self.gear_ratio
+
+    @property
+    def armature(self) -> float:
+        """Rotor inertia reflected to the joint, kg·m² (rotor_inertia · gear²)."""
+        return self.rotor_inertia * self.gear_ratio ** 2
+
+    def joint_torque(self, volts: float, joint_speed: float) -> float:
+        """Joint torque for a terminal voltage at a joint speed (the torque-speed line)."""
+        return self.joint_torque_per_volt * volts - self.joint_emf_damping * joint_speed
+
+    def max_joint_torque(self, joint_speed: float) -> float:
+        """The most torque the motor gives at this joint speed (full voltage in its direction)."""
+        return self.joint_torque(self.voltage, joint_speed)
+
+
+@dataclass(frozen=True)
+class PidGains:
+    """Discrete PID on the joint angle, output in volts (the motor's terminal voltage)."""
+
+    kp: float  # V/rad
+    ki: float  # V/(rad·s)
+    kd: float  # V·s/rad, on the measurement
+    derivative_filter: float  # s, time constant of the derivative's first-order filter
+    integral_limit: float  # V, bound on the integral term
+
+
+@dataclass(frozen=True)
 class Joint:
     name: str
     dh: DH
@@ -30,8 +111,11 @@ class Joint:
     upper: float
     max_speed: float
     max_accel: float
-    #: Tables the simulation reads (masses, motors, gains); kept as given until that phase types them.
-    extra: Mapping[str, object] = field(default_factory=lambda: MappingProxyType({}))
+    #: Simulation data (`[joints.dynamics]`, `[joints.motor]`, `[joints.pid]`); None when the
+    #: robot file leaves them out: such a robot can be checked and dry-run, not simulated.
+    dynamics: LinkDynamics | None = None
+    motor: Motor | None = None
+    pid: PidGains | None = None
 
 
 @dataclass(frozen=True)
@@ -75,6 +159,15 @@ class RobotModel:
     @property
     def max_accels(self) -> tuple[float, ...]:
         return tuple(j.max_accel for j in self.joints)
+
+    def missing_dynamics(self) -> tuple[str, ...]:
+        """The simulation tables this robot lacks, as robot-file keys (empty: it can be simulated)."""
+        out = []
+        for i, joint in enumerate(self.joints):
+            for table in ("dynamics", "motor", "pid"):
+                if getattr(joint, table) is None:
+                    out.append(f"joints[{i}].{table}")
+        return tuple(out)
 
     @property
     def geometry(self) -> "ArmGeometry":

@@ -13,14 +13,13 @@ import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from types import MappingProxyType
 from typing import Any
 
-from .robot import DH, Gripper, Joint, RobotModel
+from .robot import DH, Gripper, Joint, LinkDynamics, Motor, PidGains, RobotModel
 
 DEFAULT_ROBOT_FILE = "scorbot_er_vplus.toml"
 
-#: Joint tables reserved for the simulation (masses, motors, gains); accepted and kept as given.
+#: Optional joint tables the simulation reads (masses, motors, gains).
 RESERVED_JOINT_TABLES = ("dynamics", "motor", "pid")
 
 
@@ -105,6 +104,27 @@ class _Reader:
                 out.append(float(item))
         return tuple(out)
 
+    def stages(self, data: dict, key: str, where: str) -> float:
+        """A gear ratio: one number, or an array of stage ratios that multiply."""
+        full = f"{where}{key}"
+        value = data.get(key)
+        if not isinstance(value, list):
+            return self.number(data, key, where, positive=True)
+        if not value:
+            self.problem(full, "expected a number or a non-empty array of stage ratios, found []")
+            return math.nan
+        product = 1.0
+        for i, item in enumerate(value):
+            if isinstance(item, bool) or not isinstance(item, (int, float)):
+                self._expected(item, f"{full}[{i}]", "a number")
+                product = math.nan
+            elif not math.isfinite(item) or item <= 0:
+                self.problem(f"{full}[{i}]", f"expected a stage ratio > 0, found {item}")
+                product = math.nan
+            else:
+                product *= float(item)
+        return product
+
     def string(self, data: dict, key: str, where: str) -> str:
         value = data.get(key)
         if not isinstance(value, str) or not value:
@@ -131,6 +151,78 @@ _JOINT_KEYS = ("name", "d_mm", "a_mm", "alpha_deg", "theta_offset_deg", "limits_
                "max_speed_deg_s", "max_accel_deg_s2") + RESERVED_JOINT_TABLES
 
 
+_DYNAMICS_KEYS = ("mass_kg", "com_mm", "inertia_kg_m2", "damping_nm_s_per_rad", "friction_nm")
+_MOTOR_KEYS = ("stall_torque_nm", "no_load_speed_rpm", "voltage_v", "gear_ratio", "efficiency",
+               "rotor_inertia_kg_m2", "encoder_counts_per_deg")
+_PID_KEYS = ("kp_v_per_rad", "ki_v_per_rad_s", "kd_v_s_per_rad", "derivative_filter_s",
+             "integral_limit_v")
+
+
+def _sub_table(r: _Reader, data: dict, key: str, where: str, allowed: tuple[str, ...]) -> dict | None:
+    if key not in data:
+        return None
+    table = data[key]
+    if not isinstance(table, dict):
+        r.problem(f"{where}{key}", f"expected a table, found {_toml_type(table)}")
+        return None
+    r.unknown_keys(table, allowed, f"{where}{key}.")
+    return table
+
+
+def _dynamics(r: _Reader, data: dict, where: str) -> LinkDynamics | None:
+    table = _sub_table(r, data, "dynamics", where, _DYNAMICS_KEYS)
+    if table is None:
+        return None
+    w = f"{where}dynamics."
+    mass = r.number(table, "mass_kg", w, positive=True)
+    com = tuple(v / 1000.0 for v in r.numbers(table, "com_mm", w, 3))
+    inertia = r.numbers(table, "inertia_kg_m2", w, 3)
+    if all(math.isfinite(v) for v in inertia):
+        if min(inertia) < 0:
+            r.problem(f"{w}inertia_kg_m2", f"expected principal inertias >= 0, found {list(inertia)}")
+        elif any(inertia[i] > inertia[(i + 1) % 3] + inertia[(i + 2) % 3] + 1e-12 for i in range(3)):
+            r.problem(f"{w}inertia_kg_m2", "expected principal inertias of a rigid body (each at most "
+                      f"the sum of the other two), found {list(inertia)}")
+    return LinkDynamics(
+        mass=mass, com=com, inertia=inertia,
+        damping=r.number(table, "damping_nm_s_per_rad", w, nonnegative=True, default=0.0),
+        friction=r.number(table, "friction_nm", w, nonnegative=True, default=0.0),
+    )
+
+
+def _motor(r: _Reader, data: dict, where: str) -> Motor | None:
+    table = _sub_table(r, data, "motor", where, _MOTOR_KEYS)
+    if table is None:
+        return None
+    w = f"{where}motor."
+    efficiency = r.number(table, "efficiency", w, positive=True)
+    if efficiency > 1:
+        r.problem(f"{w}efficiency", f"expected a fraction in (0, 1], found {efficiency:g}")
+    return Motor(
+        stall_torque=r.number(table, "stall_torque_nm", w, positive=True),
+        no_load_speed=r.number(table, "no_load_speed_rpm", w, positive=True) * math.pi / 30.0,
+        voltage=r.number(table, "voltage_v", w, positive=True),
+        gear_ratio=r.stages(table, "gear_ratio", w),
+        efficiency=efficiency,
+        rotor_inertia=r.number(table, "rotor_inertia_kg_m2", w, nonnegative=True),
+        encoder_counts_per_rad=r.number(table, "encoder_counts_per_deg", w, positive=True) * 180.0 / math.pi,
+    )
+
+
+def _pid(r: _Reader, data: dict, where: str) -> PidGains | None:
+    table = _sub_table(r, data, "pid", where, _PID_KEYS)
+    if table is None:
+        return None
+    w = f"{where}pid."
+    return PidGains(
+        kp=r.number(table, "kp_v_per_rad", w, nonnegative=True),
+        ki=r.number(table, "ki_v_per_rad_s", w, nonnegative=True, default=0.0),
+        kd=r.number(table, "kd_v_s_per_rad", w, nonnegative=True, default=0.0),
+        derivative_filter=r.number(table, "derivative_filter_s", w, nonnegative=True, default=0.0),
+        integral_limit=r.number(table, "integral_limit_v", w, positive=True),
+    )
+
+
 def _joint(r: _Reader, data: Any, index: int) -> Joint:
     where = f"joints[{index}]."
     if not isinstance(data, dict):
@@ -147,7 +239,6 @@ def _joint(r: _Reader, data: Any, index: int) -> Joint:
     lower, upper = r.numbers(data, "limits_deg", where, 2)
     if lower >= upper:
         r.problem(f"{where}limits_deg", f"expected lower < upper, found [{lower:g}, {upper:g}]")
-    extra = {k: data[k] for k in RESERVED_JOINT_TABLES if k in data}
     return Joint(
         name=name,
         dh=dh,
@@ -155,7 +246,9 @@ def _joint(r: _Reader, data: Any, index: int) -> Joint:
         upper=math.radians(upper),
         max_speed=math.radians(r.number(data, "max_speed_deg_s", where, positive=True)),
         max_accel=math.radians(r.number(data, "max_accel_deg_s2", where, positive=True)),
-        extra=MappingProxyType(extra),
+        dynamics=_dynamics(r, data, where),
+        motor=_motor(r, data, where),
+        pid=_pid(r, data, where),
     )
 
 

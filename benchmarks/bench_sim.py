@@ -1,0 +1,116 @@
+"""Real-time factor of the simulated arm at the controller period (simulated s per wall s).
+
+    python benchmarks/bench_sim.py
+
+Prints: MuJoCo stepping alone (no controller), the controller loop with plain PID and with
+feedforward, `simulate` on every example (including setpoint generation), and the PID in plain
+Python against numpy for five joints. Goal: >= 100x real time for the whole loop.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+from kinematics import default_robot  # noqa: E402
+from runtime.pipeline import check_file  # noqa: E402
+from runtime.sim import ArmSimulator, SimOptions, simulate  # noqa: E402
+from runtime.sim.pid import PidBank  # noqa: E402
+
+SIM_SECONDS = 20.0
+
+
+def _best(fn, repeat=3) -> float:
+    best = float("inf")
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t)
+    return best
+
+
+def physics_only(robot) -> float:
+    sim = ArmSimulator(robot)
+    sim.reset(robot.home)
+    n = round(SIM_SECONDS / sim.period)
+    m, d = sim.model, sim.data
+
+    def run():
+        for _ in range(n):
+            mujoco.mj_step(m, d, nstep=10)
+    return SIM_SECONDS / _best(run)
+
+
+def controller_loop(robot, options) -> float:
+    sim = ArmSimulator(robot, options)
+    n = round(SIM_SECONDS / sim.period)
+    home = list(robot.home)
+    t = np.arange(n) * sim.period
+    amp = np.radians([20.0, 15.0, 15.0, 30.0, 40.0])
+    q = (np.array(home) + amp * np.sin(0.5 * t)[:, None]).tolist()
+    qd = (amp * 0.5 * np.cos(0.5 * t)[:, None]).tolist()
+    qdd = (-amp * 0.25 * np.sin(0.5 * t)[:, None]).tolist()
+
+    def run():
+        sim.reset(home)
+        for k in range(n):
+            sim.step(q[k], qd[k], qdd[k], 0.075)
+    return SIM_SECONDS / _best(run)
+
+
+def pid_python_vs_numpy(robot) -> tuple[float, float]:
+    gains = [j.pid for j in robot.joints]
+    bank = PidBank(gains, [12.0] * 5, 0.01)
+    bank.reset([0.0] * 5)
+    ref, meas = [0.01] * 5, [0.0] * 5
+    n = 20000
+    kp = np.array([g.kp for g in gains]); ki = np.array([g.ki for g in gains]) * 0.01
+    kd = np.array([g.kd for g in gains]); a = np.array([g.derivative_filter / (g.derivative_filter + 0.01) for g in gains])
+    state = {"i": np.zeros(5), "d": np.zeros(5), "p": np.zeros(5)}
+    r, y = np.array(ref), np.array(meas)
+
+    def numpy_update():
+        e = r - y
+        state["d"] = a * state["d"] + (1 - a) * (y - state["p"]) * 100.0
+        state["p"] = y
+        new_i = np.clip(state["i"] + ki * e, -8, 8)
+        u = kp * e + new_i - kd * state["d"]
+        sat = np.abs(u) > 12
+        state["i"] = np.where(sat & (np.sign(u) == np.sign(e)), state["i"], new_i)
+        return np.clip(u, -12, 12)
+
+    t_py = _best(lambda: [bank.update(ref, meas) for _ in range(n)]) / n
+    t_np = _best(lambda: [numpy_update() for _ in range(n)]) / n
+    return t_py * 1e6, t_np * 1e6
+
+
+def main() -> None:
+    robot = default_robot()
+    print(f"arm: {robot.name}, controller period {robot.controller_period * 1000:g} ms, "
+          f"physics dt 1 ms (10 substeps per period)")
+    print(f"MuJoCo stepping alone        : {physics_only(robot):7.0f}x real time")
+    print(f"controller + physics, PID    : {controller_loop(robot, SimOptions()):7.0f}x real time")
+    print(f"controller + physics, PID+FF : {controller_loop(robot, SimOptions(feedforward=True)):7.0f}x real time")
+    py, npy = pid_python_vs_numpy(robot)
+    print(f"PID update, 5 joints         : plain Python {py:.1f} us, numpy {npy:.1f} us")
+    print("simulate(plan) on the examples (setpoints included):")
+    for path in sorted((ROOT / "examples").glob("*.robot")):
+        plan = check_file(str(path), robot).plan
+        for ff in (False, True):
+            t = time.perf_counter()
+            run = simulate(plan, robot, SimOptions(feedforward=ff))
+            wall = time.perf_counter() - t
+            print(f"  {path.stem:16s} {'PID+FF' if ff else 'PID   '} {plan.duration:6.1f} s simulated "
+                  f"in {wall:5.2f} s: {plan.duration / wall:5.0f}x real time")
+            assert len(run) == plan.ticks + 1
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,143 @@
+"""`robolang run` (simulate and report how well the arm tracks) and `robolang plot`."""
+
+from __future__ import annotations
+
+import sys
+
+from .check_cmd import EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, _exit_code, _load_robot, use_color
+
+
+def register(subparsers) -> None:
+    run = subparsers.add_parser(
+        "run", help="simulate a script on the PID-controlled arm and report the tracking",
+        description="Check and plan a script, run it on the simulated arm (MuJoCo rigid-body "
+                    "dynamics, motors through their gears, one PID per joint) and report per joint "
+                    "the max and RMS error, the tool tip's max deviation and its source line, the "
+                    "settling at every stop point, and pass/fail against --tolerance. Exit code 1 "
+                    "on fail, so it serves in CI.")
+    run.add_argument("file", metavar="FILE", help="robolang script (.robot)")
+    run.add_argument("--tolerance", type=float, default=32.5, metavar="MM",
+                     help="largest allowed tool-tip deviation (default 32.5, the paper's gripper radius)")
+    run.add_argument("--feedforward", action="store_true",
+                     help="add gravity compensation and velocity/acceleration feedforward to the PID")
+    run.add_argument("--no-gravity", action="store_true", help="simulate without gravity")
+    run.add_argument("--no-quantize", action="store_true", help="ideal encoders (no count quantization)")
+    run.add_argument("--plots", metavar="DIR", help="write PNG and SVG figures to DIR")
+    run.add_argument("--out", metavar="FILE", help="save the run (setpoints, actual joints, torques): .csv or .npz")
+    run.add_argument("--format", choices=("human", "json"), default="human")
+    run.set_defaults(func=run_handler)
+
+    plot = subparsers.add_parser(
+        "plot", help="plots from a saved run, or from a script's planned motion",
+        description="Draw the figures of a run saved with `robolang run --out` (.npz or .csv), or, "
+                    "for a .robot script, of its planned motion only (positions, velocities, tool "
+                    "path) without simulating.")
+    plot.add_argument("file", metavar="FILE", help="saved run (.npz, .csv) or script (.robot)")
+    plot.add_argument("-o", "--output", metavar="DIR", default="plots", help="folder for the figures (default: plots)")
+    plot.set_defaults(func=plot_handler)
+
+
+def _checked(args, robot):
+    from lang.render import render
+    from runtime.pipeline import check_file
+
+    checked = check_file(args.file, robot)
+    if checked.diagnostics:
+        sys.stderr.write(render(checked.diagnostics, checked.sources, format="human",
+                                color=use_color(sys.stderr)))
+    return checked
+
+
+def run_handler(args) -> int:
+    import json
+
+    robot, problem = _load_robot(args)
+    if robot is None:
+        print(problem, file=sys.stderr)
+        return EXIT_USAGE
+    if args.out and not args.out.lower().endswith((".csv", ".npz")):
+        print(f"error: --out `{args.out}`: use a .csv or .npz file", file=sys.stderr)
+        return EXIT_USAGE
+    if not (args.tolerance > 0 and args.tolerance < float("inf")):
+        print("error: --tolerance must be a positive number of mm", file=sys.stderr)
+        return EXIT_USAGE
+    checked = _checked(args, robot)
+    if checked.plan is None:
+        return _exit_code(checked.diagnostics, strict=False) or EXIT_PROBLEMS
+    try:
+        from runtime.sim.simulator import SimOptions, simulate
+    except ImportError as exc:
+        print(f"error: the simulator is not available ({exc}); install robolang with its "
+              "dependencies (pip install .)", file=sys.stderr)
+        return EXIT_USAGE
+    from runtime.report import render_report, report_json, tracking_report
+    from runtime.run_record import from_simulation, save
+    from runtime.summary import summarize
+
+    from .progress import ProgressBar
+
+    options = SimOptions(gravity=not args.no_gravity, feedforward=args.feedforward,
+                         quantize=not args.no_quantize)
+    bar = ProgressBar(sys.stderr)
+    try:
+        run = simulate(checked.plan, robot, options, progress=bar)
+    except ValueError as exc:  # e.g. a robot file without the dynamics a simulation needs
+        bar.close()
+        print(f"error: cannot simulate: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    bar.close()
+    record = from_simulation(run, checked.result.program, robot.joint_names)
+    report = tracking_report(record, checked.plan, robot, args.tolerance / 1000)
+    written = []
+    try:
+        if args.out:
+            save(record, args.out)
+        if args.plots:
+            from runtime.plots import plot_run
+
+            written = plot_run(record, robot, args.plots, report.tolerance)
+    except OSError as exc:
+        print(f"error: cannot write: {exc.strerror or exc} ({exc.filename})", file=sys.stderr)
+        return EXIT_USAGE
+    if args.format == "json":
+        document = report_json(report)
+        document["cycle_time_s"] = summarize(checked.plan, checked.sources).cycle_time
+        document["plots"] = [str(p) for p in written]
+        document["out"] = args.out
+        sys.stdout.write(json.dumps(document, indent=1) + "\n")
+    else:
+        sys.stdout.write(render_report(report))
+        if args.out:
+            sys.stdout.write(f"saved the run to {args.out}\n")
+        if written:
+            sys.stdout.write(f"wrote {len(written) // 2} figures (PNG and SVG) to {args.plots}\n")
+    return EXIT_OK if report.passed else EXIT_PROBLEMS
+
+
+def plot_handler(args) -> int:
+    robot, problem = _load_robot(args)
+    if robot is None:
+        print(problem, file=sys.stderr)
+        return EXIT_USAGE
+    from runtime.plots import plot_run
+    from runtime.run_record import from_plan, load
+
+    if args.file.lower().endswith((".npz", ".csv")):
+        try:
+            record = load(args.file)
+        except ValueError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return EXIT_USAGE
+    else:
+        checked = _checked(args, robot)
+        if checked.plan is None:
+            return _exit_code(checked.diagnostics, strict=False) or EXIT_PROBLEMS
+        record = from_plan(checked.plan, checked.result.program)
+    try:
+        written = plot_run(record, robot, args.output)
+    except OSError as exc:
+        print(f"error: cannot write: {exc.strerror or exc} ({exc.filename})", file=sys.stderr)
+        return EXIT_USAGE
+    what = "the run" if record.simulated else "the planned motion"
+    sys.stdout.write(f"wrote {len(written) // 2} figures (PNG and SVG) of {what} to {args.output}\n")
+    return EXIT_OK

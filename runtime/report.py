@@ -1,0 +1,121 @@
+"""How well the simulated arm followed the plan: the tracking report, as data.
+
+Per joint the largest and RMS error; the tool tip's largest Cartesian deviation (forward
+kinematics of actual vs planned joints) and the source line where it happened; at every stop
+point (the end of each move) the error left and how long the arm took to settle; pass or fail
+against a tolerance, by default the paper's 32.5 mm gripper radius.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+DEFAULT_TOLERANCE = 0.0325  # m: the gripper radius the paper judges its tracking by
+SETTLE_BAND = 0.0005  # m: settled once the tip stays within 0.5 mm of the setpoint
+
+
+@dataclass(frozen=True)
+class JointError:
+    name: str
+    max_error: float  # rad
+    rms_error: float  # rad
+
+
+@dataclass(frozen=True)
+class StopPoint:
+    line: int
+    time: float  # s, when the move's setpoints reach the target
+    error: float  # m, tip error at that moment
+    settle_time: float | None  # s after `time` until within SETTLE_BAND for good; None: the next move began first
+    final: bool = False  # the program's last move: the run ends here
+
+
+@dataclass(frozen=True)
+class TrackingReport:
+    joints: tuple[JointError, ...]
+    max_tip_error: float  # m
+    max_tip_time: float  # s
+    worst_line: int
+    rms_tip_error: float  # m
+    stops: tuple[StopPoint, ...]
+    tolerance: float  # m
+    duration: float  # s
+
+    @property
+    def passed(self) -> bool:
+        return self.max_tip_error <= self.tolerance
+
+
+def tip_errors(record, geometry) -> np.ndarray:
+    from kinematics import tip_positions
+
+    return np.linalg.norm(tip_positions(geometry, record.q) - tip_positions(geometry, record.q_ref), axis=1)
+
+
+def _stop_ticks(plan) -> list[tuple[int, int, int]]:
+    """(end tick, tick the next move starts, line) for every move: the arm holds the target
+    in between (DELAY, OPEN, CLOSE), which is when it can settle."""
+    from lang import ir
+
+    moves = [s for s in plan.segments if s.ticks and isinstance(s.instruction, (ir.MoveJ, ir.MoveS, ir.MoveC, ir.Home))]
+    out = []
+    for k, segment in enumerate(moves):
+        horizon = moves[k + 1].start_tick if k + 1 < len(moves) else plan.ticks
+        out.append((segment.end_tick, horizon, segment.instruction.origin.span.line))
+    return out
+
+
+def tracking_report(record, plan, robot, tolerance: float = DEFAULT_TOLERANCE) -> TrackingReport:
+    errors = record.q - record.q_ref
+    joints = tuple(JointError(name, float(np.abs(errors[:, k]).max()), float(np.sqrt(np.mean(errors[:, k] ** 2))))
+                   for k, name in enumerate(record.joint_names))
+    tip = tip_errors(record, robot.geometry)
+    worst = int(np.argmax(tip))
+    stops = []
+    for end, horizon, line in _stop_ticks(plan):
+        after = tip[end:horizon + 1]
+        outside = np.flatnonzero(after > SETTLE_BAND)
+        if outside.size == 0:
+            settle = 0.0
+        elif outside[-1] + 1 < after.size:
+            settle = float((outside[-1] + 1) * plan.period)
+        else:
+            settle = None
+        stops.append(StopPoint(line, end * plan.period, float(tip[end]), settle, horizon >= plan.ticks))
+    return TrackingReport(joints, float(tip[worst]), float(record.time[worst]), int(record.line[worst]),
+                          float(np.sqrt(np.mean(tip ** 2))), tuple(stops), tolerance,
+                          float(record.time[-1]) if record.time.size else 0.0)
+
+
+def render_report(report: TrackingReport) -> str:
+    lines = [f"{'joint':<12} {'max error deg':>14} {'RMS deg':>9}"]
+    for j in report.joints:
+        lines.append(f"{j.name:<12} {math.degrees(j.max_error):>14.3f} {math.degrees(j.rms_error):>9.3f}")
+    lines.append(f"tool tip: max deviation {report.max_tip_error * 1000:.2f} mm at {report.max_tip_time:.2f} s "
+                 f"(line {report.worst_line}), RMS {report.rms_tip_error * 1000:.2f} mm")
+    if report.stops:
+        lines.append(f"{'stop at line':>12} {'time s':>8} {'error mm':>9} {'settled after s':>16}")
+        for stop in report.stops:
+            settle = f"{stop.settle_time:.2f}" if stop.settle_time is not None else (
+                "program ended" if stop.final else "next move began")
+            lines.append(f"{stop.line:>12} {stop.time:>8.2f} {stop.error * 1000:>9.3f} {settle:>16}")
+    verdict = "PASS" if report.passed else "FAIL"
+    lines.append(f"{verdict}: max tool-tip deviation {report.max_tip_error * 1000:.2f} mm "
+                 f"{'within' if report.passed else 'beyond'} the tolerance of {report.tolerance * 1000:.1f} mm")
+    return "\n".join(lines) + "\n"
+
+
+def report_json(report: TrackingReport) -> dict:
+    return {
+        "passed": report.passed, "tolerance_mm": report.tolerance * 1000,
+        "max_tip_error_mm": report.max_tip_error * 1000, "max_tip_time_s": report.max_tip_time,
+        "worst_line": report.worst_line, "rms_tip_error_mm": report.rms_tip_error * 1000,
+        "duration_s": report.duration,
+        "joints": [{"name": j.name, "max_error_deg": math.degrees(j.max_error),
+                    "rms_error_deg": math.degrees(j.rms_error)} for j in report.joints],
+        "stops": [{"line": s.line, "time_s": s.time, "error_mm": s.error * 1000,
+                   "settle_time_s": s.settle_time} for s in report.stops],
+    }
