@@ -1,0 +1,372 @@
+"""`robolang controller` and its clients: send, status, stop, watch, runs (and pause, resume, home).
+
+Exit codes: 0 ok, 1 the run failed or was refused (a script with errors prints its
+diagnostics), 2 usage or connection errors (a clear message, never a traceback), 130 when a
+following client is interrupted (the run goes on on the controller, per its link-loss policy).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+DEFAULT_PORT = 7421
+POLICY_MEANING = {"continue": "it runs on to the end",
+                  "hold": "it pauses in place until a client resumes it",
+                  "stop": "it comes to a controlled stop"}
+ENDS = ("run_completed", "run_stopped", "run_faulted")
+
+
+def register(subparsers) -> None:
+    ctl = subparsers.add_parser(
+        "controller", help="run the controller: owns the arm, runs submitted programs",
+        description="Hold one arm (simulated) and run programs that clients submit over TCP "
+                    "(docs/protocol.md). Programs are checked first and run to the end on their "
+                    "own; the link-loss policy says what happens when the submitting client "
+                    "goes away. Everything is logged to an SQLite file.")
+    _address(ctl)
+    ctl.add_argument("--db", metavar="PATH", default="robolang-controller.db",
+                     help="SQLite log of runs, events and telemetry (default: %(default)s)")
+    ctl.add_argument("--time-scale", type=float, default=1.0, metavar="F",
+                     help="run F times faster than real time (tests, demos; default 1)")
+    ctl.add_argument("--link-loss", choices=("continue", "hold", "stop"), default="continue",
+                     help="when the submitting client is lost: continue (the paper's behaviour, "
+                          "default), hold (pause until resumed) or stop (controlled stop)")
+    ctl.add_argument("--arm", choices=("sim", "ideal"), default="sim",
+                     help="sim: the MuJoCo PID simulator (default); ideal: follows exactly")
+    ctl.add_argument("--heartbeat", type=float, default=1.0, metavar="S",
+                     help="clients ping every S seconds; silent for 3 S means lost (default 1)")
+    ctl.set_defaults(func=controller_handler)
+
+    send = subparsers.add_parser("send", help="submit a script to the controller",
+                                 description="Submit a script; the controller checks it and "
+                                             "runs it. With --follow, print its progress and "
+                                             "the tracking summary.")
+    send.add_argument("file", metavar="FILE", help="robolang script (.robot)")
+    send.add_argument("--follow", action="store_true",
+                      help="follow the run to its end (the run is bound to this link)")
+    send.add_argument("--home", action="store_true",
+                      help="move the arm home first if it is elsewhere")
+    _address(send)
+    send.set_defaults(func=send_handler)
+
+    for name, help_text, func in (
+            ("status", "the controller's state", status_handler),
+            ("stop", "stop the running program under control", stop_handler),
+            ("pause", "pause the running program (decelerate and hold)", simple_handler),
+            ("resume", "resume a paused program", simple_handler),
+            ("home", "move the arm home", simple_handler)):
+        sub = subparsers.add_parser(name, help=help_text, description=help_text[0].upper()
+                                    + help_text[1:] + ".")
+        _address(sub)
+        sub.add_argument("--json", action="store_true", help="print the reply as JSON")
+        sub.set_defaults(func=func, request=name)
+
+    watch = subparsers.add_parser("watch", help="live telemetry and events",
+                                  description="Print the controller's telemetry and events.")
+    _address(watch)
+    watch.add_argument("--from", dest="from_seq", type=int, default=None, metavar="SEQ",
+                       help="start from sequence number SEQ in the log (default: live)")
+    watch.add_argument("--every", type=int, default=None, metavar="N",
+                       help="every N-th telemetry sample (default: about 10 per second)")
+    watch.add_argument("--until-done", action="store_true", help="exit when a run ends")
+    watch.add_argument("--json", action="store_true", help="print the raw messages")
+    watch.set_defaults(func=watch_handler)
+
+    runs = subparsers.add_parser("runs", help="the controller's run history",
+                                 description="List past runs, or show one with --run.")
+    _address(runs)
+    runs.add_argument("--limit", type=int, default=20, help="how many (default 20)")
+    runs.add_argument("--run", type=int, default=None, metavar="ID", help="one run in full")
+    runs.add_argument("--json", action="store_true", help="print JSON")
+    runs.set_defaults(func=runs_handler)
+
+
+def _address(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--host", default="127.0.0.1", help="controller address (default %(default)s)")
+    parser.add_argument("--port", type=int, default=DEFAULT_PORT,
+                        help="controller port (default %(default)s)")
+
+
+def _error(message: str) -> None:
+    print(f"robolang: error: {message}", file=sys.stderr)
+
+
+# -- the controller -----------------------------------------------------------------------
+
+
+def controller_handler(args) -> int:
+    import signal
+    import threading
+
+    from runtime.controller.app import Controller, Options
+    from runtime.controller.arm import ArmUnavailable
+
+    from .check_cmd import _load_robot
+
+    robot, problem = _load_robot(args)
+    if robot is None:
+        print(problem, file=sys.stderr)
+        return EXIT_USAGE
+    if args.time_scale <= 0 or args.heartbeat <= 0:
+        _error("--time-scale and --heartbeat must be positive")
+        return EXIT_USAGE
+    options = Options(args.host, args.port, args.db, args.time_scale, args.link_loss, args.arm,
+                      args.heartbeat)
+    sys.setswitchinterval(0.001)  # the loop gets the GIL back within 1 ms, not 5
+    try:
+        controller = Controller(robot, options)
+    except ArmUnavailable as exc:
+        _error(str(exc))
+        return EXIT_USAGE
+    except OSError as exc:
+        _error(f"cannot listen on {args.host}:{args.port} or open {args.db}: "
+               f"{exc.strerror or exc}")
+        return EXIT_USAGE
+    done = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: done.set())
+    controller.start()
+    import gc
+    gc.freeze()  # the imported world is never scanned again: shorter collector pauses
+    host, port = controller.address
+    print(f"robolang controller listening on {host}:{port} (arm {args.arm}, link loss "
+          f"{args.link_loss}, time scale {args.time_scale:g}, log {args.db})", flush=True)
+    try:
+        while not done.wait(0.5):
+            pass
+    except KeyboardInterrupt:
+        pass
+    controller.close()
+    print("robolang controller: stopped", flush=True)
+    return EXIT_OK
+
+
+# -- clients ------------------------------------------------------------------------------
+
+
+def _connect(args, name: str):
+    from runtime.controller.client import Client
+
+    return Client(args.host, args.port, name=name)
+
+
+def _run_client(args, body) -> int:
+    """Connect, run `body(client)`, map link errors to exit 2 with a clear message."""
+    from runtime.controller.client import LinkError, RequestFailed
+
+    client = None
+    try:
+        client = _connect(args, f"robolang {args.command}")
+        return body(client)
+    except LinkError as exc:
+        _error(str(exc))
+        return EXIT_USAGE
+    except RequestFailed as exc:
+        _error(f"{exc} ({exc.code})")
+        return EXIT_FAILED
+    finally:
+        if client is not None:
+            client.close()
+
+
+def send_handler(args) -> int:
+    try:
+        with open(args.file, encoding="utf-8") as handle:
+            source = handle.read()
+    except (OSError, UnicodeDecodeError) as exc:
+        _error(f"cannot read {args.file}: {getattr(exc, 'strerror', None) or exc}")
+        return EXIT_USAGE
+    return _run_client(args, lambda client: _send(client, args, source))
+
+
+def _send(client, args, source: str) -> int:
+    from runtime.controller.client import LinkError, RequestFailed
+
+    policy = client.hello.get("policy", "continue")
+    try:
+        started = client.request("submit", timeout=90.0, source=source, filename=args.file,
+                                 bind=args.follow, home_first=args.home)
+    except RequestFailed as exc:
+        if exc.code == "check_failed":
+            sys.stdout.write(exc.error.get("text", ""))
+            print(f"refused: {exc.error.get('message')}")
+        else:
+            _error(f"run refused: {exc} ({exc.code})")
+        return EXIT_FAILED
+    if started.get("text"):
+        sys.stderr.write(started["text"])
+    run_id = started["run_id"]
+    print(f"run {run_id} started: {args.file}, {started['planned_s']:.2f} s planned, "
+          f"{started['samples']:,} setpoints", flush=True)
+    if not args.follow:
+        return EXIT_OK
+    lines = source.splitlines()
+    try:
+        client.request("subscribe", from_seq=started["seq"])
+        return _follow(client, run_id, lines)
+    except LinkError as exc:
+        _error(f"{exc}; run {run_id} goes on on the controller (link-loss policy {policy}: "
+               f"{POLICY_MEANING.get(policy, '')})")
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"\nrobolang: detached; run {run_id} goes on on the controller (link-loss policy "
+              f"{policy}: {POLICY_MEANING.get(policy, '')})", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def _follow(client, run_id: int, lines: list[str]) -> int:
+    current = None
+    while True:
+        event = client.next_event(timeout=1.0)
+        if event is None or event.get("run") != run_id:
+            continue
+        kind = event.get("event")
+        if kind == "telemetry":
+            line = event.get("line")
+            if line is not None and line != current:
+                current = line
+                text = lines[line - 1].strip() if 0 < line <= len(lines) else ""
+                print(f"  t={event.get('tau', 0):7.2f} s  line {line:>3}  {text}", flush=True)
+        elif kind in ENDS:
+            verb = kind.removeprefix("run_")
+            print(f"run {run_id} {verb} after {event.get('duration_s', 0):.2f} s "
+                  f"(planned {event.get('planned_s', 0):.2f} s, {event.get('samples', 0):,} "
+                  f"samples)" + (f": {event['reason']}" if event.get("reason") else ""))
+            print(f"tracking: max tool-tip error {event.get('max_tip_error_mm', 0):.3f} mm, "
+                  f"max joint error {event.get('max_joint_error_rad', 0):.5f} rad "
+                  "(setpoint vs actual)", flush=True)
+            return EXIT_OK if kind == "run_completed" else EXIT_FAILED
+        elif kind in ("run_pausing", "run_paused", "run_resumed", "run_stopping",
+                      "policy_applied"):
+            detail = event.get("reason") or event.get("policy") or ""
+            print(f"  {kind.removeprefix('run_').replace('_', ' ')}"
+                  + (f" ({detail})" if detail else ""), flush=True)
+
+
+def status_handler(args) -> int:
+    def body(client) -> int:
+        status = client.request("status")
+        status.pop("id", None)
+        status.pop("ok", None)
+        if args.json:
+            import json
+            print(json.dumps(status, indent=1))
+            return EXIT_OK
+        run = status.get("run")
+        print(f"state {status['state']}, arm {status['arm']}, link-loss policy "
+              f"{status['policy']}, time scale {status['time_scale']:g}, t = {status['t']:.2f} s")
+        if run:
+            print(f"run {run['id']} ({run['kind']}): {run['tau']:.2f} of {run['planned_s']:.2f} s, "
+                  f"line {status.get('line')}, speed {run['rate'] * 100:.0f} %")
+        elif status.get("last_run"):
+            last = status["last_run"]
+            print(f"last run {last['run']}: {last['status']} after {last['duration_s']:.2f} s, "
+                  f"max tool-tip error {last['max_tip_error_mm']:.3f} mm")
+        loop = status["loop"]
+        print(f"clients {len(status['clients'])}, next seq {status['next_seq']}, loop late "
+              f"p99 {loop['late_ms_p99']:.2f} ms (max {loop['late_ms_max']:.2f}), log backlog "
+              f"{status['log']['backlog']}")
+        return EXIT_OK
+    return _run_client(args, body)
+
+
+def simple_handler(args) -> int:
+    def body(client) -> int:
+        reply = client.request(args.request)
+        if args.json:
+            import json
+            print(json.dumps(reply))
+        else:
+            run = reply.get("run_id")
+            print(f"{args.request}: run {run}, state {reply.get('state', 'running')}"
+                  if run is not None else f"{args.request}: nothing to do (state "
+                  f"{reply.get('state')})")
+        return EXIT_OK
+    return _run_client(args, body)
+
+
+def stop_handler(args) -> int:
+    def body(client) -> int:
+        client.request("subscribe", telemetry=False)
+        reply = client.request("stop")
+        run = reply.get("run_id")
+        if run is None:
+            print(f"nothing running (state {reply.get('state')})")
+            return EXIT_OK
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline:
+            event = client.next_event(timeout=1.0)
+            if event and event.get("run") == run and event.get("event") in ENDS:
+                verb = event["event"].removeprefix("run_")
+                print(f"run {run} {verb} at t = {event.get('t', 0):.2f} s, holding position")
+                return EXIT_OK
+        _error(f"run {run} did not come to rest within 60 s")
+        return EXIT_FAILED
+    return _run_client(args, body)
+
+
+def watch_handler(args) -> int:
+    import json
+
+    def body(client) -> int:
+        every = args.every
+        if every is None:
+            rate = client.hello.get("time_scale", 1) / client.hello.get("period_s", 0.01)
+            every = max(1, round(rate / 10))
+        client.request("subscribe", from_seq=args.from_seq, every=every)
+        try:
+            while True:
+                event = client.next_event(timeout=1.0)
+                if event is None:
+                    continue
+                if args.json:
+                    print(json.dumps(event), flush=True)
+                elif event.get("event") == "telemetry":
+                    q = " ".join(f"{v * 57.29577951308232:7.2f}" for v in event["q"])
+                    tip = " ".join(f"{v:7.1f}" for v in event["tip_mm"])
+                    print(f"{event['seq']:>8} t={event['t']:9.2f} {event['state']:<8} "
+                          f"run={event['run'] or '-':<4} line={event['line'] or '-':<4} "
+                          f"q[deg]={q}  tip[mm]={tip}  err={event['tip_error_mm']:.3f}",
+                          flush=True)
+                else:
+                    extra = {k: v for k, v in event.items() if k not in ("event", "seq", "wall")}
+                    print(f"{event.get('seq', ''):>8} {event['event']} {json.dumps(extra)}",
+                          flush=True)
+                if args.until_done and event.get("event") in ENDS:
+                    return EXIT_OK
+        except KeyboardInterrupt:
+            return EXIT_OK
+    return _run_client(args, body)
+
+
+def runs_handler(args) -> int:
+    import json
+
+    def body(client) -> int:
+        if args.run is not None:
+            run = client.request("runs", run_id=args.run)["run"]
+            if args.json:
+                print(json.dumps(run, indent=1))
+                return EXIT_OK
+            for key, value in run.items():
+                if key not in ("source", "diagnostics"):
+                    print(f"{key:>20}: {value}")
+            if run.get("source"):
+                print("source:\n" + run["source"])
+            return EXIT_OK
+        runs = client.request("runs", limit=args.limit)["runs"]
+        if args.json:
+            print(json.dumps(runs, indent=1))
+            return EXIT_OK
+        print(f"{'id':>5}  {'kind':<8} {'status':<12} {'submitted':<19} {'duration':>9} "
+              f"{'max err mm':>10}  file")
+        for run in runs:
+            when = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(run["submitted"] or 0))
+            duration = f"{run['duration_s']:.2f}" if run["duration_s"] is not None else "-"
+            err = f"{run['max_tip_error_mm']:.3f}" if run["max_tip_error_mm"] is not None else "-"
+            print(f"{run['id']:>5}  {run['kind']:<8} {run['status']:<12} {when:<19} "
+                  f"{duration:>9} {err:>10}  {run['filename'] or ''}")
+        return EXIT_OK
+    return _run_client(args, body)

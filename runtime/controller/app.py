@@ -1,0 +1,159 @@
+"""The controller process put together: log, stream, control loop and server.
+
+`Controller` is what `robolang controller` runs and what the tests start in-process. The
+submit and home paths live here because they touch all the parts: record the run, check the
+script (on the caller's thread), hand the trajectory to the loop, make the run durable.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from . import trajectory as traj
+from .arm import make_arm
+from .checker import Checker
+from .log import LogWriter, recover
+from .protocol import ProtocolError
+from .runner import CommandError, Runner
+from .server import Server
+from .stream import Stream
+
+VERSION = "0.1.0"
+
+
+@dataclass(frozen=True)
+class Options:
+    host: str = "127.0.0.1"
+    port: int = 0
+    db: str = "robolang-controller.db"
+    time_scale: float = 1.0
+    link_loss: str = "continue"
+    arm: str = "sim"
+    heartbeat: float = 1.0  # s: clients ping this often; silence for 3 × this drops them
+    client_queue: int = 4096  # frames buffered per client before a slow one is dropped
+    inline_check: bool = False  # check scripts on the connection thread, not a worker process
+
+
+class Controller:
+    def __init__(self, robot, options: Options) -> None:
+        if options.time_scale <= 0:
+            raise ValueError("--time-scale must be positive")
+        self.robot, self.options = robot, options
+        self.db_path = options.db
+        self.recovery = recover(options.db)
+        self._run_ids = self.recovery.next_run_id
+        self._ids_lock = threading.Lock()
+        self.log = LogWriter(options.db)
+        self.stream = Stream(self.log, self.recovery.next_seq)
+        arm = make_arm(options.arm, robot)
+        self.runner = Runner(arm, robot, self.stream, self.log, options.time_scale,
+                             options.link_loss, options.arm)
+        self.checker = Checker(robot, inline=options.inline_check)
+        self.server = Server(self, options.host, options.port, options.heartbeat,
+                             options.client_queue)
+        self.started_wall = time.time()
+
+    @property
+    def address(self) -> tuple[str, int]:
+        return self.server.address
+
+    def start(self) -> "Controller":
+        r = self.recovery
+        self.stream.event("controller_started", version=VERSION, clean_before=r.clean,
+                          skipped_seq=list(r.skipped) if r.skipped else None,
+                          interrupted=list(r.interrupted), **self.describe())
+        for run_id in r.interrupted:
+            self.stream.event("run_interrupted", run_id, reason="controller ended during the run")
+        self.checker.ready()  # spawning and importing stalls the interpreter: before the loop
+        self.runner.start()
+        self.server.start()
+        return self
+
+    def close(self) -> None:
+        """Clean shutdown: no new clients, a moving arm stopped under control, log flushed."""
+        self.server.close()
+        self.runner.shutdown()
+        self.checker.close()
+        self.stream.event("controller_stopped")
+        self.log.close(clean=True)
+
+    def describe(self) -> dict:
+        return {"controller": VERSION, "robot": self.robot.name, "arm": self.options.arm,
+                "policy": self.options.link_loss, "time_scale": self.options.time_scale,
+                "period_s": self.runner.period}
+
+    def status(self) -> dict:
+        snap = dict(self.runner.snapshot)
+        with self.server._lock:
+            clients = [{"conn": c.id, "peer": c.peer, "client": c.name,
+                        "subscribed": c.subscription is not None}
+                       for c in self.server.connections.values()]
+        log = self.log
+        return {**snap, **self.describe(), "next_seq": self.stream.next_seq, "clients": clients,
+                "loop": self.runner.stats.summary(),
+                "log": {"backlog": log.backlog, "dropped": log.dropped, "rows": log.rows,
+                        "batches": log.batches, "max_commit_ms": round(log.max_commit_s * 1e3, 3)}}
+
+    def _new_run(self, conn, kind: str, filename: str | None, source: str | None) -> int:
+        with self._ids_lock:
+            run_id = self._run_ids
+            self._run_ids += 1
+        self.log.insert_run(run_id, kind=kind, filename=filename, source=source,
+                            client=conn.name or f"conn {conn.id}", status="submitted",
+                            submitted=time.time(), policy=self.options.link_loss)
+        self.stream.event("run_submitted", run_id, kind=kind, filename=filename, conn=conn.id,
+                          chars=len(source) if source is not None else None)
+        return run_id
+
+    def submit(self, conn, source: str, filename: str, bind: bool, home_first: bool) -> dict:
+        run_id = self._new_run(conn, "program", filename, source)
+        try:
+            outcome = self.checker.check(source, filename)
+        except Exception as exc:  # noqa: BLE001 - the checker process died or timed out
+            self.log.update_run(run_id, status="refused", ended=time.time(),
+                                reason=f"checker failed: {type(exc).__name__}")
+            raise ProtocolError("internal", f"the checker failed: {type(exc).__name__}: {exc}",
+                                run_id=run_id) from None
+        diagnostics, text, errors = list(outcome.diagnostics), outcome.text, outcome.errors
+        if errors:
+            self.log.update_run(run_id, status="refused", ended=time.time(),
+                                reason=f"{errors} error(s) in the script",
+                                diagnostics=json.dumps(diagnostics))
+            self.stream.event("run_refused", run_id, errors=errors)
+            self.log.barrier(2.0)
+            raise ProtocolError("check_failed", f"the script has {errors} error(s); not run",
+                                run_id=run_id, diagnostics=diagnostics, text=text)
+        trajectory = outcome.trajectory
+        if home_first:
+            here = np.array(self.runner.hold_q)
+            if float(np.max(np.abs(here - np.array(self.robot.home)))) > 1e-6:
+                trajectory = traj.concat(traj.home_move(self.robot, here, self.runner.hold_gripper),
+                                         trajectory)
+        result = self._start(conn, run_id, "program", trajectory, bind)
+        return {**result, "warnings": diagnostics, "text": text}
+
+    def home(self, conn, bind: bool) -> dict:
+        run_id = self._new_run(conn, "home", None, None)
+        move = traj.home_move(self.robot, np.array(self.runner.hold_q), self.runner.hold_gripper)
+        return self._start(conn, run_id, "home", move, bind)
+
+    def _start(self, conn, run_id: int, kind: str, trajectory, bind: bool) -> dict:
+        try:
+            result = self.runner.post("start", conn.id, trajectory=trajectory, run_id=run_id,
+                                      kind=kind, bind=bind)
+        except CommandError as exc:
+            self.log.update_run(run_id, status="rejected", reason=exc.message, ended=time.time())
+            self.stream.event("run_rejected", run_id, code=exc.code, reason=exc.message)
+            self.log.barrier(2.0)
+            raise
+        self.log.barrier(2.0)  # the run row is on disk before anyone hears of it
+        return result
+
+
+def options_dict(options: Options) -> dict:
+    return asdict(options)

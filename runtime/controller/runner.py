@@ -1,0 +1,381 @@
+"""The real-time loop: one thread owns the arm and feeds it a setpoint every controller period.
+
+Everything that touches the arm or the run state happens here, so nothing needs a lock:
+other threads post `Command`s (drained without blocking at each tick) and read `snapshot`, an
+immutable dict replaced every tick. The loop never waits on a client or the disk: telemetry
+goes to `Stream`, which only appends to bounded queues. Deadlines are absolute
+(start + k · period / time_scale), so lateness never accumulates; a tick more than RESYNC late
+(e.g. the machine was suspended) restarts the schedule instead of racing to catch up.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import queue
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import scaling
+from .trajectory import Trajectory
+
+POLICIES = ("continue", "hold", "stop")
+IDLE_WALL_PERIOD = 0.5  # s of wall time between telemetry samples while nothing runs
+FAULT_ERROR = 0.5  # rad of joint tracking error that faults the run
+RESYNC = 0.25  # s late: give up catching up and restart the schedule
+
+
+class CommandError(Exception):
+    def __init__(self, code: str, message: str) -> None:
+        super().__init__(message)
+        self.code, self.message = code, message
+
+
+@dataclass(frozen=True)
+class Command:
+    """A request to the loop; `reply` gets a dict or a CommandError."""
+
+    name: str  # start, pause, resume, stop, release, link_lost
+    conn: int | None = None
+    args: dict = field(default_factory=dict)
+    reply: concurrent.futures.Future = field(default_factory=concurrent.futures.Future)
+
+
+@dataclass(eq=False)
+class Active:
+    """The run in progress (mutable, owned by the loop thread)."""
+
+    run_id: int
+    kind: str
+    trajectory: Trajectory
+    bound: int | None  # connection whose loss applies the link-loss policy
+    start_tick: int
+    tick: int | None = 0  # on the plan's tick grid while never slowed; None once off it
+    tau: float = 0.0
+    rate: float = 1.0
+    target: float = 1.0
+    intent: str = "run"  # run, pause, stop
+    samples: int = 0
+    first_seq: int | None = None
+    max_tip_error: float = 0.0  # m
+    max_joint_error: float = 0.0  # rad
+    at_rest_reported: bool = False
+
+
+class LoopStats:
+    """Wake-up lateness of the loop (s), for status and benchmarks."""
+
+    def __init__(self) -> None:
+        self.recent: deque = deque(maxlen=4096)
+        self.ticks = 0
+        self.max_late = 0.0
+        self.resyncs = 0
+        self.max_work = 0.0
+
+    def summary(self) -> dict:
+        late = sorted(self.recent)
+        pick = (lambda f: late[min(len(late) - 1, int(f * len(late)))] * 1e3) if late else (
+            lambda f: 0.0)
+        return {"ticks": self.ticks, "late_ms_p50": round(pick(0.5), 3),
+                "late_ms_p99": round(pick(0.99), 3), "late_ms_max": round(self.max_late * 1e3, 3),
+                "work_ms_max": round(self.max_work * 1e3, 3), "resyncs": self.resyncs}
+
+
+class Runner:
+    def __init__(self, arm, robot, stream, log, time_scale: float = 1.0,
+                 policy: str = "continue", arm_kind: str = "ideal") -> None:
+        from kinematics import Arm
+
+        if policy not in POLICIES:
+            raise ValueError(f"link-loss policy must be one of {POLICIES}")
+        self.arm, self.robot, self.stream, self.log = arm, robot, stream, log
+        self.kinematics = Arm.from_model(robot)
+        self.period = float(arm.period)
+        self.time_scale = float(time_scale)
+        self.policy = policy
+        self.arm_kind = arm_kind
+        self.max_accel = np.array(robot.max_accels, dtype=float)
+        self.commands: queue.SimpleQueue = queue.SimpleQueue()
+        self.stats = LoopStats()
+        self.state = "idle"
+        self.active: Active | None = None
+        self.last_run: dict | None = None
+        self.hold_q = np.array(robot.home, dtype=float)
+        self.hold_gripper = float(robot.gripper.max_opening)
+        self.actual = arm.reset(tuple(self.hold_q), self.hold_gripper)
+        self.idle_every = max(1, round(IDLE_WALL_PERIOD * self.time_scale / self.period))
+        self.tick = 0
+        self.snapshot: dict = {}
+        self._stopping = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="controller-loop", daemon=True)
+
+    # -- other threads --------------------------------------------------------------------
+
+    def start(self) -> None:
+        self._publish_snapshot(None)
+        self._thread.start()
+
+    def post(self, name: str, conn: int | None = None, timeout: float = 5.0, **args) -> dict:
+        """Ask the loop and wait for its answer (from a connection thread, never the loop)."""
+        command = Command(name, conn, args)
+        self.commands.put(command)
+        return command.reply.result(timeout=timeout)
+
+    def shutdown(self, timeout: float = 10.0) -> None:
+        """Stop a moving arm under control, then end the loop."""
+        if self._thread.is_alive():
+            try:
+                self.post("stop", None, timeout=1.0, reason="controller shutting down")
+            except (CommandError, concurrent.futures.TimeoutError):
+                pass
+            deadline = time.monotonic() + timeout
+            while self.active is not None and time.monotonic() < deadline:
+                time.sleep(0.01)
+        self._stopping.set()
+        self._thread.join(timeout=5.0)
+
+    # -- the loop -------------------------------------------------------------------------
+
+    def _run(self) -> None:
+        period_wall = self.period / self.time_scale
+        deadline = time.perf_counter()
+        while not self._stopping.is_set():
+            now = time.perf_counter()
+            late = now - deadline
+            if late > RESYNC:
+                self.stats.resyncs += 1
+                deadline = now
+                late = 0.0
+            self.stats.recent.append(max(late, 0.0))
+            self.stats.max_late = max(self.stats.max_late, late)
+            self._tick()
+            self.stats.ticks += 1
+            self.stats.max_work = max(self.stats.max_work, time.perf_counter() - now)
+            deadline += period_wall
+            delay = deadline - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+
+    def _tick(self) -> None:
+        self._drain_commands()
+        self.tick += 1
+        active = self.active
+        if active is None:
+            zero = np.zeros_like(self.hold_q)
+            q, qd, qdd, grip, line = self.hold_q, zero, zero, self.hold_gripper, None
+        else:
+            q, qd, qdd, grip, line = self._setpoint(active)
+        try:
+            self.actual = self.arm.step(tuple(q), tuple(qd), tuple(qdd), grip)
+        except Exception as exc:  # noqa: BLE001 - the arm failing is a fault, not a crash
+            self._fault(f"arm step failed: {type(exc).__name__}: {exc}")
+            return
+        actual_q = np.asarray(self.actual.q, dtype=float)
+        joint_error = float(np.max(np.abs(actual_q - q)))
+        tips = self.kinematics.tip(np.vstack((q, actual_q)))
+        tip_error = float(np.linalg.norm(tips[0] - tips[1]))
+        if active is not None:
+            active.samples += 1
+            active.max_tip_error = max(active.max_tip_error, tip_error)
+            active.max_joint_error = max(active.max_joint_error, joint_error)
+        if active is not None or self.tick % self.idle_every == 0:
+            seq = self.stream.telemetry(active.run_id if active else None, {
+                "t": round(self.actual.time, 6), "state": self.state,
+                "run": active.run_id if active else None, "line": line,
+                "tau": round(active.tau, 6) if active else None,
+                "rate": round(active.rate, 4) if active else 0.0,
+                "q_ref": [round(v, 6) for v in q.tolist()],
+                "q": [round(v, 6) for v in actual_q.tolist()],
+                "tip_mm": [round(v * 1e3, 3) for v in tips[1].tolist()],
+                "tip_error_mm": round(tip_error * 1e3, 4),
+                "gripper_ref_mm": round(grip * 1e3, 3),
+                "gripper_mm": round(float(self.actual.gripper) * 1e3, 3)})
+            if active is not None and active.first_seq is None:
+                active.first_seq = seq
+        if active is not None and joint_error > FAULT_ERROR:
+            self._fault(f"tracking error {joint_error:.3f} rad exceeds {FAULT_ERROR} rad")
+        elif active is not None:
+            self._after_sample(active)
+        self._publish_snapshot(line)
+
+    def _setpoint(self, a: Active):
+        """The next setpoint of the active run, advancing τ at rate r."""
+        if a.samples == 0:
+            point = a.trajectory.at_tick(0)
+            return point.q, point.dq * a.rate, point.ddq, point.gripper, point.line
+        if a.tick is not None and a.rate == 1.0 and a.target == 1.0:
+            a.tick += 1
+            a.tau = a.tick * self.period
+            point = a.trajectory.at_tick(a.tick)
+            return point.q, point.dq, point.ddq, point.gripper, point.line
+        a.tick = None
+        here = a.trajectory.at(a.tau)
+        rate_dot = scaling.ramp_rate(here.dq, here.ddq, a.rate, a.target, self.max_accel)
+        rate, step = scaling.advance(a.rate, rate_dot, a.target, self.period)
+        applied = (rate - a.rate) / self.period  # ṙ actually used (less on the last step)
+        a.rate = rate
+        a.tau = min(a.tau + step, a.trajectory.duration)
+        point = a.trajectory.at(a.tau)
+        qdd = point.ddq * rate * rate + point.dq * applied
+        return point.q, point.dq * rate, qdd, point.gripper, point.line
+
+    def _after_sample(self, a: Active) -> None:
+        done = a.tau >= a.trajectory.duration - 1e-12 if a.tick is None else \
+            a.tick >= a.trajectory.ticks
+        if done:
+            self._finish(a, "completed")
+        elif a.rate == 0.0 and a.target == 0.0 and not a.at_rest_reported:
+            a.at_rest_reported = True
+            if a.intent == "stop":
+                self._finish(a, "stopped")
+            else:
+                self.stream.event("run_paused", a.run_id, t=round(self.actual.time, 6),
+                                  tau=round(a.tau, 6), at_rest=True)
+                self.log.update_run(a.run_id, status="paused")
+
+    def _finish(self, a: Active, status: str, reason: str | None = None) -> None:
+        point = a.trajectory.at(a.tau) if a.tick is None else a.trajectory.at_tick(a.tick)
+        self.hold_q = np.array(point.q, dtype=float) if status != "faulted" else \
+            np.asarray(self.actual.q, dtype=float)
+        self.hold_gripper = point.gripper
+        duration = a.samples * self.period - self.period if a.samples else 0.0
+        summary = {"status": status, "duration_s": round(duration, 6), "samples": a.samples,
+                   "planned_s": round(a.trajectory.duration, 6),
+                   "max_tip_error_mm": round(a.max_tip_error * 1e3, 4),
+                   "max_joint_error_rad": round(a.max_joint_error, 6)}
+        last = self.stream.next_seq - 1
+        self.log.update_run(a.run_id, status=status, reason=reason, ended=time.time(),
+                            first_seq=a.first_seq, last_seq=last, duration_s=summary["duration_s"],
+                            samples=a.samples, max_tip_error_mm=summary["max_tip_error_mm"],
+                            max_joint_error_rad=summary["max_joint_error_rad"])
+        self.stream.event(f"run_{status}", a.run_id, t=round(self.actual.time, 6), kind=a.kind,
+                          reason=reason, **{k: v for k, v in summary.items() if k != "status"})
+        self.last_run = {"run": a.run_id, **summary}
+        self.active = None
+        self.state = {"completed": "idle", "stopped": "stopped", "faulted": "faulted"}.get(
+            status, "idle")
+
+    def _fault(self, reason: str) -> None:
+        if self.active is not None:
+            self._finish(self.active, "faulted", reason)
+        else:
+            self.hold_q = np.asarray(self.actual.q, dtype=float)
+        self.state = "faulted"
+        self.stream.event("fault", None, reason=reason)
+
+    def _publish_snapshot(self, line) -> None:
+        a = self.active
+        self.snapshot = {
+            "state": self.state, "t": round(self.actual.time, 6), "line": line,
+            "run": None if a is None else {
+                "id": a.run_id, "kind": a.kind, "tau": round(a.tau, 6), "rate": round(a.rate, 4),
+                "planned_s": round(a.trajectory.duration, 6), "samples": a.samples,
+                "bound": a.bound is not None, "intent": a.intent},
+            "last_run": self.last_run, "q": [round(v, 6) for v in self.actual.q],
+            "at_home": self._at_home()}
+
+    def _at_home(self) -> bool:
+        return self.active is None and bool(
+            np.max(np.abs(self.hold_q - np.array(self.robot.home))) < 1e-6)
+
+    # -- commands (loop thread) -----------------------------------------------------------
+
+    def _drain_commands(self) -> None:
+        while True:
+            try:
+                command = self.commands.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                result = getattr(self, f"_cmd_{command.name}")(command)
+            except CommandError as exc:
+                command.reply.set_exception(exc)
+            except Exception as exc:  # noqa: BLE001 - a bug of ours must not end the loop
+                command.reply.set_exception(CommandError("internal", f"{type(exc).__name__}: {exc}"))
+            else:
+                command.reply.set_result(result)
+
+    def _cmd_start(self, c: Command) -> dict:
+        """Begin a run: `trajectory`, `run_id`, `kind`, `bind`, `home_first` in args."""
+        if self.active is not None:
+            raise CommandError("busy", f"run {self.active.run_id} is {self.state}; stop it first")
+        trajectory: Trajectory = c.args["trajectory"]
+        start = np.array(trajectory.start_q, dtype=float)
+        if float(np.max(np.abs(start - self.hold_q))) > 1e-6:
+            raise CommandError("not_at_home", "the arm is not where the program starts (home); "
+                               "send `home` first, or submit with home_first")
+        a = Active(c.args["run_id"], c.args.get("kind", "program"), trajectory,
+                   c.conn if c.args.get("bind", True) else None, self.tick + 1)
+        self.active = a
+        self.state = "running"
+        self.log.update_run(a.run_id, status="running", started=time.time(),
+                            planned_s=round(trajectory.duration, 6), policy=self.policy)
+        seq = self.stream.event("run_started", a.run_id, kind=a.kind,
+                                planned_s=round(trajectory.duration, 6),
+                                samples=trajectory.ticks + 1, bound=a.bound is not None,
+                                policy=self.policy)
+        return {"run_id": a.run_id, "seq": seq, "planned_s": round(trajectory.duration, 6),
+                "samples": trajectory.ticks + 1}
+
+    def _cmd_pause(self, c: Command) -> dict:
+        a = self._need_active()
+        if a.intent != "run":
+            raise CommandError("not_running", f"run {a.run_id} is {self.state}")
+        self._ramp_down(a, "pause", c.args.get("reason"))
+        return {"state": self.state, "run_id": a.run_id}
+
+    def _cmd_resume(self, c: Command) -> dict:
+        a = self._need_active()
+        if a.intent != "pause":
+            raise CommandError("not_paused", f"run {a.run_id} is {self.state}, not paused")
+        a.intent, a.target, a.at_rest_reported = "run", 1.0, False
+        if a.bound is None and c.args.get("bind", True):
+            a.bound = c.conn
+        self.state = "running"
+        self.log.update_run(a.run_id, status="running")
+        self.stream.event("run_resumed", a.run_id, t=round(self.actual.time, 6), conn=c.conn)
+        return {"state": self.state, "run_id": a.run_id}
+
+    def _cmd_stop(self, c: Command) -> dict:
+        a = self.active
+        if a is None:
+            return {"state": self.state, "run_id": None}
+        if a.intent != "stop":
+            self._ramp_down(a, "stop", c.args.get("reason"))
+        return {"state": self.state, "run_id": a.run_id}
+
+    def _cmd_release(self, c: Command) -> dict:
+        a = self.active
+        if a is not None and a.bound == c.conn:
+            a.bound = None
+            return {"released": a.run_id}
+        return {"released": None}
+
+    def _cmd_link_lost(self, c: Command) -> dict:
+        """The connection `conn` is gone: apply the policy if it was bound to the run."""
+        a = self.active
+        if a is None or a.bound != c.conn or c.conn is None:
+            return {"applied": None}
+        a.bound = None
+        self.stream.event("policy_applied", a.run_id, policy=self.policy,
+                          reason=c.args.get("reason"), conn=c.conn)
+        if self.policy == "hold" and a.intent == "run":
+            self._ramp_down(a, "pause", "link lost (policy hold)")
+        elif self.policy == "stop" and a.intent != "stop":
+            self._ramp_down(a, "stop", "link lost (policy stop)")
+        return {"applied": self.policy}
+
+    def _need_active(self) -> Active:
+        if self.active is None:
+            raise CommandError("not_running", f"nothing is running (state {self.state})")
+        return self.active
+
+    def _ramp_down(self, a: Active, intent: str, reason: str | None) -> None:
+        a.intent, a.target, a.at_rest_reported = intent, 0.0, False
+        self.state = "paused" if intent == "pause" else "stopped"
+        name = "run_pausing" if intent == "pause" else "run_stopping"
+        self.stream.event(name, a.run_id, t=round(self.actual.time, 6), reason=reason,
+                          tau=round(a.tau, 6))

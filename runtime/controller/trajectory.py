@@ -1,0 +1,139 @@
+"""A run's motion as pieces queried by program time τ, so it can be slowed, held and resumed.
+
+The runner normally steps τ on the integer tick grid (exactly the setpoints `runtime.setpoints`
+yields); after a pause or a stop ramp τ is off the grid and the pieces are evaluated at any τ.
+Derivatives are with respect to τ: the runner multiplies by the speed rate r = dτ/dt.
+"""
+
+from __future__ import annotations
+
+import bisect
+from dataclasses import dataclass
+
+import numpy as np
+
+from runtime.motions import JointMotion, fit_to_ticks
+from runtime.planner import LIMIT_MARGIN
+from runtime.profiles import JointMoveProblem, plan_joint_move
+
+
+@dataclass(frozen=True, eq=False)
+class Piece:
+    start_tick: int
+    ticks: int
+    motion: object  # runtime.motions motion: at(t) -> (q, qd, qdd)
+    gripper_start: float  # opening, m
+    gripper_end: float
+    line: int | None  # source line running
+
+
+@dataclass(frozen=True, eq=False)
+class Point:
+    q: np.ndarray  # (dof,) rad
+    dq: np.ndarray  # dq/dτ
+    ddq: np.ndarray  # d²q/dτ²
+    gripper: float
+    line: int | None
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    pieces: tuple[Piece, ...]
+    period: float
+    start_q: tuple[float, ...]
+    start_gripper: float
+    start_line: int | None
+
+    @property
+    def ticks(self) -> int:
+        return self.pieces[-1].start_tick + self.pieces[-1].ticks if self.pieces else 0
+
+    @property
+    def duration(self) -> float:
+        return self.ticks * self.period
+
+    def at_tick(self, tick: int) -> Point:
+        """Exactly the plan's setpoint `tick` (integer arithmetic: no drift)."""
+        if tick <= 0 or not self.pieces:
+            return self._start()
+        if tick >= self.ticks:
+            return self._end()
+        piece = self.pieces[self._index(tick)]
+        local = tick - piece.start_tick
+        return self._eval(piece, local * self.period, local / piece.ticks)
+
+    def at(self, tau: float) -> Point:
+        """The setpoint at any program time τ in [0, duration]."""
+        if tau <= 0.0 or not self.pieces:
+            return self._start()
+        if tau >= self.duration:
+            return self._end()
+        piece = self.pieces[self._index(tau / self.period)]
+        local = tau - piece.start_tick * self.period
+        span = piece.ticks * self.period
+        return self._eval(piece, min(max(local, 0.0), span), min(max(local / span, 0.0), 1.0))
+
+    def _index(self, tick: float) -> int:
+        """The piece with start < tick <= end."""
+        ends = self._ends
+        return min(bisect.bisect_left(ends, tick), len(ends) - 1)
+
+    @property
+    def _ends(self) -> list[int]:
+        cached = self.__dict__.get("_ends_cache")
+        if cached is None:
+            cached = [p.start_tick + p.ticks for p in self.pieces]
+            object.__setattr__(self, "_ends_cache", cached)
+        return cached
+
+    def _eval(self, piece: Piece, t_local: float, fraction: float) -> Point:
+        q, qd, qdd = piece.motion.at(np.array([t_local]))
+        grip = piece.gripper_start + (piece.gripper_end - piece.gripper_start) * fraction
+        return Point(q[0], qd[0], qdd[0], float(grip), piece.line)
+
+    def _start(self) -> Point:
+        zero = np.zeros(len(self.start_q))
+        return Point(np.array(self.start_q, dtype=float), zero, zero.copy(), self.start_gripper,
+                     self.start_line)
+
+    def _end(self) -> Point:
+        piece = self.pieces[-1]
+        q, _, _ = piece.motion.at(np.array([piece.ticks * self.period]))
+        zero = np.zeros(q.shape[1])
+        return Point(q[0], zero, zero.copy(), piece.gripper_end, piece.line)
+
+
+def _line(instruction) -> int | None:
+    origin = getattr(instruction, "origin", None)
+    return origin.span.line if origin is not None else None
+
+
+def from_plan(plan) -> Trajectory:
+    """A checked program's plan: one piece per segment that takes time."""
+    pieces = tuple(Piece(s.start_tick, s.ticks, s.motion, s.gripper_start, s.gripper_end,
+                         _line(s.instruction))
+                   for s in plan.segments if s.ticks > 0 and s.motion is not None)
+    first = _line(plan.segments[0].instruction) if plan.segments else None
+    return Trajectory(pieces, plan.period, tuple(plan.robot.home),
+                      float(plan.robot.gripper.max_opening), first)
+
+
+def home_move(robot, start, gripper: float, fraction: float = 0.5) -> Trajectory:
+    """A synchronised joint move from `start` to the robot's home (the `home` command)."""
+    start = tuple(float(v) for v in start)
+    problem = JointMoveProblem(
+        start=start, goal=tuple(robot.home),
+        max_velocity=tuple(v * fraction * LIMIT_MARGIN for v in robot.max_speeds),
+        max_acceleration=tuple(a * LIMIT_MARGIN for a in robot.max_accels), synchronization="time")
+    motion, ticks = fit_to_ticks(JointMotion(plan_joint_move(problem)), robot.controller_period)
+    pieces = (Piece(0, ticks, motion, gripper, gripper, None),) if ticks else ()
+    return Trajectory(pieces, robot.controller_period, start, gripper, None)
+
+
+def concat(first: Trajectory, second: Trajectory) -> Trajectory:
+    """`second` after `first` (a home move before a program that starts at home)."""
+    offset = first.ticks
+    moved = tuple(Piece(p.start_tick + offset, p.ticks, p.motion, p.gripper_start, p.gripper_end,
+                        p.line) for p in second.pieces)
+    return Trajectory(first.pieces + moved, first.period, first.start_q, first.start_gripper,
+                      first.start_line)

@@ -1,0 +1,100 @@
+"""The controller process killed mid-run (SIGKILL) and restarted on the same log: what was
+written is still there, the cut-off run is marked `interrupted`, and no sequence number is
+ever handed out twice. Plus the arm factory: the MuJoCo simulator when it is installed."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import re
+import signal
+import sqlite3
+import subprocess
+import time
+
+import pytest
+
+from runtime.controller.arm import simulator_available
+from runtime.controller.client import Client
+
+from ctl_helpers import ROOT, SHORT, harness_cmd, wait_status
+
+
+def _start(db, *extra):
+    proc = subprocess.Popen(harness_cmd("controller", "--port", "0", "--arm", "ideal", "--db", db,
+                                        "--time-scale", "5", "--heartbeat", "0.5", *extra),
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = proc.stdout.readline()
+    match = re.search(r"127\.0\.0\.1:(\d+)", line)
+    if not match:
+        proc.kill()
+        proc.wait(timeout=5)
+        raise AssertionError(f"controller did not start: {line!r} {proc.stderr.read()}")
+    return proc, int(match.group(1))
+
+
+def _end(proc):
+    if proc.poll() is None:
+        proc.kill()
+    proc.wait(timeout=10)
+    proc.stdout.close()
+    proc.stderr.close()
+
+
+def test_sigkill_mid_run_then_restart(tmp_path):
+    db = str(tmp_path / "log.db")
+    proc, port = _start(db)
+    try:
+        with Client("127.0.0.1", port) as client:
+            started = client.request("submit", source=SHORT, filename="short.robot", bind=False)
+            time.sleep(1.0)  # ≈ 5 s of the 12.8 s program at 5 ×
+            seen = client.request("status")["next_seq"]
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=10)
+    finally:
+        _end(proc)
+    with sqlite3.connect(db) as conn:
+        before = conn.execute("SELECT COUNT(*), MAX(seq) FROM telemetry WHERE run_id=?",
+                              (started["run_id"],)).fetchone()
+        status = conn.execute("SELECT status FROM runs WHERE id=?",
+                              (started["run_id"],)).fetchone()[0]
+    assert before[0] > 100 and status == "running"  # written before the kill, not yet ended
+    proc, port = _start(db)
+    try:
+        row = wait_status(db, started["run_id"], statuses=("interrupted",), timeout=5)
+        assert row["source"] == SHORT
+        with Client("127.0.0.1", port) as client:
+            runs = client.request("runs")["runs"]
+            assert runs[0]["status"] == "interrupted"
+            nxt = client.request("status")["next_seq"]
+        assert nxt > seen  # numbers handed out before the crash are never reused
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=15)
+        _end(proc)
+    with sqlite3.connect(db) as conn:
+        after = conn.execute("SELECT COUNT(*) FROM telemetry WHERE run_id=?",
+                             (started["run_id"],)).fetchone()[0]
+        kinds = [json.loads(r[0])["event"] for r in conn.execute(
+            "SELECT body FROM events ORDER BY seq")]
+    assert after == before[0]
+    assert "run_interrupted" in kinds and kinds[-1] == "controller_stopped"
+
+
+@pytest.mark.skipif(simulator_available(), reason="the simulator is installed")
+def test_arm_sim_unavailable_is_exit_2(tmp_path):
+    out = subprocess.run(harness_cmd("controller", "--port", "0", "--db", str(tmp_path / "x.db")),
+                         cwd=ROOT, capture_output=True, text=True, timeout=30)
+    assert out.returncode == 2
+    assert "simulator" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_real_simulator_runs_a_program(make_controller):
+    if not simulator_available() or importlib.util.find_spec("mujoco") is None:
+        pytest.skip("runtime.sim.simulator (MuJoCo) is not installed yet")
+    ctl = make_controller(arm="sim", time_scale=10.0)
+    with Client(*ctl.address) as client:
+        started = client.request("submit", source=SHORT, filename="short.robot")
+        row = wait_status(ctl.db_path, started["run_id"], timeout=30)
+    assert row["status"] == "completed"
+    assert 0.0 <= row["max_tip_error_mm"] < 50.0
