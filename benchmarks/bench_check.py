@@ -12,8 +12,8 @@ import argparse
 import random
 import subprocess
 import sys
-import time
 from pathlib import Path
+from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -52,15 +52,6 @@ def generate(lines: int, seed: int = 0) -> str:
             out.append(f"MOVEJ OFFS({a}, 0, 0, 50)")
     out.append("MOVEJ park")
     return "\n".join(out[:lines]) + "\n"
-
-
-def best_of(repeats: int, fn) -> float:
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - start)
-    return best
 
 
 def main() -> None:

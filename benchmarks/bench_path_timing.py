@@ -1,6 +1,6 @@
 """Benchmark `runtime.path_timing`: planning time, and durations against toppra if installed.
 
-Run:  cd /work/main && PYTHONPATH=. python benchmarks/bench_path_timing.py
+Run:  python benchmarks/bench_path_timing.py
 
 Each case is a random smooth 5-joint path sampled on K+1 points. Both planners see the same
 cubic spline through the samples (scipy's not-a-knot CubicSpline, which is what
@@ -14,12 +14,17 @@ told apart from a limit violation.
 from __future__ import annotations
 
 import importlib.util
+import sys
+from pathlib import Path
 import time
 
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from runtime.path_timing import PathTimingProblem, plan_path_timing
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from runtime.path_timing import PathTimingProblem, plan_path_timing  # noqa: E402
+from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 
 N_JOINTS = 5
 VMAX = np.array([1.3, 1.1, 1.6, 2.5, 3.0])  # rad/s, roughly SCORBOT-like
@@ -61,15 +66,6 @@ def duration_from_sdot(s: np.ndarray, s_dot: np.ndarray) -> float:
     return float(np.sum(2 * np.diff(s) / (s_dot[:-1] + s_dot[1:])))
 
 
-def best_time(fn, repeats: int) -> float:
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
-
-
 def main() -> None:
     rng = np.random.default_rng(20180204)
     have_toppra = importlib.util.find_spec("toppra") is not None
@@ -89,7 +85,7 @@ def main() -> None:
         for case in range(5):
             s, q = random_path(rng, K)
             p = problem_from_spline(s, q)
-            ours_ms = 1e3 * best_time(lambda: plan_path_timing(p), 3)
+            ours_ms = 1e3 * best_of(3, lambda: plan_path_timing(p))
             timing = plan_path_timing(p)
             line = f"{K:>6} {case:>4} {ours_ms:>8.1f} {timing.duration:>9.4f} {worst_violation(p, timing.s_dot):>10.1e}"
             if have_toppra:
@@ -103,7 +99,7 @@ def main() -> None:
                     inst = algo.TOPPRA(cons, path, gridpoints=s, parametrizer="ParametrizeConstAccel")
                     return inst, inst.compute_trajectory(0, 0)
 
-                tp_ms = 1e3 * best_time(run_toppra, 1)
+                tp_ms = 1e3 * best_of(1, run_toppra)
                 inst, traj = run_toppra()
                 sd_tp = np.asarray(inst.problem_data.sd_vec, dtype=float)
                 T_tp = traj.duration if traj is not None else float("nan")

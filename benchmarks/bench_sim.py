@@ -23,17 +23,9 @@ from kinematics import default_robot  # noqa: E402
 from runtime.pipeline import check_file  # noqa: E402
 from runtime.sim import ArmSimulator, SimOptions, simulate  # noqa: E402
 from runtime.sim.pid import PidBank  # noqa: E402
+from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 
 SIM_SECONDS = 20.0
-
-
-def _best(fn, repeat=3) -> float:
-    best = float("inf")
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return best
 
 
 def physics_only(robot) -> float:
@@ -45,7 +37,7 @@ def physics_only(robot) -> float:
     def run():
         for _ in range(n):
             mujoco.mj_step(m, d, nstep=10)
-    return SIM_SECONDS / _best(run)
+    return SIM_SECONDS / best_of(3, run)
 
 
 def controller_loop(robot, options) -> float:
@@ -62,7 +54,7 @@ def controller_loop(robot, options) -> float:
         sim.reset(home)
         for k in range(n):
             sim.step(q[k], qd[k], qdd[k], 0.075)
-    return SIM_SECONDS / _best(run)
+    return SIM_SECONDS / best_of(3, run)
 
 
 def pid_python_vs_numpy(robot) -> tuple[float, float]:
@@ -86,8 +78,8 @@ def pid_python_vs_numpy(robot) -> tuple[float, float]:
         state["i"] = np.where(sat & (np.sign(u) == np.sign(e)), state["i"], new_i)
         return np.clip(u, -12, 12)
 
-    t_py = _best(lambda: [bank.update(ref, meas) for _ in range(n)]) / n
-    t_np = _best(lambda: [numpy_update() for _ in range(n)]) / n
+    t_py = best_of(3, lambda: [bank.update(ref, meas) for _ in range(n)]) / n
+    t_np = best_of(3, lambda: [numpy_update() for _ in range(n)]) / n
     return t_py * 1e6, t_np * 1e6
 
 

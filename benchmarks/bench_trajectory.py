@@ -15,7 +15,6 @@ import importlib.util
 import math
 import random
 import sys
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -28,6 +27,7 @@ from runtime.motions import PathMotion, Stretched  # noqa: E402
 from runtime.path_timing import PathTimingProblem, plan_path_timing  # noqa: E402
 from runtime.pipeline import check_source  # noqa: E402
 from runtime.planner import LIMIT_MARGIN  # noqa: E402
+from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 
 
 def program(kind: str, moves: int, seed: int = 0) -> str:
@@ -46,15 +46,6 @@ def program(kind: str, moves: int, seed: int = 0) -> str:
             lines.append(f"MOVEC XYZPR(400, 0, 200, -90, 0) VIA XYZPR(350, {50 * side}, 200, -90, 0) "
                          "SPEED 100 mm/s")
     return "\n".join(lines) + "\n"
-
-
-def best_of(repeats: int, fn) -> float:
-    best = math.inf
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - start)
-    return best
 
 
 def expansion(robot, kind: str, moves: int, repeats: int) -> None:

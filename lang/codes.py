@@ -30,8 +30,8 @@ CODES: dict[str, str] = {
     "E022": "inverse-kinematics branch jump along a path",
     "E023": "target outside joint limits",
     "E024": "orientation not reachable with 5 DOF",
-    "E030": "joint speed limit exceeded",
-    "E031": "joint acceleration limit exceeded",
+    "E030": "joint speed limit exceeded (reserved: the planner slows instead, W033)",
+    "E031": "joint acceleration limit exceeded (reserved)",
     # arcs
     "E040": "MOVEC points are colinear",
     "E041": "MOVEC arc radius beyond reach",
@@ -41,9 +41,10 @@ CODES: dict[str, str] = {
     "W011": "procedure defined but never called",
     "W032": "target near a singularity",
     "W033": "path slowed below the requested speed",
+    "W034": "SLERP orientation along a path projected by more than 5 deg",
     "W042": "MOVEC arc angle large",
     "W060": "zero-length move",
-    "W061": "number without a unit where the unit is ambiguous",
+    "W061": "number without a unit where the unit is ambiguous (reserved)",
     # the tool itself
     "E999": "internal error (a bug in robolang, not in the script)",
 }

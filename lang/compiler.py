@@ -43,7 +43,7 @@ def compile_source(text: str, filename: str, *, loader: Loader | None = None,
     try:
         return _compile(text, filename, loader or _read_bytes, dof, sources)
     except Exception as exc:  # noqa: BLE001 - the pipeline must never raise
-        return _internal_error(exc, filename, sources)
+        return internal_error(exc, filename, sources)
 
 
 def compile_file(path: str, *, dof: int = 5) -> CompileResult:
@@ -67,7 +67,7 @@ def compile_file(path: str, *, dof: int = 5) -> CompileResult:
                                               help="save the file as UTF-8 text"),), sources)
         return _compile(text, path, _read_bytes, dof, sources)
     except Exception as exc:  # noqa: BLE001
-        return _internal_error(exc, path, sources)
+        return internal_error(exc, path, sources)
 
 
 def check(result: CompileResult, robot) -> CompileResult:
@@ -84,10 +84,10 @@ def check(result: CompileResult, robot) -> CompileResult:
         extra = tuple(check_motion(result.program, robot))
     except Exception as exc:  # noqa: BLE001
         name = result.program.files[0] if result.program.files else "<input>"
-        return _internal_error(exc, name, dict(result.sources), result.diagnostics)
+        return internal_error(exc, name, dict(result.sources), result.diagnostics)
     diagnostics = result.diagnostics + extra
     program = None if any(d.is_error for d in extra) else result.program
-    return CompileResult(program, _sorted(diagnostics, result.sources), result.sources)
+    return CompileResult(program, in_source_order(diagnostics, result.sources), result.sources)
 
 
 def check_file(path: str, robot) -> CompileResult:
@@ -139,10 +139,10 @@ def _compile(text: str, filename: str, loader: Loader, dof: int,
     diagnostics: list[Diagnostic] = []
     body = _Includer(loader, sources, diagnostics).expand(main)
     if body is None or any(d.is_error for d in diagnostics):
-        return CompileResult(None, _sorted(diagnostics, sources), sources)
+        return CompileResult(None, in_source_order(diagnostics, sources), sources)
     program, found = resolve(body, tuple(sources), dof=dof)
     diagnostics.extend(found)
-    return CompileResult(program, _sorted(diagnostics, sources), sources)
+    return CompileResult(program, in_source_order(diagnostics, sources), sources)
 
 
 class _Includer:
@@ -214,14 +214,16 @@ class _Includer:
         return self.expand(included, active) or []
 
 
-def _sorted(diagnostics, sources: dict[str, SourceFile]) -> tuple[Diagnostic, ...]:
+def in_source_order(diagnostics, sources: dict[str, SourceFile]) -> tuple[Diagnostic, ...]:
+    """Diagnostics by file (in reading order) and position, as a user reads them."""
     order = {name: i for i, name in enumerate(sources)}
     return tuple(sorted(diagnostics, key=lambda d: (order.get(d.primary.span.file, len(order)),
                                                     d.primary.span.start)))
 
 
-def _internal_error(exc: Exception, filename: str, sources: dict[str, SourceFile],
-                    before: tuple[Diagnostic, ...] = ()) -> CompileResult:
+def internal_error(exc: Exception, filename: str, sources: dict[str, SourceFile],
+                   before: tuple[Diagnostic, ...] = ()) -> CompileResult:
+    """A bug of ours as an E999 diagnostic (exit code 2), never a traceback."""
     source = sources.get(filename)
     if source is None:
         source = SourceFile.from_text(filename, "")

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from lang.compiler import CompileResult, _internal_error, _sorted, compile_file, compile_source
+from lang.compiler import CompileResult, internal_error, in_source_order, compile_file, compile_source
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,9 +47,9 @@ def check_compiled(result: CompileResult, robot) -> Checked:
             diagnostics += plan.diagnostics
     except Exception as exc:  # noqa: BLE001 - a bug of ours: reported, never a traceback
         name = result.program.files[0] if result.program.files else "<input>"
-        return Checked(_internal_error(exc, name, dict(result.sources), result.diagnostics), None)
+        return Checked(internal_error(exc, name, dict(result.sources), result.diagnostics), None)
     program = result.program if plan is not None else None
-    return Checked(CompileResult(program, _sorted(diagnostics, result.sources), result.sources), plan)
+    return Checked(CompileResult(program, in_source_order(diagnostics, result.sources), result.sources), plan)
 
 
 def check_file(path: str, robot) -> Checked:
