@@ -7,7 +7,9 @@ an unexpected exception becomes one E999 diagnostic that says it is a bug.
 
 from __future__ import annotations
 
+import errno
 import os
+import stat
 import traceback
 from dataclasses import dataclass, field
 from typing import Callable
@@ -75,12 +77,8 @@ def check(result: CompileResult, robot) -> CompileResult:
     if result.program is None or result.has_errors:
         return result
     try:
-        try:
-            from .reach import check_motion  # lazy: another phase, maybe not written yet
-        except ModuleNotFoundError as exc:
-            if exc.name != f"{__package__}.reach":
-                raise
-            return result
+        from .reach import check_motion  # lazy: kinematics is only needed from here on
+
         extra = tuple(check_motion(result.program, robot))
     except Exception as exc:  # noqa: BLE001
         name = result.program.files[0] if result.program.files else "<input>"
@@ -118,9 +116,23 @@ def decode(data: bytes | str) -> tuple[str | None, str]:
     return text, ""
 
 
+MAX_SOURCE_BYTES = 16 * 1024 * 1024  # a script larger than this is not a script
+
+
 def _read_bytes(path: str) -> bytes:
+    """A script's bytes: regular files only (not /dev/zero, a FIFO or a directory), size-capped."""
     with open(path, "rb") as handle:
-        return handle.read()
+        if not stat.S_ISREG(os.fstat(handle.fileno()).st_mode):
+            raise OSError(errno.EINVAL, "not a regular file")
+        data = handle.read(MAX_SOURCE_BYTES + 1)
+    if len(data) > MAX_SOURCE_BYTES:
+        raise OSError(errno.EFBIG, f"larger than {MAX_SOURCE_BYTES // (1024 * 1024)} MiB")
+    return data
+
+
+def refuse_includes(path: str) -> bytes:
+    """A loader for scripts from elsewhere (the controller's clients): INCLUDE reads no file."""
+    raise OSError(errno.EACCES, "INCLUDE is not available here: send one self-contained script")
 
 
 # --- the phases ---------------------------------------------------------------------------------

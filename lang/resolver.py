@@ -126,6 +126,7 @@ class _Resolver:
         self.chain: tuple[ir.Frame, ...] = ()
         self.defining: str | None = None  # POS being evaluated: later positions not visible
         self.called: set[str] = set()
+        self.expression_depth = 0  # OFFS(OFFS(...)) nesting being evaluated
 
     def report(self, diagnostic: Diagnostic) -> None:
         if self.chain and not diagnostic.chain:
@@ -530,6 +531,18 @@ class _Resolver:
                           notes=notes, help=f"did you mean `{match}`?" if match else None))
 
     def apply(self, expr: ast.Apply, scope: _Scope) -> Value | None:
+        """A constructor call, nested at most MAX_DEPTH deep (deeper is E016, not a crash)."""
+        if self.expression_depth >= MAX_DEPTH:
+            self.report(error("E016", f"expression nested more than {MAX_DEPTH} deep", expr.span,
+                              "too deep", help="name the inner positions with POS"))
+            return None
+        self.expression_depth += 1
+        try:
+            return self._apply(expr, scope)
+        finally:
+            self.expression_depth -= 1
+
+    def _apply(self, expr: ast.Apply, scope: _Scope) -> Value | None:
         func = expr.func.lower()
         if func not in _BUILTINS:
             if expr.func in self.procs:

@@ -45,6 +45,8 @@ def check_compiled(result: CompileResult, robot) -> Checked:
         if not any(d.is_error for d in resolution.diagnostics):
             plan = build_plan(result.program, resolution.steps, robot)
             diagnostics += plan.diagnostics
+            if any(d.is_error for d in plan.diagnostics):  # e.g. E053, too long to run
+                plan = None
     except Exception as exc:  # noqa: BLE001 - a bug of ours: reported, never a traceback
         name = result.program.files[0] if result.program.files else "<input>"
         return Checked(internal_error(exc, name, dict(result.sources), result.diagnostics), None)
@@ -56,5 +58,6 @@ def check_file(path: str, robot) -> Checked:
     return check_compiled(compile_file(path, dof=robot.dof), robot)
 
 
-def check_source(text: str, filename: str, robot) -> Checked:
-    return check_compiled(compile_source(text, filename, dof=robot.dof), robot)
+def check_source(text: str, filename: str, robot, *, loader=None) -> Checked:
+    """Check program text; `loader` reads INCLUDEs (default: the file system)."""
+    return check_compiled(compile_source(text, filename, loader=loader, dof=robot.dof), robot)

@@ -25,6 +25,7 @@ from .profiles import JointMoveProblem, plan_joint_move
 LIMIT_MARGIN = 0.995  # plan to 99.5 % of every limit; samples between grid points stay inside
 SLOWED = 0.98  # a path whose top speed stays below this share of the request was slowed
 ZERO_PATH = 1e-9  # m (or m-equivalent of rotation): shorter paths are zero-length moves
+MAX_PROGRAM_SECONDS = 2 * 3600.0  # longer programs (720,000 setpoints at 100 Hz) are refused
 
 
 @dataclass(frozen=True)
@@ -106,11 +107,16 @@ def _path_motion(robot, solver, followed, tool_speed: float) -> PathMotion | Non
                       plan_path_timing(problem), solver)
 
 
+def _top_tool_speed(motion: PathMotion) -> float:
+    """The tool tip's highest linear speed along a timed path, m/s."""
+    return float(np.max(motion.timing.s_dot)) * motion.path.length / motion.scale if motion.scale > 0 else 0.0
+
+
 def _slowed(segment: Segment, motion: PathMotion, robot) -> Diagnostic | None:
     """W033 when a joint velocity limit, not the request, capped the path's top speed."""
-    if segment.requested_speed is None or motion.path.length == 0:
-        return None
-    reached = float(np.max(motion.timing.s_dot)) * motion.path.length / motion.scale
+    if segment.requested_speed is None or motion.path.length < ZERO_PATH:
+        return None  # no length: a pure reorientation has no tool speed to fall short of
+    reached = segment.reached_speed
     if reached >= SLOWED * segment.requested_speed:
         return None
     peak = int(np.argmax(motion.timing.s_dot))
@@ -175,20 +181,31 @@ def build_plan(program: ir.Program, steps, robot, options: PlanOptions | None = 
         base = motion
         if motion is not None:
             motion, ticks = fit_to_ticks(motion, period)
+        if isinstance(base, PathMotion):
+            reached = _top_tool_speed(base)
         segment = Segment(index, instruction, tick, ticks, motion if ticks else None, gripper,
                           grip_end, requested, reached, residual)
         if isinstance(base, PathMotion):
-            reached = (float(np.max(base.timing.s_dot)) * base.path.length / base.scale
-                       if base.scale > 0 else 0.0)
-            segment = Segment(index, instruction, tick, ticks, motion if ticks else None, gripper,
-                              grip_end, requested, reached, residual)
             slowed = _slowed(segment, base, robot)
             if slowed is not None:
                 slowed_at.setdefault(slowed.primary.span, []).append(slowed)
         segments.append(segment)
         tick += ticks
         gripper = grip_end
+        if tick * period > MAX_PROGRAM_SECONDS:
+            return Plan(robot, tuple(segments), period, (_too_long(instruction, tick * period),))
     return Plan(robot, tuple(segments), period, tuple(_once_per_line(slowed_at)))
+
+
+def _too_long(instruction, seconds: float) -> Diagnostic:
+    """E053: a program whose setpoints would not fit in memory or on a disk is refused."""
+    return Diagnostic(
+        "E053", Severity.ERROR,
+        f"the program runs longer than {MAX_PROGRAM_SECONDS / 3600:.0f} hours "
+        f"(at least {seconds / 3600:.1f} h by this command)",
+        Label(instruction.origin.span, "the limit is passed here"), (),
+        ("a DELAY, a very low speed or a loop count makes the program this long",),
+        "check DELAY times, SPEED values (mm/s vs %) and REPEAT counts", (), instruction.origin.chain)
 
 
 def _once_per_line(by_span: dict) -> list[Diagnostic]:

@@ -97,8 +97,9 @@ def load(path: str) -> RunRecord:
         try:
             with np.load(target, allow_pickle=False) as data:
                 arrays = {k: data[k] for k in data.files}
-        except (OSError, zipfile.BadZipFile, ValueError) as exc:
-            raise ValueError(f"{path}: not a saved robolang run ({exc})") from None
+        except (OSError, zipfile.BadZipFile, ValueError, EOFError) as exc:
+            reason = "not a .npz archive" if "pickle" in str(exc) else exc
+            raise ValueError(f"{path}: not a saved robolang run ({reason})") from None
         missing = [k for k in ("time", "q_ref", "qd_ref", "line", "gripper_ref", "joint_names") if k not in arrays]
         if missing:
             raise ValueError(f"{path}: not a saved robolang run (missing {', '.join(missing)})")

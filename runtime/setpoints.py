@@ -19,9 +19,9 @@ BLOCK_TICKS = 20_000  # samples per block: bounds memory for long segments
 class SetpointBlock:
     tick: np.ndarray  # (n,) int64
     time: np.ndarray  # (n,) s
-    q: np.ndarray  # (n, 5) rad
-    qd: np.ndarray  # (n, 5) rad/s
-    qdd: np.ndarray  # (n, 5) rad/s²
+    q: np.ndarray  # (n, dof) rad
+    qd: np.ndarray  # (n, dof) rad/s
+    qdd: np.ndarray  # (n, dof) rad/s²
     gripper: np.ndarray  # (n,) opening, m
     instruction: np.ndarray  # (n,) int: index into the program's instructions
 
@@ -61,9 +61,9 @@ def iter_blocks(plan, block_ticks: int = BLOCK_TICKS) -> Iterator[SetpointBlock]
 
 def collect(plan) -> SetpointBlock:
     """Every setpoint in one block, allocated once (no second copy of the whole run)."""
-    n = sample_count(plan)
-    out = SetpointBlock(np.empty(n, dtype=np.int64), np.empty(n), np.empty((n, 5)), np.empty((n, 5)),
-                        np.empty((n, 5)), np.empty(n), np.empty(n, dtype=np.int64))
+    n, dof = sample_count(plan), plan.robot.dof
+    out = SetpointBlock(np.empty(n, dtype=np.int64), np.empty(n), np.empty((n, dof)), np.empty((n, dof)),
+                        np.empty((n, dof)), np.empty(n), np.empty(n, dtype=np.int64))
     for block in iter_blocks(plan):
         rows = block.tick
         for name in ("tick", "time", "q", "qd", "qdd", "gripper", "instruction"):

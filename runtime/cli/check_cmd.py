@@ -108,8 +108,10 @@ def compile_handler(args) -> int:
     else:
         text = json.dumps(program_to_json(result.program), indent=1) + "\n"
     if args.output:
+        from runtime.atomic import replaced_atomically
+
         try:
-            with open(args.output, "w", encoding="utf-8") as handle:
+            with replaced_atomically(args.output, binary=False) as handle:
                 handle.write(text)
         except OSError as exc:
             print(f"error: cannot write {args.output}: {exc.strerror or exc}", file=sys.stderr)

@@ -110,8 +110,14 @@ def controller_handler(args) -> int:
     if robot is None:
         print(problem, file=sys.stderr)
         return EXIT_USAGE
-    if args.time_scale <= 0 or args.heartbeat <= 0:
-        _error("--time-scale and --heartbeat must be positive")
+    import math
+    import sqlite3
+
+    if not all(math.isfinite(v) and v > 0 for v in (args.time_scale, args.heartbeat)):
+        _error("--time-scale and --heartbeat must be positive finite numbers")
+        return EXIT_USAGE
+    if not 0 <= args.port <= 65535:
+        _error(f"--port must be 0..65535, not {args.port}")
         return EXIT_USAGE
     options = Options(args.host, args.port, args.db, args.time_scale, args.link_loss, args.arm,
                       args.heartbeat)
@@ -121,9 +127,9 @@ def controller_handler(args) -> int:
     except ArmUnavailable as exc:
         _error(str(exc))
         return EXIT_USAGE
-    except OSError as exc:
+    except (OSError, sqlite3.Error) as exc:
         _error(f"cannot listen on {args.host}:{args.port} or open {args.db}: "
-               f"{exc.strerror or exc}")
+               f"{getattr(exc, 'strerror', None) or exc}")
         return EXIT_USAGE
     done = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: done.set())

@@ -36,10 +36,14 @@ def _arm(args):
     return Arm.from_model(load_robot(getattr(args, "robot", None)))
 
 
+LARGEST = 1e6  # mm or deg: anything beyond is a typo, not a pose
+
+
 def _finite(values, what: str) -> bool:
-    bad = [v for v in values if not math.isfinite(v)]
+    bad = [v for v in values if not (math.isfinite(v) and abs(v) <= LARGEST)]
     if bad:
-        print(f"robolang: error: {what} must be finite numbers, got {bad[0]}", file=sys.stderr)
+        print(f"robolang: error: {what} must be finite numbers within ±{LARGEST:g}, got {bad[0]}",
+              file=sys.stderr)
     return not bad
 
 
@@ -76,6 +80,10 @@ def run_ik(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 2
     if not _finite(args.values, "pose values") or not _finite(args.seed or [], "seed angles"):
+        return 2
+    if args.tolerance is not None and not (args.rpy and math.isfinite(args.tolerance) and args.tolerance >= 0):
+        print("robolang ik: error: --tolerance takes a finite number of degrees >= 0, with --rpy",
+              file=sys.stderr)
         return 2
     import numpy as np
 

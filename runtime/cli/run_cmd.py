@@ -61,6 +61,10 @@ def run_handler(args) -> int:
     if not (args.tolerance > 0 and args.tolerance < float("inf")):
         print("error: --tolerance must be a positive number of mm", file=sys.stderr)
         return EXIT_USAGE
+    problem = _unwritable(args.out, args.plots)
+    if problem:  # say so before a long simulation, not after
+        print(f"error: {problem}", file=sys.stderr)
+        return EXIT_USAGE
     checked = _checked(args, robot)
     if checked.plan is None:
         return _exit_code(checked.diagnostics, strict=False) or EXIT_PROBLEMS
@@ -102,6 +106,7 @@ def run_handler(args) -> int:
     if args.format == "json":
         document = report_json(report)
         document["cycle_time_s"] = summarize(checked.plan, checked.sources).cycle_time
+        document["diagnostics"] = [d.to_json() for d in checked.diagnostics]
         document["plots"] = [str(p) for p in written]
         document["out"] = args.out
         sys.stdout.write(json.dumps(document, indent=1) + "\n")
@@ -112,6 +117,21 @@ def run_handler(args) -> int:
         if written:
             sys.stdout.write(f"wrote {len(written) // 2} figures (PNG and SVG) to {args.plots}\n")
     return EXIT_OK if report.passed else EXIT_PROBLEMS
+
+
+def _unwritable(out: str | None, plots: str | None) -> str | None:
+    """Why an output path cannot be written, checked up front."""
+    from pathlib import Path
+
+    if out:
+        target = Path(out)
+        if target.is_dir():
+            return f"--out {out} is a directory"
+        if not (target.parent if str(target.parent) else Path(".")).is_dir():
+            return f"--out {out}: the folder {target.parent} does not exist"
+    if plots and Path(plots).exists() and not Path(plots).is_dir():
+        return f"--plots {plots} is a file, not a folder"
+    return None
 
 
 def plot_handler(args) -> int:

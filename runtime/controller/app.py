@@ -7,6 +7,7 @@ script (on the caller's thread), hand the trajectory to the loop, make the run d
 
 from __future__ import annotations
 
+import errno
 import json
 import threading
 import time
@@ -45,6 +46,15 @@ class Controller:
             raise ValueError("--time-scale must be positive")
         self.robot, self.options = robot, options
         self.db_path = options.db
+        # Listen and lock the log before touching it: a second controller started by mistake
+        # on the same port or log must fail without marking the first one's run interrupted.
+        self.server = Server(self, options.host, options.port, options.heartbeat,
+                             options.client_queue)
+        try:
+            self._log_lock = _lock_log(options.db)
+        except BaseException:
+            self.server.close()
+            raise
         self.recovery = recover(options.db)
         self._run_ids = self.recovery.next_run_id
         self._ids_lock = threading.Lock()
@@ -54,8 +64,6 @@ class Controller:
         self.runner = Runner(arm, robot, self.stream, self.log, options.time_scale,
                              options.link_loss, options.arm)
         self.checker = Checker(robot, inline=options.inline_check)
-        self.server = Server(self, options.host, options.port, options.heartbeat,
-                             options.client_queue)
         self.started_wall = time.time()
 
     @property
@@ -81,6 +89,7 @@ class Controller:
         self.checker.close()
         self.stream.event("controller_stopped")
         self.log.close(clean=True)
+        self._log_lock.close()
 
     def describe(self) -> dict:
         return {"controller": VERSION, "robot": self.robot.name, "arm": self.options.arm,
@@ -157,3 +166,17 @@ class Controller:
 
 def options_dict(options: Options) -> dict:
     return asdict(options)
+
+
+def _lock_log(path: str):
+    """An exclusive lock on `<log>.lock`, held while the controller runs (released on exit,
+    even on a crash, by the operating system)."""
+    import fcntl
+
+    handle = open(f"{path}.lock", "a+")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        handle.close()
+        raise OSError(errno.EBUSY, f"another controller is using the log {path}") from None
+    return handle

@@ -27,12 +27,14 @@ class Outcome:
 
 def check(source: str, filename: str, robot) -> Outcome:
     """The same checker as `robolang check`, and the trajectory the loop will run."""
+    from lang.compiler import refuse_includes
     from lang.render import render
     from runtime.pipeline import check_source
 
     from .trajectory import from_plan
 
-    checked = check_source(source, filename, robot)
+    # A submitted script comes from a client: it may not make the controller read its files.
+    checked = check_source(source, filename, robot, loader=refuse_includes)
     diagnostics = tuple(d.to_json() for d in checked.diagnostics)
     text = render(checked.diagnostics, checked.sources, format="human", color=False) \
         if checked.diagnostics else ""

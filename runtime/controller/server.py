@@ -40,7 +40,8 @@ class Server:
 
     def close(self) -> None:
         self._closing.set()
-        self._thread.join(timeout=2.0)
+        if self._thread.ident is not None:  # closing a server that never started is fine
+            self._thread.join(timeout=2.0)
         self.listener.close()
         with self._lock:
             conns = list(self.connections.values())

@@ -98,3 +98,31 @@ def test_real_simulator_runs_a_program(make_controller):
         row = wait_status(ctl.db_path, started["run_id"], timeout=30)
     assert row["status"] == "completed"
     assert 0.0 <= row["max_tip_error_mm"] < 50.0
+
+
+def test_a_second_controller_on_the_same_log_is_refused_and_changes_nothing(make_controller, robot, tmp_path):
+    import errno
+    import sqlite3
+
+    import pytest
+
+    from runtime.controller.app import Controller, Options
+
+    db = str(tmp_path / "shared.db")
+    first = make_controller(db=db)
+    before = sqlite3.connect(db).execute("SELECT key, value FROM meta ORDER BY key").fetchall()
+    with pytest.raises(OSError) as info:
+        Controller(robot, Options(db=db, arm="ideal", inline_check=True))
+    assert info.value.errno == errno.EBUSY
+    after = sqlite3.connect(db).execute("SELECT key, value FROM meta ORDER BY key").fetchall()
+    assert after == before
+    assert first.address  # still serving
+
+
+def test_a_submitted_script_cannot_include_controller_files(robot):
+    from runtime.controller.checker import check
+
+    outcome = check('INCLUDE "/etc/passwd"\nHOME\n', "sent.robot", robot)
+    assert outcome.errors and outcome.trajectory is None
+    assert "INCLUDE is not available" in outcome.text
+    assert "root:" not in outcome.text

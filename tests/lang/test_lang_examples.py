@@ -29,10 +29,11 @@ def test_example_with_structure_uses_proc_repeat_offs():
 
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)
-def test_example_passes_motion_checks_when_available(path):
-    pytest.importorskip("lang.reach")
+def test_example_checks_clean_exactly_as_robolang_check_runs(path):
+    # the same pipeline as `robolang check`: targets, paths and their timing (W033)
     from kinematics import load_robot
-    from lang.compiler import check_file
+    from runtime.pipeline import check_file
 
-    result = check_file(str(path), load_robot(None))
-    assert result.diagnostics == ()
+    checked = check_file(str(path), load_robot(None))
+    assert checked.diagnostics == ()
+    assert checked.plan is not None
