@@ -24,7 +24,7 @@ CODES: dict[str, str] = {
     "E050": "SPEED outside (0, 100] percent",
     "E051": "DELAY negative or not finite",
     "E052": "loop count not a positive whole number",
-    "E053": "program runs longer than the 2-hour limit",
+    "E053": "program runs longer than the 8-hour limit",
     # targets (kinematics)
     "E020": "target out of reach",
     "E021": "point along a path is unreachable",

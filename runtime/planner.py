@@ -25,7 +25,7 @@ from .profiles import JointMoveProblem, plan_joint_move
 LIMIT_MARGIN = 0.995  # plan to 99.5 % of every limit; samples between grid points stay inside
 SLOWED = 0.98  # a path whose top speed stays below this share of the request was slowed
 ZERO_PATH = 1e-9  # m (or m-equivalent of rotation): shorter paths are zero-length moves
-MAX_PROGRAM_SECONDS = 2 * 3600.0  # longer programs (720,000 setpoints at 100 Hz) are refused
+MAX_PROGRAM_SECONDS = 8 * 3600.0  # a work shift; longer programs (2.9 M setpoints at 100 Hz) are refused
 
 
 @dataclass(frozen=True)

@@ -101,6 +101,7 @@ class LogWriter:
         self._queued = 0
         self._committed = 0
         self.dropped = 0
+        self._lost: list[int] | None = None  # [first seq, last seq, rows] dropped, not yet logged
         self.batches = 0
         self.rows = 0
         self.max_commit_s = 0.0
@@ -121,12 +122,25 @@ class LogWriter:
         self._put(("update", run_id, fields))
 
     def _put(self, op) -> None:
+        """Queue without blocking. When the disk lags so far that the queue is full, the row is
+        dropped, but never silently: the dropped sequence range is written to `meta` (key
+        `lost:FIRST-LAST`) as soon as the queue has room again."""
         with self._lock:
             try:
+                if self._lost is not None:
+                    self._queue.put_nowait(("lost", *self._lost))
+                    self._queued += 1
+                    self._lost = None
                 self._queue.put_nowait(op)
                 self._queued += 1
             except queue.Full:
                 self.dropped += 1
+                if op[0] in ("t", "e"):
+                    seq = op[1][0]
+                    if self._lost is None:
+                        self._lost = [seq, seq, 0]
+                    self._lost[1] = seq
+                    self._lost[2] += 1
 
     def barrier(self, timeout: float = 5.0) -> bool:
         """Wait (not from the control loop) until everything queued so far is committed."""
@@ -183,6 +197,8 @@ class LogWriter:
                 if fields:
                     sets = ",".join(f"{k}=?" for k in fields)
                     db.execute(f"UPDATE runs SET {sets} WHERE id=?", (*fields.values(), op[1]))
+            elif tag == "lost":
+                db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (f"lost:{op[1]}-{op[2]}", str(op[3])))
             elif tag == "close":
                 closing = op[1]
         db.executemany("INSERT OR REPLACE INTO telemetry VALUES (?,?,?)", telemetry)

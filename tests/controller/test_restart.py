@@ -126,3 +126,27 @@ def test_a_submitted_script_cannot_include_controller_files(robot):
     assert outcome.errors and outcome.trajectory is None
     assert "INCLUDE is not available" in outcome.text
     assert "root:" not in outcome.text
+
+
+def test_rows_dropped_by_a_lagging_disk_are_recorded(tmp_path, monkeypatch):
+    import sqlite3
+
+    import runtime.controller.log as log
+
+    monkeypatch.setattr(log, "QUEUE_MAX", 3)
+    monkeypatch.setattr(log.LogWriter, "_run", lambda self: None)  # a disk that never keeps up
+    db = str(tmp_path / "small.db")
+    log.recover(db)
+    writer = log.LogWriter(db)
+    for seq in range(10):
+        writer._put(("e", (seq, None, "x", "{}")))
+    assert writer.dropped == 7  # seq 3..9 did not fit
+    drained = [writer._queue.get_nowait() for _ in range(3)]
+    writer._put(("e", (10, None, "x", "{}")))  # room again: the loss is queued first
+    queued = [writer._queue.get_nowait() for _ in range(2)]
+    assert queued[0] == ("lost", 3, 9, 7) and queued[1][1][0] == 10
+    connection = log.connect(db)
+    writer._commit(connection, drained + queued)
+    connection.close()
+    rows = sqlite3.connect(db).execute("SELECT key, value FROM meta WHERE key LIKE 'lost:%'").fetchall()
+    assert rows == [("lost:3-9", "7")]
