@@ -126,6 +126,42 @@ def plan_path_timing(problem: PathTimingProblem) -> PathTiming:
     `_SINGLE_SEGMENT_SPLIT` (derivatives interpolated linearly), because rest-to-rest motion
     with one constant s̈ per segment needs at least two segments.
     """
+    prepared = _prepare(problem)
+    if isinstance(prepared, PathTiming):
+        return prepared
+    stages = _stage_constraints(*prepared[1:])
+    return _finish(prepared, _passes(stages))
+
+
+def plan_path_timings(problems) -> list[PathTiming]:
+    """`plan_path_timing` for many paths at once, with the same results.
+
+    The stage constraints are row-wise, so all paths' rows are built in one go; the backward and
+    forward passes, sequential along each path, run once for all paths side by side (numpy over
+    paths instead of Python over one path's stages). For a program's many short MOVES and MOVECs
+    this is several times faster than timing them one by one.
+    """
+    prepared = [_prepare(problem) for problem in problems]
+    todo = [k for k, p in enumerate(prepared) if not isinstance(p, PathTiming)]
+    out = list(prepared)
+    groups: dict[tuple, list[int]] = {}
+    for k in todo:  # paths with the same joint count and constraint set share arrays
+        _, ds, a, b, vmax, amax, cap, ap = prepared[k]
+        groups.setdefault((vmax.size, ap is None), []).append(k)
+    for members in groups.values():
+        if len(members) == 1:
+            k = members[0]
+            out[k] = _finish(prepared[k], _passes(_stage_constraints(*prepared[k][1:])))
+            continue
+        stages = [_stage_constraints(*prepared[k][1:]) for k in members]
+        for k, result in zip(members, _passes_batch(stages)):
+            out[k] = _finish(prepared[k], result)
+    return out
+
+
+def _prepare(problem: PathTimingProblem):
+    """Validated arrays (s, ds, a, b, vmax, amax, cap, ap), or the finished PathTiming of a
+    zero-length path."""
     s = np.atleast_1d(np.asarray(problem.s, dtype=float))
     if s.ndim != 1 or s.size == 0:
         raise ValueError(f"s must be a non-empty 1-D grid, got shape {s.shape}")
@@ -162,8 +198,13 @@ def plan_path_timing(problem: PathTimingProblem) -> PathTiming:
         s[-1] = problem.s[-1]
         q, a, b = (m[0] + w * (m[1] - m[0]) for m in (q, a, b))
         ds = np.diff(s)
+    return s, ds, a, b, vmax, amax, cap, ap
 
-    x, u, codes = _reachability(ds, a, b, vmax, amax, cap, ap)
+
+def _finish(prepared, passes) -> PathTiming:
+    s, ds = prepared[0], prepared[1]
+    n = prepared[4].size
+    x, u, codes = passes
     sd = np.sqrt(x)
     denom = sd[:-1] + sd[1:]
     if np.any(denom <= 0.0):
@@ -177,8 +218,22 @@ def plan_path_timing(problem: PathTimingProblem) -> PathTiming:
     return PathTiming(s=s, s_dot=sd, s_ddot=u, times=times, limiting=codes, n_joints=n)
 
 
-def _reachability(ds, a, b, vmax, amax, cap, ap):
-    """Backward controllable sets, then greedy forward pass. Returns x (K+1,), u (K,), codes."""
+@dataclass(frozen=True, eq=False)
+class _Stages:
+    """Per-stage constraint rows of one path (all row-wise, so many paths can be stacked)."""
+
+    ds: np.ndarray  # (K,)
+    xs: np.ndarray  # (K,) static x ceiling per stage
+    xs_code: np.ndarray  # (K,)
+    code: np.ndarray  # (m,) limit code of each constraint row
+    dyn_A: np.ndarray  # (K, m) backward pass: x <= A + B * x_next
+    dyn_B: np.ndarray
+    fw_G: np.ndarray  # (K, m_up) forward pass: u <= G - H * x
+    fw_H: np.ndarray
+
+
+def _stage_constraints(ds, a, b, vmax, amax, cap, ap) -> _Stages:
+    """The linear constraints of every stage in (u, x) (see the module docstring)."""
     K = ds.size
     n = vmax.size
     two_ds = 2.0 * ds[:, None]
@@ -249,11 +304,20 @@ def _reachability(ds, a, b, vmax, amax, cap, ap):
         fw_G = np.where(up_ok, ga / safe_al, np.inf)
         fw_H = np.where(up_ok, be / safe_al, 0.0)
 
-    # The two passes are sequential over stages; plain Python floats on lists are faster here
-    # than numpy ops on rows of ~2n+1 entries.
-    A_rows, B_rows = dyn_A.tolist(), dyn_B.tolist()
-    G_rows, H_rows = fw_G.tolist(), fw_H.tolist()
-    xs_l, xs_code_l, code_l, ds_l = xs.tolist(), xs_code.tolist(), code.tolist(), ds.tolist()
+    return _Stages(ds, xs, xs_code, code, dyn_A, dyn_B, fw_G, fw_H)
+
+
+def _passes(st: _Stages):
+    """Backward controllable sets, then the greedy forward pass, for one path.
+
+    Sequential over stages: plain Python floats on lists are faster here than numpy ops on rows
+    of ~2n+1 entries. `_passes_batch` is the same arithmetic over many paths at once (the tests
+    hold the two equal). Returns x (K+1,), u (K,), codes (K+1,).
+    """
+    ds, K = st.ds, st.ds.size
+    A_rows, B_rows = st.dyn_A.tolist(), st.dyn_B.tolist()
+    G_rows, H_rows = st.fw_G.tolist(), st.fw_H.tolist()
+    xs_l, xs_code_l, code_l, ds_l = st.xs.tolist(), st.xs_code.tolist(), st.code.tolist(), ds.tolist()
 
     # Backward pass: largest controllable x at each grid point (x_K = 0: stop at the end).
     hi = [0.0] * (K + 1)
@@ -295,7 +359,82 @@ def _reachability(ds, a, b, vmax, amax, cap, ap):
     x[K] = 0.0
     codes[0] = codes[1]  # leaving rest: labelled by what limits the first segment
     # Arriving at rest: the deceleration limit of the last segment (if any constraint has one).
-    codes[K] = dyn_code[K - 1] if dyn_A[K - 1].min() < math.inf else codes[K - 1]
+    codes[K] = dyn_code[K - 1] if st.dyn_A[K - 1].min() < math.inf else codes[K - 1]
     x_arr = np.asarray(x)
     u = (x_arr[1:] - x_arr[:-1]) / (2.0 * ds)
     return x_arr, u, np.asarray(codes, dtype=int)
+
+
+def _passes_batch(stages: list[_Stages]) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """`_passes` for many paths side by side: stage i of every path in one numpy step.
+
+    Paths are sorted longest first and left-aligned, so at stage i the paths still running are a
+    leading slice [:n_i] (no work on padding). A path's stages beyond its end keep x = 0, which
+    is exactly the rest state its backward pass starts from.
+    """
+    order = sorted(range(len(stages)), key=lambda p: -stages[p].ds.size)
+    ordered = [stages[p] for p in order]
+    P = len(ordered)
+    K = np.array([st.ds.size for st in ordered])
+    Kmax = int(K[0])
+    running = np.searchsorted(-K, -np.arange(Kmax), side="left")  # running[i] = #paths with K > i
+    m, m_up = ordered[0].dyn_A.shape[1], ordered[0].fw_G.shape[1]
+    inf = math.inf
+    # stage-major so that stage i of the running paths is one contiguous slice
+    A = np.full((Kmax, P, m), inf)
+    B = np.zeros((Kmax, P, m))
+    G = np.full((Kmax, P, m_up), inf)
+    H = np.zeros((Kmax, P, m_up))
+    xs = np.zeros((Kmax, P))
+    xs_code = np.zeros((Kmax, P), dtype=int)
+    ds = np.ones((Kmax, P))
+    for p, st in enumerate(ordered):
+        k = st.ds.size
+        A[:k, p], B[:k, p], G[:k, p], H[:k, p] = st.dyn_A, st.dyn_B, st.fw_G, st.fw_H
+        xs[:k, p], xs_code[:k, p], ds[:k, p] = st.xs, st.xs_code, st.ds
+    code = ordered[0].code
+
+    hi = np.zeros((Kmax + 1, P))
+    hi_code = np.zeros((Kmax + 1, P), dtype=int)
+    dyn_code = np.zeros((Kmax, P), dtype=int)
+    h = np.zeros(P)
+    for i in range(Kmax - 1, -1, -1):
+        n = running[i]
+        cand = A[i, :n] + B[i, :n] * h[:n, None]
+        j = cand.argmin(axis=1)
+        best = cand.min(axis=1)
+        cj = code[j]
+        dyn_code[i, :n] = np.where(best != inf, cj, 0)
+        tighter = best < xs[i, :n]
+        hi_code[i, :n] = np.where(tighter, cj, xs_code[i, :n])
+        h[:n] = np.maximum(np.minimum(best, xs[i, :n]), 0.0)  # = best where tighter, else xs
+        hi[i, :n] = h[:n]
+
+    x = np.zeros((Kmax + 1, P))
+    codes = np.zeros((Kmax + 1, P), dtype=int)
+    xi = np.zeros(P)
+    for i in range(Kmax):
+        n = running[i]
+        cand = G[i, :n] - H[i, :n] * xi[:n, None]
+        j = cand.argmin(axis=1)
+        u_static = cand.min(axis=1)
+        dsi2 = 2.0 * ds[i, :n]
+        h = hi[i + 1, :n]
+        step = xi[:n] + dsi2 * u_static
+        brake = h - xi[:n] <= dsi2 * u_static
+        xn = np.where(brake, h, step)
+        codes[i + 1, :n] = np.where(brake, hi_code[i + 1, :n], code[j])
+        xi[:n] = np.minimum(np.maximum(xn, 0.0), h)  # h >= 0, so this is the clamp of `_passes`
+        x[i + 1, :n] = xi[:n]
+
+    out: list = [None] * P
+    for p, st in enumerate(ordered):
+        k = int(K[p])
+        xp = x[:k + 1, p].copy()
+        xp[k] = 0.0
+        cp = codes[:k + 1, p].copy()
+        cp[0] = cp[1]
+        cp[k] = dyn_code[k - 1, p] if st.dyn_A[k - 1].min() < inf else cp[k - 1]
+        u = (xp[1:] - xp[:-1]) / (2.0 * st.ds)
+        out[order[p]] = (xp, u, cp)
+    return out

@@ -19,7 +19,7 @@ from lang import ir
 from lang.diagnostics import Diagnostic, Label, Severity
 
 from .motions import ROTATION_LENGTH, Hold, JointMotion, PathMotion, fit_to_ticks
-from .path_timing import PathTimingProblem, describe_limit, plan_path_timing
+from .path_timing import PathTimingProblem, describe_limit, plan_path_timings
 from .profiles import JointMoveProblem, plan_joint_move
 
 LIMIT_MARGIN = 0.995  # plan to 99.5 % of every limit; samples between grid points stay inside
@@ -82,8 +82,20 @@ def _joint_motion(robot, start, end, fraction: float, options: PlanOptions) -> J
     return JointMotion(plan_joint_move(problem))
 
 
-def _path_motion(robot, solver, followed, tool_speed: float) -> PathMotion | None:
-    """The timed path, or None for a zero-length move (nothing to do)."""
+@dataclass(frozen=True, eq=False)
+class _PathWork:
+    """A MOVES/MOVEC path's timing problem, kept until all paths are timed together."""
+
+    followed: object  # lang.path_check.FollowedPath
+    scale: float
+    s: np.ndarray
+    dq: np.ndarray
+    d2q: np.ndarray
+    problem: PathTimingProblem
+
+
+def _path_work(robot, followed, tool_speed: float) -> _PathWork | None:
+    """The path's timing problem, or None for a zero-length move (nothing to do)."""
     path = followed.path
     length, angle = path.length, path.angle
     scale = max(length, ROTATION_LENGTH * angle)
@@ -91,7 +103,7 @@ def _path_motion(robot, solver, followed, tool_speed: float) -> PathMotion | Non
         return None
     s = followed.u * scale
     joints = followed.joints
-    if scale > 0 and len(s) > 2:
+    if len(s) > 2:
         dq = np.gradient(joints, s, axis=0, edge_order=2)
         d2q = np.gradient(dq, s, axis=0, edge_order=2)
     else:
@@ -103,8 +115,33 @@ def _path_motion(robot, solver, followed, tool_speed: float) -> PathMotion | Non
         max_velocity=np.array(robot.max_speeds) * LIMIT_MARGIN,
         max_acceleration=np.array(robot.max_accels) * LIMIT_MARGIN,
         max_path_speed=cap)
-    return PathMotion(path, s, scale, joints, followed.pitch, followed.roll, dq, d2q, followed.branch,
-                      plan_path_timing(problem), solver)
+    return _PathWork(followed, scale, s, dq, d2q, problem)
+
+
+def _path_motion(work: _PathWork, timing, solver) -> PathMotion:
+    f = work.followed
+    return PathMotion(f.path, work.s, work.scale, f.joints, f.pitch, f.roll, work.dq, work.d2q,
+                      f.branch, timing, solver)
+
+
+def _requested_speed(step, robot) -> float:
+    """The tool speed a MOVES/MOVEC asks for, m/s: its own, or SPEED percent of the maximum."""
+    override = step.instruction.speed
+    if override is not None and override.linear is not None:
+        return override.linear
+    return _speed_fraction(step, override) * robot.max_cartesian_speed
+
+
+def _time_paths(steps, robot, solver) -> dict[int, PathMotion | None]:
+    """Every MOVES/MOVEC path of the program timed in one batch (step index -> motion)."""
+    work = {i: _path_work(robot, step.path, _requested_speed(step, robot))
+            for i, step in enumerate(steps) if isinstance(step.instruction, (ir.MoveS, ir.MoveC))}
+    pending = [i for i, w in work.items() if w is not None]
+    timings = plan_path_timings([work[i].problem for i in pending])
+    motions: dict[int, PathMotion | None] = {i: None for i in work}
+    for i, timing in zip(pending, timings):
+        motions[i] = _path_motion(work[i], timing, solver)
+    return motions
 
 
 def _top_tool_speed(motion: PathMotion) -> float:
@@ -152,10 +189,11 @@ def build_plan(program: ir.Program, steps, robot, options: PlanOptions | None = 
     tick = 0
     segments: list[Segment] = []
     slowed_at: dict = {}  # span -> W033s: a line run many times is reported once
+    if not all(step.ok for step in steps):
+        raise ValueError("a step failed its check; plan only checked programs")
+    paths = _time_paths(steps, robot, solver)
     for index, step in enumerate(steps):
         instruction = step.instruction
-        if not step.ok:
-            raise ValueError(f"instruction {index} failed its check; plan only checked programs")
         requested = reached = None
         residual = 0.0
         grip_end = gripper
@@ -164,12 +202,8 @@ def build_plan(program: ir.Program, steps, robot, options: PlanOptions | None = 
             fraction = _speed_fraction(step, instruction.speed)
             motion = _joint_motion(robot, step.start, step.end, fraction, options)
         elif isinstance(instruction, (ir.MoveS, ir.MoveC)):
-            override = instruction.speed
-            if override is not None and override.linear is not None:
-                requested = override.linear
-            else:
-                requested = _speed_fraction(step, override) * robot.max_cartesian_speed
-            motion = _path_motion(robot, solver, step.path, requested)
+            requested = _requested_speed(step, robot)
+            motion = paths[index]
             residual = step.path.max_residual if motion is not None else 0.0
         elif isinstance(instruction, ir.Delay):
             motion = Hold(np.array(step.start), instruction.seconds)

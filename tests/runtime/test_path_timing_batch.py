@@ -1,0 +1,65 @@
+"""Many paths timed at once (`plan_path_timings`) give exactly what timing each alone gives."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from runtime.path_timing import PathTimingProblem, plan_path_timing, plan_path_timings
+
+VMAX = np.array([0.35, 0.46, 0.46, 1.45, 1.85])
+AMAX = np.array([1.4, 1.8, 1.8, 5.8, 7.4])
+
+
+def random_problem(rng, K: int, cap: float, ap=None) -> PathTimingProblem:
+    L = rng.uniform(1e-3, 0.6)
+    s = np.linspace(0.0, L, K + 1)
+    amp, freq = rng.uniform(-1, 1, (3, 5)), rng.uniform(0.5, 8, (3, 5))
+    q = (amp[None] * np.sin(freq[None] * s[:, None, None])).sum(axis=1) + s[:, None] * rng.uniform(-2, 2, 5)
+    order = 2 if K >= 2 else 1
+    dq = np.gradient(q, s, axis=0, edge_order=order)
+    d2q = np.gradient(dq, s, axis=0, edge_order=order)
+    return PathTimingProblem(s=s, q=q, dq_ds=dq, d2q_ds2=d2q, max_velocity=VMAX,
+                             max_acceleration=AMAX, max_path_speed=cap, max_path_accel=ap)
+
+
+def assert_same(a, b):
+    for name in ("s", "s_dot", "s_ddot", "times", "limiting"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+
+
+@settings(max_examples=30)
+@given(st.lists(st.integers(1, 120), min_size=1, max_size=12), st.integers(0, 2**31),
+       st.sampled_from([0.05, 0.3, 1e6]))
+def test_batch_equals_one_by_one(lengths, seed, cap):
+    rng = np.random.default_rng(seed)
+    problems = [random_problem(rng, K, cap) for K in lengths]
+    for one, many in zip((plan_path_timing(p) for p in problems), plan_path_timings(problems)):
+        assert_same(one, many)
+
+
+def test_batch_with_zero_length_paths_and_a_path_acceleration_cap():
+    rng = np.random.default_rng(1)
+    zero = PathTimingProblem(s=np.zeros(3), q=np.zeros((3, 5)), dq_ds=np.zeros((3, 5)),
+                             d2q_ds2=np.zeros((3, 5)), max_velocity=VMAX, max_acceleration=AMAX,
+                             max_path_speed=1.0)
+    problems = [random_problem(rng, 40, 0.2), zero, random_problem(rng, 7, 0.2, ap=0.5),
+                random_problem(rng, 90, 0.2, ap=0.5), random_problem(rng, 1, 0.2)]
+    batch = plan_path_timings(problems)
+    for p, many in zip(problems, batch):
+        assert_same(plan_path_timing(p), many)
+    assert batch[1].duration == 0.0
+
+
+def test_batch_of_nothing():
+    assert plan_path_timings([]) == []
+
+
+def test_invalid_problem_in_a_batch_raises_like_alone():
+    bad = PathTimingProblem(s=np.array([0.0, 1.0, 0.5]), q=np.zeros((3, 5)), dq_ds=np.zeros((3, 5)),
+                            d2q_ds2=np.zeros((3, 5)), max_velocity=VMAX, max_acceleration=AMAX,
+                            max_path_speed=1.0)
+    with pytest.raises(ValueError, match="strictly increasing"):
+        plan_path_timings([bad])
