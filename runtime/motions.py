@@ -14,6 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# At import, not on first use: a controller's loop must not pay for an import mid-run.
+from kinematics.path_ik import solve_on_branch
+
 # Pure rotation has no length: its path parameter is the angle times this length, so the
 # timing problem stays well scaled. Only the joint limits bound such a move.
 ROTATION_LENGTH = 0.1  # m per rad
@@ -89,8 +92,6 @@ class PathMotion:
         return left, np.minimum(np.maximum(w, 0.0), 1.0)
 
     def at(self, t):
-        from kinematics.path_ik import solve_on_branch
-
         t = np.atleast_1d(np.asarray(t, dtype=float))
         s, sd, sdd = self.timing.at(t)
         s = np.minimum(np.maximum(s, 0.0), self.scale)
