@@ -77,6 +77,22 @@ def _log_throughput(rows: int) -> dict:
             "dropped": log.dropped}
 
 
+def _bare_sleep_loop(period: float = 0.01, ticks: int = 1500) -> dict:
+    """The machine's own jitter: a loop that only sleeps to absolute deadlines, like the
+    controller's, with no work. Its lateness is the floor the controller cannot beat here."""
+    deadline = time.perf_counter()
+    late = []
+    for _ in range(ticks):
+        late.append(max(0.0, time.perf_counter() - deadline))
+        deadline += period
+        delay = deadline - time.perf_counter()
+        if delay > 0:
+            time.sleep(delay)
+    late.sort()
+    return {"case": "bare sleep loop, 100 Hz", "late_ms_p50": round(late[len(late) // 2] * 1e3, 3),
+            "late_ms_p99": round(late[int(0.99 * len(late))] * 1e3, 3), "late_ms_max": round(late[-1] * 1e3, 3)}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true")
@@ -90,6 +106,7 @@ def main() -> None:
     cases = [(1.0, 0), (20.0, 0), (20.0, 2), (50.0, 0), (100.0, 0)]
     if args.quick:
         cases = [(20.0, 0), (20.0, 2)]
+    print(_bare_sleep_loop(ticks=500 if args.quick else 1500), flush=True)
     for scale, subs in cases:
         if scale == 1.0:
             short = "SPEED 50\nMOVEJ JOINTS(30, 90, -90, -60, 0)\nHOME\n"
