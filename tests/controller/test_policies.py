@@ -6,8 +6,9 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import pytest
 
-from runtime.controller.client import Client
+from runtime.controller.client import Client, RequestFailed
 from runtime.controller.protocol import encode
 
 from ctl_helpers import SHORT, events, raw_socket, read_frames, wait_status
@@ -88,12 +89,9 @@ def test_stop_from_a_new_connection_and_then_home(make_controller):
             assert stranger.request("stop")["run_id"] == started["run_id"]
         row = wait_status(ctl.db_path, started["run_id"])
         assert row["status"] == "stopped"
-        refused = None
-        try:
+        with pytest.raises(RequestFailed) as refused:
             first.request("submit", source=SHORT)
-        except Exception as exc:  # noqa: BLE001
-            refused = exc
-        assert getattr(refused, "code", None) == "not_at_home"
+        assert refused.value.code == "not_at_home"
         home = first.request("home")
         assert wait_status(ctl.db_path, home["run_id"])["status"] == "completed"
         again = first.request("submit", source=SHORT)
@@ -104,11 +102,9 @@ def test_pause_resume_and_busy(make_controller):
     ctl = make_controller()
     with Client(*ctl.address) as client:
         started = client.request("submit", source=SHORT)
-        try:
+        with pytest.raises(RequestFailed) as busy:
             client.request("submit", source=SHORT)
-            raise AssertionError("a second submit while running was accepted")
-        except Exception as exc:  # noqa: BLE001
-            assert getattr(exc, "code", None) == "busy"
+        assert busy.value.code == "busy"
         assert client.request("pause")["state"] == "paused"
         time.sleep(0.3)
         assert ctl.runner.snapshot["run"]["rate"] == 0.0
