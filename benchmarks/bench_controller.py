@@ -31,11 +31,18 @@ def _run(scale: float, subscribers: int, source: str, robot) -> dict:
             for w in watchers:
                 w.request("subscribe")
             with Client(*ctl.address) as client:
-                client.request("submit", source=source, bind=False, timeout=60)
+                started = client.request("submit", source=source, bind=False, timeout=60)
                 stats = ctl.runner.stats
                 stats.recent.clear()
                 stats.max_late = stats.max_work = 0.0
                 ticks0, wall0 = stats.ticks, time.perf_counter()
+                # the run may not have started when submit answers; a fast run may be over
+                # before the first look: wait for it to start, then for it to end
+                run_id = started["run_id"]
+                while (ctl.runner.snapshot["state"] != "running"
+                       and (ctl.runner.snapshot.get("last_run") or {}).get("run") != run_id
+                       and time.perf_counter() - wall0 < 5):
+                    time.sleep(0.001)
                 while ctl.runner.snapshot["state"] == "running":
                     time.sleep(0.02)
                     for w in watchers:  # keep up: drain what arrived
