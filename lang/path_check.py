@@ -43,24 +43,31 @@ def end_rotation(target: ir.PoseTarget, pitch: float, roll: float) -> np.ndarray
     return tool_rotations(yaw, pitch, roll)
 
 
-def follow(walker, move, arc, end_pitch: float, end_roll: float, resolution) -> FollowedPath | None:
-    """Solve the path of `move` from the walker's joints; report and return None if it fails."""
+def _solve(arm, robot, joints, target_position, finish, arc, resolution):
+    """Sample and solve a line (or `arc`) from `joints` to a target frame; no reporting."""
     from kinematics import cartesian_path, project, solve_path
-    from kinematics.path_ik import unwrap
 
-    pose = walker.arm.forward(walker.joints)
-    start_rotation = pose.rotations[0]
-    finish = end_rotation(move.target, end_pitch, end_roll)[None][0]
+    pose = arm.forward(joints)
     if arc is None:
-        path = cartesian_path.line(pose.positions[0], move.target.position, start_rotation, finish)
+        path = cartesian_path.line(pose.positions[0], target_position, pose.rotations[0], finish)
     else:
-        path = cartesian_path.circular(arc, start_rotation, finish)
+        path = cartesian_path.circular(arc, pose.rotations[0], finish)
     u = path.grid(resolution)
     positions = path.positions(u)
-    projection = project(positions, path.rotations(u), walker.joints[0])
+    projection = project(positions, path.rotations(u), joints[0])
     midpoints = path.positions(0.5 * (u[:-1] + u[1:]))
-    solution = solve_path(walker.arm.solver, walker.robot.geometry, positions, projection.pitch,
-                          projection.roll, midpoints, walker.joints)
+    solution = solve_path(arm.solver, robot.geometry, positions, projection.pitch, projection.roll,
+                          midpoints, joints)
+    return path, u, positions, midpoints, projection, solution
+
+
+def follow(walker, move, arc, end_pitch: float, end_roll: float, resolution) -> FollowedPath | None:
+    """Solve the path of `move` from the walker's joints; report and return None if it fails."""
+    from kinematics.path_ik import unwrap
+
+    finish = end_rotation(move.target, end_pitch, end_roll)
+    path, u, positions, midpoints, projection, solution = _solve(
+        walker.arm, walker.robot, walker.joints, move.target.position, finish, arc, resolution)
     length = path.length
     if solution.failure is not None:
         i = solution.failure_index
@@ -70,9 +77,9 @@ def follow(walker, move, arc, end_pitch: float, end_roll: float, resolution) -> 
                       move.target.span, "target of this path", move.origin,
                       notes=(f"the arm stays on the branch it starts on "
                              f"({_branch_name(solution.branch)}) for the whole move",),
-                      help=_detour_help(move),
-                      fix=(("path_fraction", round(float(u[i]), 4)),
-                           ("position_mm", [round(float(v) * 1000, 1) for v in positions[i]])))
+                      **_detour(walker, move, end_pitch, end_roll, resolution,
+                                (("path_fraction", round(float(u[i]), 4)),
+                                 ("position_mm", [round(float(v) * 1000, 1) for v in positions[i]]))))
         return None
     if solution.jump_index is not None:
         i = solution.jump_index
@@ -84,8 +91,8 @@ def follow(walker, move, arc, end_pitch: float, end_roll: float, resolution) -> 
                       move.target.span, "target of this path", move.origin,
                       notes=("this happens where the path passes through or near a singularity, "
                              "e.g. the tip crossing the base axis",),
-                      help=_detour_help(move),
-                      fix=(("path_fraction", round(float(0.5 * (u[i] + u[i + 1])), 4)),))
+                      **_detour(walker, move, end_pitch, end_roll, resolution,
+                                (("path_fraction", round(float(0.5 * (u[i] + u[i + 1])), 4)),)))
         return None
     residual = float(projection.residual.max()) if projection.residual.size else 0.0
     if residual > PATH_ORIENTATION_WARNING:
@@ -111,7 +118,44 @@ def _branch_name(branch: int) -> str:
     return BRANCH_NAMES[branch]
 
 
-def _detour_help(move) -> str:
+DETOUR_OFFSETS = (0.03, 0.06, 0.1, 0.15)  # m: how far from the straight line a detour may go
+
+
+def _detour(walker, move, pitch: float, roll: float, resolution, fix: tuple) -> dict:
+    """Help for a MOVES that cannot be followed: an intermediate position that splits it into two
+    straight moves the arm can follow, found by trying points beside the middle of the line."""
     if isinstance(move, ir.MoveC):
-        return "choose a via point that keeps the arc inside the workspace, or split the arc"
-    return "add an intermediate position, or use MOVEJ where the path need not be straight"
+        return {"help": "choose a via point that keeps the arc inside the workspace, or split the arc",
+                "fix": fix}
+    start = walker.arm.forward(walker.joints).positions[0]
+    end = np.asarray(move.target.position, dtype=float)
+    middle = 0.5 * (start + end)
+    direction = end - start
+    side = np.cross(direction, [0.0, 0.0, 1.0])
+    if np.linalg.norm(side) < 1e-9:  # a vertical line: step aside horizontally
+        side = np.array([1.0, 0.0, 0.0])
+    side /= np.linalg.norm(side)
+    up = np.array([0.0, 0.0, 1.0])
+    finish = end_rotation(move.target, pitch, roll)
+    for offset in DETOUR_OFFSETS:
+        for shift in (side, -side, up, -up):
+            point = middle + offset * shift
+            via = walker.arm.solve(point, pitch, roll, walker.joints)
+            if not via.ok:
+                continue
+            frame = end_rotation(ir.PoseTarget(tuple(point), move.target.orientation, move.target.span),
+                                 pitch, roll)
+            first = _solve(walker.arm, walker.robot, walker.joints, point, frame, None, resolution)[-1]
+            if not first.ok:
+                continue
+            second = _solve(walker.arm, walker.robot, tuple(first.joints[-1]), end, finish, None,
+                            resolution)[-1]
+            if second.ok:
+                mm = ", ".join(f"{round(v * 1000, 1) + 0.0:.1f}" for v in point)
+                return {"help": f"go through an intermediate position first, e.g. add "
+                                f"`MOVES XYZPR({mm}, {math.degrees(pitch):.1f}, {math.degrees(roll):.1f})` "
+                                f"before this line: both halves can be followed; or use MOVEJ where "
+                                f"the path need not be straight",
+                        "fix": fix + (("via_mm", [round(float(v) * 1000, 1) for v in point]),)}
+    return {"help": "add an intermediate position, or use MOVEJ where the path need not be straight",
+            "fix": fix}

@@ -95,3 +95,20 @@ def test_a_cartesian_target_uses_the_branch_nearest_the_current_joints():
     walker.joints = elbow_down
     from_elbow_down = walker.solve(move.target, move.origin)
     assert from_elbow_down.joints == pytest.approx(elbow_down, abs=1e-9)
+
+
+@pytest.mark.parametrize("start, end, pitch", [
+    ((150, -300, 150), (150, 300, 150), -90),  # the line passes where the elbow hits its limit
+    ((-69.3, 40, 700), (69.3, -40, 700), 90),  # the line crosses the base axis: a branch jump
+])
+def test_a_path_that_cannot_be_followed_comes_with_a_detour_that_can(start, end, pitch):
+    def xyzpr(p):
+        return f"XYZPR({p[0]}, {p[1]}, {p[2]}, {pitch}, 0)"
+
+    first = f"MOVEJ {xyzpr(start)}\n"
+    (d,) = diagnostics(first + f"MOVES {xyzpr(end)} SPEED 50 mm/s\n")
+    assert d.code in ("E021", "E022")
+    via = dict(d.fix)["via_mm"]
+    assert "add `MOVES XYZPR(" in d.help
+    repaired = first + f"MOVES {xyzpr(via)} SPEED 50 mm/s\nMOVES {xyzpr(end)} SPEED 50 mm/s\n"
+    assert [c for c in codes(repaired) if c.startswith("E")] == []
