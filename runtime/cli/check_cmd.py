@@ -64,13 +64,20 @@ def _load_robot(args):
         return None, f"error: cannot read robot file: {exc}"
 
 
+def robot_or_report(args):
+    """The robot model for a command, or None after saying on stderr why the file is unusable."""
+    robot, problem = _load_robot(args)
+    if robot is None:
+        print(problem, file=sys.stderr)
+    return robot
+
+
 def check_handler(args) -> int:
     from lang.render import render, summary_line
     from runtime.pipeline import check_file
 
-    robot, problem = _load_robot(args)
+    robot = robot_or_report(args)
     if robot is None:
-        print(problem, file=sys.stderr)
         return EXIT_USAGE
     diagnostics = []
     sources: dict = {}

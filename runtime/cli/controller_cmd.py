@@ -104,11 +104,10 @@ def controller_handler(args) -> int:
     from runtime.controller.app import Controller, Options
     from runtime.controller.arm import ArmUnavailable
 
-    from .check_cmd import _load_robot
+    from .check_cmd import robot_or_report
 
-    robot, problem = _load_robot(args)
+    robot = robot_or_report(args)
     if robot is None:
-        print(problem, file=sys.stderr)
         return EXIT_USAGE
     import math
     import sqlite3

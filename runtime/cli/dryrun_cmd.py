@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from .check_cmd import EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, _exit_code, _load_robot, use_color
+from .check_cmd import EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, _exit_code, robot_or_report, use_color
 
 
 def register(subparsers) -> None:
@@ -31,9 +31,8 @@ def dryrun_handler(args) -> int:
     from runtime.pipeline import check_file
     from runtime.summary import render_summary, summarize, summary_json
 
-    robot, problem = _load_robot(args)
+    robot = robot_or_report(args)
     if robot is None:
-        print(problem, file=sys.stderr)
         return EXIT_USAGE
     if args.output and args.output_format is None and format_for(args.output) is None:
         print(f"error: cannot tell the format of `{args.output}`: use .csv, .json or .npz, "

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from .check_cmd import EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, _exit_code, _load_robot, use_color
+from .check_cmd import EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, _exit_code, robot_or_report, use_color
 
 
 def register(subparsers) -> None:
@@ -51,9 +51,8 @@ def _checked(args, robot):
 def run_handler(args) -> int:
     import json
 
-    robot, problem = _load_robot(args)
+    robot = robot_or_report(args)
     if robot is None:
-        print(problem, file=sys.stderr)
         return EXIT_USAGE
     if args.out and not args.out.lower().endswith((".csv", ".npz")):
         print(f"error: --out `{args.out}`: use a .csv or .npz file", file=sys.stderr)
@@ -135,9 +134,8 @@ def _unwritable(out: str | None, plots: str | None) -> str | None:
 
 
 def plot_handler(args) -> int:
-    robot, problem = _load_robot(args)
+    robot = robot_or_report(args)
     if robot is None:
-        print(problem, file=sys.stderr)
         return EXIT_USAGE
     from runtime.plots import plot_run
     from runtime.run_record import from_plan, load
