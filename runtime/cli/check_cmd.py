@@ -32,7 +32,7 @@ def register(subparsers) -> None:
     compile_.add_argument("file", metavar="FILE", help="robolang script (.robot)")
     compile_.add_argument("--emit", choices=("ir", "source"), default="ir",
                           help="ir: the IR as JSON (default); source: the expanded flat script")
-    compile_.add_argument("-o", "--output", metavar="OUT", help="write to OUT instead of stdout")
+    compile_.add_argument("-o", "--output", metavar="OUT", help="write to OUT instead of stdout (`-`: stdout)")
     _format_option(compile_)
     compile_.set_defaults(func=compile_handler)
 
@@ -44,7 +44,7 @@ def _format_option(parser: argparse.ArgumentParser) -> None:
 
 def use_color(stream) -> bool:
     """ANSI colour only on a terminal, and never when NO_COLOR is set (https://no-color.org)."""
-    if "NO_COLOR" in os.environ:
+    if os.environ.get("NO_COLOR"):  # set and not empty, as the convention says
         return False
     isatty = getattr(stream, "isatty", None)
     try:
@@ -115,10 +115,10 @@ def compile_handler(args) -> int:
     else:
         text = json.dumps(program_to_json(result.program), indent=1) + "\n"
     if args.output:
-        from runtime.atomic import replaced_atomically
+        from runtime.atomic import open_output
 
         try:
-            with replaced_atomically(args.output, binary=False) as handle:
+            with open_output(args.output, binary=False) as handle:
                 handle.write(text)
         except OSError as exc:
             print(f"error: cannot write {args.output}: {exc.strerror or exc}", file=sys.stderr)
