@@ -1,16 +1,17 @@
-"""Writing setpoints to files other tools read: CSV, ROS JointTrajectory JSON, NumPy .npz.
+"""Writing setpoints to files other tools read: CSV, JSON, ROS JointTrajectory JSON, NumPy .npz.
 
 Formats (documented in docs/dryrun.md):
 - CSV: one row per setpoint, SI units: time_s, file, line, instruction, then per joint
   `<name>_rad`, `<name>_rad_s`, `<name>_rad_s2`, then gripper_m (finger opening).
-- JSON: the shape of ROS `trajectory_msgs/JointTrajectory` (joint_names; points with positions,
-  velocities, accelerations, time_from_start {sec, nanosec}), plus a `robolang` object with the
-  gripper opening and source line of every point.
-- NPZ: arrays time, q, qd, qdd (N x 5), gripper, instruction, line; joint_names.
+- JSON: the shape of ROS `trajectory_msgs/JointTrajectory` plus a `robolang` object with the
+  gripper opening and source (file, line) of every point.
+- ROS: exactly a ROS 2 `trajectory_msgs/msg/JointTrajectory` as a message dictionary (header with
+  stamp and frame_id, joint_names, points), no other key, so a message loader takes it as is.
+- NPZ: arrays time, q, qd, qdd (N x 5), gripper, instruction, file, line; files; joint_names.
+Every format names the file of each setpoint: a line number alone is ambiguous with INCLUDE.
 Output is deterministic: the same script and robot give the same bytes (the zip entries of the
-.npz carry a fixed date). CSV and JSON are streamed block by block; every format is written to
-a temporary file that replaces the target only when complete, so a failed run never leaves a
-half-written file in place of a good one.
+.npz carry a fixed date). CSV and JSON are streamed block by block; every format goes through
+`open_output`, so a failed run never leaves a half-written file in place of a good one.
 """
 
 from __future__ import annotations
@@ -20,23 +21,18 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import replaced_atomically
+from .atomic import open_output
 from .npz import write_npz as write_npz_arrays
+from .provenance import provenance
 from .setpoints import collect, iter_blocks
 
-FORMATS = ("csv", "json", "npz")
+FORMATS = ("csv", "json", "ros", "npz")
+ROS_FRAME = "base"  # header.frame_id; JointTrajectory points are joint space, the frame is nominal
 
 
 def format_for(path: str) -> str | None:
     suffix = Path(path).suffix.lower().lstrip(".")
-    return suffix if suffix in FORMATS else None
-
-
-def _lines(plan, program) -> tuple[np.ndarray, list[str]]:
-    """Source line and file of every instruction, for the setpoints' provenance columns."""
-    lines = np.array([i.origin.span.line for i in program.instructions] or [0], dtype=np.int64)
-    files = [i.origin.span.file for i in program.instructions] or [""]
-    return lines, files
+    return suffix if suffix in FORMATS and suffix != "ros" else None
 
 
 def _number(x: float) -> str:
@@ -44,7 +40,8 @@ def _number(x: float) -> str:
 
 
 def write_csv(handle, plan, program) -> None:
-    lines, files = _lines(plan, program)
+    where = provenance(program)
+    files = [csv_text(f) for f in where.files]
     names = plan.robot.joint_names
     header = (["time_s", "file", "line", "instruction"] + [f"{n}_rad" for n in names]
               + [f"{n}_rad_s" for n in names] + [f"{n}_rad_s2" for n in names] + ["gripper_m"])
@@ -54,57 +51,85 @@ def write_csv(handle, plan, program) -> None:
         for k in range(len(block)):
             index = int(block.instruction[k])
             values = np.concatenate((block.q[k], block.qd[k], block.qdd[k]))
-            rows.append(",".join([_number(block.time[k]), _csv_text(files[index]), str(lines[index]),
+            rows.append(",".join([_number(block.time[k]), files[where.file[index]], str(where.line[index]),
                                   str(index)] + [_number(v) for v in values]
                                  + [_number(block.gripper[k])]))
         handle.write("\n".join(rows) + "\n")
 
 
-def _csv_text(text: str) -> str:
-    if any(c in text for c in ',"\n'):
+def csv_text(text: str) -> str:
+    """A CSV field, quoted only when it must be."""
+    if any(c in text for c in ',"\n\r'):
         return '"' + text.replace('"', '""') + '"'
     return text
 
 
-def write_json(handle, plan, program) -> None:
-    lines, files = _lines(plan, program)
-    head = {"header": {"frame_id": "base"}, "joint_names": list(plan.robot.joint_names)}
-    handle.write(json.dumps(head)[:-1] + ', "points": [')
-    extras = []
-    first = True
+def _points(plan):
+    """(block, its JointTrajectoryPoint dictionaries) in time order."""
+    nanos_per_tick = round(plan.period * 1e9)
     for block in iter_blocks(plan):
-        parts = []
+        points = []
         for k in range(len(block)):
-            seconds, nanos = divmod(int(block.tick[k]) * round(plan.period * 1e9), 1_000_000_000)
-            point = {"positions": block.q[k].tolist(), "velocities": block.qd[k].tolist(),
-                     "accelerations": block.qdd[k].tolist(), "effort": [],
-                     "time_from_start": {"sec": seconds, "nanosec": nanos}}
-            parts.append(json.dumps(point))
-            index = int(block.instruction[k])
-            extras.append((float(block.gripper[k]), int(lines[index])))
-        if parts:
-            handle.write(("" if first else ",") + ",".join(parts))
+            seconds, nanos = divmod(int(block.tick[k]) * nanos_per_tick, 1_000_000_000)
+            points.append({"positions": block.q[k].tolist(), "velocities": block.qd[k].tolist(),
+                           "accelerations": block.qdd[k].tolist(), "effort": [],
+                           "time_from_start": {"sec": seconds, "nanosec": nanos}})
+        yield block, points
+
+
+def _write_trajectory(handle, plan, on_block) -> None:
+    """The JointTrajectory message, streamed; `on_block(block)` sees every block written."""
+    head = {"header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": ROS_FRAME},
+            "joint_names": list(plan.robot.joint_names)}
+    handle.write(json.dumps(head)[:-1] + ', "points": [')
+    first = True
+    for block, points in _points(plan):
+        on_block(block)
+        if points:
+            handle.write(("" if first else ",") + ",".join(json.dumps(p) for p in points))
             first = False
-    handle.write('], "robolang": ')
-    handle.write(json.dumps({"gripper_m": [g for g, _ in extras], "line": [n for _, n in extras],
-                             "files": sorted(set(files))}))
+    handle.write("]")
+
+
+def write_ros(handle, plan, program) -> None:
+    """Exactly trajectory_msgs/msg/JointTrajectory; stamp 0 means "start when received" in ROS."""
+    _write_trajectory(handle, plan, lambda block: None)
+    handle.write("}\n")
+
+
+def write_json(handle, plan, program) -> None:
+    where = provenance(program)
+    gripper, file, line = [], [], []
+
+    def keep(block):
+        files, lines = where.of(block.instruction)
+        gripper.extend(block.gripper.tolist())
+        file.extend(files.tolist())
+        line.extend(lines.tolist())
+
+    _write_trajectory(handle, plan, keep)
+    handle.write(', "robolang": ')
+    handle.write(json.dumps({"gripper_m": gripper, "files": list(where.files), "file": file, "line": line}))
     handle.write("}\n")
 
 
 def write_npz(handle, plan, program) -> None:
-    lines, _ = _lines(plan, program)
+    where = provenance(program)
     data = collect(plan)
+    file, line = where.of(data.instruction)
     arrays = {"time": data.time, "q": data.q, "qd": data.qd, "qdd": data.qdd,
-              "gripper": data.gripper, "instruction": data.instruction,
-              "line": lines[np.maximum(data.instruction, 0)],
+              "gripper": data.gripper, "instruction": data.instruction, "file": file, "line": line,
+              "files": np.array(where.files),
               "joint_names": np.array(plan.robot.joint_names)}
     write_npz_arrays(handle, arrays)
 
 
+WRITERS = {"npz": write_npz, "json": write_json, "ros": write_ros, "csv": write_csv}
+
+
 def export(path: str, plan, program, fmt: str | None = None) -> str:
-    """Write the plan's setpoints to `path` atomically; returns the format used."""
+    """Write the plan's setpoints to `path` (see `open_output`); returns the format used."""
     fmt = fmt or format_for(path) or "csv"
-    writer = {"npz": write_npz, "json": write_json, "csv": write_csv}[fmt]
-    with replaced_atomically(path, binary=fmt == "npz") as handle:
-        writer(handle, plan, program)
+    with open_output(path, binary=fmt == "npz") as handle:
+        WRITERS[fmt](handle, plan, program)
     return fmt

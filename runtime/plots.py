@@ -1,7 +1,9 @@
 """Plots of a run, like the paper's Figures 4 and 5: expected in red, actual in blue.
 
 matplotlib's object API on the Agg canvas (no pyplot, so no global figure state), imported only
-when plotting. Every figure is written as PNG and SVG; axes in mm, degrees and seconds.
+when plotting. Every figure is written as PNG and SVG; axes in mm, degrees and seconds; every
+title names the script. With good tracking the actual line hides the expected one, so simulated
+runs also get the error itself (actual - expected) per joint.
 """
 
 from __future__ import annotations
@@ -12,18 +14,25 @@ import numpy as np
 
 EXPECTED = dict(color="tab:red", linewidth=1.4, label="expected")
 ACTUAL = dict(color="tab:blue", linewidth=1.0, label="actual")
+ERROR = dict(color="tab:purple", linewidth=1.0, label="actual - expected")
 FORMATS = ("png", "svg")
+WIDTH_IN = 9.0
+LABEL_POINTS = 7  # font size of the source-line labels
+LABEL_ROWS = 2  # rows the labels may stagger into before one is left out
+MIN_HALF_SPAN_MM = 5.0  # the 3D path's cube is at least this big: a still tip is not magnified
 
 
 def _figure(rows: int = 1, height: float = 3.2, projection=None):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    figure = Figure(figsize=(9, height * rows), layout="constrained")
+    figure = Figure(figsize=(WIDTH_IN, height * rows), layout="constrained")
     FigureCanvasAgg(figure)
     if projection:
         return figure, [figure.add_subplot(1, 1, 1, projection=projection)]
-    return figure, [figure.add_subplot(rows, 1, i + 1) for i in range(rows)]
+    axes = [figure.add_subplot(rows, 1, 1)]
+    axes += [figure.add_subplot(rows, 1, i + 1, sharex=axes[0]) for i in range(1, rows)]
+    return figure, axes
 
 
 def _save(figure, folder: Path, name: str) -> list[Path]:
@@ -35,44 +44,82 @@ def _save(figure, folder: Path, name: str) -> list[Path]:
     return written
 
 
+def _title(record, what: str) -> str:
+    kind = "simulated run" if record.simulated else "planned motion"
+    return f"{record.script or 'robolang'} ({kind}): {what}"
+
+
 def _line_spans(record):
-    """(start time, end time, line) of each run of samples from one source line."""
+    """(start time, end time, first sample) of each run of samples from one source line."""
     lines = record.line
     if lines.size == 0:
         return []
-    cuts = np.flatnonzero(np.diff(lines)) + 1
+    key = lines if record.file is None else lines * (len(record.files) + 1) + record.file
+    cuts = np.flatnonzero(np.diff(key)) + 1
     starts = np.concatenate(([0], cuts))
     ends = np.concatenate((cuts, [lines.size])) - 1
-    return [(record.time[a], record.time[b], int(lines[a])) for a, b in zip(starts, ends)]
+    return [(record.time[a], record.time[b], int(a)) for a, b in zip(starts, ends)]
+
+
+def _label_width(text: str, axes) -> float:
+    """A label's width as a fraction of the axes' width: 0.62 em per character (DejaVu Sans'
+    widest digits and letters are about that), plus a little room between labels."""
+    width_points = axes.get_position().width * axes.figure.get_figwidth() * 72
+    return (0.62 * LABEL_POINTS * len(text) + 4) / max(width_points, 1.0)
 
 
 def _mark_lines(axes, record) -> None:
-    for k, (start, end, line) in enumerate(_line_spans(record)):
+    """Grey every other move; label each with its source, in up to LABEL_ROWS staggered rows so
+    that no two labels overlap (a label with no room is left out; the bands still show)."""
+    spans = _line_spans(record)
+    known = bool(record.line.size) and bool(np.any(record.line > 0))
+    duration = max(float(record.time[-1] - record.time[0]), 1e-9) if record.time.size else 1.0
+    occupied = [[] for _ in range(LABEL_ROWS)]  # per row, (left, right) in axes fraction
+    axes.figure.canvas.draw()  # the layout decides the axes' width, which the labels depend on
+    for k, (start, end, sample) in enumerate(spans):
         if k % 2:
             axes.axvspan(start, end, color="0.93", zorder=0)
-        if end - start > 0.02 * max(record.time[-1], 1e-9):
-            axes.text(0.5 * (start + end), 1.0, f"L{line}", transform=axes.get_xaxis_transform(),
-                      ha="center", va="bottom", fontsize=7, color="0.35")
+        if not known:
+            continue
+        text = record.source_of(sample)
+        centre = (0.5 * (start + end) - record.time[0]) / duration
+        half = 0.5 * _label_width(text, axes)
+        left, right = centre - half, centre + half
+        for row, taken in enumerate(occupied):
+            if left >= 0 and right <= 1 and all(right <= a or left >= b for a, b in taken):
+                taken.append((left, right))
+                axes.text(0.5 * (start + end), 1.0 + 0.07 * row, text, transform=axes.get_xaxis_transform(),
+                          ha="center", va="bottom", fontsize=LABEL_POINTS, color="0.35", gid="source-label")
+                break
 
 
 def joint_figures(record) -> list:
-    """A figure per joint, like the paper's Figure 4: angle and speed over time."""
+    """A figure per joint, like the paper's Figure 4: angle and speed over time, and for a
+    simulated run the tracking error, which the two lines above cannot show when it is small."""
     figures = []
+    rows = 3 if record.simulated else 2
     for k, name in enumerate(record.joint_names):
-        figure, (position, velocity) = _figure(2, 2.6)
+        figure, axes = _figure(rows, 2.6)
+        position, velocity = axes[0], axes[1]
         position.plot(record.time, np.degrees(record.q_ref[:, k]), **EXPECTED)
         if record.simulated:
             position.plot(record.time, np.degrees(record.q[:, k]), **ACTUAL)
         position.set_ylabel("angle (deg)")
-        position.set_title(f"joint {k + 1}: {name}")
+        position.set_title(_title(record, f"joint {k + 1}, {name}"))
         position.legend(loc="best", fontsize=8)
         velocity.plot(record.time, np.degrees(record.qd_ref[:, k]), **EXPECTED)
         if record.simulated and record.qd is not None:
             velocity.plot(record.time, np.degrees(record.qd[:, k]), **ACTUAL)
         velocity.set_ylabel("speed (deg/s)")
-        velocity.set_xlabel("time (s)")
-        for axes in (position, velocity):
-            axes.grid(alpha=0.3)
+        if record.simulated:
+            error = axes[2]
+            error.plot(record.time, np.degrees(record.q[:, k] - record.q_ref[:, k]), **ERROR)
+            error.axhline(0, color="0.5", linewidth=0.6)
+            error.set_ylabel("error (deg)")
+            error.legend(loc="best", fontsize=8)
+        axes[-1].set_xlabel("time (s)")
+        for axis in axes:
+            axis.grid(alpha=0.3)
         figures.append((f"joint_{k + 1}_{name}", figure))
     return figures
 
@@ -85,6 +132,16 @@ def _tips(record, geometry):
     return expected, actual
 
 
+def equal_cube(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """Centre and half side of a cube around `points` (mm): one scale on all three axes, so a
+    circle stays round and a flat path stays flat (never blown up to fill an axis)."""
+    finite = points[np.all(np.isfinite(points), axis=1)]
+    if finite.size == 0:
+        return np.zeros(3), MIN_HALF_SPAN_MM
+    low, high = finite.min(axis=0), finite.max(axis=0)
+    return 0.5 * (low + high), max(0.5 * float(np.max(high - low)) * 1.05, MIN_HALF_SPAN_MM)
+
+
 def tool_figures(record, geometry) -> list:
     """X, Y, Z of the tool tip over time (the paper's Figure 5), and the 3D tool path."""
     expected, actual = _tips(record, geometry)
@@ -95,7 +152,7 @@ def tool_figures(record, geometry) -> list:
             axis.plot(record.time, actual[:, k], **ACTUAL)
         axis.set_ylabel(f"{name} (mm)")
         axis.grid(alpha=0.3)
-    axes[0].set_title("tool tip")
+    axes[0].set_title(_title(record, "tool tip"))
     axes[0].legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("time (s)")
     figures = [("tool_xyz", figure)]
@@ -104,30 +161,42 @@ def tool_figures(record, geometry) -> list:
     space.plot(expected[:, 0], expected[:, 1], expected[:, 2], **EXPECTED)
     if actual is not None:
         space.plot(actual[:, 0], actual[:, 1], actual[:, 2], **ACTUAL)
+    centre, half = equal_cube(expected if actual is None else np.vstack((expected, actual)))
+    space.set_xlim(centre[0] - half, centre[0] + half)
+    space.set_ylim(centre[1] - half, centre[1] + half)
+    space.set_zlim(centre[2] - half, centre[2] + half)
+    space.set_box_aspect((1, 1, 1))
     space.set_xlabel("X (mm)")
     space.set_ylabel("Y (mm)")
     space.set_zlabel("Z (mm)")
-    space.set_title("tool path")
+    space.set_title(_title(record, "tool path (equal scales)"))
     space.legend(loc="best", fontsize=8)
     figures.append(("tool_path_3d", figure))
     return figures
 
 
 def error_figure(record, geometry, tolerance: float | None):
-    """Tool-tip deviation over time, the moves marked by source line."""
+    """Tool-tip deviation over time, the moves marked by source line; below, each joint's error."""
     expected, actual = _tips(record, geometry)
-    figure, (axes,) = _figure(1, 3.4)
-    _mark_lines(axes, record)
+    figure, (axes, joints) = _figure(2, 3.2)
     axes.plot(record.time, np.linalg.norm(actual - expected, axis=1), color="tab:blue", linewidth=1.0,
               label="tool-tip deviation")
     if tolerance is not None:
         axes.axhline(tolerance * 1000, color="tab:red", linestyle="--", linewidth=1.0,
                      label=f"tolerance {tolerance * 1000:.1f} mm")
-    axes.set_xlabel("time (s)")
     axes.set_ylabel("deviation (mm)")
     axes.set_yscale("symlog", linthresh=0.01)
     axes.grid(alpha=0.3)
     axes.legend(loc="upper right", fontsize=8)
+    axes.set_title(_title(record, "tracking error"), pad=26)
+    for k, name in enumerate(record.joint_names):
+        joints.plot(record.time, np.degrees(record.q[:, k] - record.q_ref[:, k]), linewidth=0.9, label=name)
+    joints.axhline(0, color="0.5", linewidth=0.6)
+    joints.set_ylabel("joint error (deg)")
+    joints.set_xlabel("time (s)")
+    joints.grid(alpha=0.3)
+    joints.legend(loc="upper right", fontsize=8, ncols=len(record.joint_names))
+    _mark_lines(axes, record)
     return "tracking_error", figure
 
 
@@ -138,18 +207,20 @@ def gripper_figure(record):
         axes.plot(record.time, record.gripper * 1000, **ACTUAL)
     axes.set_xlabel("time (s)")
     axes.set_ylabel("opening (mm)")
-    axes.set_title("gripper")
+    axes.set_title(_title(record, "gripper"))
     axes.grid(alpha=0.3)
     axes.legend(loc="best", fontsize=8)
     return "gripper", figure
 
 
 def figures(record, robot, tolerance: float | None = None) -> list:
-    """Every figure for a run as (name, Figure); planned-only records get no tracking error."""
+    """Every figure for a run as (name, Figure); planned-only records get no tracking error, and
+    a file without the gripper (the ROS message shape) no gripper figure."""
     out = joint_figures(record) + tool_figures(record, robot.geometry)
     if record.simulated:
         out.append(error_figure(record, robot.geometry, tolerance))
-    out.append(gripper_figure(record))
+    if record.gripper_ref is not None:
+        out.append(gripper_figure(record))
     return out
 
 

@@ -49,6 +49,30 @@ class TrackingReport:
         return self.max_tip_error <= self.tolerance
 
 
+@dataclass(frozen=True)
+class RunSetup:
+    """What was simulated, for the report's first line (a bare table says none of it)."""
+    script: str
+    arm: str
+    feedforward: bool
+    gravity: bool
+    quantize: bool
+    duration: float  # s of program time
+    period: float  # s, the controller period
+
+    def describe(self) -> str:
+        control = ("PID per joint + gravity and velocity/acceleration feedforward" if self.feedforward
+                   else "PID per joint, no feedforward")
+        return (f"simulated {self.script} on the {self.arm} for {self.duration:.2f} s: {control}, "
+                f"{1 / self.period:.0f} Hz, gravity {'on' if self.gravity else 'off'}, "
+                f"encoders {'quantized' if self.quantize else 'ideal'}")
+
+    def to_json(self) -> dict:
+        return {"script": self.script, "arm": self.arm, "controller": "pid", "feedforward": self.feedforward,
+                "gravity": self.gravity, "quantize": self.quantize, "duration_s": self.duration,
+                "period_s": self.period}
+
+
 def tip_errors(record, geometry) -> np.ndarray:
     from kinematics import tip_positions
 
@@ -90,8 +114,9 @@ def tracking_report(record, plan, robot, tolerance: float = DEFAULT_TOLERANCE) -
                           float(record.time[-1]) if record.time.size else 0.0)
 
 
-def render_report(report: TrackingReport) -> str:
-    lines = [f"{'joint':<12} {'max error deg':>14} {'RMS deg':>9}"]
+def render_report(report: TrackingReport, setup: RunSetup | None = None) -> str:
+    lines = [setup.describe()] if setup is not None else []
+    lines.append(f"{'joint':<12} {'max error deg':>14} {'RMS deg':>9}")
     for j in report.joints:
         lines.append(f"{j.name:<12} {math.degrees(j.max_error):>14.3f} {math.degrees(j.rms_error):>9.3f}")
     lines.append(f"tool tip: max deviation {report.max_tip_error * 1000:.2f} mm at {report.max_tip_time:.2f} s "
@@ -102,6 +127,7 @@ def render_report(report: TrackingReport) -> str:
             settle = f"{stop.settle_time:.2f}" if stop.settle_time is not None else (
                 "program ended" if stop.final else "next move began")
             lines.append(f"{stop.line:>12} {stop.time:>8.2f} {stop.error * 1000:>9.3f} {settle:>16}")
+        lines.append(f"settled: the tool tip stays within {SETTLE_BAND * 1000:g} mm of its setpoint from then on")
     verdict = "PASS" if report.passed else "FAIL"
     lines.append(f"{verdict}: max tool-tip deviation {report.max_tip_error * 1000:.2f} mm "
                  f"{'within' if report.passed else 'beyond'} the tolerance of {report.tolerance * 1000:.1f} mm")
@@ -113,7 +139,7 @@ def report_json(report: TrackingReport) -> dict:
         "passed": report.passed, "tolerance_mm": report.tolerance * 1000,
         "max_tip_error_mm": report.max_tip_error * 1000, "max_tip_time_s": report.max_tip_time,
         "worst_line": report.worst_line, "rms_tip_error_mm": report.rms_tip_error * 1000,
-        "duration_s": report.duration,
+        "duration_s": report.duration, "settle_band_mm": SETTLE_BAND * 1000,
         "joints": [{"name": j.name, "max_error_deg": math.degrees(j.max_error),
                     "rms_error_deg": math.degrees(j.rms_error)} for j in report.joints],
         "stops": [{"line": s.line, "time_s": s.time, "error_mm": s.error * 1000,

@@ -15,9 +15,12 @@ def register(subparsers) -> None:
                     "time. With -o, write the setpoints at the controller rate.")
     dry.add_argument("file", metavar="FILE", help="robolang script (.robot)")
     dry.add_argument("-o", "--output", metavar="OUT",
-                     help="write setpoints to OUT: .csv, .json (ROS JointTrajectory) or .npz")
-    dry.add_argument("--output-format", choices=("csv", "json", "npz"), default=None,
-                     help="format of OUT (default: from its extension)")
+                     help="write setpoints to OUT: .csv, .json (ROS JointTrajectory with robolang's "
+                          "extras) or .npz; `-` for stdout (CSV unless --output-format; the summary "
+                          "then goes to stderr)")
+    dry.add_argument("--output-format", choices=("csv", "json", "ros", "npz"), default=None,
+                     help="format of OUT (default: from its extension); ros: exactly a ROS 2 "
+                          "trajectory_msgs/JointTrajectory message as JSON, no robolang extras")
     dry.add_argument("--format", choices=("human", "json"), default="human",
                      help="how to print the summary and diagnostics (default: human)")
     dry.set_defaults(func=dryrun_handler)
@@ -34,7 +37,8 @@ def dryrun_handler(args) -> int:
     robot = robot_or_report(args)
     if robot is None:
         return EXIT_USAGE
-    if args.output and args.output_format is None and format_for(args.output) is None:
+    to_stdout = args.output == "-"
+    if args.output and not to_stdout and args.output_format is None and format_for(args.output) is None:
         print(f"error: cannot tell the format of `{args.output}`: use .csv, .json or .npz, "
               "or --output-format", file=sys.stderr)
         return EXIT_USAGE
@@ -53,13 +57,14 @@ def dryrun_handler(args) -> int:
         except OSError as exc:
             print(f"error: cannot write {args.output}: {exc.strerror or exc}", file=sys.stderr)
             return EXIT_USAGE
+    out = sys.stderr if to_stdout else sys.stdout  # stdout carries the setpoints then
     if args.format == "json":
         document = summary_json(summary)
         document["diagnostics"] = [d.to_json() for d in checked.diagnostics]
         document["output"] = args.output
-        sys.stdout.write(json.dumps(document, indent=1) + "\n")
+        out.write(json.dumps(document, indent=1) + "\n")
     else:
-        sys.stdout.write(render_summary(summary))
+        out.write(render_summary(summary))
         if args.output:
-            sys.stdout.write(f"wrote {summary.setpoints:,} setpoints to {args.output}\n")
+            out.write(f"wrote {summary.setpoints:,} setpoints to {'stdout' if to_stdout else args.output}\n")
     return EXIT_OK

@@ -23,16 +23,20 @@ def register(subparsers) -> None:
     run.add_argument("--no-gravity", action="store_true", help="simulate without gravity")
     run.add_argument("--no-quantize", action="store_true", help="ideal encoders (no count quantization)")
     run.add_argument("--plots", metavar="DIR", help="write PNG and SVG figures to DIR")
-    run.add_argument("--out", metavar="FILE", help="save the run (setpoints, actual joints, torques): .csv or .npz")
+    run.add_argument("--out", metavar="FILE",
+                     help="save the run (setpoints, actual joints, torques): .csv or .npz; `-`: CSV on "
+                          "stdout (the report then goes to stderr)")
     run.add_argument("--format", choices=("human", "json"), default="human")
     run.set_defaults(func=run_handler)
 
     plot = subparsers.add_parser(
         "plot", help="plots from a saved run, or from a script's planned motion",
-        description="Draw the figures of a run saved with `robolang run --out` (.npz or .csv), or, "
+        description="Draw the figures of a run saved with `robolang run --out` (.npz or .csv), of "
+                    "a setpoint export from `robolang dryrun -o` (.csv, .json, ROS .json, .npz), or, "
                     "for a .robot script, of its planned motion only (positions, velocities, tool "
-                    "path) without simulating.")
-    plot.add_argument("file", metavar="FILE", help="saved run (.npz, .csv) or script (.robot)")
+                    "path) without simulating. Files are recognised by their content.")
+    plot.add_argument("file", metavar="FILE",
+                      help="saved run or dryrun export (.npz, .csv, .json) or script (.robot)")
     plot.add_argument("-o", "--output", metavar="DIR", default="plots", help="folder for the figures (default: plots)")
     plot.set_defaults(func=plot_handler)
 
@@ -54,7 +58,8 @@ def run_handler(args) -> int:
     robot = robot_or_report(args)
     if robot is None:
         return EXIT_USAGE
-    if args.out and not args.out.lower().endswith((".csv", ".npz")):
+    to_stdout = args.out == "-"
+    if args.out and not to_stdout and not args.out.lower().endswith((".csv", ".npz")):
         print(f"error: --out `{args.out}`: use a .csv or .npz file", file=sys.stderr)
         return EXIT_USAGE
     if not (args.tolerance > 0 and args.tolerance < float("inf")):
@@ -73,7 +78,7 @@ def run_handler(args) -> int:
         print(f"error: the simulator is not available ({exc}); install robolang with its "
               "dependencies (pip install .)", file=sys.stderr)
         return EXIT_USAGE
-    from runtime.report import render_report, report_json, tracking_report
+    from runtime.report import RunSetup, render_report, report_json, tracking_report
     from runtime.run_record import from_simulation, save
     from runtime.summary import summarize
 
@@ -91,6 +96,8 @@ def run_handler(args) -> int:
     bar.close()
     record = from_simulation(run, checked.result.program, robot.joint_names)
     report = tracking_report(record, checked.plan, robot, args.tolerance / 1000)
+    setup = RunSetup(record.script, robot.name, args.feedforward, not args.no_gravity,
+                     not args.no_quantize, checked.plan.duration, checked.plan.period)
     written = []
     try:
         if args.out:
@@ -102,19 +109,20 @@ def run_handler(args) -> int:
     except OSError as exc:
         print(f"error: cannot write: {exc.strerror or exc} ({exc.filename})", file=sys.stderr)
         return EXIT_USAGE
+    out = sys.stderr if to_stdout else sys.stdout  # stdout carries the run then
     if args.format == "json":
-        document = report_json(report)
+        document = {"simulated": setup.to_json(), **report_json(report)}
         document["cycle_time_s"] = summarize(checked.plan, checked.sources).cycle_time
         document["diagnostics"] = [d.to_json() for d in checked.diagnostics]
         document["plots"] = [str(p) for p in written]
         document["out"] = args.out
-        sys.stdout.write(json.dumps(document, indent=1) + "\n")
+        out.write(json.dumps(document, indent=1) + "\n")
     else:
-        sys.stdout.write(render_report(report))
+        out.write(render_report(report, setup))
         if args.out:
-            sys.stdout.write(f"saved the run to {args.out}\n")
+            out.write(f"saved the run to {'stdout' if to_stdout else args.out}\n")
         if written:
-            sys.stdout.write(f"wrote {len(written) // 2} figures (PNG and SVG) to {args.plots}\n")
+            out.write(f"wrote {len(written) // 2} figures (PNG and SVG) to {args.plots}\n")
     return EXIT_OK if report.passed else EXIT_PROBLEMS
 
 
@@ -122,7 +130,7 @@ def _unwritable(out: str | None, plots: str | None) -> str | None:
     """Why an output path cannot be written, checked up front."""
     from pathlib import Path
 
-    if out:
+    if out and out != "-":
         target = Path(out)
         if target.is_dir():
             return f"--out {out} is a directory"
@@ -133,20 +141,46 @@ def _unwritable(out: str | None, plots: str | None) -> str | None:
     return None
 
 
+DATA_SUFFIXES = (".npz", ".csv", ".json")
+
+
+def _written_by_robolang(path: str) -> bool:
+    """A data file to load rather than a script to check: by its name, or its first bytes
+    (a zip archive, a JSON object, a CSV header) when the name says nothing."""
+    from pathlib import Path
+
+    target = Path(path)
+    if not target.is_file():
+        return False
+    if target.suffix.lower() in DATA_SUFFIXES:
+        return True
+    if target.suffix.lower() == ".robot":
+        return False
+    try:
+        with open(target, "rb") as handle:
+            start = handle.read(8)
+    except OSError:
+        return False
+    return start.startswith((b"PK\x03\x04", b"{", b"time_s,"))
+
+
 def plot_handler(args) -> int:
+    if args.output == "-":
+        print("error: plot -o names a folder for the figures; `-` (stdout) cannot hold them", file=sys.stderr)
+        return EXIT_USAGE
     robot = robot_or_report(args)
     if robot is None:
         return EXIT_USAGE
     from runtime.plots import plot_run
     from runtime.run_record import from_plan, load
 
-    if args.file.lower().endswith((".npz", ".csv")):
+    if _written_by_robolang(args.file):
         try:
             record = load(args.file)
         except ValueError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return EXIT_USAGE
-    else:
+    else:  # a script; a missing file of any name ends here too: E002, exit 1, as for check
         checked = _checked(args, robot)
         if checked.plan is None:
             return _exit_code(checked.diagnostics, strict=False) or EXIT_PROBLEMS

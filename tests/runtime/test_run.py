@@ -135,14 +135,17 @@ def test_figures_have_the_expected_axes_and_lines(simulated):
     made = dict(figures(record, ROBOT, tolerance=0.0325))
     for k in range(5):
         figure = made[f"joint_{k + 1}_{ROBOT.joint_names[k]}"]
-        assert len(figure.axes) == 2  # angle and speed
-        assert [len(a.get_lines()) for a in figure.axes] == [2, 2]  # expected (red) and actual (blue)
+        assert len(figure.axes) == 3  # angle, speed, and the error, which the two lines above hide
+        assert [len(a.get_lines()) for a in figure.axes] == [2, 2, 2]  # expected (red), actual (blue); error, zero
         assert figure.axes[0].get_lines()[0].get_color() == "tab:red"
-        assert figure.axes[0].get_ylabel() == "angle (deg)"
+        assert [a.get_ylabel() for a in figure.axes] == ["angle (deg)", "speed (deg/s)", "error (deg)"]
+        error = figure.axes[2].get_lines()[0].get_ydata()
+        assert np.allclose(error, np.degrees(record.q[:, k] - record.q_ref[:, k]))
     assert [len(a.get_lines()) for a in made["tool_xyz"].axes] == [2, 2, 2]
     assert [a.get_ylabel() for a in made["tool_xyz"].axes] == ["X (mm)", "Y (mm)", "Z (mm)"]
     assert len(made["tool_path_3d"].axes[0].get_lines()) == 2
     assert len(made["tracking_error"].axes[0].get_lines()) == 2  # deviation and tolerance
+    assert len(made["tracking_error"].axes[1].get_lines()) == 6  # each joint's error, and zero
     assert len(made["gripper"].axes[0].get_lines()) == 2
 
 
