@@ -21,6 +21,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Check, dry-run and simulate .robot scripts for robot arms "
                     "(default arm: SCORBOT-ER V plus).",
         epilog="Lengths are in mm and angles in degrees on the command line and in scripts.")
+    from runtime import __version__
+
+    parser.add_argument("--version", action="version", version=f"robolang {__version__}")
     parser.add_argument("--robot", metavar="FILE", default=None,
                         help="robot description (TOML); default: the built-in SCORBOT-ER V plus")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
