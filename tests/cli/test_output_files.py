@@ -185,3 +185,31 @@ def test_a_failed_write_keeps_the_old_file_and_leaves_nothing(tmp_path):
             raise RuntimeError("failed half way")
     assert out.read_text() == "previous\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.csv"]
+
+
+def test_a_real_dryrun_killed_mid_export_is_cleaned_up_by_the_next(tmp_path):
+    """`robolang dryrun -o` itself, SIGKILLed while its temporary file grows."""
+    script = tmp_path / "long.robot"
+    script.write_text("MOVEJ 0, 90, -90, -90, 0\nDELAY 3000\n")  # 300,000 setpoints: seconds of writing
+    out = tmp_path / "out" / "setpoints.csv"
+    out.parent.mkdir()
+    out.write_text("good\n")
+    writer = subprocess.Popen([sys.executable, "-m", "runtime.cli.main", "dryrun", str(script), "-o", str(out)],
+                              cwd=ROOT, env=dict(os.environ, PYTHONPATH=str(ROOT)),
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    partial = None
+    deadline = time.monotonic() + 240
+    while partial is None and writer.poll() is None and time.monotonic() < deadline:
+        found = [p for p in out.parent.iterdir() if p.name.endswith(".part")]
+        partial = found[0] if found and found[0].stat().st_size > 0 else None
+        time.sleep(0.01)
+    writer.send_signal(signal.SIGKILL)
+    writer.wait(timeout=30)
+    assert partial is not None, "the export finished before it could be killed"
+    assert partial.exists() and out.read_text() == "good\n"  # killed: its temporary is left, the file kept
+    os.utime(partial, (time.time() - 10 * FRESH_SECONDS,) * 2)
+    (tmp_path / "short.robot").write_text("MOVEJ 0, 90, -90, -90, 0\n")
+    done = robolang("dryrun", str(tmp_path / "short.robot"), "-o", str(out))
+    assert done.returncode == 0, done.stderr
+    assert sorted(p.name for p in out.parent.iterdir()) == ["setpoints.csv"]
+    assert out.read_text().startswith("time_s,")
