@@ -43,7 +43,8 @@ def _format_option(parser: argparse.ArgumentParser) -> None:
 
 
 def use_color(stream) -> bool:
-    """ANSI colour only on a terminal, and never when NO_COLOR is set (https://no-color.org)."""
+    """ANSI colour only on a terminal, and never when NO_COLOR is set to a non-empty value
+    (https://no-color.org: an empty NO_COLOR= does not count)."""
     if os.environ.get("NO_COLOR"):  # set and not empty, as the convention says
         return False
     isatty = getattr(stream, "isatty", None)
