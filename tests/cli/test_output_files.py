@@ -213,3 +213,16 @@ def test_a_real_dryrun_killed_mid_export_is_cleaned_up_by_the_next(tmp_path):
     assert done.returncode == 0, done.stderr
     assert sorted(p.name for p in out.parent.iterdir()) == ["setpoints.csv"]
     assert out.read_text().startswith("time_s,")
+
+
+def test_a_full_device_is_reported_and_kept(tmp_path):
+    """`-o /dev/full` (here through a symlink, so a regression could only replace the link)."""
+    if not Path("/dev/full").exists():
+        pytest.skip("no /dev/full")
+    link = tmp_path / "full.csv"
+    link.symlink_to("/dev/full")
+    done = robolang("dryrun", EXAMPLE, "-o", str(link))
+    assert done.returncode == 2
+    assert b"cannot write" in done.stderr and b"No space left" in done.stderr
+    assert b"Traceback" not in done.stderr
+    assert link.is_symlink() and stat.S_ISCHR(os.stat("/dev/full").st_mode)
