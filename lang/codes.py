@@ -21,7 +21,7 @@ CODES: dict[str, str] = {
     "E016": "program too large or nested too deeply",
     "E017": "unit not allowed here",
     # values
-    "E050": "SPEED outside (0, 100] percent",
+    "E050": "SPEED outside 0.1-100 percent, or a tool speed under 0.1 mm/s or over the arm's",
     "E051": "DELAY negative or not finite",
     "E052": "loop count not a positive whole number",
     "E053": "program runs longer than the 8-hour limit",

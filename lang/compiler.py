@@ -39,16 +39,16 @@ class CompileResult:
 
 
 def compile_source(text: str, filename: str, *, loader: Loader | None = None,
-                   dof: int = 5) -> CompileResult:
+                   dof: int = 5, max_tool_speed: float | None = None) -> CompileResult:
     """Compile program text; INCLUDEs are read with `loader` (default: the file system)."""
     sources: dict[str, SourceFile] = {}
     try:
-        return _compile(text, filename, loader or _read_bytes, dof, sources)
+        return _compile(text, filename, loader or _read_bytes, dof, sources, max_tool_speed)
     except Exception as exc:  # noqa: BLE001 - the pipeline must never raise
         return internal_error(exc, filename, sources)
 
 
-def compile_file(path: str, *, dof: int = 5) -> CompileResult:
+def compile_file(path: str, *, dof: int = 5, max_tool_speed: float | None = None) -> CompileResult:
     """Read and compile a file (UTF-8, a BOM is allowed)."""
     sources: dict[str, SourceFile] = {}
     try:
@@ -67,7 +67,7 @@ def compile_file(path: str, *, dof: int = 5) -> CompileResult:
             return CompileResult(None, (error("E002", f"`{path}` {problem}", empty.span(0, 0),
                                               "not a robolang script",
                                               help="save the file as UTF-8 text"),), sources)
-        return _compile(text, path, _read_bytes, dof, sources)
+        return _compile(text, path, _read_bytes, dof, sources, max_tool_speed)
     except Exception as exc:  # noqa: BLE001
         return internal_error(exc, path, sources)
 
@@ -89,11 +89,12 @@ def check(result: CompileResult, robot) -> CompileResult:
 
 
 def check_file(path: str, robot) -> CompileResult:
-    return check(compile_file(path, dof=robot.dof), robot)
+    return check(compile_file(path, dof=robot.dof, max_tool_speed=robot.max_cartesian_speed), robot)
 
 
 def check_source(text: str, filename: str, robot, *, loader: Loader | None = None) -> CompileResult:
-    return check(compile_source(text, filename, loader=loader, dof=robot.dof), robot)
+    return check(compile_source(text, filename, loader=loader, dof=robot.dof,
+                                max_tool_speed=robot.max_cartesian_speed), robot)
 
 
 # --- reading ------------------------------------------------------------------------------------
@@ -139,7 +140,7 @@ def refuse_includes(path: str) -> bytes:
 
 
 def _compile(text: str, filename: str, loader: Loader, dof: int,
-             sources: dict[str, SourceFile]) -> CompileResult:
+             sources: dict[str, SourceFile], max_tool_speed: float | None = None) -> CompileResult:
     decoded, problem = decode(text)
     if decoded is None:
         empty = SourceFile.from_text(filename, "")
@@ -152,7 +153,7 @@ def _compile(text: str, filename: str, loader: Loader, dof: int,
     body = _Includer(loader, sources, diagnostics).expand(main)
     if body is None or any(d.is_error for d in diagnostics):
         return CompileResult(None, in_source_order(diagnostics, sources), sources)
-    program, found = resolve(body, tuple(sources), dof=dof)
+    program, found = resolve(body, tuple(sources), dof=dof, max_tool_speed=max_tool_speed)
     diagnostics.extend(found)
     return CompileResult(program, in_source_order(diagnostics, sources), sources)
 

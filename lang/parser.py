@@ -8,7 +8,6 @@ every independent syntax error (one per line) without follow-on errors, and offs
 
 from __future__ import annotations
 
-import difflib
 import functools
 import threading
 import unicodedata
@@ -21,6 +20,7 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedTok
 from . import ast
 from .diagnostics import Diagnostic, Label, error
 from .source import SourceFile, Span, fast_constructor, make_span
+from .suggest import closest, did_you_mean
 
 MAX_SYNTAX_ERRORS = 25
 
@@ -37,7 +37,11 @@ _HABITS = {
     "MOVEABSJ": "MOVEJ", "PTP": "MOVEJ", "LIN": "MOVES", "CIRC": "MOVEC", "MOVECD": "MOVEC",
     "WAIT": "DELAY", "WAITTIME": "DELAY", "SLEEP": "DELAY", "GOSUB": "CALL", "FOR": "REPEAT",
     "LOOP": "REPEAT", "ENDPROC": "END", "ENDFOR": "END", "ENDLOOP": "END", "DEFP": "POS",
-    "SPEEDL": "SPEED (on the move, in mm/s)", "JAW": "OPEN or CLOSE", "GRIP": "CLOSE",
+    "JAW": "OPEN or CLOSE", "GRIP": "CLOSE",
+}
+#: Habits with no one-word translation: the whole help line.
+_HABIT_HELP = {
+    "SPEEDL": "a tool speed goes on the move: `MOVES p SPEED 100 mm/s`",
 }
 _WORDS = {
     "NAME": "a name", "NUMBER": "a number", "UNIT": "a unit", "STRING": "a file name in quotes",
@@ -151,12 +155,19 @@ def _syntax_diagnostic(exc: UnexpectedInput, source: SourceFile, work: str) -> D
         return error("E001", "END without a matching REPEAT or PROC", span, "nothing to close",
                      help="remove this line, or add the REPEAT or PROC it should close")
     if "MOVEJ" in expected and token.type == "NAME":
-        word = str(token).upper()
-        hint = _HABITS.get(word)
-        if hint is None:
-            close = difflib.get_close_matches(word, _COMMANDS, n=1, cutoff=0.6)
-            hint = close[0] if close else None
-        extra = {"help": f"did you mean `{hint}`?"} if hint else {}
+        word = str(token)
+        hint = _HABITS.get(word.upper())
+        glued = _glued(word, _COMMANDS)
+        if word.upper() in _HABIT_HELP:
+            help_text = _HABIT_HELP[word.upper()]
+        elif hint is not None:
+            help_text = did_you_mean(hint.split(" or "))
+        elif glued is not None and (glued[1][:1].isdigit() or glued[1].upper() in KEYWORDS):
+            help_text = _glued_help(glued)  # SPEED50, HOMESPEED: a missing space, surely
+        else:
+            help_text = did_you_mean(closest(word.upper(), _COMMANDS)) or \
+                (_glued_help(glued) if glued else None)
+        extra = {"help": help_text} if help_text else {}
         return error("E001", f"unknown command `{token}`", span, "not a robolang command",
                      notes=("commands: " + ", ".join(_COMMANDS),), **extra)
     if token.type in ("PROC", "INCLUDE", "POS", "JPOS") and "MOVEJ" in expected:
@@ -167,9 +178,28 @@ def _syntax_diagnostic(exc: UnexpectedInput, source: SourceFile, work: str) -> D
                      "expected a name here", help=f"choose another name, e.g. `{str(token).lower()}_1`")
     want = _expected_words(expected)
     extra = {}
-    if "COMMA" in expected and token.type in ("NUMBER", "MINUS", "PLUS", "NAME"):
+    glued = _glued(str(token), [k for k in KEYWORDS if k in expected]) \
+        if token.type == "NAME" else None
+    if glued is not None:
+        extra["help"] = _glued_help(glued)
+    elif "COMMA" in expected and token.type in ("NUMBER", "MINUS", "PLUS", "NAME"):
         extra["help"] = "values are separated by commas: add a ',' before this"
     return error("E001", f"unexpected {found}; expected {want}", span, f"expected {want}", **extra)
+
+
+def _glued(word: str, keywords) -> tuple[str, str] | None:
+    """(keyword, rest) when `word` is a keyword with something glued on (`SPEED50`)."""
+    upper = word.upper()
+    starts = [k for k in keywords if upper.startswith(k) and len(upper) > len(k)]
+    if not starts:
+        return None
+    keyword = max(starts, key=len)
+    return keyword, word[len(keyword):]
+
+
+def _glued_help(glued: tuple[str, str]) -> str:
+    keyword, rest = glued
+    return f"did you mean `{keyword} {rest}`? a keyword ends at a space"
 
 
 def _acceptable(exc: UnexpectedInput) -> set[str]:

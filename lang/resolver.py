@@ -9,7 +9,6 @@ so one mistake gives one diagnostic. Identical diagnostics from repeated calls a
 
 from __future__ import annotations
 
-import difflib
 import math
 from dataclasses import dataclass, replace
 from typing import Callable, Sequence, Union
@@ -17,10 +16,16 @@ from typing import Callable, Sequence, Union
 from . import ast, ir, structure
 from .diagnostics import Diagnostic, Label, error
 from .source import Span
+from .suggest import closest, did_you_mean
 
 MAX_INSTRUCTIONS = 1_000_000
 MAX_DEPTH = 100  # REPEAT and CALL nesting, static and through calls
 MAX_MAGNITUDE = 1e9
+#: The slowest speeds a program may ask for (docs/language.md). Slower is not a speed a robot
+#: program means (0.1 mm/s crosses the 600 mm work envelope in 100 minutes), and numbers near
+#: zero make the timing divide by nothing: 1e-300 would plan a move longer than the universe.
+MIN_SPEED_PERCENT = 0.1
+MIN_TOOL_SPEED = 0.1e-3  # m/s (0.1 mm/s)
 
 # --- values -------------------------------------------------------------------------------------
 
@@ -93,9 +98,13 @@ class _Scope:
 
 
 def resolve(statements: Sequence[ast.Statement], files: tuple[str, ...], *, dof: int = 5,
-            max_instructions: int = MAX_INSTRUCTIONS) -> tuple[ir.Program | None, list[Diagnostic]]:
-    """Resolve the top-level statements of a program (includes already spliced in)."""
-    resolver = _Resolver(dof, max_instructions)
+            max_instructions: int = MAX_INSTRUCTIONS, max_tool_speed: float | None = None
+            ) -> tuple[ir.Program | None, list[Diagnostic]]:
+    """Resolve the top-level statements of a program (includes already spliced in).
+
+    `max_tool_speed` (m/s) is the arm's top tool speed: a faster SPEED on a move is E050.
+    """
+    resolver = _Resolver(dof, max_instructions, max_tool_speed)
     instructions = resolver.run(tuple(statements))
     diagnostics = _dedupe(resolver.diagnostics)
     if instructions is None or any(d.is_error for d in diagnostics):
@@ -115,8 +124,9 @@ def _dedupe(diagnostics: list[Diagnostic]) -> list[Diagnostic]:
 
 
 class _Resolver:
-    def __init__(self, dof: int, max_instructions: int):
+    def __init__(self, dof: int, max_instructions: int, max_tool_speed: float | None = None):
         self.dof = dof
+        self.max_tool_speed = max_tool_speed
         self.max_instructions = max_instructions
         self.diagnostics: list[Diagnostic] = []
         self.positions: dict[str, ast.PosDef] = {}
@@ -395,10 +405,21 @@ class _Resolver:
             if not self.finite(value, expr.span):
                 return False
             metres = value.value * (1e-3 if value.unit == "mm/s" else 1.0)
-            if metres <= 0:
-                self.report(error("E050", f"speed must be positive, not {_fmt(value.value)} "
-                                          f"{value.unit}", expr.span, "not positive",
-                                  help="write e.g. SPEED 100 mm/s"))
+            top = self.max_tool_speed
+            if metres < MIN_TOOL_SPEED:
+                self.report(error("E050", f"tool speed must be at least "
+                                          f"{MIN_TOOL_SPEED * 1e3:g} mm/s, not "
+                                          f"{_fmt(value.value)} {value.unit}", expr.span,
+                                  "not positive" if metres <= 0 else "too slow",
+                                  help="write e.g. SPEED 100 mm/s",
+                                  fix=(("speed_mm_s", MIN_TOOL_SPEED * 1e3),)))
+                return False
+            if top is not None and metres > top:
+                self.report(error("E050", f"tool speed {_fmt(value.value)} {value.unit} is above "
+                                          f"the arm's maximum of {_fmt(top * 1e3)} mm/s",
+                                  expr.span, "too fast for this arm",
+                                  help=f"write SPEED {_fmt(top * 1e3)} mm/s or less",
+                                  fix=(("speed_mm_s", top * 1e3),)))
                 return False
             return ir.Speed(linear=metres)
         if isinstance(value, Unknown):
@@ -417,8 +438,9 @@ class _Resolver:
         percent = self.convert(value, expr.span, "percent")
         if percent is None:
             return None
-        if not 0 < percent <= 100:
-            self.report(error("E050", f"SPEED must be in (0, 100] percent, not {_fmt(percent)}",
+        if not MIN_SPEED_PERCENT <= percent <= 100:
+            self.report(error("E050", f"SPEED must be from {MIN_SPEED_PERCENT:g} to 100 percent, "
+                                      f"not {_fmt(percent)}",
                               expr.span, "out of range", help="write e.g. SPEED 50 (half speed) "
                                                               "or SPEED 100 (full speed)",
                               fix=(("speed_percent", 100 if percent > 100 else 1),)))
@@ -519,8 +541,8 @@ class _Resolver:
 
     def undefined(self, name: str, span: Span, candidates: list[str], kind: str) -> None:
         lowered = {c.lower(): c for c in candidates}
-        match = lowered.get(name.lower()) or next(iter(
-            difflib.get_close_matches(name, candidates, n=1, cutoff=0.6)), None)
+        exact = lowered.get(name.lower())  # names are case-sensitive: `Pick` for `pick`
+        matches = [exact] if exact is not None else closest(name, candidates)
         notes = ()
         if kind == "name" and name in self.procs:
             notes = (f"`{name}` is a procedure; run it with CALL {name}(...)",)
@@ -528,7 +550,7 @@ class _Resolver:
             notes = (f"{name.upper()} needs its values in parentheses: "
                      f"{name.upper()}({_BUILTINS[name.lower()][1]})",)
         self.report(error("E010", f"undefined {kind} `{name}`", span, "not defined",
-                          notes=notes, help=f"did you mean `{match}`?" if match else None))
+                          notes=notes, help=did_you_mean(matches)))
 
     def apply(self, expr: ast.Apply, scope: _Scope) -> Value | None:
         """A constructor call, nested at most MAX_DEPTH deep (deeper is E016, not a crash)."""

@@ -55,9 +55,11 @@ def check_compiled(result: CompileResult, robot) -> Checked:
 
 
 def check_file(path: str, robot) -> Checked:
-    return check_compiled(compile_file(path, dof=robot.dof), robot)
+    return check_compiled(compile_file(path, dof=robot.dof,
+                                       max_tool_speed=robot.max_cartesian_speed), robot)
 
 
 def check_source(text: str, filename: str, robot, *, loader=None) -> Checked:
     """Check program text; `loader` reads INCLUDEs (default: the file system)."""
-    return check_compiled(compile_source(text, filename, loader=loader, dof=robot.dof), robot)
+    return check_compiled(compile_source(text, filename, loader=loader, dof=robot.dof,
+                                         max_tool_speed=robot.max_cartesian_speed), robot)

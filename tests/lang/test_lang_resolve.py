@@ -140,7 +140,7 @@ def test_did_you_mean_for_procedures_and_functions():
     result = compile_text("PROC place()\n  HOME\nEND\nCALL plase()\nMOVES XYZRP(1, 2, 3, 4, 5)\n"
                           "CALL place()\n")
     helps = [d.help for d in result.diagnostics if d.code == "E010"]
-    assert helps == ["did you mean `place`?", "did you mean `XYZRPY`?"]
+    assert helps == ["did you mean `place`?", "did you mean `XYZPR` or `XYZRPY`?"]  # a tie: both
 
 
 def test_habit_commands_get_a_hint():
