@@ -9,15 +9,16 @@ from __future__ import annotations
 
 import errno
 import os
+import re
 import stat
 import traceback
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 from . import ast
 from .diagnostics import Diagnostic, Label, error
 from .ir import Program
-from .parser import parse
+from .parser import MAX_SYNTAX_ERRORS, parse
 from .resolver import resolve
 from .source import SourceFile, Span
 
@@ -39,17 +40,21 @@ class CompileResult:
 
 
 def compile_source(text: str, filename: str, *, loader: Loader | None = None,
-                   dof: int = 5, max_tool_speed: float | None = None) -> CompileResult:
-    """Compile program text; INCLUDEs are read with `loader` (default: the file system)."""
+                   dof: int = 5, max_tool_speed: float | None = None,
+                   include_path: tuple[str, ...] = ()) -> CompileResult:
+    """Compile program text; INCLUDEs are read with `loader` (default: the file system, inside
+    the folder of `filename` and the folders of `include_path` only)."""
     sources: dict[str, SourceFile] = {}
     try:
-        return _compile(text, filename, loader or _read_bytes, dof, sources, max_tool_speed)
+        loader = loader or confined_loader(filename, include_path)
+        return _compile(text, filename, loader, dof, sources, max_tool_speed)
     except Exception as exc:  # noqa: BLE001 - the pipeline must never raise
         return internal_error(exc, filename, sources)
 
 
-def compile_file(path: str, *, dof: int = 5, max_tool_speed: float | None = None) -> CompileResult:
-    """Read and compile a file (UTF-8, a BOM is allowed)."""
+def compile_file(path: str, *, dof: int = 5, max_tool_speed: float | None = None,
+                 include_path: tuple[str, ...] = ()) -> CompileResult:
+    """Read and compile a file (UTF-8, a BOM is allowed); INCLUDEs as in compile_source."""
     sources: dict[str, SourceFile] = {}
     try:
         try:
@@ -67,7 +72,8 @@ def compile_file(path: str, *, dof: int = 5, max_tool_speed: float | None = None
             return CompileResult(None, (error("E002", f"`{path}` {problem}", empty.span(0, 0),
                                               "not a robolang script",
                                               help="save the file as UTF-8 text"),), sources)
-        return _compile(text, path, _read_bytes, dof, sources, max_tool_speed)
+        return _compile(text, path, confined_loader(path, include_path), dof, sources,
+                        max_tool_speed)
     except Exception as exc:  # noqa: BLE001
         return internal_error(exc, path, sources)
 
@@ -117,18 +123,60 @@ def decode(data: bytes | str) -> tuple[str | None, str]:
     return text, ""
 
 
-MAX_SOURCE_BYTES = 16 * 1024 * 1024  # a script larger than this is not a script
+#: The size limits of one compile (docs/language.md). Parsing costs about 10 us per statement
+#: line, so 100,000 statement lines take about a second; blank and comment-only lines are
+#: nearly free and not counted. A robot program is a few hundred lines; far larger is generated
+#: or hostile input, refused with E016 before it costs minutes and gigabytes.
+MAX_SOURCE_BYTES = 4 * 1024 * 1024
+MAX_STATEMENT_LINES = 100_000
+_STATEMENT_LINE = re.compile(r"^[ \t\f\r]*[^\s#;]", re.M)
 
 
 def _read_bytes(path: str) -> bytes:
     """A script's bytes: regular files only (not /dev/zero, a FIFO or a directory), size-capped."""
-    with open(path, "rb") as handle:
-        if not stat.S_ISREG(os.fstat(handle.fileno()).st_mode):
-            raise OSError(errno.EINVAL, "not a regular file")
+    # O_NONBLOCK: opening a FIFO for reading would otherwise wait for a writer, forever. The
+    # type is checked on the open descriptor (no race with a rename) before anything is read.
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    with open(fd, "rb", closefd=True) as handle:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            raise OSError(errno.EINVAL, f"not a regular file (it is {_file_kind(mode)})")
+        os.set_blocking(fd, True)
         data = handle.read(MAX_SOURCE_BYTES + 1)
     if len(data) > MAX_SOURCE_BYTES:
         raise OSError(errno.EFBIG, f"larger than {MAX_SOURCE_BYTES // (1024 * 1024)} MiB")
     return data
+
+
+def _file_kind(mode: int) -> str:
+    for test, kind in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"),
+                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return kind
+    return "not a file"
+
+
+class OutsideIncludePath(PermissionError):
+    """An INCLUDE that leaves the script's folder tree (and every allowed folder)."""
+
+
+def confined_loader(script: str, include_path: tuple[str, ...] = ()) -> Loader:
+    """The file-system loader for INCLUDEs of `script`: a file is read only if it lies inside
+    the script's own folder tree or one of `include_path` (after resolving symlinks), so a
+    script from someone else cannot make `check` read and print the operator's files."""
+    roots = tuple(os.path.realpath(r) for r in
+                  (os.path.dirname(os.path.abspath(script)), *include_path))
+
+    def load(path: str) -> bytes:
+        real = os.path.realpath(path)
+        if not any(real == root or real.startswith(root.rstrip(os.sep) + os.sep)
+                   for root in roots):
+            raise OutsideIncludePath(errno.EACCES, "outside the script's folder")
+        return _read_bytes(path)
+
+    load.roots = roots  # type: ignore[attr-defined] - for the message
+    return load
 
 
 def refuse_includes(path: str) -> bytes:
@@ -167,9 +215,37 @@ class _Includer:
         self.sources = sources
         self.diagnostics = diagnostics
         self.first_include: dict[str, Span] = {}
+        self.lines = 0  # statement lines read so far, over all files
 
-    def expand(self, source: SourceFile, active: tuple[str, ...] = ()) -> list | None:
+    def too_many_lines(self, source: SourceFile) -> bool:
+        """E016 at the first statement line beyond MAX_STATEMENT_LINES (all files together)."""
+        if len(source.text) > MAX_SOURCE_BYTES:  # text not read by _read_bytes
+            self.diagnostics.append(error(
+                "E016", f"script is larger than {MAX_SOURCE_BYTES // (1024 * 1024)} MiB",
+                source.span(0, 0), "too large"))
+            return True
+        if self.lines + len(source.line_starts) <= MAX_STATEMENT_LINES:
+            self.lines += sum(1 for _ in _STATEMENT_LINE.finditer(source.text))
+            return False
+        for match in _STATEMENT_LINE.finditer(source.text):
+            self.lines += 1
+            if self.lines > MAX_STATEMENT_LINES:
+                start = match.end() - 1
+                self.diagnostics.append(error(
+                    "E016", f"program has more than {MAX_STATEMENT_LINES:,} statement lines",
+                    source.span(start, start + 1), "the limit is crossed here",
+                    notes=("blank and comment-only lines do not count",),
+                    help="split the work into several programs, or use REPEAT and PROC"))
+                return True
+        return False
+
+    def expand(self, source: SourceFile, active: tuple[str, ...] = (),
+               include: Span | None = None) -> list | None:
+        if self.too_many_lines(source):
+            return None
         module, found = parse(source)
+        if found and include is not None:
+            found = _first_only(found, source.name)
         self.diagnostics.extend(found)
         if module is None:
             return None
@@ -208,6 +284,15 @@ class _Includer:
         self.first_include[path] = span
         try:
             data = self.loader(path)
+        except OutsideIncludePath:
+            roots = getattr(self.loader, "roots", ())
+            self.diagnostics.append(error(
+                "E015", f"cannot include `{statement.path}`: it is outside the script's folder",
+                span, "outside the allowed folders",
+                notes=("INCLUDE reads files inside the including script's folder tree only"
+                       + (f" (allowed: {', '.join(roots)})" if roots else ""),),
+                help=f"to allow it, run with --include-path {os.path.dirname(path) or '.'}"))
+            return []
         except OSError as exc:
             reason = "file not found" if isinstance(exc, FileNotFoundError) else \
                 (exc.strerror or type(exc).__name__)
@@ -224,7 +309,18 @@ class _Includer:
             return []
         included = SourceFile.from_text(path, text)
         self.sources[path] = included
-        return self.expand(included, active) or []
+        return self.expand(included, active, span) or []
+
+
+def _first_only(found: list[Diagnostic], name: str) -> list[Diagnostic]:
+    """The first syntax error of an INCLUDEd file only: a file that is not a robolang script
+    (INCLUDE "/etc/passwd") shows one of its lines, not a page of them."""
+    if len(found) <= 1:
+        return found
+    return [replace(found[0], notes=found[0].notes + (
+        f"{'further' if len(found) >= MAX_SYNTAX_ERRORS else len(found) - 1} more syntax "
+        "error(s) in this included file are not shown; "
+        f"check it on its own: robolang check {name}",))]
 
 
 def in_source_order(diagnostics, sources: dict[str, SourceFile]) -> tuple[Diagnostic, ...]:

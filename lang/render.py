@@ -78,9 +78,12 @@ def render_human(d: Diagnostic, sources: Mapping[str, SourceFile], *, color: boo
                        key=lambda item: (item[0].span.line, item[0].span.column))
         first = next((label for label, primary in group if primary), group[0][0]).span
         arrow = "-->" if index == 0 else ":::"
+        source = sources.get(name)
+        if source is not None and not source.text:  # unreadable, empty: no code frame to draw
+            out.append(f"{pad}{paint('gutter', arrow)} {name}")
+            continue
         out.append(f"{pad}{paint('gutter', arrow)} {name}:{first.line}:{first.column}")
         out.append(f"{pad} {paint('gutter', '|')}")
-        source = sources.get(name)
         if source is None:
             for label, primary in group:
                 out.append(f"{pad} {paint('gutter', '=')} {label.message} (source not available)")

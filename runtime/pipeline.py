@@ -54,9 +54,10 @@ def check_compiled(result: CompileResult, robot) -> Checked:
     return Checked(CompileResult(program, in_source_order(diagnostics, result.sources), result.sources), plan)
 
 
-def check_file(path: str, robot) -> Checked:
-    return check_compiled(compile_file(path, dof=robot.dof,
-                                       max_tool_speed=robot.max_cartesian_speed), robot)
+def check_file(path: str, robot, *, include_path: tuple[str, ...] = ()) -> Checked:
+    """Check a script file; INCLUDEs are read inside its folder tree and `include_path` only."""
+    return check_compiled(compile_file(path, dof=robot.dof, max_tool_speed=robot.max_cartesian_speed,
+                                       include_path=include_path), robot)
 
 
 def check_source(text: str, filename: str, robot, *, loader=None) -> Checked:

@@ -24,17 +24,26 @@ def register(subparsers) -> None:
     check.add_argument("files", nargs="+", metavar="FILE", help="robolang scripts (.robot)")
     _format_option(check)
     check.add_argument("--strict", action="store_true", help="treat warnings as problems (exit 1)")
+    _include_option(check)
     check.set_defaults(func=check_handler)
 
     compile_ = subparsers.add_parser(
         "compile", help="compile a script to its IR",
-        description="Compile a robolang script and print its intermediate representation.")
+        description="Compile and check a robolang script (as `check` does) and print its "
+                    "intermediate representation; a script with errors prints none (exit 1).")
     compile_.add_argument("file", metavar="FILE", help="robolang script (.robot)")
     compile_.add_argument("--emit", choices=("ir", "source"), default="ir",
                           help="ir: the IR as JSON (default); source: the expanded flat script")
     compile_.add_argument("-o", "--output", metavar="OUT", help="write to OUT instead of stdout")
     _format_option(compile_)
+    _include_option(compile_)
     compile_.set_defaults(func=compile_handler)
+
+
+def _include_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--include-path", action="append", default=[], metavar="DIR",
+                        help="also allow INCLUDE to read files under DIR (repeatable); by default "
+                             "a script may include files inside its own folder tree only")
 
 
 def _format_option(parser: argparse.ArgumentParser) -> None:
@@ -82,7 +91,7 @@ def check_handler(args) -> int:
     diagnostics = []
     sources: dict = {}
     for path in args.files:
-        result = check_file(path, robot)
+        result = check_file(path, robot, include_path=tuple(args.include_path))
         diagnostics.extend(result.diagnostics)
         sources.update(result.sources)
     files = len(args.files)
@@ -99,11 +108,15 @@ def check_handler(args) -> int:
 def compile_handler(args) -> int:
     import json
 
-    from lang.compiler import compile_file
     from lang.ir_json import program_to_json, program_to_source
     from lang.render import render
+    from runtime.pipeline import check_file
 
-    result = compile_file(args.file)
+    robot = robot_or_report(args)
+    if robot is None:
+        return EXIT_USAGE
+    # The same checks as `check` (motion included): IR of a script with errors is not printed.
+    result = check_file(args.file, robot, include_path=tuple(args.include_path)).result
     if result.diagnostics:
         stream = sys.stderr if result.program is not None else sys.stdout
         stream.write(render(result.diagnostics, result.sources, format=args.format,
