@@ -318,8 +318,8 @@ def _first_only(found: list[Diagnostic], name: str) -> list[Diagnostic]:
     if len(found) <= 1:
         return found
     return [replace(found[0], notes=found[0].notes + (
-        f"{'further' if len(found) >= MAX_SYNTAX_ERRORS else len(found) - 1} more syntax "
-        "error(s) in this included file are not shown; "
+        ("more syntax errors" if len(found) >= MAX_SYNTAX_ERRORS else
+         f"{len(found) - 1} more syntax error(s)") + " in this included file are not shown; "
         f"check it on its own: robolang check {name}",))]
 
 

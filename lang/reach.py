@@ -268,10 +268,19 @@ def resolve_motion(program: ir.Program, robot, options: CheckOptions | None = No
     walker = _Walker(robot, options or CheckOptions())
     steps = []
     speed = robot.default_speed_percent / 100.0
+    # A move checked from the same joint state as before gives the same path and the same
+    # diagnostics (which the walker reports once per span anyway): every pass of a REPEAT after
+    # the first starts where the one before did, so each pass is solved once, not 20,000 times.
+    seen: dict[tuple, tuple] = {}
     for instruction in program.instructions:
         start = walker.joints
         path = None
         ok = True
+        key = _replay_key(instruction, walker)
+        if key is not None and key in seen:
+            path, ok, walker.joints, walker.known = seen[key]
+            steps.append(Step(instruction, start, walker.joints, speed, path, ok))
+            continue
         if isinstance(instruction, ir.SetSpeed):
             speed = instruction.fraction
         elif isinstance(instruction, ir.Home):
@@ -287,8 +296,22 @@ def resolve_motion(program: ir.Program, robot, options: CheckOptions | None = No
             ok = path is not None or not walker.options.paths
         if not ok:
             walker.lost()
+        if key is not None:
+            seen[key] = (path, ok, walker.joints, walker.known)
         steps.append(Step(instruction, start, walker.joints, speed, path, ok))
     return MotionResolution(tuple(steps), tuple(walker.diagnostics))
+
+
+def _replay_key(instruction, walker: _Walker) -> tuple | None:
+    """What a move's check depends on: the move as written (not which loop pass or call led to
+    it) and the walker's state. None for instructions that are cheap to check again."""
+    kind = instruction.__class__
+    if kind is ir.MoveS or kind is ir.MoveJ:
+        return kind, instruction.target, instruction.origin.span, walker.joints, walker.known
+    if kind is ir.MoveC:
+        return (kind, instruction.target, instruction.via, instruction.origin.span,
+                walker.joints, walker.known)
+    return None
 
 
 def _follow_move(walker: _Walker, move) -> FollowedPath | None:

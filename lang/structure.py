@@ -6,6 +6,7 @@ check runs first and stops the resolver before anything recursive sees a deep tr
 
 from __future__ import annotations
 
+from collections import deque
 from typing import Iterator
 
 from . import ast
@@ -59,41 +60,113 @@ def _define(table: dict, node, kind: str, diagnostics: list[Diagnostic]) -> None
 
 
 def find_recursion(procs: dict[str, ast.ProcDef]) -> tuple[set[int], list[Diagnostic]]:
-    """id() of every CALL that closes a cycle, and one E014 per cycle."""
-    calls = {name: list(_calls_in(proc.body)) for name, proc in procs.items()}
-    reach: dict[str, dict[str, str | None]] = {}
-    reported: set[frozenset[str]] = set()
+    """id() of every CALL inside a cycle of calls, and an E014 per cycle found.
+
+    Linear in procedures plus calls: one depth-first pass finds the strongly connected groups
+    (Tarjan), a call between two members of a group is recursive, and each group is reported
+    once, with one cycle through it found by a search inside the group. (An earlier version
+    searched from every call: 12,000 chained procedures took 24 s and 2 GB.)
+    """
+    calls = {name: [site for site in _calls_in(proc.body) if site.name in procs]
+             for name, proc in procs.items()}
+    group = _strongly_connected(calls)
     recursive: set[int] = set()
     diagnostics: list[Diagnostic] = []
+    reported: set[int] = set()  # groups with a reported cycle of two or more procedures
+    self_reported: set[str] = set()
     for caller, sites in calls.items():
         for site in sites:
-            if site.name not in procs:
-                continue
-            if site.name not in reach:
-                reach[site.name] = _reachable(site.name, calls, procs)
-            parents = reach[site.name]
-            if caller not in parents:
+            if group[site.name] != group[caller]:
                 continue
             recursive.add(id(site))
-            path = [caller]  # caller back to the callee, through the BFS parents
-            node: str | None = caller
-            while node is not None and node != site.name:
-                node = parents[node]
-                if node is not None:
-                    path.append(node)
-            members = frozenset(path)
-            if members in reported:
-                continue
-            reported.add(members)
-            direct = caller == site.name
-            cycle = " -> ".join([caller] + list(reversed(path))) if not direct else ""
-            diagnostics.append(error(
-                "E014", f"procedure `{caller}` calls itself" if direct
-                else f"recursive call: {cycle}", site.name_span, "recursive call",
-                secondary=(Label(procs[site.name].name_span, "procedure defined here"),),
-                notes=("procedures are expanded before running, so they cannot recurse",),
-                help="use REPEAT n ... END to do something several times"))
+            if site.name == caller:
+                if caller not in self_reported:
+                    self_reported.add(caller)
+                    diagnostics.append(_recursion_error(procs, site, [caller, caller]))
+            elif group[caller] not in reported:
+                reported.add(group[caller])
+                cycle = [caller] + _path_within(site.name, caller, calls, group)
+                diagnostics.append(_recursion_error(procs, site, cycle))
     return recursive, diagnostics
+
+
+def _recursion_error(procs: dict[str, ast.ProcDef], site: ast.Call, cycle: list[str]) -> Diagnostic:
+    direct = len(cycle) == 2 and cycle[0] == cycle[1]
+    if len(cycle) > 12:  # a cycle through thousands of procedures: its ends and its length
+        shown = " -> ".join(cycle[:5]) + f" -> ... ({len(cycle) - 10} more) -> " + \
+            " -> ".join(cycle[-5:])
+    else:
+        shown = " -> ".join(cycle)
+    return error("E014", f"procedure `{cycle[0]}` calls itself" if direct
+                 else f"recursive call: {shown}", site.name_span, "recursive call",
+                 secondary=(Label(procs[site.name].name_span, "procedure defined here"),),
+                 notes=("procedures are expanded before running, so they cannot recurse",),
+                 help="use REPEAT n ... END to do something several times")
+
+
+def _strongly_connected(calls: dict[str, list[ast.Call]]) -> dict[str, int]:
+    """Tarjan's strongly connected components, iterative: procedure -> group number."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    group: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    counter = 0
+    for root in calls:
+        if root in index:
+            continue
+        work = [(root, 0)]
+        while work:
+            node, next_edge = work.pop()
+            if next_edge == 0:
+                index[node] = low[node] = counter
+                counter += 1
+                stack.append(node)
+                on_stack.add(node)
+            sites = calls[node]
+            descended = False
+            while next_edge < len(sites):
+                callee = sites[next_edge].name
+                next_edge += 1
+                if callee not in index:
+                    work.append((node, next_edge))
+                    work.append((callee, 0))
+                    descended = True
+                    break
+                if callee in on_stack:
+                    low[node] = min(low[node], index[callee])
+            if descended:
+                continue
+            if low[node] == index[node]:
+                while True:
+                    member = stack.pop()
+                    on_stack.discard(member)
+                    group[member] = index[node]
+                    if member == node:
+                        break
+            if work:
+                parent = work[-1][0]
+                low[parent] = min(low[parent], low[node])
+    return group
+
+
+def _path_within(start: str, goal: str, calls: dict[str, list[ast.Call]],
+                 group: dict[str, int]) -> list[str]:
+    """Procedures from `start` to `goal` (both included) by calls inside their group (BFS)."""
+    parents: dict[str, str | None] = {start: None}
+    queue = deque([start])
+    while queue:
+        current = queue.popleft()
+        if current == goal:
+            break
+        for site in calls[current]:
+            if site.name not in parents and group[site.name] == group[goal]:
+                parents[site.name] = current
+                queue.append(site.name)
+    path = [goal]
+    while path[-1] != start:
+        path.append(parents[path[-1]])
+    return path[::-1]
 
 
 def unused_warnings(body, positions: dict[str, ast.PosDef],
@@ -177,16 +250,3 @@ def _calls_in(body) -> Iterator[ast.Call]:
     for statement, _ in walk(body):
         if isinstance(statement, ast.Call):
             yield statement
-
-
-def _reachable(start: str, calls: dict[str, list[ast.Call]], procs) -> dict[str, str | None]:
-    """Procedures reachable from `start`, each with the caller it was reached from (BFS)."""
-    parents: dict[str, str | None] = {start: None}
-    queue = [start]
-    while queue:
-        current = queue.pop(0)
-        for site in calls.get(current, ()):
-            if site.name in procs and site.name not in parents:
-                parents[site.name] = current
-                queue.append(site.name)
-    return parents

@@ -134,14 +134,18 @@ def _requested_speed(step, robot) -> float:
 
 def _time_paths(steps, robot, solver) -> dict[int, PathMotion | None]:
     """Every MOVES/MOVEC path of the program timed in one batch (step index -> motion)."""
-    work = {i: _path_work(robot, step.path, _requested_speed(step, robot))
+    # A path checked once for many loop passes (lang.reach replays it) is timed once too.
+    first: dict[tuple, int] = {}
+    same = {i: first.setdefault((id(step.path), _requested_speed(step, robot)), i)
             for i, step in enumerate(steps) if isinstance(step.instruction, (ir.MoveS, ir.MoveC))}
+    work = {i: _path_work(robot, steps[i].path, _requested_speed(steps[i], robot))
+            for i in set(same.values())}
     pending = [i for i, w in work.items() if w is not None]
     timings = plan_path_timings([work[i].problem for i in pending])
     motions: dict[int, PathMotion | None] = {i: None for i in work}
     for i, timing in zip(pending, timings):
         motions[i] = _path_motion(work[i], timing, solver)
-    return motions
+    return {i: motions[j] for i, j in same.items()}
 
 
 def _top_tool_speed(motion: PathMotion) -> float:
