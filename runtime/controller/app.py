@@ -17,7 +17,7 @@ import numpy as np
 
 from . import trajectory as traj
 from .arm import make_arm
-from .checker import Checker
+from .checker import Checker, CheckRefused
 from .log import LogWriter, recover
 from .protocol import ProtocolError
 from .runner import CommandError, Runner
@@ -123,7 +123,12 @@ class Controller:
         run_id = self._new_run(conn, "program", filename, source)
         try:
             outcome = self.checker.check(source, filename)
-        except Exception as exc:  # noqa: BLE001 - the checker process died or timed out
+        except CheckRefused as exc:  # over its time or memory budget: the worker was killed
+            self.log.update_run(run_id, status="refused", ended=time.time(), reason=str(exc))
+            self.log.barrier(2.0)
+            raise ProtocolError(exc.code, f"{exc}; not run", run_id=run_id,
+                                budget=exc.budget) from None
+        except Exception as exc:  # noqa: BLE001 - the checker process died
             self.log.update_run(run_id, status="refused", ended=time.time(),
                                 reason=f"checker failed: {type(exc).__name__}")
             raise ProtocolError("internal", f"the checker failed: {type(exc).__name__}: {exc}",

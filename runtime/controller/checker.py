@@ -1,20 +1,39 @@
-"""Checking submitted scripts away from the control loop's interpreter.
+"""Checking submitted scripts away from the control loop's interpreter, within a budget.
 
 `check_source` is heavy Python and numpy (tens to hundreds of ms); in the controller's own
 process it holds the GIL in long stretches and the control loop misses deadlines by as much
 (measured: 100+ ms). So by default the check runs in a worker process and only the finished
 trajectory (a pickle of ~0.1-0.4 MB, ~1 ms to load) comes back. `inline=True` checks on the
 calling thread: faster to start, for tests that do not measure timing.
+
+A script from a client may be built to cost: every check has a budget of wall time and of the
+worker's memory (resident set). A check over budget is refused with `CheckRefused`
+(`check_budget`, not `internal`) and its worker is killed at once, so the next submit meets a
+fresh worker instead of waiting behind the old check. The worker is a plain child process on
+pipes (not a multiprocessing pool, so no resource tracker), and it exits when the controller
+does: on end of input, and by the kernel's parent-death signal where there is one.
 """
 
 from __future__ import annotations
 
-import concurrent.futures
-import multiprocessing
+import os
+import pickle
+import select
+import signal
+import struct
+import subprocess
+import sys
 import threading
+import time
 from dataclasses import dataclass
+from pathlib import Path
 
-CHECK_TIMEOUT = 60.0  # s
+CHECK_SECONDS = 20.0  # wall-time budget of one check
+CHECK_MEMORY = 1024 * 1024 * 1024  # bytes: resident-set budget of the worker during a check
+READY_SECONDS = 60.0  # starting a worker: Python, numpy and the language imported
+_POLL = 0.05  # s between looks at the worker's time and memory
+_HEADER = struct.Struct("!Q")
+_ROOT = str(Path(__file__).resolve().parents[2])  # the folder holding the `runtime` package
 
 
 @dataclass(frozen=True, eq=False)
@@ -23,6 +42,16 @@ class Outcome:
     diagnostics: tuple  # JSON-ready dicts (Diagnostic.to_json)
     text: str  # the diagnostics rendered for a human, no colour
     trajectory: object | None  # runtime.controller.trajectory.Trajectory when errors == 0
+
+
+class CheckRefused(Exception):
+    """A check stopped for exceeding its budget; `code` is the protocol's error code."""
+
+    code = "check_budget"
+
+    def __init__(self, message: str, *, budget: str) -> None:
+        super().__init__(message)
+        self.budget = budget  # "time" or "memory"
 
 
 def check(source: str, filename: str, robot) -> Outcome:
@@ -44,45 +73,186 @@ def check(source: str, filename: str, robot) -> Outcome:
     return Outcome(0, diagnostics, text, from_plan(checked.plan))
 
 
-def _warm() -> bool:
-    import runtime.pipeline  # noqa: F401 - import the language once, before the first submit
-    import lang.render  # noqa: F401
+# --- the pipe protocol: one pickle per message, length first ---------------------------------
 
-    return True
+
+def _send(stream, value) -> None:
+    data = pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL)
+    stream.write(_HEADER.pack(len(data)) + data)
+    stream.flush()
+
+
+def _receive(stream):
+    header = stream.read(_HEADER.size)
+    if len(header) < _HEADER.size:
+        raise EOFError("the checker process ended")
+    (size,) = _HEADER.unpack(header)
+    data = stream.read(size)
+    if len(data) < size:
+        raise EOFError("the checker process ended mid-reply")
+    return pickle.loads(data)  # noqa: S301 - from our own child process
+
+
+def _resident_bytes(pid: int) -> int:
+    """The process's resident set (Linux /proc); 0 where it cannot be read."""
+    try:
+        with open(f"/proc/{pid}/statm", "rb") as handle:
+            return int(handle.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, IndexError):
+        return 0
+
+
+class _Worker:
+    """One checker child process, started warm (robot received, language imported)."""
+
+    def __init__(self, robot) -> None:
+        env = dict(os.environ)
+        env["PYTHONPATH"] = _ROOT + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "runtime.controller.checker"], stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE, env=env, cwd=_ROOT, close_fds=True)
+        _send(self.process.stdin, robot)
+        self._ready = False
+
+    def ready(self, timeout: float) -> None:
+        if not self._ready:
+            self._wait(timeout, memory=None)
+            _receive(self.process.stdout)  # "ready"
+            self._ready = True
+
+    def check(self, source: str, filename: str, seconds: float, memory: int) -> Outcome:
+        self.ready(READY_SECONDS)
+        _send(self.process.stdin, (source, filename))
+        self._wait(seconds, memory)
+        reply = _receive(self.process.stdout)
+        if isinstance(reply, BaseException):
+            raise reply
+        return reply
+
+    def _wait(self, seconds: float, memory: int | None) -> None:
+        """Until a reply starts; CheckRefused (after a kill) when the budget runs out first."""
+        deadline = time.monotonic() + seconds
+        fd = self.process.stdout.fileno()
+        while True:
+            readable, _, _ = select.select([fd], [], [], _POLL)
+            if readable:
+                return
+            if memory is not None and _resident_bytes(self.process.pid) > memory:
+                self.kill()
+                raise CheckRefused(f"the check used more than {memory // (1024 * 1024)} MiB of "
+                                   "memory and was stopped", budget="memory")
+            if time.monotonic() > deadline:
+                self.kill()
+                raise CheckRefused(f"the check took longer than {seconds:g} s and was stopped",
+                                   budget="time")
+
+    def kill(self) -> None:
+        if self.process.poll() is None:
+            self.process.kill()
+        self.process.wait()
+        for stream in (self.process.stdin, self.process.stdout):
+            try:
+                stream.close()
+            except OSError:
+                pass
+
+    def close(self) -> None:
+        try:
+            self.process.stdin.close()  # end of input: the worker exits on its own
+            self.process.wait(5.0)
+        except (OSError, subprocess.TimeoutExpired):
+            pass
+        self.kill()
 
 
 class Checker:
-    def __init__(self, robot, inline: bool = False) -> None:
+    def __init__(self, robot, inline: bool = False, *, seconds: float | None = None,
+                 memory: int | None = None) -> None:
         self.robot, self.inline = robot, inline
-        self._lock = threading.Lock()
-        self._pool: concurrent.futures.ProcessPoolExecutor | None = None
-        self._warm = None
-        if not inline:
-            self._pool = self._new_pool()
-            self._warm = self._pool.submit(_warm)
+        self.seconds = CHECK_SECONDS if seconds is None else seconds
+        self.memory = CHECK_MEMORY if memory is None else memory
+        self._lock = threading.Lock()  # one check at a time, as the worker is one process
+        self._worker: _Worker | None = None if inline else _Worker(robot)
 
-    def ready(self, timeout: float = 60.0) -> None:
+    def ready(self, timeout: float = READY_SECONDS) -> None:
         """Wait for the worker to have imported the language (before the loop starts)."""
-        if self._warm is not None:
-            self._warm.result(timeout)
+        if self._worker is not None:
+            with self._lock:
+                self._worker.ready(timeout)
 
-    def _new_pool(self) -> concurrent.futures.ProcessPoolExecutor:
-        return concurrent.futures.ProcessPoolExecutor(
-            max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+    @property
+    def worker_pid(self) -> int | None:
+        return self._worker.process.pid if self._worker is not None else None
 
     def check(self, source: str, filename: str) -> Outcome:
         if self.inline:
             return check(source, filename, self.robot)
         with self._lock:
-            pool = self._pool
-        try:
-            return pool.submit(check, source, filename, self.robot).result(CHECK_TIMEOUT)
-        except concurrent.futures.process.BrokenProcessPool:
-            with self._lock:  # the worker died (killed, out of memory): a fresh one next time
-                if self._pool is pool:
-                    self._pool = self._new_pool()
-            raise
+            worker = self._worker
+            try:
+                return worker.check(source, filename, self.seconds, self.memory)
+            except CheckRefused:
+                self._worker = _Worker(self.robot)  # the old one is dead: a fresh one, warming
+                raise
+            except (EOFError, OSError) as exc:  # the worker died (killed, out of memory)
+                worker.kill()
+                self._worker = _Worker(self.robot)
+                raise RuntimeError(f"the checker process died: {exc}") from None
 
     def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
+        with self._lock:
+            if self._worker is not None:
+                self._worker.close()
+                self._worker = None
+
+
+# --- the worker's side ---------------------------------------------------------------------------
+
+
+def _die_with_parent() -> None:
+    """Exit when the controller does, even in the middle of a check."""
+    try:  # Linux: the kernel sends SIGKILL when the parent dies
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(0)
+
+    threading.Thread(target=watch, daemon=True, name="parent-watch").start()
+
+
+def _serve() -> None:
+    _die_with_parent()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is for the controller
+    stdin, stdout = sys.stdin.buffer, sys.stdout.buffer
+    sys.stdout = sys.stderr  # nothing else may write into the reply pipe
+    try:
+        robot = _receive(stdin)
+    except EOFError:
+        return
+    # Warm: one small check imports everything a check needs (the language, kinematics, the
+    # planner, scipy), so a submit's budget pays for its script, not for imports.
+    check("HOME\n", "warm.robot", robot)
+    _send(stdout, "ready")
+    while True:
+        try:
+            source, filename = _receive(stdin)
+        except EOFError:
+            return
+        try:
+            reply = check(source, filename, robot)
+        except Exception as exc:  # noqa: BLE001 - the controller reports it
+            reply = RuntimeError(f"{type(exc).__name__}: {exc}")
+        _send(stdout, reply)
+
+
+if __name__ == "__main__":  # run as a module: pickles must name runtime.controller.checker
+    from runtime.controller.checker import _serve as serve
+
+    serve()
