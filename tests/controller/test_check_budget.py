@@ -44,7 +44,7 @@ def test_check_over_its_memory_budget_is_refused(robot):
     checker = Checker(robot, memory=1)  # any worker is above one byte once it works
     try:
         with pytest.raises(CheckRefused) as info:
-            checker.check("HOME\n", "small.robot")
+            checker.check(COSTLY, "costly.robot")
         assert info.value.budget == "memory" and "MiB" in str(info.value)
     finally:
         checker.close()
