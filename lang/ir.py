@@ -8,7 +8,7 @@ Units: metres, radians, seconds; speeds as fractions of the arm's limits (0 < f 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal, Union
 
 from .source import Span
@@ -59,6 +59,8 @@ class PoseTarget:
     orientation: Union[RPY, PitchRoll]
     span: Span  # where the target was written (a name or a literal)
     name: str | None = None
+    #: For a named position, where its value was written (the POS line), for messages only.
+    defined: Span | None = field(default=None, compare=False)
 
 
 @dataclass(frozen=True)
@@ -66,6 +68,7 @@ class JointTarget:
     joints: tuple[float, ...]
     span: Span
     name: str | None = None
+    defined: Span | None = field(default=None, compare=False)  # as for PoseTarget
 
 
 Target = Union[PoseTarget, JointTarget]

@@ -73,7 +73,7 @@ def follow(walker, move, arc, end_pitch: float, end_roll: float, resolution) -> 
         i = solution.failure_index
         where = _where(u[i], length, positions[i])
         walker.report("E021", Severity.ERROR,
-                      f"the path is unreachable {where}: {solution.failure.describe(walker.robot)}",
+                      f"a point {where} is unreachable: {solution.failure.describe(walker.robot)}",
                       move.target.span, "target of this path", move.origin,
                       notes=(f"the arm stays on the branch it starts on "
                              f"({_branch_name(solution.branch)}) for the whole move",),

@@ -152,7 +152,7 @@ class _Walker:
         failure = solution.failure
         if failure.kind is FailureKind.OUT_OF_REACH:
             self.report("E020", Severity.ERROR, f"target {failure.describe(self.robot)}",
-                        target.span, "cannot be reached", origin,
+                        target.span, "cannot be reached", origin, labels=_defined_at(target),
                         notes=(f"the wrist centre must lie within {_mm(self.robot.geometry.wrist_reach_max)} mm "
                                f"of the shoulder at this pitch",),
                         **self._nearest_reachable(target.position, pitch, roll))
@@ -260,6 +260,13 @@ class _Walker:
                         move.via.span, "via point", move.origin,
                         notes=("arcs this long are often a mistaken via point",))
         return arc
+
+
+def _defined_at(target) -> tuple[Label, ...]:
+    """A label at the POS line that gave a named position its coordinates."""
+    if target.defined is None or target.name is None or target.defined == target.span:
+        return ()
+    return (Label(target.defined, f"`{target.name}` defined here"),)
 
 
 def resolve_motion(program: ir.Program, robot, options: CheckOptions | None = None) -> MotionResolution:

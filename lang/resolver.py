@@ -74,7 +74,7 @@ _SLOTS: dict[str, tuple[str | None, dict[str | None, Callable[[float], float]], 
 _BUILTINS = {  # name -> (argument slots, argument names)
     "xyzpr": (("length",) * 3 + ("angle",) * 2, "x, y, z, pitch, roll"),
     "xyzrpy": (("length",) * 3 + ("angle",) * 3, "x, y, z, roll, pitch, yaw"),
-    "joints": (None, "j1, j2, ... (one angle per joint)"),
+    "joints": (None, ""),  # one angle per joint: the names come from _arg_names
     "offs": (("position",) + ("length",) * 3, "position, dx, dy, dz"),
 }
 
@@ -194,7 +194,7 @@ class _Resolver:
                                   definition.value.span, "joint angles",
                                   help=f"write `JPOS {name} = JOINTS(...)` for joint angles"))
                 value = None
-            self.values[name] = _renamed(value, name)
+            self.values[name] = _renamed(value, name, definition.value.span)
 
     # --- size -------------------------------------------------------------------------------
 
@@ -345,8 +345,9 @@ class _Resolver:
         if value is None or isinstance(value, Unknown):
             return None
         if command != "MOVEJ" and isinstance(value, Joints):
-            self.report(error("E013", f"{command.split()[0]} moves the tool in a straight line or "
-                                      "arc, so it needs a Cartesian position, not joint angles",
+            how = "along an arc" if command.startswith("MOVEC") else "in a straight line"
+            self.report(error("E013", f"{command.split()[0]} moves the tool {how}, so it needs a "
+                                      "Cartesian position, not joint angles",
                               target.span, "joint angles",
                               help="use MOVEJ for a joint target, or define the point with "
                                    "POS p = XYZPR(x, y, z, pitch, roll)"))
@@ -548,7 +549,7 @@ class _Resolver:
             notes = (f"`{name}` is a procedure; run it with CALL {name}(...)",)
         elif kind == "name" and name.lower() in _BUILTINS:
             notes = (f"{name.upper()} needs its values in parentheses: "
-                     f"{name.upper()}({_BUILTINS[name.lower()][1]})",)
+                     f"{name.upper()}({_arg_names(name.lower(), self.dof)})",)
         self.report(error("E010", f"undefined {kind} `{name}`", span, "not defined",
                           notes=notes, help=did_you_mean(matches)))
 
@@ -573,7 +574,8 @@ class _Resolver:
                 return None
             self.undefined(expr.func, expr.func_span, [b.upper() for b in _BUILTINS], "function")
             return None
-        slots, names = _BUILTINS[func]
+        slots, _ = _BUILTINS[func]
+        names = _arg_names(func, self.dof)
         count = self.dof if slots is None else len(slots)
         if len(expr.args) != count:
             self.report(error("E012", f"{func.upper()} takes {count} values ({names}), "
@@ -599,7 +601,8 @@ class _Resolver:
         if base is None or any(s is None for s in shifts):
             return None
         position = tuple(p + d for p, d in zip(base.target.position, shifts))
-        return Cart(replace(base.target, position=position, span=expr.span, name=None))
+        return Cart(replace(base.target, position=position, span=expr.span, name=None,
+                            defined=None))
 
 
 # --- helpers -----------------------------------------------------------------------------------
@@ -610,10 +613,10 @@ def _respan(value: Value | None, span: Span) -> Value | None:
     kind = value.__class__
     if kind is Cart:
         t = value.target
-        return Cart(ir.PoseTarget(t.position, t.orientation, span, t.name))
+        return Cart(ir.PoseTarget(t.position, t.orientation, span, t.name, t.defined))
     if kind is Joints:
         t = value.target
-        return Joints(ir.JointTarget(t.joints, span, t.name))
+        return Joints(ir.JointTarget(t.joints, span, t.name, t.defined))
     return value
 
 
@@ -624,11 +627,11 @@ def _checked(numbers: list) -> bool | Unknown | None:
     return True
 
 
-def _renamed(value: Value | None, name: str) -> Value | None:
+def _renamed(value: Value | None, name: str, defined: Span) -> Value | None:
     if isinstance(value, Cart):
-        return Cart(replace(value.target, name=name))
+        return Cart(replace(value.target, name=name, defined=defined))
     if isinstance(value, Joints):
-        return Joints(replace(value.target, name=name))
+        return Joints(replace(value.target, name=name, defined=defined))
     return value
 
 
@@ -644,6 +647,13 @@ def _quiet_number(expr: ast.Expr, scope: _Scope) -> float | None:
         value = scope.params.get(expr.name)
         return value.value if isinstance(value, Num) else None
     return None
+
+
+def _arg_names(func: str, dof: int) -> str:
+    """The argument names of a built-in for messages: `j1, j2, j3, j4, j5` for JOINTS."""
+    if func == "joints":
+        return ", ".join(f"j{k}" for k in range(1, dof + 1))
+    return _BUILTINS[func][1]
 
 
 def _target_words(command: str, dof: int) -> str:

@@ -165,15 +165,19 @@ def _slowed(segment: Segment, motion: PathMotion, robot) -> Diagnostic | None:
     if code <= 0 or code > robot.dof:  # acceleration-bound: a short move, not a slowed one
         return None
     instruction = segment.instruction
-    percent = math.floor(reached / robot.max_cartesian_speed * 100)
+    # Both offers rounded down, so each gives at most what the joints allow (17 % of 600 mm/s
+    # is 102 mm/s: the percentage is offered with the speed it gives).
+    allowed = math.floor(reached * 1000)
+    percent = math.floor(allowed / (robot.max_cartesian_speed * 1000) * 1000) / 10
     joint = robot.joints[code - 1]
     where = float(motion.s[peak] / motion.scale * 100)
-    help_text = (f"the joints allow {reached * 1000:.0f} mm/s on this path: ask for that "
-                 f"(`SPEED {math.floor(reached * 1000)} mm/s` on the move, or SPEED {percent}) "
-                 "to get a steady speed") if percent >= 1 else None
+    help_text = (f"the joints allow {allowed} mm/s on this path: ask for that "
+                 f"(`SPEED {allowed} mm/s` on the move, or SPEED {percent:g}, which is "
+                 f"{round(percent * robot.max_cartesian_speed * 10, 1):g} mm/s) to get a steady "
+                 "speed") if percent >= 1 else None
     return Diagnostic(
         "W033", Severity.WARNING,
-        f"path slowed to {reached * 1000:.0f} mm/s of the requested "
+        f"path slowed to {allowed} mm/s of the requested "
         f"{segment.requested_speed * 1000:.0f} mm/s by joint {code} ({joint.name})'s velocity limit",
         Label(instruction.target.span, f"top speed at {where:.0f}% of the path"),
         (Label(instruction.origin.span, "in this command"),),
