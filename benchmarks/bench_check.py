@@ -104,6 +104,34 @@ def main() -> None:
     print(f"check, targets (compile + every target's IK): {t_targets * 1000:7.1f} ms   (goal < 1000 ms)")
     print(f"full check (+ every MOVES/MOVEC path's IK and time scaling): {t_check * 1000:7.1f} ms")
     print(f"robolang check {small.name}, cold process: {cold * 1000:7.1f} ms   (goal < 500 ms)")
+    hostile(robot, max(1, args.repeats // 2))
+
+
+def hostile(robot, repeats: int) -> None:
+    """Issue 11's worst cases: each was minutes and gigabytes; each must stay linear."""
+    import resource
+
+    from lang.compiler import compile_source
+    from runtime.pipeline import check_source as full_check
+
+    chain = "".join(f"PROC p{i}\n  CALL p{i + 1}\nEND\n" for i in range(17_999)) + \
+        "PROC p17999\n  OPEN\nEND\nCALL p0\n"
+    ring = "".join(f"PROC p{i}\n  CALL p{(i + 1) % 18_000}\nEND\n" for i in range(18_000)) + \
+        "CALL p0\n"
+    loop = ("POS a = XYZPR(300, 0, 300, -90, 0)\nPOS b = XYZPR(400, 50, 250, -90, 0)\n"
+            "REPEAT 20000\n  MOVES a\n  MOVES b\nEND\n")
+    blank = "\n" * (4 * 1024 * 1024 - 5) + "HOME\n"
+    cases = (("18,000-procedure call chain (recursion check)", chain, False),
+             ("18,000-procedure call ring (recursion check)", ring, False),
+             ("REPEAT 20000 around two MOVES (full check)", loop, True),
+             ("4 MiB of blank lines (compile)", blank, False))
+    for label, text, full in cases:
+        run = (lambda: full_check(text, "h.robot", robot)) if full else \
+            (lambda: compile_source(text, "h.robot"))
+        seconds = best_of(repeats, run)
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        print(f"{label} ({len(text):,} chars): {seconds * 1000:8.1f} ms   "
+              f"(process peak RSS so far {peak:.0f} MiB)")
 
 
 if __name__ == "__main__":
