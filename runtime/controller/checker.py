@@ -11,7 +11,7 @@ worker's memory (resident set). A check over budget is refused with `CheckRefuse
 (`check_budget`, not `internal`) and its worker is killed at once, so the next submit meets a
 fresh worker instead of waiting behind the old check. The worker is a plain child process on
 pipes (not a multiprocessing pool, so no resource tracker), and it exits when the controller
-does: on end of input, and by the kernel's parent-death signal where there is one.
+does: on end of input, or when it sees its parent gone.
 """
 
 from __future__ import annotations
@@ -210,13 +210,11 @@ class Checker:
 
 
 def _die_with_parent() -> None:
-    """Exit when the controller does, even in the middle of a check."""
-    try:  # Linux: the kernel sends SIGKILL when the parent dies
-        import ctypes
+    """Exit when the controller does, even in the middle of a check.
 
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
+    Not PR_SET_PDEATHSIG: it fires when the *thread* that started the worker ends, and a
+    replacement worker is started from a connection's thread, which ends with the connection.
+    """
     parent = os.getppid()
 
     def watch() -> None:

@@ -71,3 +71,29 @@ def test_submit_over_budget_gets_its_own_code_not_internal(make_controller, monk
         ctl.checker.seconds = 60.0  # the next check, by a fresh worker, within a normal budget
         started = client.request("submit", source="HOME\n", filename="next.robot")
         assert started["ok"]
+
+
+def test_worker_dies_when_the_controller_is_killed(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    owner = subprocess.Popen(
+        [sys.executable, "-c", "from kinematics import load_robot\n"
+         "from runtime.controller.checker import Checker\n"
+         "c = Checker(load_robot(None)); c.ready(); print(c.worker_pid, flush=True)\n"
+         "import time; time.sleep(600)\n"], cwd=root, stdout=subprocess.PIPE, text=True)
+    try:
+        worker = int(owner.stdout.readline())
+        os.kill(owner.pid, signal.SIGKILL)  # kill -9: no cleanup runs in the owner
+        owner.wait()
+        for _ in range(100):  # the worker notices within a second; allow 10 on a busy machine
+            if _gone(worker):
+                break
+            time.sleep(0.1)
+        assert _gone(worker)
+    finally:
+        owner.kill()
