@@ -4,6 +4,8 @@ Run: python benchmarks/bench_check.py [--lines N]
 Goals (issue 3): parsing at no less than 0.9 times bare Lark LALR on the same text; the full
 check including reachability of every target under 1 s; `robolang check` on a small script
 under 0.5 s wall from a cold start. Best of several repeats (the machine is shared and noisy).
+Then issue 11's hostile cases, one fresh process each (`--case NAME` runs one): time of one full
+check (parser built on first use included) and the process's peak resident memory.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import argparse
 import random
 import subprocess
 import sys
+import time
 from pathlib import Path
 from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 
@@ -58,7 +61,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--lines", type=int, default=10_000)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--case", choices=sorted(HOSTILE), help="run one hostile case only")
     args = parser.parse_args()
+    if args.case:
+        hostile_case(args.case)
+        return
 
     from importlib import resources
 
@@ -104,34 +111,45 @@ def main() -> None:
     print(f"check, targets (compile + every target's IK): {t_targets * 1000:7.1f} ms   (goal < 1000 ms)")
     print(f"full check (+ every MOVES/MOVEC path's IK and time scaling): {t_check * 1000:7.1f} ms")
     print(f"robolang check {small.name}, cold process: {cold * 1000:7.1f} ms   (goal < 500 ms)")
-    hostile(robot, max(1, args.repeats // 2))
+    for case in HOSTILE:  # each in a fresh process, so its peak memory is its own
+        subprocess.run([sys.executable, __file__, "--case", case], cwd=ROOT, check=True)
 
 
-def hostile(robot, repeats: int) -> None:
-    """Issue 11's worst cases: each was minutes and gigabytes; each must stay linear."""
+def _hostile_text(case: str) -> str:
+    if case == "chain":
+        return "".join(f"PROC p{i}\n  CALL p{i + 1}\nEND\n" for i in range(17_999)) + \
+            "PROC p17999\n  OPEN\nEND\nCALL p0\n"
+    if case == "ring":
+        return "".join(f"PROC p{i}\n  CALL p{(i + 1) % 18_000}\nEND\n" for i in range(18_000)) + \
+            "CALL p0\n"
+    if case == "repeat":
+        return ("POS a = XYZPR(300, 0, 300, -90, 0)\nPOS b = XYZPR(400, 50, 250, -90, 0)\n"
+                "REPEAT 20000\n  MOVES a\n  MOVES b\nEND\n")
+    return "\n" * (4 * 1024 * 1024 - 5) + "HOME\n"
+
+
+#: Issue 11's worst cases (each was minutes and gigabytes): what they measure.
+HOSTILE = {"chain": "18,000-procedure call chain, full check (recursion check, E016)",
+           "ring": "18,000-procedure call ring, full check (recursion check, E014)",
+           "repeat": "REPEAT 20000 around two MOVES, full check (E053)",
+           "blank": "4 MiB of blank lines, full check"}
+
+
+def hostile_case(case: str) -> None:
     import resource
 
-    from lang.compiler import compile_source
+    from kinematics import default_robot
     from runtime.pipeline import check_source as full_check
 
-    chain = "".join(f"PROC p{i}\n  CALL p{i + 1}\nEND\n" for i in range(17_999)) + \
-        "PROC p17999\n  OPEN\nEND\nCALL p0\n"
-    ring = "".join(f"PROC p{i}\n  CALL p{(i + 1) % 18_000}\nEND\n" for i in range(18_000)) + \
-        "CALL p0\n"
-    loop = ("POS a = XYZPR(300, 0, 300, -90, 0)\nPOS b = XYZPR(400, 50, 250, -90, 0)\n"
-            "REPEAT 20000\n  MOVES a\n  MOVES b\nEND\n")
-    blank = "\n" * (4 * 1024 * 1024 - 5) + "HOME\n"
-    cases = (("18,000-procedure call chain (recursion check)", chain, False),
-             ("18,000-procedure call ring (recursion check)", ring, False),
-             ("REPEAT 20000 around two MOVES (full check)", loop, True),
-             ("4 MiB of blank lines (compile)", blank, False))
-    for label, text, full in cases:
-        run = (lambda: full_check(text, "h.robot", robot)) if full else \
-            (lambda: compile_source(text, "h.robot"))
-        seconds = best_of(repeats, run)
-        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-        print(f"{label} ({len(text):,} chars): {seconds * 1000:8.1f} ms   "
-              f"(process peak RSS so far {peak:.0f} MiB)")
+    robot = default_robot()
+    text = _hostile_text(case)
+    start = time.perf_counter()
+    result = full_check(text, "h.robot", robot)
+    seconds = time.perf_counter() - start
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    codes = sorted({d.code for d in result.diagnostics})
+    print(f"{HOSTILE[case]} ({len(text):,} chars): {seconds * 1000:8.1f} ms, "
+          f"peak RSS {peak:.0f} MiB, diagnostics {codes}")
 
 
 if __name__ == "__main__":
