@@ -21,6 +21,7 @@ from .suggest import closest, did_you_mean
 MAX_INSTRUCTIONS = 1_000_000
 MAX_DEPTH = 100  # REPEAT and CALL nesting, static and through calls
 MAX_MAGNITUDE = 1e9
+MAX_SUGGESTION_WORK = 100_000  # name comparisons for "did you mean" in one compile
 #: The slowest speeds a program may ask for (docs/language.md). Slower is not a speed a robot
 #: program means (0.1 mm/s crosses the 600 mm work envelope in 100 minutes), and numbers near
 #: zero make the timing divide by nothing: 1e-300 would plan a move longer than the universe.
@@ -137,6 +138,8 @@ class _Resolver:
         self.defining: str | None = None  # POS being evaluated: later positions not visible
         self.called: set[str] = set()
         self.expression_depth = 0  # OFFS(OFFS(...)) nesting being evaluated
+        self.suggestions: dict[tuple, list[str]] = {}  # see suggest()
+        self.suggestion_work = 0
 
     def report(self, diagnostic: Diagnostic) -> None:
         if self.chain and not diagnostic.chain:
@@ -310,7 +313,7 @@ class _Resolver:
     def call(self, s: ast.Call, scope: _Scope, out: list) -> None:
         proc = self.procs.get(s.name)
         if proc is None:
-            self.undefined(s.name, s.name_span, list(self.procs), "procedure")
+            self.undefined(s.name, s.name_span, lambda: list(self.procs), "procedure")
             return
         if id(s) in self.recursive_calls:
             return
@@ -535,15 +538,14 @@ class _Resolver:
             self.report(error("E003", f"`{name.name}` is not a finite number", name.span,
                               "not allowed", help="write a plain decimal number"))
             return None
-        visible = list(scope.params) + [n for n in self.positions
-                                        if self.defining is None or n in self.values]
-        self.undefined(name.name, name.span, visible, "name")
+        self.undefined(name.name, name.span, lambda: list(scope.params) + [
+            n for n in self.positions if self.defining is None or n in self.values], "name")
         return None
 
-    def undefined(self, name: str, span: Span, candidates: list[str], kind: str) -> None:
-        lowered = {c.lower(): c for c in candidates}
-        exact = lowered.get(name.lower())  # names are case-sensitive: `Pick` for `pick`
-        matches = [exact] if exact is not None else closest(name, candidates)
+    def undefined(self, name: str, span: Span, candidates: Callable[[], list[str]],
+                  kind: str) -> None:
+        """E010; `candidates` lists the visible names, built only if a suggestion is made."""
+        matches = self.suggest(name, candidates, kind)
         notes = ()
         if kind == "name" and name in self.procs:
             notes = (f"`{name}` is a procedure; run it with CALL {name}(...)",)
@@ -552,6 +554,22 @@ class _Resolver:
                      f"{name.upper()}({_arg_names(name.lower(), self.dof)})",)
         self.report(error("E010", f"undefined {kind} `{name}`", span, "not defined",
                           notes=notes, help=did_you_mean(matches)))
+
+    def suggest(self, name: str, candidates: Callable[[], list[str]], kind: str) -> list[str]:
+        """"Did you mean" candidates, within MAX_SUGGESTION_WORK comparisons per compile: each
+        misspelt name is compared with every name defined, and a generated script with
+        thousands of undefined names among thousands of procedures must not make the check
+        quadratic (past the budget, errors come without a suggestion)."""
+        key = (name, kind, self.defining)
+        if key not in self.suggestions:
+            if self.suggestion_work >= MAX_SUGGESTION_WORK:
+                return []
+            names = candidates()
+            self.suggestion_work += len(names)
+            exact = [c for c in names if c.lower() == name.lower()]
+            # names are case-sensitive: `Pick` for `pick` is the first suggestion
+            self.suggestions[key] = exact[:1] or closest(name, names)
+        return self.suggestions[key]
 
     def apply(self, expr: ast.Apply, scope: _Scope) -> Value | None:
         """A constructor call, nested at most MAX_DEPTH deep (deeper is E016, not a crash)."""
@@ -572,7 +590,8 @@ class _Resolver:
                 self.report(error("E013", f"`{expr.func}` is a procedure, not a value", expr.span,
                                   "procedure", help=f"run it on its own line: CALL {expr.func}(...)"))
                 return None
-            self.undefined(expr.func, expr.func_span, [b.upper() for b in _BUILTINS], "function")
+            self.undefined(expr.func, expr.func_span, lambda: [b.upper() for b in _BUILTINS],
+                           "function")
             return None
         slots, _ = _BUILTINS[func]
         names = _arg_names(func, self.dof)

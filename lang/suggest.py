@@ -10,9 +10,14 @@ from __future__ import annotations
 from typing import Iterable
 
 
-def distance(a: str, b: str) -> int:
+def distance(a: str, b: str, limit: int | None = None) -> int:
     """Optimal-string-alignment distance: insertions, deletions, substitutions and swaps of
-    adjacent characters each cost 1 (the restricted Damerau-Levenshtein distance)."""
+    adjacent characters each cost 1 (the restricted Damerau-Levenshtein distance).
+
+    With `limit`, stops as soon as the distance must exceed it (returning limit + 1): no
+    later row can be cheaper than the two rows before it, so a word far from `a` costs a row
+    or two, not the whole table. Any result above `limit` only means "farther than that".
+    """
     rows = len(a) + 1
     cols = len(b) + 1
     previous2: list[int] = []
@@ -25,6 +30,8 @@ def distance(a: str, b: str) -> int:
             if i > 1 and j > 1 and a[i - 1] == b[j - 2] and a[i - 2] == b[j - 1]:
                 best = min(best, previous2[j - 2] + 1)
             current[j] = best
+        if limit is not None and min(current) > limit and min(previous) > limit:
+            return limit + 1
         previous2, previous = previous, current
     return previous[-1]
 
@@ -43,7 +50,7 @@ def closest(word: str, candidates: Iterable[str], *, ignore_case: bool = True) -
         limit = max(1, max(len(key), len(other)) // 3)
         if abs(len(key) - len(other)) > limit:
             continue
-        d = distance(key, other)
+        d = distance(key, other, limit)
         if d > limit or d == 0 and candidate == word:
             continue
         if best_distance is None or d < best_distance:

@@ -232,3 +232,16 @@ def test_an_allowed_include_that_is_not_a_script_shows_one_line_of_it(tmp_path):
     shown = [line for line in done.stdout.splitlines() if line[:1].isdigit() and " | " in line]
     assert len(shown) == 1  # the one line the one diagnostic points at
     assert done.stdout.count("error[E001]") == 1 and "not shown" in done.stdout
+
+
+def test_many_undefined_names_among_many_procedures_stay_linear():
+    from lang.resolver import MAX_SUGGESTION_WORK
+
+    n = 3000
+    text = "".join(f"PROC p{i}\n  OPEN\nEND\n" for i in range(n)) + \
+        "".join(f"CALL q{i}\n" for i in range(n))
+    errors = [d for d in compile_source(text, "many.robot").diagnostics if d.code == "E010"]
+    assert len(errors) == n
+    assert errors[0].help == "did you mean `p0`?"
+    # suggestions stop at a budget of comparisons instead of growing with n * n
+    assert sum(1 for d in errors if d.help) <= MAX_SUGGESTION_WORK // n + 1
