@@ -9,7 +9,6 @@ so one mistake gives one diagnostic. Identical diagnostics from repeated calls a
 
 from __future__ import annotations
 
-import difflib
 import math
 from dataclasses import dataclass, replace
 from typing import Callable, Sequence, Union
@@ -17,10 +16,17 @@ from typing import Callable, Sequence, Union
 from . import ast, ir, structure
 from .diagnostics import Diagnostic, Label, error
 from .source import Span
+from .suggest import closest, did_you_mean
 
 MAX_INSTRUCTIONS = 1_000_000
 MAX_DEPTH = 100  # REPEAT and CALL nesting, static and through calls
 MAX_MAGNITUDE = 1e9
+MAX_SUGGESTION_WORK = 100_000  # name comparisons for "did you mean" in one compile
+#: The slowest speeds a program may ask for (docs/language.md). Slower is not a speed a robot
+#: program means (0.1 mm/s crosses the 600 mm work envelope in 100 minutes), and numbers near
+#: zero make the timing divide by nothing: 1e-300 would plan a move longer than the universe.
+MIN_SPEED_PERCENT = 0.1
+MIN_TOOL_SPEED = 0.1e-3  # m/s (0.1 mm/s)
 
 # --- values -------------------------------------------------------------------------------------
 
@@ -69,7 +75,7 @@ _SLOTS: dict[str, tuple[str | None, dict[str | None, Callable[[float], float]], 
 _BUILTINS = {  # name -> (argument slots, argument names)
     "xyzpr": (("length",) * 3 + ("angle",) * 2, "x, y, z, pitch, roll"),
     "xyzrpy": (("length",) * 3 + ("angle",) * 3, "x, y, z, roll, pitch, yaw"),
-    "joints": (None, "j1, j2, ... (one angle per joint)"),
+    "joints": (None, ""),  # one angle per joint: the names come from _arg_names
     "offs": (("position",) + ("length",) * 3, "position, dx, dy, dz"),
 }
 
@@ -93,9 +99,13 @@ class _Scope:
 
 
 def resolve(statements: Sequence[ast.Statement], files: tuple[str, ...], *, dof: int = 5,
-            max_instructions: int = MAX_INSTRUCTIONS) -> tuple[ir.Program | None, list[Diagnostic]]:
-    """Resolve the top-level statements of a program (includes already spliced in)."""
-    resolver = _Resolver(dof, max_instructions)
+            max_instructions: int = MAX_INSTRUCTIONS, max_tool_speed: float | None = None
+            ) -> tuple[ir.Program | None, list[Diagnostic]]:
+    """Resolve the top-level statements of a program (includes already spliced in).
+
+    `max_tool_speed` (m/s) is the arm's top tool speed: a faster SPEED on a move is E050.
+    """
+    resolver = _Resolver(dof, max_instructions, max_tool_speed)
     instructions = resolver.run(tuple(statements))
     diagnostics = _dedupe(resolver.diagnostics)
     if instructions is None or any(d.is_error for d in diagnostics):
@@ -115,8 +125,9 @@ def _dedupe(diagnostics: list[Diagnostic]) -> list[Diagnostic]:
 
 
 class _Resolver:
-    def __init__(self, dof: int, max_instructions: int):
+    def __init__(self, dof: int, max_instructions: int, max_tool_speed: float | None = None):
         self.dof = dof
+        self.max_tool_speed = max_tool_speed
         self.max_instructions = max_instructions
         self.diagnostics: list[Diagnostic] = []
         self.positions: dict[str, ast.PosDef] = {}
@@ -127,6 +138,8 @@ class _Resolver:
         self.defining: str | None = None  # POS being evaluated: later positions not visible
         self.called: set[str] = set()
         self.expression_depth = 0  # OFFS(OFFS(...)) nesting being evaluated
+        self.suggestions: dict[tuple, list[str]] = {}  # see suggest()
+        self.suggestion_work = 0
 
     def report(self, diagnostic: Diagnostic) -> None:
         if self.chain and not diagnostic.chain:
@@ -184,7 +197,7 @@ class _Resolver:
                                   definition.value.span, "joint angles",
                                   help=f"write `JPOS {name} = JOINTS(...)` for joint angles"))
                 value = None
-            self.values[name] = _renamed(value, name)
+            self.values[name] = _renamed(value, name, definition.value.span)
 
     # --- size -------------------------------------------------------------------------------
 
@@ -300,7 +313,7 @@ class _Resolver:
     def call(self, s: ast.Call, scope: _Scope, out: list) -> None:
         proc = self.procs.get(s.name)
         if proc is None:
-            self.undefined(s.name, s.name_span, list(self.procs), "procedure")
+            self.undefined(s.name, s.name_span, lambda: list(self.procs), "procedure")
             return
         if id(s) in self.recursive_calls:
             return
@@ -335,8 +348,9 @@ class _Resolver:
         if value is None or isinstance(value, Unknown):
             return None
         if command != "MOVEJ" and isinstance(value, Joints):
-            self.report(error("E013", f"{command.split()[0]} moves the tool in a straight line or "
-                                      "arc, so it needs a Cartesian position, not joint angles",
+            how = "along an arc" if command.startswith("MOVEC") else "in a straight line"
+            self.report(error("E013", f"{command.split()[0]} moves the tool {how}, so it needs a "
+                                      "Cartesian position, not joint angles",
                               target.span, "joint angles",
                               help="use MOVEJ for a joint target, or define the point with "
                                    "POS p = XYZPR(x, y, z, pitch, roll)"))
@@ -395,10 +409,21 @@ class _Resolver:
             if not self.finite(value, expr.span):
                 return False
             metres = value.value * (1e-3 if value.unit == "mm/s" else 1.0)
-            if metres <= 0:
-                self.report(error("E050", f"speed must be positive, not {_fmt(value.value)} "
-                                          f"{value.unit}", expr.span, "not positive",
-                                  help="write e.g. SPEED 100 mm/s"))
+            top = self.max_tool_speed
+            if metres < MIN_TOOL_SPEED:
+                self.report(error("E050", f"tool speed must be at least "
+                                          f"{MIN_TOOL_SPEED * 1e3:g} mm/s, not "
+                                          f"{_fmt(value.value)} {value.unit}", expr.span,
+                                  "not positive" if metres <= 0 else "too slow",
+                                  help="write e.g. SPEED 100 mm/s",
+                                  fix=(("speed_mm_s", MIN_TOOL_SPEED * 1e3),)))
+                return False
+            if top is not None and metres > top:
+                self.report(error("E050", f"tool speed {_fmt(value.value)} {value.unit} is above "
+                                          f"the arm's maximum of {_fmt(top * 1e3)} mm/s",
+                                  expr.span, "too fast for this arm",
+                                  help=f"write SPEED {_fmt(top * 1e3)} mm/s or less",
+                                  fix=(("speed_mm_s", top * 1e3),)))
                 return False
             return ir.Speed(linear=metres)
         if isinstance(value, Unknown):
@@ -417,8 +442,9 @@ class _Resolver:
         percent = self.convert(value, expr.span, "percent")
         if percent is None:
             return None
-        if not 0 < percent <= 100:
-            self.report(error("E050", f"SPEED must be in (0, 100] percent, not {_fmt(percent)}",
+        if not MIN_SPEED_PERCENT <= percent <= 100:
+            self.report(error("E050", f"SPEED must be from {MIN_SPEED_PERCENT:g} to 100 percent, "
+                                      f"not {_fmt(percent)}",
                               expr.span, "out of range", help="write e.g. SPEED 50 (half speed) "
                                                               "or SPEED 100 (full speed)",
                               fix=(("speed_percent", 100 if percent > 100 else 1),)))
@@ -512,23 +538,38 @@ class _Resolver:
             self.report(error("E003", f"`{name.name}` is not a finite number", name.span,
                               "not allowed", help="write a plain decimal number"))
             return None
-        visible = list(scope.params) + [n for n in self.positions
-                                        if self.defining is None or n in self.values]
-        self.undefined(name.name, name.span, visible, "name")
+        self.undefined(name.name, name.span, lambda: list(scope.params) + [
+            n for n in self.positions if self.defining is None or n in self.values], "name")
         return None
 
-    def undefined(self, name: str, span: Span, candidates: list[str], kind: str) -> None:
-        lowered = {c.lower(): c for c in candidates}
-        match = lowered.get(name.lower()) or next(iter(
-            difflib.get_close_matches(name, candidates, n=1, cutoff=0.6)), None)
+    def undefined(self, name: str, span: Span, candidates: Callable[[], list[str]],
+                  kind: str) -> None:
+        """E010; `candidates` lists the visible names, built only if a suggestion is made."""
+        matches = self.suggest(name, candidates, kind)
         notes = ()
         if kind == "name" and name in self.procs:
             notes = (f"`{name}` is a procedure; run it with CALL {name}(...)",)
         elif kind == "name" and name.lower() in _BUILTINS:
             notes = (f"{name.upper()} needs its values in parentheses: "
-                     f"{name.upper()}({_BUILTINS[name.lower()][1]})",)
+                     f"{name.upper()}({_arg_names(name.lower(), self.dof)})",)
         self.report(error("E010", f"undefined {kind} `{name}`", span, "not defined",
-                          notes=notes, help=f"did you mean `{match}`?" if match else None))
+                          notes=notes, help=did_you_mean(matches)))
+
+    def suggest(self, name: str, candidates: Callable[[], list[str]], kind: str) -> list[str]:
+        """"Did you mean" candidates, within MAX_SUGGESTION_WORK comparisons per compile: each
+        misspelt name is compared with every name defined, and a generated script with
+        thousands of undefined names among thousands of procedures must not make the check
+        quadratic (past the budget, errors come without a suggestion)."""
+        key = (name, kind, self.defining)
+        if key not in self.suggestions:
+            if self.suggestion_work >= MAX_SUGGESTION_WORK:
+                return []
+            names = candidates()
+            self.suggestion_work += len(names)
+            exact = [c for c in names if c.lower() == name.lower()]
+            # names are case-sensitive: `Pick` for `pick` is the first suggestion
+            self.suggestions[key] = exact[:1] or closest(name, names)
+        return self.suggestions[key]
 
     def apply(self, expr: ast.Apply, scope: _Scope) -> Value | None:
         """A constructor call, nested at most MAX_DEPTH deep (deeper is E016, not a crash)."""
@@ -549,9 +590,11 @@ class _Resolver:
                 self.report(error("E013", f"`{expr.func}` is a procedure, not a value", expr.span,
                                   "procedure", help=f"run it on its own line: CALL {expr.func}(...)"))
                 return None
-            self.undefined(expr.func, expr.func_span, [b.upper() for b in _BUILTINS], "function")
+            self.undefined(expr.func, expr.func_span, lambda: [b.upper() for b in _BUILTINS],
+                           "function")
             return None
-        slots, names = _BUILTINS[func]
+        slots, _ = _BUILTINS[func]
+        names = _arg_names(func, self.dof)
         count = self.dof if slots is None else len(slots)
         if len(expr.args) != count:
             self.report(error("E012", f"{func.upper()} takes {count} values ({names}), "
@@ -577,7 +620,8 @@ class _Resolver:
         if base is None or any(s is None for s in shifts):
             return None
         position = tuple(p + d for p, d in zip(base.target.position, shifts))
-        return Cart(replace(base.target, position=position, span=expr.span, name=None))
+        return Cart(replace(base.target, position=position, span=expr.span, name=None,
+                            defined=None))
 
 
 # --- helpers -----------------------------------------------------------------------------------
@@ -588,10 +632,10 @@ def _respan(value: Value | None, span: Span) -> Value | None:
     kind = value.__class__
     if kind is Cart:
         t = value.target
-        return Cart(ir.PoseTarget(t.position, t.orientation, span, t.name))
+        return Cart(ir.PoseTarget(t.position, t.orientation, span, t.name, t.defined))
     if kind is Joints:
         t = value.target
-        return Joints(ir.JointTarget(t.joints, span, t.name))
+        return Joints(ir.JointTarget(t.joints, span, t.name, t.defined))
     return value
 
 
@@ -602,11 +646,11 @@ def _checked(numbers: list) -> bool | Unknown | None:
     return True
 
 
-def _renamed(value: Value | None, name: str) -> Value | None:
+def _renamed(value: Value | None, name: str, defined: Span) -> Value | None:
     if isinstance(value, Cart):
-        return Cart(replace(value.target, name=name))
+        return Cart(replace(value.target, name=name, defined=defined))
     if isinstance(value, Joints):
-        return Joints(replace(value.target, name=name))
+        return Joints(replace(value.target, name=name, defined=defined))
     return value
 
 
@@ -622,6 +666,13 @@ def _quiet_number(expr: ast.Expr, scope: _Scope) -> float | None:
         value = scope.params.get(expr.name)
         return value.value if isinstance(value, Num) else None
     return None
+
+
+def _arg_names(func: str, dof: int) -> str:
+    """The argument names of a built-in for messages: `j1, j2, j3, j4, j5` for JOINTS."""
+    if func == "joints":
+        return ", ".join(f"j{k}" for k in range(1, dof + 1))
+    return _BUILTINS[func][1]
 
 
 def _target_words(command: str, dof: int) -> str:

@@ -134,14 +134,18 @@ def _requested_speed(step, robot) -> float:
 
 def _time_paths(steps, robot, solver) -> dict[int, PathMotion | None]:
     """Every MOVES/MOVEC path of the program timed in one batch (step index -> motion)."""
-    work = {i: _path_work(robot, step.path, _requested_speed(step, robot))
+    # A path checked once for many loop passes (lang.reach replays it) is timed once too.
+    first: dict[tuple, int] = {}
+    same = {i: first.setdefault((id(step.path), _requested_speed(step, robot)), i)
             for i, step in enumerate(steps) if isinstance(step.instruction, (ir.MoveS, ir.MoveC))}
+    work = {i: _path_work(robot, steps[i].path, _requested_speed(steps[i], robot))
+            for i in set(same.values())}
     pending = [i for i, w in work.items() if w is not None]
     timings = plan_path_timings([work[i].problem for i in pending])
     motions: dict[int, PathMotion | None] = {i: None for i in work}
     for i, timing in zip(pending, timings):
         motions[i] = _path_motion(work[i], timing, solver)
-    return motions
+    return {i: motions[j] for i, j in same.items()}
 
 
 def _top_tool_speed(motion: PathMotion) -> float:
@@ -161,15 +165,19 @@ def _slowed(segment: Segment, motion: PathMotion, robot) -> Diagnostic | None:
     if code <= 0 or code > robot.dof:  # acceleration-bound: a short move, not a slowed one
         return None
     instruction = segment.instruction
-    percent = math.floor(reached / robot.max_cartesian_speed * 100)
+    # Both offers rounded down, so each gives at most what the joints allow (17 % of 600 mm/s
+    # is 102 mm/s: the percentage is offered with the speed it gives).
+    allowed = math.floor(reached * 1000)
+    percent = math.floor(allowed / (robot.max_cartesian_speed * 1000) * 1000) / 10
     joint = robot.joints[code - 1]
     where = float(motion.s[peak] / motion.scale * 100)
-    help_text = (f"the joints allow {reached * 1000:.0f} mm/s on this path: ask for that "
-                 f"(`SPEED {math.floor(reached * 1000)} mm/s` on the move, or SPEED {percent}) "
-                 "to get a steady speed") if percent >= 1 else None
+    help_text = (f"the joints allow {allowed} mm/s on this path: ask for that "
+                 f"(`SPEED {allowed} mm/s` on the move, or SPEED {percent:g}, which is "
+                 f"{round(percent * robot.max_cartesian_speed * 10, 1):g} mm/s) to get a steady "
+                 "speed") if percent >= 1 else None
     return Diagnostic(
         "W033", Severity.WARNING,
-        f"path slowed to {reached * 1000:.0f} mm/s of the requested "
+        f"path slowed to {allowed} mm/s of the requested "
         f"{segment.requested_speed * 1000:.0f} mm/s by joint {code} ({joint.name})'s velocity limit",
         Label(instruction.target.span, f"top speed at {where:.0f}% of the path"),
         (Label(instruction.origin.span, "in this command"),),
