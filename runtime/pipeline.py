@@ -16,6 +16,7 @@ from lang.compiler import CompileResult, internal_error, in_source_order, compil
 class Checked:
     result: CompileResult  # program (None if errors), every diagnostic, the sources read
     plan: object | None  # runtime.planner.Plan when there were no errors
+    steps: tuple = ()  # lang.reach.Step per instruction, when the motion check ran (editors)
 
     @property
     def diagnostics(self):
@@ -51,7 +52,8 @@ def check_compiled(result: CompileResult, robot) -> Checked:
         name = result.program.files[0] if result.program.files else "<input>"
         return Checked(internal_error(exc, name, dict(result.sources), result.diagnostics), None)
     program = result.program if plan is not None else None
-    return Checked(CompileResult(program, in_source_order(diagnostics, result.sources), result.sources), plan)
+    return Checked(CompileResult(program, in_source_order(diagnostics, result.sources), result.sources), plan,
+                   resolution.steps)
 
 
 def check_file(path: str, robot) -> Checked:

@@ -1,0 +1,202 @@
+"""The canonical layout of a robolang script, for `robolang fmt` and editor formatting.
+
+One layout, so diffs show changes of meaning rather than of taste: keywords and built-in
+functions in upper case, units in lower case, one space between words, none inside
+parentheses, one after each comma, blocks (REPEAT, PROC) indented by two spaces, at most one
+blank line in a row, no trailing whitespace, one final newline. Comments stay on their line,
+and a trailing comment keeps its column when the code before it still fits.
+
+The formatter works on tokens, line by line (comments are not in the syntax tree), and then
+proves it changed nothing that matters: the syntax tree of the result, without positions, must
+equal the original's. A script with syntax errors is not formatted: its diagnostics come back
+instead, as from the parser.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, fields, is_dataclass
+
+from .diagnostics import Diagnostic, error
+from .parser import KEYWORDS, parse
+from .resolver import _BUILTINS  # the built-in functions' names, owned by the resolver
+from .source import SourceFile, Span
+
+INDENT = "  "
+BLOCK_OPENERS = ("REPEAT", "PROC")
+_KEYWORDS = frozenset(KEYWORDS)
+_FUNCTIONS = frozenset(_BUILTINS)
+_ATTACHED_UNITS = ("%", "°")
+
+# Token classes, tried in order at each position (the same words the grammar's lexer knows).
+_TOKEN = re.compile(r"""
+    (?P<ws>[ \t\f\r]+)
+  | (?P<comment>[\#;][^\n]*)
+  | (?P<string>"[^"\n]*")
+  | (?P<number>([0-9]+(\.[0-9]*)?|\.[0-9]+)(e[+-]?[0-9]+)?)
+  | (?P<name>[a-z_][a-z0-9_]*)
+  | (?P<punct>[(),=+\-%°])
+""", re.IGNORECASE | re.VERBOSE)
+_UNIT = re.compile(r"[ \t\f\r]*((mm/s|m/s|mm|ms|m|deg|rad|s)(?![a-z0-9_])|%|°)", re.IGNORECASE)
+
+
+@dataclass(frozen=True)
+class Token:
+    kind: str  # ws, comment, string, number, unit, name, punct, other
+    text: str
+    start: int  # column (0-based) in the line
+
+
+@dataclass(frozen=True)
+class FormatResult:
+    """The formatted text, or None with the reasons it was not formatted."""
+
+    text: str | None
+    diagnostics: tuple[Diagnostic, ...] = ()
+
+    def changed(self, original: str) -> bool:
+        return self.text is not None and self.text != original
+
+
+def format_source(text: str, filename: str = "<input>") -> FormatResult:
+    """The canonical layout of `text`, checked to mean the same program."""
+    source = SourceFile.from_text(filename, text)
+    before, problems = parse(source)
+    if before is None:
+        return FormatResult(None, tuple(problems))
+    formatted = layout(text)
+    after, _ = parse(SourceFile.from_text(filename, formatted))
+    if after is None or _shape(before) != _shape(after):
+        # A bug of ours: refuse rather than change what the program means.
+        return FormatResult(None, (error(
+            "E999", "internal error (this is a bug in robolang): the formatted text would mean "
+                    "a different program; the file was left as it is", source.span(0, 0), "",
+            help="please report it with the script that triggered it"),))
+    return FormatResult(formatted, ())
+
+
+def layout(text: str) -> str:
+    """The canonical layout, without any check (see format_source)."""
+    newline = "\r\n" if "\r\n" in text else "\n"
+    rows: list[list] = []  # [code, comment token or None], [] for a blank line
+    depth = 0
+    for raw in text.replace("\r\n", "\n").split("\n"):
+        tokens = tokenize(raw)
+        code = [t for t in tokens if t.kind not in ("ws", "comment")]
+        comment = next((t for t in tokens if t.kind == "comment"), None)
+        if not code and comment is None:
+            if rows and rows[-1]:
+                rows.append([])
+            continue
+        first = code[0].text.upper() if code else ""
+        if first == "END":
+            depth = max(0, depth - 1)
+        rows.append([INDENT * depth + join(code) if code else INDENT * depth, comment])
+        if first in BLOCK_OPENERS:
+            depth += 1
+    while rows and not rows[-1]:
+        rows.pop()
+    _align_definitions(rows)
+    lines = [(_with_comment(row[0], row[1].text.rstrip(), row[1].start, row[0].strip() != "")
+              if row[1] is not None else row[0]) if row else "" for row in rows]
+    return newline.join(lines) + newline if lines else ""
+
+
+def _align_definitions(rows: list[list]) -> None:
+    """Line up the `=` of consecutive POS/JPOS lines, as a table of positions reads best."""
+    run: list[list] = []
+    for row in rows + [[]]:
+        words = row[0].split(" ", 2) if row else []
+        if len(words) == 3 and words[0].strip() in ("POS", "JPOS") and words[2].startswith("= "):
+            run.append(row)
+            continue
+        width = max((len(r[0].split(" = ", 1)[0]) for r in run), default=0)
+        for r in run:
+            head, tail = r[0].split(" = ", 1)
+            r[0] = head.ljust(width) + " = " + tail
+        run = []
+
+
+def tokenize(line: str) -> list[Token]:
+    """Tokens of one line; characters the grammar does not know become one `other` token."""
+    tokens: list[Token] = []
+    pos = 0
+    while pos < len(line):
+        match = _TOKEN.match(line, pos)
+        if match is None:
+            tokens.append(Token("other", line[pos], pos))
+            pos += 1
+            continue
+        kind = match.lastgroup or "other"
+        tokens.append(Token(kind, match.group(), pos))
+        pos = match.end()
+        if kind == "number":
+            unit = _UNIT.match(line, pos)
+            if unit is not None:
+                tokens.append(Token("unit", unit.group(1), unit.start(1)))
+                pos = unit.end()
+        elif kind == "comment":
+            break
+    return tokens
+
+
+def join(code: list[Token]) -> str:
+    """Tokens of one statement with canonical case and spacing."""
+    parts: list[str] = []
+    previous: Token | None = None
+    for i, token in enumerate(code):
+        text = _canonical(token, previous, code[i + 1] if i + 1 < len(code) else None)
+        if previous is not None and _space_between(previous, token):
+            parts.append(" ")
+        parts.append(text)
+        previous = token
+    return "".join(parts)
+
+
+def _canonical(token: Token, previous: Token | None, following: Token | None) -> str:
+    if token.kind == "name":
+        upper = token.text.upper()
+        if upper in _KEYWORDS:
+            return upper
+        calls_builtin = (following is not None and following.text == "("
+                         and token.text.lower() in _FUNCTIONS
+                         and (previous is None or previous.text.upper() not in ("PROC", "CALL")))
+        return upper if calls_builtin else token.text
+    if token.kind == "unit":
+        return token.text.lower()
+    return token.text
+
+
+def _space_between(a: Token, b: Token) -> bool:
+    if b.text in (",", ")") or b.text == "(" or a.text == "(":
+        return False
+    if a.kind == "punct" and a.text in ("-", "+"):
+        return False  # unary signs only: the grammar has no binary minus
+    if b.kind == "unit" and b.text in _ATTACHED_UNITS:
+        return False
+    return True
+
+
+def _with_comment(line: str, comment: str, column: int, has_code: bool) -> str:
+    if not has_code:
+        return line + comment
+    if len(line) + 1 <= column:
+        return line.ljust(column) + comment
+    return line + "  " + comment
+
+
+def _shape(node) -> object:
+    """A syntax tree without its positions (what a layout change must not touch)."""
+    if isinstance(node, Span):
+        return None
+    if is_dataclass(node):
+        values = []
+        for f in fields(node):
+            value = getattr(node, f.name)
+            if f.name == "func" and isinstance(value, str):
+                value = value.lower()  # built-in names are case-insensitive
+            values.append((f.name, _shape(value)))
+        return (type(node).__name__, tuple(values))
+    if isinstance(node, (tuple, list)):
+        return tuple(_shape(v) for v in node)
+    return node
