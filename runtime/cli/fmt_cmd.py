@@ -70,25 +70,18 @@ def _format_file(path: str, *, write: bool, diff: bool) -> _Outcome:
     import difflib
 
     from lang.compiler import _read_bytes, decode
-    from lang.diagnostics import error
     from lang.format import format_source
     from lang.source import SourceFile
 
     try:
         data = _read_bytes(path)
     except OSError as exc:
-        empty = SourceFile.from_text(path, "")
-        return _Outcome(diagnostics=(error("E002", f"cannot read `{path}`: "
-                                                   f"{exc.strerror or type(exc).__name__}",
-                                           empty.span(0, 0), "unreadable"),),
-                        sources={path: empty})
+        return _not_formatted(path, f"cannot read `{path}`: {exc.strerror or type(exc).__name__}",
+                              "unreadable")
     text, problem = decode(data)
     if text is None:
-        empty = SourceFile.from_text(path, "")
-        return _Outcome(diagnostics=(error("E002", f"`{path}` {problem}", empty.span(0, 0),
-                                           "not a robolang script",
-                                           help="save the file as UTF-8 text"),),
-                        sources={path: empty})
+        return _not_formatted(path, f"`{path}` {problem}", "not a robolang script",
+                              help="save the file as UTF-8 text")
     result = format_source(text, path)
     if result.text is None:
         return _Outcome(diagnostics=result.diagnostics,
@@ -107,9 +100,16 @@ def _format_file(path: str, *, write: bool, diff: bool) -> _Outcome:
             with replaced_atomically(path, binary=True) as handle:
                 handle.write(encoded)
         except OSError as exc:
-            empty = SourceFile.from_text(path, "")
-            return _Outcome(diagnostics=(error("E002", f"cannot write `{path}`: "
-                                                       f"{exc.strerror or exc}",
-                                               empty.span(0, 0), "not written"),),
-                            sources={path: empty})
+            return _not_formatted(path, f"cannot write `{path}`: {exc.strerror or exc}",
+                                  "not written")
     return _Outcome(changed=True)
+
+
+def _not_formatted(path: str, message: str, label: str, **extra) -> _Outcome:
+    """An E002 for a file that could not be read or written (as `robolang check` reports it)."""
+    from lang.diagnostics import error
+    from lang.source import SourceFile
+
+    empty = SourceFile.from_text(path, "")
+    return _Outcome(diagnostics=(error("E002", message, empty.span(0, 0), label, **extra),),
+                    sources={path: empty})

@@ -7,7 +7,6 @@ a position (POS/JPOS); CALL names a procedure. Procedures and positions are sepa
 
 from __future__ import annotations
 
-import bisect
 from dataclasses import dataclass
 
 from lang import ast
@@ -136,8 +135,3 @@ def _expr(e, proc, params, references: list) -> None:
     elif isinstance(e, ast.Apply):
         for a in e.args:
             _expr(a, proc, params, references)
-
-
-def line_of(source: SourceFile, offset: int) -> int:
-    """1-based line of an offset."""
-    return bisect.bisect_right(source.line_starts, offset)

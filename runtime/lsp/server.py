@@ -181,6 +181,16 @@ class RobolangServer(LanguageServer):
     def offset(self, document: Document, where: types.Position) -> int | None:
         return convert.offset(document.source, where, self.encoding)
 
+    def line_before(self, uri: str, where: types.Position):
+        """(document, offset, the text of its line up to the position), or Nones if outside."""
+        document = self.document(uri)
+        offset = self.offset(document, where) if document else None
+        if offset is None:
+            return None, None, ""
+        source = document.source
+        line, _ = source.position(offset)
+        return document, offset, source.text[source.line_starts[line - 1]:offset]
+
     def location(self, span) -> types.Location | None:
         for document in self.documents.values():
             source = document.result.sources.get(span.file)
@@ -350,13 +360,9 @@ def build_server(robot_path: str | None = None,
                     types.CompletionOptions(trigger_characters=["(", ","]))
     @guarded()
     def completion(ls: RobolangServer, params: types.CompletionParams):
-        document = ls.document(params.text_document.uri)
-        offset = ls.offset(document, params.position) if document else None
-        if offset is None:
+        document, offset, before = ls.line_before(params.text_document.uri, params.position)
+        if document is None:
             return None
-        source = document.source
-        line, _ = source.position(offset)
-        before = source.text[source.line_starts[line - 1]:offset]
         index = ls.index(document) or document.last_index
         return types.CompletionList(is_incomplete=False,
                                     items=completions(before, index, document.path, offset))
@@ -365,13 +371,9 @@ def build_server(robot_path: str | None = None,
                     types.SignatureHelpOptions(trigger_characters=["(", ","]))
     @guarded()
     def signature(ls: RobolangServer, params: types.SignatureHelpParams):
-        document = ls.document(params.text_document.uri)
-        offset = ls.offset(document, params.position) if document else None
-        if offset is None:
+        document, _, before = ls.line_before(params.text_document.uri, params.position)
+        if document is None:
             return None
-        source = document.source
-        line, _ = source.position(offset)
-        before = source.text[source.line_starts[line - 1]:offset]
         return signature_help(before, ls.index(document) or document.last_index)
 
     @server.feature(types.TEXT_DOCUMENT_FORMATTING)
