@@ -39,11 +39,12 @@ class CompileResult:
 
 
 def compile_source(text: str, filename: str, *, loader: Loader | None = None,
-                   dof: int = 5) -> CompileResult:
-    """Compile program text; INCLUDEs are read with `loader` (default: the file system)."""
+                   dof: int = 5, parser=parse) -> CompileResult:
+    """Compile program text; INCLUDEs are read with `loader` (default: the file system).
+    `parser` is parser.parse or one that gives the same results faster (lang.incremental)."""
     sources: dict[str, SourceFile] = {}
     try:
-        return _compile(text, filename, loader or _read_bytes, dof, sources)
+        return _compile(text, filename, loader or _read_bytes, dof, sources, parser)
     except Exception as exc:  # noqa: BLE001 - the pipeline must never raise
         return internal_error(exc, filename, sources)
 
@@ -139,7 +140,7 @@ def refuse_includes(path: str) -> bytes:
 
 
 def _compile(text: str, filename: str, loader: Loader, dof: int,
-             sources: dict[str, SourceFile]) -> CompileResult:
+             sources: dict[str, SourceFile], parser=parse) -> CompileResult:
     decoded, problem = decode(text)
     if decoded is None:
         empty = SourceFile.from_text(filename, "")
@@ -149,7 +150,7 @@ def _compile(text: str, filename: str, loader: Loader, dof: int,
     main = SourceFile.from_text(filename, decoded)
     sources[filename] = main
     diagnostics: list[Diagnostic] = []
-    body = _Includer(loader, sources, diagnostics).expand(main)
+    body = _Includer(loader, sources, diagnostics, parser).expand(main)
     if body is None or any(d.is_error for d in diagnostics):
         return CompileResult(None, in_source_order(diagnostics, sources), sources)
     program, found = resolve(body, tuple(sources), dof=dof)
@@ -161,14 +162,15 @@ class _Includer:
     """Parses a file and splices in the files it INCLUDEs (once each, no cycles)."""
 
     def __init__(self, loader: Loader, sources: dict[str, SourceFile],
-                 diagnostics: list[Diagnostic]):
+                 diagnostics: list[Diagnostic], parser=parse):
+        self.parse = parser
         self.loader = loader
         self.sources = sources
         self.diagnostics = diagnostics
         self.first_include: dict[str, Span] = {}
 
     def expand(self, source: SourceFile, active: tuple[str, ...] = ()) -> list | None:
-        module, found = parse(source)
+        module, found = self.parse(source)
         self.diagnostics.extend(found)
         if module is None:
             return None

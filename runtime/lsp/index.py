@@ -69,11 +69,11 @@ class Index:
         return params + [s for s in self.symbols if s.kind in ("POS", "JPOS")]
 
 
-def build_index(sources: dict[str, SourceFile]) -> Index | None:
+def build_index(sources: dict[str, SourceFile], parser=parse) -> Index | None:
     """The index of every file in `sources`, or None if one of them does not parse."""
     modules = []
     for source in sources.values():
-        module, _ = parse(source)
+        module, _ = parser(source)
         if module is None:
             return None
         modules.append(module)

@@ -24,6 +24,7 @@ from pygls.uris import from_fs_path, to_fs_path
 
 from lang.compiler import CompileResult, compile_source
 from lang.format import format_source
+from lang.incremental import ParseCache
 from lang.parser import KEYWORDS
 from lang.source import SourceFile
 
@@ -51,6 +52,7 @@ class Document:
     last_index: Index | None = None  # the last one that parsed, for completion while typing
     motion: MotionReport | None = None  # for this version only
     published: set = field(default_factory=set)  # URIs we sent diagnostics to
+    cache: ParseCache = field(default_factory=ParseCache)  # parse trees by chunk, kept across versions
 
     @property
     def source(self) -> SourceFile:
@@ -102,11 +104,13 @@ class RobolangServer(LanguageServer):
         text_document = self.workspace.get_text_document(uri)
         path = to_fs_path(uri) or uri
         text = text_document.source
-        result = compile_source(text, path, loader=overlay_loader(self.overlay()), dof=self.dof)
         old = self.documents.get(uri)
+        cache = old.cache if old else ParseCache()
+        result = compile_source(text, path, loader=overlay_loader(self.overlay()), dof=self.dof,
+                                parser=cache.parse)
         document = Document(uri, path, text_document.version or 0, text, result,
                             last_index=(old.index or old.last_index) if old else None,
-                            published=old.published if old else set())
+                            published=old.published if old else set(), cache=cache)
         self.documents[uri] = document
         self.cancel_motion(uri)
         self.publish(document, result.diagnostics, result.sources)
@@ -173,7 +177,7 @@ class RobolangServer(LanguageServer):
 
     def index(self, document: Document) -> Index | None:
         if document.index is None:
-            document.index = build_index(document.result.sources)
+            document.index = build_index(document.result.sources, document.cache.parse)
             if document.index is not None:
                 document.last_index = document.index
         return document.index
