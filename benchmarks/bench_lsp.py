@@ -63,17 +63,22 @@ async def measure(sizes: list[int], repeats: int, delay: float, tmp: Path) -> li
         client.text_document_did_open(types.DidOpenTextDocumentParams(
             text_document=types.TextDocumentItem(uri=uri, language_id="robolang", version=1, text=text)))
         await wait(uri, 1, "motion")  # warm: the worker has imported everything
+        old_text = "SPEED 50"
         language, motion, server_language = [], [], []
+        line = text.count("\n", 0, text.index("SPEED 50"))
         for k in range(repeats):
             version = k + 2
-            line = text.count("\n", 0, text.index("SPEED 50"))
+            # Near the top and changing the line's length: every later line moves (worst case
+            # for the incremental parse, which must move their trees).
+            new = "SPEED 5" if k % 2 == 0 else "SPEED 50"
             started = time.perf_counter()
             client.text_document_did_change(types.DidChangeTextDocumentParams(
                 text_document=types.VersionedTextDocumentIdentifier(uri=uri, version=version),
                 content_changes=[types.TextDocumentContentChangePartial(
-                    range=types.Range(start=types.Position(line=line, character=6),
-                                      end=types.Position(line=line, character=8)),
-                    text=str(50 - k))]))
+                    range=types.Range(start=types.Position(line=line, character=0),
+                                      end=types.Position(line=line, character=len(old_text))),
+                    text=new)]))
+            old_text = new
             when, item = await wait(uri, version, "language")
             language.append(when - started)
             server_language.append(item["seconds"])

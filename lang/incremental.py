@@ -13,12 +13,12 @@ from __future__ import annotations
 
 import functools
 import re
-from dataclasses import fields
+from dataclasses import fields, is_dataclass
 
 from . import ast
 from .diagnostics import Diagnostic
 from .parser import POISON, POISON_BLOCK, parse
-from .source import SourceFile, Span, fast_constructor, make_span
+from .source import SourceFile, fast_constructor, make_span
 
 _OPENS = re.compile(r"[ \t\f\r]*(REPEAT|PROC)(?![A-Za-z0-9_])", re.IGNORECASE)
 _CLOSES = re.compile(r"[ \t\f\r]*END(?![A-Za-z0-9_])", re.IGNORECASE)
@@ -96,26 +96,41 @@ def shift(statements: tuple, offset: int, lines: int) -> tuple:
     """The same trees `offset` characters and `lines` lines further down the file."""
     if offset == 0 and lines == 0:
         return statements
-    return tuple(_shift(s, offset, lines) for s in statements)
+    shifters = _shifters()
+    return tuple(shifters[s.__class__](s, offset, lines) for s in statements)
 
 
-def _shift(node, offset: int, lines: int):
-    cls = node.__class__
-    if cls is Span:
-        return make_span(node.file, node.start + offset, node.end + offset, node.line + lines,
-                         node.column, node.end_line + lines, node.end_column)
-    if cls is tuple:
-        return tuple(_shift(v, offset, lines) for v in node)
-    shape = _shape(cls)
-    if shape is None:
-        return node  # str, None, bool
-    make, names = shape
-    return make(*[_shift(getattr(node, n), offset, lines) for n in names])
+_PLAIN = ("str", "bool", "str | None", "int", "float")
 
 
 @functools.cache
-def _shape(cls):
-    """(constructor, field names) of an AST class, or None for plain values."""
-    if cls.__module__ != ast.__name__ or not hasattr(cls, "__dataclass_fields__"):
-        return None
-    return fast_constructor(cls), tuple(f.name for f in fields(cls))
+def _shifters() -> dict:
+    """One generated function per AST class that rebuilds a node with moved spans.
+
+    Generated from the dataclass fields (as dataclasses builds __init__), so moving a tree
+    costs about one constructor call per node: a generic getattr loop was slower than Lark.
+    """
+    classes = [c for c in vars(ast).values()
+               if isinstance(c, type) and c.__module__ == ast.__name__ and is_dataclass(c)]
+    shifters: dict = {}
+    namespace: dict = {"S": make_span, "SH": shifters}
+    for cls in classes:
+        namespace["make_" + cls.__name__] = fast_constructor(cls)
+        args = []
+        for f in fields(cls):
+            value = f"n.{f.name}"
+            if f.type == "Span":
+                args.append(f"S({value}.file, {value}.start + d, {value}.end + d, "
+                            f"{value}.line + l, {value}.column, {value}.end_line + l, "
+                            f"{value}.end_column)")
+            elif f.type in _PLAIN:
+                args.append(value)
+            elif f.type.startswith("tuple"):
+                args.append(f"tuple([SH[v.__class__](v, d, l) for v in {value}])")
+            else:  # one node, or None
+                args.append(f"(None if {value} is None else SH[{value}.__class__]({value}, d, l))")
+        code = (f"def shift_{cls.__name__}(n, d, l):\n"
+                f"    return make_{cls.__name__}({', '.join(args)})\n")
+        exec(code, namespace)  # noqa: S102 - built from the AST's own field names
+        shifters[cls] = namespace[f"shift_{cls.__name__}"]
+    return shifters
