@@ -20,6 +20,10 @@ def register(subparsers) -> None:
 
 
 def lsp_handler(args) -> int:
+    from runtime.cli.check_cmd import EXIT_USAGE, robot_or_report
+
+    if robot_or_report(args) is None:  # a bad robot file: said on stderr, before serving
+        return EXIT_USAGE
     from runtime.lsp.server import DEFAULT_MOTION_DELAY, build_server
 
     delay = DEFAULT_MOTION_DELAY if args.motion_delay is None else max(0.0, args.motion_delay)

@@ -33,7 +33,7 @@ def word_at(source: SourceFile, offset: int) -> tuple[str, int, int] | None:
 
 
 def hover_text(source: SourceFile, offset: int, index: Index | None,
-               motion: MotionReport | None) -> str | None:
+               motion: MotionReport | None, sources: dict | None = None) -> str | None:
     """Markdown for a hover at `offset` of `source`, or None when there is nothing to say."""
     word = word_at(source, offset)
     parts: list[str] = []
@@ -42,7 +42,7 @@ def hover_text(source: SourceFile, offset: int, index: Index | None,
         name = word[0]
         symbol, _ = index.at(source.name, offset) if index is not None else (None, None)
         if symbol is not None:
-            parts.append(_symbol_text(symbol, index, source))
+            parts.append(_symbol_text(symbol, index, (sources or {}).get(symbol.span.file, source)))
             if symbol.kind in ("POS", "JPOS") and execution is None:
                 execution = _first_move_to(motion, symbol.name)
         elif name.upper() in COMMANDS:

@@ -66,7 +66,7 @@ class RobolangServer(LanguageServer):
         self.motion_delay = motion_delay
         self.documents: dict[str, Document] = {}
         self.tasks: dict[str, asyncio.Task] = {}
-        self.running: str | None = None  # URI whose motion check the worker is running
+        self.motion_lock = asyncio.Lock()
         self._worker: MotionWorker | None = None
         self._dof: int | None = None
 
@@ -128,17 +128,13 @@ class RobolangServer(LanguageServer):
         request = MotionRequest(document.version, document.text, document.path, self.overlay())
         try:
             await asyncio.sleep(self.motion_delay)
-            while self.running is not None:  # one check at a time, in the one worker
-                await asyncio.sleep(0.01)
-            self.running = document.uri
-            loop = asyncio.get_running_loop()
-            try:
-                report = await loop.run_in_executor(None, self.worker.check, request)
-            except asyncio.CancelledError:
-                self.worker.cancel()
-                raise
-            finally:
-                self.running = None
+            async with self.motion_lock:  # one check at a time, in the one worker
+                loop = asyncio.get_running_loop()
+                try:
+                    report = await loop.run_in_executor(None, self.worker.check, request)
+                except asyncio.CancelledError:
+                    self.worker.cancel()
+                    raise
         except asyncio.CancelledError:
             self.notify(document, "motion-cancelled", 0, time.perf_counter() - started)
             raise
@@ -269,7 +265,8 @@ def build_server(robot_path: str | None = None,
         if offset is None:
             return None
         motion = document.motion if document.motion and document.motion.version == document.version else None
-        text = hover_text(document.source, offset, ls.index(document), motion)
+        text = hover_text(document.source, offset, ls.index(document), motion,
+                          document.result.sources)
         if text is None:
             return None
         return types.Hover(contents=types.MarkupContent(kind=types.MarkupKind.Markdown, value=text))
