@@ -33,7 +33,7 @@ from .actions import fixes
 from .complete import completions, signature_help
 from .hover import hover_text
 from .index import Index, build_index
-from .motion import MotionReport, MotionRequest, MotionWorker, overlay_loader
+from .motion import MotionReport, MotionRequest, MotionWorker, gc_paused, overlay_loader
 
 DEFAULT_MOTION_DELAY = 0.4  # s of quiet typing before the motion check starts
 CHECKED = "robolang/checked"
@@ -106,8 +106,9 @@ class RobolangServer(LanguageServer):
         text = text_document.source
         old = self.documents.get(uri)
         cache = old.cache if old else ParseCache()
-        result = compile_source(text, path, loader=overlay_loader(self.overlay()), dof=self.dof,
-                                parser=cache.parse)
+        with gc_paused():
+            result = compile_source(text, path, loader=overlay_loader(self.overlay()),
+                                    dof=self.dof, parser=cache.parse)
         document = Document(uri, path, text_document.version or 0, text, result,
                             last_index=(old.index or old.last_index) if old else None,
                             published=old.published if old else set(), cache=cache)
