@@ -273,15 +273,14 @@ def build_server(robot_path: str | None = None,
         return types.Hover(contents=types.MarkupContent(kind=types.MarkupKind.Markdown, value=text))
 
     def _symbol_at(ls: RobolangServer, text_document, position):
+        """(document, index, the symbol defined or referenced at the position); Nones if none."""
         document = ls.document(text_document.uri)
         offset = ls.offset(document, position) if document else None
-        if offset is None:
-            return None, None, None
-        index = ls.index(document)
+        index = ls.index(document) if offset is not None else None
         if index is None:
             return document, None, None
-        symbol, reference = index.at(document.path, offset)
-        return document, index, symbol if symbol is not None else None
+        symbol, _ = index.at(document.path, offset)
+        return document, index, symbol
 
     @server.feature(types.TEXT_DOCUMENT_DEFINITION)
     @guarded()
@@ -303,10 +302,15 @@ def build_server(robot_path: str | None = None,
     @server.feature(types.TEXT_DOCUMENT_PREPARE_RENAME)
     @guarded()
     def prepare_rename(ls: RobolangServer, params: types.PrepareRenameParams):
-        _, _, symbol = _symbol_at(ls, params.text_document, params.position)
-        return None if symbol is None else types.PrepareRenamePlaceholder(
-            range=ls.location(symbol.name_span).range, placeholder=symbol.name) \
-            if symbol.name_span.file == ls.document(params.text_document.uri).path else None
+        document, index, symbol = _symbol_at(ls, params.text_document, params.position)
+        if symbol is None:
+            return None
+        offset = ls.offset(document, params.position)
+        span = next((r.span for r in index.references if r.span.file == document.path
+                     and r.span.start <= offset <= r.span.end), symbol.name_span)
+        location = ls.location(span)
+        return None if location is None else types.PrepareRenamePlaceholder(
+            range=location.range, placeholder=symbol.name)
 
     @server.feature(types.TEXT_DOCUMENT_RENAME)
     @guarded()

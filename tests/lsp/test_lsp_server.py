@@ -133,6 +133,9 @@ async def test_definition_references_and_rename_across_includes(client, tmp_path
         text_document=at, position=where, context=types.ReferenceContext(include_declaration=True)))
     assert sorted((r.uri.endswith("lib.robot"), r.range.start.line) for r in refs) == \
         [(False, 1), (False, 2), (False, 3), (True, 0)]
+    prepared = await client.text_document_prepare_rename_async(
+        types.PrepareRenameParams(text_document=at, position=where))
+    assert prepared.placeholder == "above" and prepared.range.start == types.Position(line=2, character=9)
     edit = await client.text_document_rename_async(types.RenameParams(
         text_document=at, position=where, new_name="hover_point"))
     renamed = apply_edits(text, edit.changes[uri])
