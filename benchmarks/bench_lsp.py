@@ -41,6 +41,10 @@ async def measure(sizes: list[int], repeats: int, delay: float, tmp: Path) -> li
                         {k: getattr(params, k) for k in ("uri", "version", "phase", "seconds")}))
         event.set()
 
+    @client.feature(types.TEXT_DOCUMENT_PUBLISH_DIAGNOSTICS)
+    def diagnostics(*args):  # the checked notifications carry what the benchmark needs
+        pass
+
     await client.start_io(sys.executable, "-m", "runtime.cli.main", "lsp", cwd=str(ROOT),
                           env={**os.environ, "PYTHONPATH": str(ROOT)})
     await client.initialize_async(types.InitializeParams(
