@@ -52,6 +52,10 @@ def fixes(code: str, fix: dict, source: SourceFile, start: int, end: int,
         value = number(fix["speed_percent"])
         text = f"{value}%" if "%" in written else value
         out.append(Fix(f"use SPEED {value}", (Edit(source.name, start, end, text),)))
+    if "speed_mm_s" in fix:
+        speed = _tool_speed(source, start, program, math.floor(float(fix["speed_mm_s"])))
+        if speed is not None:
+            out.append(speed)
     if "via_mm" in fix and code in ("E021", "E022"):
         line = _insert_before(source, start, program, fix["via_mm"])
         if line is not None:
@@ -75,12 +79,36 @@ def fixes(code: str, fix: dict, source: SourceFile, start: int, end: int,
     return out
 
 
+def _path_move(program: ir.Program | None, file: str, start: int):
+    """The MOVES or MOVEC whose target was written at `start` (what path diagnostics point at)."""
+    return next((i for i in (program.instructions if program else ())
+                 if isinstance(i, (ir.MoveS, ir.MoveC)) and i.target.span.file == file
+                 and i.target.span.start == start), None)
+
+
+def _tool_speed(source: SourceFile, start: int, program: ir.Program | None, mm_s: int) -> Fix | None:
+    """`SPEED n mm/s` on the move: replaces the move's own SPEED value, or is appended."""
+    from lang.format import tokenize
+
+    move = _path_move(program, source.name, start)
+    if move is None or mm_s < 1 or move.origin.span.file != source.name:
+        return None
+    span = move.origin.span
+    statement = source.text[span.start:span.end]
+    words = [t for t in tokenize(statement) if t.kind not in ("ws", "comment")]
+    at = next((k for k, t in enumerate(words) if t.kind == "name" and t.text.upper() == "SPEED"), None)
+    value = f"{mm_s} mm/s"
+    if at is None or at + 1 >= len(words):
+        edit = Edit(source.name, span.end, span.end, f" SPEED {value}")
+    else:
+        edit = Edit(source.name, span.start + words[at + 1].start, span.end, value)
+    return Fix(f"use SPEED {value} (what the joints allow on this path)", (edit,))
+
+
 def _insert_before(source: SourceFile, start: int, program: ir.Program | None, via) -> Fix | None:
     """A MOVES to the via point on a new line above the move, with the move's orientation."""
-    move = next((i for i in (program.instructions if program else ())
-                 if isinstance(i, ir.MoveS) and i.target.span.file == source.name
-                 and i.target.span.start == start), None)
-    if move is None:
+    move = _path_move(program, source.name, start)
+    if not isinstance(move, ir.MoveS):
         return None
     xyz = ", ".join(number(v) for v in via)
     o = move.target.orientation

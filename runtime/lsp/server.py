@@ -4,8 +4,8 @@ On every change the language phase (parse, names, units: lang.compiler) runs at 
 diagnostics are published. If it found no errors, the motion phase (runtime.pipeline, the same
 check as `robolang check`) is scheduled after a pause in a worker process (motion.py); a newer
 change cancels it. Each phase ends with a `robolang/checked` notification {uri, version, phase,
-diagnostics, seconds} (phase: language, motion or motion-cancelled), which tests and the
-benchmark wait for. Every request answers with a result, an empty result or an error; no input
+diagnostics, seconds} (phase: language, motion-started, motion or motion-cancelled), which
+tests and the benchmark wait for. Every request answers with a result, an empty result or an error; no input
 stops the server.
 """
 
@@ -130,6 +130,7 @@ class RobolangServer(LanguageServer):
         try:
             await asyncio.sleep(self.motion_delay)
             async with self.motion_lock:  # one check at a time, in the one worker
+                self.notify(document, "motion-started", 0, time.perf_counter() - started)
                 loop = asyncio.get_running_loop()
                 try:
                     report = await loop.run_in_executor(None, self.worker.check, request)

@@ -16,7 +16,7 @@ EXAMPLES = ROOT / "examples"
 CONFIG = ClientServerConfig(
     server_command=[sys.executable, "-m", "runtime.cli.main", "lsp"],
     server_env={**os.environ, "PYTHONPATH": str(ROOT)})
-TIMEOUT = 20.0  # s: generous, the machine is shared; never a timing assertion
+TIMEOUT = 120.0  # s: generous, the machine is shared; never a timing assertion
 
 
 def initialize_params(motion_delay: float) -> types.InitializeParams:

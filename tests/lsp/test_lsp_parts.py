@@ -86,3 +86,23 @@ def test_the_index_resolves_parameters_before_positions():
     assert index.at("t.robot", inside)[0].kind == "PARAM"
     assert index.at("t.robot", outside)[0].kind == "POS"
     assert [s.line for s in index.uses(index.at("t.robot", outside)[0].key)] == [5]
+
+
+def test_a_slowed_path_gets_the_tool_speed_the_joints_allow():
+    from runtime.pipeline import check_source
+
+    robot = default_robot()
+    for text in ("MOVEJ XYZPR(300, 0, 200, -90, 0)\nMOVES XYZPR(300, 0, 100, -90, 0)  # down\n",
+                 "MOVEJ XYZPR(300, 0, 200, -90, 0)\nMOVES XYZPR(300, 0, 100, -90, 0) SPEED 90%\n"):
+        checked = check_source(text, "t.robot", robot)
+        (warning,) = [d for d in checked.diagnostics if d.code == "W033"]
+        source = SourceFile.from_text("t.robot", text)
+        program = compile_source(text, "t.robot").program
+        span = warning.primary.span
+        (fix,) = fixes("W033", dict(warning.fix), source, span.start, span.end, program, None)
+        (edit,) = fix.edits
+        repaired = text[:edit.start] + edit.text + text[edit.end:]
+        assert f"SPEED {math.floor(dict(warning.fix)['speed_mm_s'])} mm/s" in repaired
+        assert repaired.count("SPEED") == 1 and repaired.endswith("mm/s  # down\n") == text.endswith("# down\n")
+        again = check_source(repaired, "t.robot", robot)
+        assert not [d for d in again.diagnostics if d.code == "W033"]

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import asyncio
-
 import pytest
 import pytest_lsp
 from lsprotocol import types
@@ -212,7 +210,7 @@ async def test_a_stale_motion_check_is_cancelled_when_the_text_changes(client, t
     text = _long_program(400)  # a motion check of a second or more on this machine
     uri = open_document(client, tmp_path / "long.robot", text)
     await client.checks.wait(uri, 1, "language")
-    await asyncio.sleep(0.5)  # the check of version 1 is now running in the worker
+    await client.checks.wait(uri, 1, "motion-started")  # running in the worker now
     replace_text(client, uri, "HOME\n", 2)
     cancelled = await client.checks.wait(uri, 1, "motion-cancelled")
     assert cancelled["diagnostics"] == 0
