@@ -23,6 +23,8 @@ from .source import SourceFile, Span
 
 #: Reads an included file: returns its bytes (or text); raises OSError if it cannot.
 Loader = Callable[[str], "bytes | str"]
+#: Parses one file: parser.parse, or one with the same results (lang.incremental.ParseCache).
+Parser = Callable[[SourceFile], "tuple[ast.Module | None, list[Diagnostic]]"]
 
 MAX_INCLUDE_DEPTH = 32
 
@@ -39,7 +41,7 @@ class CompileResult:
 
 
 def compile_source(text: str, filename: str, *, loader: Loader | None = None,
-                   dof: int = 5, parser=parse) -> CompileResult:
+                   dof: int = 5, parser: Parser = parse) -> CompileResult:
     """Compile program text; INCLUDEs are read with `loader` (default: the file system).
     `parser` is parser.parse or one that gives the same results faster (lang.incremental)."""
     sources: dict[str, SourceFile] = {}
@@ -140,7 +142,7 @@ def refuse_includes(path: str) -> bytes:
 
 
 def _compile(text: str, filename: str, loader: Loader, dof: int,
-             sources: dict[str, SourceFile], parser=parse) -> CompileResult:
+             sources: dict[str, SourceFile], parser: Parser = parse) -> CompileResult:
     decoded, problem = decode(text)
     if decoded is None:
         empty = SourceFile.from_text(filename, "")
@@ -162,7 +164,7 @@ class _Includer:
     """Parses a file and splices in the files it INCLUDEs (once each, no cycles)."""
 
     def __init__(self, loader: Loader, sources: dict[str, SourceFile],
-                 diagnostics: list[Diagnostic], parser=parse):
+                 diagnostics: list[Diagnostic], parser: Parser = parse):
         self.parse = parser
         self.loader = loader
         self.sources = sources

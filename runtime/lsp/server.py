@@ -41,7 +41,8 @@ CHECKED = "robolang/checked"
 
 @dataclass
 class Document:
-    """What the server knows about one open document (replaced as it changes)."""
+    """What the server knows about one open document: replaced on every change; mutable only
+    to fill in what is computed later for the same version (index, motion report)."""
 
     uri: str
     path: str
