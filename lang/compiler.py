@@ -24,6 +24,8 @@ from .source import SourceFile, Span
 
 #: Reads an included file: returns its bytes (or text); raises OSError if it cannot.
 Loader = Callable[[str], "bytes | str"]
+#: Parses one file: parser.parse, or one with the same results (lang.incremental.ParseCache).
+Parser = Callable[[SourceFile], "tuple[ast.Module | None, list[Diagnostic]]"]
 
 MAX_INCLUDE_DEPTH = 32
 
@@ -41,13 +43,14 @@ class CompileResult:
 
 def compile_source(text: str, filename: str, *, loader: Loader | None = None,
                    dof: int = 5, max_tool_speed: float | None = None,
-                   include_path: tuple[str, ...] = ()) -> CompileResult:
+                   include_path: tuple[str, ...] = (), parser: Parser = parse) -> CompileResult:
     """Compile program text; INCLUDEs are read with `loader` (default: the file system, inside
-    the folder of `filename` and the folders of `include_path` only)."""
+    the folder of `filename` and the folders of `include_path` only). `parser` is parser.parse
+    or one that gives the same results faster (lang.incremental)."""
     sources: dict[str, SourceFile] = {}
     try:
         loader = loader or confined_loader(filename, include_path)
-        return _compile(text, filename, loader, dof, sources, max_tool_speed)
+        return _compile(text, filename, loader, dof, sources, max_tool_speed, parser)
     except Exception as exc:  # noqa: BLE001 - the pipeline must never raise
         return internal_error(exc, filename, sources)
 
@@ -188,7 +191,8 @@ def refuse_includes(path: str) -> bytes:
 
 
 def _compile(text: str, filename: str, loader: Loader, dof: int,
-             sources: dict[str, SourceFile], max_tool_speed: float | None = None) -> CompileResult:
+             sources: dict[str, SourceFile], max_tool_speed: float | None = None,
+             parser: Parser = parse) -> CompileResult:
     decoded, problem = decode(text)
     if decoded is None:
         empty = SourceFile.from_text(filename, "")
@@ -198,7 +202,7 @@ def _compile(text: str, filename: str, loader: Loader, dof: int,
     main = SourceFile.from_text(filename, decoded)
     sources[filename] = main
     diagnostics: list[Diagnostic] = []
-    body = _Includer(loader, sources, diagnostics).expand(main)
+    body = _Includer(loader, sources, diagnostics, parser).expand(main)
     if body is None or any(d.is_error for d in diagnostics):
         return CompileResult(None, in_source_order(diagnostics, sources), sources)
     program, found = resolve(body, tuple(sources), dof=dof, max_tool_speed=max_tool_speed)
@@ -210,7 +214,8 @@ class _Includer:
     """Parses a file and splices in the files it INCLUDEs (once each, no cycles)."""
 
     def __init__(self, loader: Loader, sources: dict[str, SourceFile],
-                 diagnostics: list[Diagnostic]):
+                 diagnostics: list[Diagnostic], parser: Parser = parse):
+        self.parse = parser
         self.loader = loader
         self.sources = sources
         self.diagnostics = diagnostics
@@ -243,7 +248,7 @@ class _Includer:
                include: Span | None = None) -> list | None:
         if self.too_many_lines(source):
             return None
-        module, found = parse(source)
+        module, found = self.parse(source)
         if found and include is not None:
             found = _first_only(found, source.name)
         self.diagnostics.extend(found)
