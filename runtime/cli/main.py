@@ -10,9 +10,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import check_cmd, controller_cmd, dryrun_cmd, kin_cmd, run_cmd
+from . import check_cmd, controller_cmd, dryrun_cmd, kin_cmd, panel_cmd, run_cmd
 
-SUBCOMMAND_MODULES = (check_cmd, dryrun_cmd, run_cmd, controller_cmd, kin_cmd)
+SUBCOMMAND_MODULES = (check_cmd, dryrun_cmd, run_cmd, controller_cmd, kin_cmd, panel_cmd)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,5 @@
+"""The operator panel: a web page onto the controller, served by a small async web server.
+
+The panel is just another client of the controller (docs/protocol.md): closing the browser or
+stopping the panel never stops a program. Heavy imports (Starlette, uvicorn) live in `app`.
+"""

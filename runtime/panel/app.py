@@ -1,0 +1,239 @@
+"""The panel's web server: one page, its static files, a WebSocket of live updates, a small
+JSON API that forwards the operator's commands to the controller.
+
+Starlette on uvicorn. The page's Plotly comes from the installed plotly wheel (its bundled
+plotly.min.js): nothing is fetched from the network at run time.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+from pathlib import Path
+
+from starlette.applications import Starlette
+from starlette.requests import Request
+from starlette.responses import FileResponse, JSONResponse, Response
+from starlette.routing import Mount, Route, WebSocketRoute
+from starlette.staticfiles import StaticFiles
+from starlette.websockets import WebSocket, WebSocketDisconnect
+
+from .link import Address, ControllerLink, Refused, Unreachable
+from .model import PanelModel
+from .runs import check_script, plan_path, run_figures
+
+STATIC = Path(__file__).parent / "static"
+PUSH_INTERVAL_S = 1 / 30  # at most 30 updates a second to each page
+STATUS_EVERY_S = 1.0
+COMMANDS = {"submit", "pause", "resume", "stop", "home"}
+MAX_BODY = 1 << 20
+
+
+def plotly_js() -> Path | None:
+    """plotly.min.js inside the installed plotly package."""
+    import plotly
+
+    path = Path(plotly.__file__).parent / "package_data" / "plotly.min.js"
+    return path if path.is_file() else None
+
+
+class Panel:
+    """The link, the model and their background tasks, for the app's lifetime."""
+
+    def __init__(self, robot, address: Address, name: str = "robolang panel") -> None:
+        self.robot, self.address, self.name = robot, address, name
+        self.model: PanelModel | None = None
+        self.link: ControllerLink | None = None
+        self._tasks: list[asyncio.Task] = []
+
+    async def start(self) -> None:
+        self.model = PanelModel(self.robot, str(self.address), self._new_run)
+        self.link = ControllerLink(self.address, self.name, self.model.on_event,
+                                   self.model.set_link, self._connected)
+        self._tasks = [asyncio.create_task(self.link.run()),
+                       asyncio.create_task(self._poll_status())]
+
+    async def stop(self) -> None:
+        run = self.model.run
+        if run is not None and run.holder == self.model.link.get("conn"):
+            await self.link.release_and_close()  # the program goes on without this panel
+        else:
+            self.link._closing = True
+        for task in self._tasks:
+            task.cancel()
+        await asyncio.gather(*self._tasks, return_exceptions=True)
+
+    async def _connected(self, link: ControllerLink, hello: dict) -> int | None:
+        """Where to subscribe from: after the last number seen (a reconnect catches up from
+        the log), else the start of the open run (its plots from the beginning), else live."""
+        status = await link.request("status")
+        self.model.set_status(status)
+        if self.model.last_seq is not None:
+            return self.model.last_seq + 1
+        if status.get("run"):
+            runs = (await link.request("runs", limit=1)).get("runs") or []
+            if runs and runs[0].get("id") == status["run"].get("id"):
+                return runs[0].get("first_seq")
+        return None
+
+    async def _poll_status(self) -> None:
+        while True:
+            await asyncio.sleep(STATUS_EVERY_S)
+            if self.link.up:
+                with contextlib.suppress(Unreachable, Refused):
+                    self.model.set_status(await self.link.request("status"))
+
+    def _new_run(self, run_id: int) -> None:
+        self._tasks.append(asyncio.create_task(self._fetch_run(run_id)))
+
+    async def _fetch_run(self, run_id: int) -> None:
+        for _ in range(20):
+            try:
+                details = (await self.link.request("runs", run_id=run_id))["run"]
+                break
+            except (Unreachable, Refused):
+                await asyncio.sleep(0.5)
+        else:
+            return
+        path = None
+        if details.get("source") and details.get("kind") == "program":
+            path = await asyncio.to_thread(plan_path, self.robot, details["source"],
+                                           details.get("filename") or "<submitted>")
+        self.model.set_run_details(run_id, details, path)
+
+    async def command(self, cmd: str, body: dict) -> tuple[int, dict]:
+        fields: dict = {}
+        if cmd == "submit":
+            fields = {"source": str(body.get("source", "")),
+                      "filename": str(body.get("filename") or "panel.robot"),
+                      "home_first": bool(body.get("home_first", False)), "bind": True}
+        elif cmd == "home":
+            fields = {"bind": True}
+        try:
+            return 200, await self.link.request(cmd, timeout=90.0, **fields)
+        except Refused as exc:
+            return 200, {"ok": False, "error": exc.error}
+        except Unreachable as exc:
+            return 503, {"ok": False, "error": {"code": "unreachable", "message": str(exc)}}
+
+
+async def _json_body(request: Request) -> dict | None:
+    raw = await request.body()
+    if len(raw) > MAX_BODY:
+        return None
+    try:
+        body = json.loads(raw or b"{}")
+    except ValueError:
+        return None
+    return body if isinstance(body, dict) else None
+
+
+def _bad(message: str) -> JSONResponse:
+    return JSONResponse({"ok": False, "error": {"code": "bad_request", "message": message}}, 400)
+
+
+def build_app(panel: Panel) -> Starlette:
+    async def index(request: Request) -> Response:
+        return FileResponse(STATIC / "index.html", headers={"Cache-Control": "no-cache"})
+
+    async def plotly(request: Request) -> Response:
+        path = plotly_js()
+        if path is None:
+            from plotly.offline import get_plotlyjs
+
+            return Response(get_plotlyjs(), media_type="text/javascript")
+        return FileResponse(path, media_type="text/javascript",
+                            headers={"Cache-Control": "max-age=86400"})
+
+    async def state(request: Request) -> Response:
+        return JSONResponse(panel.model.delta({}))
+
+    async def command(request: Request) -> Response:
+        cmd = request.path_params["cmd"]
+        if cmd not in COMMANDS:
+            return _bad(f"unknown command `{cmd[:40]}`")
+        body = await _json_body(request)
+        if body is None:
+            return _bad("the body must be a JSON object")
+        code, reply = await panel.command(cmd, body)
+        return JSONResponse(reply, code)
+
+    async def check(request: Request) -> Response:
+        body = await _json_body(request)
+        if body is None or not isinstance(body.get("source"), str):
+            return _bad("the body must be a JSON object with a string `source`")
+        result = await asyncio.to_thread(check_script, panel.robot, body["source"],
+                                         str(body.get("filename") or "panel.robot"))
+        return JSONResponse(result)
+
+    async def runs(request: Request) -> Response:
+        try:
+            reply = await panel.link.request("runs", limit=30)
+        except Unreachable as exc:
+            return JSONResponse({"ok": False, "error": {"code": "unreachable",
+                                                        "message": str(exc)}}, 503)
+        return JSONResponse({"ok": True, "runs": reply.get("runs", [])})
+
+    async def one_run(request: Request) -> Response:
+        try:
+            run_id = int(request.path_params["run_id"])
+            run = (await panel.link.request("runs", run_id=run_id))["run"]
+            points = await run_figures(panel.robot, panel.address, run, f"{panel.name} history")
+        except Refused as exc:
+            return JSONResponse({"ok": False, "error": exc.error}, 404)
+        except (Unreachable, ValueError) as exc:
+            return JSONResponse({"ok": False, "error": {"code": "unreachable",
+                                                        "message": str(exc)}}, 503)
+        path = None
+        if run.get("source") and run.get("kind") == "program":
+            path = await asyncio.to_thread(plan_path, panel.robot, run["source"],
+                                           run.get("filename") or "<submitted>")
+        return JSONResponse({"ok": True, "run": run, "points": points, "planned_path": path})
+
+    async def updates(websocket: WebSocket) -> None:
+        await websocket.accept()
+        model, cursor, version = panel.model, {}, -1
+        closed = asyncio.create_task(_drain(websocket))
+        try:
+            while not closed.done():
+                await model.wait_change(version, 1.0)
+                version = model.version
+                await websocket.send_text(json.dumps(model.delta(cursor), separators=(",", ":")))
+                await asyncio.sleep(PUSH_INTERVAL_S)
+        except (WebSocketDisconnect, RuntimeError, OSError):
+            pass
+        finally:
+            closed.cancel()
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app):
+        await panel.start()
+        yield
+        await panel.stop()
+
+    routes = [Route("/", index), Route("/vendor/plotly.min.js", plotly),
+              Route("/api/state", state), Route("/api/command/{cmd}", command, methods=["POST"]),
+              Route("/api/check", check, methods=["POST"]), Route("/api/runs", runs),
+              Route("/api/runs/{run_id}", one_run), WebSocketRoute("/ws", updates),
+              Mount("/static", StaticFiles(directory=STATIC), name="static")]
+    return Starlette(routes=routes, lifespan=lifespan)
+
+
+async def _drain(websocket: WebSocket) -> None:
+    """Read (and ignore) what the page sends, until it goes away."""
+    with contextlib.suppress(WebSocketDisconnect, RuntimeError, OSError):
+        while True:
+            await websocket.receive_text()
+
+
+def serve(robot, controller: Address, sock, on_ready=None) -> None:
+    """Serve the panel on the bound socket `sock` until SIGINT/SIGTERM."""
+    import uvicorn
+
+    config = uvicorn.Config(build_app(Panel(robot, controller)), log_level="warning",
+                            lifespan="on", ws="websockets-sansio", timeout_graceful_shutdown=2)
+    server = uvicorn.Server(config)
+    if on_ready is not None:
+        on_ready()
+    asyncio.run(server.serve(sockets=[sock]))

@@ -1,0 +1,283 @@
+"""The panel in a real browser: headless Debian Chromium driven by Playwright.
+
+Every test runs real `robolang controller --arm ideal` and `robolang panel` processes and
+drives the page as an operator would (typing, clicking). Screenshots go to tests/panel/shots/.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sqlite3
+import time
+
+import pytest
+
+from panel_harness import ROOT
+
+EXAMPLE = os.path.join(ROOT, "examples", "pick_and_place.robot")
+# 12.82 s planned: a joint move, a straight line, a delay and home
+SHORT = ("SPEED 50\nMOVEJ JOINTS(30, 90, -90, -60, 0)\n"
+         "MOVES XYZPR(300, 0, 200, -90, 0) SPEED 100 mm/s\nDELAY 1 s\nHOME\n")
+BAD = ("SPEED 50\n"
+       "MOVEJ JOINTS(30, 90, -90, -60, 0)\n"
+       "FROBNICATE 3\n"
+       "MOVES XYZPR(300, 0, 200, -90, 0) SPEED 100 mm/s\n"
+       "MOVEJ JOINTS(400, 90, -90, -60, 0)\n")
+
+
+def text(page, selector: str) -> str:
+    return page.eval_on_selector(selector, "el => el.textContent")
+
+
+def open_panel(browser, panel):
+    page = browser.new_page(viewport={"width": 1500, "height": 1300})
+    errors: list[str] = []
+    page.on("pageerror", lambda exc: errors.append(str(exc)))
+    page.goto(panel.url)
+    page.wait_for_function("document.getElementById('link').classList.contains('up')",
+                           timeout=20000)
+    return page, errors
+
+
+def wait_text(page, selector: str, predicate: str, timeout: float = 30000) -> None:
+    page.wait_for_function(
+        f"(() => {{ const t = document.querySelector({json.dumps(selector)}).textContent; "
+        f"return {predicate}; }})()", timeout=timeout)
+
+
+def send_script(page, source: str) -> None:
+    page.fill("#script", source)
+    page.click("#btn-send")
+
+
+def run_row(db: str, run_id: int) -> dict:
+    with sqlite3.connect(db) as conn:
+        conn.row_factory = sqlite3.Row
+        return dict(conn.execute("SELECT * FROM runs WHERE id=?", (run_id,)).fetchone())
+
+
+def wait_run(db: str, run_id: int, statuses=("completed",), timeout: float = 60.0) -> dict:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            row = run_row(db, run_id)
+        except (sqlite3.Error, TypeError):
+            row = None
+        if row and row["status"] in statuses:
+            return row
+        time.sleep(0.1)
+    raise AssertionError(f"run {run_id} not {statuses} within {timeout} s: {row}")
+
+
+def started_run(page, cmd: str = "submit") -> int:
+    wait_text(page, "#notice", f"t.startsWith('{cmd}: ok (run ')")
+    notice = text(page, "#notice")
+    return int(notice.split("(run ")[1].split(")")[0])
+
+
+def last_sample(db: str, run_id: int) -> dict:
+    with sqlite3.connect(db) as conn:
+        body = conn.execute("SELECT body FROM telemetry WHERE run_id=? ORDER BY seq DESC LIMIT 1",
+                            (run_id,)).fetchone()[0]
+    return json.loads(body)
+
+
+def test_page_loads_with_plotly_from_the_panel_and_nothing_from_the_network(
+        browser, controllers, panels, shots):
+    controller = controllers(time_scale=8)
+    panel = panels(controller.address)
+    page = browser.new_page()
+    hosts = []
+    page.on("request", lambda request: hosts.append(request.url.split("/")[2]))
+    page.goto(panel.url)
+    page.wait_for_function("document.getElementById('link').classList.contains('up')")
+    assert page.evaluate("typeof Plotly") == "object"
+    assert set(hosts) == {panel.url.split("/")[2]}, hosts
+    assert "arm ideal" in text(page, "#controller-info")
+    assert text(page, "#policy") == "continue"
+    page.wait_for_function("window.panelStats.draws > 0")
+    assert page.evaluate("document.querySelectorAll('#view3d .main-svg').length") > 0
+    shots(page, "loaded")
+
+
+def test_program_sent_from_page_runs_to_end_with_numbers_and_line_updating(
+        browser, controllers, panels, shots):
+    controller = controllers(time_scale=4)
+    panel = panels(controller.address)
+    page, errors = open_panel(browser, panel)
+    with open(EXAMPLE, encoding="utf-8") as handle:
+        source = handle.read()
+    send_script(page, source)
+    run_id = started_run(page)
+    xs, seqs = set(), set()
+    deadline = time.monotonic() + 60
+    while "completed" not in text(page, "#run-title") and time.monotonic() < deadline:
+        xs.add(text(page, "#x"))
+        seqs.add(text(page, "#seq"))
+        if len(seqs) == 5:
+            shots(page, "running")
+        time.sleep(0.1)
+    assert "completed" in text(page, "#run-title")
+    motion_lines = [i + 1 for i, line in enumerate(source.splitlines())
+                    if line.split()[:1] and line.split()[0] in ("MOVEJ", "MOVES", "HOME")]
+    assert motion_lines[0] == 9  # HOME at the start: no time, the arm starts there
+    motion_lines = motion_lines[1:]
+    lines = page.evaluate("window.panelStats.lines")  # every line the page highlighted, in order
+    assert lines == sorted(lines) and set(motion_lines) <= set(lines), (lines, motion_lines)
+    assert len(xs) >= 4 and len(seqs) >= 8, (xs, seqs)
+    row = wait_run(controller.db, run_id)
+    assert row["status"] == "completed" and row["client"] == "robolang panel"
+    # the numbers are the controller's, not thinned: the last sample, to the digit shown
+    wait_text(page, "#progress", "t.startsWith('100 %')")
+    final = last_sample(controller.db, run_id)
+    for axis, value in zip("xyz", final["tip_mm"]):
+        assert text(page, f"#{axis}") == f"{value:.2f}"
+    assert page.evaluate("document.getElementById('fig-joints').data[0].x.length") > 50
+    assert page.evaluate("document.getElementById('view3d').data.length") == 4  # path, travelled, arm, gripper
+    shots(page, "completed")
+    assert errors == []
+
+
+def test_pause_resume_stop_home_from_the_buttons(browser, controllers, panels, shots):
+    controller = controllers(time_scale=2)
+    panel = panels(controller.address)
+    page, _ = open_panel(browser, panel)
+    with open(EXAMPLE, encoding="utf-8") as handle:
+        send_script(page, handle.read())
+    run_id = started_run(page)
+    wait_text(page, "#state", "t === 'running'")
+    page.click("#btn-pause")
+    wait_text(page, "#state", "t === 'paused'")
+    wait_text(page, "#run-title", "t.endsWith('· paused')")  # at rest
+    tau = text(page, "#cycle")
+    time.sleep(0.5)
+    assert text(page, "#cycle") == tau  # held: program time stands still
+    shots(page, "paused")
+    page.click("#btn-resume")
+    wait_text(page, "#state", "t === 'running'")
+    page.click("#btn-stop")
+    assert page.is_visible("#confirm")  # a confirmation first, nothing sent yet
+    page.click("#confirm-no")
+    assert not page.is_visible("#confirm")
+    time.sleep(0.3)
+    assert text(page, "#state") == "running"
+    page.click("#btn-stop")
+    shots(page, "confirm-stop")
+    page.click("#confirm-yes")
+    wait_text(page, "#state", "t === 'stopped'")
+    assert wait_run(controller.db, run_id, ("stopped",))["status"] == "stopped"
+    page.wait_for_function("!document.getElementById('btn-home').disabled")
+    page.click("#btn-home")
+    home_id = started_run(page, "home")
+    assert home_id == run_id + 1
+    row = wait_run(controller.db, home_id)
+    assert row["kind"] == "home"
+    wait_text(page, "#run-title", "t.includes('home') && t.includes('completed')")
+    shots(page, "homed")
+
+
+@pytest.mark.parametrize("how", ["tab_closed", "panel_stopped"])
+def test_program_finishes_when_the_tab_closes_or_the_panel_stops(
+        browser, controllers, panels, how):
+    # link loss `stop` on the controller: had the panel's own link carried the run away with
+    # it, the program would end `stopped`; the paper's claim is that it finishes
+    controller = controllers(time_scale=4, link_loss="stop")
+    panel = panels(controller.address)
+    page, _ = open_panel(browser, panel)
+    send_script(page, SHORT)
+    run_id = started_run(page)
+    wait_text(page, "#state", "t === 'running'")
+    assert "this panel" in text(page, "#holder")  # the panel holds the run
+    if how == "tab_closed":
+        page.close()
+    else:
+        assert panel.stop() == 0
+    row = wait_run(controller.db, run_id, ("completed", "stopped", "faulted"))
+    assert row["status"] == "completed", row
+
+
+def test_controller_restarted_the_page_shows_it_and_recovers(browser, controllers, panels, shots):
+    controller = controllers(time_scale=8)
+    panel = panels(controller.address)
+    page, _ = open_panel(browser, panel)
+    seq_before = int(text(page, "#seq") or 0) if text(page, "#seq") != "–" else 0
+    controller.kill()
+    page.wait_for_selector("#banner:not([hidden])", timeout=20000)
+    assert "unreachable" in text(page, "#banner").lower()
+    assert "UNREACHABLE" in text(page, "#link")
+    shots(page, "unreachable")
+    page.click("#btn-home")  # a command while down: refused with a clear reason
+    wait_text(page, "#notice", "t.includes('unreachable')")
+    controller.start()
+    page.wait_for_selector("#banner", state="hidden", timeout=20000)
+    send_script(page, SHORT)
+    run_id = started_run(page)
+    wait_text(page, "#run-title", "t.includes('completed')")
+    assert wait_run(controller.db, run_id)["status"] == "completed"
+    assert int(text(page, "#seq")) > seq_before + 205000  # numbering went on past the crash
+    events = text(page, "#events")
+    assert "controller_started" in events  # caught up from the log, events included
+    shots(page, "recovered")
+
+
+def test_script_with_errors_shows_diagnostics_at_their_lines(browser, controllers, panels, shots):
+    from kinematics import load_robot
+    from runtime.controller.checker import check
+
+    controller = controllers(time_scale=8)
+    panel = panels(controller.address)
+    page, _ = open_panel(browser, panel)
+    expected = {d["span"]["line"] for d in check(BAD, "bad.robot", load_robot(None)).diagnostics}
+    assert 3 in expected  # FROBNICATE on line 3
+    page.fill("#filename", "bad.robot")
+    page.fill("#script", BAD)
+    page.click("#btn-check")
+    page.wait_for_selector("#gutter div.error")
+    marked = set(page.eval_on_selector_all("#gutter div.error, #gutter div.warning",
+                                           "els => els.map(e => Number(e.dataset.line))"))
+    assert marked == expected
+    items = page.eval_on_selector_all("#diagnostics li", "els => els.map(e => e.textContent)")
+    assert any(item.startswith("line 3:") for item in items), items
+    shots(page, "diagnostics")
+    page.fill("#script", "")  # sending it: the controller refuses it, same lines
+    page.fill("#script", BAD)
+    page.click("#btn-send")
+    wait_text(page, "#notice", "t.includes('refused')")
+    page.wait_for_selector("#gutter div.error")
+    again = set(page.eval_on_selector_all("#gutter div.error, #gutter div.warning",
+                                          "els => els.map(e => Number(e.dataset.line))"))
+    assert again == expected
+
+
+def test_two_panels_show_who_holds_the_run_and_the_second_cannot_take_it(
+        browser, controllers, panels):
+    controller = controllers(time_scale=3)
+    first, second = panels(controller.address), panels(controller.address)
+    page1, _ = open_panel(browser, first)
+    page2, _ = open_panel(browser, second)
+    send_script(page1, SHORT)
+    started_run(page1)
+    wait_text(page1, "#holder", "t.startsWith('this panel')")
+    wait_text(page2, "#holder", "t.startsWith('conn ') && t.includes('robolang panel')")
+    send_script(page2, SHORT)
+    wait_text(page2, "#notice", "t.includes('refused')")
+    assert "held by conn" in text(page2, "#notice")
+
+
+def test_run_history_reopens_a_runs_figures(browser, controllers, panels, shots):
+    controller = controllers(time_scale=8)
+    panel = panels(controller.address)
+    page, _ = open_panel(browser, panel)
+    send_script(page, SHORT)
+    run_id = started_run(page)
+    wait_text(page, "#run-title", "t.includes('completed')")
+    page.wait_for_selector(f"#runs tr[data-run='{run_id}']")
+    page.click(f"#runs tr[data-run='{run_id}']")
+    wait_text(page, "#figures-title", f"t.startsWith('run {run_id} from the log (completed')")
+    points = page.evaluate("document.getElementById('fig-joints').data[0].x.length")
+    samples = run_row(controller.db, run_id)["samples"]
+    assert 100 <= points <= samples
+    shots(page, "history")
+    page.click("#btn-live")
+    assert text(page, "#figures-title") == "live"
