@@ -15,7 +15,7 @@ import sys
 import time
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-CHROMIUM = "/usr/bin/chromium"
+CHROMIUM = os.environ.get("ROBOLANG_CHROMIUM", "/usr/bin/chromium")  # the system browser
 
 
 def free_port() -> int:
