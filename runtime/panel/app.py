@@ -192,14 +192,22 @@ def build_app(panel: Panel) -> Starlette:
         return JSONResponse({"ok": True, "run": run, "points": points, "planned_path": path})
 
     async def updates(websocket: WebSocket) -> None:
+        """One update in flight per page: the next is built when the page has acknowledged
+        the last, from everything new by then. A slow page gets fewer, fuller updates,
+        never a queue of stale ones (which would put its numbers seconds behind)."""
         await websocket.accept()
         model, cursor, version = panel.model, {}, -1
-        closed = asyncio.create_task(_drain(websocket))
+        acked = asyncio.Event()
+        closed = asyncio.create_task(_acks(websocket, acked))
         try:
             while not closed.done():
                 await model.wait_change(version, 1.0)
                 version = model.version
+                acked.clear()
                 await websocket.send_text(json.dumps(model.delta(cursor), separators=(",", ":")))
+                ack = asyncio.create_task(acked.wait())
+                await asyncio.wait({ack, closed}, return_when=asyncio.FIRST_COMPLETED)
+                ack.cancel()
                 await asyncio.sleep(PUSH_INTERVAL_S)
         except (WebSocketDisconnect, RuntimeError, OSError):
             pass
@@ -220,11 +228,12 @@ def build_app(panel: Panel) -> Starlette:
     return Starlette(routes=routes, lifespan=lifespan)
 
 
-async def _drain(websocket: WebSocket) -> None:
-    """Read (and ignore) what the page sends, until it goes away."""
+async def _acks(websocket: WebSocket, acked: asyncio.Event) -> None:
+    """The page's acknowledgements, until it goes away."""
     with contextlib.suppress(WebSocketDisconnect, RuntimeError, OSError):
         while True:
-            await websocket.receive_text()
+            if await websocket.receive_text() == "ack":
+                acked.set()
 
 
 def serve(robot, controller: Address, sock, on_ready=None) -> None:

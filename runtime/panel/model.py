@@ -40,6 +40,7 @@ class RunView:
     summary: dict = field(default_factory=dict)
     planned_path: list | None = None
     points: list = field(default_factory=list)
+    lines: list = field(default_factory=list)  # every source line the run entered, in order
     next_tau: float = -1.0
     max_error: float = -1.0
     version: int = 0
@@ -144,6 +145,9 @@ class PanelModel:
         if run_id is None:
             return
         run = self._run(run_id)
+        line = sample.get("line")
+        if line is not None and (not run.lines or run.lines[-1] != line):
+            run.lines.append(line)  # a line shorter than a page update is still shown as run
         tau, err = sample.get("tau", 0.0), sample.get("tip_error_mm", 0.0)
         if tau >= run.next_tau or err > run.max_error:
             run.points.append(point(self.robot, sample))
@@ -265,13 +269,15 @@ class PanelModel:
         run = self.run
         if run is not None:
             if cursor.get("run") != run.id:
-                cursor.update(run=run.id, points=0, run_version=-1)
+                cursor.update(run=run.id, points=0, lines=0, run_version=-1)
                 message["reset"] = True
             if cursor["run_version"] != run.version:
                 message["run"] = run.meta()
                 cursor["run_version"] = run.version
             message["points"] = run.points[cursor["points"]:]
             cursor["points"] = len(run.points)
+            message["lines"] = run.lines[cursor["lines"]:]
+            cursor["lines"] = len(run.lines)
         last = cursor.get("event_seq", -1)
         message["events"] = [e for e in self.events if (e["seq"] or 0) > last]
         if self.events:

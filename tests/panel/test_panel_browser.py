@@ -123,8 +123,10 @@ def test_program_sent_from_page_runs_to_end_with_numbers_and_line_updating(
                     if line.split()[:1] and line.split()[0] in ("MOVEJ", "MOVES", "HOME")]
     assert motion_lines[0] == 9  # HOME at the start: no time, the arm starts there
     motion_lines = motion_lines[1:]
-    lines = page.evaluate("window.panelStats.lines")  # every line the page highlighted, in order
+    lines = page.evaluate("window.panelStats.lines")  # every line the page marked as run
     assert lines == sorted(lines) and set(motion_lines) <= set(lines), (lines, motion_lines)
+    done = page.eval_on_selector_all(".src-line.done", "els => els.map(e => Number(e.dataset.line))")
+    assert set(motion_lines) <= set(done)
     assert len(xs) >= 4 and len(seqs) >= 8, (xs, seqs)
     row = wait_run(controller.db, run_id)
     assert row["status"] == "completed" and row["client"] == "robolang panel"
@@ -252,7 +254,7 @@ def test_script_with_errors_shows_diagnostics_at_their_lines(browser, controller
 
 def test_two_panels_show_who_holds_the_run_and_the_second_cannot_take_it(
         browser, controllers, panels):
-    controller = controllers(time_scale=3)
+    controller = controllers(time_scale=1)  # 12.8 s: still running when the second panel tries
     first, second = panels(controller.address), panels(controller.address)
     page1, _ = open_panel(browser, first)
     page2, _ = open_panel(browser, second)
@@ -263,6 +265,7 @@ def test_two_panels_show_who_holds_the_run_and_the_second_cannot_take_it(
     send_script(page2, SHORT)
     wait_text(page2, "#notice", "t.includes('refused')")
     assert "held by conn" in text(page2, "#notice")
+    assert "running" in text(page1, "#run-title")  # the first panel's run goes on
 
 
 def test_run_history_reopens_a_runs_figures(browser, controllers, panels, shots):

@@ -10,7 +10,7 @@ const $ = (id) => document.getElementById(id);
 const stats = { shown: [], lines: [], updates: 0, draws: 0, drawMs: 0 };  // read by the tests and the benchmark
 window.panelStats = stats;
 
-let live = { run: null, points: [], path: null, drawn: 0, dirty: true };
+let live = { run: null, points: [], lines: [], path: null, drawn: 0, dirty: true };
 let viewing = null;           // a run's id whose figures from the log are shown, or null
 let lastLive = null, lastLine = null, myConn = null, lastState = null;
 
@@ -76,6 +76,10 @@ function showSource(run) {
   $("source").innerHTML = run.source.split("\n").map((text, i) =>
     `<span class="src-line" data-line="${i + 1}"><span class="no">${i + 1}</span>${escapeHtml(text)}</span>`).join("");
   lastLine = null;
+  for (const line of live.lines || []) {
+    const el = document.querySelector(`.src-line[data-line="${line}"]`);
+    if (el) el.classList.add("done");
+  }
 }
 
 function highlight(line) {
@@ -91,7 +95,14 @@ function highlight(line) {
   }
   $("line").textContent = line === null || line === undefined ? "–" : line;
   lastLine = line;
-  if (line !== null && line !== undefined) stats.lines.push(line);
+}
+
+function markRun(lines) {  // every line the run entered since the last update, even brief ones
+  for (const line of lines) {
+    stats.lines.push(line);
+    const el = document.querySelector(`.src-line[data-line="${line}"]`);
+    if (el) el.classList.add("done");
+  }
 }
 
 // -- run meta ------------------------------------------------------------------------------
@@ -278,9 +289,10 @@ function onUpdate(msg) {
   stats.updates += 1;
   showLink(msg.link, msg.status);
   $("holder").textContent = msg.holder;
-  if (msg.reset) { live = { run: null, points: [], path: null, drawn: 0, dirty: true }; lastLine = null; }
+  if (msg.reset) { live = { run: null, points: [], lines: [], path: null, drawn: 0, dirty: true }; lastLine = null; }
   if (msg.run) showRun(msg.run);
   if (msg.points && msg.points.length) live.points.push(...msg.points);
+  if (msg.lines && msg.lines.length) { live.lines = (live.lines || []).concat(msg.lines); markRun(msg.lines); }
   showLive(msg.live);
   $("received").textContent = msg.stats.received;
   $("rate").textContent = msg.stats.rate_hz;
@@ -308,7 +320,9 @@ let socket = null;
 function connect() {
   const proto = location.protocol === "https:" ? "wss:" : "ws:";
   socket = new WebSocket(`${proto}//${location.host}/ws`);
-  socket.onmessage = (ev) => onUpdate(JSON.parse(ev.data));
+  socket.onmessage = (ev) => {  // acknowledged once shown: the server sends the next then
+    try { onUpdate(JSON.parse(ev.data)); } finally { socket.send("ack"); }
+  };
   socket.onclose = () => {
     const banner = $("banner");
     banner.textContent = "The panel server is unreachable — retrying. Programs on the controller go on.";
