@@ -62,7 +62,8 @@ def point(model, sample: dict) -> list:
 def event_text(event: dict) -> str:
     """A short line for the event list."""
     skip = {"event", "seq", "run", "wall", "t"}
-    parts = [f"{k}={v}" for k, v in event.items() if k not in skip and not isinstance(v, (list, dict))]
+    parts = [f"{k}={v}" for k, v in event.items()
+             if k not in skip and v is not None and not isinstance(v, (list, dict))]
     return " ".join(parts)[:160]
 
 

@@ -21,9 +21,10 @@ SHORT = ("SPEED 50\nMOVEJ JOINTS(30, 90, -90, -60, 0)\n"
          "MOVES XYZPR(300, 0, 200, -90, 0) SPEED 100 mm/s\nDELAY 1 s\nHOME\n")
 BAD = ("SPEED 50\n"
        "MOVEJ JOINTS(30, 90, -90, -60, 0)\n"
-       "FROBNICATE 3\n"
+       "SPEED 500\n"  # E050 at line 3
        "MOVES XYZPR(300, 0, 200, -90, 0) SPEED 100 mm/s\n"
-       "MOVEJ JOINTS(400, 90, -90, -60, 0)\n")
+       "\n"
+       "DELAY -1 s\n")  # E051 at line 6
 
 
 def text(page, selector: str) -> str:
@@ -231,7 +232,7 @@ def test_script_with_errors_shows_diagnostics_at_their_lines(browser, controller
     panel = panels(controller.address)
     page, _ = open_panel(browser, panel)
     expected = {d["span"]["line"] for d in check(BAD, "bad.robot", load_robot(None)).diagnostics}
-    assert 3 in expected  # FROBNICATE on line 3
+    assert expected == {3, 6}
     page.fill("#filename", "bad.robot")
     page.fill("#script", BAD)
     page.click("#btn-check")
@@ -240,7 +241,8 @@ def test_script_with_errors_shows_diagnostics_at_their_lines(browser, controller
                                            "els => els.map(e => Number(e.dataset.line))"))
     assert marked == expected
     items = page.eval_on_selector_all("#diagnostics li", "els => els.map(e => e.textContent)")
-    assert any(item.startswith("line 3:") for item in items), items
+    assert [item.split()[:3] for item in items] == [["line", "3:7", "E050"], ["line", "6:7", "E051"]]
+    assert page.eval_on_selector("#gutter div[data-line='6']", "e => e.textContent") == "E051 6"
     shots(page, "diagnostics")
     page.fill("#script", "")  # sending it: the controller refuses it, same lines
     page.fill("#script", BAD)
