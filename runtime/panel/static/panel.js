@@ -7,7 +7,7 @@ const DRAW_MS = 200;
 const JOINTS = ["base", "shoulder", "elbow", "pitch", "roll"];
 const EXPECTED = "#d62728", ACTUAL = "#1f77b4";  // the paper's Figures 4 and 5: red expected, blue actual
 const $ = (id) => document.getElementById(id);
-const stats = { shown: [], lines: [], updates: 0, draws: 0, drawMs: 0 };  // read by the tests and the benchmark
+const stats = { shown: [], lines: [], updates: 0, draws: 0, drawMs: 0, figureMs: {} };  // read by the tests and the benchmark
 window.panelStats = stats;
 
 let live = { run: null, points: [], lines: [], path: null, drawn: 0, dirty: true };
@@ -156,20 +156,20 @@ function showLink(link, status) {
 // -- 3D view -------------------------------------------------------------------------------
 
 function arm3d() {
-  const s = lastLive, data = [];
+  // always the same four traces (empty when there is nothing to show): a changed trace list
+  // makes Plotly rebuild the WebGL scene, which costs seconds in software rendering
+  const s = lastLive;
   const xyz = (pts) => ({ x: pts.map((p) => p[0]), y: pts.map((p) => p[1]), z: pts.map((p) => p[2]) });
-  if (live.path) data.push({ type: "scatter3d", mode: "lines", name: "planned path",
-    ...xyz(live.path), line: { color: EXPECTED, width: 3, dash: "dash" } });
   const travelled = live.points.map((p) => [p[11], p[12], p[13]]);
-  if (travelled.length) data.push({ type: "scatter3d", mode: "lines", name: "travelled",
-    ...xyz(travelled), line: { color: ACTUAL, width: 5 } });
-  if (s) {
-    data.push({ type: "scatter3d", mode: "lines+markers", name: "arm", ...xyz(s.frames_mm),
-      line: { color: "#374151", width: 12 }, marker: { size: 4, color: "#111827" } });
-    data.push({ type: "scatter3d", mode: "lines", name: "gripper", ...xyz(s.fingers_mm),
-      line: { color: "#f59e0b", width: 8 } });
-  }
-  return data;
+  return [
+    { type: "scatter3d", mode: "lines", name: "planned path", ...xyz(live.path || []),
+      line: { color: EXPECTED, width: 3, dash: "dash" } },
+    { type: "scatter3d", mode: "lines", name: "travelled", ...xyz(travelled), line: { color: ACTUAL, width: 5 } },
+    { type: "scatter3d", mode: "lines+markers", name: "arm", ...xyz(s ? s.frames_mm : []),
+      line: { color: "#374151", width: 12 }, marker: { size: 4, color: "#111827" } },
+    { type: "scatter3d", mode: "lines", name: "gripper", ...xyz(s ? s.fingers_mm : []),
+      line: { color: "#f59e0b", width: 8 } },
+  ];
 }
 
 function layout3d() {
@@ -230,56 +230,94 @@ function gridLayout(rows, titles, ytitle, title, xmax) {
 
 const CONFIG = { displayModeBar: false, responsive: true };
 
-function drawFigures(points, xmax) {
-  Plotly.react("fig-joints", jointTraces(points),
-    gridLayout(5, JOINTS.map((n, i) => `q${i + 1}`), "°", "Joints: expected vs actual (paper Fig. 4)", xmax), CONFIG);
-  Plotly.react("fig-cart", cartTraces(points),
-    gridLayout(3, ["x", "y", "z"], "mm", "Tool tip: expected vs actual (paper Fig. 5)", xmax), CONFIG);
-  const el = gridLayout(1, ["error"], "mm", "Tracking error at the tool tip", xmax);
-  Plotly.react("fig-error", errorTraces(points), el, CONFIG);
+function drawFigure2d(name, points, xmax) {
+  if (name === "fig-joints")
+    Plotly.react(name, jointTraces(points),
+      gridLayout(5, JOINTS.map((n, i) => `q${i + 1}`), "°", "Joints: expected vs actual (paper Fig. 4)", xmax), CONFIG);
+  else if (name === "fig-cart")
+    Plotly.react(name, cartTraces(points),
+      gridLayout(3, ["x", "y", "z"], "mm", "Tool tip: expected vs actual (paper Fig. 5)", xmax), CONFIG);
+  else
+    Plotly.react(name, errorTraces(points),
+      gridLayout(1, ["error"], "mm", "Tracking error at the tool tip", xmax), CONFIG);
 }
 
-function extendFigures(points) {
+function drawFigures(points, xmax) {
+  for (const name of FIGURES.slice(1)) drawFigure2d(name, points, xmax);
+}
+
+function extendFigure(name, points) {
   if (!points.length) return;
   const t = points.map((p) => p[0]);
   const xs = [], ys = [], idx = [];
-  for (let j = 0; j < 5; j++) {
-    xs.push(t, t);
-    ys.push(points.map((p) => p[1 + j] * 180 / Math.PI), points.map((p) => p[6 + j] * 180 / Math.PI));
-    idx.push(2 * j, 2 * j + 1);
+  if (name === "fig-joints") {
+    for (let j = 0; j < 5; j++) {
+      xs.push(t, t);
+      ys.push(points.map((p) => p[1 + j] * 180 / Math.PI), points.map((p) => p[6 + j] * 180 / Math.PI));
+      idx.push(2 * j, 2 * j + 1);
+    }
+  } else if (name === "fig-cart") {
+    for (let k = 0; k < 3; k++) {
+      xs.push(t, t);
+      ys.push(points.map((p) => p[14 + k]), points.map((p) => p[11 + k]));
+      idx.push(2 * k, 2 * k + 1);
+    }
+  } else {
+    xs.push(t); ys.push(points.map((p) => p[17])); idx.push(0);
   }
-  Plotly.extendTraces("fig-joints", { x: xs, y: ys }, idx);
-  const cx = [], cy = [];
-  for (let k = 0; k < 3; k++) { cx.push(t, t); cy.push(points.map((p) => p[14 + k]), points.map((p) => p[11 + k])); }
-  Plotly.extendTraces("fig-cart", { x: cx, y: cy }, [0, 1, 2, 3, 4, 5]);
-  Plotly.extendTraces("fig-error", { x: [t], y: [points.map((p) => p[17])] }, [0]);
+  Plotly.extendTraces(name, { x: xs, y: ys }, idx);
 }
 
-function draw() {
-  if (typeof Plotly === "undefined") return;
-  if (live.dirty || live.drawn < live.points.length) {
-    Plotly.react("view3d", arm3d(), layout3d(), CONFIG);
-    if (!viewing) {
-      if (live.dirty) drawFigures(live.points, live.run && live.run.planned_s);
-      else extendFigures(live.points.slice(live.drawn));
-      live.drawn = live.points.length;
+// One figure per step, so no single stretch of drawing keeps the page from writing the
+// numbers for long. Figures are redrawn in full when the run or its plan changes (dirty),
+// else extended with the points that came since they were last drawn.
+const FIGURES = ["view3d", "fig-joints", "fig-cart", "fig-error"];
+let figureTurn = 0, drawnUpTo = {}, dirtyFigures = new Set(FIGURES);
+
+function drawStep() {
+  if (typeof Plotly === "undefined") return false;
+  if (live.dirty) { FIGURES.forEach((f) => dirtyFigures.add(f)); drawnUpTo = {}; live.dirty = false; }
+  for (let tries = 0; tries < FIGURES.length; tries++) {
+    const name = FIGURES[figureTurn];
+    figureTurn = (figureTurn + 1) % FIGURES.length;
+    const t0 = performance.now();
+    if (drawFigure(name)) {
+      stats.draws += 1;
+      stats.figureMs[name] = Math.round(performance.now() - t0);
+      return true;
     }
-    live.dirty = false;
-    stats.draws += 1;
-  } else if (lastLive && stats.armDrawnSeq !== lastLive.seq) {
-    Plotly.react("view3d", arm3d(), layout3d(), CONFIG);
   }
-  if (lastLive) stats.armDrawnSeq = lastLive.seq;
+  return false;
+}
+
+function drawFigure(name) {
+  const n = live.points.length, from = drawnUpTo[name] || 0, dirty = dirtyFigures.has(name);
+  if (name === "view3d") {
+    const seq = lastLive ? lastLive.seq : null;
+    if (!dirty && from === n && stats.armDrawnSeq === seq) return false;
+    Plotly.react("view3d", arm3d(), layout3d(), CONFIG);
+    stats.armDrawnSeq = seq;
+  } else {
+    if (viewing || (!dirty && from === n)) return false;
+    const xmax = live.run && live.run.planned_s;
+    if (dirty) drawFigure2d(name, live.points, xmax);
+    else extendFigure(name, live.points.slice(from));
+  }
+  drawnUpTo[name] = n;
+  dirtyFigures.delete(name);
+  return true;
 }
 
 // Drawing takes what it takes (software WebGL on a busy machine can need 100+ ms): the next
-// draw waits at least twice as long as the last one took, so the numbers and the
-// WebSocket are never starved by the plots.
+// step waits at least as long as the last one took, so the numbers and the WebSocket are
+// never starved by the plots.
 function drawLoop() {
   const start = performance.now();
-  try { draw(); } finally {
-    stats.drawMs = performance.now() - start;
-    setTimeout(drawLoop, Math.max(DRAW_MS, 2 * stats.drawMs));
+  let drew = false;
+  try { drew = drawStep(); } finally {
+    const cost = performance.now() - start;
+    if (drew) stats.drawMs = cost;
+    setTimeout(drawLoop, Math.max(DRAW_MS / FIGURES.length, cost));
   }
 }
 
