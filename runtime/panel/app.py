@@ -59,7 +59,7 @@ class Panel:
         if run is not None and run.holder == self.model.link.get("conn"):
             await self.link.release_and_close()  # the program goes on without this panel
         else:
-            self.link._closing = True
+            self.link.close()
         for task in self._tasks:
             task.cancel()
         await asyncio.gather(*self._tasks, return_exceptions=True)

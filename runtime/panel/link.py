@@ -125,7 +125,8 @@ class ControllerLink:
         try:
             self._on_link(True, hello, "")
             from_seq = await self._on_connected(self, hello)
-            await self.request("subscribe", from_seq=from_seq, telemetry=True, every=1)
+            since = {} if from_seq is None else {"from_seq": from_seq}  # absent: live from now
+            await self.request("subscribe", telemetry=True, every=1, **since)
             reason = await reading
         except (Unreachable, Refused, OSError) as exc:
             reason = reading.result() if reading.done() and not reading.cancelled() else str(exc)
@@ -170,6 +171,12 @@ class ControllerLink:
         while True:
             await asyncio.sleep(heartbeat)
             writer.write(encode({"cmd": "ping"}))
+
+    def close(self) -> None:
+        """Stop following (a bound run stays bound: its loss applies the policy)."""
+        self._closing = True
+        if self._writer is not None:
+            self._writer.close()
 
     async def release_and_close(self) -> None:
         """Stop following; a run bound to this link is released first (stopping the panel
