@@ -7,6 +7,7 @@ import asyncio
 import math
 import os
 import subprocess
+import time
 import sys
 
 import numpy as np
@@ -188,3 +189,35 @@ def test_browser_tests_fail_in_ci_when_the_browser_is_missing():
                           cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
     assert done.returncode == 1, done.stdout
     assert "browser tests cannot run in CI" in done.stdout
+
+
+def test_panel_with_no_controller_says_unreachable_and_refuses_commands_with_503():
+    import json
+    import urllib.error
+    import urllib.request
+
+    from panel_harness import PanelProcess, free_port
+
+    panel = PanelProcess(f"127.0.0.1:{free_port()}")  # nothing listens there
+    try:
+        deadline = time.monotonic() + 20
+        while True:
+            with urllib.request.urlopen(panel.url + "api/state", timeout=10) as reply:
+                state = json.load(reply)
+            if "cannot connect" in state["link"]["error"] or time.monotonic() > deadline:
+                break
+            time.sleep(0.2)
+        assert state["link"]["up"] is False and "cannot connect" in state["link"]["error"]
+        request = urllib.request.Request(panel.url + "api/command/pause", data=b"{}",
+                                         method="POST")
+        with pytest.raises(urllib.error.HTTPError) as failure:
+            urllib.request.urlopen(request, timeout=10)
+        assert failure.value.code == 503
+        assert json.load(failure.value)["error"]["code"] == "unreachable"
+        bad = urllib.request.Request(panel.url + "api/command/format_disk", data=b"{}",
+                                     method="POST")
+        with pytest.raises(urllib.error.HTTPError) as failure:
+            urllib.request.urlopen(bad, timeout=10)
+        assert failure.value.code == 400
+    finally:
+        assert panel.stop() == 0
