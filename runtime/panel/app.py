@@ -52,7 +52,8 @@ class Panel:
         self.link = ControllerLink(self.address, self.name, self.model.on_event,
                                    self.model.set_link, self._connected)
         self._tasks = [asyncio.create_task(self.link.run()),
-                       asyncio.create_task(self._poll_status())]
+                       asyncio.create_task(self._poll_status()),
+                       asyncio.create_task(asyncio.to_thread(_warm_checker))]
 
     async def stop(self) -> None:
         run = self.model.run
@@ -116,6 +117,14 @@ class Panel:
             return 200, {"ok": False, "error": exc.error}
         except Unreachable as exc:
             return 503, {"ok": False, "error": {"code": "unreachable", "message": str(exc)}}
+
+
+def _warm_checker() -> None:
+    """Import the language and the planner now, not when the first run's path is wanted (a
+    cold import takes a second or more: the planned path would come after a short run)."""
+    import runtime.controller.checker  # noqa: F401
+    import runtime.pipeline  # noqa: F401
+    import lang.render  # noqa: F401
 
 
 async def _json_body(request: Request) -> dict | None:

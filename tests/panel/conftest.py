@@ -79,6 +79,14 @@ def shots(request):
     os.makedirs(folder, exist_ok=True)
 
     def take(page, name: str) -> str:
+        from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
+        try:  # let the drawing (decimated, behind the numbers) catch up with the numbers
+            page.wait_for_function("window.panelStats.armDrawnSeq === "
+                                   "Number(document.getElementById('seq').textContent)",
+                                   timeout=2000)
+        except PlaywrightTimeout:
+            pass  # mid-run it may never be level: take it as it is
         path = os.path.join(folder, f"{request.node.name}-{name}.png")
         page.screenshot(path=path, full_page=True)
         return path
