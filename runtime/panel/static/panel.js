@@ -38,9 +38,10 @@ function showLive(s) {
   $("gripper").textContent = fmt(s.gripper_mm, 1);
   $("tip-error").textContent = fmt(s.tip_error_mm, 3);
   $("seq").textContent = s.seq;
-  setState(s.state);
   const onRun = live.run && s.run === live.run.id;
   const ended = live.run && live.run.summary && live.run.summary.duration_s !== undefined;
+  // the run's last sample says `running`; once its end is known the controller is idle
+  setState(onRun && ended && s.state === "running" ? "idle" : s.state);
   if (onRun && !ended) {
     const planned = live.run.planned_s || 0;
     const frac = planned > 0 ? Math.min(1, s.tau / planned) : 0;
@@ -124,6 +125,7 @@ function showRun(run) {
       $("progress").textContent = `100 %  (${Number(s.duration_s).toFixed(2)} s, max tip error ${fmt(s.max_tip_error_mm, 3)} mm)`;
     }
     loadRuns();
+    setTimeout(loadRuns, 700);  // the log's row is written just after the event
   }
 }
 
@@ -327,7 +329,11 @@ function onUpdate(msg) {
   stats.updates += 1;
   showLink(msg.link, msg.status);
   $("holder").textContent = msg.holder;
-  if (msg.reset) { live = { run: null, points: [], lines: [], path: null, drawn: 0, dirty: true }; lastLine = null; }
+  if (msg.reset) {
+    live = { run: null, points: [], lines: [], path: null, drawn: 0, dirty: true };
+    lastLine = null;
+    $("line").textContent = "–";
+  }
   if (msg.run) showRun(msg.run);
   if (msg.points && msg.points.length) live.points.push(...msg.points);
   if (msg.lines && msg.lines.length) { live.lines = (live.lines || []).concat(msg.lines); markRun(msg.lines); }
