@@ -18,10 +18,11 @@ import numpy as np
 from . import trajectory as traj
 from .arm import make_arm
 from .checker import Checker
+from .lifeline import Lifeline
 from .log import LogWriter, recover
 from .protocol import ProtocolError
 from .runner import CommandError, Runner
-from .server import Server
+from .server import Limits, Server
 from .stream import Stream
 
 VERSION = "0.1.0"
@@ -31,13 +32,20 @@ VERSION = "0.1.0"
 class Options:
     host: str = "127.0.0.1"
     port: int = 0
-    db: str = "robolang-controller.db"
+    db: str = "robolang-controller.db"  # the CLI's default is in the user's state directory
     time_scale: float = 1.0
     link_loss: str = "continue"
     arm: str = "sim"
     heartbeat: float = 1.0  # s: clients ping this often; silence for 3 × this drops them
     client_queue: int = 4096  # frames buffered per client before a slow one is dropped
     inline_check: bool = False  # check scripts on the connection thread, not a worker process
+    token: str | None = None  # needed (`auth`) for every command that changes the arm's state
+    read_token: str | None = None  # if set, needed for telemetry and history too
+    max_connections: int = 2048
+    max_buffered: int = 256 << 20  # bytes queued out + partial frames in, all clients together
+    frame_timeout: float = 10.0  # s an unfinished frame may take (slowloris)
+    lifeline: bool | None = None  # a watchdog that kills our children if we are killed
+    # (None: whenever scripts are checked in a worker process)
 
 
 class Controller:
@@ -49,20 +57,25 @@ class Controller:
         # Listen and lock the log before touching it: a second controller started by mistake
         # on the same port or log must fail without marking the first one's run interrupted.
         self.server = Server(self, options.host, options.port, options.heartbeat,
-                             options.client_queue)
+                             Limits(options.max_connections, options.max_buffered,
+                                    options.frame_timeout, options.client_queue),
+                             options.token, options.read_token)
         try:
             self._log_lock = _lock_log(options.db)
         except BaseException:
             self.server.close()
             raise
+        watchdog = options.lifeline if options.lifeline is not None else not options.inline_check
+        self.lifeline = Lifeline.start() if watchdog else None
         self.recovery = recover(options.db)
         self._run_ids = self.recovery.next_run_id
         self._ids_lock = threading.Lock()
         self.log = LogWriter(options.db)
         self.stream = Stream(self.log, self.recovery.next_seq)
         arm = make_arm(options.arm, robot)
+        # after an unclean end the arm may have been cut off anywhere: home before a program
         self.runner = Runner(arm, robot, self.stream, self.log, options.time_scale,
-                             options.link_loss, options.arm)
+                             options.link_loss, options.arm, homed=self.recovery.clean)
         self.checker = Checker(robot, inline=options.inline_check)
         self.started_wall = time.time()
 
@@ -78,6 +91,8 @@ class Controller:
         for run_id in r.interrupted:
             self.stream.event("run_interrupted", run_id, reason="controller ended during the run")
         self.checker.ready()  # spawning and importing stalls the interpreter: before the loop
+        if self.lifeline is not None:
+            self.lifeline.watch()  # the checker worker and the resource tracker exist now
         self.runner.start()
         self.server.start()
         return self
@@ -90,6 +105,8 @@ class Controller:
         self.stream.event("controller_stopped")
         self.log.close(clean=True)
         self._log_lock.close()
+        if self.lifeline is not None:
+            self.lifeline.close()
 
     def describe(self) -> dict:
         return {"controller": VERSION, "robot": self.robot.name, "arm": self.options.arm,
@@ -101,10 +118,12 @@ class Controller:
         with self.server._lock:
             clients = [{"conn": c.id, "peer": c.peer, "client": c.name,
                         "subscribed": c.subscription is not None}
-                       for c in self.server.connections.values()]
+                       for c in list(self.server.connections.values())[:100]]
+            connections = len(self.server.connections)
         log = self.log
         return {**snap, **self.describe(), "next_seq": self.stream.next_seq, "clients": clients,
-                "loop": self.runner.stats.summary(),
+                "connections": connections, "subscribers": self.stream.subscribers,
+                "buffered_bytes": self.server.budget.used, "loop": self.runner.stats.summary(),
                 "log": {"backlog": log.backlog, "dropped": log.dropped, "rows": log.rows,
                         "batches": log.batches, "max_commit_ms": round(log.max_commit_s * 1e3, 3)}}
 
@@ -119,7 +138,16 @@ class Controller:
                           chars=len(source) if source is not None else None)
         return run_id
 
-    def submit(self, conn, source: str, filename: str, bind: bool, home_first: bool) -> dict:
+    def submit(self, conn, source: str, filename: str, bind: bool, home_first: bool,
+               files: list | None = None, lines: list | None = None) -> dict:
+        table = None
+        if files is not None or lines is not None:
+            from .bundle import BundleError, LineMap
+
+            try:
+                table = LineMap(files, lines, source.count("\n") + 1)
+            except BundleError as exc:
+                raise ProtocolError("bad_field", str(exc)) from None
         run_id = self._new_run(conn, "program", filename, source)
         try:
             outcome = self.checker.check(source, filename)
@@ -128,7 +156,11 @@ class Controller:
                                 reason=f"checker failed: {type(exc).__name__}")
             raise ProtocolError("internal", f"the checker failed: {type(exc).__name__}: {exc}",
                                 run_id=run_id) from None
+        if self.lifeline is not None:
+            self.lifeline.watch()  # the checker may have started a new worker
         diagnostics, text, errors = list(outcome.diagnostics), outcome.text, outcome.errors
+        if table is not None and diagnostics:  # name the files and lines the operator wrote
+            diagnostics, text = table.diagnostics(diagnostics, source)
         if errors:
             self.log.update_run(run_id, status="refused", ended=time.time(),
                                 reason=f"{errors} error(s) in the script",
@@ -138,12 +170,14 @@ class Controller:
             raise ProtocolError("check_failed", f"the script has {errors} error(s); not run",
                                 run_id=run_id, diagnostics=diagnostics, text=text)
         trajectory = outcome.trajectory
+        if table is not None:
+            trajectory = traj.relocate(trajectory, table.locate)
         if home_first:
             here = np.array(self.runner.hold_q)
             if float(np.max(np.abs(here - np.array(self.robot.home)))) > 1e-6:
                 trajectory = traj.concat(traj.home_move(self.robot, here, self.runner.hold_gripper),
                                          trajectory)
-        result = self._start(conn, run_id, "program", trajectory, bind)
+        result = self._start(conn, run_id, "program", trajectory, bind, homes=home_first)
         return {**result, "warnings": diagnostics, "text": text}
 
     def home(self, conn, bind: bool) -> dict:
@@ -151,10 +185,11 @@ class Controller:
         move = traj.home_move(self.robot, np.array(self.runner.hold_q), self.runner.hold_gripper)
         return self._start(conn, run_id, "home", move, bind)
 
-    def _start(self, conn, run_id: int, kind: str, trajectory, bind: bool) -> dict:
+    def _start(self, conn, run_id: int, kind: str, trajectory, bind: bool,
+               homes: bool = False) -> dict:
         try:
             result = self.runner.post("start", conn.id, trajectory=trajectory, run_id=run_id,
-                                      kind=kind, bind=bind)
+                                      kind=kind, bind=bind, homes=homes)
         except CommandError as exc:
             self.log.update_run(run_id, status="rejected", reason=exc.message, ended=time.time())
             self.stream.event("run_rejected", run_id, code=exc.code, reason=exc.message)

@@ -1,152 +1,157 @@
-"""One client connection: a reader thread (requests, heartbeat deadline) and a sender thread.
+"""One client connection's state: its socket (non-blocking, owned by the server's I/O thread),
+the bytes waiting to go out, the partial frame coming in, and the requests waiting to be served.
 
-Everything to the client goes through one bounded queue, served by the sender, so neither the
-control loop nor the reader ever blocks on a slow socket; when the queue is full (or a send
-stalls for the heartbeat deadline) the connection is dropped and the client can reconnect and
-catch up from the log. The client must send something (a `ping` at least) every heartbeat;
-silence for DEAD_AFTER heartbeats drops it even when TCP still looks alive.
+Any thread may queue output (`push`, `send`); only the I/O thread touches the socket. Output is
+bounded per connection in frames and bytes and, through `Budget`, across all connections: a
+client that cannot keep up is dropped (it reconnects and catches up from the log), so memory
+stays bounded whatever the clients do and nobody ever waits on a slow socket.
 """
 
 from __future__ import annotations
 
-import queue
 import socket
 import threading
+import time
+from collections import deque
 from typing import Callable
 
-from .protocol import FrameReader, FrameTooLarge, ProtocolError, encode, error_reply, parse_request
+from .protocol import FrameReader
 
 DEAD_AFTER = 3.0  # heartbeats of silence before a client is considered lost
 OUT_MAX = 4096  # frames waiting for a client's socket
+OUT_BYTES = 4 << 20  # bytes waiting for one client's socket
 SNDBUF = 64 * 1024  # bytes in the kernel per client
+MAX_PENDING = 256  # requests of one connection waiting to be served
+
+
+class Budget:
+    """A global byte budget shared by all connections (output queued + partial input)."""
+
+    def __init__(self, limit: int) -> None:
+        self.limit = limit
+        self.used = 0
+        self._lock = threading.Lock()
+
+    def take(self, n: int) -> bool:
+        with self._lock:
+            if self.used + n > self.limit:
+                return False
+            self.used += n
+            return True
+
+    def give(self, n: int) -> None:
+        with self._lock:
+            self.used -= n
 
 
 class Connection:
-    def __init__(self, sock: socket.socket, conn_id: int, peer: str, handle: Callable,
-                 ended: Callable, heartbeat: float, out_max: int = OUT_MAX) -> None:
+    def __init__(self, sock: socket.socket, conn_id: int, peer: str, budget: Budget,
+                 wake: Callable[["Connection"], None], out_max: int = OUT_MAX) -> None:
         self.sock, self.id, self.peer = sock, conn_id, peer
         self.name = ""
-        self.heartbeat = heartbeat
-        self.out: queue.Queue = queue.Queue(maxsize=out_max)
+        self.role = "none"  # none, read, control: what the connection has authenticated as
         self.subscription = None
         self.reason: str | None = None
-        self.closed = threading.Event()
-        self._handle, self._ended = handle, ended
+        self.closed_at = 0.0
+        self.closed = threading.Event()  # no more output accepted; the I/O thread will close
+        self.flush_first = False  # send what is queued before closing (an error reply)
+        self.frames = FrameReader()
+        self.partial_since: float | None = None  # monotonic time the unfinished frame began
+        self.partial_bytes = 0  # of the global budget, held by the unfinished frame
+        self.last_heard = time.monotonic()
+        self.requests: deque = deque()  # parsed frames waiting for a worker
+        self.serving = False  # a worker is serving this connection's requests (one at a time)
+        self.writing = False  # registered for EVENT_WRITE
+        self._out: deque = deque()
+        self._out_bytes = 0
+        self._out_max = out_max
+        self._budget = budget
+        self._wake = wake
         self._lock = threading.Lock()
-        self._reader = threading.Thread(target=self._read, name=f"conn-{conn_id}-read", daemon=True)
-        self._sender = threading.Thread(target=self._send, name=f"conn-{conn_id}-send", daemon=True)
+        self._room = threading.Condition(self._lock)
 
-    def start(self, hello: dict) -> None:
-        self.sock.settimeout(self.heartbeat * DEAD_AFTER)
-        self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        # a bounded kernel buffer: a stalled reader fills it (and then our queue) in well under
-        # a second of telemetry, instead of hiding megabytes of stale samples
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, SNDBUF)
-        self.send(encode(hello))
-        self._sender.start()
-        self._reader.start()
+    # -- any thread -----------------------------------------------------------------------
 
-    def send(self, frame: bytes, timeout: float = 0.5) -> bool:
-        """Queue a frame (never from the control loop); a full queue drops the client."""
-        if self.closed.is_set():
-            return False
-        try:
-            self.out.put(frame, timeout=timeout)
-            return True
-        except queue.Full:
+    def push(self, frame: bytes) -> bool:
+        """Queue a frame without waiting; over a limit the client is dropped (slow_reader)."""
+        with self._lock:
+            if self.closed.is_set():
+                return False
+            if (len(self._out) >= self._out_max or self._out_bytes + len(frame) > OUT_BYTES
+                    or not self._budget.take(len(frame))):
+                overflow = True
+            else:
+                overflow = False
+                self._out.append(frame)
+                self._out_bytes += len(frame)
+        if overflow:
             self.abort("slow_reader")
             return False
+        self._wake(self)
+        return True
+
+    def wait_room(self, timeout: float) -> bool:
+        """Wait until the queue is at most half full (replies, replays: never the loop);
+        False when it stayed fuller for `timeout` or the connection closed."""
+        with self._room:
+            self._room.wait_for(lambda: self.closed.is_set() or (
+                len(self._out) < self._out_max // 2 and self._out_bytes < OUT_BYTES // 2), timeout)
+            return not self.closed.is_set() and len(self._out) < self._out_max // 2 \
+                and self._out_bytes < OUT_BYTES // 2
+
+    def send(self, frame: bytes, timeout: float = 0.5) -> bool:
+        """Queue a frame, waiting up to `timeout` for room first."""
+        self.wait_room(timeout)
+        return self.push(frame)
 
     def abort(self, reason: str, flush: bool = False) -> None:
-        """End the connection; safe from any thread, never blocks (wakes both threads).
-
-        With `flush` the frames already queued are still sent (an error reply before closing).
-        """
+        """End the connection; safe from any thread, never blocks. With `flush` what is already
+        queued (an error reply) is still sent before the socket is closed."""
         with self._lock:
             if self.reason is None:
                 self.reason = reason
-        self.closed.set()
-        if not flush:
-            try:
-                self.sock.shutdown(socket.SHUT_RDWR)
-            except OSError:
-                pass
-        try:
-            self.out.put_nowait(None)
-        except queue.Full:
-            pass
+                self.flush_first = flush
+                self.closed_at = time.monotonic()
+            self.closed.set()
+            self._room.notify_all()
+        self._wake(self)
 
-    def join(self, timeout: float = 2.0) -> None:
-        for thread in (self._reader, self._sender):
-            if thread.is_alive() and thread is not threading.current_thread():
-                thread.join(timeout)
+    @property
+    def queued(self) -> int:
+        return len(self._out)
 
-    def _read(self) -> None:
-        frames = FrameReader()
-        try:
-            while not self.closed.is_set():
-                try:
-                    data = self.sock.recv(65536)
-                except socket.timeout:
-                    self.abort("heartbeat")
-                    break
-                except OSError:
-                    self.abort("error")
-                    break
-                if not data:
-                    self.abort("closed")
-                    break
-                try:
-                    batch = frames.feed(data)
-                except FrameTooLarge:
-                    self._push_now(error_reply(None, "frame_too_large",
-                                               "frame longer than the limit; closing"))
-                    self.abort("oversized_frame", flush=True)
-                    break
-                for frame in batch:
-                    self._serve(frame)
-        finally:
-            self.abort(self.reason or "closed", flush=True)
-            self._sender.join(timeout=2.0)
-            for step in (lambda: self.sock.shutdown(socket.SHUT_RDWR), self.sock.close):
-                try:
-                    step()
-                except OSError:
-                    pass
-            self._ended(self)
+    # -- the I/O thread -------------------------------------------------------------------
 
-    def _serve(self, frame: bytes) -> None:
-        rid = None
-        try:
-            request = parse_request(frame)
-            rid = request.id
-            result = self._handle(self, request)
-            if result is not None:
-                self.send(encode({"id": rid, "ok": True, **result}))
-        except ProtocolError as exc:
-            rid = exc.details.pop("id", rid)
-            self.send(error_reply(rid, exc.code, exc.message, **exc.details))
-        except Exception as exc:  # noqa: BLE001 - a bug of ours: an error reply, never a crash
-            self.send(error_reply(rid, "internal", f"{type(exc).__name__}: {exc}"))
-
-    def _push_now(self, frame: bytes) -> None:
-        try:
-            self.out.put_nowait(frame)
-        except queue.Full:
-            pass
-
-    def _send(self) -> None:
+    def write(self) -> bool:
+        """Send what the socket takes now; True when everything queued has gone."""
         while True:
-            frame = self.out.get()
-            if frame is None:
-                if self.closed.is_set():
-                    break
-                continue
+            with self._lock:
+                if not self._out:
+                    return True
+                if len(self._out) > 1:
+                    chunk = b"".join(self._out)
+                    self._out.clear()
+                    self._out.append(chunk)
+                chunk = self._out[0]
             try:
-                self.sock.sendall(frame)
-            except socket.timeout:
-                self.abort("slow_reader")
-                break
-            except OSError:
-                self.abort("error")
-                break
+                sent = self.sock.send(chunk[:262144])
+            except (BlockingIOError, InterruptedError):
+                return False
+            with self._lock:
+                if sent == len(chunk):
+                    self._out.popleft()
+                else:
+                    self._out[0] = chunk[sent:]
+                self._out_bytes -= sent
+                self._budget.give(sent)
+                self._room.notify_all()
+            if sent < min(len(chunk), 262144):
+                return False
+
+    def release(self) -> None:
+        """Give the budget back when the connection is gone."""
+        with self._lock:
+            self._budget.give(self._out_bytes + self.partial_bytes)
+            self._out_bytes = self.partial_bytes = 0
+            self._out.clear()
+            self._room.notify_all()

@@ -29,12 +29,20 @@ class FrameTooLarge(Exception):
     """More than MAX_FRAME bytes without a newline: the connection is closed."""
 
 
+INT64_MAX = (1 << 63) - 1  # sequence numbers and run ids are SQLite integers
+
+
 @dataclass(frozen=True)
 class Field:
+    """One request field; integers must lie in [low, high] (checked here, at the boundary,
+    so no handler ever sees a number SQLite or the log cannot hold)."""
+
     name: str
     types: tuple[type, ...]
     required: bool = False
     default: Any = None
+    low: int | None = None
+    high: int | None = None
 
 
 @dataclass(frozen=True)
@@ -47,23 +55,33 @@ class Request:
 _INT = (int,)
 _STR = (str,)
 _BOOL = (bool,)
+_LIST = (list,)
+
+#: Commands that change the arm's state: beyond loopback they need the control token.
+CONTROL_COMMANDS = frozenset({"submit", "pause", "resume", "stop", "home", "release"})
+#: Commands that only read (telemetry, history): the read token if one is set, else open.
+READ_COMMANDS = frozenset({"status", "subscribe", "unsubscribe", "runs"})
 
 COMMANDS: dict[str, tuple[Field, ...]] = {
     "hello": (Field("client", _STR, default=""),),
+    "auth": (Field("token", _STR, required=True),),
     "ping": (),
     "status": (),
     "submit": (Field("source", _STR, required=True), Field("filename", _STR, default="<submitted>"),
-               Field("bind", _BOOL, default=True), Field("home_first", _BOOL, default=False)),
+               Field("bind", _BOOL, default=True), Field("home_first", _BOOL, default=False),
+               Field("files", _LIST, default=None), Field("lines", _LIST, default=None)),
     "pause": (),
-    "resume": (),
+    "resume": (Field("bind", _BOOL, default=True),),
     "stop": (),
     "home": (Field("bind", _BOOL, default=True),),
     "release": (),
-    "subscribe": (Field("from_seq", _INT, default=None), Field("telemetry", _BOOL, default=True),
-                  Field("every", _INT, default=1)),
+    "subscribe": (Field("from_seq", _INT, default=None, low=0, high=INT64_MAX),
+                  Field("telemetry", _BOOL, default=True),
+                  Field("every", _INT, default=1, low=1, high=1_000_000)),
     "unsubscribe": (),
-    "runs": (Field("limit", _INT, default=20), Field("run_id", _INT, default=None),
-             Field("before", _INT, default=None)),
+    "runs": (Field("limit", _INT, default=20, low=0, high=INT64_MAX),
+             Field("run_id", _INT, default=None, low=0, high=INT64_MAX),
+             Field("before", _INT, default=None, low=0, high=INT64_MAX)),
 }
 
 
@@ -75,9 +93,10 @@ def parse_request(line: bytes) -> Request:
         raise ProtocolError("bad_json", f"frame is not UTF-8 ({exc.reason} at byte {exc.start})")
     try:
         message = json.loads(text)
-    except (json.JSONDecodeError, RecursionError) as exc:
-        raise ProtocolError("bad_json", f"frame is not JSON: {exc}" if isinstance(
-            exc, json.JSONDecodeError) else "frame is nested too deeply")
+    except RecursionError:
+        raise ProtocolError("bad_json", "frame is nested too deeply") from None
+    except ValueError as exc:  # JSONDecodeError, or an integer of more than 4300 digits
+        raise ProtocolError("bad_json", f"frame is not JSON: {str(exc)[:200]}") from None
     if not isinstance(message, dict):
         raise ProtocolError("bad_request", "a request must be a JSON object")
     rid = message.get("id")
@@ -105,8 +124,14 @@ def parse_request(line: bytes) -> Request:
             want = " or ".join(t.__name__ for t in f.types)
             raise ProtocolError("bad_field", f"`{f.name}` must be {want}, not "
                                 f"{type(value).__name__}", id=rid)
+        if isinstance(value, int) and not _in_range(value, f):
+            raise ProtocolError("bad_field", f"`{f.name}` must be in {f.low}..{f.high}", id=rid)
         args[f.name] = value
     return Request(rid, cmd, args)
+
+
+def _in_range(value: int, f: Field) -> bool:
+    return (f.low is None or value >= f.low) and (f.high is None or value <= f.high)
 
 
 def encode(message: dict) -> bytes:
@@ -128,6 +153,11 @@ class FrameReader:
     def __init__(self, limit: int = MAX_FRAME) -> None:
         self._buffer = bytearray()
         self._limit = limit
+
+    @property
+    def buffered(self) -> int:
+        """Bytes of an unfinished frame held."""
+        return len(self._buffer)
 
     def feed(self, data: bytes) -> list[bytes]:
         self._buffer += data

@@ -86,7 +86,7 @@ class LoopStats:
 
 class Runner:
     def __init__(self, arm, robot, stream, log, time_scale: float = 1.0,
-                 policy: str = "continue", arm_kind: str = "ideal") -> None:
+                 policy: str = "continue", arm_kind: str = "ideal", homed: bool = True) -> None:
         from kinematics import Arm
 
         if policy not in POLICIES:
@@ -105,6 +105,10 @@ class Runner:
         self.last_run: dict | None = None
         self.hold_q = np.array(robot.home, dtype=float)
         self.hold_gripper = float(robot.gripper.max_opening)
+        # False after an unclean stop: where the arm really is is not known (it may have been
+        # cut off mid-motion), so no program starts until a home run has completed
+        self.homed = homed
+        self.died: str | None = None  # why the loop thread ended, if it did
         self.actual = arm.reset(tuple(self.hold_q), self.hold_gripper)
         self.idle_every = max(1, round(IDLE_WALL_PERIOD * self.time_scale / self.period))
         self.tick = 0
@@ -120,9 +124,19 @@ class Runner:
 
     def post(self, name: str, conn: int | None = None, timeout: float = 5.0, **args) -> dict:
         """Ask the loop and wait for its answer (from a connection thread, never the loop)."""
-        command = Command(name, conn, args)
-        self.commands.put(command)
+        command = self.post_nowait(name, conn, **args)
         return command.reply.result(timeout=timeout)
+
+    def post_nowait(self, name: str, conn: int | None = None, **args) -> Command:
+        """Queue a command; its `reply` future is answered within a tick (or at once with a
+        CommandError when the loop is not running, so nobody waits on a dead thread)."""
+        command = Command(name, conn, args)
+        if self.died is not None:
+            raise CommandError("internal", f"the control loop has stopped: {self.died}")
+        self.commands.put(command)
+        if self.died is not None:  # died between the check and the put
+            self._fail_pending()
+        return command
 
     def shutdown(self, timeout: float = 10.0) -> None:
         """Stop a moving arm under control, then end the loop."""
@@ -140,6 +154,28 @@ class Runner:
     # -- the loop -------------------------------------------------------------------------
 
     def _run(self) -> None:
+        try:
+            self._loop()
+        except BaseException as exc:  # a bug of ours: say so, and answer everyone waiting
+            self.died = f"{type(exc).__name__}: {exc}"
+            self._fail_pending()
+            try:
+                self.stream.event("fault", None, reason=f"control loop stopped: {self.died}")
+            except Exception:  # noqa: BLE001 - the log may be what failed
+                pass
+            raise
+
+    def _fail_pending(self) -> None:
+        while True:
+            try:
+                command = self.commands.get_nowait()
+            except queue.Empty:
+                return
+            if not command.reply.done():
+                command.reply.set_exception(CommandError(
+                    "internal", f"the control loop has stopped: {self.died}"))
+
+    def _loop(self) -> None:
         period_wall = self.period / self.time_scale
         deadline = time.perf_counter()
         while not self._stopping.is_set():
@@ -165,9 +201,9 @@ class Runner:
         active = self.active
         if active is None:
             zero = np.zeros_like(self.hold_q)
-            q, qd, qdd, grip, line = self.hold_q, zero, zero, self.hold_gripper, None
+            q, qd, qdd, grip, line, file = self.hold_q, zero, zero, self.hold_gripper, None, None
         else:
-            q, qd, qdd, grip, line = self._setpoint(active)
+            q, qd, qdd, grip, line, file = self._setpoint(active)
         try:
             self.actual = self.arm.step(tuple(q), tuple(qd), tuple(qdd), grip)
         except Exception as exc:  # noqa: BLE001 - the arm failing is a fault, not a crash
@@ -184,7 +220,7 @@ class Runner:
         if active is not None or self.tick % self.idle_every == 0:
             seq = self.stream.telemetry(active.run_id if active else None, {
                 "t": round(self.actual.time, 6), "state": self.state,
-                "run": active.run_id if active else None, "line": line,
+                "run": active.run_id if active else None, "file": file, "line": line,
                 "tau": round(active.tau, 6) if active else None,
                 "rate": round(active.rate, 4) if active else 0.0,
                 "q_ref": [round(v, 6) for v in q.tolist()],
@@ -199,18 +235,18 @@ class Runner:
             self._fault(f"tracking error {joint_error:.3f} rad exceeds {FAULT_ERROR} rad")
         elif active is not None:
             self._after_sample(active)
-        self._publish_snapshot(line)
+        self._publish_snapshot(line, file)
 
     def _setpoint(self, a: Active):
         """The next setpoint of the active run, advancing τ at rate r."""
         if a.samples == 0:
             point = a.trajectory.at_tick(0)
-            return point.q, point.dq * a.rate, point.ddq, point.gripper, point.line
+            return point.q, point.dq * a.rate, point.ddq, point.gripper, point.line, point.file
         if a.tick is not None and a.rate == 1.0 and a.target == 1.0:
             a.tick += 1
             a.tau = a.tick * self.period
             point = a.trajectory.at_tick(a.tick)
-            return point.q, point.dq, point.ddq, point.gripper, point.line
+            return point.q, point.dq, point.ddq, point.gripper, point.line, point.file
         a.tick = None
         here = a.trajectory.at(a.tau)
         rate_dot = scaling.ramp_rate(here.dq, here.ddq, a.rate, a.target, self.max_accel)
@@ -220,7 +256,7 @@ class Runner:
         a.tau = min(a.tau + step, a.trajectory.duration)
         point = a.trajectory.at(a.tau)
         qdd = point.ddq * rate * rate + point.dq * applied
-        return point.q, point.dq * rate, qdd, point.gripper, point.line
+        return point.q, point.dq * rate, qdd, point.gripper, point.line, point.file
 
     def _after_sample(self, a: Active) -> None:
         done = a.tau >= a.trajectory.duration - 1e-12 if a.tick is None else \
@@ -266,19 +302,19 @@ class Runner:
         self.state = "faulted"
         self.stream.event("fault", None, reason=reason)
 
-    def _publish_snapshot(self, line) -> None:
+    def _publish_snapshot(self, line, file=None) -> None:
         a = self.active
         self.snapshot = {
-            "state": self.state, "t": round(self.actual.time, 6), "line": line,
+            "state": self.state, "t": round(self.actual.time, 6), "file": file, "line": line,
             "run": None if a is None else {
                 "id": a.run_id, "kind": a.kind, "tau": round(a.tau, 6), "rate": round(a.rate, 4),
                 "planned_s": round(a.trajectory.duration, 6), "samples": a.samples,
                 "bound": a.bound is not None, "intent": a.intent},
             "last_run": self.last_run, "q": [round(v, 6) for v in self.actual.q],
-            "at_home": self._at_home()}
+            "at_home": self._at_home(), "homed": self.homed}
 
     def _at_home(self) -> bool:
-        return self.active is None and bool(
+        return self.active is None and self.homed and bool(
             np.max(np.abs(self.hold_q - np.array(self.robot.home))) < 1e-6)
 
     # -- commands (loop thread) -----------------------------------------------------------
@@ -299,15 +335,22 @@ class Runner:
                 command.reply.set_result(result)
 
     def _cmd_start(self, c: Command) -> dict:
-        """Begin a run: `trajectory`, `run_id`, `kind`, `bind`, `home_first` in args."""
+        """Begin a run: `trajectory`, `run_id`, `kind`, `bind`, `homes` (it homes first) in args."""
         if self.active is not None:
             raise CommandError("busy", f"run {self.active.run_id} is {self.state}; stop it first")
         trajectory: Trajectory = c.args["trajectory"]
+        kind = c.args.get("kind", "program")
+        if not self.homed and kind != "home" and not c.args.get("homes"):
+            raise CommandError("not_at_home", "the controller did not stop cleanly last time, "
+                               "so where the arm is is not known: home it first (`robolang "
+                               "home`, or `robolang send --home`)")
         start = np.array(trajectory.start_q, dtype=float)
         if float(np.max(np.abs(start - self.hold_q))) > 1e-6:
-            raise CommandError("not_at_home", "the arm is not where the program starts (home); "
-                               "send `home` first, or submit with home_first")
-        a = Active(c.args["run_id"], c.args.get("kind", "program"), trajectory,
+            raise CommandError("not_at_home", "the arm is not where the program starts (home): "
+                               "home it first (`robolang home`, or `robolang send --home`)")
+        if kind == "home" or c.args.get("homes"):
+            self.homed = True  # the run starts by homing: from here on the position is known
+        a = Active(c.args["run_id"], kind, trajectory,
                    c.conn if c.args.get("bind", True) else None, self.tick + 1)
         self.active = a
         self.state = "running"

@@ -1,16 +1,17 @@
 """Sequence numbers and fan-out: every telemetry sample and event gets the next number, goes to
-the log, and to each subscriber's bounded queue, in one short critical section.
+the log and to a queue of published frames, in one short critical section.
 
-One lock makes "seq order = log order = order on every wire". Publishing never blocks: a
-subscriber whose queue is full is cut off (it reconnects and catches up from the log), so a
-stalled reader can never delay the control loop. A ring of recent frames lets a subscriber
-that replayed the log join the live stream without a gap.
+One lock makes "seq order = log order = order on every wire". Publishing costs the same with
+no subscriber or a thousand: the control loop numbers, encodes and logs each frame once, then
+appends it to `_pending`; the server's I/O thread (`fan_out`) copies it to the subscribers,
+off the loop's thread. A subscriber whose buffer is full is cut off (it reconnects and
+catches up from the log). A ring of recent frames lets a subscriber that replayed the log join
+the live stream without a gap.
 """
 
 from __future__ import annotations
 
 import json
-import queue
 import threading
 import time
 from collections import deque
@@ -22,17 +23,23 @@ RING = 8192  # recent frames kept for subscribers joining from the log
 
 @dataclass(eq=False)
 class Subscription:
-    """A subscriber's live feed: frames go to `out` (bounded); `on_overflow` cuts it off."""
+    """A subscriber's feed. `push(frame) -> bool` queues to its connection without blocking
+    (False: the connection is over its limits and being dropped)."""
 
-    out: queue.Queue
-    on_overflow: Callable[[], None]
+    push: Callable[[bytes], bool]
     telemetry: bool = True
     every: int = 1
+    min_seq: int = 0  # nothing numbered below this is delivered (a from_seq beyond the end)
+    cursor: int = -1  # the last seq considered: a frame at or below it was already handled
     counter: int = 0
     dead: bool = False
 
-    def offer(self, kind: str, frame: bytes) -> None:
-        if self.dead:
+    def offer(self, seq: int, kind: str, frame: bytes) -> None:
+        """Deliver one frame, once, in order (frames at or below the cursor are skipped)."""
+        if self.dead or seq <= self.cursor:
+            return
+        self.cursor = seq
+        if seq < self.min_seq:
             return
         if kind == "telemetry":
             if not self.telemetry:
@@ -40,26 +47,33 @@ class Subscription:
             self.counter += 1
             if self.every > 1 and (self.counter - 1) % self.every:
                 return
-        try:
-            self.out.put_nowait(frame)
-        except queue.Full:
+        if not self.push(frame):
             self.dead = True
-            self.on_overflow()
 
 
 class Stream:
-    """Assigns sequence numbers and delivers to the log and the subscribers."""
+    """Assigns sequence numbers and delivers to the log and (via `fan_out`) the subscribers."""
 
     def __init__(self, log, first_seq: int) -> None:
         self._log = log
         self._lock = threading.Lock()
         self._next = first_seq
-        self._subs: list[Subscription] = []
+        self._subs: list[Subscription] = []  # replaced, never mutated: fan_out reads it unlocked
         self._ring: deque = deque(maxlen=RING)  # (seq, kind, frame)
+        self._pending: deque = deque()  # published, not yet fanned out
+        self.wake: Callable[[], None] = lambda: None  # set by the server: "frames are pending"
 
     @property
     def next_seq(self) -> int:
         return self._next
+
+    @property
+    def has_pending(self) -> bool:
+        return bool(self._pending)
+
+    @property
+    def subscribers(self) -> int:
+        return len(self._subs)
 
     def telemetry(self, run_id, fields: dict) -> int:
         return self._emit("telemetry", run_id, None, fields)
@@ -78,13 +92,30 @@ class Stream:
                            **fields}
             body = json.dumps(message, separators=(",", ":"))
             self._log.record(kind, seq, run_id, type_, body)
-            frame = body.encode() + b"\n"
-            self._ring.append((seq, kind, frame))
+            item = (seq, kind, body.encode() + b"\n")
+            self._ring.append(item)
+            if self._subs:
+                self._pending.append(item)
+        if self._subs:
+            self.wake()
+        return seq
+
+    def fan_out(self) -> int:
+        """Copy the pending frames to every subscriber (the I/O thread); how many frames."""
+        done = 0
+        pending = self._pending
+        while pending:
+            try:
+                item = pending.popleft()
+            except IndexError:
+                break
             for sub in self._subs:
-                sub.offer(kind, frame)
-            if any(s.dead for s in self._subs):
+                sub.offer(*item)
+            done += 1
+        if done and any(s.dead for s in self._subs):
+            with self._lock:
                 self._subs = [s for s in self._subs if not s.dead]
-            return seq
+        return done
 
     def attach(self, sub: Subscription, after_seq: int, force: bool = False) -> int | None:
         """Go live from `after_seq` + 1: the ring's frames after it first, then every new one.
@@ -99,8 +130,9 @@ class Stream:
                     return None
                 for seq, kind, frame in self._ring:
                     if seq > after_seq:
-                        sub.offer(kind, frame)
-            self._subs.append(sub)
+                        sub.offer(seq, kind, frame)
+            sub.cursor = max(sub.cursor, self._next - 1)
+            self._subs = self._subs + [sub]
             return self._next
 
     def detach(self, sub: Subscription) -> None:

@@ -25,6 +25,7 @@ class Piece:
     gripper_start: float  # opening, m
     gripper_end: float
     line: int | None  # source line running
+    file: str | None = None  # the file of `line` (a script's INCLUDEd files have their own)
 
 
 @dataclass(frozen=True, eq=False)
@@ -34,6 +35,7 @@ class Point:
     ddq: np.ndarray  # d²q/dτ²
     gripper: float
     line: int | None
+    file: str | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -43,6 +45,7 @@ class Trajectory:
     start_q: tuple[float, ...]
     start_gripper: float
     start_line: int | None
+    start_file: str | None = None
 
     @property
     def ticks(self) -> int:
@@ -89,18 +92,18 @@ class Trajectory:
     def _eval(self, piece: Piece, t_local: float, fraction: float) -> Point:
         q, qd, qdd = piece.motion.at(np.array([t_local]))
         grip = piece.gripper_start + (piece.gripper_end - piece.gripper_start) * fraction
-        return Point(q[0], qd[0], qdd[0], float(grip), piece.line)
+        return Point(q[0], qd[0], qdd[0], float(grip), piece.line, piece.file)
 
     def _start(self) -> Point:
         zero = np.zeros(len(self.start_q))
         return Point(np.array(self.start_q, dtype=float), zero, zero.copy(), self.start_gripper,
-                     self.start_line)
+                     self.start_line, self.start_file)
 
     def _end(self) -> Point:
         piece = self.pieces[-1]
         q, _, _ = piece.motion.at(np.array([piece.ticks * self.period]))
         zero = np.zeros(q.shape[1])
-        return Point(q[0], zero, zero.copy(), piece.gripper_end, piece.line)
+        return Point(q[0], zero, zero.copy(), piece.gripper_end, piece.line, piece.file)
 
 
 def _line(instruction) -> int | None:
@@ -108,14 +111,32 @@ def _line(instruction) -> int | None:
     return origin.span.line if origin is not None else None
 
 
+def _file(instruction) -> str | None:
+    origin = getattr(instruction, "origin", None)
+    return origin.span.file if origin is not None else None
+
+
 def from_plan(plan) -> Trajectory:
     """A checked program's plan: one piece per segment that takes time."""
     pieces = tuple(Piece(s.start_tick, s.ticks, s.motion, s.gripper_start, s.gripper_end,
-                         _line(s.instruction))
+                         _line(s.instruction), _file(s.instruction))
                    for s in plan.segments if s.ticks > 0 and s.motion is not None)
-    first = _line(plan.segments[0].instruction) if plan.segments else None
+    first = plan.segments[0].instruction if plan.segments else None
     return Trajectory(pieces, plan.period, tuple(plan.robot.home),
-                      float(plan.robot.gripper.max_opening), first)
+                      float(plan.robot.gripper.max_opening), _line(first), _file(first))
+
+
+def relocate(trajectory: Trajectory, locate) -> Trajectory:
+    """The same motion with each (line) replaced by `locate(line)` -> (file, line): a
+    flattened program's lines named as the operator wrote them (runtime.controller.bundle)."""
+    def where(line):
+        return (None, None) if line is None else locate(line)
+
+    pieces = tuple(Piece(p.start_tick, p.ticks, p.motion, p.gripper_start, p.gripper_end,
+                         where(p.line)[1], where(p.line)[0]) for p in trajectory.pieces)
+    file, line = where(trajectory.start_line)
+    return Trajectory(pieces, trajectory.period, trajectory.start_q, trajectory.start_gripper,
+                      line, file)
 
 
 def home_move(robot, start, gripper: float, fraction: float = 0.5) -> Trajectory:
@@ -134,6 +155,6 @@ def concat(first: Trajectory, second: Trajectory) -> Trajectory:
     """`second` after `first` (a home move before a program that starts at home)."""
     offset = first.ticks
     moved = tuple(Piece(p.start_tick + offset, p.ticks, p.motion, p.gripper_start, p.gripper_end,
-                        p.line) for p in second.pieces)
+                        p.line, p.file) for p in second.pieces)
     return Trajectory(first.pieces + moved, first.period, first.start_q, first.start_gripper,
                       first.start_line)
