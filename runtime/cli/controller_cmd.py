@@ -8,6 +8,7 @@ following client is interrupted (the run goes on on the controller, per its link
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 
@@ -17,6 +18,21 @@ POLICY_MEANING = {"continue": "it runs on to the end",
                   "hold": "it pauses in place until a client resumes it",
                   "stop": "it comes to a controlled stop"}
 ENDS = ("run_completed", "run_stopped", "run_faulted")
+TOKEN_ENV = "ROBOLANG_CONTROLLER_TOKEN"
+READ_TOKEN_ENV = "ROBOLANG_CONTROLLER_READ_TOKEN"
+LOOPBACK = ("127.0.0.1", "localhost", "::1")
+
+
+def state_dir() -> str:
+    """Where the controller's log lives by default: $XDG_STATE_HOME/robolang, else
+    ~/.local/state/robolang (the XDG Base Directory specification's default for state)."""
+    base = os.environ.get("XDG_STATE_HOME") or os.path.join(os.path.expanduser("~"), ".local",
+                                                            "state")
+    return os.path.join(base, "robolang")
+
+
+def default_db() -> str:
+    return os.path.join(state_dir(), "controller.db")
 
 
 def register(subparsers) -> None:
@@ -26,9 +42,11 @@ def register(subparsers) -> None:
                     "(docs/protocol.md). Programs are checked first and run to the end on their "
                     "own; the link-loss policy says what happens when the submitting client "
                     "goes away. Everything is logged to an SQLite file.")
-    _address(ctl)
-    ctl.add_argument("--db", metavar="PATH", default="robolang-controller.db",
-                     help="SQLite log of runs, events and telemetry (default: %(default)s)")
+    _address(ctl, client=False)
+    ctl.add_argument("--db", metavar="PATH", default=None,
+                     help="SQLite log of runs, events and telemetry (default: controller.db in "
+                          "$XDG_STATE_HOME/robolang, or ~/.local/state/robolang; here: "
+                          f"{default_db()})")
     ctl.add_argument("--time-scale", type=float, default=1.0, metavar="F",
                      help="run F times faster than real time (tests, demos; default 1)")
     ctl.add_argument("--link-loss", choices=("continue", "hold", "stop"), default="continue",
@@ -38,6 +56,15 @@ def register(subparsers) -> None:
                      help="sim: the MuJoCo PID simulator (default); ideal: follows exactly")
     ctl.add_argument("--heartbeat", type=float, default=1.0, metavar="S",
                      help="clients ping every S seconds; silent for 3 S means lost (default 1)")
+    ctl.add_argument("--token-file", metavar="FILE", default=None,
+                     help=f"a secret (first line of FILE, or ${TOKEN_ENV}) that clients must "
+                          "give before any command that moves or stops the arm; required "
+                          "with a --host beyond loopback")
+    ctl.add_argument("--read-token-file", metavar="FILE", default=None,
+                     help=f"a second secret (or ${READ_TOKEN_ENV}) for telemetry and history "
+                          "only (default: those need no token)")
+    ctl.add_argument("--max-connections", type=int, default=2048, metavar="N",
+                     help="clients served at once (default %(default)s)")
     ctl.set_defaults(func=controller_handler)
 
     send = subparsers.add_parser("send", help="submit a script to the controller",
@@ -84,10 +111,25 @@ def register(subparsers) -> None:
     runs.set_defaults(func=runs_handler)
 
 
-def _address(parser: argparse.ArgumentParser) -> None:
+def _address(parser: argparse.ArgumentParser, client: bool = True) -> None:
     parser.add_argument("--host", default="127.0.0.1", help="controller address (default %(default)s)")
     parser.add_argument("--port", type=int, default=DEFAULT_PORT,
                         help="controller port (default %(default)s)")
+    if client:
+        parser.add_argument("--token-file", metavar="FILE", default=None,
+                            help=f"the controller's token (first line of FILE; default "
+                                 f"${TOKEN_ENV} if set)")
+
+
+def read_token(path: str | None, env: str) -> str | None:
+    """A token from the first line of `path`, else from the environment variable `env`."""
+    if path is not None:
+        with open(path, encoding="utf-8") as handle:
+            token = handle.readline().strip()
+        if not token:
+            raise ValueError(f"{path} holds no token")
+        return token
+    return os.environ.get(env) or None
 
 
 def _error(message: str) -> None:
@@ -118,8 +160,30 @@ def controller_handler(args) -> int:
     if not 0 <= args.port <= 65535:
         _error(f"--port must be 0..65535, not {args.port}")
         return EXIT_USAGE
-    options = Options(args.host, args.port, args.db, args.time_scale, args.link_loss, args.arm,
-                      args.heartbeat)
+    if args.max_connections < 1:
+        _error("--max-connections must be at least 1")
+        return EXIT_USAGE
+    try:
+        token = read_token(args.token_file, TOKEN_ENV)
+        read_only = read_token(args.read_token_file, READ_TOKEN_ENV)
+    except (OSError, ValueError) as exc:
+        _error(f"cannot read the token: {getattr(exc, 'strerror', None) or exc}")
+        return EXIT_USAGE
+    if args.host not in LOOPBACK:
+        if token is None:
+            _error(f"--host {args.host} lets other machines connect: give a token "
+                   f"(--token-file FILE or ${TOKEN_ENV}) so only its holders can move the arm")
+            return EXIT_USAGE
+        print(f"robolang controller: warning: listening on {args.host}, beyond loopback: anyone "
+              "who can reach this port can watch; commands that move the arm need the token",
+              file=sys.stderr, flush=True)
+    db = args.db or default_db()
+    if args.db is None:
+        os.makedirs(state_dir(), mode=0o700, exist_ok=True)
+    _raise_file_limit(args.max_connections)
+    options = Options(args.host, args.port, db, args.time_scale, args.link_loss, args.arm,
+                      args.heartbeat, token=token, read_token=read_only,
+                      max_connections=args.max_connections)
     sys.setswitchinterval(0.001)  # the loop gets the GIL back within 1 ms, not 5
     try:
         controller = Controller(robot, options)
@@ -127,7 +191,7 @@ def controller_handler(args) -> int:
         _error(str(exc))
         return EXIT_USAGE
     except (OSError, sqlite3.Error) as exc:
-        _error(f"cannot listen on {args.host}:{args.port} or open {args.db}: "
+        _error(f"cannot listen on {args.host}:{args.port} or open {db}: "
                f"{getattr(exc, 'strerror', None) or exc}")
         return EXIT_USAGE
     done = threading.Event()
@@ -137,7 +201,7 @@ def controller_handler(args) -> int:
     gc.freeze()  # the imported world is never scanned again: shorter collector pauses
     host, port = controller.address
     print(f"robolang controller listening on {host}:{port} (arm {args.arm}, link loss "
-          f"{args.link_loss}, time scale {args.time_scale:g}, log {args.db})", flush=True)
+          f"{args.link_loss}, time scale {args.time_scale:g}, log {db})", flush=True)
     try:
         while not done.wait(0.5):
             pass
@@ -148,13 +212,34 @@ def controller_handler(args) -> int:
     return EXIT_OK
 
 
+def _raise_file_limit(connections: int) -> None:
+    """Room for `connections` sockets: raise the soft descriptor limit towards the hard one."""
+    try:
+        import resource
+    except ImportError:
+        return
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    want = connections + 64
+    if soft != resource.RLIM_INFINITY and soft < want:
+        top = want if hard == resource.RLIM_INFINITY else min(want, hard)
+        try:
+            resource.setrlimit(resource.RLIMIT_NOFILE, (top, hard))
+        except (ValueError, OSError):
+            pass
+
+
 # -- clients ------------------------------------------------------------------------------
 
 
 def _connect(args, name: str):
-    from runtime.controller.client import Client
+    from runtime.controller.client import Client, LinkError
 
-    return Client(args.host, args.port, name=name)
+    try:
+        token = read_token(args.token_file, TOKEN_ENV)
+    except (OSError, ValueError) as exc:
+        raise LinkError(f"cannot read the token: {getattr(exc, 'strerror', None) or exc}") \
+            from None
+    return Client(args.host, args.port, name=name, token=token)
 
 
 def _run_client(args, body) -> int:
@@ -183,16 +268,41 @@ def send_handler(args) -> int:
     except (OSError, UnicodeDecodeError) as exc:
         _error(f"cannot read {args.file}: {getattr(exc, 'strerror', None) or exc}")
         return EXIT_USAGE
-    return _run_client(args, lambda client: _send(client, args, source))
+    fields: dict = {"source": source, "filename": args.file}
+    texts = {(args.file, i + 1): text for i, text in enumerate(source.split("\n"))}
+    if _has_include(source):
+        # the controller reads no files for a client: resolve the INCLUDEs here, where the
+        # files are, and send one program with its file table (runtime.controller.bundle)
+        from lang.render import render
+        from runtime.controller.bundle import flatten
+
+        from .check_cmd import use_color
+
+        bundle, result = flatten(args.file)
+        if bundle is None:
+            sys.stdout.write(render(result.diagnostics, result.sources, format="human",
+                                    color=use_color(sys.stdout)))
+            print("refused: the INCLUDEd files have errors; not sent")
+            return EXIT_FAILED
+        fields = {"source": bundle.source, "filename": args.file, "files": list(bundle.files),
+                  "lines": [list(r) for r in bundle.lines]}
+        texts = bundle.texts
+    return _run_client(args, lambda client: _send(client, args, fields, texts))
 
 
-def _send(client, args, source: str) -> int:
+def _has_include(source: str) -> bool:
+    import re
+
+    return re.search(r"(?im)^[ \t]*include\b", source) is not None
+
+
+def _send(client, args, fields: dict, texts: dict) -> int:
     from runtime.controller.client import LinkError, RequestFailed
 
     policy = client.hello.get("policy", "continue")
     try:
-        started = client.request("submit", timeout=90.0, source=source, filename=args.file,
-                                 bind=args.follow, home_first=args.home)
+        started = client.request("submit", timeout=90.0, bind=args.follow, home_first=args.home,
+                                 **fields)
     except RequestFailed as exc:
         if exc.code == "check_failed":
             sys.stdout.write(exc.error.get("text", ""))
@@ -207,10 +317,9 @@ def _send(client, args, source: str) -> int:
           f"{started['samples']:,} setpoints", flush=True)
     if not args.follow:
         return EXIT_OK
-    lines = source.splitlines()
     try:
         client.request("subscribe", from_seq=started["seq"])
-        return _follow(client, run_id, lines)
+        return _follow(client, run_id, texts, args.file)
     except LinkError as exc:
         _error(f"{exc}; run {run_id} goes on on the controller (link-loss policy {policy}: "
                f"{POLICY_MEANING.get(policy, '')})")
@@ -221,7 +330,7 @@ def _send(client, args, source: str) -> int:
         return EXIT_INTERRUPTED
 
 
-def _follow(client, run_id: int, lines: list[str]) -> int:
+def _follow(client, run_id: int, texts: dict, main: str) -> int:
     current = None
     while True:
         event = client.next_event(timeout=1.0)
@@ -229,11 +338,12 @@ def _follow(client, run_id: int, lines: list[str]) -> int:
             continue
         kind = event.get("event")
         if kind == "telemetry":
-            line = event.get("line")
-            if line is not None and line != current:
-                current = line
-                text = lines[line - 1].strip() if 0 < line <= len(lines) else ""
-                print(f"  t={event.get('tau', 0):7.2f} s  line {line:>3}  {text}", flush=True)
+            line, file = event.get("line"), event.get("file") or main
+            if line is not None and (file, line) != current:
+                current = (file, line)
+                text = texts.get((file, line), "").strip()
+                where = f"line {line:>3}" if file == main else f"{file}:{line}"
+                print(f"  t={event.get('tau', 0):7.2f} s  {where}  {text}", flush=True)
         elif kind in ENDS:
             verb = kind.removeprefix("run_")
             print(f"run {run_id} {verb} after {event.get('duration_s', 0):.2f} s "
@@ -278,8 +388,12 @@ def status_handler(args) -> int:
 
 
 def simple_handler(args) -> int:
+    # a one-shot command's link closes as soon as it is answered: it must not become the run's
+    # bound link, or the link-loss policy (hold, stop) would fire at once
+    fields = {"bind": False} if args.request in ("resume", "home") else {}
+
     def body(client) -> int:
-        reply = client.request(args.request)
+        reply = client.request(args.request, **fields)
         if args.json:
             import json
             print(json.dumps(reply))
@@ -314,6 +428,13 @@ def stop_handler(args) -> int:
 
 def watch_handler(args) -> int:
     import json
+
+    if args.every is not None and args.every < 1:
+        _error(f"--every must be at least 1, not {args.every}")
+        return EXIT_USAGE
+    if args.from_seq is not None and args.from_seq < 0:
+        _error(f"--from must be 0 or more, not {args.from_seq}")
+        return EXIT_USAGE
 
     def body(client) -> int:
         every = args.every
@@ -356,8 +477,8 @@ def runs_handler(args) -> int:
                 print(json.dumps(run, indent=1))
                 return EXIT_OK
             for key, value in run.items():
-                if key not in ("source", "diagnostics"):
-                    print(f"{key:>20}: {value}")
+                if key not in ("source", "diagnostics") and value is not None:
+                    print(f"{key:>20}: {_human(key, value)}")
             if run.get("source"):
                 print("source:\n" + run["source"])
             return EXIT_OK
@@ -375,3 +496,11 @@ def runs_handler(args) -> int:
                   f"{duration:>9} {err:>10}  {run['filename'] or ''}")
         return EXIT_OK
     return _run_client(args, body)
+
+
+def _human(key: str, value) -> str:
+    """A run field as a person reads it: Unix times as local date and time."""
+    if key in ("submitted", "started", "ended") and isinstance(value, (int, float)):
+        return time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(value)) + \
+            f".{int(value * 1000) % 1000:03d}"
+    return str(value)
