@@ -1,62 +1,125 @@
-"""Controller figures: loop lateness, the highest sustainable telemetry rate, log throughput.
+"""Controller figures: loop lateness (with and without 1,000 watchers), the tick rate it keeps
+at 1-100 × real time, log throughput.
 
-    python benchmarks/bench_controller.py [--quick]
+    python benchmarks/bench_controller.py [--quick] [--watchers N]
 
 The loop runs in this process with the ideal arm (the arm's own cost is not measured), the
-checker in its worker process, and the interpreter switch interval the CLI sets (1 ms).
+checker in its worker process, and the interpreter switch interval the CLI sets (1 ms). Each
+case runs programs back to back for a fixed window of wall time (a fast run at 100 × ends in
+a fraction of a second: one run alone is too short to measure). Watchers are raw subscribers
+in a separate process (`--swarm`), each taking every sample and pinging every heartbeat, so
+their own reading costs this process nothing.
 """
 
 from __future__ import annotations
 
 import argparse
 import gc
+import json
 import os
+import subprocess
 import sys
 import tempfile
 import time
 
-sys.path.insert(0, os.path.abspath(os.path.join(os.path.dirname(__file__), "..")))
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+sys.path.insert(0, ROOT)
 
 
-def _run(scale: float, subscribers: int, source: str, robot) -> dict:
+def swarm(port: int, count: int, seconds: float) -> None:
+    """A separate process: `count` watchers subscribed live to every sample, read and dropped.
+    Prints one JSON line when all are subscribed, and one with what they received at the end."""
+    import selectors
+    import socket
+
+    try:
+        import resource
+        soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+        resource.setrlimit(resource.RLIMIT_NOFILE, (min(hard, max(soft, count + 64)), hard))
+    except (ImportError, ValueError, OSError):
+        pass
+    sel = selectors.DefaultSelector()
+    socks = []
+    for _ in range(count):
+        s = socket.create_connection(("127.0.0.1", port), timeout=30)
+        s.sendall(b'{"id":1,"cmd":"subscribe"}\n')
+        s.setblocking(False)
+        sel.register(s, selectors.EVENT_READ)
+        socks.append(s)
+    print(json.dumps({"subscribed": count}), flush=True)
+    received = lost = 0
+    end = time.monotonic() + seconds
+    next_ping = time.monotonic()
+    while time.monotonic() < end:
+        if time.monotonic() >= next_ping:
+            for s in socks:
+                try:
+                    s.send(b'{"cmd":"ping"}\n')
+                except OSError:
+                    pass
+            next_ping = time.monotonic() + 0.9  # the heartbeat is 1 s
+        for key, _ in sel.select(0.05):
+            try:
+                data = key.fileobj.recv(1 << 20)
+            except BlockingIOError:
+                continue
+            except OSError:
+                data = b""
+            if not data:
+                sel.unregister(key.fileobj)
+                lost += 1
+            received += data.count(b"\n")
+    print(json.dumps({"frames": received, "lost": lost}), flush=True)
+    for s in socks:
+        s.close()
+
+
+def _submit_until(ctl, client, source: str, window: float) -> None:
+    """Programs back to back until `window` seconds of wall time have passed."""
+    end = time.perf_counter() + window
+    while time.perf_counter() < end:
+        started = client.request("submit", source=source, bind=False, timeout=60)
+        run_id = started["run_id"]
+        while (ctl.runner.snapshot.get("last_run") or {}).get("run") != run_id and \
+                time.perf_counter() < end:
+            time.sleep(0.01)
+
+
+def measure(scale: float, watchers: int, source: str, robot, window: float) -> dict:
     from runtime.controller.app import Controller, Options
     from runtime.controller.client import Client
 
     with tempfile.TemporaryDirectory() as tmp:
         ctl = Controller(robot, Options(db=os.path.join(tmp, "b.db"), time_scale=scale,
-                                        arm="ideal")).start()
+                                        arm="ideal", max_connections=watchers + 64)).start()
         gc.freeze()  # as the CLI does: startup objects are never scanned again
-        watchers = [Client(*ctl.address) for _ in range(subscribers)]
+        proc = None
         try:
-            for w in watchers:
-                w.request("subscribe")
+            if watchers:
+                proc = subprocess.Popen([sys.executable, __file__, "--swarm",
+                                         str(ctl.address[1]), str(watchers),
+                                         str(window + 30)], stdout=subprocess.PIPE, text=True)
+                json.loads(proc.stdout.readline())
+                deadline = time.monotonic() + 30
+                while ctl.stream.subscribers < watchers and time.monotonic() < deadline:
+                    time.sleep(0.05)
             with Client(*ctl.address) as client:
-                started = client.request("submit", source=source, bind=False, timeout=60)
                 stats = ctl.runner.stats
                 stats.recent.clear()
                 stats.max_late = stats.max_work = 0.0
                 ticks0, wall0 = stats.ticks, time.perf_counter()
-                # the run may not have started when submit answers; a fast run may be over
-                # before the first look: wait for it to start, then for it to end
-                run_id = started["run_id"]
-                while (ctl.runner.snapshot["state"] != "running"
-                       and (ctl.runner.snapshot.get("last_run") or {}).get("run") != run_id
-                       and time.perf_counter() - wall0 < 5):
-                    time.sleep(0.001)
-                while ctl.runner.snapshot["state"] == "running":
-                    time.sleep(0.02)
-                    for w in watchers:  # keep up: drain what arrived
-                        while w.next_event(timeout=0) is not None:
-                            pass
+                _submit_until(ctl, client, source, window)
                 wall = time.perf_counter() - wall0
-                rate = (stats.ticks - ticks0) / wall
-                out = {"scale": scale, "subscribers": subscribers,
-                       "target_hz": round(scale / ctl.runner.period),
-                       "achieved_hz": round(rate), **stats.summary(),
-                       "log_dropped": ctl.log.dropped}
+                status = client.request("status")
+            out = {"scale": scale, "watchers": watchers, "subscribed": ctl.stream.subscribers,
+                   "target_hz": round(scale / ctl.runner.period),
+                   "achieved_hz": round((stats.ticks - ticks0) / wall), **stats.summary(),
+                   "log_dropped": ctl.log.dropped, "buffered_kib": status["buffered_bytes"] // 1024}
         finally:
-            for w in watchers:
-                w.close()
+            if proc is not None:
+                proc.kill()
+                proc.wait()
+                proc.stdout.close()
             ctl.close()
     return out
 
@@ -84,7 +147,7 @@ def _log_throughput(rows: int) -> dict:
             "dropped": log.dropped}
 
 
-def _bare_sleep_loop(period: float = 0.01, ticks: int = 1500) -> dict:
+def bare_sleep_loop(period: float = 0.01, ticks: int = 1500) -> dict:
     """The machine's own jitter: a loop that only sleeps to absolute deadlines, like the
     controller's, with no work. Its lateness is the floor the controller cannot beat here."""
     deadline = time.perf_counter()
@@ -103,23 +166,26 @@ def _bare_sleep_loop(period: float = 0.01, ticks: int = 1500) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--watchers", type=int, default=1000,
+                        help="watchers for the lateness comparison (default %(default)s)")
+    parser.add_argument("--window", type=float, default=10.0, help="s of wall time per case")
+    parser.add_argument("--swarm", nargs=3, metavar=("PORT", "N", "S"), help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.swarm:
+        swarm(int(args.swarm[0]), int(args.swarm[1]), float(args.swarm[2]))
+        return
     sys.setswitchinterval(0.001)
     from kinematics import load_robot
 
     robot = load_robot(None)
-    root = os.path.join(os.path.dirname(__file__), "..", "examples")
-    source = open(os.path.join(root, "pick_and_place.robot")).read()  # 24.1 s planned
-    cases = [(1.0, 0), (20.0, 0), (20.0, 2), (50.0, 0), (100.0, 0)]
+    source = open(os.path.join(ROOT, "examples", "pick_and_place.robot")).read()  # 24.1 s
+    window = 4.0 if args.quick else args.window
+    print(bare_sleep_loop(ticks=500 if args.quick else 1500), flush=True)
+    cases = [(1.0, 0), (1.0, args.watchers), (20.0, 0), (100.0, 0)]
     if args.quick:
-        cases = [(20.0, 0), (20.0, 2)]
-    print(_bare_sleep_loop(ticks=500 if args.quick else 1500), flush=True)
-    for scale, subs in cases:
-        if scale == 1.0:
-            short = "SPEED 50\nMOVEJ JOINTS(30, 90, -90, -60, 0)\nHOME\n"
-            print(_run(scale, subs, short, robot), flush=True)
-        else:
-            print(_run(scale, subs, source, robot), flush=True)
+        cases = [(1.0, 0), (1.0, min(args.watchers, 200)), (100.0, 0)]
+    for scale, watchers in cases:
+        print(measure(scale, watchers, source, robot, window), flush=True)
     print(_log_throughput(50_000 if args.quick else 200_000), flush=True)
 
 

@@ -33,7 +33,7 @@ class RequestFailed(Exception):
 
 class Client:
     def __init__(self, host: str = "127.0.0.1", port: int = 7421, name: str = "robolang",
-                 timeout: float = 5.0, heartbeat: bool = True) -> None:
+                 timeout: float = 5.0, heartbeat: bool = True, token: str | None = None) -> None:
         try:
             self.sock = socket.create_connection((host, port), timeout=timeout)
         except OSError as exc:
@@ -58,6 +58,8 @@ class Client:
             self._pinger.start()
         if name:
             self.request("hello", client=name)
+        if token is not None:
+            self.request("auth", token=token)
 
     def _first_frame(self, timeout: float) -> dict:
         try:

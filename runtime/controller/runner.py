@@ -112,6 +112,7 @@ class Runner:
         self.actual = arm.reset(tuple(self.hold_q), self.hold_gripper)
         self.idle_every = max(1, round(IDLE_WALL_PERIOD * self.time_scale / self.period))
         self.tick = 0
+        self.next_deadline = float("inf")  # perf_counter time of the next tick (for yielding)
         self.snapshot: dict = {}
         self._stopping = threading.Event()
         self._thread = threading.Thread(target=self._run, name="controller-loop", daemon=True)
@@ -191,6 +192,7 @@ class Runner:
             self.stats.ticks += 1
             self.stats.max_work = max(self.stats.max_work, time.perf_counter() - now)
             deadline += period_wall
+            self.next_deadline = deadline
             delay = deadline - time.perf_counter()
             if delay > 0:
                 time.sleep(delay)

@@ -37,6 +37,8 @@ REPLAYERS = 4  # threads replaying the log to subscribers
 HOUSEKEEPING = 0.1  # s between heartbeat / deadline sweeps
 FLUSH_MIN = 0.005  # s: the I/O thread copies and writes at most this often per watcher...
 FLUSH_PER_WATCHER = 50e-6  # ...plus this per watcher (1,000 watchers: one pass per 55 ms)
+YIELD_MARGIN = 0.0005  # s: this close to the loop's next tick, the I/O thread steps aside
+YIELD_MAX = 0.005  # s it waits for that tick at most
 
 
 class Limits:
@@ -74,6 +76,7 @@ class Server:
         self._replayers = concurrent.futures.ThreadPoolExecutor(REPLAYERS, "controller-replay")
         self._thread = threading.Thread(target=self._io, name="controller-io", daemon=True)
         self.rejected = 0  # connections refused at the cap
+        self._yielded_tick = -1
 
     def start(self) -> None:
         self.app.stream.wake = self._poke
@@ -136,7 +139,7 @@ class Server:
                 now = time.monotonic()
                 if now >= next_flush and (self._dirty or stream.has_pending):
                     # batch: one copy-and-write pass per interval, however many frames
-                    stream.fan_out()
+                    stream.fan_out(self.yield_to_loop)
                     self._flush()
                     watchers = stream.subscribers
                     next_flush = now + FLUSH_MIN + FLUSH_PER_WATCHER * watchers
@@ -262,10 +265,28 @@ class Server:
             except RuntimeError:  # shutting down
                 conn.serving = False
 
+    def yield_to_loop(self) -> None:
+        """Step aside (release the interpreter) when the control loop's tick is due.
+
+        A long pass over a thousand sockets holds the GIL in stretches; the loop, waking at its
+        deadline, would wait up to a switch interval for it, again and again. So the passes
+        call this between sockets: once per tick, just before it, they sleep until the loop has
+        ticked (at most YIELD_MAX), and the loop runs on time with the GIL uncontended.
+        """
+        stats, runner = self.app.runner.stats, self.app.runner
+        tick = stats.ticks
+        if tick == self._yielded_tick or time.perf_counter() < runner.next_deadline - YIELD_MARGIN:
+            return
+        self._yielded_tick = tick
+        until = time.perf_counter() + YIELD_MAX
+        while stats.ticks == tick and time.perf_counter() < until:
+            time.sleep(0.0002)
+
     def _flush(self) -> None:
         with self._dirty_lock:
             dirty, self._dirty = self._dirty, set()
         for conn in dirty:
+            self.yield_to_loop()
             if conn.id not in self.connections:
                 continue
             if conn.closed.is_set() and not conn.flush_first:

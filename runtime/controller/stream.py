@@ -100,22 +100,41 @@ class Stream:
             self.wake()
         return seq
 
-    def fan_out(self) -> int:
-        """Copy the pending frames to every subscriber (the I/O thread); how many frames."""
-        done = 0
+    def fan_out(self, pause: Callable[[], None] = lambda: None) -> int:
+        """Copy the pending frames to every subscriber (the I/O thread); how many frames.
+
+        `pause` is called between subscribers (Server.yield_to_loop). A subscriber that takes
+        everything from here on gets the whole batch as one chunk
+        (one queue entry, one write), so the cost grows with watchers, not watchers × frames.
+        """
+        batch = []
         pending = self._pending
         while pending:
             try:
-                item = pending.popleft()
+                batch.append(pending.popleft())
             except IndexError:
                 break
-            for sub in self._subs:
+        if not batch:
+            return 0
+        first, last = batch[0][0], batch[-1][0]
+        joined = None
+        for sub in self._subs:
+            pause()  # between subscribers: let a due control-loop tick run first
+            if sub.dead:
+                continue
+            if sub.every == 1 and sub.telemetry and sub.cursor < first and sub.min_seq <= first:
+                if joined is None:
+                    joined = b"".join(item[2] for item in batch)
+                sub.cursor = last
+                if not sub.push(joined):
+                    sub.dead = True
+                continue
+            for item in batch:
                 sub.offer(*item)
-            done += 1
-        if done and any(s.dead for s in self._subs):
+        if any(s.dead for s in self._subs):
             with self._lock:
                 self._subs = [s for s in self._subs if not s.dead]
-        return done
+        return len(batch)
 
     def attach(self, sub: Subscription, after_seq: int, force: bool = False) -> int | None:
         """Go live from `after_seq` + 1: the ring's frames after it first, then every new one.
