@@ -64,6 +64,7 @@ class Connection:
         self.writing = False  # registered for EVENT_WRITE
         self._out: deque = deque()
         self._out_bytes = 0
+        self._out_frames = 0  # frames queued (exact when pushed; estimated while draining)
         self._out_max = out_max
         self._budget = budget
         self._wake = wake
@@ -72,18 +73,21 @@ class Connection:
 
     # -- any thread -----------------------------------------------------------------------
 
-    def push(self, frame: bytes) -> bool:
-        """Queue a frame without waiting; over a limit the client is dropped (slow_reader)."""
+    def push(self, frame: bytes, frames: int = 1) -> bool:
+        """Queue `frames` frames (one bytes object) without waiting; over a limit the client is
+        dropped (slow_reader)."""
         with self._lock:
             if self.closed.is_set():
                 return False
-            if (len(self._out) >= self._out_max or self._out_bytes + len(frame) > OUT_BYTES
+            if (self._out_frames + frames > self._out_max
+                    or self._out_bytes + len(frame) > OUT_BYTES
                     or not self._budget.take(len(frame))):
                 overflow = True
             else:
                 overflow = False
                 self._out.append(frame)
                 self._out_bytes += len(frame)
+                self._out_frames += frames
         if overflow:
             self.abort("slow_reader")
             return False
@@ -95,8 +99,9 @@ class Connection:
         False when it stayed fuller for `timeout` or the connection closed."""
         with self._room:
             self._room.wait_for(lambda: self.closed.is_set() or (
-                len(self._out) < self._out_max // 2 and self._out_bytes < OUT_BYTES // 2), timeout)
-            return not self.closed.is_set() and len(self._out) < self._out_max // 2 \
+                self._out_frames < self._out_max // 2 and self._out_bytes < OUT_BYTES // 2),
+                timeout)
+            return not self.closed.is_set() and self._out_frames < self._out_max // 2 \
                 and self._out_bytes < OUT_BYTES // 2
 
     def send(self, frame: bytes, timeout: float = 0.5) -> bool:
@@ -118,7 +123,7 @@ class Connection:
 
     @property
     def queued(self) -> int:
-        return len(self._out)
+        return self._out_frames
 
     # -- the I/O thread -------------------------------------------------------------------
 
@@ -142,7 +147,10 @@ class Connection:
                     self._out.popleft()
                 else:
                     self._out[0] = chunk[sent:]
+                before = self._out_bytes
                 self._out_bytes -= sent
+                self._out_frames = -(-self._out_frames * self._out_bytes // before) if before \
+                    else 0
                 self._budget.give(sent)
                 self._room.notify_all()
             if sent < min(len(chunk), 262144):
@@ -152,6 +160,6 @@ class Connection:
         """Give the budget back when the connection is gone."""
         with self._lock:
             self._budget.give(self._out_bytes + self.partial_bytes)
-            self._out_bytes = self.partial_bytes = 0
+            self._out_bytes = self.partial_bytes = self._out_frames = 0
             self._out.clear()
             self._room.notify_all()

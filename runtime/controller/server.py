@@ -504,7 +504,7 @@ class Server:
             while not conn.closed.is_set() and not sub.dead:
                 rows = reader.frames(cursor, REPLAY_PAGE, sub.telemetry)
                 for seq, kind, body in rows:
-                    if not conn.wait_room(timeout=self.heartbeat * DEAD_AFTER):
+                    if not conn.wait_room(timeout=self.heartbeat):
                         conn.abort("slow_reader")  # not reading: it catches up later
                         return
                     sub.offer(seq, kind, body.encode() + b"\n")

@@ -26,7 +26,7 @@ class Subscription:
     """A subscriber's feed. `push(frame) -> bool` queues to its connection without blocking
     (False: the connection is over its limits and being dropped)."""
 
-    push: Callable[[bytes], bool]
+    push: Callable[..., bool]  # (bytes, frames=1) -> queued
     telemetry: bool = True
     every: int = 1
     min_seq: int = 0  # nothing numbered below this is delivered (a from_seq beyond the end)
@@ -126,7 +126,7 @@ class Stream:
                 if joined is None:
                     joined = b"".join(item[2] for item in batch)
                 sub.cursor = last
-                if not sub.push(joined):
+                if not sub.push(joined, len(batch)):
                     sub.dead = True
                 continue
             for item in batch:
