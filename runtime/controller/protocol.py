@@ -13,6 +13,7 @@ from typing import Any
 MAX_FRAME = 1 << 20  # bytes per frame, newline excluded; a longer frame closes the connection
 MAX_SOURCE = 512 * 1024  # characters of a submitted script
 PROTOCOL_VERSION = 1
+MAX_ID = 200  # characters of a string request id
 
 
 class ProtocolError(Exception):
@@ -102,6 +103,10 @@ def parse_request(line: bytes) -> Request:
     rid = message.get("id")
     if rid is not None and (isinstance(rid, bool) or not isinstance(rid, (int, str))):
         raise ProtocolError("bad_field", "`id` must be an integer or a string")
+    if isinstance(rid, str) and len(rid) > MAX_ID or isinstance(rid, int) and not \
+            -INT64_MAX - 1 <= rid <= INT64_MAX:
+        raise ProtocolError("bad_field", f"`id` must be a 64-bit integer or at most {MAX_ID} "
+                            "characters")
     cmd = message.get("cmd")
     if not isinstance(cmd, str):
         raise ProtocolError("bad_request", "a request needs a string `cmd`", id=rid)

@@ -164,7 +164,6 @@ class Runner:
                 self.stream.event("fault", None, reason=f"control loop stopped: {self.died}")
             except Exception:  # noqa: BLE001 - the log may be what failed
                 pass
-            raise
 
     def _fail_pending(self) -> None:
         while True:

@@ -371,7 +371,10 @@ class Server:
                 conn.send(encode({"id": rid, "ok": True, **result}), timeout=self.heartbeat)
         except ProtocolError as exc:
             rid = exc.details.pop("id", rid)
+            close = exc.details.pop("close", None)
             conn.send(error_reply(rid, exc.code, exc.message, **exc.details), timeout=1.0)
+            if close is not None:
+                conn.abort(close, flush=True)
         except Exception as exc:  # noqa: BLE001 - a bug of ours: an error reply, never silence
             conn.send(error_reply(rid, "internal", f"{type(exc).__name__}: {exc}"), timeout=1.0)
 
@@ -415,9 +418,9 @@ class Server:
             conn.role = "control"
         elif self.read_token is not None and hmac.compare_digest(given, self.read_token.encode()):
             conn.role = "read"
-        else:
-            conn.abort("bad_token", flush=True)  # one guess per connection
-            raise ProtocolError("unauthorized", "wrong token; closing the connection")
+        else:  # one guess per connection: the reply, then the link is closed
+            raise ProtocolError("unauthorized", "wrong token; closing the connection",
+                                close="bad_token")
         return {"role": conn.role}
 
     def _do_ping(self, conn, args) -> dict:
