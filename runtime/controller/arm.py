@@ -1,6 +1,8 @@
 """The arm behind a small interface: `reset(q0, gripper) / step(refs) / period`.
 
 `IdealArm` follows its reference exactly: fast and deterministic, for tests and `--arm ideal`.
+An arm may also offer `sample(q_ref, gripper_ref)`: its measured state at a sample time whose
+setpoint is q_ref (the runner otherwise uses the state the previous step left).
 `--arm sim` is the MuJoCo PID simulator (runtime.sim.simulator), imported only when asked for,
 so the controller runs (ideal) where MuJoCo is not installed.
 """
@@ -56,6 +58,11 @@ class IdealArm:
         self._state = ArmState(0.0, tuple(float(v) for v in q0), (0.0,) * self._dof,
                                (0.0,) * self._dof, grip)
         return self._state
+
+    def sample(self, q_ref, gripper_ref) -> ArmState:
+        """The arm as measured at this sample: exactly at the reference (it is ideal)."""
+        return ArmState(self._ticks * self._period, tuple(float(v) for v in q_ref),
+                        self._state.qd, self._state.torque, float(gripper_ref))
 
     def step(self, q_ref, qd_ref, qdd_ref, gripper_ref) -> ArmState:
         self._ticks += 1

@@ -205,12 +205,18 @@ class Runner:
             q, qd, qdd, grip, line, file = self.hold_q, zero, zero, self.hold_gripper, None, None
         else:
             q, qd, qdd, grip, line, file = self._setpoint(active)
+        # The sample at this tick pairs the setpoint of this tick with the arm as measured now,
+        # before the setpoint is applied (the state the previous period left), exactly as
+        # `robolang run` pairs row k of runtime.sim.simulator.simulate; an arm with `sample`
+        # (IdealArm) reports itself instead: it is where the reference is at every sample.
+        sample = getattr(self.arm, "sample", None)
+        measured = sample(q, grip) if sample is not None else self.actual
         try:
             self.actual = self.arm.step(tuple(q), tuple(qd), tuple(qdd), grip)
         except Exception as exc:  # noqa: BLE001 - the arm failing is a fault, not a crash
             self._fault(f"arm step failed: {type(exc).__name__}: {exc}")
             return
-        actual_q = np.asarray(self.actual.q, dtype=float)
+        actual_q = np.asarray(measured.q, dtype=float)
         joint_error = float(np.max(np.abs(actual_q - q)))
         tips = self.kinematics.tip(np.vstack((q, actual_q)))
         tip_error = float(np.linalg.norm(tips[0] - tips[1]))
@@ -220,7 +226,7 @@ class Runner:
             active.max_joint_error = max(active.max_joint_error, joint_error)
         if active is not None or self.tick % self.idle_every == 0:
             seq = self.stream.telemetry(active.run_id if active else None, {
-                "t": round(self.actual.time, 6), "state": self.state,
+                "t": round(measured.time, 6), "state": self.state,
                 "run": active.run_id if active else None, "file": file, "line": line,
                 "tau": round(active.tau, 6) if active else None,
                 "rate": round(active.rate, 4) if active else 0.0,
@@ -229,7 +235,7 @@ class Runner:
                 "tip_mm": [round(v * 1e3, 3) for v in tips[1].tolist()],
                 "tip_error_mm": round(tip_error * 1e3, 4),
                 "gripper_ref_mm": round(grip * 1e3, 3),
-                "gripper_mm": round(float(self.actual.gripper) * 1e3, 3)})
+                "gripper_mm": round(float(measured.gripper) * 1e3, 3)})
             if active is not None and active.first_seq is None:
                 active.first_seq = seq
         if active is not None and joint_error > FAULT_ERROR:
