@@ -15,9 +15,8 @@ import pytest
 
 from runtime.cli.main import main
 from runtime.controller.client import Client, RequestFailed
-from runtime.controller.protocol import encode
 
-from ctl_helpers import ROOT, SHORT, events, raw_socket, read_frames, wait_status
+from ctl_helpers import ROOT, SHORT, events, wait_status
 
 PALLET = open(os.path.join(ROOT, "examples", "palletize.robot")).read()  # 90 s planned
 
@@ -27,18 +26,16 @@ def _port(ctl) -> str:
 
 
 def _bound_and_lost(ctl):
-    """Submit bound to a raw link, then close it: policy hold pauses the run."""
-    sock = raw_socket(ctl)
-    sock.sendall(encode({"id": 1, "cmd": "submit", "source": PALLET, "filename": "p.robot"}))
-    reply = read_frames(sock, lambda f: f.get("id") == 1, timeout=20)[-1]
-    assert reply["ok"], reply
-    sock.close()
+    """Submit bound to a link, then close it: policy hold pauses the run."""
+    client = Client(*ctl.address)
+    reply = client.request("submit", source=PALLET, filename="p.robot", timeout=60)
+    client.close()
     wait_status(ctl.db_path, reply["run_id"], statuses=("paused",), timeout=20)
     return reply
 
 
 def test_resume_from_the_cli_does_not_bind_the_run_to_its_own_link(make_controller, capsys):
-    ctl = make_controller(link_loss="hold", time_scale=20.0)
+    ctl = make_controller(link_loss="hold", time_scale=20.0, heartbeat=1.0)
     reply = _bound_and_lost(ctl)
     assert main(["resume", "--port", _port(ctl)]) == 0
     assert "resume: run" in capsys.readouterr().out
