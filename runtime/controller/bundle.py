@@ -48,7 +48,8 @@ def flatten(path: str):
     runs: list[list[int]] = []
     out: list[str] = []
     _splice(path, result.sources, files, runs, out)
-    return Bundle("\n".join(out), path, tuple(files), tuple(tuple(r) for r in runs)), result
+    table = tuple((r[0], r[1], r[2]) for r in runs)
+    return Bundle("\n".join(out), path, tuple(files), table), result
 
 
 def _splice(name: str, sources, files: list, runs: list, out: list) -> None:
@@ -59,11 +60,11 @@ def _splice(name: str, sources, files: list, runs: list, out: list) -> None:
     index = len(files)
     files.append(name)
     module, _ = parse(source)
-    includes = {}
+    includes: dict[int, str] = {}
     for statement in module.body if module is not None else ():
         if isinstance(statement, ast.Include):
-            target = os.path.normpath(os.path.join(os.path.dirname(name), statement.path))
-            includes[statement.span.line] = target
+            includes[statement.span.line] = os.path.normpath(
+                os.path.join(os.path.dirname(name), statement.path))
     for number, text in enumerate(source.text.split("\n"), start=1):
         target = includes.get(number)
         if target is not None and target in sources:

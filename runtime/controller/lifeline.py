@@ -25,7 +25,9 @@ class Lifeline:
     """The controller's side: start the watchdog, ask it to look now, say goodbye."""
 
     def __init__(self, proc: subprocess.Popen) -> None:
+        assert proc.stdin is not None
         self.proc = proc
+        self._pipe = proc.stdin
         self._lock = threading.Lock()
 
     @classmethod
@@ -37,8 +39,8 @@ class Lifeline:
     def _say(self, word: bytes) -> None:
         with self._lock:
             try:
-                self.proc.stdin.write(word + b"\n")
-                self.proc.stdin.flush()
+                self._pipe.write(word + b"\n")
+                self._pipe.flush()
             except (OSError, ValueError):
                 pass
 
@@ -49,7 +51,7 @@ class Lifeline:
     def close(self) -> None:
         self._say(b"bye")
         try:
-            self.proc.stdin.close()
+            self._pipe.close()
         except OSError:
             pass
         try:

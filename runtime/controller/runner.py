@@ -26,6 +26,11 @@ POLICIES = ("continue", "hold", "stop")
 IDLE_WALL_PERIOD = 0.5  # s of wall time between telemetry samples while nothing runs
 FAULT_ERROR = 0.5  # rad of joint tracking error that faults the run
 RESYNC = 0.25  # s late: give up catching up and restart the schedule
+# The ramp bounds the sampled acceleration to this share of each limit: its bound is linearised
+# once per tick, and without a margin the samples still overshot by up to 3 % where q'' changes
+# fast (tests/controller/test_ramp_sampled.py). Where the plan itself is above it, the ramp holds
+# the rate until it can slow down inside the limit.
+RAMP_MARGIN = 0.93
 
 
 class CommandError(Exception):
@@ -56,6 +61,7 @@ class Active:
     tick: int | None = 0  # on the plan's tick grid while never slowed; None once off it
     tau: float = 0.0
     rate: float = 1.0
+    rate_dot: float = 0.0  # ṙ applied on the last tick (the ramp bounds the sampled accel)
     target: float = 1.0
     intent: str = "run"  # run, pause, stop
     samples: int = 0
@@ -97,7 +103,7 @@ class Runner:
         self.time_scale = float(time_scale)
         self.policy = policy
         self.arm_kind = arm_kind
-        self.max_accel = np.array(robot.max_accels, dtype=float)
+        self.max_accel = np.array(robot.max_accels, dtype=float) * RAMP_MARGIN
         self.commands: queue.SimpleQueue = queue.SimpleQueue()
         self.stats = LoopStats()
         self.state = "idle"
@@ -255,11 +261,14 @@ class Runner:
             point = a.trajectory.at_tick(a.tick)
             return point.q, point.dq, point.ddq, point.gripper, point.line, point.file
         a.tick = None
-        here = a.trajectory.at(a.tau)
-        rate_dot = scaling.ramp_rate(here.dq, here.ddq, a.rate, a.target, self.max_accel)
+        # the derivatives where this step will go (mid-step): across a piece boundary the
+        # next piece's q'' applies, not the ending one's
+        here = a.trajectory.at(min(a.tau + 0.5 * a.rate * self.period, a.trajectory.duration))
+        rate_dot = scaling.ramp_rate(here.dq, here.ddq, a.rate, a.target, self.max_accel,
+                                     previous=a.rate_dot)
         rate, step = scaling.advance(a.rate, rate_dot, a.target, self.period)
         applied = (rate - a.rate) / self.period  # ṙ actually used (less on the last step)
-        a.rate = rate
+        a.rate, a.rate_dot = rate, applied
         a.tau = min(a.tau + step, a.trajectory.duration)
         point = a.trajectory.at(a.tau)
         qdd = point.ddq * rate * rate + point.dq * applied

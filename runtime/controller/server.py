@@ -32,7 +32,7 @@ from .runner import CommandError
 from .stream import Subscription
 
 REPLAY_PAGE = 2000
-WORKERS = 4  # threads serving requests
+WORKERS = 8  # threads serving requests (a submit holds one while its script is checked)
 REPLAYERS = 4  # threads replaying the log to subscribers
 HOUSEKEEPING = 0.1  # s between heartbeat / deadline sweeps
 FLUSH_MIN = 0.005  # s: the I/O thread copies and writes at most this often per watcher...
@@ -132,8 +132,13 @@ class Server:
                         self._drain_wake()
                     else:
                         conn = key.data
-                        if mask & selectors.EVENT_READ:
-                            self._read(conn)
+                        try:
+                            if mask & selectors.EVENT_READ:
+                                self._read(conn)
+                        except Exception as exc:  # noqa: BLE001 - a bug of ours: that link only
+                            conn.push(error_reply(None, "internal",
+                                                  f"{type(exc).__name__}: {exc}"))
+                            conn.abort("internal", flush=True)
                         if mask & selectors.EVENT_WRITE:
                             self._mark(conn)
                 now = time.monotonic()
@@ -313,6 +318,8 @@ class Server:
         for conn in conns:
             if conn.closed.is_set():
                 self._mark(conn)
+            elif conn.serving:  # waiting for our answer is not silence: the clock restarts
+                conn.last_heard = now
             elif now - conn.last_heard > silent:
                 conn.abort("heartbeat")
             elif conn.partial_since is not None and \
@@ -353,6 +360,7 @@ class Server:
             except IndexError:
                 break
             self._serve(conn, frame)
+        conn.last_heard = time.monotonic()  # the heartbeat deadline runs from our answer
         conn.serving = False
         if conn.requests and not conn.closed.is_set():  # arrived while we were finishing
             conn.serving = True
@@ -396,7 +404,8 @@ class Server:
         try:
             self._authorize(conn, request.cmd)
             if request.cmd == "subscribe":  # replies itself, before the replay starts
-                return self._subscribe(conn, request.args, request.id)
+                self._subscribe(conn, request.args, request.id)
+                return None
             return method(conn, request.args)
         except ProtocolError as exc:
             exc.details.setdefault("id", request.id)

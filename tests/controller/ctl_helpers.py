@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import socket
 import sqlite3
+import subprocess
 import sys
 import time
 
@@ -82,3 +84,17 @@ def events(db: str, type_: str | None = None) -> list[dict]:
 
 def harness_cmd(*args: str) -> list[str]:
     return [sys.executable, HARNESS, *args]
+
+
+def start_cli_controller(db: str, *extra: str):
+    """A controller process as users run it (checker in its worker): (process, port)."""
+    proc = subprocess.Popen(harness_cmd("controller", "--port", "0", "--arm", "ideal", "--db", db,
+                                        "--time-scale", "5", "--heartbeat", "0.5", *extra),
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = proc.stdout.readline()
+    match = re.search(r"127\.0\.0\.1:(\d+)", line)
+    if not match:
+        proc.kill()
+        proc.wait(timeout=10)
+        raise AssertionError(f"controller did not start: {line!r} {proc.stderr.read()}")
+    return proc, int(match.group(1))

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import os
 import random
-import re
 import signal
 import subprocess
 import sys
@@ -19,9 +18,10 @@ from runtime.controller.client import Client, LinkError, RequestFailed
 from runtime.controller.lifeline import descendants
 from runtime.controller.protocol import ProtocolError, encode, parse_request
 
-from ctl_helpers import ROOT, SHORT, events, harness_cmd, raw_socket, read_frames, wait_status
+from ctl_helpers import (ROOT, SHORT, events, harness_cmd, raw_socket, read_frames,
+                         start_cli_controller, wait_status)
 from fault_trials import (HOSTILE, Watchers, completed_runs_have_every_sample, disconnect_trial,
-                          hostile_session, log_has_no_gaps, submit_and_wait)
+                          hostile_session, log_has_no_gaps)
 
 TRIALS = 24  # per policy
 
@@ -178,19 +178,6 @@ def test_a_control_loop_that_dies_answers_every_command(make_controller, monkeyp
             assert info.value.code == "internal" and "control loop has stopped" in str(info.value)
 
 
-def _start_cli_controller(db, *extra):
-    proc = subprocess.Popen(harness_cmd("controller", "--port", "0", "--arm", "ideal", "--db", db,
-                                        "--time-scale", "5", "--heartbeat", "0.5", *extra),
-                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    line = proc.stdout.readline()
-    match = re.search(r"127\.0\.0\.1:(\d+)", line)
-    if not match:
-        proc.kill()
-        proc.wait(timeout=10)
-        raise AssertionError(f"controller did not start: {line!r} {proc.stderr.read()}")
-    return proc, int(match.group(1))
-
-
 def _alive(pid: int, start: int) -> bool:
     from runtime.controller.lifeline import _stat
 
@@ -205,7 +192,7 @@ def _alive(pid: int, start: int) -> bool:
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_kill_9_takes_the_children_and_restart_requires_home(tmp_path):
     db = str(tmp_path / "log.db")
-    proc, port = _start_cli_controller(db)  # checks in a worker process, as users run it
+    proc, port = start_cli_controller(db)  # checks in a worker process, as users run it
     try:
         with Client("127.0.0.1", port) as client:
             started = client.request("submit", source=SHORT, bind=False, timeout=60)
@@ -232,7 +219,7 @@ def test_kill_9_takes_the_children_and_restart_requires_home(tmp_path):
         proc.wait(timeout=10)
         proc.stdout.close()
         proc.stderr.close()
-    proc, port = _start_cli_controller(db)
+    proc, port = start_cli_controller(db)
     try:
         wait_status(db, started["run_id"], statuses=("interrupted",), timeout=20)
         with Client("127.0.0.1", port) as client:

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import re
 import signal
 import sqlite3
 import subprocess
@@ -17,20 +16,10 @@ import pytest
 from runtime.controller.arm import simulator_available
 from runtime.controller.client import Client
 
-from ctl_helpers import ROOT, SHORT, harness_cmd, wait_status
+from ctl_helpers import ROOT, SHORT, harness_cmd, start_cli_controller, wait_status
 
 
-def _start(db, *extra):
-    proc = subprocess.Popen(harness_cmd("controller", "--port", "0", "--arm", "ideal", "--db", db,
-                                        "--time-scale", "5", "--heartbeat", "0.5", *extra),
-                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    line = proc.stdout.readline()
-    match = re.search(r"127\.0\.0\.1:(\d+)", line)
-    if not match:
-        proc.kill()
-        proc.wait(timeout=5)
-        raise AssertionError(f"controller did not start: {line!r} {proc.stderr.read()}")
-    return proc, int(match.group(1))
+_start = start_cli_controller
 
 
 def _end(proc):
