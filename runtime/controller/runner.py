@@ -26,6 +26,11 @@ POLICIES = ("continue", "hold", "stop")
 IDLE_WALL_PERIOD = 0.5  # s of wall time between telemetry samples while nothing runs
 FAULT_ERROR = 0.5  # rad of joint tracking error that faults the run
 RESYNC = 0.25  # s late: give up catching up and restart the schedule
+# The ramp bounds the sampled acceleration to this share of each limit: its bound is linearised
+# once per tick, and without a margin the samples still overshot by up to 3 % where q'' changes
+# fast (tests/controller/test_ramp_sampled.py). Where the plan itself is above it, the ramp holds
+# the rate until it can slow down inside the limit.
+RAMP_MARGIN = 0.93
 
 
 class CommandError(Exception):
@@ -56,6 +61,7 @@ class Active:
     tick: int | None = 0  # on the plan's tick grid while never slowed; None once off it
     tau: float = 0.0
     rate: float = 1.0
+    rate_dot: float = 0.0  # ṙ applied on the last tick (the ramp bounds the sampled accel)
     target: float = 1.0
     intent: str = "run"  # run, pause, stop
     samples: int = 0
@@ -86,7 +92,7 @@ class LoopStats:
 
 class Runner:
     def __init__(self, arm, robot, stream, log, time_scale: float = 1.0,
-                 policy: str = "continue", arm_kind: str = "ideal") -> None:
+                 policy: str = "continue", arm_kind: str = "ideal", homed: bool = True) -> None:
         from kinematics import Arm
 
         if policy not in POLICIES:
@@ -97,7 +103,7 @@ class Runner:
         self.time_scale = float(time_scale)
         self.policy = policy
         self.arm_kind = arm_kind
-        self.max_accel = np.array(robot.max_accels, dtype=float)
+        self.max_accel = np.array(robot.max_accels, dtype=float) * RAMP_MARGIN
         self.commands: queue.SimpleQueue = queue.SimpleQueue()
         self.stats = LoopStats()
         self.state = "idle"
@@ -105,9 +111,14 @@ class Runner:
         self.last_run: dict | None = None
         self.hold_q = np.array(robot.home, dtype=float)
         self.hold_gripper = float(robot.gripper.max_opening)
+        # False after an unclean stop: where the arm really is is not known (it may have been
+        # cut off mid-motion), so no program starts until a home run has completed
+        self.homed = homed
+        self.died: str | None = None  # why the loop thread ended, if it did
         self.actual = arm.reset(tuple(self.hold_q), self.hold_gripper)
         self.idle_every = max(1, round(IDLE_WALL_PERIOD * self.time_scale / self.period))
         self.tick = 0
+        self.next_deadline = float("inf")  # perf_counter time of the next tick (for yielding)
         self.snapshot: dict = {}
         self._stopping = threading.Event()
         self._thread = threading.Thread(target=self._run, name="controller-loop", daemon=True)
@@ -120,9 +131,19 @@ class Runner:
 
     def post(self, name: str, conn: int | None = None, timeout: float = 5.0, **args) -> dict:
         """Ask the loop and wait for its answer (from a connection thread, never the loop)."""
-        command = Command(name, conn, args)
-        self.commands.put(command)
+        command = self.post_nowait(name, conn, **args)
         return command.reply.result(timeout=timeout)
+
+    def post_nowait(self, name: str, conn: int | None = None, **args) -> Command:
+        """Queue a command; its `reply` future is answered within a tick (or at once with a
+        CommandError when the loop is not running, so nobody waits on a dead thread)."""
+        command = Command(name, conn, args)
+        if self.died is not None:
+            raise CommandError("internal", f"the control loop has stopped: {self.died}")
+        self.commands.put(command)
+        if self.died is not None:  # died between the check and the put
+            self._fail_pending()
+        return command
 
     def shutdown(self, timeout: float = 10.0) -> None:
         """Stop a moving arm under control, then end the loop."""
@@ -140,6 +161,27 @@ class Runner:
     # -- the loop -------------------------------------------------------------------------
 
     def _run(self) -> None:
+        try:
+            self._loop()
+        except BaseException as exc:  # a bug of ours: say so, and answer everyone waiting
+            self.died = f"{type(exc).__name__}: {exc}"
+            self._fail_pending()
+            try:
+                self.stream.event("fault", None, reason=f"control loop stopped: {self.died}")
+            except Exception:  # noqa: BLE001 - the log may be what failed
+                pass
+
+    def _fail_pending(self) -> None:
+        while True:
+            try:
+                command = self.commands.get_nowait()
+            except queue.Empty:
+                return
+            if not command.reply.done():
+                command.reply.set_exception(CommandError(
+                    "internal", f"the control loop has stopped: {self.died}"))
+
+    def _loop(self) -> None:
         period_wall = self.period / self.time_scale
         deadline = time.perf_counter()
         while not self._stopping.is_set():
@@ -155,6 +197,7 @@ class Runner:
             self.stats.ticks += 1
             self.stats.max_work = max(self.stats.max_work, time.perf_counter() - now)
             deadline += period_wall
+            self.next_deadline = deadline
             delay = deadline - time.perf_counter()
             if delay > 0:
                 time.sleep(delay)
@@ -165,15 +208,21 @@ class Runner:
         active = self.active
         if active is None:
             zero = np.zeros_like(self.hold_q)
-            q, qd, qdd, grip, line = self.hold_q, zero, zero, self.hold_gripper, None
+            q, qd, qdd, grip, line, file = self.hold_q, zero, zero, self.hold_gripper, None, None
         else:
-            q, qd, qdd, grip, line = self._setpoint(active)
+            q, qd, qdd, grip, line, file = self._setpoint(active)
+        # The sample at this tick pairs the setpoint of this tick with the arm as measured now,
+        # before the setpoint is applied (the state the previous period left), exactly as
+        # `robolang run` pairs row k of runtime.sim.simulator.simulate; an arm with `sample`
+        # (IdealArm) reports itself instead: it is where the reference is at every sample.
+        sample = getattr(self.arm, "sample", None)
+        measured = sample(q, grip) if sample is not None else self.actual
         try:
             self.actual = self.arm.step(tuple(q), tuple(qd), tuple(qdd), grip)
         except Exception as exc:  # noqa: BLE001 - the arm failing is a fault, not a crash
             self._fault(f"arm step failed: {type(exc).__name__}: {exc}")
             return
-        actual_q = np.asarray(self.actual.q, dtype=float)
+        actual_q = np.asarray(measured.q, dtype=float)
         joint_error = float(np.max(np.abs(actual_q - q)))
         tips = self.kinematics.tip(np.vstack((q, actual_q)))
         tip_error = float(np.linalg.norm(tips[0] - tips[1]))
@@ -183,8 +232,8 @@ class Runner:
             active.max_joint_error = max(active.max_joint_error, joint_error)
         if active is not None or self.tick % self.idle_every == 0:
             seq = self.stream.telemetry(active.run_id if active else None, {
-                "t": round(self.actual.time, 6), "state": self.state,
-                "run": active.run_id if active else None, "line": line,
+                "t": round(measured.time, 6), "state": self.state,
+                "run": active.run_id if active else None, "file": file, "line": line,
                 "tau": round(active.tau, 6) if active else None,
                 "rate": round(active.rate, 4) if active else 0.0,
                 "q_ref": [round(v, 6) for v in q.tolist()],
@@ -192,35 +241,38 @@ class Runner:
                 "tip_mm": [round(v * 1e3, 3) for v in tips[1].tolist()],
                 "tip_error_mm": round(tip_error * 1e3, 4),
                 "gripper_ref_mm": round(grip * 1e3, 3),
-                "gripper_mm": round(float(self.actual.gripper) * 1e3, 3)})
+                "gripper_mm": round(float(measured.gripper) * 1e3, 3)})
             if active is not None and active.first_seq is None:
                 active.first_seq = seq
         if active is not None and joint_error > FAULT_ERROR:
             self._fault(f"tracking error {joint_error:.3f} rad exceeds {FAULT_ERROR} rad")
         elif active is not None:
             self._after_sample(active)
-        self._publish_snapshot(line)
+        self._publish_snapshot(line, file)
 
     def _setpoint(self, a: Active):
         """The next setpoint of the active run, advancing τ at rate r."""
         if a.samples == 0:
             point = a.trajectory.at_tick(0)
-            return point.q, point.dq * a.rate, point.ddq, point.gripper, point.line
+            return point.q, point.dq * a.rate, point.ddq, point.gripper, point.line, point.file
         if a.tick is not None and a.rate == 1.0 and a.target == 1.0:
             a.tick += 1
             a.tau = a.tick * self.period
             point = a.trajectory.at_tick(a.tick)
-            return point.q, point.dq, point.ddq, point.gripper, point.line
+            return point.q, point.dq, point.ddq, point.gripper, point.line, point.file
         a.tick = None
-        here = a.trajectory.at(a.tau)
-        rate_dot = scaling.ramp_rate(here.dq, here.ddq, a.rate, a.target, self.max_accel)
+        # the derivatives where this step will go (mid-step): across a piece boundary the
+        # next piece's q'' applies, not the ending one's
+        here = a.trajectory.at(min(a.tau + 0.5 * a.rate * self.period, a.trajectory.duration))
+        rate_dot = scaling.ramp_rate(here.dq, here.ddq, a.rate, a.target, self.max_accel,
+                                     previous=a.rate_dot)
         rate, step = scaling.advance(a.rate, rate_dot, a.target, self.period)
         applied = (rate - a.rate) / self.period  # ṙ actually used (less on the last step)
-        a.rate = rate
+        a.rate, a.rate_dot = rate, applied
         a.tau = min(a.tau + step, a.trajectory.duration)
         point = a.trajectory.at(a.tau)
         qdd = point.ddq * rate * rate + point.dq * applied
-        return point.q, point.dq * rate, qdd, point.gripper, point.line
+        return point.q, point.dq * rate, qdd, point.gripper, point.line, point.file
 
     def _after_sample(self, a: Active) -> None:
         done = a.tau >= a.trajectory.duration - 1e-12 if a.tick is None else \
@@ -266,19 +318,19 @@ class Runner:
         self.state = "faulted"
         self.stream.event("fault", None, reason=reason)
 
-    def _publish_snapshot(self, line) -> None:
+    def _publish_snapshot(self, line, file=None) -> None:
         a = self.active
         self.snapshot = {
-            "state": self.state, "t": round(self.actual.time, 6), "line": line,
+            "state": self.state, "t": round(self.actual.time, 6), "file": file, "line": line,
             "run": None if a is None else {
                 "id": a.run_id, "kind": a.kind, "tau": round(a.tau, 6), "rate": round(a.rate, 4),
                 "planned_s": round(a.trajectory.duration, 6), "samples": a.samples,
                 "bound": a.bound is not None, "intent": a.intent},
             "last_run": self.last_run, "q": [round(v, 6) for v in self.actual.q],
-            "at_home": self._at_home()}
+            "at_home": self._at_home(), "homed": self.homed}
 
     def _at_home(self) -> bool:
-        return self.active is None and bool(
+        return self.active is None and self.homed and bool(
             np.max(np.abs(self.hold_q - np.array(self.robot.home))) < 1e-6)
 
     # -- commands (loop thread) -----------------------------------------------------------
@@ -299,15 +351,22 @@ class Runner:
                 command.reply.set_result(result)
 
     def _cmd_start(self, c: Command) -> dict:
-        """Begin a run: `trajectory`, `run_id`, `kind`, `bind`, `home_first` in args."""
+        """Begin a run: `trajectory`, `run_id`, `kind`, `bind`, `homes` (it homes first) in args."""
         if self.active is not None:
             raise CommandError("busy", f"run {self.active.run_id} is {self.state}; stop it first")
         trajectory: Trajectory = c.args["trajectory"]
+        kind = c.args.get("kind", "program")
+        if not self.homed and kind != "home" and not c.args.get("homes"):
+            raise CommandError("not_at_home", "the controller did not stop cleanly last time, "
+                               "so where the arm is is not known: home it first (`robolang "
+                               "home`, or `robolang send --home`)")
         start = np.array(trajectory.start_q, dtype=float)
         if float(np.max(np.abs(start - self.hold_q))) > 1e-6:
-            raise CommandError("not_at_home", "the arm is not where the program starts (home); "
-                               "send `home` first, or submit with home_first")
-        a = Active(c.args["run_id"], c.args.get("kind", "program"), trajectory,
+            raise CommandError("not_at_home", "the arm is not where the program starts (home): "
+                               "home it first (`robolang home`, or `robolang send --home`)")
+        if kind == "home" or c.args.get("homes"):
+            self.homed = True  # the run starts by homing: from here on the position is known
+        a = Active(c.args["run_id"], kind, trajectory,
                    c.conn if c.args.get("bind", True) else None, self.tick + 1)
         self.active = a
         self.state = "running"
