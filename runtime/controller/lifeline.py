@@ -3,7 +3,7 @@
 A killed process runs no code, so the cleanup has to live elsewhere: a tiny watchdog process
 (this file run as a script, standard library only) holds the read end of a pipe whose only
 writer is the controller. While the controller lives, the watchdog notes its descendants (the
-checker's worker, multiprocessing's resource tracker; from /proc, with their start times so a
+checker's worker and anything it starts; from /proc, with their start times so a
 reused pid is never hit). When the pipe reaches end-of-file without a goodbye, the controller
 is gone: the watchdog kills every descendant it noted and exits. On a clean shutdown the
 controller says `bye` and the watchdog exits without touching anything. Linux only (/proc);

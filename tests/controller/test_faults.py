@@ -202,8 +202,7 @@ def test_kill_9_takes_the_children_and_restart_requires_home(tmp_path):
         for pid in children:
             with open(f"/proc/{pid}/cmdline", "rb") as handle:
                 names.append(handle.read().replace(b"\0", b" ").decode(errors="replace"))
-        assert any("multiprocessing" in n for n in names), names  # the checker's worker
-        assert any("resource_tracker" in n for n in names), names
+        assert any("runtime.controller.checker" in n for n in names), names  # the checker's worker
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)
         deadline = time.monotonic() + 30
