@@ -9,6 +9,13 @@ from enum import IntEnum
 from .robot import RobotModel
 
 
+def excess_degrees(amount: float) -> str:
+    """How far (rad) something is past a limit, in degrees, never rounded to "0.0": one decimal
+    from 0.05 deg up, two significant digits below (the limit tests reject from 1e-9 rad)."""
+    deg = math.degrees(abs(amount))
+    return f"{deg:.1f}" if deg >= 0.05 else f"{deg:.2g}"
+
+
 class FailureKind(IntEnum):
     NONE = 0
     OUT_OF_REACH = 1  # amount: metres beyond the reachable shell (outside or inside)
@@ -34,7 +41,7 @@ class IKFailure:
             joint = model.joints[self.joint]
             side = "upper" if self.limit == joint.upper else "lower"
             return (f"joint {self.joint + 1} ({joint.name}) would pass its {side} limit "
-                    f"{math.degrees(self.limit or 0.0):.1f} deg by {math.degrees(self.amount):.1f} deg")
+                    f"{math.degrees(self.limit or 0.0):.1f} deg by {excess_degrees(self.amount)} deg")
         if self.kind is FailureKind.ORIENTATION:
             return (f"orientation not reachable with 5 DOF: {math.degrees(self.amount):.2f} deg "
                     f"from the nearest reachable one")

@@ -6,9 +6,10 @@ roll-pitch-yaw request into these. Every pose gets four candidates (front/back b
 elbow up/down), wrapped into the joint limits, and the valid one nearest the seed is chosen.
 
 Documented behaviour at the edges:
-- tip on the base axis (x = y = 0 within `AXIS_EPS`): the base angle is free; the seed's is kept.
-- arm fully stretched or folded (|cos q3| = 1 within `REACH_EPS`): both elbows coincide; q3 = 0 or
-  pi, no NaN.
+- tip on the base axis (x = y = 0 within `AXIS_EPS`): the position leaves the base angle free; it
+  is the caller's `axis_base` (a six-value target's frame fixes it), else the seed's.
+- arm fully stretched or folded (|cos q3| within `ELBOW_SNAP` of 1): both elbows coincide; q3 is
+  exactly 0 or pi (rounding of the input alone would leave ~1e-8 rad), no NaN.
 - on a joint limit: values within `LIMIT_EPS` of a limit count as inside and are clamped onto it.
 - failed poses return the seed as joints (never NaN) and say why in `kind`, `amount`, `joint`.
 """
@@ -25,6 +26,9 @@ from .robot import RobotModel
 
 AXIS_EPS = 1e-12  # m: tip this close to the base axis leaves the base angle to the seed
 REACH_EPS = 1e-12  # slack on |cos q3| <= 1 for poses exactly at full stretch
+# |cos q3| this close to 1 is a stretched or folded elbow: q3 = 0 or pi exactly. Snapping moves
+# the tip by about a2 a3 / (a2 + a3) * ELBOW_SNAP (1e-13 m here), far below any tolerance.
+ELBOW_SNAP = 1e-12
 LIMIT_EPS = 1e-9  # rad: joint values this close outside a limit are clamped onto it
 TWO_PI = 2.0 * math.pi
 CHUNK = 32768  # poses per vectorised block: large enough to amortise numpy call overhead
@@ -74,8 +78,19 @@ class IKBatch:
                          float(self.limit[i]) if joint >= 0 else None, bool(self.too_close[i]))
 
 
+def elbow_cosine(c3: np.ndarray) -> np.ndarray:
+    """cos q3 clipped to [-1, 1], NaN as 1, and snapped onto +-1 within ELBOW_SNAP, in place."""
+    np.clip(c3, -1.0, 1.0, out=c3)
+    c3[np.isnan(c3)] = 1.0
+    c3[c3 > 1.0 - ELBOW_SNAP] = 1.0
+    c3[c3 < ELBOW_SNAP - 1.0] = -1.0
+    return c3
+
+
 def candidates(solver: Solver, positions, pitch, roll, seed_base) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Raw joint values of the four branches, joint-major (5, 4, N), before wrapping.
+
+    `seed_base` (N,) is the base angle used where the tip is on the base axis.
 
     Returns (raw, reach_excess, too_close): reach_excess (2, N) per base branch (front, back) is
     how far (m) the wrist centre lies outside the annulus the upper arm and forearm can reach
@@ -92,9 +107,7 @@ def candidates(solver: Solver, positions, pitch, roll, seed_base) -> tuple[np.nd
     outer = dist - (s.a2 + s.a3)
     inner = abs(s.a2 - s.a3) - dist
     with np.errstate(over="ignore", invalid="ignore"):
-        c3 = (dist * dist - (s.a2 * s.a2 + s.a3 * s.a3)) / (2.0 * s.a2 * s.a3)
-    np.clip(c3, -1.0, 1.0, out=c3)
-    c3[np.isnan(c3)] = 1.0
+        c3 = elbow_cosine((dist * dist - (s.a2 * s.a2 + s.a3 * s.a3)) / (2.0 * s.a2 * s.a3))
     q3 = np.arccos(c3)
     shoulder = np.arctan2(zw, xw)
     k = np.arctan2(s.a3 * np.sin(q3), s.a2 + s.a3 * c3)
@@ -130,9 +143,7 @@ def branch_raw(solver: Solver, positions, pitch, roll, branch: int, seed_base) -
     dist = np.hypot(xw, zw)
     excess = np.maximum(dist - (s.a2 + s.a3), abs(s.a2 - s.a3) - dist)
     with np.errstate(over="ignore", invalid="ignore"):
-        c3 = (dist * dist - (s.a2 * s.a2 + s.a3 * s.a3)) / (2.0 * s.a2 * s.a3)
-    c3 = np.minimum(np.maximum(c3, -1.0), 1.0)
-    c3[np.isnan(c3)] = 1.0
+        c3 = elbow_cosine((dist * dist - (s.a2 * s.a2 + s.a3 * s.a3)) / (2.0 * s.a2 * s.a3))
     q3 = np.arccos(c3) * (1.0 if down else -1.0)
     q2 = np.arctan2(zw, xw) - np.arctan2(s.a3 * np.sin(q3), s.a2 + s.a3 * c3)
     raw = np.empty((5, positions.shape[0]))
@@ -174,7 +185,7 @@ def _limit_violation(solver: Solver, j: int, w: np.ndarray) -> tuple[np.ndarray,
     return amount, crossed
 
 
-def _solve_block(solver: Solver, positions, pitch, roll, seed) -> IKBatch:
+def _solve_block(solver: Solver, positions, pitch, roll, seed, axis_base) -> IKBatch:
     n = positions.shape[0]
     finite = np.isfinite(positions).all(axis=1) & np.isfinite(pitch) & np.isfinite(roll)
     all_finite = bool(finite.all())
@@ -183,7 +194,8 @@ def _solve_block(solver: Solver, positions, pitch, roll, seed) -> IKBatch:
         pitch = np.where(finite, pitch, 0.0)
         roll = np.where(finite, roll, 0.0)
     seed_t = np.ascontiguousarray(seed.T)
-    raw, excess, too_close = candidates(solver, positions, pitch, roll, seed_t[0])
+    raw, excess, too_close = candidates(solver, positions, pitch, roll,
+                                        seed_t[0] if axis_base is None else axis_base)
     reachable = excess <= REACH_EPS * (solver.a2 + solver.a3)  # (2, N)
     valid = np.empty((4, n), dtype=bool)
     valid[0:2], valid[2:4] = reachable[0], reachable[1]
@@ -250,16 +262,20 @@ def _explain(solver, failed, unclipped, reachable, excess, too_close, finite,
     close[bad] = False
 
 
-def solve_batch(solver: Solver, positions, pitch, roll, seed) -> IKBatch:
-    """Solve N poses: positions (N, 3) m, pitch and roll (N,) rad, seed (N, 5) or (5,)."""
+def solve_batch(solver: Solver, positions, pitch, roll, seed, axis_base=None) -> IKBatch:
+    """Solve N poses: positions (N, 3) m, pitch and roll (N,) rad, seed (N, 5) or (5,);
+    `axis_base` (N,) is the base angle for tips on the base axis (default: the seed's)."""
     positions = np.asarray(positions, dtype=float).reshape(-1, 3)
     n = positions.shape[0]
     pitch = np.broadcast_to(np.asarray(pitch, dtype=float), (n,))
     roll = np.broadcast_to(np.asarray(roll, dtype=float), (n,))
     seed = np.broadcast_to(np.asarray(seed, dtype=float), (n, 5))
+    if axis_base is not None:
+        axis_base = np.broadcast_to(np.asarray(axis_base, dtype=float), (n,))
     if n <= CHUNK:
-        return _solve_block(solver, positions, pitch, roll, seed)
+        return _solve_block(solver, positions, pitch, roll, seed, axis_base)
     blocks = [_solve_block(solver, positions[i:i + CHUNK], pitch[i:i + CHUNK], roll[i:i + CHUNK],
-                           seed[i:i + CHUNK]) for i in range(0, n, CHUNK)]
+                           seed[i:i + CHUNK], None if axis_base is None else axis_base[i:i + CHUNK])
+              for i in range(0, n, CHUNK)]
     return IKBatch(*(np.concatenate([getattr(b, f) for b in blocks])
                      for f in IKBatch.__dataclass_fields__))

@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass
 
 from .failure import FailureKind, IKFailure
-from .inverse import AXIS_EPS, LIMIT_EPS, REACH_EPS, TWO_PI, Solver
+from .inverse import AXIS_EPS, ELBOW_SNAP, LIMIT_EPS, REACH_EPS, TWO_PI, Solver
 
 
 @dataclass(frozen=True)
@@ -49,9 +49,9 @@ def _fit(solver: Solver, raw: tuple[float, ...], seed) -> list[float] | None:
     return out
 
 
-def _worst_violation(solver: Solver, raw: tuple[float, ...], seed) -> tuple[float, int, float]:
-    """(radians, joint, limit) of the joint furthest outside its limits, for the failure report."""
-    worst = (-math.inf, -1, 0.0)
+def _wrapped(solver: Solver, raw: tuple[float, ...], seed) -> list[float]:
+    """Each joint on the winding the limit test looks at (without clamping)."""
+    out = []
     for j, (v, q) in enumerate(zip(raw, seed)):
         lo, hi = solver.lower[j], solver.upper[j]
         if solver.full_turn[j]:
@@ -59,6 +59,14 @@ def _worst_violation(solver: Solver, raw: tuple[float, ...], seed) -> tuple[floa
             w = w - TWO_PI if w > hi + LIMIT_EPS else (w + TWO_PI if w < lo - LIMIT_EPS else w)
         else:
             w = 0.5 * (lo + hi) + math.remainder(v - 0.5 * (lo + hi), TWO_PI)
+        out.append(w)
+    return out
+
+
+def _worst_violation(solver: Solver, raw: tuple[float, ...], seed) -> tuple[float, int, float]:
+    """(radians, joint, limit) of the joint furthest outside its limits, for the failure report."""
+    worst = (-math.inf, -1, 0.0)
+    for j, w in enumerate(_wrapped(solver, raw, seed)):
         amount, limit = _violation(solver, j, w)
         if amount > worst[0]:
             worst = (amount, j, limit)
@@ -76,21 +84,17 @@ def _violation(solver: Solver, j: int, w: float) -> tuple[float, float]:
     return (under, lo) if under <= over + TWO_PI else (over + TWO_PI, hi)
 
 
-def solve_one(solver: Solver, x: float, y: float, z: float, pitch: float, roll: float,
-              seed: tuple[float, ...]) -> IKSolution:
-    """Solve one pose (metres, radians); choose the valid branch nearest `seed`."""
-    s = solver
-    if not all(math.isfinite(v) for v in (x, y, z, pitch, roll)):
-        return IKSolution(tuple(seed), -1, IKFailure(FailureKind.NON_FINITE))
+def _branches(s: Solver, x: float, y: float, z: float, pitch: float, roll: float, seed,
+              axis_base: float | None):
+    """Per branch (in BRANCH_NAMES order): (branch, raw joints, fitted joints or None, reach
+    failure or None). Raw joints are None when the branch is out of reach."""
     rho = math.hypot(x, y)
-    base = seed[0] if rho < AXIS_EPS else math.atan2(y, x)
+    if rho < AXIS_EPS:
+        base = seed[0] if axis_base is None else axis_base
+    else:
+        base = math.atan2(y, x)
     cp, sp = math.cos(pitch), math.sin(pitch)
     zw = z - s.d1 - s.d5 * sp
-    best: tuple[float, ...] | None = None
-    best_dist = math.inf
-    best_branch = -1
-    nearest_reach: tuple[float, bool] = (math.inf, False)
-    least_violation: tuple[float, int, float] = (math.inf, -1, 0.0)
     reach_tol = REACH_EPS * (s.a2 + s.a3)
     for b in (0, 1):
         xw = (rho - s.a1 - s.d5 * cp) if b == 0 else (-rho - s.a1 + s.d5 * cp)
@@ -98,11 +102,15 @@ def solve_one(solver: Solver, x: float, y: float, z: float, pitch: float, roll: 
         outer, inner = dist - (s.a2 + s.a3), abs(s.a2 - s.a3) - dist
         excess = max(outer, inner)
         if excess > reach_tol:
-            if excess < nearest_reach[0]:
-                nearest_reach = (excess, inner > outer)
+            far = IKFailure(FailureKind.OUT_OF_REACH, excess, too_close=inner > outer)
+            yield 2 * b, None, None, far
+            yield 2 * b + 1, None, None, far
             continue
         c3 = (dist * dist - (s.a2 * s.a2 + s.a3 * s.a3)) / (2.0 * s.a2 * s.a3)
-        c3 = min(1.0, max(-1.0, c3))
+        if c3 > 1.0 - ELBOW_SNAP:  # stretched (see inverse.ELBOW_SNAP): q3 = 0 exactly
+            c3 = 1.0
+        elif c3 < ELBOW_SNAP - 1.0:  # folded: q3 = pi
+            c3 = -1.0
         q3 = math.acos(c3)
         shoulder = math.atan2(zw, xw)
         k = math.atan2(s.a3 * math.sin(q3), s.a2 + s.a3 * c3)
@@ -110,20 +118,60 @@ def solve_one(solver: Solver, x: float, y: float, z: float, pitch: float, roll: 
         for e, sign in ((0, -1.0), (1, 1.0)):
             q2 = shoulder - sign * k
             raw = (base + b * math.pi, q2, sign * q3, plane_pitch - q2 - sign * q3, roll + b * math.pi)
-            cand = _fit(s, raw, seed)
-            if cand is None:
-                worst = _worst_violation(s, raw, seed)
-                if worst[0] < least_violation[0]:
-                    least_violation = worst
-                continue
-            d = ((cand[0] - seed[0]) ** 2 + (cand[1] - seed[1]) ** 2 + (cand[2] - seed[2]) ** 2
-                 + (cand[3] - seed[3]) ** 2 + (cand[4] - seed[4]) ** 2)
-            if d < best_dist:
-                best, best_dist, best_branch = tuple(cand), d, 2 * b + e
+            yield 2 * b + e, raw, _fit(s, raw, seed), None
+
+
+def solve_one(solver: Solver, x: float, y: float, z: float, pitch: float, roll: float,
+              seed: tuple[float, ...], axis_base: float | None = None) -> IKSolution:
+    """Solve one pose (metres, radians); choose the valid branch nearest `seed`.
+
+    With the tip on the base axis the base angle is `axis_base` (the frame's azimuth for a
+    six-value target), or the seed's when None."""
+    if not all(math.isfinite(v) for v in (x, y, z, pitch, roll)):
+        return IKSolution(tuple(seed), -1, IKFailure(FailureKind.NON_FINITE))
+    best: tuple[float, ...] | None = None
+    best_dist = math.inf
+    best_branch = -1
+    nearest_reach: IKFailure | None = None
+    least_violation: tuple[float, int, float] = (math.inf, -1, 0.0)
+    for branch, raw, cand, far in _branches(solver, x, y, z, pitch, roll, seed, axis_base):
+        if far is not None:
+            if nearest_reach is None or far.amount < nearest_reach.amount:
+                nearest_reach = far
+            continue
+        if cand is None:
+            worst = _worst_violation(solver, raw, seed)
+            if worst[0] < least_violation[0]:
+                least_violation = worst
+            continue
+        d = ((cand[0] - seed[0]) ** 2 + (cand[1] - seed[1]) ** 2 + (cand[2] - seed[2]) ** 2
+             + (cand[3] - seed[3]) ** 2 + (cand[4] - seed[4]) ** 2)
+        if d < best_dist:
+            best, best_dist, best_branch = tuple(cand), d, branch
     if best is not None:
         return IKSolution(best, best_branch, None)
     if least_violation[1] >= 0:
         amount, j, lim = least_violation
         return IKSolution(tuple(seed), -1, IKFailure(FailureKind.JOINT_LIMIT, amount, j, lim))
-    return IKSolution(tuple(seed), -1, IKFailure(FailureKind.OUT_OF_REACH, nearest_reach[0],
-                                                 too_close=nearest_reach[1]))
+    return IKSolution(tuple(seed), -1, nearest_reach)
+
+
+def solve_branches(solver: Solver, x: float, y: float, z: float, pitch: float, roll: float,
+                   seed: tuple[float, ...], axis_base: float | None = None) -> tuple[IKSolution, ...]:
+    """Every branch of one pose, in BRANCH_NAMES order: its joints (wrapped into the limits) if
+    valid, else the reason (out of reach, or the worst joint past a limit) with the joints the
+    limit test saw.
+    What `solve_one` chooses from, for showing all of them."""
+    if not all(math.isfinite(v) for v in (x, y, z, pitch, roll)):
+        return tuple(IKSolution(tuple(seed), -1, IKFailure(FailureKind.NON_FINITE)) for _ in range(4))
+    out = []
+    for branch, raw, cand, far in _branches(solver, x, y, z, pitch, roll, seed, axis_base):
+        if far is not None:
+            out.append(IKSolution(tuple(seed), branch, far))
+        elif cand is None:
+            amount, j, lim = _worst_violation(solver, raw, seed)
+            out.append(IKSolution(tuple(_wrapped(solver, raw, seed)), branch,
+                                  IKFailure(FailureKind.JOINT_LIMIT, amount, j, lim)))
+        else:
+            out.append(IKSolution(tuple(cand), branch, None))
+    return tuple(out)

@@ -18,7 +18,7 @@ import numpy as np
 from .failure import FailureKind, IKFailure
 from .forward import tip_positions, tool_rotations
 from .orientation import rotation_angles
-from .inverse import LIMIT_EPS, REACH_EPS, TWO_PI, Solver, branch_raw, candidates
+from .inverse import AXIS_EPS, LIMIT_EPS, REACH_EPS, TWO_PI, Solver, branch_raw, candidates
 from .robot import ArmGeometry
 
 JUMP_TOLERANCE = 0.001  # m: a joint-space midpoint this far off the path is a jump
@@ -53,11 +53,12 @@ def unwrap(values: np.ndarray) -> np.ndarray:
     return out
 
 
-def _tracks(solver: Solver, positions, pitch, roll, start) -> tuple[np.ndarray, np.ndarray, list[int]]:
+def _tracks(solver: Solver, positions, pitch, roll, start, axis_base) -> tuple[np.ndarray, np.ndarray, list[int]]:
     """Continuous joint tracks (4, 5, K) of each branch anchored at the start, the reach excess
     (2, K), and the branches that reproduce the start joints."""
     k = positions.shape[0]
-    raw, excess, _ = candidates(solver, positions, pitch, roll, np.full(k, start[0]))
+    base = np.full(k, start[0]) if axis_base is None else np.asarray(axis_base, dtype=float)
+    raw, excess, _ = candidates(solver, positions, pitch, roll, base)
     tracks = unwrap(np.transpose(raw, (1, 0, 2)))  # (4, 5, K)
     start = np.asarray(start, dtype=float)
     shift = TWO_PI * np.round((start[None, :] - tracks[:, :, 0]) / TWO_PI)
@@ -86,13 +87,18 @@ def _first_failure(solver: Solver, track: np.ndarray, excess: np.ndarray, geomet
     return i, IKFailure(FailureKind.JOINT_LIMIT, float(side.max()), j, limit)  # the worst along the path
 
 
-def _first_jump(geometry: ArmGeometry, track: np.ndarray, midpoints: np.ndarray) -> tuple[int | None, float, float]:
+def _first_jump(geometry: ArmGeometry, track: np.ndarray, midpoints: np.ndarray,
+                on_axis: np.ndarray) -> tuple[int | None, float, float]:
     """First segment whose joint-space midpoint leaves the path: in position (its tip more than
     JUMP_TOLERANCE from the path's midpoint) or in orientation (its tool frame not between the
     frames at the two ends, by more than JUMP_ANGLE; a base flip with the tip on the axis moves
-    no position, only the frame)."""
+    no position, only the frame). A sample on the base axis (`on_axis`) takes its base angle
+    from the path's frame; if that differs from its neighbour's by more than JUMP_ANGLE the base
+    would have to turn with the tip standing still: a jump too."""
     if track.shape[1] < 2:
         return None, 0.0, 0.0
+    base_step = np.abs(np.diff(track[0]))
+    turns_on_axis = (on_axis[:-1] | on_axis[1:]) & (base_step > JUMP_ANGLE)
     middle = 0.5 * (track[:, :-1] + track[:, 1:])
     deviation = np.linalg.norm(tip_positions(geometry, middle.T) - midpoints, axis=1)
     frames = tool_rotations(track[0], track[1] + track[2] + track[3], track[4])
@@ -100,26 +106,29 @@ def _first_jump(geometry: ArmGeometry, track: np.ndarray, midpoints: np.ndarray)
     to_start = rotation_angles(frames[:-1], mid_frames)
     to_end = rotation_angles(mid_frames, frames[1:])
     detour = to_start + to_end - rotation_angles(frames[:-1], frames[1:])
-    jumps = (deviation > JUMP_TOLERANCE) | (detour > JUMP_ANGLE)
+    jumps = (deviation > JUMP_TOLERANCE) | (detour > JUMP_ANGLE) | turns_on_axis
     if not jumps.any():
         return None, 0.0, 0.0
     i = int(np.argmax(jumps))
-    return i, float(deviation[i]), float(max(to_start[i], to_end[i]))
+    return i, float(deviation[i]), float(max(to_start[i], to_end[i], base_step[i]))
 
 
 def solve_path(solver: Solver, geometry: ArmGeometry, positions, pitch, roll, midpoints,
-               start) -> PathSolution:
+               start, axis_base=None) -> PathSolution:
     """Joints along a path sampled at `positions` (K, 3) with ACL pitch/roll (K,), starting from
-    the joints `start`; `midpoints` (K-1, 3) are the path's points halfway between samples."""
+    the joints `start`; `midpoints` (K-1, 3) are the path's points halfway between samples.
+    `axis_base` (K,): the base angle where a sample is on the base axis (the azimuth of the
+    path's frame there, `OrientationProjection.azimuth`); default the start's base angle."""
     positions = np.asarray(positions, dtype=float)
     tracks, excess, matching = _tracks(solver, positions, np.asarray(pitch, float),
-                                       np.asarray(roll, float), start)
+                                       np.asarray(roll, float), start, axis_base)
     if not matching:  # the start joints do not produce the path's first pose
         raise ValueError("the path does not start at the pose of the start joints")
+    on_axis = np.hypot(positions[:, 0], positions[:, 1]) < AXIS_EPS
     best = None
     for b in matching:
         index, failure = _first_failure(solver, tracks[b], excess[b // 2], geometry)
-        jump, deviation, angle = (None, 0.0, 0.0) if failure else _first_jump(geometry, tracks[b], midpoints)
+        jump, deviation, angle = (None, 0.0, 0.0) if failure else _first_jump(geometry, tracks[b], midpoints, on_axis)
         solution = PathSolution(tracks[b].T.copy(), b, index, failure, jump, deviation, angle)
         if solution.ok:
             return solution

@@ -31,11 +31,11 @@ class FollowedPath:
     pitch: np.ndarray  # (K,) ACL pitch of the SLERP orientation projected onto the reachable set
     roll: np.ndarray  # (K,) unwrapped along the path
     branch: int
-    max_residual: float  # rad: largest orientation projection along the path
+    max_residual: float  # rad: largest angle between the joints' frames (FK) and the SLERP frames
 
 
 def end_rotation(target: ir.PoseTarget, pitch: float, roll: float) -> np.ndarray:
-    """The reachable frame at the target: the one the arm is in when the move ends."""
+    """The reachable frame at a target off the base axis, from its ACL pitch and roll."""
     from kinematics import tool_rotations
 
     x, y, _ = target.position
@@ -54,19 +54,28 @@ def _solve(arm, robot, joints, target_position, finish, arc, resolution):
         path = cartesian_path.circular(arc, pose.rotations[0], finish)
     u = path.grid(resolution)
     positions = path.positions(u)
-    projection = project(positions, path.rotations(u), joints[0])
+    rotations = path.rotations(u)
+    projection = project(positions, rotations, joints[0])
     midpoints = path.positions(0.5 * (u[:-1] + u[1:]))
     solution = solve_path(arm.solver, robot.geometry, positions, projection.pitch, projection.roll,
-                          midpoints, joints)
-    return path, u, positions, midpoints, projection, solution
+                          midpoints, joints, projection.azimuth)
+    return path, u, positions, midpoints, projection, rotations, solution
 
 
-def follow(walker, move, arc, end_pitch: float, end_roll: float, resolution) -> FollowedPath | None:
-    """Solve the path of `move` from the walker's joints; report and return None if it fails."""
+def follow(walker, move, arc, end_pitch: float, end_roll: float, resolution,
+           end_joints=None) -> FollowedPath | None:
+    """Solve the path of `move` from the walker's joints; report and return None if it fails.
+
+    The path ends in the frame of `end_joints` (the solved target), which on the base axis is
+    the only place the base angle is known; without them, the frame of pitch and roll."""
+    from kinematics import rotation_angles
     from kinematics.path_ik import unwrap
 
-    finish = end_rotation(move.target, end_pitch, end_roll)
-    path, u, positions, midpoints, projection, solution = _solve(
+    if end_joints is None:
+        finish = end_rotation(move.target, end_pitch, end_roll)
+    else:
+        finish = walker.arm.forward(end_joints).rotations[0]
+    path, u, positions, midpoints, projection, rotations, solution = _solve(
         walker.arm, walker.robot, walker.joints, move.target.position, finish, arc, resolution)
     length = path.length
     if solution.failure is not None:
@@ -77,7 +86,7 @@ def follow(walker, move, arc, end_pitch: float, end_roll: float, resolution) -> 
                       move.target.span, "target of this path", move.origin,
                       notes=(f"the arm stays on the branch it starts on "
                              f"({_branch_name(solution.branch)}) for the whole move",),
-                      **_detour(walker, move, end_pitch, end_roll, resolution,
+                      **_detour(walker, move, end_pitch, end_roll, finish, resolution,
                                 (("path_fraction", round(float(u[i]), 4)),
                                  ("position_mm", [round(float(v) * 1000, 1) for v in positions[i]]))))
         return None
@@ -91,20 +100,23 @@ def follow(walker, move, arc, end_pitch: float, end_roll: float, resolution) -> 
                       move.target.span, "target of this path", move.origin,
                       notes=("this happens where the path passes through or near a singularity, "
                              "e.g. the tip crossing the base axis",),
-                      **_detour(walker, move, end_pitch, end_roll, resolution,
+                      **_detour(walker, move, end_pitch, end_roll, finish, resolution,
                                 (("path_fraction", round(float(0.5 * (u[i] + u[i + 1])), 4)),)))
         return None
-    residual = float(projection.residual.max()) if projection.residual.size else 0.0
+    # measured on the joints returned, not taken from the projection
+    joints = np.clip(solution.joints, walker.robot.lower, walker.robot.upper)
+    turned = rotation_angles(walker.arm.forward(joints).rotations, rotations)
+    residual = float(turned.max()) if turned.size else 0.0
     if residual > PATH_ORIENTATION_WARNING:
-        i = int(np.argmax(projection.residual))
+        i = int(np.argmax(turned))
         walker.report("W034", Severity.WARNING,
                       f"the SLERP orientation along this path is not reachable with 5 DOF; it is "
                       f"projected, up to {math.degrees(residual):.1f} deg away {_where(u[i], length, positions[i])}",
                       move.target.span, "target of this path", move.origin,
                       notes=("a 5-DOF arm keeps its tool axis in the vertical plane through the base "
                              "axis and the tip, which turns along this path",))
-    return FollowedPath(path, u, np.clip(solution.joints, walker.robot.lower, walker.robot.upper),
-                        unwrap(projection.pitch), unwrap(projection.roll), solution.branch, residual)
+    return FollowedPath(path, u, joints, unwrap(projection.pitch), unwrap(projection.roll),
+                        solution.branch, residual)
 
 
 def _where(u: float, length: float, point) -> str:
@@ -121,7 +133,7 @@ def _branch_name(branch: int) -> str:
 DETOUR_OFFSETS = (0.03, 0.06, 0.1, 0.15)  # m: how far from the straight line a detour may go
 
 
-def _detour(walker, move, pitch: float, roll: float, resolution, fix: tuple) -> dict:
+def _detour(walker, move, pitch: float, roll: float, finish, resolution, fix: tuple) -> dict:
     """Help for a MOVES that cannot be followed: an intermediate position that splits it into two
     straight moves the arm can follow, found by trying points beside the middle of the line."""
     if isinstance(move, ir.MoveC):
@@ -136,7 +148,6 @@ def _detour(walker, move, pitch: float, roll: float, resolution, fix: tuple) -> 
         side = np.array([1.0, 0.0, 0.0])
     side /= np.linalg.norm(side)
     up = np.array([0.0, 0.0, 1.0])
-    finish = end_rotation(move.target, pitch, roll)
     for offset in DETOUR_OFFSETS:
         for shift in (side, -side, up, -up):
             point = middle + offset * shift

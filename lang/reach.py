@@ -107,9 +107,15 @@ class _Walker:
         return self._solve_pose(target, origin)
 
     def _check_joint_target(self, target: ir.JointTarget, origin: ir.Origin) -> ResolvedTarget | None:
+        from kinematics.failure import excess_degrees
+        from kinematics.inverse import LIMIT_EPS
+
         ok = True
+        joints = []
         for k, (value, joint) in enumerate(zip(target.joints, self.robot.joints)):
-            if joint.lower <= value <= joint.upper:
+            # the IK's test: within LIMIT_EPS of a limit is on it (and clamped onto it)
+            if joint.lower - LIMIT_EPS <= value <= joint.upper + LIMIT_EPS:
+                joints.append(min(max(value, joint.lower), joint.upper))
                 continue
             ok = False
             limit = joint.upper if value > joint.upper else joint.lower
@@ -117,10 +123,10 @@ class _Walker:
             self.report("E023", Severity.ERROR,
                         f"joint {k + 1} ({joint.name}) {_deg(value)} deg is outside its limits "
                         f"[{_deg(joint.lower)}, {_deg(joint.upper)}] deg",
-                        target.span, f"past the {side} limit by {_deg(abs(value - limit))} deg", origin,
+                        target.span, f"past the {side} limit by {excess_degrees(value - limit)} deg", origin,
                         help=f"the nearest allowed value is {_deg(limit)} deg",
                         fix=(("joint", k + 1), ("value_deg", round(math.degrees(limit), 3))))
-        return ResolvedTarget(tuple(target.joints)) if ok else None
+        return ResolvedTarget(tuple(joints)) if ok else None
 
     def _solve_pose(self, target: ir.PoseTarget, origin: ir.Origin) -> ResolvedTarget | None:
         from kinematics import FailureKind
@@ -309,7 +315,8 @@ def _follow_move(walker: _Walker, move) -> FollowedPath | None:
     if not walker.options.paths:
         walker.move_to(resolved, move.target.span, move.origin, warn_zero=isinstance(move, ir.MoveS))
         return None
-    followed = follow(walker, move, arc, resolved.pitch, resolved.roll, walker.options.resolution)
+    followed = follow(walker, move, arc, resolved.pitch, resolved.roll, walker.options.resolution,
+                      resolved.joints)
     if followed is None:
         return None
     end = ResolvedTarget(tuple(float(v) for v in followed.joints[-1]), resolved.pitch, resolved.roll)

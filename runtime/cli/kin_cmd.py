@@ -85,25 +85,23 @@ def run_ik(args: argparse.Namespace) -> int:
         print("robolang ik: error: --tolerance takes a finite number of degrees >= 0, with --rpy",
               file=sys.stderr)
         return 2
-    import numpy as np
-
-    from kinematics import BRANCH_NAMES
-    from kinematics.inverse import candidates
+    from kinematics import BRANCH_NAMES, rpy_matrices, tool_rotations
+    from kinematics.inverse_scalar import solve_branches
 
     arm = _arm(args)
     seed = tuple(math.radians(v) for v in args.seed) if args.seed else arm.model.home
     position = tuple(v / 1000 for v in args.values[:3])
-    residual = None
+    residual = axis_base = None
     if args.rpy:
         roll, pitch, yaw = (math.radians(v) for v in args.values[3:])
         tol = math.radians(args.tolerance) if args.tolerance is not None else None
         pose = arm.solve_rpy(position, roll, pitch, yaw, seed, tol)
         solution, acl_pitch, acl_roll, residual = pose.solution, pose.pitch, pose.roll, pose.residual
+        axis_base = pose.azimuth
     else:
         acl_pitch, acl_roll = (math.radians(v) for v in args.values[3:])
         solution = arm.solve(position, acl_pitch, acl_roll, seed)
-    raw, _, _ = candidates(arm.solver, np.array([position]), np.array([acl_pitch]),
-                           np.array([acl_roll]), np.array([seed[0]]))
+    branches = solve_branches(arm.solver, *position, acl_pitch, acl_roll, seed, axis_base)
     result = {
         "ok": solution.ok,
         "joints_deg": [math.degrees(v) for v in solution.joints] if solution.ok else None,
@@ -111,18 +109,49 @@ def run_ik(args: argparse.Namespace) -> int:
         "reason": None if solution.ok else solution.failure.describe(arm.model),
         "pitch_deg": math.degrees(acl_pitch), "roll_deg": math.degrees(acl_roll),
         "orientation_residual_deg": None if residual is None else math.degrees(residual),
-        "branches": [{"branch": name, "raw_joints_deg": [math.degrees(v) for v in raw[:, i, 0]]}
-                     for i, name in enumerate(BRANCH_NAMES)],
+        "branches": [_branch_entry(arm, name, b, solution) for name, b in zip(BRANCH_NAMES, branches)],
     }
+    if solution.ok:  # measured on the joints returned: forward kinematics against the request
+        if args.rpy:
+            requested = rpy_matrices(roll, pitch, yaw)
+        else:
+            on_axis = math.hypot(position[0], position[1]) < 1e-12
+            yaw_plane = solution.joints[0] if on_axis else math.atan2(position[1], position[0])
+            requested = tool_rotations(yaw_plane, acl_pitch, acl_roll)
+        angle, error = arm.pose_error(solution.joints, position, requested)
+        result["check"] = {"position_error_mm": error * 1000, "orientation_error_deg": math.degrees(angle)}
     if args.json:
         print(json.dumps(result, indent=2))
     else:
         if residual is not None:
+            how = "measured on the joints returned" if solution.ok else "of the projection"
             print(f"orientation projected to ACL pitch {result['pitch_deg']:.3f}, roll "
-                  f"{result['roll_deg']:.3f} deg (residual {result['orientation_residual_deg']:.4f} deg)")
+                  f"{result['roll_deg']:.3f} deg (residual {result['orientation_residual_deg']:.4f} deg, "
+                  f"{how})")
         if solution.ok:
             joints = "  ".join(f"{v:.3f}" for v in result["joints_deg"])
             print(f"joints   {joints} deg   ({result['branch']})")
+            check = result["check"]
+            print(f"check    forward kinematics of these joints: tip {check['position_error_mm']:.2g} mm, "
+                  f"frame {check['orientation_error_deg']:.2g} deg from the request")
         else:
             print(f"no solution: {result['reason']}")
+        print("branches:" if residual is None else "branches (of the projected orientation):")
+        for entry in result["branches"]:
+            joints = ("  ".join(f"{v:8.3f}" for v in entry["joints_deg"]) if entry["joints_deg"]
+                      else "      --")
+            state = ("valid, chosen" if entry["chosen"] else "valid") if entry["valid"] else entry["reason"]
+            print(f"  {entry['branch']:<18} {joints}   {state}")
     return 0 if solution.ok else 1
+
+
+def _branch_entry(arm, name: str, branch, chosen) -> dict:
+    """One branch for the listing: its joints (wrapped if valid, raw if past a limit, none if out
+    of reach), whether it is valid and chosen, or why not."""
+    from kinematics import FailureKind
+
+    far = branch.failure is not None and branch.failure.kind is not FailureKind.JOINT_LIMIT
+    return {"branch": name, "valid": branch.ok,
+            "chosen": chosen.ok and branch.ok and branch.branch == chosen.branch,
+            "joints_deg": None if far else [math.degrees(v) for v in branch.joints],
+            "reason": None if branch.ok else branch.failure.describe(arm.model)}

@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from kinematics import (Arm, FailureKind, Solver, default_robot, forward, rotation_angles,
-                        solve_batch, solve_one)
+from kinematics import (Arm, FailureKind, Solver, default_robot, forward, project, rotation_angles,
+                        rpy_matrices, solve_batch, solve_one)
 from kinematics.inverse import LIMIT_EPS
 
 ROBOT = default_robot()
@@ -220,3 +220,108 @@ def test_failure_descriptions_carry_the_numbers():
     limited = arm.solve(pose.positions[0], pose.pitch[0], pose.roll[0], q)
     if not limited.ok:
         assert "limit" in limited.failure.describe(ROBOT) and "deg" in limited.failure.describe(ROBOT)
+
+
+# -- issue 9: stretched/folded elbow exactly, limit test and message in agreement -----------------
+
+def test_stretched_elbow_gives_q3_exactly_zero_so_joints_on_their_limits_are_accepted():
+    # the issue's pose, reached by (0, -35, 0, 130, 0) deg: wrist pitch exactly on its upper limit
+    arm = Arm.from_model(ROBOT)
+    solution = arm.solve((0.3654167264094805, 0.0, 0.2400519706934022), math.radians(95), 0.0)
+    assert solution.ok, solution.failure.describe(ROBOT)
+    assert solution.joints[2] == 0.0
+    assert solution.joints[3] == UPPER[3]
+    batch = solve_batch(SOLVER, [[0.3654167264094805, 0.0, 0.2400519706934022]], math.radians(95), 0.0,
+                        ROBOT.home)
+    assert batch.ok[0] and batch.joints[0, 2] == 0.0
+
+
+@given(st.tuples(*(st.floats(lo, hi) for lo, hi in zip(ROBOT.lower, ROBOT.upper))),
+       st.sampled_from([0.0, math.pi]))
+def test_stretched_and_folded_poses_give_q3_exactly_0_or_180(q, q3):
+    q = np.array(q)
+    q[2] = q3
+    pose = forward(GEOMETRY, q)
+    one = solve_one(SOLVER, *pose.positions[0], float(pose.pitch[0]), float(pose.roll[0]), tuple(q))
+    batch = solve_batch(SOLVER, pose.positions, pose.pitch, pose.roll, q)
+    if q3 == 0.0:  # the folded elbow is outside the elbow's limits (+-130 deg)
+        assert one.ok and batch.ok[0]
+    for joints in ([one.joints] if one.ok else []) + ([batch.joints[0]] if batch.ok[0] else []):
+        assert abs(joints[2]) in (0.0, math.pi)
+
+
+@given(st.floats(1e-12, 0.1))
+def test_limit_messages_never_say_by_zero_degrees(amount):
+    from kinematics import IKFailure
+
+    text = IKFailure(FailureKind.JOINT_LIMIT, amount, 3, UPPER[3]).describe(ROBOT)
+    value = float(text.rsplit("by ", 1)[1].split()[0])
+    assert value > 0.0
+    deg = math.degrees(amount)
+    assert abs(value - deg) <= max(0.05, 0.03 * deg)  # one decimal, or two significant digits
+
+
+def test_pose_just_past_a_limit_is_rejected_by_a_nonzero_amount():
+    q = np.array([0.0, math.radians(-35), 0.0, UPPER[3] + 1e-6, 0.0])
+    pose = forward(GEOMETRY, q)
+    solution = solve_one(SOLVER, *pose.positions[0], float(pose.pitch[0]), 0.0, ROBOT.home)
+    assert not solution.ok
+    assert "by 5.7e-05 deg" in solution.failure.describe(ROBOT)
+
+
+# -- issue 9: a six-value target on the base axis takes its base angle from the frame -------------
+
+def test_on_axis_six_value_target_takes_the_base_angle_from_the_frame():
+    arm = Arm.from_model(ROBOT)
+    pose = arm.solve_rpy((0.0, 0.0, 0.75552), 0.0, 0.0, math.radians(60))
+    assert pose.ok
+    assert pose.solution.joints[0] == pytest.approx(math.radians(60), abs=1e-12)
+    reached = arm.forward(pose.solution.joints)
+    assert rotation_angles(reached.rotations, rpy_matrices(0.0, 0.0, math.radians(60))[None])[0] < 1e-12
+    assert pose.residual < 1e-12
+
+
+def _random_rpy_requests(n, seed):
+    """Random six-value requests; a third of them with the tip exactly on the base axis."""
+    rng = np.random.default_rng(seed)
+    q = random_joints(n, seed)
+    positions = forward(GEOMETRY, q).positions
+    positions[: n // 3, :2] = 0.0
+    angles = rng.uniform(-math.pi, math.pi, (n, 3))
+    reachable = rng.random(n) < 0.5  # half of them reachable frames (the residual must be 0)
+    frames = forward(GEOMETRY, q).rotations
+    return positions, angles, reachable, frames
+
+
+def test_reported_residual_is_measured_on_the_returned_joints_over_random_poses():
+    from scipy.spatial.transform import Rotation
+
+    arm = Arm.from_model(ROBOT)
+    positions, angles, reachable, frames = _random_rpy_requests(600, 11)
+    on_axis_ok = 0
+    for i in range(positions.shape[0]):
+        if reachable[i]:  # the frame of a real configuration, moved onto the axis for some
+            azimuth = angles[i, 2] if i < 200 else math.atan2(positions[i, 1], positions[i, 0])
+            turn = Rotation.from_euler("z", azimuth).as_matrix() @ Rotation.from_euler(
+                "z", -math.atan2(frames[i][1, 0], frames[i][0, 0])).as_matrix()
+            rotation = turn @ frames[i]
+            roll, pitch, yaw = Rotation.from_matrix(rotation).as_euler("xyz")
+        else:
+            roll, pitch, yaw = angles[i]
+            rotation = rpy_matrices(roll, pitch, yaw)
+        pose = arm.solve_rpy(positions[i], roll, pitch, yaw, ROBOT.home)
+        if not pose.ok:
+            continue
+        reached = arm.forward(pose.solution.joints)
+        measured = rotation_angles(reached.rotations, rotation[None])[0]
+        assert pose.residual == pytest.approx(measured, abs=1e-12)
+        assert pose.position_error == pytest.approx(
+            np.linalg.norm(reached.positions[0] - positions[i]), abs=1e-15)
+        assert pose.position_error < 1e-12
+        # the projection is the nearest reachable frame: never worse than the request's own
+        projected = project(positions[i], rotation, ROBOT.home[0]).residual[0]
+        assert measured == pytest.approx(projected, abs=1e-9)
+        if reachable[i]:
+            assert measured < 1e-9
+            on_axis_ok += i < 200
+    assert on_axis_ok > 20  # the on-axis cases were really exercised

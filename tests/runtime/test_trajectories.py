@@ -214,3 +214,44 @@ def test_random_programs_keep_every_property(statements):
     assert (np.diff(data.instruction) >= 0).all()
     moves = [s for s in checked.plan.segments if isinstance(s.instruction, (ir.MoveJ, ir.MoveS))]
     assert all(s.ticks >= 0 for s in moves)
+
+
+# -- issue 9 -----------------------------------------------------------------------------------
+
+def _frame_error(joints, roll, pitch, yaw):
+    from kinematics import rotation_angles, rpy_matrices
+
+    frame = rpy_matrices(math.radians(roll), math.radians(pitch), math.radians(yaw))
+    return math.degrees(rotation_angles(ARM.forward(joints).rotations, frame[None])[0])
+
+
+@pytest.mark.parametrize("yaw", [60.0, -100.0, 0.0, 135.0])
+def test_on_axis_xyzrpy_target_dry_run_ends_in_the_requested_frame(yaw):
+    # MOVEJ onto the axis, then a MOVES along it that turns the frame about the axis
+    text = (f"MOVEJ XYZRPY(0, 0, 755.52, 0, 0, {yaw})\n"
+            f"MOVES XYZRPY(0, 0, 730, 0, 10, {yaw + 20}) SPEED 20 mm/s\n")
+    plan = plan_of(text)
+    data = assert_plan_properties(plan)
+    first_end = np.flatnonzero(data.tick == plan.segments[0].end_tick)[0]
+    assert _frame_error(data.q[first_end], 0, 0, yaw) < 1e-9
+    assert _frame_error(data.q[-1], 0, 10, yaw + 20) < 1e-6
+    assert np.abs(ARM.tip(data.q[-1])[0] - [0, 0, 0.730]).max() < 1e-12
+    assert plan.segments[1].max_residual < 1e-6  # measured on the joints: the path is reachable
+
+
+def test_moves_from_off_axis_onto_an_axis_frame_is_a_jump_not_a_wrong_frame():
+    text = "MOVEJ 20, 110, -16, -94, 0\nMOVES XYZRPY(0, 0, 755.52, 0, 0, 60) SPEED 50 mm/s\n"
+    checked = check_source(text, "t.robot", ROBOT)
+    assert checked.plan is None
+    assert [d.code for d in checked.diagnostics if d.severity.name == "ERROR"] == ["E022"]
+
+
+def test_joint_target_exactly_on_limits_passes_and_past_is_never_by_zero():
+    at_limit = check_source("MOVEJ XYZPR(365.4167264094805, 0, 240.0519706934022, 95, 0)\n", "t.robot", ROBOT)
+    assert at_limit.plan is not None, [d.message for d in at_limit.diagnostics]
+    end = collect(at_limit.plan).q[-1]
+    assert end[2] == 0.0 and end[3] == ROBOT.upper[3]
+    past = check_source("MOVEJ 0, -35, 0, 130.00001, 0\n", "t.robot", ROBOT)
+    texts = [d.message + " " + d.primary.message for d in past.diagnostics if d.code == "E023"]
+    assert texts and not any("by 0.0 deg" in t for t in texts)
+    assert any("by 1e-05 deg" in t for t in texts)
