@@ -9,6 +9,7 @@ samples (a fixed step count, as in the paper's MOVES, misses both).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -61,22 +62,35 @@ class CartesianPath:
         points[u >= 1.0] = self.end
         return points
 
-    def rotations(self, u) -> np.ndarray:
-        """SLERP between the start and end frames (scipy), (N, 3, 3)."""
-        u = np.atleast_1d(np.asarray(u, dtype=float))
-        if self.angle == 0.0:
-            return np.broadcast_to(self.start_rotation, (u.size, 3, 3)).copy()
-        from scipy.spatial.transform import Rotation, Slerp
+    @functools.cached_property
+    def _slerp_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """R0, R0 K, R0 K² and the angle of the turn R0ᵀ R1 = exp(angle K) (K: unit axis)."""
+        from scipy.spatial.transform import Rotation
 
-        slerp = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack((self.start_rotation, self.end_rotation))))
-        return slerp(np.clip(u, 0.0, 1.0)).as_matrix()
+        r0 = self.start_rotation
+        rotvec = Rotation.from_matrix(r0.T @ self.end_rotation).as_rotvec()
+        angle = float(np.linalg.norm(rotvec))
+        kx, ky, kz = rotvec / angle if angle > 0.0 else (0.0, 0.0, 0.0)
+        k = np.array([[0.0, -kz, ky], [kz, 0.0, -kx], [-ky, kx, 0.0]])
+        return r0, r0 @ k, r0 @ k @ k, angle
+
+    def rotations(self, u) -> np.ndarray:
+        """SLERP between the start and end frames, (N, 3, 3): R0 exp(u log(R0ᵀ R1)), scipy's
+        `Slerp` in closed form (Rodrigues), cheap enough to evaluate at every setpoint."""
+        u = np.clip(np.atleast_1d(np.asarray(u, dtype=float)), 0.0, 1.0)
+        r0, r0k, r0k2, angle = self._slerp_terms
+        if angle == 0.0:
+            return np.broadcast_to(r0, (u.size, 3, 3)).copy()
+        turn = u * angle
+        return r0 + np.sin(turn)[:, None, None] * r0k + (1.0 - np.cos(turn))[:, None, None] * r0k2
 
     def grid(self, resolution: Resolution = PLAN_RESOLUTION) -> np.ndarray:
         """Sample parameters u (K,), 0 and 1 included, spaced by length and angle."""
         steps = max(self.length / resolution.length, self.angle / resolution.angle)
         if steps == 0.0:
             return np.array([0.0, 1.0])
-        count = int(min(max(math.ceil(steps), resolution.min_samples), resolution.max_samples))
+        # a hair under a whole count is that count: rounding noise must not add a sample
+        count = int(min(max(math.ceil(steps - 1e-9), resolution.min_samples), resolution.max_samples))
         return np.linspace(0.0, 1.0, count + 1)
 
 

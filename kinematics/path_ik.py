@@ -138,8 +138,10 @@ def solve_path(solver: Solver, geometry: ArmGeometry, positions, pitch, roll, mi
     return best[1]
 
 
-def solve_on_branch(solver: Solver, positions, pitch, roll, branch: int, seeds) -> tuple[np.ndarray, np.ndarray]:
-    """Joints (N, 5) of poses on one branch, each joint on the winding nearest its seed (N, 5).
+def solve_on_branch(solver: Solver, positions, pitch, roll, branch: int, seeds,
+                    axis_base=None) -> tuple[np.ndarray, np.ndarray]:
+    """Joints (N, 5) of poses on one branch, each joint on the winding nearest its seed (N, 5);
+    `axis_base` (N,) is the base angle for tips on the base axis (default: the seeds').
 
     For sampling a path between the samples `solve_path` already followed: the seeds are the
     neighbouring solutions, so the result continues them exactly. Returns (joints, reachable).
@@ -147,7 +149,7 @@ def solve_on_branch(solver: Solver, positions, pitch, roll, branch: int, seeds) 
     positions = np.asarray(positions, dtype=float).reshape(-1, 3)
     seeds = np.asarray(seeds, dtype=float).reshape(-1, 5)
     raw, excess = branch_raw(solver, positions, np.asarray(pitch, float), np.asarray(roll, float),
-                             branch, seeds[:, 0])
+                             branch, seeds[:, 0] if axis_base is None else axis_base)
     values = raw.T  # (N, 5)
     joints = values + TWO_PI * np.round((seeds - values) / TWO_PI)
     reachable = excess <= REACH_EPS * (solver.a2 + solver.a3)

@@ -56,10 +56,13 @@ class PathMotion:
 
     Positions are exact: IK of the path point at s(t), so the tip is on the line or circle to
     rounding, on the branch the move was checked on, each joint continuing its neighbouring grid
-    sample. The orientation at a setpoint is the grid's SLERP-projected pitch and roll
-    interpolated linearly in s (grid samples are at most 0.5 deg apart, so this differs from
-    evaluating SLERP there by well under 0.01 deg, and it keeps sampling vectorised and fast).
-    Velocities and accelerations come from the grid's path derivatives and the timing.
+    sample. The orientation there is the grid's SLERP-projected pitch and roll interpolated by
+    cubic Hermite in s (slopes from the grid), so the joints are continuously differentiable in
+    s and the positions' finite differences follow the exported velocities and accelerations
+    (those come from the grid's path derivatives and the timing). Linear interpolation put a
+    kink into every joint at every grid sample: the positions' second differences exceeded the
+    limits that qdd met (issue 9). Evaluating SLERP and the projection at every setpoint gives
+    the same agreement at 1.75 x the sampling cost.
     """
 
     path: object  # kinematics.cartesian_path.CartesianPath
@@ -80,8 +83,12 @@ class PathMotion:
 
     @functools.cached_property
     def _table(self) -> np.ndarray:
-        """Grid columns interpolated together: joints, pitch, roll, dq/ds, d2q/ds2 (K, 17)."""
-        return np.column_stack((self.joints, self.pitch, self.roll, self.dq_ds, self.d2q_ds2))
+        """Grid columns interpolated together: joints (the IK's seeds), dq/ds, d2q/ds2, then
+        pitch, roll and their slopes in s for the cubic Hermite interpolation (K, 19)."""
+        slopes = [np.gradient(v, self.s, edge_order=2) if self.s.size > 2 else
+                  np.full_like(v, (v[-1] - v[0]) / (self.s[-1] - self.s[0]))
+                  for v in (self.pitch, self.roll)]
+        return np.column_stack((self.joints, self.dq_ds, self.d2q_ds2, self.pitch, self.roll, *slopes))
 
     def _weights(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Grid interval and position inside it for every s (linear interpolation)."""
@@ -101,11 +108,17 @@ class PathMotion:
             return q, np.zeros_like(q), np.zeros_like(q)
         left, w = self._weights(s)
         table = self._table
-        w = w[:, None]
-        values = table[left] * (1.0 - w) + table[left + 1] * w  # one gather for every column
-        seeds, pitch, roll = values[:, 0:5], values[:, 5], values[:, 6]
-        d1, d2 = values[:, 7:12], values[:, 12:17]
-        q, _ = solve_on_branch(self.solver, self.path.positions(u), pitch, roll, self.branch, seeds)
+        a, b = table[left], table[left + 1]
+        values = a[:, :15] + (b[:, :15] - a[:, :15]) * w[:, None]
+        seeds, d1, d2 = values[:, 0:5], values[:, 5:10], values[:, 10:15]
+        width = (self.s[left + 1] - self.s[left])[:, None]
+        w2 = (w * w)[:, None]
+        w3 = w2 * w[:, None]
+        h01 = 3.0 * w2 - 2.0 * w3
+        angles = (a[:, 15:17] + (b[:, 15:17] - a[:, 15:17]) * h01
+                  + width * ((w3 - 2.0 * w2 + w[:, None]) * a[:, 17:19] + (w3 - w2) * b[:, 17:19]))
+        q, _ = solve_on_branch(self.solver, self.path.positions(u), angles[:, 0], angles[:, 1],
+                               self.branch, seeds)
         q[u >= 1.0] = self.joints[-1]
         q[u <= 0.0] = self.joints[0]
         qd = d1 * sd[:, None]

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation, Slerp
 
@@ -255,3 +255,70 @@ def test_joint_target_exactly_on_limits_passes_and_past_is_never_by_zero():
     texts = [d.message + " " + d.primary.message for d in past.diagnostics if d.code == "E023"]
     assert texts and not any("by 0.0 deg" in t for t in texts)
     assert any("by 1e-05 deg" in t for t in texts)
+
+
+# Issue 9 item 3: a drive following the position setpoints sees their finite differences, not
+# the qd/qdd columns. Stated tolerances (fractions of each joint's limit):
+FD_VELOCITY_AGREEMENT = 2e-3  # beyond the a*h/4 a velocity can turn between two samples
+FD_ACCELERATION_AGREEMENT = 1e-3  # beyond what the exported qd itself says changed unseen
+
+
+def finite_difference_report(data, period):
+    """(FD velocity / limit, FD acceleration / limit, velocity disagreement, acceleration
+    disagreement), each the worst over the run, per joint limit.
+
+    Velocity: (q[k+1] - q[k]) / h is the mean of qd over the period, so it lies between qd[k]
+    and qd[k+1] up to the a*h/4 by which qd can turn inside the period. Acceleration: the second
+    difference is a weighted mean of qdd over [t_{k-1}, t_{k+1}], so it lies within the qdd
+    samples there, up to any change of qd between two samples that their qdd does not explain
+    (a ramp shorter than a period between two samples): that much is measured from the columns."""
+    h = period
+    v = np.diff(data.q, axis=0) / h
+    a = (data.q[2:] - 2.0 * data.q[1:-1] + data.q[:-2]) / h ** 2
+    turn = 0.25 * h * np.maximum(np.abs(data.qdd[:-1]), np.abs(data.qdd[1:]))
+    low, high = np.minimum(data.qd[:-1], data.qd[1:]), np.maximum(data.qd[:-1], data.qd[1:])
+    v_off = np.maximum(low - v, v - high) - turn
+    unseen = np.abs(np.diff(data.qd, axis=0) - 0.5 * h * (data.qdd[:-1] + data.qdd[1:])) / h
+    window = np.stack((data.qdd[:-2], data.qdd[1:-1], data.qdd[2:]))
+    a_off = np.maximum(window.min(axis=0) - a, a - window.max(axis=0)) - np.maximum(unseen[:-1], unseen[1:])
+    return ((np.abs(v) / VMAX).max(), (np.abs(a) / AMAX).max(),
+            (v_off / VMAX).max(initial=0.0), (a_off / AMAX).max(initial=0.0))
+
+
+coordinate_x = st.floats(280, 420)
+coordinate_y = st.floats(-150, 150)
+coordinate_z = st.floats(100, 300)
+acl_pitch = st.floats(-90, -30)
+acl_roll = st.floats(-90, 90)
+speed = st.sampled_from(["SPEED 5 mm/s", "SPEED 20 mm/s", "SPEED 100 mm/s", "SPEED 300 mm/s",
+                         "SPEED 1", "SPEED 20", "SPEED 100", ""])
+pose = st.tuples(coordinate_x, coordinate_y, coordinate_z, acl_pitch, acl_roll)
+
+
+@settings(max_examples=25, deadline=None)
+@given(pose, st.lists(st.tuples(pose, speed, st.booleans()), min_size=1, max_size=3))
+def test_setpoint_positions_finite_differences_stay_within_limits_and_agree_with_qd_qdd(start, moves):
+    lines = ["MOVEJ XYZPR({:.1f}, {:.1f}, {:.1f}, {:.1f}, {:.1f})".format(*start)]
+    for target, move_speed, joint_move in moves:
+        kind = "MOVEJ" if joint_move else "MOVES"
+        lines.append("{} XYZPR({:.1f}, {:.1f}, {:.1f}, {:.1f}, {:.1f}) {}".format(kind, *target, move_speed))
+    checked = check_source("\n".join(lines) + "\n", "random.robot", ROBOT)
+    assume(checked.plan is not None)
+    data = collect(checked.plan)
+    v_ratio, a_ratio, v_off, a_off = finite_difference_report(data, checked.plan.period)
+    assert v_ratio <= 1.0 + 1e-9 and a_ratio <= 1.0 + 1e-9
+    assert v_off <= FD_VELOCITY_AGREEMENT
+    assert a_off <= FD_ACCELERATION_AGREEMENT
+
+
+def test_setpoint_finite_differences_on_the_issues_orientation_change():
+    # MOVES that turn pitch and roll: with pitch/roll interpolated linearly between grid samples
+    # the second differences reached 1.043 x a joint's limit here while qdd said 0.995
+    checked = check_source("MOVEJ XYZPR(288.7, 84.9, 271.1, -76.9, 57.1)\n"
+                           "MOVES XYZPR(407.4, 10.3, 236.1, -88.4, 24.3) SPEED 100\n"
+                           "MOVES XYZPR(396.2, -114.1, 118.3, -40.0, -69.1) SPEED 50\n"
+                           "MOVES XYZPR(283.0, 138.3, 137.0, -82.6, -52.1) SPEED 50\n", "t.robot", ROBOT)
+    data = collect(checked.plan)
+    v_ratio, a_ratio, v_off, a_off = finite_difference_report(data, checked.plan.period)
+    assert a_ratio <= 1.0 and v_ratio <= 1.0
+    assert a_off <= FD_ACCELERATION_AGREEMENT and v_off <= FD_VELOCITY_AGREEMENT
