@@ -1,6 +1,15 @@
 """Benchmark `runtime.path_timing`: planning time, and durations against toppra if installed.
 
-Run:  python benchmarks/bench_path_timing.py
+Run:  python benchmarks/bench_path_timing.py [--moves N]
+
+Part 2 (issue 9): random MOVES of the real arm as the planner times them (its grid, its
+refinement, its limits including the tool-speed cap), against TOPP-RA on a fine grid (4000
+segments) of the exact path: every fine point solved by IK of the line and its SLERP frame. The
+tool-speed cap enters TOPP-RA as a sixth coordinate equal to s (dq/ds = 1, velocity limit = the
+cap, no acceleration limit). The paths include short (2-20 mm) and slow (1-20 mm/s) moves.
+Prints the worst ratio ours / TOPP-RA (goal: <= 1.01).
+
+Part 1:
 
 Each case is a random smooth 5-joint path sampled on K+1 points. Both planners see the same
 cubic spline through the samples (scipy's not-a-knot CubicSpline, which is what
@@ -13,7 +22,10 @@ told apart from a limit violation.
 
 from __future__ import annotations
 
+import argparse
 import importlib.util
+import math
+import random
 import sys
 from pathlib import Path
 import time
@@ -66,7 +78,111 @@ def duration_from_sdot(s: np.ndarray, s_dot: np.ndarray) -> float:
     return float(np.sum(2 * np.diff(s) / (s_dot[:-1] + s_dot[1:])))
 
 
+FINE_SEGMENTS = 4000  # TOPP-RA's grid on the exact path
+
+
+def random_moves(count: int, seed: int = 9):
+    """(program text, label) for random MOVES: a reachable start, a target 2-150 mm away with a
+    changed orientation, and a speed that is often slow."""
+    rng = random.Random(seed)
+    out = [  # the issue's cases first: 16 mm at 5 mm/s, 20 mm at 20 mm/s, 20 mm at SPEED 1
+        ("MOVEJ XYZPR(350, 0, 200, -90, 0)\nMOVES XYZPR(366, 0, 200, -90, 0) SPEED 5 mm/s\n",
+         "  16.0 mm at   5 mm/s (issue 9)"),
+        ("MOVEJ XYZPR(350, 0, 200, -90, 0)\nMOVES XYZPR(350, 20, 200, -90, 0) SPEED 20 mm/s\n",
+         "  20.0 mm at  20 mm/s (issue 9)"),
+        ("MOVEJ XYZPR(350, 0, 200, -90, 0)\nMOVES XYZPR(350, 0, 220, -90, 0) SPEED 1\n",
+         "  20.0 mm at SPEED 1 (issue 9)"),
+    ]
+    speeds = ["1 mm/s", "5 mm/s", "20 mm/s", "50 mm/s", "100 mm/s", "300 mm/s", "600 mm/s"]
+    while len(out) < count + 3:
+        x, y, z = rng.uniform(280, 420), rng.uniform(-150, 150), rng.uniform(120, 300)
+        pitch, roll = rng.uniform(-90, -30), rng.uniform(-90, 90)
+        length = rng.choice([rng.uniform(2, 20), rng.uniform(2, 150)])
+        d = np.array([rng.gauss(0, 1) for _ in range(3)])
+        d *= length / np.linalg.norm(d)
+        speed = rng.choice(speeds)
+        turn = rng.choice([0.0, rng.uniform(-20, 20)])
+        text = (f"MOVEJ XYZPR({x:.2f}, {y:.2f}, {z:.2f}, {pitch:.2f}, {roll:.2f})\n"
+                f"MOVES XYZPR({x + d[0]:.2f}, {y + d[1]:.2f}, {z + d[2]:.2f}, {pitch + turn:.2f}, "
+                f"{roll - 2 * turn:.2f}) SPEED {speed}\n")
+        out.append((text, f"{length:6.1f} mm at {speed:>8}, turn {turn:5.1f} deg"))
+    return out
+
+
+def exact_fine_path(motion, solver):
+    """Joints on FINE_SEGMENTS + 1 points of the exact path (line and SLERP frame projected,
+    solved on the move's branch), and their path parameter s."""
+    from kinematics import project
+    from kinematics.path_ik import solve_on_branch, unwrap
+
+    u = np.linspace(0.0, 1.0, FINE_SEGMENTS + 1)
+    s = u * motion.scale
+    positions = motion.path.positions(u)
+    frame = project(positions, motion.path.rotations(u), motion.joints[0, 0])
+    seeds = np.column_stack([np.interp(s, motion.s, motion.joints[:, j]) for j in range(5)])
+    q, ok = solve_on_branch(solver, positions, unwrap(frame.pitch), unwrap(frame.roll),
+                            motion.branch, seeds, frame.azimuth)
+    assert ok.all()
+    return s, q
+
+
+def toppra_duration(s, q, vmax, amax, cap):
+    import toppra
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+
+    coords = np.column_stack((q, s))  # the sixth coordinate is s itself: its speed is ṡ
+    v = np.append(vmax, cap)
+    a = np.append(amax, 1e9)
+    path = toppra.SplineInterpolator(s, coords)
+    cons = [constraint.JointVelocityConstraint(np.column_stack((-v, v))),
+            constraint.JointAccelerationConstraint(np.column_stack((-a, a)))]
+    trajectory = algo.TOPPRA(cons, path, gridpoints=s).compute_trajectory(0, 0)
+    return trajectory.duration if trajectory is not None else float("nan")
+
+
+def real_moves_against_toppra(count: int) -> None:
+    from kinematics import Solver, default_robot
+    from runtime.motions import PathMotion, Stretched
+    from runtime.pipeline import check_source
+    from runtime.planner import LIMIT_MARGIN
+
+    robot = default_robot()
+    solver = Solver.from_model(robot)
+    vmax = np.array(robot.max_speeds) * LIMIT_MARGIN
+    amax = np.array(robot.max_accels) * LIMIT_MARGIN
+    ratios = []
+    for text, label in random_moves(count):
+        checked = check_source(text, "random.robot", robot)
+        if checked.plan is None:
+            continue
+        motion = checked.plan.segments[1].motion
+        while isinstance(motion, Stretched):
+            motion = motion.motion
+        if not isinstance(motion, PathMotion):
+            continue
+        length = motion.path.length
+        cap = float(checked.plan.segments[1].requested_speed) * motion.scale / length
+        s, q = exact_fine_path(motion, solver)
+        optimum = toppra_duration(s, q, vmax, amax, cap)
+        ratios.append((motion.duration / optimum, label, motion.duration, optimum))
+        if "issue" in label:
+            print(f"  {label}: ours {motion.duration:.4f} s, TOPP-RA {optimum:.4f} s, "
+                  f"ratio {motion.duration / optimum:.4f}")
+    ratios.sort()
+    print(f"\nMOVES of the arm (the issue's 3 and random ones; {len(ratios)} that check clean): planner "
+          f"duration / TOPP-RA on a {FINE_SEGMENTS}-segment grid of the exact path, worst five:")
+    for ratio, label, ours, optimum in ratios[-5:]:
+        print(f"  {label}: ours {ours:.4f} s, TOPP-RA {optimum:.4f} s, ratio {ratio:.4f}")
+    values = np.array([r[0] for r in ratios])
+    print(f"ratio ours/TOPP-RA over {len(values)} paths: min {values.min():.4f}, median "
+          f"{np.median(values):.4f}, worst {values.max():.4f} (goal: <= 1.01)")
+
+
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--moves", type=int, default=60, help="random MOVES for part 2")
+    args = parser.parse_args()
     rng = np.random.default_rng(20180204)
     have_toppra = importlib.util.find_spec("toppra") is not None
     if have_toppra:
@@ -114,6 +230,8 @@ def main() -> None:
         r = np.asarray(ratios)
         print(f"duration ratio ours/toppra: min {r.min():.6f}  max {r.max():.6f}  (goal: within 5 %)")
     print("viol = max relative excess over the limits at grid points (negative = inside the limits)")
+    if have_toppra:
+        real_moves_against_toppra(args.moves)
 
 
 if __name__ == "__main__":

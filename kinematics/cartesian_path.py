@@ -89,8 +89,7 @@ class CartesianPath:
         steps = max(self.length / resolution.length, self.angle / resolution.angle)
         if steps == 0.0:
             return np.array([0.0, 1.0])
-        # a hair under a whole count is that count: rounding noise must not add a sample
-        count = int(min(max(math.ceil(steps - 1e-9), resolution.min_samples), resolution.max_samples))
+        count = int(min(max(math.ceil(steps), resolution.min_samples), resolution.max_samples))
         return np.linspace(0.0, 1.0, count + 1)
 
 

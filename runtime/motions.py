@@ -125,6 +125,15 @@ class PathMotion:
         qdd = d2 * (sd * sd)[:, None] + d1 * sdd[:, None]
         return q, qd, qdd
 
+    def peak_rates(self) -> np.ndarray:
+        """Largest |joint velocity| (5,) at the timing's grid points (which refine this grid)."""
+        s = self.timing.s
+        if s.size == 0 or self.s.size < 2:
+            return np.zeros(5)
+        left, w = self._weights(s)
+        d1 = self.dq_ds[left] + (self.dq_ds[left + 1] - self.dq_ds[left]) * w[:, None]
+        return (np.abs(d1) * self.timing.s_dot[:, None]).max(axis=0)
+
     def tool_speed(self, t) -> np.ndarray:
         """Linear speed of the tool tip (m/s) at times t."""
         _, sd, _ = self.timing.at(np.atleast_1d(np.asarray(t, dtype=float)))

@@ -117,23 +117,24 @@ def _positive(name: str, value: np.ndarray) -> None:
         raise ValueError(f"{name}[{bad[0]}] is {value[bad[0]]}; limits must be positive")
 
 
-def plan_path_timing(problem: PathTimingProblem) -> PathTiming:
+def plan_path_timing(problem: PathTimingProblem, refine: bool = True) -> PathTiming:
     """Fastest rest-to-rest s(t) within the joint and path limits (see the module docstring).
 
-    The result is conservative by O(Δs): on a uniform grid of K segments expect roughly 1/K
-    relative extra time at worst (less where the grid hits the phase changes); K >= 100 per
-    move keeps it under 1 %. A path given as one segment is split into
-    `_SINGLE_SEGMENT_SPLIT` (derivatives interpolated linearly), because rest-to-rest motion
-    with one constant s̈ per segment needs at least two segments.
+    On a uniform grid the result is conservative by O(Δs) where the optimal s̈ switches inside
+    a segment: a ramp from rest to a low cap that is shorter than a segment must still spread
+    over the whole segment (16 mm at 5 mm/s on a 1 mm grid took 1.12 x the optimum). So the
+    grid is refined where time can be lost: segments entering or leaving the velocity ceiling
+    (or where s̈ changes sign) that could lose more than `REFINE_LOSS` of the duration are split
+    into `REFINE_SPLIT`, up to `REFINE_ROUNDS` times (derivatives interpolated linearly, as the
+    sampler interpolates them); the returned `PathTiming.s` is that refined grid. A path given
+    as one segment is split into `_SINGLE_SEGMENT_SPLIT` first, because rest-to-rest motion with
+    one constant s̈ per segment needs at least two segments. `refine=False`: the optimum on
+    the given grid only.
     """
-    prepared = _prepare(problem)
-    if isinstance(prepared, PathTiming):
-        return prepared
-    stages = _stage_constraints(*prepared[1:])
-    return _finish(prepared, _passes(stages))
+    return plan_path_timings([problem], refine)[0]
 
 
-def plan_path_timings(problems) -> list[PathTiming]:
+def plan_path_timings(problems, refine: bool = True) -> list[PathTiming]:
     """`plan_path_timing` for many paths at once, with the same results.
 
     The stage constraints are row-wise, so all paths' rows are built in one go; the backward and
@@ -142,6 +143,63 @@ def plan_path_timings(problems) -> list[PathTiming]:
     this is several times faster than timing them one by one.
     """
     prepared = [_prepare(problem) for problem in problems]
+    out = _time_prepared(prepared)
+    for _ in range(REFINE_ROUNDS if refine else 0):
+        split = {k: _lossy_segments(prepared[k], out[k]) for k in range(len(out))
+                 if not isinstance(prepared[k], PathTiming)}
+        todo = [k for k, segments in split.items() if segments.size]
+        if not todo:
+            break
+        for k in todo:
+            prepared[k] = _refine(prepared[k], split[k])
+        for k, timing in zip(todo, _time_prepared([prepared[k] for k in todo])):
+            out[k] = timing
+    return out
+
+
+REFINE_ROUNDS = 4
+REFINE_SPLIT = 8
+REFINE_LOSS = 1e-4  # share of the duration a segment may lose before it is split
+
+
+def _lossy_segments(prepared, timing: PathTiming) -> np.ndarray:
+    """Segments where the discrete optimum may lose time to the continuous one: the speed enters
+    or leaves its velocity ceiling there (or s̈ changes sign), and crossing the segment takes
+    longer than at the higher of its end speeds by more than REFINE_LOSS of the duration."""
+    s, ds, a, _, vmax, _, cap, _ = prepared
+    x = timing.s_dot ** 2
+    with np.errstate(divide="ignore", over="ignore"):
+        ceiling = np.minimum(np.min(np.where(a != 0.0, (vmax / np.abs(a)) ** 2, np.inf), axis=1), cap * cap)
+    at_ceiling = x >= ceiling * (1.0 - 1e-6)
+    u = timing.s_ddot
+    turning = np.zeros(u.size, dtype=bool)
+    flips = u[:-1] * u[1:] < 0.0
+    turning[:-1] |= flips
+    turning[1:] |= flips
+    candidate = (at_ceiling[:-1] != at_ceiling[1:]) | turning
+    fastest = np.sqrt(np.maximum(x[:-1], x[1:]))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        loss = np.diff(timing.times) - ds / fastest
+    return np.flatnonzero(candidate & (loss > REFINE_LOSS * timing.duration))
+
+
+def _refine(prepared, segments: np.ndarray):
+    """`prepared` with each listed segment split into REFINE_SPLIT equal parts."""
+    s, ds, a, b, vmax, amax, cap, ap = prepared
+    w = np.arange(1, REFINE_SPLIT) / REFINE_SPLIT
+    inserted = (s[segments, None] + ds[segments, None] * w[None, :]).ravel()
+    new_s = np.sort(np.concatenate((s, inserted)))
+    right = np.minimum(np.searchsorted(s, new_s, side="right"), s.size - 1)
+    left = right - 1
+    t = ((new_s - s[left]) / (s[right] - s[left]))[:, None]
+    new_a = a[left] + (a[right] - a[left]) * t
+    new_b = b[left] + (b[right] - b[left]) * t
+    new_a[-1], new_b[-1] = a[-1], b[-1]
+    return new_s, np.diff(new_s), new_a, new_b, vmax, amax, cap, ap
+
+
+def _time_prepared(prepared) -> list[PathTiming]:
+    """Time prepared paths (zero-length ones are already PathTimings), batched by shape."""
     todo = [k for k, p in enumerate(prepared) if not isinstance(p, PathTiming)]
     out = list(prepared)
     groups: dict[tuple, list[int]] = {}

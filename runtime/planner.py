@@ -163,7 +163,7 @@ def _slowed(segment: Segment, motion: PathMotion, robot) -> Diagnostic | None:
     instruction = segment.instruction
     percent = math.floor(reached / robot.max_cartesian_speed * 100)
     joint = robot.joints[code - 1]
-    where = float(motion.s[peak] / motion.scale * 100)
+    where = float(motion.timing.s[peak] / motion.scale * 100)  # the timing's (refined) grid
     help_text = (f"the joints allow {reached * 1000:.0f} mm/s on this path: ask for that "
                  f"(`SPEED {math.floor(reached * 1000)} mm/s` on the move, or SPEED {percent}) "
                  "to get a steady speed") if percent >= 1 else None

@@ -48,8 +48,7 @@ def _peak_velocity(motion) -> np.ndarray:
     if isinstance(motion, JointMotion):
         return np.abs(np.array(motion.move.peak_velocity)) * factor
     if isinstance(motion, PathMotion):
-        rates = np.abs(motion.dq_ds) * motion.timing.s_dot[:, None]
-        return rates.max(axis=0) * factor if rates.size else np.zeros(5)
+        return motion.peak_rates() * factor
     return np.zeros(5)
 
 

@@ -55,14 +55,25 @@ def trapezoid_time(L, v, a):
     return L / v + v / a if L >= v * v / a else 2 * math.sqrt(L / a)
 
 
+def on_timing_grid(p: PathTimingProblem, timing: PathTiming):
+    """dq/ds and d2q/ds2 at the timing's grid points (which may refine p's), linearly
+    interpolated as the planner and the sampler interpolate them."""
+    def at(m):
+        return np.column_stack([np.interp(timing.s, p.s, m[:, k]) for k in range(m.shape[1])])
+    if timing.s.size == p.s.size and np.array_equal(timing.s, p.s):
+        return p.dq_ds, p.d2q_ds2
+    return at(p.dq_ds), at(p.d2q_ds2)
+
+
 def grid_excess(p: PathTimingProblem, timing: PathTiming) -> float:
-    """Largest relative excess over any limit at the grid points, both sides of each point."""
+    """Largest relative excess over any limit at the timing's grid points, both sides of each."""
     sd, u = timing.s_dot, timing.s_ddot
     x = sd**2
+    a, b = on_timing_grid(p, timing)
     excess = [
-        np.abs(p.dq_ds * sd[:, None]) / p.max_velocity,
-        np.abs(p.dq_ds[:-1] * u[:, None] + p.d2q_ds2[:-1] * x[:-1, None]) / p.max_acceleration,
-        np.abs(p.dq_ds[1:] * u[:, None] + p.d2q_ds2[1:] * x[1:, None]) / p.max_acceleration,
+        np.abs(a * sd[:, None]) / p.max_velocity,
+        np.abs(a[:-1] * u[:, None] + b[:-1] * x[:-1, None]) / p.max_acceleration,
+        np.abs(a[1:] * u[:, None] + b[1:] * x[1:, None]) / p.max_acceleration,
         (sd / p.max_path_speed)[:, None],
     ]
     if p.max_path_accel is not None:
@@ -222,7 +233,7 @@ def duration_of(s, x):
 @pytest.mark.parametrize("cap,ap", [(1.0, None), (0.3, None), (1.0, 0.8)])
 def test_curved_path_matches_lp_brute_force(cap, ap):
     p = sine_problem(150, cap=cap, ap=ap)
-    timing = plan_path_timing(p)
+    timing = plan_path_timing(p, refine=False)  # the LP is on p's own grid
     x_lp = lp_reference(p)
     T_lp = duration_of(p.s, x_lp)
     assert timing.duration == pytest.approx(T_lp, rel=1e-4)
@@ -345,7 +356,43 @@ def test_random_smooth_paths(n, seed, L, K, cap, use_ap):
     timing = plan_path_timing(p)
     assert math.isfinite(timing.duration) and timing.duration > 0
     assert grid_excess(p, timing) <= GRID_REL
-    assert timing.limiting.shape == s.shape
+    assert timing.limiting.shape == timing.s.shape
+    assert np.all(np.isin(s, timing.s))  # refinement only adds grid points
     for code in np.unique(timing.limiting):
         describe_limit(int(code), n)
     check_monotone_and_ends(timing, 2001)
+
+
+# -- issue 9: short, slow moves within 1 % of the exact path's optimum ---------------------------
+
+@pytest.mark.parametrize("length, cap, segments", [(0.016, 0.005, 16), (0.020, 0.020, 20),
+                                                   (0.020, 0.006, 16), (0.3, 0.01, 16),
+                                                   (0.002, 0.5, 16), (1.0, 2.0, 100)])
+def test_short_slow_moves_are_within_1_percent_of_the_exact_optimum(length, cap, segments):
+    # a straight line in joint space: the exact optimum is the trapezoid (or triangle) in s
+    s = np.linspace(0.0, length, segments + 1)
+    direction = np.array([3.0, 4.0, 0.0]) / 5.0
+    problem = line_problem(direction, s, cap=cap)
+    path_accel = min(a / abs(d) for a, d in zip(AMAX, direction) if d != 0)
+    v = min([cap] + [vm / abs(d) for vm, d in zip(VMAX, direction) if d != 0])
+    if v * v / path_accel >= length:  # never reaches v: triangle
+        optimum = 2.0 * math.sqrt(length / path_accel)
+    else:
+        optimum = length / v + v / path_accel
+    timing = plan_path_timing(problem)
+    assert optimum * (1 - 1e-9) <= timing.duration <= 1.01 * optimum
+
+
+def test_refined_timing_grid_keeps_the_limits_at_every_grid_point():
+    s = np.linspace(0.0, 0.016, 17)
+    problem = line_problem([1.0, 1.0, 0.5], s, cap=0.005)
+    timing = plan_path_timing(problem)
+    assert timing.s.size > s.size  # the end ramps were refined
+    assert np.all(np.isin(s, timing.s))  # every original grid point is kept
+    direction = np.array([1.0, 1.0, 0.5]) / 1.5
+    x = timing.s_dot ** 2
+    assert np.all(np.abs(direction) * timing.s_dot[:, None] <= VMAX * (1 + GRID_REL))
+    assert np.all(timing.s_dot <= 0.005 * (1 + GRID_REL))
+    for side in (timing.s_ddot[:, None] * direction,):
+        assert np.all(np.abs(side) <= AMAX * (1 + GRID_REL))
+    assert x[0] == 0.0 and x[-1] == 0.0

@@ -270,8 +270,8 @@ def finite_difference_report(data, period):
     Velocity: (q[k+1] - q[k]) / h is the mean of qd over the period, so it lies between qd[k]
     and qd[k+1] up to the a*h/4 by which qd can turn inside the period. Acceleration: the second
     difference is a weighted mean of qdd over [t_{k-1}, t_{k+1}], so it lies within the qdd
-    samples there, up to any change of qd between two samples that their qdd does not explain
-    (a ramp shorter than a period between two samples): that much is measured from the columns."""
+    samples there, up to the changes of qd in its two periods that their qdd samples do not
+    explain (ramps shorter than a period, hidden between samples): measured from the columns."""
     h = period
     v = np.diff(data.q, axis=0) / h
     a = (data.q[2:] - 2.0 * data.q[1:-1] + data.q[:-2]) / h ** 2
@@ -280,7 +280,7 @@ def finite_difference_report(data, period):
     v_off = np.maximum(low - v, v - high) - turn
     unseen = np.abs(np.diff(data.qd, axis=0) - 0.5 * h * (data.qdd[:-1] + data.qdd[1:])) / h
     window = np.stack((data.qdd[:-2], data.qdd[1:-1], data.qdd[2:]))
-    a_off = np.maximum(window.min(axis=0) - a, a - window.max(axis=0)) - np.maximum(unseen[:-1], unseen[1:])
+    a_off = np.maximum(window.min(axis=0) - a, a - window.max(axis=0)) - (unseen[:-1] + unseen[1:])
     return ((np.abs(v) / VMAX).max(), (np.abs(a) / AMAX).max(),
             (v_off / VMAX).max(initial=0.0), (a_off / AMAX).max(initial=0.0))
 
@@ -322,3 +322,38 @@ def test_setpoint_finite_differences_on_the_issues_orientation_change():
     v_ratio, a_ratio, v_off, a_off = finite_difference_report(data, checked.plan.period)
     assert a_ratio <= 1.0 and v_ratio <= 1.0
     assert a_off <= FD_ACCELERATION_AGREEMENT and v_off <= FD_VELOCITY_AGREEMENT
+
+
+def _exact_path_optimum(motion, cap, segments=8000):
+    """The move's duration optimum on a fine uniform grid of its exact path (IK of every fine
+    point of the line and its SLERP frame), same joint limits and tool-speed cap."""
+    from kinematics import Solver, project
+    from kinematics.path_ik import solve_on_branch, unwrap
+    from runtime.path_timing import PathTimingProblem, plan_path_timing
+
+    u = np.linspace(0.0, 1.0, segments + 1)
+    s = u * motion.scale
+    positions = motion.path.positions(u)
+    frame = project(positions, motion.path.rotations(u), motion.joints[0, 0])
+    seeds = np.column_stack([np.interp(s, motion.s, motion.joints[:, j]) for j in range(5)])
+    q, ok = solve_on_branch(Solver.from_model(ROBOT), positions, unwrap(frame.pitch),
+                            unwrap(frame.roll), motion.branch, seeds)
+    assert ok.all()
+    dq = np.gradient(q, s, axis=0, edge_order=2)
+    d2q = np.gradient(dq, s, axis=0, edge_order=2)
+    problem = PathTimingProblem(s, q, dq, d2q, VMAX * LIMIT_MARGIN, AMAX * LIMIT_MARGIN, cap)
+    return plan_path_timing(problem, refine=False).duration
+
+
+@pytest.mark.parametrize("move", ["MOVES XYZPR(366, 0, 200, -90, 0) SPEED 5 mm/s",
+                                  "MOVES XYZPR(350, 20, 200, -90, 0) SPEED 20 mm/s",
+                                  "MOVES XYZPR(350, 0, 220, -90, 0) SPEED 1",
+                                  "MOVES XYZPR(352, 1, 199, -80, 10) SPEED 1 mm/s",
+                                  "MOVES XYZPR(380, -30, 240, -70, 30) SPEED 300 mm/s"])
+def test_short_slow_moves_are_within_1_percent_of_the_exact_paths_optimum(move):
+    plan = plan_of(f"MOVEJ XYZPR(350, 0, 200, -90, 0)\n{move}\n")
+    segment = plan.segments[1]
+    motion = base_motion(segment)
+    cap = segment.requested_speed * motion.scale / motion.path.length
+    optimum = _exact_path_optimum(motion, cap)
+    assert 0.995 * optimum <= motion.duration <= 1.01 * optimum
