@@ -99,9 +99,10 @@ def toppra_ratio(robot) -> None:
                 continue
             ratios.append((ours / trajectory.duration, path.name, segment.instruction.origin.span.line))
     values = np.array([r for r, _, _ in ratios])
-    print(f"MOVES/MOVEC durations vs TOPP-RA, same paths (examples/, {len(values)} paths), same "
-          f"limits: ratio ours/toppra min {values.min():.4f}, median {np.median(values):.4f}, "
-          f"max {values.max():.4f}")
+    print(f"MOVES/MOVEC timing vs TOPP-RA on the same grid samples (examples/, {len(values)} paths), "
+          f"joint limits only (no tool-speed cap; the exact-path comparison with the cap is "
+          f"bench_path_timing.py): ratio ours/toppra min {values.min():.4f}, median "
+          f"{np.median(values):.4f}, max {values.max():.4f}")
 
 
 def main() -> None:

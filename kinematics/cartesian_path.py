@@ -65,12 +65,18 @@ class CartesianPath:
     @functools.cached_property
     def _slerp_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """R0, R0 K, R0 K² and the angle of the turn R0ᵀ R1 = exp(angle K) (K: unit axis)."""
-        from scipy.spatial.transform import Rotation
-
         r0 = self.start_rotation
-        rotvec = Rotation.from_matrix(r0.T @ self.end_rotation).as_rotvec()
-        angle = float(np.linalg.norm(rotvec))
-        kx, ky, kz = rotvec / angle if angle > 0.0 else (0.0, 0.0, 0.0)
+        rel = r0.T @ self.end_rotation
+        angle = self.angle
+        if angle == 0.0:
+            return r0, np.zeros((3, 3)), np.zeros((3, 3)), 0.0
+        if angle < 3.0:  # the axis from the skew part, well conditioned away from a half turn
+            axis = np.array([rel[2, 1] - rel[1, 2], rel[0, 2] - rel[2, 0], rel[1, 0] - rel[0, 1]])
+        else:
+            from scipy.spatial.transform import Rotation
+
+            axis = Rotation.from_matrix(rel).as_rotvec()
+        kx, ky, kz = axis / np.linalg.norm(axis)
         k = np.array([[0.0, -kz, ky], [kz, 0.0, -kx], [-ky, kx, 0.0]])
         return r0, r0 @ k, r0 @ k @ k, angle
 

@@ -80,10 +80,9 @@ class IKBatch:
 
 def elbow_cosine(c3: np.ndarray) -> np.ndarray:
     """cos q3 clipped to [-1, 1], NaN as 1, and snapped onto +-1 within ELBOW_SNAP, in place."""
-    np.clip(c3, -1.0, 1.0, out=c3)
+    np.minimum(np.maximum(c3, -1.0, out=c3), 1.0, out=c3)  # cheaper than np.clip on short rows
     c3[np.isnan(c3)] = 1.0
-    c3[c3 > 1.0 - ELBOW_SNAP] = 1.0
-    c3[c3 < ELBOW_SNAP - 1.0] = -1.0
+    np.copyto(c3, np.sign(c3), where=np.abs(c3) > 1.0 - ELBOW_SNAP)
     return c3
 
 

@@ -84,41 +84,51 @@ def _violation(solver: Solver, j: int, w: float) -> tuple[float, float]:
     return (under, lo) if under <= over + TWO_PI else (over + TWO_PI, hi)
 
 
-def _branches(s: Solver, x: float, y: float, z: float, pitch: float, roll: float, seed,
-              axis_base: float | None):
-    """Per branch (in BRANCH_NAMES order): (branch, raw joints, fitted joints or None, reach
-    failure or None). Raw joints are None when the branch is out of reach."""
+def _plane(s: Solver, x: float, y: float, z: float, pitch: float, seed, axis_base):
+    """(base angle, cos pitch, wrist-centre height) of a pose: what both base branches share."""
     rho = math.hypot(x, y)
     if rho < AXIS_EPS:
         base = seed[0] if axis_base is None else axis_base
     else:
         base = math.atan2(y, x)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    zw = z - s.d1 - s.d5 * sp
+    return rho, base, math.cos(pitch), z - s.d1 - s.d5 * math.sin(pitch)
+
+
+def _elbow(s: Solver, xw: float, zw: float):
+    """(reach excess, too close, q3, shoulder angle, k) for a wrist centre at (xw, zw) in the
+    arm plane; q3 is exactly 0 or pi for a stretched or folded elbow (see inverse.ELBOW_SNAP)."""
+    dist = math.hypot(xw, zw)
+    outer, inner = dist - (s.a2 + s.a3), abs(s.a2 - s.a3) - dist
+    c3 = (dist * dist - (s.a2 * s.a2 + s.a3 * s.a3)) / (2.0 * s.a2 * s.a3)
+    if c3 > 1.0 - ELBOW_SNAP:
+        c3 = 1.0
+    elif c3 < ELBOW_SNAP - 1.0:
+        c3 = -1.0
+    q3 = math.acos(c3)
+    k = math.atan2(s.a3 * math.sin(q3), s.a2 + s.a3 * c3)
+    return max(outer, inner), inner > outer, q3, math.atan2(zw, xw), k
+
+
+def _branches(s: Solver, x: float, y: float, z: float, pitch: float, roll: float, seed,
+              axis_base: float | None):
+    """Per branch (in BRANCH_NAMES order): (branch, raw joints, fitted joints or None, reach
+    failure or None). Raw joints are None when the branch is out of reach."""
+    rho, base, cp, zw = _plane(s, x, y, z, pitch, seed, axis_base)
     reach_tol = REACH_EPS * (s.a2 + s.a3)
+    out = []
     for b in (0, 1):
         xw = (rho - s.a1 - s.d5 * cp) if b == 0 else (-rho - s.a1 + s.d5 * cp)
-        dist = math.hypot(xw, zw)
-        outer, inner = dist - (s.a2 + s.a3), abs(s.a2 - s.a3) - dist
-        excess = max(outer, inner)
+        excess, too_close, q3, shoulder, k = _elbow(s, xw, zw)
         if excess > reach_tol:
-            far = IKFailure(FailureKind.OUT_OF_REACH, excess, too_close=inner > outer)
-            yield 2 * b, None, None, far
-            yield 2 * b + 1, None, None, far
+            far = IKFailure(FailureKind.OUT_OF_REACH, excess, too_close=too_close)
+            out += [(2 * b, None, None, far), (2 * b + 1, None, None, far)]
             continue
-        c3 = (dist * dist - (s.a2 * s.a2 + s.a3 * s.a3)) / (2.0 * s.a2 * s.a3)
-        if c3 > 1.0 - ELBOW_SNAP:  # stretched (see inverse.ELBOW_SNAP): q3 = 0 exactly
-            c3 = 1.0
-        elif c3 < ELBOW_SNAP - 1.0:  # folded: q3 = pi
-            c3 = -1.0
-        q3 = math.acos(c3)
-        shoulder = math.atan2(zw, xw)
-        k = math.atan2(s.a3 * math.sin(q3), s.a2 + s.a3 * c3)
         plane_pitch = pitch if b == 0 else math.pi - pitch
         for e, sign in ((0, -1.0), (1, 1.0)):
             q2 = shoulder - sign * k
             raw = (base + b * math.pi, q2, sign * q3, plane_pitch - q2 - sign * q3, roll + b * math.pi)
-            yield 2 * b + e, raw, _fit(s, raw, seed), None
+            out.append((2 * b + e, raw, _fit(s, raw, seed), None))
+    return out
 
 
 def solve_one(solver: Solver, x: float, y: float, z: float, pitch: float, roll: float,
@@ -126,34 +136,46 @@ def solve_one(solver: Solver, x: float, y: float, z: float, pitch: float, roll: 
     """Solve one pose (metres, radians); choose the valid branch nearest `seed`.
 
     With the tip on the base axis the base angle is `axis_base` (the frame's azimuth for a
-    six-value target), or the seed's when None."""
+    six-value target), or the seed's when None. (`_branches` without its bookkeeping: this is
+    the checker's hot path.)"""
+    s = solver
     if not all(math.isfinite(v) for v in (x, y, z, pitch, roll)):
         return IKSolution(tuple(seed), -1, IKFailure(FailureKind.NON_FINITE))
+    rho, base, cp, zw = _plane(s, x, y, z, pitch, seed, axis_base)
     best: tuple[float, ...] | None = None
     best_dist = math.inf
     best_branch = -1
-    nearest_reach: IKFailure | None = None
+    nearest_reach: tuple[float, bool] = (math.inf, False)
     least_violation: tuple[float, int, float] = (math.inf, -1, 0.0)
-    for branch, raw, cand, far in _branches(solver, x, y, z, pitch, roll, seed, axis_base):
-        if far is not None:
-            if nearest_reach is None or far.amount < nearest_reach.amount:
-                nearest_reach = far
+    reach_tol = REACH_EPS * (s.a2 + s.a3)
+    for b in (0, 1):
+        xw = (rho - s.a1 - s.d5 * cp) if b == 0 else (-rho - s.a1 + s.d5 * cp)
+        excess, too_close, q3, shoulder, k = _elbow(s, xw, zw)
+        if excess > reach_tol:
+            if excess < nearest_reach[0]:
+                nearest_reach = (excess, too_close)
             continue
-        if cand is None:
-            worst = _worst_violation(solver, raw, seed)
-            if worst[0] < least_violation[0]:
-                least_violation = worst
-            continue
-        d = ((cand[0] - seed[0]) ** 2 + (cand[1] - seed[1]) ** 2 + (cand[2] - seed[2]) ** 2
-             + (cand[3] - seed[3]) ** 2 + (cand[4] - seed[4]) ** 2)
-        if d < best_dist:
-            best, best_dist, best_branch = tuple(cand), d, branch
+        plane_pitch = pitch if b == 0 else math.pi - pitch
+        for e, sign in ((0, -1.0), (1, 1.0)):
+            q2 = shoulder - sign * k
+            raw = (base + b * math.pi, q2, sign * q3, plane_pitch - q2 - sign * q3, roll + b * math.pi)
+            cand = _fit(s, raw, seed)
+            if cand is None:
+                worst = _worst_violation(s, raw, seed)
+                if worst[0] < least_violation[0]:
+                    least_violation = worst
+                continue
+            d = ((cand[0] - seed[0]) ** 2 + (cand[1] - seed[1]) ** 2 + (cand[2] - seed[2]) ** 2
+                 + (cand[3] - seed[3]) ** 2 + (cand[4] - seed[4]) ** 2)
+            if d < best_dist:
+                best, best_dist, best_branch = tuple(cand), d, 2 * b + e
     if best is not None:
         return IKSolution(best, best_branch, None)
     if least_violation[1] >= 0:
         amount, j, lim = least_violation
         return IKSolution(tuple(seed), -1, IKFailure(FailureKind.JOINT_LIMIT, amount, j, lim))
-    return IKSolution(tuple(seed), -1, nearest_reach)
+    return IKSolution(tuple(seed), -1, IKFailure(FailureKind.OUT_OF_REACH, nearest_reach[0],
+                                                 too_close=nearest_reach[1]))
 
 
 def solve_branches(solver: Solver, x: float, y: float, z: float, pitch: float, roll: float,

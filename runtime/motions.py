@@ -83,12 +83,22 @@ class PathMotion:
 
     @functools.cached_property
     def _table(self) -> np.ndarray:
-        """Grid columns interpolated together: joints (the IK's seeds), dq/ds, d2q/ds2, then
-        pitch, roll and their slopes in s for the cubic Hermite interpolation (K, 19)."""
-        slopes = [np.gradient(v, self.s, edge_order=2) if self.s.size > 2 else
-                  np.full_like(v, (v[-1] - v[0]) / (self.s[-1] - self.s[0]))
-                  for v in (self.pitch, self.roll)]
-        return np.column_stack((self.joints, self.dq_ds, self.d2q_ds2, self.pitch, self.roll, *slopes))
+        """Per grid interval (K-1 rows; the last sample repeated so an index K-1 is valid), all
+        gathered at once: joints (the IK's seeds), dq/ds, d2q/ds2 at its left end (15) and their
+        change across it (15), then pitch and roll as cubics in the interval's w in [0, 1]
+        (cubic Hermite with slopes from the grid), coefficients of w^0..w^3 (8)."""
+        grid = np.column_stack((self.joints, self.dq_ds, self.d2q_ds2))
+        width = np.diff(self.s)[:, None]
+        angles = np.column_stack((self.pitch, self.roll))
+        if self.s.size > 2:
+            slopes = np.gradient(angles, self.s, axis=0, edge_order=2)
+        else:
+            slopes = np.broadcast_to((angles[-1] - angles[0]) / (self.s[-1] - self.s[0]), angles.shape)
+        p0, p1 = angles[:-1], angles[1:]
+        m0, m1 = slopes[:-1] * width, slopes[1:] * width  # slopes per unit of w
+        cubic = (p0, m0, 3.0 * (p1 - p0) - 2.0 * m0 - m1, 2.0 * (p0 - p1) + m0 + m1)
+        table = np.column_stack((grid[:-1], np.diff(grid, axis=0), *cubic))
+        return np.vstack((table, table[-1:]))
 
     def _weights(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Grid interval and position inside it for every s (linear interpolation)."""
@@ -107,16 +117,11 @@ class PathMotion:
             q = np.broadcast_to(self.joints[-1], (t.size, 5)).copy()
             return q, np.zeros_like(q), np.zeros_like(q)
         left, w = self._weights(s)
-        table = self._table
-        a, b = table[left], table[left + 1]
-        values = a[:, :15] + (b[:, :15] - a[:, :15]) * w[:, None]
+        row = self._table[left]  # one gather for every column
+        w = w[:, None]
+        values = row[:, :15] + row[:, 15:30] * w
         seeds, d1, d2 = values[:, 0:5], values[:, 5:10], values[:, 10:15]
-        width = (self.s[left + 1] - self.s[left])[:, None]
-        w2 = (w * w)[:, None]
-        w3 = w2 * w[:, None]
-        h01 = 3.0 * w2 - 2.0 * w3
-        angles = (a[:, 15:17] + (b[:, 15:17] - a[:, 15:17]) * h01
-                  + width * ((w3 - 2.0 * w2 + w[:, None]) * a[:, 17:19] + (w3 - w2) * b[:, 17:19]))
+        angles = ((row[:, 36:38] * w + row[:, 34:36]) * w + row[:, 32:34]) * w + row[:, 30:32]
         q, _ = solve_on_branch(self.solver, self.path.positions(u), angles[:, 0], angles[:, 1],
                                self.branch, seeds)
         q[u >= 1.0] = self.joints[-1]

@@ -157,9 +157,9 @@ def plan_path_timings(problems, refine: bool = True) -> list[PathTiming]:
     return out
 
 
-REFINE_ROUNDS = 4
-REFINE_SPLIT = 8
-REFINE_LOSS = 1e-4  # share of the duration a segment may lose before it is split
+REFINE_ROUNDS = 3
+REFINE_SPLIT = 16
+REFINE_LOSS = 5e-4  # share of the duration a segment may lose before it is split
 
 
 def _lossy_segments(prepared, timing: PathTiming) -> np.ndarray:

@@ -102,3 +102,17 @@ def test_solve_rpy_rejects_or_projects_by_tolerance():
 def test_solve_rpy_with_nan_fails_cleanly():
     result = ARM.solve_rpy((math.nan, 0, 0), 0, 0, 0)
     assert result.solution.failure.kind is FailureKind.NON_FINITE
+
+
+@pytest.mark.parametrize("angle", [1e-12, 1e-6, 0.5, 2.99, 3.01, math.pi - 1e-7])
+def test_closed_form_slerp_equals_scipys_from_tiny_to_half_turns(angle):
+    from scipy.spatial.transform import Slerp
+
+    from kinematics.cartesian_path import line
+
+    r0 = Rotation.random(random_state=3).as_matrix()
+    axis = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    r1 = r0 @ Rotation.from_rotvec(axis * angle).as_matrix()
+    u = np.linspace(0.0, 1.0, 21)
+    expected = Slerp([0, 1], Rotation.from_matrix([r0, r1]))(u).as_matrix()
+    assert np.abs(line([0, 0, 0], [0.1, 0, 0], r0, r1).rotations(u) - expected).max() < 1e-12
