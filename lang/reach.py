@@ -120,8 +120,9 @@ class _Walker:
             ok = False
             limit = joint.upper if value > joint.upper else joint.lower
             side = "upper" if value > joint.upper else "lower"
+            shown = _deg(value) if _deg(value) != _deg(limit) else f"{math.degrees(value):.10g}"
             self.report("E023", Severity.ERROR,
-                        f"joint {k + 1} ({joint.name}) {_deg(value)} deg is outside its limits "
+                        f"joint {k + 1} ({joint.name}) {shown} deg is outside its limits "
                         f"[{_deg(joint.lower)}, {_deg(joint.upper)}] deg",
                         target.span, f"past the {side} limit by {excess_degrees(value - limit)} deg", origin,
                         help=f"the nearest allowed value is {_deg(limit)} deg",

@@ -254,7 +254,7 @@ def test_joint_target_exactly_on_limits_passes_and_past_is_never_by_zero():
     past = check_source("MOVEJ 0, -35, 0, 130.00001, 0\n", "t.robot", ROBOT)
     texts = [d.message + " " + d.primary.message for d in past.diagnostics if d.code == "E023"]
     assert texts and not any("by 0.0 deg" in t for t in texts)
-    assert any("by 1e-05 deg" in t for t in texts)
+    assert any("by 1e-05 deg" in t and "130.00001 deg is outside" in t for t in texts)
 
 
 # Issue 9 item 3: a drive following the position setpoints sees their finite differences, not
