@@ -82,7 +82,9 @@ def elbow_cosine(c3: np.ndarray) -> np.ndarray:
     """cos q3 clipped to [-1, 1], NaN as 1, and snapped onto +-1 within ELBOW_SNAP, in place."""
     np.minimum(np.maximum(c3, -1.0, out=c3), 1.0, out=c3)  # cheaper than np.clip on short rows
     c3[np.isnan(c3)] = 1.0
-    np.copyto(c3, np.sign(c3), where=np.abs(c3) > 1.0 - ELBOW_SNAP)
+    near = np.abs(c3) > 1.0 - ELBOW_SNAP
+    if near.any():
+        c3[near] = np.sign(c3[near])
     return c3
 
 
