@@ -9,6 +9,7 @@ samples (a fixed step count, as in the paper's MOVES, misses both).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -61,15 +62,33 @@ class CartesianPath:
         points[u >= 1.0] = self.end
         return points
 
-    def rotations(self, u) -> np.ndarray:
-        """SLERP between the start and end frames (scipy), (N, 3, 3)."""
-        u = np.atleast_1d(np.asarray(u, dtype=float))
-        if self.angle == 0.0:
-            return np.broadcast_to(self.start_rotation, (u.size, 3, 3)).copy()
-        from scipy.spatial.transform import Rotation, Slerp
+    @functools.cached_property
+    def _slerp_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """R0, R0 K, R0 K² and the angle of the turn R0ᵀ R1 = exp(angle K) (K: unit axis)."""
+        r0 = self.start_rotation
+        rel = r0.T @ self.end_rotation
+        angle = self.angle
+        if angle == 0.0:
+            return r0, np.zeros((3, 3)), np.zeros((3, 3)), 0.0
+        if angle < 3.0:  # the axis from the skew part, well conditioned away from a half turn
+            axis = np.array([rel[2, 1] - rel[1, 2], rel[0, 2] - rel[2, 0], rel[1, 0] - rel[0, 1]])
+        else:
+            from scipy.spatial.transform import Rotation
 
-        slerp = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack((self.start_rotation, self.end_rotation))))
-        return slerp(np.clip(u, 0.0, 1.0)).as_matrix()
+            axis = Rotation.from_matrix(rel).as_rotvec()
+        kx, ky, kz = axis / np.linalg.norm(axis)
+        k = np.array([[0.0, -kz, ky], [kz, 0.0, -kx], [-ky, kx, 0.0]])
+        return r0, r0 @ k, r0 @ k @ k, angle
+
+    def rotations(self, u) -> np.ndarray:
+        """SLERP between the start and end frames, (N, 3, 3): R0 exp(u log(R0ᵀ R1)), scipy's
+        `Slerp` in closed form (Rodrigues), cheap enough to evaluate at every setpoint."""
+        u = np.clip(np.atleast_1d(np.asarray(u, dtype=float)), 0.0, 1.0)
+        r0, r0k, r0k2, angle = self._slerp_terms
+        if angle == 0.0:
+            return np.broadcast_to(r0, (u.size, 3, 3)).copy()
+        turn = u * angle
+        return r0 + np.sin(turn)[:, None, None] * r0k + (1.0 - np.cos(turn))[:, None, None] * r0k2
 
     def grid(self, resolution: Resolution = PLAN_RESOLUTION) -> np.ndarray:
         """Sample parameters u (K,), 0 and 1 included, spaced by length and angle."""

@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass
 
 from .failure import FailureKind, IKFailure
-from .inverse import AXIS_EPS, LIMIT_EPS, REACH_EPS, TWO_PI, Solver
+from .inverse import AXIS_EPS, ELBOW_SNAP, LIMIT_EPS, REACH_EPS, TWO_PI, Solver
 
 
 @dataclass(frozen=True)
@@ -49,9 +49,9 @@ def _fit(solver: Solver, raw: tuple[float, ...], seed) -> list[float] | None:
     return out
 
 
-def _worst_violation(solver: Solver, raw: tuple[float, ...], seed) -> tuple[float, int, float]:
-    """(radians, joint, limit) of the joint furthest outside its limits, for the failure report."""
-    worst = (-math.inf, -1, 0.0)
+def _wrapped(solver: Solver, raw: tuple[float, ...], seed) -> list[float]:
+    """Each joint on the winding the limit test looks at (without clamping)."""
+    out = []
     for j, (v, q) in enumerate(zip(raw, seed)):
         lo, hi = solver.lower[j], solver.upper[j]
         if solver.full_turn[j]:
@@ -59,6 +59,14 @@ def _worst_violation(solver: Solver, raw: tuple[float, ...], seed) -> tuple[floa
             w = w - TWO_PI if w > hi + LIMIT_EPS else (w + TWO_PI if w < lo - LIMIT_EPS else w)
         else:
             w = 0.5 * (lo + hi) + math.remainder(v - 0.5 * (lo + hi), TWO_PI)
+        out.append(w)
+    return out
+
+
+def _worst_violation(solver: Solver, raw: tuple[float, ...], seed) -> tuple[float, int, float]:
+    """(radians, joint, limit) of the joint furthest outside its limits, for the failure report."""
+    worst = (-math.inf, -1, 0.0)
+    for j, w in enumerate(_wrapped(solver, raw, seed)):
         amount, limit = _violation(solver, j, w)
         if amount > worst[0]:
             worst = (amount, j, limit)
@@ -76,16 +84,64 @@ def _violation(solver: Solver, j: int, w: float) -> tuple[float, float]:
     return (under, lo) if under <= over + TWO_PI else (over + TWO_PI, hi)
 
 
+def _plane(s: Solver, x: float, y: float, z: float, pitch: float, seed, axis_base):
+    """(base angle, cos pitch, wrist-centre height) of a pose: what both base branches share."""
+    rho = math.hypot(x, y)
+    if rho < AXIS_EPS:
+        base = seed[0] if axis_base is None else axis_base
+    else:
+        base = math.atan2(y, x)
+    return rho, base, math.cos(pitch), z - s.d1 - s.d5 * math.sin(pitch)
+
+
+def _elbow(s: Solver, xw: float, zw: float):
+    """(reach excess, too close, q3, shoulder angle, k) for a wrist centre at (xw, zw) in the
+    arm plane; q3 is exactly 0 or pi for a stretched or folded elbow (see inverse.ELBOW_SNAP)."""
+    dist = math.hypot(xw, zw)
+    outer, inner = dist - (s.a2 + s.a3), abs(s.a2 - s.a3) - dist
+    c3 = (dist * dist - (s.a2 * s.a2 + s.a3 * s.a3)) / (2.0 * s.a2 * s.a3)
+    if c3 > 1.0 - ELBOW_SNAP:
+        c3 = 1.0
+    elif c3 < ELBOW_SNAP - 1.0:
+        c3 = -1.0
+    q3 = math.acos(c3)
+    k = math.atan2(s.a3 * math.sin(q3), s.a2 + s.a3 * c3)
+    return max(outer, inner), inner > outer, q3, math.atan2(zw, xw), k
+
+
+def _branches(s: Solver, x: float, y: float, z: float, pitch: float, roll: float, seed,
+              axis_base: float | None):
+    """Per branch (in BRANCH_NAMES order): (branch, raw joints, fitted joints or None, reach
+    failure or None). Raw joints are None when the branch is out of reach."""
+    rho, base, cp, zw = _plane(s, x, y, z, pitch, seed, axis_base)
+    reach_tol = REACH_EPS * (s.a2 + s.a3)
+    out = []
+    for b in (0, 1):
+        xw = (rho - s.a1 - s.d5 * cp) if b == 0 else (-rho - s.a1 + s.d5 * cp)
+        excess, too_close, q3, shoulder, k = _elbow(s, xw, zw)
+        if excess > reach_tol:
+            far = IKFailure(FailureKind.OUT_OF_REACH, excess, too_close=too_close)
+            out += [(2 * b, None, None, far), (2 * b + 1, None, None, far)]
+            continue
+        plane_pitch = pitch if b == 0 else math.pi - pitch
+        for e, sign in ((0, -1.0), (1, 1.0)):
+            q2 = shoulder - sign * k
+            raw = (base + b * math.pi, q2, sign * q3, plane_pitch - q2 - sign * q3, roll + b * math.pi)
+            out.append((2 * b + e, raw, _fit(s, raw, seed), None))
+    return out
+
+
 def solve_one(solver: Solver, x: float, y: float, z: float, pitch: float, roll: float,
-              seed: tuple[float, ...]) -> IKSolution:
-    """Solve one pose (metres, radians); choose the valid branch nearest `seed`."""
+              seed: tuple[float, ...], axis_base: float | None = None) -> IKSolution:
+    """Solve one pose (metres, radians); choose the valid branch nearest `seed`.
+
+    With the tip on the base axis the base angle is `axis_base` (the frame's azimuth for a
+    six-value target), or the seed's when None. (`_branches` without its bookkeeping: this is
+    the checker's hot path.)"""
     s = solver
     if not all(math.isfinite(v) for v in (x, y, z, pitch, roll)):
         return IKSolution(tuple(seed), -1, IKFailure(FailureKind.NON_FINITE))
-    rho = math.hypot(x, y)
-    base = seed[0] if rho < AXIS_EPS else math.atan2(y, x)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    zw = z - s.d1 - s.d5 * sp
+    rho, base, cp, zw = _plane(s, x, y, z, pitch, seed, axis_base)
     best: tuple[float, ...] | None = None
     best_dist = math.inf
     best_branch = -1
@@ -94,18 +150,11 @@ def solve_one(solver: Solver, x: float, y: float, z: float, pitch: float, roll: 
     reach_tol = REACH_EPS * (s.a2 + s.a3)
     for b in (0, 1):
         xw = (rho - s.a1 - s.d5 * cp) if b == 0 else (-rho - s.a1 + s.d5 * cp)
-        dist = math.hypot(xw, zw)
-        outer, inner = dist - (s.a2 + s.a3), abs(s.a2 - s.a3) - dist
-        excess = max(outer, inner)
+        excess, too_close, q3, shoulder, k = _elbow(s, xw, zw)
         if excess > reach_tol:
             if excess < nearest_reach[0]:
-                nearest_reach = (excess, inner > outer)
+                nearest_reach = (excess, too_close)
             continue
-        c3 = (dist * dist - (s.a2 * s.a2 + s.a3 * s.a3)) / (2.0 * s.a2 * s.a3)
-        c3 = min(1.0, max(-1.0, c3))
-        q3 = math.acos(c3)
-        shoulder = math.atan2(zw, xw)
-        k = math.atan2(s.a3 * math.sin(q3), s.a2 + s.a3 * c3)
         plane_pitch = pitch if b == 0 else math.pi - pitch
         for e, sign in ((0, -1.0), (1, 1.0)):
             q2 = shoulder - sign * k
@@ -127,3 +176,24 @@ def solve_one(solver: Solver, x: float, y: float, z: float, pitch: float, roll: 
         return IKSolution(tuple(seed), -1, IKFailure(FailureKind.JOINT_LIMIT, amount, j, lim))
     return IKSolution(tuple(seed), -1, IKFailure(FailureKind.OUT_OF_REACH, nearest_reach[0],
                                                  too_close=nearest_reach[1]))
+
+
+def solve_branches(solver: Solver, x: float, y: float, z: float, pitch: float, roll: float,
+                   seed: tuple[float, ...], axis_base: float | None = None) -> tuple[IKSolution, ...]:
+    """Every branch of one pose, in BRANCH_NAMES order: its joints (wrapped into the limits) if
+    valid, else the reason (out of reach, or the worst joint past a limit) with the joints the
+    limit test saw.
+    What `solve_one` chooses from, for showing all of them."""
+    if not all(math.isfinite(v) for v in (x, y, z, pitch, roll)):
+        return tuple(IKSolution(tuple(seed), -1, IKFailure(FailureKind.NON_FINITE)) for _ in range(4))
+    out = []
+    for branch, raw, cand, far in _branches(solver, x, y, z, pitch, roll, seed, axis_base):
+        if far is not None:
+            out.append(IKSolution(tuple(seed), branch, far))
+        elif cand is None:
+            amount, j, lim = _worst_violation(solver, raw, seed)
+            out.append(IKSolution(tuple(_wrapped(solver, raw, seed)), branch,
+                                  IKFailure(FailureKind.JOINT_LIMIT, amount, j, lim)))
+        else:
+            out.append(IKSolution(tuple(cand), branch, None))
+    return tuple(out)

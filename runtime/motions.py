@@ -56,10 +56,13 @@ class PathMotion:
 
     Positions are exact: IK of the path point at s(t), so the tip is on the line or circle to
     rounding, on the branch the move was checked on, each joint continuing its neighbouring grid
-    sample. The orientation at a setpoint is the grid's SLERP-projected pitch and roll
-    interpolated linearly in s (grid samples are at most 0.5 deg apart, so this differs from
-    evaluating SLERP there by well under 0.01 deg, and it keeps sampling vectorised and fast).
-    Velocities and accelerations come from the grid's path derivatives and the timing.
+    sample. The orientation there is the grid's SLERP-projected pitch and roll interpolated by
+    cubic Hermite in s (slopes from the grid), so the joints are continuously differentiable in
+    s and the positions' finite differences follow the exported velocities and accelerations
+    (those come from the grid's path derivatives and the timing). Linear interpolation put a
+    kink into every joint at every grid sample: the positions' second differences exceeded the
+    limits that qdd met (issue 9). Evaluating SLERP and the projection at every setpoint gives
+    the same agreement at 1.75 x the sampling cost.
     """
 
     path: object  # kinematics.cartesian_path.CartesianPath
@@ -80,8 +83,22 @@ class PathMotion:
 
     @functools.cached_property
     def _table(self) -> np.ndarray:
-        """Grid columns interpolated together: joints, pitch, roll, dq/ds, d2q/ds2 (K, 17)."""
-        return np.column_stack((self.joints, self.pitch, self.roll, self.dq_ds, self.d2q_ds2))
+        """Per grid interval (K-1 rows; the last sample repeated so an index K-1 is valid), all
+        gathered at once: joints (the IK's seeds), dq/ds, d2q/ds2 at its left end (15) and their
+        change across it (15), then pitch and roll as cubics in the interval's w in [0, 1]
+        (cubic Hermite with slopes from the grid), coefficients of w^0..w^3 (8)."""
+        grid = np.column_stack((self.joints, self.dq_ds, self.d2q_ds2))
+        width = np.diff(self.s)[:, None]
+        angles = np.column_stack((self.pitch, self.roll))
+        if self.s.size > 2:
+            slopes = np.gradient(angles, self.s, axis=0, edge_order=2)
+        else:
+            slopes = np.broadcast_to((angles[-1] - angles[0]) / (self.s[-1] - self.s[0]), angles.shape)
+        p0, p1 = angles[:-1], angles[1:]
+        m0, m1 = slopes[:-1] * width, slopes[1:] * width  # slopes per unit of w
+        cubic = (p0, m0, 3.0 * (p1 - p0) - 2.0 * m0 - m1, 2.0 * (p0 - p1) + m0 + m1)
+        table = np.column_stack((grid[:-1], np.diff(grid, axis=0), *cubic))
+        return np.vstack((table, table[-1:]))
 
     def _weights(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Grid interval and position inside it for every s (linear interpolation)."""
@@ -100,17 +117,27 @@ class PathMotion:
             q = np.broadcast_to(self.joints[-1], (t.size, 5)).copy()
             return q, np.zeros_like(q), np.zeros_like(q)
         left, w = self._weights(s)
-        table = self._table
+        row = self._table[left]  # one gather for every column
         w = w[:, None]
-        values = table[left] * (1.0 - w) + table[left + 1] * w  # one gather for every column
-        seeds, pitch, roll = values[:, 0:5], values[:, 5], values[:, 6]
-        d1, d2 = values[:, 7:12], values[:, 12:17]
-        q, _ = solve_on_branch(self.solver, self.path.positions(u), pitch, roll, self.branch, seeds)
+        values = row[:, :15] + row[:, 15:30] * w
+        seeds, d1, d2 = values[:, 0:5], values[:, 5:10], values[:, 10:15]
+        angles = ((row[:, 36:38] * w + row[:, 34:36]) * w + row[:, 32:34]) * w + row[:, 30:32]
+        q, _ = solve_on_branch(self.solver, self.path.positions(u), angles[:, 0], angles[:, 1],
+                               self.branch, seeds)
         q[u >= 1.0] = self.joints[-1]
         q[u <= 0.0] = self.joints[0]
         qd = d1 * sd[:, None]
         qdd = d2 * (sd * sd)[:, None] + d1 * sdd[:, None]
         return q, qd, qdd
+
+    def peak_rates(self) -> np.ndarray:
+        """Largest |joint velocity| (5,) at the timing's grid points (which refine this grid)."""
+        s = self.timing.s
+        if s.size == 0 or self.s.size < 2:
+            return np.zeros(5)
+        left, w = self._weights(s)
+        d1 = self.dq_ds[left] + (self.dq_ds[left + 1] - self.dq_ds[left]) * w[:, None]
+        return (np.abs(d1) * self.timing.s_dot[:, None]).max(axis=0)
 
     def tool_speed(self, t) -> np.ndarray:
         """Linear speed of the tool tip (m/s) at times t."""

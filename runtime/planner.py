@@ -170,7 +170,7 @@ def _slowed(segment: Segment, motion: PathMotion, robot) -> Diagnostic | None:
     allowed = math.floor(reached * 1000)
     percent = math.floor(allowed / (robot.max_cartesian_speed * 1000) * 1000) / 10
     joint = robot.joints[code - 1]
-    where = float(motion.s[peak] / motion.scale * 100)
+    where = float(motion.timing.s[peak] / motion.scale * 100)  # the timing's (refined) grid
     help_text = (f"the joints allow {allowed} mm/s on this path: ask for that "
                  f"(`SPEED {allowed} mm/s` on the move, or SPEED {percent:g}, which is "
                  f"{round(percent * robot.max_cartesian_speed * 10, 1):g} mm/s) to get a steady "

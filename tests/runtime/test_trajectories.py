@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation, Slerp
 
@@ -214,3 +214,146 @@ def test_random_programs_keep_every_property(statements):
     assert (np.diff(data.instruction) >= 0).all()
     moves = [s for s in checked.plan.segments if isinstance(s.instruction, (ir.MoveJ, ir.MoveS))]
     assert all(s.ticks >= 0 for s in moves)
+
+
+# -- issue 9 -----------------------------------------------------------------------------------
+
+def _frame_error(joints, roll, pitch, yaw):
+    from kinematics import rotation_angles, rpy_matrices
+
+    frame = rpy_matrices(math.radians(roll), math.radians(pitch), math.radians(yaw))
+    return math.degrees(rotation_angles(ARM.forward(joints).rotations, frame[None])[0])
+
+
+@pytest.mark.parametrize("yaw", [60.0, -100.0, 0.0, 135.0])
+def test_on_axis_xyzrpy_target_dry_run_ends_in_the_requested_frame(yaw):
+    # MOVEJ onto the axis, then a MOVES along it that turns the frame about the axis
+    text = (f"MOVEJ XYZRPY(0, 0, 755.52, 0, 0, {yaw})\n"
+            f"MOVES XYZRPY(0, 0, 730, 0, 10, {yaw + 20}) SPEED 20 mm/s\n")
+    plan = plan_of(text)
+    data = assert_plan_properties(plan)
+    first_end = np.flatnonzero(data.tick == plan.segments[0].end_tick)[0]
+    assert _frame_error(data.q[first_end], 0, 0, yaw) < 1e-9
+    assert _frame_error(data.q[-1], 0, 10, yaw + 20) < 1e-6
+    assert np.abs(ARM.tip(data.q[-1])[0] - [0, 0, 0.730]).max() < 1e-12
+    assert plan.segments[1].max_residual < 1e-6  # measured on the joints: the path is reachable
+
+
+def test_moves_from_off_axis_onto_an_axis_frame_is_a_jump_not_a_wrong_frame():
+    text = "MOVEJ 20, 110, -16, -94, 0\nMOVES XYZRPY(0, 0, 755.52, 0, 0, 60) SPEED 50 mm/s\n"
+    checked = check_source(text, "t.robot", ROBOT)
+    assert checked.plan is None
+    assert [d.code for d in checked.diagnostics if d.severity.name == "ERROR"] == ["E022"]
+
+
+def test_joint_target_exactly_on_limits_passes_and_past_is_never_by_zero():
+    at_limit = check_source("MOVEJ XYZPR(365.4167264094805, 0, 240.0519706934022, 95, 0)\n", "t.robot", ROBOT)
+    assert at_limit.plan is not None, [d.message for d in at_limit.diagnostics]
+    end = collect(at_limit.plan).q[-1]
+    assert end[2] == 0.0 and end[3] == ROBOT.upper[3]
+    past = check_source("MOVEJ 0, -35, 0, 130.00001, 0\n", "t.robot", ROBOT)
+    texts = [d.message + " " + d.primary.message for d in past.diagnostics if d.code == "E023"]
+    assert texts and not any("by 0.0 deg" in t for t in texts)
+    assert any("by 1e-05 deg" in t and "130.00001 deg is outside" in t for t in texts)
+
+
+# Issue 9 item 3: a drive following the position setpoints sees their finite differences, not
+# the qd/qdd columns. Stated tolerances (fractions of each joint's limit):
+FD_VELOCITY_AGREEMENT = 2e-3  # beyond the a*h/4 a velocity can turn between two samples
+FD_ACCELERATION_AGREEMENT = 1e-3  # beyond what the exported qd itself says changed unseen
+
+
+def finite_difference_report(data, period):
+    """(FD velocity / limit, FD acceleration / limit, velocity disagreement, acceleration
+    disagreement), each the worst over the run, per joint limit.
+
+    Velocity: (q[k+1] - q[k]) / h is the mean of qd over the period, so it lies between qd[k]
+    and qd[k+1] up to the a*h/4 by which qd can turn inside the period. Acceleration: the second
+    difference is a weighted mean of qdd over [t_{k-1}, t_{k+1}], so it lies within the qdd
+    samples there, up to the changes of qd in its two periods that their qdd samples do not
+    explain (ramps shorter than a period, hidden between samples): measured from the columns."""
+    h = period
+    v = np.diff(data.q, axis=0) / h
+    a = (data.q[2:] - 2.0 * data.q[1:-1] + data.q[:-2]) / h ** 2
+    turn = 0.25 * h * np.maximum(np.abs(data.qdd[:-1]), np.abs(data.qdd[1:]))
+    low, high = np.minimum(data.qd[:-1], data.qd[1:]), np.maximum(data.qd[:-1], data.qd[1:])
+    v_off = np.maximum(low - v, v - high) - turn
+    unseen = np.abs(np.diff(data.qd, axis=0) - 0.5 * h * (data.qdd[:-1] + data.qdd[1:])) / h
+    window = np.stack((data.qdd[:-2], data.qdd[1:-1], data.qdd[2:]))
+    a_off = np.maximum(window.min(axis=0) - a, a - window.max(axis=0)) - (unseen[:-1] + unseen[1:])
+    return ((np.abs(v) / VMAX).max(), (np.abs(a) / AMAX).max(),
+            (v_off / VMAX).max(initial=0.0), (a_off / AMAX).max(initial=0.0))
+
+
+coordinate_x = st.floats(280, 420)
+coordinate_y = st.floats(-150, 150)
+coordinate_z = st.floats(100, 300)
+acl_pitch = st.floats(-90, -30)
+acl_roll = st.floats(-90, 90)
+speed = st.sampled_from(["SPEED 5 mm/s", "SPEED 20 mm/s", "SPEED 100 mm/s", "SPEED 300 mm/s",
+                         "SPEED 1", "SPEED 20", "SPEED 100", ""])
+pose = st.tuples(coordinate_x, coordinate_y, coordinate_z, acl_pitch, acl_roll)
+
+
+@settings(max_examples=25, deadline=None)
+@given(pose, st.lists(st.tuples(pose, speed, st.booleans()), min_size=1, max_size=3))
+def test_setpoint_positions_finite_differences_stay_within_limits_and_agree_with_qd_qdd(start, moves):
+    lines = ["MOVEJ XYZPR({:.1f}, {:.1f}, {:.1f}, {:.1f}, {:.1f})".format(*start)]
+    for target, move_speed, joint_move in moves:
+        kind = "MOVEJ" if joint_move else "MOVES"
+        lines.append("{} XYZPR({:.1f}, {:.1f}, {:.1f}, {:.1f}, {:.1f}) {}".format(kind, *target, move_speed))
+    checked = check_source("\n".join(lines) + "\n", "random.robot", ROBOT)
+    assume(checked.plan is not None)
+    data = collect(checked.plan)
+    v_ratio, a_ratio, v_off, a_off = finite_difference_report(data, checked.plan.period)
+    assert v_ratio <= 1.0 + 1e-9 and a_ratio <= 1.0 + 1e-9
+    assert v_off <= FD_VELOCITY_AGREEMENT
+    assert a_off <= FD_ACCELERATION_AGREEMENT
+
+
+def test_setpoint_finite_differences_on_the_issues_orientation_change():
+    # MOVES that turn pitch and roll: with pitch/roll interpolated linearly between grid samples
+    # the second differences reached 1.043 x a joint's limit here while qdd said 0.995
+    checked = check_source("MOVEJ XYZPR(288.7, 84.9, 271.1, -76.9, 57.1)\n"
+                           "MOVES XYZPR(407.4, 10.3, 236.1, -88.4, 24.3) SPEED 100\n"
+                           "MOVES XYZPR(396.2, -114.1, 118.3, -40.0, -69.1) SPEED 50\n"
+                           "MOVES XYZPR(283.0, 138.3, 137.0, -82.6, -52.1) SPEED 50\n", "t.robot", ROBOT)
+    data = collect(checked.plan)
+    v_ratio, a_ratio, v_off, a_off = finite_difference_report(data, checked.plan.period)
+    assert a_ratio <= 1.0 and v_ratio <= 1.0
+    assert a_off <= FD_ACCELERATION_AGREEMENT and v_off <= FD_VELOCITY_AGREEMENT
+
+
+def _exact_path_optimum(motion, cap, segments=8000):
+    """The move's duration optimum on a fine uniform grid of its exact path (IK of every fine
+    point of the line and its SLERP frame), same joint limits and tool-speed cap."""
+    from kinematics import Solver, project
+    from kinematics.path_ik import solve_on_branch, unwrap
+    from runtime.path_timing import PathTimingProblem, plan_path_timing
+
+    u = np.linspace(0.0, 1.0, segments + 1)
+    s = u * motion.scale
+    positions = motion.path.positions(u)
+    frame = project(positions, motion.path.rotations(u), motion.joints[0, 0])
+    seeds = np.column_stack([np.interp(s, motion.s, motion.joints[:, j]) for j in range(5)])
+    q, ok = solve_on_branch(Solver.from_model(ROBOT), positions, unwrap(frame.pitch),
+                            unwrap(frame.roll), motion.branch, seeds)
+    assert ok.all()
+    dq = np.gradient(q, s, axis=0, edge_order=2)
+    d2q = np.gradient(dq, s, axis=0, edge_order=2)
+    problem = PathTimingProblem(s, q, dq, d2q, VMAX * LIMIT_MARGIN, AMAX * LIMIT_MARGIN, cap)
+    return plan_path_timing(problem, refine=False).duration
+
+
+@pytest.mark.parametrize("move", ["MOVES XYZPR(366, 0, 200, -90, 0) SPEED 5 mm/s",
+                                  "MOVES XYZPR(350, 20, 200, -90, 0) SPEED 20 mm/s",
+                                  "MOVES XYZPR(350, 0, 220, -90, 0) SPEED 1",
+                                  "MOVES XYZPR(352, 1, 199, -80, 10) SPEED 1 mm/s",
+                                  "MOVES XYZPR(380, -30, 240, -70, 30) SPEED 300 mm/s"])
+def test_short_slow_moves_are_within_1_percent_of_the_exact_paths_optimum(move):
+    plan = plan_of(f"MOVEJ XYZPR(350, 0, 200, -90, 0)\n{move}\n")
+    segment = plan.segments[1]
+    motion = base_motion(segment)
+    cap = segment.requested_speed * motion.scale / motion.path.length
+    optimum = _exact_path_optimum(motion, cap)
+    assert 0.995 * optimum <= motion.duration <= 1.01 * optimum
