@@ -38,6 +38,17 @@ def _expected(policy: str, applied: bool) -> str:
     return {"continue": "completed", "stop": "stopped", "hold": "completed"}[policy]
 
 
+def _stopped_in_the_last_ramp(db_path: str, run_id: int, ramp_s: float = 1.0) -> bool:
+    """A stop that began within the last ramp of the program may reach the program's end while
+    braking: the run then completes (every motion ends at rest), which the policy allows."""
+    with sqlite3.connect(db_path) as db:
+        planned = db.execute("SELECT planned_s FROM runs WHERE id=?", (run_id,)).fetchone()[0]
+        taus = [json.loads(r[0]).get("tau") for r in db.execute(
+            "SELECT body FROM events WHERE type='run_stopping' AND run_id=?", (run_id,))]
+    return bool(taus) and planned is not None and all(
+        t is not None and t >= planned - ramp_s for t in taus)
+
+
 def disconnect_trial(ctl, rng, policy: str) -> Trial:
     """Submit bound to a link, lose the link one of WAYS after a random delay, and check the
     run ends as the policy says (hold: paused until a second client resumes it)."""
@@ -85,7 +96,8 @@ def disconnect_trial(ctl, rng, policy: str) -> Trial:
         applied = any(json.loads(r[0]).get("run") == run_id for r in db.execute(
             "SELECT body FROM events WHERE type='policy_applied'"))
     want = _expected(policy, applied)
-    ok = row["status"] == want
+    ok = row["status"] == want or (want == "stopped" and row["status"] == "completed"
+                                   and _stopped_in_the_last_ramp(ctl.db_path, run_id))
     return Trial(policy, way, round(delay, 3), run_id, applied, row["status"], ok,
                  "" if ok else f"expected {want}")
 
