@@ -214,6 +214,10 @@ def test_controller_restarted_the_page_shows_it_and_recovers(browser, controller
     wait_text(page, "#notice", "t.includes('unreachable')")
     controller.start()
     page.wait_for_selector("#banner", state="hidden", timeout=20000)
+    send_script(page, SHORT)  # a killed controller does not know the arm is home: refused
+    wait_text(page, "#notice", "t.includes('not_at_home') || t.includes('home')")
+    assert "ok (run" not in text(page, "#notice")
+    page.check("#home-first")
     send_script(page, SHORT)
     run_id = started_run(page)
     wait_text(page, "#run-title", "t.includes('completed')")
