@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from operator import sub, truediv
 from typing import Literal
 
 import numpy as np
@@ -141,43 +142,49 @@ def _single_joint_time(d: float, v: float, a: float) -> float:
     return tv + ta2 / tv
 
 
+_FLOAT = frozenset((float,))
+
+
+def _floats(name: str, values, n: int | None) -> tuple[float, ...]:
+    """The values as finite Python floats. A tuple or list of floats is taken as is, which keeps a
+    5-joint plan at a few µs (numpy's per-call overhead was most of it); anything else goes
+    through `_as_vector`, whose checks and messages stay the reference. (A finite sum means every
+    value is finite; a sum that overflows only sends finite values the slow way.)"""
+    if (type(values) in (tuple, list) and _FLOAT.issuperset(map(type, values))
+            and (n is None or len(values) == n) and math.isfinite(sum(values))):
+        return tuple(values)
+    return tuple(_as_vector(name, values, n).tolist())
+
+
 def plan_joint_move(problem: JointMoveProblem) -> JointMove:
-    """Plan the synchronised time-optimal rest-to-rest move (see the module docstring)."""
-    start = _as_vector("start", problem.start, None)
-    n = start.size
-    goal = _as_vector("goal", problem.goal, n)
-    vmax = _as_vector("max_velocity", problem.max_velocity, n)
-    amax = _as_vector("max_acceleration", problem.max_acceleration, n)
-    for name, lim in (("max_velocity", vmax), ("max_acceleration", amax)):
-        bad = np.flatnonzero(lim <= 0.0)
-        if bad.size:
-            raise ValueError(f"{name}[{bad[0]}] is {lim[bad[0]]}; limits must be positive")
-    if problem.synchronization not in ("phase", "time"):
-        raise ValueError(f"synchronization must be 'phase' or 'time', got {problem.synchronization!r}")
-    with np.errstate(over="ignore"):
-        disp = goal - start
-    if not np.all(np.isfinite(disp)):
+    """Plan the synchronised time-optimal rest-to-rest move (see the module docstring).
+
+    Scalar float arithmetic, operation for operation what the numpy form computed (IEEE
+    elementwise), so durations and profiles are bit-identical to it."""
+    start = _floats("start", problem.start, None)
+    n = len(start)
+    goal = _floats("goal", problem.goal, n)
+    vmax = _floats("max_velocity", problem.max_velocity, n)
+    amax = _floats("max_acceleration", problem.max_acceleration, n)
+    if not (min(vmax) > 0.0 and min(amax) > 0.0):
+        for name, lim in (("max_velocity", vmax), ("max_acceleration", amax)):
+            for k, x in enumerate(lim):
+                if x <= 0.0:
+                    raise ValueError(f"{name}[{k}] is {x}; limits must be positive")
+    sync = problem.synchronization
+    if sync not in ("phase", "time"):
+        raise ValueError(f"synchronization must be 'phase' or 'time', got {sync!r}")
+    disp = list(map(sub, goal, start))
+    if not math.isfinite(sum(disp)) and not all(map(math.isfinite, disp)):
         raise ValueError("goal - start overflows; joint values are far outside any real range")
-    dist = np.abs(disp)
-    moving = dist > 0.0
+    dist = list(map(abs, disp))
+    zeros = (0.0,) * n
+    if not any(dist):
+        return JointMove(start, goal, 0.0, zeros, zeros, sync)
 
-    def result(T: float, ta: np.ndarray, vp: np.ndarray) -> JointMove:
-        return JointMove(
-            start=tuple(float(x) for x in start),
-            goal=tuple(float(x) for x in goal),
-            duration=float(T),
-            accel_time=tuple(float(x) for x in ta),
-            peak_velocity=tuple(float(x) for x in vp),
-            synchronization=problem.synchronization,
-        )
-
-    zeros = np.zeros(n)
-    if not np.any(moving):
-        return result(0.0, zeros, zeros)
-
-    if problem.synchronization == "phase":
-        tv = float(np.max(dist / vmax))
-        ta2 = float(np.max(dist / amax))
+    if sync == "phase":
+        tv = max(map(truediv, dist, vmax))
+        ta2 = max(map(truediv, dist, amax))
         if tv * tv <= ta2:  # triangle: the acceleration limit binds before cruise speed is reached
             t_acc = math.sqrt(ta2)
             T = 2.0 * t_acc
@@ -186,27 +193,28 @@ def plan_joint_move(problem: JointMoveProblem) -> JointMove:
             T = tv + t_acc
         if not (T > 0.0 and t_acc > 0.0 and math.isfinite(T)):
             # Only reachable for sub-denormal displacements: nothing measurable moves.
-            return result(0.0, zeros, zeros)
-        ta = np.where(moving, t_acc, 0.0)
-        vp = disp / (T - t_acc)
-        return result(T, ta, vp)
+            return JointMove(start, goal, 0.0, zeros, zeros, sync)
+        cruise = T - t_acc
+        return JointMove(start, goal, T, tuple([t_acc if d > 0.0 else 0.0 for d in dist]),
+                         tuple([x / cruise for x in disp]), sync)
 
     # Time synchronisation: T from the slowest joint; others keep full acceleration.
-    times = [_single_joint_time(d, v, a) for d, v, a in zip(dist, vmax, amax)]
-    T = max(times)
+    T = max([_single_joint_time(d, v, a) for d, v, a in zip(dist, vmax, amax)])
     if not (T > 0.0 and math.isfinite(T)):
-        return result(0.0, zeros, zeros)
-    ta = np.zeros(n)
-    vp = np.zeros(n)
-    for k in np.flatnonzero(moving):
-        d, a = float(dist[k]), float(amax[k])
+        return JointMove(start, goal, 0.0, zeros, zeros, sync)
+    ta = [0.0] * n
+    vp = [0.0] * n
+    for k in range(n):
+        d, a = dist[k], amax[k]
+        if d <= 0.0:
+            continue
         # Cruise speed w solving d = w (T - w / a); the stable root of the quadratic.
         disc = max(T * T - 4.0 * (d / a), 0.0)
         w = 2.0 * d / (T + math.sqrt(disc))
-        w = min(w, float(vmax[k]))
+        w = min(w, vmax[k])
         t_k = w / a
         if t_k <= 0.0:
             continue
         ta[k] = t_k
         vp[k] = math.copysign(d / (T - t_k), disp[k])  # exact-distance form of w
-    return result(T, ta, vp)
+    return JointMove(start, goal, T, tuple(ta), tuple(vp), sync)
