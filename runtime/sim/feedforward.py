@@ -17,6 +17,8 @@ error kd·(q̇_ref − q̇) (no kick: the planned speed is continuous).
 
 from __future__ import annotations
 
+import numpy as np
+
 FRICTION_SPEED = 1e-3  # rad/s: below this the friction feedforward fades linearly to zero
 
 
@@ -39,23 +41,36 @@ class Feedforward:
     def reset(self) -> None:
         """No state between samples (kept for symmetry with the PID)."""
 
-    def torque(self, q, qd, qdd) -> list[float]:
-        """Inverse dynamics of the reference at mid-period, without friction (N·m)."""
+    def torque(self, q, qd, qdd) -> np.ndarray:
+        """Inverse dynamics of each reference row at mid-period, without friction (N·m).
+
+        The mid-period states are computed for the whole block in numpy (the same operations,
+        element by element, as on floats); only `mj_inverse` runs per row."""
+        q, qd, qdd = (np.asarray(x, dtype=float).reshape(-1, len(self._kd)) for x in (q, qd, qdd))
         h, h2 = self._half, self._eighth_t2
-        d = self._data
-        d.qpos[:] = [q[i] + qd[i] * h + qdd[i] * h2 for i in range(len(q))]
-        d.qvel[:] = [qd[i] + qdd[i] * h for i in range(len(q))]
-        d.qacc[:] = qdd
-        self._mujoco.mj_inverse(self._model, d)
-        return d.qfrc_inverse.tolist()
+        pos = q + qd * h + qdd * h2
+        vel = qd + qdd * h
+        out = np.empty_like(q)
+        d, model, inverse = self._data, self._model, self._mujoco.mj_inverse
+        qpos, qvel, qacc, force = d.qpos, d.qvel, d.qacc, d.qfrc_inverse
+        for k in range(len(q)):
+            qpos[:] = pos[k]
+            qvel[:] = vel[k]
+            qacc[:] = qdd[k]
+            inverse(model, d)
+            out[k] = force
+        return out
+
+    def volts_block(self, q, qd, qdd) -> list[list[float]]:
+        """The feedforward voltage of each reference row (rows of q, q̇, q̈ in rad, rad/s, rad/s²)."""
+        q, qd, qdd = (np.asarray(x, dtype=float).reshape(-1, len(self._kd)) for x in (q, qd, qdd))
+        tau = self.torque(q, qd, qdd)
+        v = qd + qdd * self._half
+        friction = np.asarray(self._friction) * np.clip(v / FRICTION_SPEED, -1.0, 1.0)
+        volts = ((tau + friction + np.asarray(self._emf) * v) * np.asarray(self._inv_gain)
+                 + np.asarray(self._kd) * qd)
+        return volts.tolist()
 
     def volts(self, q, qd, qdd) -> list[float]:
-        tau = self.torque(q, qd, qdd)
-        h = self._half
-        out = []
-        for i in range(len(tau)):
-            v = qd[i] + qdd[i] * h
-            s = v / FRICTION_SPEED
-            friction = self._friction[i] * (1.0 if s > 1.0 else (-1.0 if s < -1.0 else s))
-            out.append((tau[i] + friction + self._emf[i] * v) * self._inv_gain[i] + self._kd[i] * qd[i])
-        return out
+        """The feedforward voltage for one reference (V per joint)."""
+        return self.volts_block(q, qd, qdd)[0]

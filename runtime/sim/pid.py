@@ -26,8 +26,8 @@ from typing import Sequence
 class PidBank:
     """PIDs for n joints. Gains are `kinematics.robot.PidGains`; `limits` the output bound (V)."""
 
-    __slots__ = ("period", "anti_windup", "_kp", "_kiT", "_kd", "_a", "_ilim", "_umax",
-                 "_integral", "_deriv", "_prev", "saturated")
+    __slots__ = ("period", "anti_windup", "_kp", "_kiT", "_kd", "_a", "_ilim", "_umax", "_joints",
+                 "_inv_t", "_integral", "_deriv", "_prev", "saturated")
 
     def __init__(self, gains: Sequence, limits: Sequence[float], period: float,
                  anti_windup: bool = True):
@@ -41,6 +41,11 @@ class PidBank:
         self._a = [g.derivative_filter / (g.derivative_filter + period) for g in gains]
         self._ilim = [g.integral_limit for g in gains]
         self._umax = [float(u) for u in limits]
+        # per joint (kp, ki·T, kd, a, 1 − a, integral limit, output limit): one tuple unpack a
+        # joint in `update` instead of seven list lookups
+        self._joints = tuple(zip(self._kp, self._kiT, self._kd, self._a, [1.0 - a for a in self._a],
+                                 self._ilim, self._umax))
+        self._inv_t = 1.0 / period
         n = len(self._kp)
         self._integral = [0.0] * n
         self._deriv = [0.0] * n
@@ -61,30 +66,29 @@ class PidBank:
     def update(self, reference: Sequence[float], measured: Sequence[float],
                feedforward: Sequence[float] | None = None) -> list[float]:
         """One controller sample: the saturated outputs (V)."""
-        inv_t = 1.0 / self.period
+        inv_t = self._inv_t
+        anti_windup = self.anti_windup
         out = []
         integral, deriv, prev, saturated = self._integral, self._deriv, self._prev, self.saturated
-        for i in range(len(self._kp)):
+        i = 0
+        for kp, kiT, kd, a, b, lim, umax in self._joints:
             y = measured[i]
             e = reference[i] - y
-            a = self._a[i]
-            d = a * deriv[i] + (1.0 - a) * (y - prev[i]) * inv_t
+            d = a * deriv[i] + b * (y - prev[i]) * inv_t
             deriv[i] = d
             prev[i] = y
-            lim = self._ilim[i]
-            new_i = integral[i] + self._kiT[i] * e
+            new_i = integral[i] + kiT * e
             if new_i > lim:
                 new_i = lim
             elif new_i < -lim:
                 new_i = -lim
-            base = self._kp[i] * e - self._kd[i] * d
+            base = kp * e - kd * d
             if feedforward is not None:
                 base += feedforward[i]
             u = base + new_i
-            umax = self._umax[i]
             if u > umax or u < -umax:
                 saturated[i] = True
-                if self.anti_windup and (u > umax) == (e > 0) and e != 0:
+                if anti_windup and (u > umax) == (e > 0) and e != 0:
                     u = base + integral[i]  # freeze the integral: it would wind further
                 else:
                     integral[i] = new_i
@@ -93,4 +97,5 @@ class PidBank:
                 saturated[i] = False
                 integral[i] = new_i
             out.append(u)
+            i += 1
         return out

@@ -150,36 +150,75 @@ class ArmSimulator:
         qd_ref = self._check("qd_ref", qd_ref)
         qdd_ref = self._check("qdd_ref", qdd_ref)
         gripper_ref = self._check("gripper_ref", [gripper_ref], 1)[0]
-        qd, torque = self._advance(q_ref, qd_ref, qdd_ref, gripper_ref)
-        return ArmState(self._tick * self._period, tuple(self._measured), tuple(qd), tuple(torque),
-                        self._gripper)
-
-    def _advance(self, q_ref, qd_ref, qdd_ref, gripper_ref: float):
-        """The unchecked step: (true joint speeds, mean joint torques); updates the state."""
         ff = self._ff.volts(q_ref, qd_ref, qdd_ref) if self._ff is not None else None
-        volts = self._pid.update(q_ref, self._measured, ff)
-        d = self.data
-        d.ctrl[:] = volts
-        self._mujoco.mj_step(self.model, d, nstep=self._substeps)
         q0 = self._q
-        q = d.qpos.tolist()
+        trace = self._follow([q_ref], None if ff is None else [ff])
+        self._gripper = self._gripper_follow([gripper_ref], self._gripper)[0]
+        torque = self._torques(q0, trace.q, trace.volts)[0]
+        return ArmState(self._tick * self._period, tuple(self._measured), tuple(trace.qd[0]),
+                        tuple(torque), self._gripper)
+
+    def _follow(self, q_refs: list, ffs: list | None) -> "_Trace":
+        """The unchecked loop, one controller period per reference (ffs: feedforward volts per
+        period, or None). The hot path of `simulate`: plain floats and bound locals, nothing but
+        the PID, the encoder rounding and MuJoCo per period; torques and gripper come after."""
+        pid = self._pid.update
+        mj_step = self._mujoco.mj_step
+        model, d, nstep = self.model, self.data, self._substeps
+        ctrl, qpos, qvel = d.ctrl, d.qpos, d.qvel
+        counts = self._counts
+        floor = math.floor
+        measured, q = self._measured, self._q
+        out_measured, out_q, out_qd, out_volts = [], [], [], []
+        for k in range(len(q_refs)):
+            volts = pid(q_refs[k], measured, None if ffs is None else ffs[k])
+            ctrl[:] = volts
+            mj_step(model, d, nstep=nstep)
+            q = qpos.tolist()
+            measured = q if counts is None else [floor(x * c + 0.5) / c for x, c in zip(q, counts)]
+            out_measured.append(measured)
+            out_q.append(q)
+            out_qd.append(qvel.tolist())
+            out_volts.append(volts)
+        if out_volts:
+            self._measured, self._q, self._volts = measured, q, out_volts[-1]
+            self._tick += len(out_volts)
+        return _Trace(out_measured, out_q, out_qd, out_volts)
+
+    def _torques(self, q0, q, volts) -> np.ndarray:
+        """Mean motor torque at each joint over each period (N·m), from the held voltage and the
+        back-EMF of the mean speed over the period; rows as `q` (true joints after each period)."""
+        q = np.asarray(q, dtype=float).reshape(-1, self._n)
+        dq = np.diff(q, axis=0, prepend=np.asarray(q0, dtype=float)[None, :])
         inv_t = 1.0 / self._period
-        gain, emf = self._gain, self._emf
-        torque = [gain[i] * volts[i] - emf[i] * (q[i] - q0[i]) * inv_t for i in range(self._n)]
-        self._q = q
-        self._measured = self._measure(q)
-        self._volts = volts
-        self._tick += 1
-        # fingers: first-order follow, rate-limited by the gripper's open/close time
-        g = self._gripper
-        move = (gripper_ref - g) * self._grip_alpha
+        return (np.asarray(self._gain) * np.asarray(volts, dtype=float).reshape(-1, self._n)
+                - np.asarray(self._emf) * dq * inv_t)
+
+    def _gripper_follow(self, refs: list[float], g: float) -> list[float]:
+        """The finger opening after each period: first-order follow of its setpoint, rate-limited
+        by the gripper's open/close time (independent of the arm, so computed apart)."""
+        alpha = self._grip_alpha
         step_open, step_close = self._open_rate * self._period, self._close_rate * self._period
-        if move > step_open:
-            move = step_open
-        elif move < -step_close:
-            move = -step_close
-        self._gripper = g + move
-        return d.qvel.tolist(), torque
+        out = []
+        for ref in refs:
+            move = (ref - g) * alpha
+            if move > step_open:
+                move = step_open
+            elif move < -step_close:
+                move = -step_close
+            g = g + move
+            out.append(g)
+        return out
+
+
+@dataclass(frozen=True)
+class _Trace:
+    """What `_follow` recorded, one row per period (lists of per-joint lists)."""
+
+    measured: list
+    q: list  # true joints
+    qd: list
+    volts: list
 
 
 @dataclass(frozen=True, eq=False)
@@ -211,7 +250,10 @@ def _finite_block(block) -> None:
 
 def simulate(plan, robot, options: SimOptions = SimOptions(),
              progress: Callable[[int, int], None] | None = None) -> SimulationRun:
-    """Run the plan's setpoints through the simulated arm; every array has the plan's N samples."""
+    """Run the plan's setpoints through the simulated arm; every array has the plan's N samples.
+
+    Setpoint k is the reference of the period from row k to row k + 1; row 0 is the arm at rest
+    at the first setpoint."""
     from runtime.setpoints import iter_blocks, sample_count
 
     sim = ArmSimulator(robot, options)
@@ -222,28 +264,41 @@ def simulate(plan, robot, options: SimOptions = SimOptions(),
     q, qd, torque = np.empty((n, dof)), np.empty((n, dof)), np.empty((n, dof))
     gripper_ref, gripper = np.empty(n), np.empty(n)
     instruction = np.empty(n, dtype=np.int64)
-    previous = None
+    carry = None  # the last setpoint so far: (q_ref, feedforward, gripper_ref) lists
     done = 0
     for block in iter_blocks(plan):
         _finite_block(block)
         rows = block.tick
+        if not len(rows):
+            continue
         time[rows] = block.time
         q_ref[rows], qd_ref[rows], qdd_ref[rows] = block.q, block.qd, block.qdd
         gripper_ref[rows] = block.gripper
         instruction[rows] = block.instruction
-        bq, bqd, bqdd = block.q.tolist(), block.qd.tolist(), block.qdd.tolist()
-        bg = block.gripper.tolist()
-        for j, k in enumerate(rows.tolist()):
-            if previous is None:
-                state = sim.reset(bq[j], bg[j])
-                q[k], qd[k], torque[k], gripper[k] = state.q, state.qd, state.torque, state.gripper
-            else:
-                speeds, tau = sim._advance(*previous)
-                q[k], qd[k], torque[k], gripper[k] = sim._measured, speeds, tau, sim._gripper
-            previous = (bq[j], bqd[j], bqdd[j], bg[j])
-            done += 1
-            if progress is not None and done % PROGRESS_EVERY == 0:
-                progress(done, n)
+        bq, bg = block.q.tolist(), block.gripper.tolist()
+        bff = sim._ff.volts_block(block.q, block.qd, block.qdd) if sim._ff is not None else None
+        if carry is None:  # row 0: the arm at rest at the first setpoint
+            state = sim.reset(bq[0], bg[0])
+            k0 = int(rows[0])
+            q[k0], qd[k0], torque[k0], gripper[k0] = state.q, state.qd, state.torque, state.gripper
+            targets, refs_q, refs_g = rows[1:], bq[:-1], bg[:-1]
+            refs_ff = None if bff is None else bff[:-1]
+        else:  # row k follows the period whose reference is setpoint k - 1
+            targets, refs_q, refs_g = rows, [carry[0]] + bq[:-1], [carry[2]] + bg[:-1]
+            refs_ff = None if bff is None else [carry[1]] + bff[:-1]
+        carry = (bq[-1], None if bff is None else bff[-1], bg[-1])
+        if len(targets):
+            q0 = sim._q
+            trace = sim._follow(refs_q, refs_ff)
+            q[targets], qd[targets] = trace.measured, trace.qd
+            torque[targets] = sim._torques(q0, trace.q, trace.volts)
+            grips = sim._gripper_follow(refs_g, sim._gripper)
+            gripper[targets] = grips
+            sim._gripper = grips[-1]
+        before, done = done, done + len(rows)
+        if progress is not None:
+            for mark in range((before // PROGRESS_EVERY + 1) * PROGRESS_EVERY, done + 1, PROGRESS_EVERY):
+                progress(mark, n)
     if progress is not None:
         progress(n, n)
     return SimulationRun(time, q_ref, qd_ref, q, qd, torque, gripper_ref, gripper, instruction)

@@ -127,6 +127,24 @@ def test_simulate_matches_stepping_by_hand():
         assert np.array_equal(state.q, run.q[k]) and state.gripper == run.gripper[k]
 
 
+@pytest.mark.parametrize("options", [SimOptions(), SimOptions(feedforward=True, quantize=False)])
+def test_simulate_block_loop_equals_step_bit_for_bit(options):
+    """`simulate` runs whole blocks (feedforward in numpy, torques and gripper after the loop);
+    `step` one period at a time: every recorded value must be the same float."""
+    from runtime.setpoints import collect
+
+    robot = default_robot()
+    plan = _plan(robot)
+    run = simulate(plan, robot, options)
+    sp = collect(plan)
+    sim = ArmSimulator(robot, options)
+    sim.reset(sp.q[0], sp.gripper[0])
+    for k in range(1, len(run)):
+        state = sim.step(sp.q[k - 1], sp.qd[k - 1], sp.qdd[k - 1], sp.gripper[k - 1])
+        assert np.array_equal(state.q, run.q[k]) and np.array_equal(state.qd, run.qd[k])
+        assert np.array_equal(state.torque, run.torque[k]) and state.gripper == run.gripper[k]
+
+
 def test_gripper_opening_time_zero_is_instant():
     robot = default_robot()
     fast = dataclasses.replace(robot, gripper=dataclasses.replace(robot.gripper, close_time=0.0))
