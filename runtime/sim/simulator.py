@@ -154,8 +154,8 @@ class ArmSimulator:
         q0 = self._q
         trace = self._follow([q_ref], None if ff is None else [ff])
         self._gripper = self._gripper_follow([gripper_ref], self._gripper)[0]
-        torque = self._torques(q0, trace.q, trace.volts)[0]
-        return ArmState(self._tick * self._period, tuple(self._measured), tuple(trace.qd[0]),
+        torque = self._torques(q0, trace.q, trace.volts)[0].tolist()
+        return ArmState(self._tick * self._period, tuple(self._measured), tuple(trace.qd[0].tolist()),
                         tuple(torque), self._gripper)
 
     def _follow(self, q_refs: list, ffs: list | None) -> "_Trace":
@@ -169,30 +169,29 @@ class ArmSimulator:
         counts = self._counts
         floor = math.floor
         measured, q = self._measured, self._q
-        out_measured, out_q, out_qd, out_volts = [], [], [], []
+        out_measured, out_q, out_qd, out_volts = [], [], [], []  # flat: one array conversion
         for k in range(len(q_refs)):
             volts = pid(q_refs[k], measured, None if ffs is None else ffs[k])
             ctrl[:] = volts
             mj_step(model, d, nstep=nstep)
             q = qpos.tolist()
             measured = q if counts is None else [floor(x * c + 0.5) / c for x, c in zip(q, counts)]
-            out_measured.append(measured)
-            out_q.append(q)
-            out_qd.append(qvel.tolist())
-            out_volts.append(volts)
+            out_measured += measured
+            out_q += q
+            out_qd += qvel.tolist()
+            out_volts += volts
         if out_volts:
-            self._measured, self._q, self._volts = measured, q, out_volts[-1]
-            self._tick += len(out_volts)
-        return _Trace(out_measured, out_q, out_qd, out_volts)
+            self._measured, self._q, self._volts = measured, q, volts
+            self._tick += len(q_refs)
+        n = self._n
+        return _Trace(*(np.array(x).reshape(-1, n) for x in (out_measured, out_q, out_qd, out_volts)))
 
     def _torques(self, q0, q, volts) -> np.ndarray:
         """Mean motor torque at each joint over each period (N·m), from the held voltage and the
         back-EMF of the mean speed over the period; rows as `q` (true joints after each period)."""
-        q = np.asarray(q, dtype=float).reshape(-1, self._n)
         dq = np.diff(q, axis=0, prepend=np.asarray(q0, dtype=float)[None, :])
         inv_t = 1.0 / self._period
-        return (np.asarray(self._gain) * np.asarray(volts, dtype=float).reshape(-1, self._n)
-                - np.asarray(self._emf) * dq * inv_t)
+        return np.asarray(self._gain) * volts - np.asarray(self._emf) * dq * inv_t
 
     def _gripper_follow(self, refs: list[float], g: float) -> list[float]:
         """The finger opening after each period: first-order follow of its setpoint, rate-limited
@@ -213,12 +212,12 @@ class ArmSimulator:
 
 @dataclass(frozen=True)
 class _Trace:
-    """What `_follow` recorded, one row per period (lists of per-joint lists)."""
+    """What `_follow` recorded, one row per period, (periods, joints) arrays."""
 
-    measured: list
-    q: list  # true joints
-    qd: list
-    volts: list
+    measured: np.ndarray
+    q: np.ndarray  # true joints
+    qd: np.ndarray
+    volts: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
