@@ -17,6 +17,7 @@ Output is deterministic: the same script and robot give the same bytes (the zip 
 from __future__ import annotations
 
 import json
+from itertools import chain
 from pathlib import Path
 
 import numpy as np
@@ -35,26 +36,25 @@ def format_for(path: str) -> str | None:
     return suffix if suffix in FORMATS and suffix != "ros" else None
 
 
-def _number(x: float) -> str:
-    return format(float(x), ".12g")
-
-
 def write_csv(handle, plan, program) -> None:
+    """One `%` format per block (the row template repeated): the same text as `format(x, ".12g")`
+    value by value (both are CPython's printf-style `g` conversion), at one call per block
+    instead of one per value."""
     where = provenance(program)
     files = [csv_text(f) for f in where.files]
     names = plan.robot.joint_names
     header = (["time_s", "file", "line", "instruction"] + [f"{n}_rad" for n in names]
               + [f"{n}_rad_s" for n in names] + [f"{n}_rad_s2" for n in names] + ["gripper_m"])
     handle.write(",".join(header) + "\n")
+    row = ",".join(["%.12g", "%s", "%d", "%d"] + ["%.12g"] * (3 * len(names) + 1)) + "\n"
     for block in iter_blocks(plan):
-        rows = []
-        for k in range(len(block)):
-            index = int(block.instruction[k])
-            values = np.concatenate((block.q[k], block.qd[k], block.qdd[k]))
-            rows.append(",".join([_number(block.time[k]), files[where.file[index]], str(where.line[index]),
-                                  str(index)] + [_number(v) for v in values]
-                                 + [_number(block.gripper[k])]))
-        handle.write("\n".join(rows) + "\n")
+        index = block.instruction
+        columns = ([block.time.tolist(), [files[f] for f in where.file[index].tolist()],
+                    where.line[index].tolist(), index.tolist()]
+                   + np.concatenate((block.q, block.qd, block.qdd), axis=1).T.tolist()
+                   + [block.gripper.tolist()])
+        values = tuple(chain.from_iterable(zip(*columns)))
+        handle.write(row * len(block) % values if len(block) else "\n")
 
 
 def csv_text(text: str) -> str:
