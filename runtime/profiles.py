@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from itertools import repeat
 from operator import sub, truediv
 from typing import Literal
 
@@ -156,17 +157,34 @@ def _floats(name: str, values, n: int | None) -> tuple[float, ...]:
     return tuple(_as_vector(name, values, n).tolist())
 
 
+def _move(start, goal, duration, accel_time, peak_velocity, synchronization) -> JointMove:
+    """A JointMove without the frozen dataclass's six `object.__setattr__` calls (a quarter of a
+    plan's time); the fields are exactly those of `JointMove(...)`."""
+    move = object.__new__(JointMove)
+    move.__dict__.update(start=start, goal=goal, duration=duration, accel_time=accel_time,
+                         peak_velocity=peak_velocity, synchronization=synchronization)
+    return move
+
+
 def plan_joint_move(problem: JointMoveProblem) -> JointMove:
     """Plan the synchronised time-optimal rest-to-rest move (see the module docstring).
 
     Scalar float arithmetic, operation for operation what the numpy form computed (IEEE
     elementwise), so durations and profiles are bit-identical to it."""
-    start = _floats("start", problem.start, None)
-    n = len(start)
-    goal = _floats("goal", problem.goal, n)
-    vmax = _floats("max_velocity", problem.max_velocity, n)
-    amax = _floats("max_acceleration", problem.max_acceleration, n)
-    if not (min(vmax) > 0.0 and min(amax) > 0.0):
+    start, goal, vmax, amax = problem.start, problem.goal, problem.max_velocity, problem.max_acceleration
+    n = len(start) if type(start) is tuple else -1
+    if not (type(goal) is tuple and type(vmax) is tuple and type(amax) is tuple
+            and len(goal) == n and len(vmax) == n and len(amax) == n
+            and _FLOAT.issuperset(map(type, every := start + goal + vmax + amax))
+            and math.isfinite(sum(every))):
+        # not four tuples of finite floats of one length (a non-finite value makes the sum
+        # non-finite): the per-vector path, which words every problem
+        start = _floats("start", problem.start, None)
+        n = len(start)
+        goal = _floats("goal", problem.goal, n)
+        vmax = _floats("max_velocity", problem.max_velocity, n)
+        amax = _floats("max_acceleration", problem.max_acceleration, n)
+    if not (min(vmax, default=1.0) > 0.0 and min(amax, default=1.0) > 0.0):
         for name, lim in (("max_velocity", vmax), ("max_acceleration", amax)):
             for k, x in enumerate(lim):
                 if x <= 0.0:
@@ -180,7 +198,7 @@ def plan_joint_move(problem: JointMoveProblem) -> JointMove:
     dist = list(map(abs, disp))
     zeros = (0.0,) * n
     if not any(dist):
-        return JointMove(start, goal, 0.0, zeros, zeros, sync)
+        return _move(start, goal, 0.0, zeros, zeros, sync)
 
     if sync == "phase":
         tv = max(map(truediv, dist, vmax))
@@ -193,15 +211,15 @@ def plan_joint_move(problem: JointMoveProblem) -> JointMove:
             T = tv + t_acc
         if not (T > 0.0 and t_acc > 0.0 and math.isfinite(T)):
             # Only reachable for sub-denormal displacements: nothing measurable moves.
-            return JointMove(start, goal, 0.0, zeros, zeros, sync)
+            return _move(start, goal, 0.0, zeros, zeros, sync)
         cruise = T - t_acc
-        return JointMove(start, goal, T, tuple([t_acc if d > 0.0 else 0.0 for d in dist]),
-                         tuple([x / cruise for x in disp]), sync)
+        accel = (t_acc,) * n if min(dist) > 0.0 else tuple([t_acc if d > 0.0 else 0.0 for d in dist])
+        return _move(start, goal, T, accel, tuple(map(truediv, disp, repeat(cruise, n))), sync)
 
     # Time synchronisation: T from the slowest joint; others keep full acceleration.
     T = max([_single_joint_time(d, v, a) for d, v, a in zip(dist, vmax, amax)])
     if not (T > 0.0 and math.isfinite(T)):
-        return JointMove(start, goal, 0.0, zeros, zeros, sync)
+        return _move(start, goal, 0.0, zeros, zeros, sync)
     ta = [0.0] * n
     vp = [0.0] * n
     for k in range(n):
@@ -217,4 +235,4 @@ def plan_joint_move(problem: JointMoveProblem) -> JointMove:
             continue
         ta[k] = t_k
         vp[k] = math.copysign(d / (T - t_k), disp[k])  # exact-distance form of w
-    return JointMove(start, goal, T, tuple(ta), tuple(vp), sync)
+    return _move(start, goal, T, tuple(ta), tuple(vp), sync)
