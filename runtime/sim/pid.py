@@ -20,6 +20,7 @@ overhead dominates arrays this small (benchmarks/bench_sim.py measures both).
 from __future__ import annotations
 
 import math
+from math import floor
 from typing import Sequence
 
 
@@ -30,7 +31,10 @@ class PidBank:
                  "_inv_t", "_integral", "_deriv", "_prev", "saturated")
 
     def __init__(self, gains: Sequence, limits: Sequence[float], period: float,
-                 anti_windup: bool = True):
+                 anti_windup: bool = True, encoder_counts: Sequence[float] | None = None):
+        """With `encoder_counts` (counts per rad, per joint), `update` takes the true joint angles
+        and reads each through its encoder, y = floor(q·counts + 0.5) / counts, inside the joint
+        loop (one pass instead of a second list a period); without, it takes measured angles."""
         if not (period > 0 and math.isfinite(period)):
             raise ValueError(f"controller period must be > 0 s, got {period!r}")
         self.period = period
@@ -41,10 +45,11 @@ class PidBank:
         self._a = [g.derivative_filter / (g.derivative_filter + period) for g in gains]
         self._ilim = [g.integral_limit for g in gains]
         self._umax = [float(u) for u in limits]
-        # per joint (kp, ki·T, kd, a, 1 − a, integral limit, output limit): one tuple unpack a
-        # joint in `update` instead of seven list lookups
+        counts = [0.0] * len(self._kp) if encoder_counts is None else [float(c) for c in encoder_counts]
+        # per joint (kp, ki·T, kd, a, 1 − a, integral limit, output limit, encoder counts or 0):
+        # one tuple unpack a joint in `update` instead of eight list lookups
         self._joints = tuple(zip(self._kp, self._kiT, self._kd, self._a, [1.0 - a for a in self._a],
-                                 self._ilim, self._umax))
+                                 self._ilim, self._umax, counts))
         self._inv_t = 1.0 / period
         n = len(self._kp)
         self._integral = [0.0] * n
@@ -71,8 +76,10 @@ class PidBank:
         out = []
         integral, deriv, prev, saturated = self._integral, self._deriv, self._prev, self.saturated
         i = 0
-        for kp, kiT, kd, a, b, lim, umax in self._joints:
+        for kp, kiT, kd, a, b, lim, umax, counts in self._joints:
             y = measured[i]
+            if counts:
+                y = floor(y * counts + 0.5) / counts
             e = reference[i] - y
             d = a * deriv[i] + b * (y - prev[i]) * inv_t
             deriv[i] = d

@@ -19,6 +19,7 @@ simulated; their mass is in the last link).
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 from typing import Callable
@@ -76,14 +77,16 @@ class ArmSimulator:
         self._n = robot.dof
         self.model = load_model(robot, gravity=options.gravity, physics_dt=dt)
         self.data = mujoco.MjData(self.model)
-        self._ff = (Feedforward(load_model(robot, gravity=options.gravity, physics_dt=dt), robot, period)
-                    if options.feedforward else None)
+        # the feedforward gets its own copy of the model (it turns constraints off in it): a
+        # copy is ~5x cheaper than compiling the MJCF again
+        self._ff = Feedforward(copy.deepcopy(self.model), robot, period) if options.feedforward else None
         motors = [j.motor for j in robot.joints]
+        self._counts = [m.encoder_counts_per_rad for m in motors] if options.quantize else None
+        # the PID reads the encoders itself (see PidBank): `_follow` hands it the true angles
         self._pid = PidBank([j.pid for j in robot.joints], [m.voltage for m in motors], period,
-                            anti_windup=options.anti_windup)
+                            anti_windup=options.anti_windup, encoder_counts=self._counts)
         self._gain = [m.joint_torque_per_volt for m in motors]
         self._emf = [m.joint_emf_damping for m in motors]
-        self._counts = [m.encoder_counts_per_rad for m in motors] if options.quantize else None
         g = robot.gripper
         self._open_rate = g.max_opening / g.open_time if g.open_time > 0 else math.inf
         self._close_rate = g.max_opening / g.close_time if g.close_time > 0 else math.inf
@@ -118,11 +121,14 @@ class ArmSimulator:
                 raise ValueError(f"{name}[{i}] is {v}: the simulator takes finite setpoints only")
         return out
 
-    def _measure(self, q: list[float]) -> list[float]:
-        counts = self._counts
-        if counts is None:
+    def _measure(self, q) -> np.ndarray:
+        """The encoder readings of true joint angles (rows of q), rad: round to the nearest count,
+        as `PidBank` does in its loop (the same operations, so the same floats)."""
+        q = np.asarray(q, dtype=float)
+        if self._counts is None:
             return q
-        return [math.floor(q[i] * counts[i] + 0.5) / counts[i] for i in range(len(q))]
+        counts = np.asarray(self._counts)
+        return np.floor(q * counts + 0.5) / counts
 
     def reset(self, q0, gripper: float | None = None) -> ArmState:
         """The arm at rest at q0 (rad), integrators empty, fingers at `gripper` (default open)."""
@@ -136,7 +142,7 @@ class ArmSimulator:
         self._mujoco.mj_forward(m, d)
         self._tick = 0
         self._q = d.qpos.tolist()
-        self._measured = self._measure(self._q)
+        self._measured = self._measure(self._q).tolist()
         self._pid.reset(self._measured)
         if self._ff is not None:
             self._ff.reset()
@@ -161,30 +167,29 @@ class ArmSimulator:
     def _follow(self, q_refs: list, ffs: list | None) -> "_Trace":
         """The unchecked loop, one controller period per reference (ffs: feedforward volts per
         period, or None). The hot path of `simulate`: plain floats and bound locals, nothing but
-        the PID, the encoder rounding and MuJoCo per period; torques and gripper come after."""
+        the PID (which reads the encoders) and MuJoCo per period; the recorded encoder readings,
+        torques and gripper are computed after the loop, in numpy."""
         pid = self._pid.update
         mj_step = self._mujoco.mj_step
         model, d, nstep = self.model, self.data, self._substeps
         ctrl, qpos, qvel = d.ctrl, d.qpos, d.qvel
-        counts = self._counts
-        floor = math.floor
-        measured, q = self._measured, self._q
-        out_measured, out_q, out_qd, out_volts = [], [], [], []  # flat: one array conversion
+        q = self._q
+        out_q, out_qd, out_volts = [], [], []  # flat: one array conversion
         for k in range(len(q_refs)):
-            volts = pid(q_refs[k], measured, None if ffs is None else ffs[k])
+            volts = pid(q_refs[k], q, None if ffs is None else ffs[k])
             ctrl[:] = volts
             mj_step(model, d, nstep=nstep)
             q = qpos.tolist()
-            measured = q if counts is None else [floor(x * c + 0.5) / c for x, c in zip(q, counts)]
-            out_measured += measured
             out_q += q
             out_qd += qvel.tolist()
             out_volts += volts
-        if out_volts:
-            self._measured, self._q, self._volts = measured, q, volts
-            self._tick += len(q_refs)
         n = self._n
-        return _Trace(*(np.array(x).reshape(-1, n) for x in (out_measured, out_q, out_qd, out_volts)))
+        true_q, qd, volts = (np.array(x).reshape(-1, n) for x in (out_q, out_qd, out_volts))
+        measured = self._measure(true_q)
+        if len(q_refs):
+            self._measured, self._q, self._volts = measured[-1].tolist(), q, volts[-1].tolist()
+            self._tick += len(q_refs)
+        return _Trace(measured, true_q, qd, volts)
 
     def _torques(self, q0, q, volts) -> np.ndarray:
         """Mean motor torque at each joint over each period (N·m), from the held voltage and the
@@ -196,6 +201,8 @@ class ArmSimulator:
     def _gripper_follow(self, refs: list[float], g: float) -> list[float]:
         """The finger opening after each period: first-order follow of its setpoint, rate-limited
         by the gripper's open/close time (independent of the arm, so computed apart)."""
+        if refs and min(refs) == max(refs) == g:  # at its setpoint already: every move is 0
+            return [g] * len(refs)
         alpha = self._grip_alpha
         step_open, step_close = self._open_rate * self._period, self._close_rate * self._period
         out = []
