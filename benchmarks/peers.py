@@ -85,6 +85,7 @@ def simulation_rows(repeats: int) -> None:
 
     from kinematics import default_robot
     from runtime.pipeline import check_file
+    from runtime.setpoints import collect
     from runtime.sim import ArmSimulator, SimOptions, simulate
 
     robot = default_robot()
@@ -103,10 +104,24 @@ def simulation_rows(repeats: int) -> None:
                 d.ctrl[:] = v
                 mujoco.mj_step(m, d, nstep=sim._substeps)
 
+        label = "PID+FF" if ff else "PID"
+        goal = f"(speed fraction; goal >= {0.8 if ff else 0.9})"
         t_ours, t_peer, ratios = paired(lambda: simulate(plan, robot, options), bare, repeats)
-        speed = [1.0 / r for r in ratios]  # fraction of bare stepping speed
-        row(f"simulate {'PID+FF' if ff else 'PID'} vs bare mj_step", f"{t_ours * 1e3:.0f} ms",
-            f"{t_peer * 1e3:.0f} ms", speed, f"(speed fraction; goal >= {0.8 if ff else 0.9})")
+        row(f"simulate {label} vs bare mj_step", f"{t_ours * 1e3:.0f} ms", f"{t_peer * 1e3:.0f} ms",
+            [1.0 / r for r in ratios], goal)
+        # the control loop alone: the same periods without compiling the model and without
+        # generating the setpoints (feedforward volts computed beforehand, as simulate does per block)
+        sp = collect(plan)
+        refs = sp.q.tolist()[:-1]
+        ffs = sim._ff.volts_block(sp.q, sp.qd, sp.qdd)[:-1] if ff else None
+
+        def loop():
+            sim.reset(sp.q[0], sp.gripper[0])
+            sim._follow(refs, ffs)
+
+        t_ours, t_peer, ratios = paired(loop, bare, repeats)
+        row(f"  control loop only, {label}", f"{t_ours * 1e3:.0f} ms", f"{t_peer * 1e3:.0f} ms",
+            [1.0 / r for r in ratios], goal)
 
 
 def movej_rows(repeats: int) -> None:

@@ -64,17 +64,26 @@ def csv_text(text: str) -> str:
     return text
 
 
-def _points(plan):
-    """(block, its JointTrajectoryPoint dictionaries) in time order."""
-    nanos_per_tick = round(plan.period * 1e9)
-    for block in iter_blocks(plan):
-        points = []
-        for k in range(len(block)):
-            seconds, nanos = divmod(int(block.tick[k]) * nanos_per_tick, 1_000_000_000)
-            points.append({"positions": block.q[k].tolist(), "velocities": block.qd[k].tolist(),
-                           "accelerations": block.qdd[k].tolist(), "effort": [],
-                           "time_from_start": {"sec": seconds, "nanosec": nanos}})
-        yield block, points
+def _point_template(dof: int) -> str:
+    """One JointTrajectoryPoint exactly as `json.dumps` writes its dictionary, with `%r` for the
+    floats (json writes finite floats with float.__repr__) and `%d` for the stamp."""
+    vector = "[" + ", ".join(["%r"] * dof) + "]"
+    return ('{"positions": ' + vector + ', "velocities": ' + vector + ', "accelerations": ' + vector
+            + ', "effort": [], "time_from_start": {"sec": %d, "nanosec": %d}}')
+
+
+def _points_text(block, nanos_per_tick: int, template: str) -> str:
+    """The block's points, comma-separated: one `%` format for the block when every value is
+    finite; otherwise `json.dumps` point by point (it spells NaN and Infinity its own way)."""
+    seconds, nanos = np.divmod(block.tick.astype(np.int64) * nanos_per_tick, 1_000_000_000)
+    if not all(np.isfinite(x).all() for x in (block.q, block.qd, block.qdd)):
+        return ",".join(json.dumps({"positions": block.q[k].tolist(), "velocities": block.qd[k].tolist(),
+                                    "accelerations": block.qdd[k].tolist(), "effort": [],
+                                    "time_from_start": {"sec": int(seconds[k]), "nanosec": int(nanos[k])}})
+                        for k in range(len(block)))
+    columns = (np.concatenate((block.q, block.qd, block.qdd), axis=1).T.tolist()
+               + [seconds.tolist(), nanos.tolist()])
+    return ",".join([template] * len(block)) % tuple(chain.from_iterable(zip(*columns)))
 
 
 def _write_trajectory(handle, plan, on_block) -> None:
@@ -82,11 +91,13 @@ def _write_trajectory(handle, plan, on_block) -> None:
     head = {"header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": ROS_FRAME},
             "joint_names": list(plan.robot.joint_names)}
     handle.write(json.dumps(head)[:-1] + ', "points": [')
+    nanos_per_tick = round(plan.period * 1e9)
+    template = _point_template(plan.robot.dof)
     first = True
-    for block, points in _points(plan):
+    for block in iter_blocks(plan):
         on_block(block)
-        if points:
-            handle.write(("" if first else ",") + ",".join(json.dumps(p) for p in points))
+        if len(block):
+            handle.write(("" if first else ",") + _points_text(block, nanos_per_tick, template))
             first = False
     handle.write("]")
 
