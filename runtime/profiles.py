@@ -184,7 +184,7 @@ def plan_joint_move(problem: JointMoveProblem) -> JointMove:
         goal = _floats("goal", problem.goal, n)
         vmax = _floats("max_velocity", problem.max_velocity, n)
         amax = _floats("max_acceleration", problem.max_acceleration, n)
-    if not (min(vmax, default=1.0) > 0.0 and min(amax, default=1.0) > 0.0):
+    if n and not min(vmax + amax) > 0.0:
         for name, lim in (("max_velocity", vmax), ("max_acceleration", amax)):
             for k, x in enumerate(lim):
                 if x <= 0.0:
@@ -196,9 +196,8 @@ def plan_joint_move(problem: JointMoveProblem) -> JointMove:
     if not math.isfinite(sum(disp)) and not all(map(math.isfinite, disp)):
         raise ValueError("goal - start overflows; joint values are far outside any real range")
     dist = list(map(abs, disp))
-    zeros = (0.0,) * n
     if not any(dist):
-        return _move(start, goal, 0.0, zeros, zeros, sync)
+        return _move(start, goal, 0.0, (0.0,) * n, (0.0,) * n, sync)
 
     if sync == "phase":
         tv = max(map(truediv, dist, vmax))
@@ -211,7 +210,7 @@ def plan_joint_move(problem: JointMoveProblem) -> JointMove:
             T = tv + t_acc
         if not (T > 0.0 and t_acc > 0.0 and math.isfinite(T)):
             # Only reachable for sub-denormal displacements: nothing measurable moves.
-            return _move(start, goal, 0.0, zeros, zeros, sync)
+            return _move(start, goal, 0.0, (0.0,) * n, (0.0,) * n, sync)
         cruise = T - t_acc
         accel = (t_acc,) * n if min(dist) > 0.0 else tuple([t_acc if d > 0.0 else 0.0 for d in dist])
         return _move(start, goal, T, accel, tuple(map(truediv, disp, repeat(cruise, n))), sync)
@@ -219,7 +218,7 @@ def plan_joint_move(problem: JointMoveProblem) -> JointMove:
     # Time synchronisation: T from the slowest joint; others keep full acceleration.
     T = max([_single_joint_time(d, v, a) for d, v, a in zip(dist, vmax, amax)])
     if not (T > 0.0 and math.isfinite(T)):
-        return _move(start, goal, 0.0, zeros, zeros, sync)
+        return _move(start, goal, 0.0, (0.0,) * n, (0.0,) * n, sync)
     ta = [0.0] * n
     vp = [0.0] * n
     for k in range(n):
