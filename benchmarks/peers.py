@@ -3,6 +3,8 @@ repeated, and prints project, peer, ratio (median) and the spread (min-max of th
 ratios), so the figures come from the same minutes of a noisy shared machine.
 
 Run: python benchmarks/peers.py [--repeats N] [--lines 1000,10000,100000] [--skip-scaling]
+(It also runs in a checkout from before issue 17, copied there, for the "before" figures: rows
+that need the newer internals are left out.)
 Peers are the optional `[bench]` extra (pip install -e .[bench]: ruckig, toppra, numba,
 roboticstoolbox-python); a missing one is named and its row skipped. Times are CPU seconds of
 this process (time.process_time: other helpers' load on the machine counts less than in wall
@@ -109,6 +111,8 @@ def simulation_rows(repeats: int) -> None:
         t_ours, t_peer, ratios = paired(lambda: simulate(plan, robot, options), bare, repeats)
         row(f"simulate {label} vs bare mj_step", f"{t_ours * 1e3:.0f} ms", f"{t_peer * 1e3:.0f} ms",
             [1.0 / r for r in ratios], goal)
+        if not hasattr(sim, "_follow"):  # a tree from before issue 17 (run for the "before" figures)
+            continue
         # the control loop alone: the same periods without compiling the model and without
         # generating the setpoints (feedforward volts computed beforehand, as simulate does per block)
         sp = collect(plan)
@@ -231,7 +235,11 @@ def export_rows(repeats: int) -> None:
             t = min(cpu(ours) for _ in range(max(2, repeats // 2)))
             print(f"  {fmt:32s} {t:12.2f} s   (no peer; goal: well under 1 s)")
     buffers = {}
+    import inspect
+
     from runtime.npz import write_npz
+    if "level" not in inspect.signature(write_npz).parameters:  # a tree from before issue 17
+        return
     arrays = {"time": data.time, "q": data.q, "qd": data.qd, "qdd": data.qdd, "gripper": data.gripper}
     for level in (1, 6):
         buffers[level] = io.BytesIO()
