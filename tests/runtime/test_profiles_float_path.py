@@ -26,12 +26,16 @@ def numpy_reference(p: JointMoveProblem):
         else:
             t_acc = ta2 / tv
             T = tv + t_acc
+        if not (T > 0.0 and t_acc > 0.0 and math.isfinite(T)):  # sub-denormal displacements
+            return 0.0, zeros, zeros
         return T, np.where(moving, t_acc, 0.0), disp / (T - t_acc)
     times = []
     for d, v, a in zip(dist, vmax, amax):
         tv, ta2 = d / v, d / a
         times.append(0.0 if d <= 0.0 else (2.0 * math.sqrt(ta2) if tv * tv <= ta2 else tv + ta2 / tv))
     T = max(times)
+    if not (T > 0.0 and math.isfinite(T)):
+        return 0.0, zeros, zeros
     ta, vp = np.zeros(start.size), np.zeros(start.size)
     for k in np.flatnonzero(moving):
         d, a = float(dist[k]), float(amax[k])
@@ -42,7 +46,7 @@ def numpy_reference(p: JointMoveProblem):
     return T, ta, vp
 
 
-joint = st.one_of(st.floats(-5.0, 5.0), st.sampled_from([0.0, -0.0, 1e-300, -1e-300]))
+joint = st.one_of(st.floats(-5.0, 5.0), st.sampled_from([0.0, -0.0, 1e-300, -1e-300, 5e-324, -5e-324]))
 limit = st.one_of(st.floats(0.01, 20.0), st.sampled_from([1e-6, 1e6]))
 
 
