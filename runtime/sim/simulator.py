@@ -19,6 +19,7 @@ simulated; their mass is in the last link).
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 from typing import Callable
@@ -76,14 +77,16 @@ class ArmSimulator:
         self._n = robot.dof
         self.model = load_model(robot, gravity=options.gravity, physics_dt=dt)
         self.data = mujoco.MjData(self.model)
-        self._ff = (Feedforward(load_model(robot, gravity=options.gravity, physics_dt=dt), robot, period)
-                    if options.feedforward else None)
+        # the feedforward gets its own copy of the model (it turns constraints off in it): a
+        # copy is ~5x cheaper than compiling the MJCF again
+        self._ff = Feedforward(copy.deepcopy(self.model), robot, period) if options.feedforward else None
         motors = [j.motor for j in robot.joints]
+        self._counts = [m.encoder_counts_per_rad for m in motors] if options.quantize else None
+        # the PID reads the encoders itself (see PidBank): `_follow` hands it the true angles
         self._pid = PidBank([j.pid for j in robot.joints], [m.voltage for m in motors], period,
-                            anti_windup=options.anti_windup)
+                            anti_windup=options.anti_windup, encoder_counts=self._counts)
         self._gain = [m.joint_torque_per_volt for m in motors]
         self._emf = [m.joint_emf_damping for m in motors]
-        self._counts = [m.encoder_counts_per_rad for m in motors] if options.quantize else None
         g = robot.gripper
         self._open_rate = g.max_opening / g.open_time if g.open_time > 0 else math.inf
         self._close_rate = g.max_opening / g.close_time if g.close_time > 0 else math.inf
@@ -118,11 +121,14 @@ class ArmSimulator:
                 raise ValueError(f"{name}[{i}] is {v}: the simulator takes finite setpoints only")
         return out
 
-    def _measure(self, q: list[float]) -> list[float]:
-        counts = self._counts
-        if counts is None:
+    def _measure(self, q) -> np.ndarray:
+        """The encoder readings of true joint angles (rows of q), rad: round to the nearest count,
+        as `PidBank` does in its loop (the same operations, so the same floats)."""
+        q = np.asarray(q, dtype=float)
+        if self._counts is None:
             return q
-        return [math.floor(q[i] * counts[i] + 0.5) / counts[i] for i in range(len(q))]
+        counts = np.asarray(self._counts)
+        return np.floor(q * counts + 0.5) / counts
 
     def reset(self, q0, gripper: float | None = None) -> ArmState:
         """The arm at rest at q0 (rad), integrators empty, fingers at `gripper` (default open)."""
@@ -136,7 +142,7 @@ class ArmSimulator:
         self._mujoco.mj_forward(m, d)
         self._tick = 0
         self._q = d.qpos.tolist()
-        self._measured = self._measure(self._q)
+        self._measured = self._measure(self._q).tolist()
         self._pid.reset(self._measured)
         if self._ff is not None:
             self._ff.reset()
@@ -150,36 +156,75 @@ class ArmSimulator:
         qd_ref = self._check("qd_ref", qd_ref)
         qdd_ref = self._check("qdd_ref", qdd_ref)
         gripper_ref = self._check("gripper_ref", [gripper_ref], 1)[0]
-        qd, torque = self._advance(q_ref, qd_ref, qdd_ref, gripper_ref)
-        return ArmState(self._tick * self._period, tuple(self._measured), tuple(qd), tuple(torque),
-                        self._gripper)
-
-    def _advance(self, q_ref, qd_ref, qdd_ref, gripper_ref: float):
-        """The unchecked step: (true joint speeds, mean joint torques); updates the state."""
         ff = self._ff.volts(q_ref, qd_ref, qdd_ref) if self._ff is not None else None
-        volts = self._pid.update(q_ref, self._measured, ff)
-        d = self.data
-        d.ctrl[:] = volts
-        self._mujoco.mj_step(self.model, d, nstep=self._substeps)
         q0 = self._q
-        q = d.qpos.tolist()
+        trace = self._follow([q_ref], None if ff is None else [ff])
+        self._gripper = self._gripper_follow([gripper_ref], self._gripper)[0]
+        torque = self._torques(q0, trace.q, trace.volts)[0].tolist()
+        return ArmState(self._tick * self._period, tuple(self._measured), tuple(trace.qd[0].tolist()),
+                        tuple(torque), self._gripper)
+
+    def _follow(self, q_refs: list, ffs: list | None) -> "_Trace":
+        """The unchecked loop, one controller period per reference (ffs: feedforward volts per
+        period, or None). The hot path of `simulate`: plain floats and bound locals, nothing but
+        the PID (which reads the encoders) and MuJoCo per period; the recorded encoder readings,
+        torques and gripper are computed after the loop, in numpy."""
+        pid = self._pid.update
+        mj_step = self._mujoco.mj_step
+        model, d, nstep = self.model, self.data, self._substeps
+        ctrl, qpos, qvel = d.ctrl, d.qpos, d.qvel
+        q = self._q
+        out_q, out_qd, out_volts = [], [], []  # flat: one array conversion
+        for k in range(len(q_refs)):
+            volts = pid(q_refs[k], q, None if ffs is None else ffs[k])
+            ctrl[:] = volts
+            mj_step(model, d, nstep=nstep)
+            q = qpos.tolist()
+            out_q += q
+            out_qd += qvel.tolist()
+            out_volts += volts
+        n = self._n
+        true_q, qd, volts = (np.array(x).reshape(-1, n) for x in (out_q, out_qd, out_volts))
+        measured = self._measure(true_q)
+        if len(q_refs):
+            self._measured, self._q, self._volts = measured[-1].tolist(), q, volts[-1].tolist()
+            self._tick += len(q_refs)
+        return _Trace(measured, true_q, qd, volts)
+
+    def _torques(self, q0, q, volts) -> np.ndarray:
+        """Mean motor torque at each joint over each period (N·m), from the held voltage and the
+        back-EMF of the mean speed over the period; rows as `q` (true joints after each period)."""
+        dq = np.diff(q, axis=0, prepend=np.asarray(q0, dtype=float)[None, :])
         inv_t = 1.0 / self._period
-        gain, emf = self._gain, self._emf
-        torque = [gain[i] * volts[i] - emf[i] * (q[i] - q0[i]) * inv_t for i in range(self._n)]
-        self._q = q
-        self._measured = self._measure(q)
-        self._volts = volts
-        self._tick += 1
-        # fingers: first-order follow, rate-limited by the gripper's open/close time
-        g = self._gripper
-        move = (gripper_ref - g) * self._grip_alpha
+        return np.asarray(self._gain) * volts - np.asarray(self._emf) * dq * inv_t
+
+    def _gripper_follow(self, refs: list[float], g: float) -> list[float]:
+        """The finger opening after each period: first-order follow of its setpoint, rate-limited
+        by the gripper's open/close time (independent of the arm, so computed apart)."""
+        if refs and min(refs) == max(refs) == g:  # at its setpoint already: every move is 0
+            return [g] * len(refs)
+        alpha = self._grip_alpha
         step_open, step_close = self._open_rate * self._period, self._close_rate * self._period
-        if move > step_open:
-            move = step_open
-        elif move < -step_close:
-            move = -step_close
-        self._gripper = g + move
-        return d.qvel.tolist(), torque
+        out = []
+        for ref in refs:
+            move = (ref - g) * alpha
+            if move > step_open:
+                move = step_open
+            elif move < -step_close:
+                move = -step_close
+            g = g + move
+            out.append(g)
+        return out
+
+
+@dataclass(frozen=True)
+class _Trace:
+    """What `_follow` recorded, one row per period, (periods, joints) arrays."""
+
+    measured: np.ndarray
+    q: np.ndarray  # true joints
+    qd: np.ndarray
+    volts: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -211,7 +256,10 @@ def _finite_block(block) -> None:
 
 def simulate(plan, robot, options: SimOptions = SimOptions(),
              progress: Callable[[int, int], None] | None = None) -> SimulationRun:
-    """Run the plan's setpoints through the simulated arm; every array has the plan's N samples."""
+    """Run the plan's setpoints through the simulated arm; every array has the plan's N samples.
+
+    Setpoint k is the reference of the period from row k to row k + 1; row 0 is the arm at rest
+    at the first setpoint."""
     from runtime.setpoints import iter_blocks, sample_count
 
     sim = ArmSimulator(robot, options)
@@ -222,28 +270,41 @@ def simulate(plan, robot, options: SimOptions = SimOptions(),
     q, qd, torque = np.empty((n, dof)), np.empty((n, dof)), np.empty((n, dof))
     gripper_ref, gripper = np.empty(n), np.empty(n)
     instruction = np.empty(n, dtype=np.int64)
-    previous = None
+    carry = None  # the last setpoint so far: (q_ref, feedforward, gripper_ref) lists
     done = 0
     for block in iter_blocks(plan):
         _finite_block(block)
         rows = block.tick
+        if not len(rows):
+            continue
         time[rows] = block.time
         q_ref[rows], qd_ref[rows], qdd_ref[rows] = block.q, block.qd, block.qdd
         gripper_ref[rows] = block.gripper
         instruction[rows] = block.instruction
-        bq, bqd, bqdd = block.q.tolist(), block.qd.tolist(), block.qdd.tolist()
-        bg = block.gripper.tolist()
-        for j, k in enumerate(rows.tolist()):
-            if previous is None:
-                state = sim.reset(bq[j], bg[j])
-                q[k], qd[k], torque[k], gripper[k] = state.q, state.qd, state.torque, state.gripper
-            else:
-                speeds, tau = sim._advance(*previous)
-                q[k], qd[k], torque[k], gripper[k] = sim._measured, speeds, tau, sim._gripper
-            previous = (bq[j], bqd[j], bqdd[j], bg[j])
-            done += 1
-            if progress is not None and done % PROGRESS_EVERY == 0:
-                progress(done, n)
+        bq, bg = block.q.tolist(), block.gripper.tolist()
+        bff = sim._ff.volts_block(block.q, block.qd, block.qdd) if sim._ff is not None else None
+        if carry is None:  # row 0: the arm at rest at the first setpoint
+            state = sim.reset(bq[0], bg[0])
+            k0 = int(rows[0])
+            q[k0], qd[k0], torque[k0], gripper[k0] = state.q, state.qd, state.torque, state.gripper
+            targets, refs_q, refs_g = rows[1:], bq[:-1], bg[:-1]
+            refs_ff = None if bff is None else bff[:-1]
+        else:  # row k follows the period whose reference is setpoint k - 1
+            targets, refs_q, refs_g = rows, [carry[0]] + bq[:-1], [carry[2]] + bg[:-1]
+            refs_ff = None if bff is None else [carry[1]] + bff[:-1]
+        carry = (bq[-1], None if bff is None else bff[-1], bg[-1])
+        if len(targets):
+            q0 = sim._q
+            trace = sim._follow(refs_q, refs_ff)
+            q[targets], qd[targets] = trace.measured, trace.qd
+            torque[targets] = sim._torques(q0, trace.q, trace.volts)
+            grips = sim._gripper_follow(refs_g, sim._gripper)
+            gripper[targets] = grips
+            sim._gripper = grips[-1]
+        before, done = done, done + len(rows)
+        if progress is not None:
+            for mark in range((before // PROGRESS_EVERY + 1) * PROGRESS_EVERY, done + 1, PROGRESS_EVERY):
+                progress(mark, n)
     if progress is not None:
         progress(n, n)
     return SimulationRun(time, q_ref, qd_ref, q, qd, torque, gripper_ref, gripper, instruction)
