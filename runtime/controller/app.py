@@ -120,6 +120,12 @@ class Controller:
                         "subscribed": c.subscription is not None}
                        for c in list(self.server.connections.values())[:100]]
             connections = len(self.server.connections)
+            if snap.get("run"):  # the bound link by name, as `clients` names it (None: unbound)
+                conn_id = snap["run"]["bound_by"]
+                holder = self.server.connections.get(conn_id)
+                snap["run"] = {**snap["run"], "bound_by": None if conn_id is None else {
+                    "conn": conn_id, "peer": holder and holder.peer,
+                    "client": holder and holder.name}}
         log = self.log
         return {**snap, **self.describe(), "next_seq": self.stream.next_seq, "clients": clients,
                 "connections": connections, "subscribers": self.stream.subscribers,

@@ -232,7 +232,7 @@ class Runner:
             active.max_joint_error = max(active.max_joint_error, joint_error)
         if active is not None or self.tick % self.idle_every == 0:
             seq = self.stream.telemetry(active.run_id if active else None, {
-                "t": round(measured.time, 6), "state": self.state,
+                "t": round(measured.time, 6), "wall": round(time.time(), 6), "state": self.state,
                 "run": active.run_id if active else None, "file": file, "line": line,
                 "tau": round(active.tau, 6) if active else None,
                 "rate": round(active.rate, 4) if active else 0.0,
@@ -325,7 +325,7 @@ class Runner:
             "run": None if a is None else {
                 "id": a.run_id, "kind": a.kind, "tau": round(a.tau, 6), "rate": round(a.rate, 4),
                 "planned_s": round(a.trajectory.duration, 6), "samples": a.samples,
-                "bound": a.bound is not None, "intent": a.intent},
+                "bound": a.bound is not None, "bound_by": a.bound, "intent": a.intent},
             "last_run": self.last_run, "q": [round(v, 6) for v in self.actual.q],
             "at_home": self._at_home(), "homed": self.homed}
 
@@ -375,7 +375,7 @@ class Runner:
         seq = self.stream.event("run_started", a.run_id, kind=a.kind,
                                 planned_s=round(trajectory.duration, 6),
                                 samples=trajectory.ticks + 1, bound=a.bound is not None,
-                                policy=self.policy)
+                                bound_by=a.bound, policy=self.policy)
         return {"run_id": a.run_id, "seq": seq, "planned_s": round(trajectory.duration, 6),
                 "samples": trajectory.ticks + 1}
 
@@ -395,7 +395,8 @@ class Runner:
             a.bound = c.conn
         self.state = "running"
         self.log.update_run(a.run_id, status="running")
-        self.stream.event("run_resumed", a.run_id, t=round(self.actual.time, 6), conn=c.conn)
+        self.stream.event("run_resumed", a.run_id, t=round(self.actual.time, 6), conn=c.conn,
+                          bound_by=a.bound)
         return {"state": self.state, "run_id": a.run_id}
 
     def _cmd_stop(self, c: Command) -> dict:
@@ -410,6 +411,7 @@ class Runner:
         a = self.active
         if a is not None and a.bound == c.conn:
             a.bound = None
+            self.stream.event("run_released", a.run_id, conn=c.conn)
             return {"released": a.run_id}
         return {"released": None}
 
