@@ -10,6 +10,7 @@ from __future__ import annotations
 import sys
 
 EXIT_OK, EXIT_USAGE = 0, 2
+PANEL_TOKEN_ENV = "ROBOLANG_PANEL_TOKEN"
 
 
 def register(subparsers) -> None:
@@ -24,7 +25,15 @@ def register(subparsers) -> None:
     panel.add_argument("--http", type=int, default=8421, metavar="PORT",
                        help="web port (default %(default)s; 0 picks a free one)")
     panel.add_argument("--listen", default="127.0.0.1", metavar="ADDR",
-                       help="web address to bind (default loopback only: %(default)s)")
+                       help="web address to bind (default loopback only: %(default)s; beyond "
+                            "loopback a panel token is required)")
+    panel.add_argument("--token-file", metavar="FILE", default=None,
+                       help="the controller's token, for the commands that move the arm "
+                            "(first line of FILE; default $ROBOLANG_CONTROLLER_TOKEN if set; "
+                            "without one a controller that wants a token is shown read-only)")
+    panel.add_argument("--panel-token-file", metavar="FILE", default=None,
+                       help=f"a token the page's users must give (first line of FILE, or "
+                            f"${PANEL_TOKEN_ENV}); required with --listen beyond loopback")
     panel.set_defaults(func=panel_handler)
 
 
@@ -43,6 +52,22 @@ def panel_handler(args) -> int:
     if not 0 <= args.http <= 65535:
         print(f"robolang: error: --http must be 0..65535, not {args.http}", file=sys.stderr)
         return EXIT_USAGE
+    from .controller_cmd import TOKEN_ENV, read_token
+    from runtime.panel.guard import Guard, is_loopback
+
+    try:
+        token = read_token(args.token_file, TOKEN_ENV)
+        panel_token = read_token(args.panel_token_file, PANEL_TOKEN_ENV)
+    except (OSError, ValueError) as exc:
+        print(f"robolang: error: cannot read the token: {getattr(exc, 'strerror', None) or exc}",
+              file=sys.stderr)
+        return EXIT_USAGE
+    local = is_loopback(args.listen)
+    if not local and panel_token is None:
+        print(f"robolang: error: --listen {args.listen} lets other machines open the panel, "
+              f"which can move the arm: give a panel token (--panel-token-file FILE or "
+              f"${PANEL_TOKEN_ENV})", file=sys.stderr)
+        return EXIT_USAGE
     robot = robot_or_report(args)
     if robot is None:
         return EXIT_USAGE
@@ -56,10 +81,18 @@ def panel_handler(args) -> int:
     from runtime.panel.app import serve
 
     def ready() -> None:
+        if not local:
+            print(f"robolang panel: warning: serving on {host}, reachable from other machines; "
+                  f"open it as http://HOST:{port}/?token=... (the panel token travels in clear "
+                  f"text: use a trusted network or an encrypting tunnel)", file=sys.stderr,
+                  flush=True)
         print(f"robolang panel on http://{host}:{port}/ (controller {controller})", flush=True)
 
+    def guard(app):
+        return Guard(app, panel_token, loopback_only=local)
+
     try:
-        serve(robot, controller, sock, on_ready=ready)
+        serve(robot, controller, sock, on_ready=ready, token=token, guard=guard)
     except KeyboardInterrupt:
         pass
     print("robolang panel: stopped (programs on the controller go on)", flush=True)

@@ -41,8 +41,9 @@ def plotly_js() -> Path | None:
 class Panel:
     """The link, the model and their background tasks, for the app's lifetime."""
 
-    def __init__(self, robot, address: Address, name: str = "robolang panel") -> None:
-        self.robot, self.address, self.name = robot, address, name
+    def __init__(self, robot, address: Address, name: str = "robolang panel",
+                 token: str | None = None) -> None:
+        self.robot, self.address, self.name, self.token = robot, address, name, token
         self.model: PanelModel | None = None
         self.link: ControllerLink | None = None
         self._tasks: list[asyncio.Task] = []
@@ -50,14 +51,15 @@ class Panel:
     async def start(self) -> None:
         self.model = PanelModel(self.robot, str(self.address), self._new_run)
         self.link = ControllerLink(self.address, self.name, self.model.on_event,
-                                   self.model.set_link, self._connected)
+                                   self.model.set_link, self._connected, self.token)
         self._tasks = [asyncio.create_task(self.link.run()),
                        asyncio.create_task(self._poll_status()),
                        asyncio.create_task(asyncio.to_thread(_warm_checker))]
 
     async def stop(self) -> None:
         run = self.model.run
-        if run is not None and run.holder == self.model.link.get("conn"):
+        if run is not None and run.holder == self.model.link.get("conn") and \
+                self.link.access.control:
             await self.link.release_and_close()  # the program goes on without this panel
         else:
             self.link.close()
@@ -104,6 +106,9 @@ class Panel:
         self.model.set_run_details(run_id, details, path)
 
     async def command(self, cmd: str, body: dict) -> tuple[int, dict]:
+        access = self.link.access
+        if self.link.up and not access.control:  # said here, not as the controller's refusal
+            return 200, {"ok": False, "error": {"code": "read_only", "message": access.text}}
         fields: dict = {}
         if cmd == "submit":
             fields = {"source": str(body.get("source", "")),
@@ -188,7 +193,8 @@ def build_app(panel: Panel) -> Starlette:
         try:
             run_id = int(request.path_params["run_id"])
             run = (await panel.link.request("runs", run_id=run_id))["run"]
-            points = await run_figures(panel.robot, panel.address, run, f"{panel.name} history")
+            points = await run_figures(panel.robot, panel.address, run, f"{panel.name} history",
+                                       panel.token)
         except Refused as exc:
             return JSONResponse({"ok": False, "error": exc.error}, 404)
         except (Unreachable, ValueError) as exc:
@@ -245,11 +251,15 @@ async def _acks(websocket: WebSocket, acked: asyncio.Event) -> None:
                 acked.set()
 
 
-def serve(robot, controller: Address, sock, on_ready=None) -> None:
-    """Serve the panel on the bound socket `sock` until SIGINT/SIGTERM."""
+def serve(robot, controller: Address, sock, on_ready=None, token: str | None = None,
+          guard=None) -> None:
+    """Serve the panel on the bound socket `sock` until SIGINT/SIGTERM. `token` is the
+    controller's; `guard` wraps the app (runtime/panel/guard.py: who may use the page)."""
     import uvicorn
 
-    config = uvicorn.Config(build_app(Panel(robot, controller)), log_level="warning",
+    host, port = sock.getsockname()[:2]
+    app = build_app(Panel(robot, controller, f"robolang panel {host}:{port}", token))
+    config = uvicorn.Config(guard(app) if guard is not None else app, log_level="warning",
                             lifespan="on", ws="websockets-sansio", timeout_graceful_shutdown=2)
     server = uvicorn.Server(config)
     if on_ready is not None:

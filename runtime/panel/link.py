@@ -4,6 +4,10 @@
 when the link is lost (the controller restarted, or is unreachable) it retries for ever and
 resubscribes from the last sequence number seen + 1, so the log fills the gap. Requests fail
 fast with `Unreachable` while the link is down instead of queueing.
+
+With a token the link sends `auth` first when the controller's greeting says it wants one
+(docs/protocol.md, "Who may move the arm"); `access` then says what the panel may do, so the
+page can show a read-only panel as read-only instead of letting commands fail one by one.
 """
 
 from __future__ import annotations
@@ -52,6 +56,40 @@ def parse_address(text: str, default_port: int = 7421) -> Address:
     return Address(host, int(port))
 
 
+@dataclass(frozen=True)
+class Access:
+    """What this panel may do on the controller, and the words the page shows for it."""
+
+    control: bool  # may send state-changing commands
+    watch: bool  # may subscribe and read history
+    text: str
+
+    def to_json(self) -> dict:
+        return {"control": self.control, "watch": self.watch, "text": self.text}
+
+
+HOW_TO_GIVE = "start `robolang panel` with --token-file FILE or $ROBOLANG_CONTROLLER_TOKEN"
+
+
+def access_for(mode: str, role: str | None, token_given: bool, rejected: bool) -> Access:
+    """From the greeting's `auth` mode and the role `auth` answered (None: not sent)."""
+    if mode == "none":
+        return Access(True, True, "control (the controller needs no token)")
+    if role == "control":
+        return Access(True, True, "control (token accepted)")
+    watch = mode != "control+read" or role == "read"
+    if rejected:
+        why = "the controller rejected the token"
+    elif role == "read":
+        why = "the token given is the read-only one"
+    else:
+        why = "no token"
+    if not watch:
+        return Access(False, False, f"no access: {why}; this controller needs a token even to "
+                                    f"watch ({HOW_TO_GIVE})")
+    return Access(False, True, f"read-only: {why} ({HOW_TO_GIVE} to send commands)")
+
+
 async def open_link(address: Address, name: str, timeout: float = 3.0):
     """Connect and read the greeting: (reader, writer, hello)."""
     try:
@@ -73,9 +111,12 @@ async def open_link(address: Address, name: str, timeout: float = 3.0):
 class ControllerLink:
     def __init__(self, address: Address, name: str,
                  on_event: Callable[[dict], None],
-                 on_link: Callable[[bool, dict | None, str], None],
-                 on_connected: Callable[["ControllerLink", dict], Awaitable[int | None]]) -> None:
-        self.address, self.name = address, name
+                 on_link: Callable[[bool, dict | None, str, Access], None],
+                 on_connected: Callable[["ControllerLink", dict], Awaitable[int | None]],
+                 token: str | None = None) -> None:
+        self.address, self.name, self.token = address, name, token
+        self.token_rejected = False  # the controller said no once: not offered again
+        self.access = access_for("none", None, token is not None, False)
         self._on_event, self._on_link, self._on_connected = on_event, on_link, on_connected
         self._ids = itertools.count(1)
         self._pending: dict[int, asyncio.Future] = {}
@@ -108,13 +149,13 @@ class ControllerLink:
             try:
                 reader, writer, hello = await open_link(self.address, self.name)
             except Unreachable as exc:
-                self._on_link(False, None, str(exc))
+                self._on_link(False, None, str(exc), self.access)
                 await asyncio.sleep(RETRY_S[min(attempt, len(RETRY_S) - 1)])
                 attempt += 1
                 continue
             attempt = 0
             reason = await self._follow(reader, writer, hello)
-            self._on_link(False, None, reason)
+            self._on_link(False, None, reason, self.access)
 
     async def _follow(self, reader, writer, hello) -> str:
         self._writer, self.hello, self.up = writer, hello, True
@@ -123,7 +164,11 @@ class ControllerLink:
         reading = asyncio.create_task(self._read(reader, heartbeat))
         reason = "the controller closed the connection"
         try:
-            self._on_link(True, hello, "")
+            await self._authenticate(hello)
+            self._on_link(True, hello, "", self.access)
+            if not self.access.watch:
+                await reading  # nothing to follow: stay linked, show why
+                return "the controller closed the connection"
             from_seq = await self._on_connected(self, hello)
             since = {} if from_seq is None else {"from_seq": from_seq}  # absent: live from now
             await self.request("subscribe", telemetry=True, every=1, **since)
@@ -137,6 +182,17 @@ class ControllerLink:
             writer.close()
             self._writer = None
         return reason
+
+    async def _authenticate(self, hello: dict) -> None:
+        mode, role = str(hello.get("auth", "none")), None
+        if mode != "none" and self.token is not None and not self.token_rejected:
+            try:
+                role = (await self.request("auth", timeout=5.0, token=self.token)).get("role")
+            except Refused:  # a wrong token: the controller closes this link; the next one
+                self.token_rejected = True  # follows read-only rather than knocking again
+                self.access = access_for(mode, None, True, True)
+                raise Unreachable("the controller rejected the panel's token") from None
+        self.access = access_for(mode, role, self.token is not None, self.token_rejected)
 
     async def _read(self, reader: asyncio.StreamReader, heartbeat: float) -> str:
         reason = await self._read_frames(reader, heartbeat)

@@ -37,6 +37,7 @@ class RunView:
     policy: str | None = None
     submitted_conn: int | None = None
     holder: int | str | None = None  # conn bound to the run, "unknown", or None (unbound)
+    holder_info: dict | None = None  # the controller's `status.run.bound_by` for that conn
     summary: dict = field(default_factory=dict)
     planned_path: list | None = None
     points: list = field(default_factory=list)
@@ -103,24 +104,30 @@ class PanelModel:
 
     # -- inputs ---------------------------------------------------------------------------
 
-    def set_link(self, up: bool, hello: dict | None, error: str) -> None:
-        if up != self.link["up"] or error != self.link["error"]:
+    def set_link(self, up: bool, hello: dict | None, error: str, access=None) -> None:
+        shown = access.to_json() if access is not None else self.link.get("access")
+        if up != self.link["up"] or error != self.link["error"] or shown != self.link.get(
+                "access"):
             since = time.time() if up != self.link["up"] else self.link["since"]
             self.link = {"up": up, "address": self.address, "since": since, "error": error,
                          "conn": hello.get("conn") if hello else None,
-                         "hello": hello or self.link["hello"]}
+                         "hello": hello or self.link["hello"], "access": shown}
             self._touch()
 
     def set_status(self, status: dict) -> None:
         self.status = status
         run = self.run
         if run is not None and status.get("run") and status["run"].get("id") == run.id:
-            bound = status["run"].get("bound")
-            holder = run.holder if bound else None
-            if bound and holder is None:
-                holder = "unknown"
-            if holder != run.holder:
-                run.holder = holder
+            if "bound_by" in status["run"]:  # the controller names the holder: take it
+                info = status["run"]["bound_by"]
+                holder = info.get("conn") if info else None
+            else:  # an older controller: only bound or not (who, from the events seen)
+                info, bound = run.holder_info, status["run"].get("bound")
+                holder = run.holder if bound else None
+                if bound and holder is None:
+                    holder = "unknown"
+            if (holder, info) != (run.holder, run.holder_info):
+                run.holder, run.holder_info = holder, info
                 run.version += 1
         self._touch()
 
@@ -188,11 +195,16 @@ class PanelModel:
             run.kind, run.status = event.get("kind", run.kind), "running"
             run.planned_s, run.samples = event.get("planned_s"), event.get("samples")
             run.policy = event.get("policy")
-            run.holder = run.submitted_conn if event.get("bound") else None
+            run.holder = event["bound_by"] if "bound_by" in event else (
+                run.submitted_conn if event.get("bound") else None)
         elif kind == "run_resumed":
             run.status = "running"
-            if run.holder is None:
+            if "bound_by" in event:
+                run.holder = event["bound_by"]
+            elif run.holder is None:
                 run.holder = event.get("conn")
+        elif kind == "run_released":
+            run.holder = None
         elif kind in ("run_pausing", "run_paused", "run_stopping"):
             run.status = kind.removeprefix("run_")  # pausing, paused (at rest), stopping
         elif kind == "policy_applied":
@@ -255,7 +267,8 @@ class PanelModel:
             return "a client this panel did not see bind it"
         mine = holder == self.link.get("conn")
         clients = {c.get("conn"): c for c in (self.status or {}).get("clients", [])}
-        who = clients.get(holder, {})
+        info = run.holder_info if (run.holder_info or {}).get("conn") == holder else None
+        who = info or clients.get(holder, {})
         name = who.get("client") or "unnamed client"
         where = f" at {who['peer']}" if who.get("peer") else ""
         return f"this panel (conn {holder})" if mine else f"conn {holder}: {name}{where}"
@@ -289,6 +302,6 @@ class PanelModel:
 def _status_view(status: dict | None) -> dict | None:
     if status is None:
         return None
-    keep = ("state", "policy", "arm", "time_scale", "period_s", "at_home", "last_run",
+    keep = ("state", "policy", "arm", "time_scale", "period_s", "at_home", "homed", "last_run",
             "clients", "next_seq", "controller")
     return {k: status.get(k) for k in keep}

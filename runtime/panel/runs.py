@@ -43,15 +43,19 @@ def plan_path(robot, source: str, filename: str, points: int = DRAW_POINTS) -> l
     return tips_mm(robot, q)
 
 
-async def run_figures(robot, address: Address, run: dict, name: str) -> list:
-    """The plotted points of a logged run: its telemetry from `first_seq` to `last_seq`."""
+async def run_figures(robot, address: Address, run: dict, name: str,
+                      token: str | None = None) -> list:
+    """The plotted points of a logged run: its telemetry from `first_seq` to `last_seq`
+    (with `token`, sent first if the controller wants one even to watch)."""
     first, last = run.get("first_seq"), run.get("last_seq")
     if first is None:
         return []
     every = max(1, int(run.get("samples") or 0) // DRAW_POINTS)
-    reader, writer, _ = await open_link(address, name)
+    reader, writer, hello = await open_link(address, name)
     points: list = []
     try:
+        if token is not None and hello.get("auth", "none") != "none":
+            writer.write(encode({"id": 0, "cmd": "auth", "token": token}))
         writer.write(encode({"id": 1, "cmd": "subscribe", "from_seq": first, "telemetry": True,
                              "every": every}))
         async with asyncio.timeout(FIGURE_TIMEOUT_S):

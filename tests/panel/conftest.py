@@ -62,8 +62,8 @@ def controllers(tmp_path):
 def panels():
     started = []
 
-    def make(controller: str) -> PanelProcess:
-        panel = PanelProcess(controller)
+    def make(controller: str, *args: str, env: dict | None = None) -> PanelProcess:
+        panel = PanelProcess(controller, *args, env=env)
         started.append(panel)
         return panel
 

@@ -24,9 +24,11 @@ def free_port() -> int:
         return sock.getsockname()[1]
 
 
-def _spawn(args: list[str], ready: str, timeout: float = 60.0) -> tuple[subprocess.Popen, str]:
+def _spawn(args: list[str], ready: str, timeout: float = 60.0,
+           env: dict | None = None) -> tuple[subprocess.Popen, str]:
     proc = subprocess.Popen([sys.executable, "-m", "runtime.cli.main", *args], cwd=ROOT,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env=None if env is None else {**os.environ, **env})
     deadline = time.monotonic() + timeout
     lines = []
     while time.monotonic() < deadline:
@@ -44,11 +46,13 @@ class ControllerProcess:
     """`robolang controller --arm ideal` on a fixed port, restartable on the same log."""
 
     def __init__(self, db: str, time_scale: float = 5.0, link_loss: str = "continue",
-                 heartbeat: float = 0.5) -> None:
+                 heartbeat: float = 0.5, token_file: str | None = None) -> None:
         self.db, self.port = db, free_port()
         self.args = ["controller", "--arm", "ideal", "--time-scale", str(time_scale),
                      "--port", str(self.port), "--db", db, "--link-loss", link_loss,
                      "--heartbeat", str(heartbeat)]
+        if token_file is not None:  # on loopback too: then commands need `auth`
+            self.args += ["--token-file", token_file]
         self.proc: subprocess.Popen | None = None
 
     @property
@@ -75,9 +79,10 @@ class ControllerProcess:
 
 
 class PanelProcess:
-    def __init__(self, controller: str) -> None:
-        self.proc, line = _spawn(["panel", "--controller", controller, "--http", "0"],
-                                 "robolang panel on ")
+    def __init__(self, controller: str, *args: str, env: dict | None = None) -> None:
+        self.proc, line = _spawn(["panel", "--controller", controller, "--http", "0", *args],
+                                 "robolang panel on ", env=env)
+        self.output = line
         self.url = re.search(r"(http://\S+/)", line).group(1)
         self.pid = self.proc.pid
 

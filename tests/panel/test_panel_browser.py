@@ -130,7 +130,8 @@ def test_program_sent_from_page_runs_to_end_with_numbers_and_line_updating(
     assert set(motion_lines) <= set(done)
     assert len(xs) >= 4 and len(seqs) >= 8, (xs, seqs)
     row = wait_run(controller.db, run_id)
-    assert row["status"] == "completed" and row["client"] == "robolang panel"
+    assert row["status"] == "completed"
+    assert row["client"] == "robolang panel " + panel.url.split("/")[2]  # names its own address
     # the numbers are the controller's, not thinned: the last sample, to the digit shown
     wait_text(page, "#progress", "t.startsWith('100 %')")
     final = last_sample(controller.db, run_id)
@@ -212,16 +213,31 @@ def test_controller_restarted_the_page_shows_it_and_recovers(browser, controller
     shots(page, "unreachable")
     page.click("#btn-home")  # a command while down: refused with a clear reason
     wait_text(page, "#notice", "t.includes('unreachable')")
+    assert page.is_hidden("#home-required")  # a clean controller had the arm at home
     controller.start()
     page.wait_for_selector("#banner", state="hidden", timeout=20000)
-    send_script(page, SHORT)  # a killed controller does not know the arm is home: refused
-    wait_text(page, "#notice", "t.includes('not_at_home') || t.includes('home')")
+    # a killed controller does not know where the arm is (status.homed false): the page says
+    # so before anything is sent, and the Send button asks for home first
+    page.wait_for_selector("#home-required:not([hidden])", timeout=10000)
+    assert "did not stop cleanly" in text(page, "#home-why")
+    assert "tick “home first”" in text(page, "#home-why")
+    assert text(page, "#btn-send") == "Send (tick home first)"
+    assert page.eval_on_selector("#home-first-label", "e => e.classList.contains('needed')")
+    shots(page, "home-required")
+    send_script(page, SHORT)  # sent anyway: refused, and the refusal says what to click
+    wait_text(page, "#notice", "t.startsWith('submit refused')")
+    assert "not known" in text(page, "#notice") and "tick “home first”" in text(page, "#notice")
     assert "ok (run" not in text(page, "#notice")
     page.check("#home-first")
+    assert text(page, "#btn-send") == "Home first, then send"
+    assert not page.eval_on_selector("#home-first-label", "e => e.classList.contains('needed')")
     send_script(page, SHORT)
     run_id = started_run(page)
     wait_text(page, "#run-title", "t.includes('completed')")
     assert wait_run(controller.db, run_id)["status"] == "completed"
+    page.wait_for_selector("#home-required", state="hidden", timeout=10000)  # homed now
+    page.uncheck("#home-first")
+    assert text(page, "#btn-send") == "Send"
     assert int(text(page, "#seq")) > seq_before + 205000  # numbering went on past the crash
     events = text(page, "#events")
     assert "controller_started" in events  # caught up from the log, events included
@@ -267,11 +283,76 @@ def test_two_panels_show_who_holds_the_run_and_the_second_cannot_take_it(
     send_script(page1, SHORT)
     started_run(page1)
     wait_text(page1, "#holder", "t.startsWith('this panel')")
-    wait_text(page2, "#holder", "t.startsWith('conn ') && t.includes('robolang panel')")
+    conn1 = int(text(page1, "#holder").split("conn ")[1].rstrip(")"))
+    # the second page names exactly who holds it: the controller's status.run.bound_by
+    name1 = "robolang panel " + first.url.split("/")[2]
+    wait_text(page2, "#holder", f"t.startsWith({json.dumps(f'conn {conn1}: {name1} at 127.0.0.1:')})")
     send_script(page2, SHORT)
     wait_text(page2, "#notice", "t.includes('refused')")
-    assert "held by conn" in text(page2, "#notice")
+    assert f"held by conn {conn1}: {name1}" in text(page2, "#notice")
     assert "running" in text(page1, "#run-title")  # the first panel's run goes on
+    assert first.stop() == 0  # the first panel releases the run as it goes (run_released)
+    wait_text(page2, "#holder", "t.startsWith('nobody')", timeout=5000)
+    assert "run_released" in text(page2, "#events")
+    assert "running" in text(page2, "#run-title")  # the program goes on, unbound
+
+
+def test_without_the_controllers_token_the_page_is_read_only_and_with_it_sends(
+        browser, controllers, panels, shots, tmp_path):
+    secret = tmp_path / "token"
+    secret.write_text("s3cret-for-the-arm\n")
+    controller = controllers(time_scale=2, token_file=str(secret))
+    watcher = panels(controller.address)  # no token: it may watch, not command
+    operator = panels(controller.address, env={"ROBOLANG_CONTROLLER_TOKEN": "s3cret-for-the-arm"})
+    page, errors = open_panel(browser, watcher)
+    wait_text(page, "#access", "t === 'read-only: no token'")
+    assert "--token-file" in page.get_attribute("#access", "title")
+    for button in ("#btn-send", "#btn-home", "#btn-pause", "#btn-stop"):
+        assert page.is_disabled(button), button
+    assert "read-only: no token" in page.get_attribute("#btn-send", "title")
+    seq = text(page, "#seq")
+    wait_text(page, "#seq", f"t !== {json.dumps(seq)}")  # telemetry still flows
+    reply = page.evaluate("fetch('/api/command/stop', {method: 'POST', headers: "
+                          "{'Content-Type': 'application/json'}, body: '{}'}).then(r => r.json())")
+    assert reply["ok"] is False and reply["error"]["code"] == "read_only"
+    assert "no token" in reply["error"]["message"]
+    page2, _ = open_panel(browser, operator)
+    wait_text(page2, "#access", "t === 'control'")
+    send_script(page2, SHORT)
+    run_id = started_run(page2)
+    name = "robolang panel " + operator.url.split("/")[2]
+    wait_text(page, "#holder", f"t.includes({json.dumps(name)})")  # the watcher sees who
+    wait_text(page, "#state", "t === 'running'")
+    assert page.is_disabled("#btn-pause") and not page2.is_disabled("#btn-pause")
+    shots(page, "read-only")
+    page2.click("#btn-stop")
+    page2.click("#confirm-yes")
+    assert wait_run(controller.db, run_id, ("stopped",))["status"] == "stopped"
+    assert errors == []
+
+
+def test_a_wrong_token_is_shown_as_read_only_not_as_an_endless_reconnect(
+        controllers, panels, tmp_path):
+    import urllib.request
+
+    secret = tmp_path / "token"
+    secret.write_text("right\n")
+    wrong = tmp_path / "wrong"
+    wrong.write_text("wrong\n")
+    controller = controllers(time_scale=8, token_file=str(secret))
+    panel = panels(controller.address, "--token-file", str(wrong))
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline:
+        with urllib.request.urlopen(panel.url + "api/state", timeout=10) as answer:
+            link = json.load(answer)["link"]
+        if link["up"] and link.get("access"):
+            break
+        time.sleep(0.2)
+    assert link["up"] and link["access"]["control"] is False and link["access"]["watch"]
+    assert link["access"]["text"].startswith("read-only: the controller rejected the token")
+    time.sleep(1.5)
+    with urllib.request.urlopen(panel.url + "api/state", timeout=10) as answer:
+        assert json.load(answer)["link"]["up"]  # it stays linked, watching
 
 
 def test_run_history_reopens_a_runs_figures(browser, controllers, panels, shots):

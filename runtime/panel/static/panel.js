@@ -13,6 +13,7 @@ window.panelStats = stats;
 let live = { run: null, points: [], lines: [], path: null, drawn: 0, dirty: true };
 let viewing = null;           // a run's id whose figures from the log are shown, or null
 let lastLive = null, lastLine = null, myConn = null, lastState = null;
+let lastStatus = null, access = { control: true, watch: true, text: "" };
 
 // -- numbers -------------------------------------------------------------------------------
 
@@ -138,6 +139,8 @@ function showLink(link, status) {
     badge.textContent = `controller ${link.address} · conn ${link.conn}`;
     badge.className = "badge up";
     banner.hidden = true;
+    const stale = $("notice");  // a command refused while the link was down: old news now
+    if (stale.classList.contains("bad") && stale.textContent.includes("unreachable")) notice("", true);
   } else {
     badge.textContent = `controller ${link.address} UNREACHABLE`;
     badge.className = "badge down";
@@ -146,6 +149,12 @@ function showLink(link, status) {
       `Programs on the controller go on. (${link.error})`;
     banner.hidden = false;
   }
+  if (link.access) access = link.access;
+  const el = $("access");
+  el.hidden = !link.access;
+  el.textContent = access.control ? "control" : access.text.split(" (")[0];
+  el.title = access.text;
+  el.className = "badge " + (access.control ? "control" : "readonly");
   const h = link.hello;
   if (h) {
     $("controller-info").textContent =
@@ -327,6 +336,7 @@ function drawLoop() {
 
 function onUpdate(msg) {
   stats.updates += 1;
+  if (msg.status) lastStatus = msg.status;
   showLink(msg.link, msg.status);
   $("holder").textContent = msg.holder;
   if (msg.reset) {
@@ -352,12 +362,34 @@ function onUpdate(msg) {
   updateButtons();
 }
 
+// Why a program would be refused `not_at_home` now, from the controller's status (null: it
+// would not): after an unclean stop the arm's position is unknown (`homed` false); after a
+// stop or a fault it rests away from home.
+function homeNeeded() {
+  const s = lastStatus;
+  if (!s || s.state === "running" || s.state === "paused") return null;
+  if (s.homed === false) return "The controller did not stop cleanly last time (a crash or a kill), so where the arm is is not known";
+  if (s.at_home === false) return `The arm rests away from home (${s.state})`;
+  return null;
+}
+
+const HOME_HOW = "tick “home first” and click Send (the run homes, then runs the script), or click Home";
+
 function updateButtons() {
   const state = lastState, open = live.run && ["submitted", "running", "pausing", "paused", "stopping"].includes(live.run.status);
-  $("btn-pause").disabled = state !== "running";
-  $("btn-resume").disabled = state !== "paused";
-  $("btn-stop").disabled = !(state === "running" || state === "paused");
-  $("btn-home").disabled = state === "running" || state === "paused" || !!(open && live.run.status === "stopping");
+  const can = access.control, why = can ? "" : access.text;
+  $("btn-pause").disabled = !can || state !== "running";
+  $("btn-resume").disabled = !can || state !== "paused";
+  $("btn-stop").disabled = !can || !(state === "running" || state === "paused");
+  $("btn-home").disabled = !can || state === "running" || state === "paused" || !!(open && live.run.status === "stopping");
+  $("btn-send").disabled = !can;
+  for (const id of ["btn-send", "btn-pause", "btn-resume", "btn-stop", "btn-home"]) $(id).title = why;
+  const need = homeNeeded(), ticked = $("home-first").checked;
+  $("home-required").hidden = !need;
+  $("home-why").hidden = !need;
+  if (need) $("home-why").textContent = `Home required: ${need}. To run a program, ${HOME_HOW}.`;
+  $("home-first-label").classList.toggle("needed", !!need && !ticked);
+  $("btn-send").textContent = !need ? "Send" : ticked ? "Home first, then send" : "Send (tick home first)";
 }
 
 let socket = null;
@@ -403,7 +435,8 @@ async function command(cmd, body) {
   } else {
     const e = reply.error || {};
     const held = e.code === "busy" ? ` — the run is held by ${$("holder").textContent}` : "";
-    notice(`${cmd} refused: ${e.message || e.code}${held}`, false);
+    const how = e.code === "not_at_home" ? ` — ${HOME_HOW}` : "";
+    notice(`${cmd} refused: ${e.message || e.code}${held}${how}`, false);
   }
   return reply;
 }
@@ -522,6 +555,7 @@ function wire() {
   $("confirm-no").onclick = () => { $("confirm").hidden = true; };
   $("confirm-yes").onclick = () => { $("confirm").hidden = true; command("stop"); };
   $("btn-check").onclick = check;
+  $("home-first").onchange = updateButtons;
   $("btn-refresh").onclick = loadRuns;
   $("btn-live").onclick = backToLive;
   $("runs").onclick = (ev) => { const tr = ev.target.closest("tr"); if (tr) openRun(Number(tr.dataset.run)); };
