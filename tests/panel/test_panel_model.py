@@ -147,6 +147,52 @@ def test_holder_follows_binding_resume_and_policy():
     assert m.holder_text() == "no open run" and m.run.status == "completed"
 
 
+def test_holder_is_the_controllers_bound_by_and_release_unbinds_at_once():
+    m = model()
+    m.set_link(True, {"conn": 3}, "")
+    late = {"conn": 8, "client": "robolang panel 127.0.0.1:9000", "peer": "127.0.0.1:5"}
+    m.on_event(sample(5, run=9))  # joined mid-run: who bound it was never seen...
+    m.set_status({"run": {"id": 9, "bound": True, "bound_by": late}, "clients": []})
+    # ...but the controller says, even though `clients` did not list it
+    assert m.holder_text() == "conn 8: robolang panel 127.0.0.1:9000 at 127.0.0.1:5"
+    m.on_event({"event": "run_released", "seq": 6, "run": 9, "conn": 8})
+    assert m.holder_text().startswith("nobody")  # from the event, before the next status
+    m.on_event({"event": "run_resumed", "seq": 7, "run": 9, "t": 1.0, "conn": 4,
+                "bound_by": None})  # resumed with bind false: still nobody's
+    assert m.holder_text().startswith("nobody")
+    m.set_status({"run": {"id": 9, "bound": True, "bound_by": {"conn": 3, "client": "p",
+                                                             "peer": "127.0.0.1:6"}}})
+    assert m.holder_text() == "this panel (conn 3)"
+
+
+def test_run_started_names_the_bound_conn_not_the_submitter():
+    m = model()
+    m.on_event({"event": "run_submitted", "seq": 1, "run": 7, "kind": "program",
+                "filename": "a.robot", "conn": 3, "chars": 10})
+    m.on_event({"event": "run_started", "seq": 2, "run": 7, "kind": "program", "planned_s": 1.0,
+                "samples": 101, "bound": False, "bound_by": None, "policy": "continue"})
+    assert m.run.holder is None
+
+
+@pytest.mark.parametrize("mode, role, given, rejected, control, watch, starts", [
+    ("none", None, False, False, True, True, "control"),
+    ("control", "control", True, False, True, True, "control (token accepted)"),
+    ("control", None, False, False, False, True, "read-only: no token"),
+    ("control", None, True, True, False, True, "read-only: the controller rejected the token"),
+    ("control+read", "read", True, False, False, True, "read-only: the token given is the read"),
+    ("control+read", None, False, False, False, False, "no access: no token"),
+])
+def test_access_from_the_greeting_and_the_auth_answer(mode, role, given, rejected, control,
+                                                       watch, starts):
+    from runtime.panel.link import access_for
+
+    access = access_for(mode, role, given, rejected)
+    assert (access.control, access.watch) == (control, watch)
+    assert access.text.startswith(starts)
+    if not control:
+        assert "--token-file" in access.text  # says how to give one
+
+
 def test_unbound_run_and_a_run_the_panel_joined_late():
     m = model()
     started(m, bound=False)
