@@ -4,10 +4,12 @@
 
 Real processes, as an operator runs them: `robolang controller --arm ideal --time-scale F`,
 `robolang panel`, and the page in headless Debian Chromium (Playwright). The program
-(examples/pick_and_place.robot, 24.11 s planned) is sent from the page. A direct subscriber in
-this process stamps each telemetry sample when the controller sends it; the page stamps each
-sample when its numbers are written (window.panelStats.shown). Latency = page stamp - direct
-stamp for the same sequence number (same machine, same clock). CPU = the panel process's
+(examples/pick_and_place.robot, 24.11 s planned) is sent from the page. Every telemetry sample
+carries `wall`, the controller's clock when its tick built it; the page stamps each sample when
+its numbers are written (window.panelStats.shown). Latency = page stamp - `wall` for the same
+sequence number (same machine, same clock): from the controller's tick to the number on the
+page. A direct subscriber in this process collects the run's sequence numbers and `wall`s (the
+telemetry rate is samples over the span of their `wall`s). CPU = the panel process's
 user + system time over the run's wall time (100 % = one core).
 """
 
@@ -36,7 +38,7 @@ def cpu_seconds(pid: int) -> float:
 
 
 class Stamper(threading.Thread):
-    """Subscribes directly to the controller and stamps every telemetry sample on arrival."""
+    """Subscribes directly to the controller: the run's sequence numbers and their `wall`s."""
 
     def __init__(self, address: str) -> None:
         super().__init__(daemon=True)
@@ -45,7 +47,7 @@ class Stamper(threading.Thread):
         host, port = address.rsplit(":", 1)
         self.client = Client(host, int(port), name="bench stamper")
         self.client.request("subscribe")
-        self.arrived: dict[int, float] = {}
+        self.ticked: dict[int, float] = {}  # seq -> the controller's `wall` of its tick
         self.runs: dict[int, list[int]] = {}
         self.ended = threading.Event()
 
@@ -58,7 +60,7 @@ class Stamper(threading.Thread):
                 if event is None:
                     continue
                 if event.get("event") == "telemetry":
-                    self.arrived[event["seq"]] = time.time()
+                    self.ticked[event["seq"]] = event["wall"]
                     if event.get("run") is not None:
                         self.runs.setdefault(event["run"], []).append(event["seq"])
                 elif event.get("event") in ("run_completed", "run_stopped", "run_faulted"):
@@ -102,8 +104,8 @@ def measure(browser, tmp: str, scale: float) -> dict:
         controller.stop()
     run_seqs = next(iter(stamper.runs.values()))
     in_run = set(run_seqs)
-    latencies = [ms / 1000.0 - stamper.arrived[seq] for seq, ms in shown if seq in in_run]
-    duration = (stamper.arrived[run_seqs[-1]] - stamper.arrived[run_seqs[0]]) or float("nan")
+    latencies = [ms / 1000.0 - stamper.ticked[seq] for seq, ms in shown if seq in in_run]
+    duration = (stamper.ticked[run_seqs[-1]] - stamper.ticked[run_seqs[0]]) or float("nan")
     updates = sum(1 for seq, _ in shown if seq in in_run)
     return {"scale": scale, "rate": len(run_seqs) / duration, "samples": len(run_seqs),
             "received": received, "updates_per_s": updates / duration, "draws": draws,
@@ -124,7 +126,8 @@ def main() -> int:
     print("panel: page in headless Chromium, program pick_and_place.robot (24.11 s planned), "
           "controller --arm ideal")
     print(f"{'time scale':>10} {'telemetry/s':>12} {'to panel':>13} {'page upd/s':>10} "
-          f"{'latency p50/p95/max ms':>24} {'last shown':>10} {'panel CPU':>9}")
+          f"{'tick->page p50/p95/max ms':>26} {'last shown':>10} "
+          f"{'panel CPU':>9}")
     with tempfile.TemporaryDirectory() as tmp, sync_playwright() as playwright:
         browser = launch_browser(playwright)
         try:
@@ -132,14 +135,15 @@ def main() -> int:
                 r = measure(browser, tmp, scale)
                 print(f"{r['scale']:>10g} {r['rate']:>12.0f} {r['received']:>6}/{r['samples']:<6} "
                       f"{r['updates_per_s']:>10.1f} "
-                      f"{r['lat_p50']:>10.1f} /{r['lat_p95']:>6.1f} /{r['lat_max']:>6.1f} "
+                      f"{r['lat_p50']:>12.1f} /{r['lat_p95']:>6.1f} /{r['lat_max']:>6.1f} "
                       f"{'yes' if r['last_shown'] else 'NO':>10} {r['cpu']:>8.1f}%", flush=True)
         finally:
             browser.close()
     print("to panel: telemetry samples the panel counted from send to end (idle ones "
           "included) / the run's samples: >= means none missed; page upd/s: number updates "
           "written on the page (each with the newest sample); last shown: the run's final "
-          "sample reached the page's numbers")
+          "sample reached the page's numbers; tick->page: from the controller's tick (the "
+          "sample's `wall`) to its number written on the page")
     return 0
 
 
