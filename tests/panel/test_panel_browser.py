@@ -171,6 +171,8 @@ def test_pause_resume_stop_home_from_the_buttons(browser, controllers, panels, s
     page.click("#confirm-yes")
     wait_text(page, "#state", "t === 'stopped'")
     assert wait_run(controller.db, run_id, ("stopped",))["status"] == "stopped"
+    page.wait_for_selector("#home-required:not([hidden])", timeout=10000)  # stopped mid-path
+    assert "rests away from home (stopped)" in text(page, "#home-why")
     page.wait_for_function("!document.getElementById('btn-home').disabled")
     page.click("#btn-home")
     home_id = started_run(page, "home")
@@ -178,6 +180,8 @@ def test_pause_resume_stop_home_from_the_buttons(browser, controllers, panels, s
     row = wait_run(controller.db, home_id)
     assert row["kind"] == "home"
     wait_text(page, "#run-title", "t.includes('home') && t.includes('completed')")
+    page.wait_for_selector("#home-required", state="hidden", timeout=10000)
+    assert text(page, "#btn-send") == "Send"
     shots(page, "homed")
 
 
