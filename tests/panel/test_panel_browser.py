@@ -104,7 +104,7 @@ def test_page_loads_with_plotly_from_the_panel_and_nothing_from_the_network(
 
 def test_program_sent_from_page_runs_to_end_with_numbers_and_line_updating(
         browser, controllers, panels, shots):
-    controller = controllers(time_scale=4)
+    controller = controllers(time_scale=2)  # 12 s: time to see the numbers change, even under load
     panel = panels(controller.address)
     page, errors = open_panel(browser, panel)
     with open(EXAMPLE, encoding="utf-8") as handle:
