@@ -1,17 +1,16 @@
 """`robolang check` and `robolang compile`: the front end on the command line.
 
 Exit codes: 0 clean (warnings allowed), 1 problems in a script (or warnings with --strict),
-2 usage or internal errors (a bad robot file, an E999). Only argparse/sys/os are imported at
+2 usage or internal errors (a bad robot file, an E999). Only argparse/sys are imported at
 module level so that `robolang --help` stays fast; the language is loaded by the handlers.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 
-EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE = 0, 1, 2
+from .common import EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, exit_code, robot_or_report, use_color
 
 
 def register(subparsers) -> None:
@@ -51,37 +50,6 @@ def _format_option(parser: argparse.ArgumentParser) -> None:
                         help="how to print diagnostics (default: human)")
 
 
-def use_color(stream) -> bool:
-    """ANSI colour only on a terminal, and never when NO_COLOR is set to a non-empty value
-    (https://no-color.org: an empty NO_COLOR= does not count)."""
-    if os.environ.get("NO_COLOR"):  # set and not empty, as the convention says
-        return False
-    isatty = getattr(stream, "isatty", None)
-    try:
-        return bool(isatty and isatty())
-    except (OSError, ValueError):
-        return False
-
-
-def _load_robot(args):
-    """The robot model, or (None, message) for a robot file that cannot be used."""
-    from kinematics import RobotFileError, load_robot
-    try:
-        return load_robot(getattr(args, "robot", None)), None
-    except RobotFileError as exc:
-        return None, exc.render()
-    except OSError as exc:
-        return None, f"error: cannot read robot file: {exc}"
-
-
-def robot_or_report(args):
-    """The robot model for a command, or None after saying on stderr why the file is unusable."""
-    robot, problem = _load_robot(args)
-    if robot is None:
-        print(problem, file=sys.stderr)
-    return robot
-
-
 def check_handler(args) -> int:
     from lang.render import render, summary_line
     from runtime.pipeline import check_file
@@ -103,7 +71,7 @@ def check_handler(args) -> int:
         sys.stdout.write(text)
         if args.format == "human":
             sys.stdout.write(summary_line(diagnostics, files) + "\n")
-    return _exit_code(diagnostics, args.strict)
+    return exit_code(diagnostics, args.strict)
 
 
 def compile_handler(args) -> int:
@@ -123,7 +91,7 @@ def compile_handler(args) -> int:
         stream.write(render(result.diagnostics, result.sources, format=args.format,
                             color=use_color(stream), files=1))
     if result.program is None:
-        return _exit_code(result.diagnostics, strict=False) or EXIT_PROBLEMS
+        return exit_code(result.diagnostics, strict=False) or EXIT_PROBLEMS
     if args.emit == "source":
         text = program_to_source(result.program)
     else:
@@ -141,12 +109,3 @@ def compile_handler(args) -> int:
         sys.stdout.write(text)
     return EXIT_OK
 
-
-def _exit_code(diagnostics, strict: bool) -> int:
-    if any(d.code == "E999" for d in diagnostics):
-        return EXIT_USAGE
-    if any(d.is_error for d in diagnostics):
-        return EXIT_PROBLEMS
-    if strict and diagnostics:
-        return EXIT_PROBLEMS
-    return EXIT_OK

@@ -12,7 +12,8 @@ import os
 import sys
 import time
 
-EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+from .common import EXIT_INTERRUPTED, EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, robot_or_report, use_color
+
 DEFAULT_PORT = 7421
 POLICY_MEANING = {"continue": "it runs on to the end",
                   "hold": "it pauses in place until a client resumes it",
@@ -146,8 +147,6 @@ def controller_handler(args) -> int:
     from runtime.controller.app import Controller, Options
     from runtime.controller.arm import ArmUnavailable
 
-    from .check_cmd import robot_or_report
-
     robot = robot_or_report(args)
     if robot is None:
         return EXIT_USAGE
@@ -255,7 +254,7 @@ def _run_client(args, body) -> int:
         return EXIT_USAGE
     except RequestFailed as exc:
         _error(f"{exc} ({exc.code})")
-        return EXIT_FAILED
+        return EXIT_PROBLEMS
     finally:
         if client is not None:
             client.close()
@@ -276,14 +275,12 @@ def send_handler(args) -> int:
         from lang.render import render
         from runtime.controller.bundle import flatten
 
-        from .check_cmd import use_color
-
         bundle, result = flatten(args.file)
         if bundle is None:
             sys.stdout.write(render(result.diagnostics, result.sources, format="human",
                                     color=use_color(sys.stdout)))
             print("refused: the INCLUDEd files have errors; not sent")
-            return EXIT_FAILED
+            return EXIT_PROBLEMS
         fields = {"source": bundle.source, "filename": args.file, "files": list(bundle.files),
                   "lines": [list(r) for r in bundle.lines]}
         texts = bundle.texts
@@ -309,7 +306,7 @@ def _send(client, args, fields: dict, texts: dict) -> int:
             print(f"refused: {exc.error.get('message')}")
         else:
             _error(f"run refused: {exc} ({exc.code})")
-        return EXIT_FAILED
+        return EXIT_PROBLEMS
     if started.get("text"):
         sys.stderr.write(started["text"])
     run_id = started["run_id"]
@@ -352,7 +349,7 @@ def _follow(client, run_id: int, texts: dict, main: str) -> int:
             print(f"tracking: max tool-tip error {event.get('max_tip_error_mm', 0):.3f} mm, "
                   f"max joint error {event.get('max_joint_error_rad', 0):.5f} rad "
                   "(setpoint vs actual)", flush=True)
-            return EXIT_OK if kind == "run_completed" else EXIT_FAILED
+            return EXIT_OK if kind == "run_completed" else EXIT_PROBLEMS
         elif kind in ("run_pausing", "run_paused", "run_resumed", "run_stopping",
                       "policy_applied"):
             detail = event.get("reason") or event.get("policy") or ""
@@ -422,7 +419,7 @@ def stop_handler(args) -> int:
                 print(f"run {run} {verb} at t = {event.get('t', 0):.2f} s, holding position")
                 return EXIT_OK
         _error(f"run {run} did not come to rest within 60 s")
-        return EXIT_FAILED
+        return EXIT_PROBLEMS
     return _run_client(args, body)
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from .check_cmd import EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, _exit_code, robot_or_report, use_color
+from .common import EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, exit_code, robot_or_report, use_color
 
 
 def register(subparsers) -> None:
@@ -49,7 +49,7 @@ def dryrun_handler(args) -> int:
     if checked.plan is None:
         if args.format == "json":
             sys.stdout.write(render(checked.diagnostics, checked.sources, format="json", files=1))
-        return _exit_code(checked.diagnostics, strict=False) or EXIT_PROBLEMS
+        return exit_code(checked.diagnostics, strict=False) or EXIT_PROBLEMS
     summary = summarize(checked.plan, checked.sources)
     if args.output:
         try:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 from dataclasses import dataclass, field
 
-from .check_cmd import EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, use_color
+from .common import EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, use_color
 
 _BOM = b"\xef\xbb\xbf"
 

@@ -7,6 +7,8 @@ import json
 import math
 import sys
 
+from .common import EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, load_robot
+
 
 def register(subparsers) -> None:
     fk = subparsers.add_parser(
@@ -32,8 +34,9 @@ def register(subparsers) -> None:
 
 
 def _arm(args):
-    from kinematics import Arm, load_robot
-    return Arm.from_model(load_robot(getattr(args, "robot", None)))
+    from kinematics import Arm
+
+    return Arm.from_model(load_robot(args))
 
 
 LARGEST = 1e6  # mm or deg: anything beyond is a typo, not a pose
@@ -49,7 +52,7 @@ def _finite(values, what: str) -> bool:
 
 def run_fk(args: argparse.Namespace) -> int:
     if not _finite(args.joints, "joint angles"):
-        return 2
+        return EXIT_USAGE
     arm = _arm(args)
     q = [math.radians(v) for v in args.joints]
     pose = arm.forward(q)
@@ -69,7 +72,7 @@ def run_fk(args: argparse.Namespace) -> int:
         print(f"RPY      roll {r:.3f}  pitch {p:.3f}  yaw {yw:.3f} deg")
         if limits:
             print(f"warning: outside joint limits: {', '.join(limits)}")
-    return 0
+    return EXIT_OK
 
 
 def run_ik(args: argparse.Namespace) -> int:
@@ -78,13 +81,13 @@ def run_ik(args: argparse.Namespace) -> int:
         form = "X Y Z ROLL PITCH YAW" if args.rpy else "X Y Z PITCH ROLL"
         print(f"robolang ik: error: expected {count} values ({form}), got {len(args.values)}",
               file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     if not _finite(args.values, "pose values") or not _finite(args.seed or [], "seed angles"):
-        return 2
+        return EXIT_USAGE
     if args.tolerance is not None and not (args.rpy and math.isfinite(args.tolerance) and args.tolerance >= 0):
         print("robolang ik: error: --tolerance takes a finite number of degrees >= 0, with --rpy",
               file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     from kinematics import BRANCH_NAMES, rpy_matrices, tool_rotations
     from kinematics.inverse_scalar import solve_branches
 
@@ -142,7 +145,7 @@ def run_ik(args: argparse.Namespace) -> int:
                       else "      --")
             state = ("valid, chosen" if entry["chosen"] else "valid") if entry["valid"] else entry["reason"]
             print(f"  {entry['branch']:<18} {joints}   {state}")
-    return 0 if solution.ok else 1
+    return EXIT_OK if solution.ok else EXIT_PROBLEMS
 
 
 def _branch_entry(arm, name: str, branch, chosen) -> dict:

@@ -20,7 +20,7 @@ def register(subparsers) -> None:
 
 
 def lsp_handler(args) -> int:
-    from runtime.cli.check_cmd import EXIT_USAGE, robot_or_report
+    from runtime.cli.common import EXIT_OK, EXIT_USAGE, robot_or_report
 
     if robot_or_report(args) is None:  # a bad robot file: said on stderr, before serving
         return EXIT_USAGE
@@ -28,4 +28,4 @@ def lsp_handler(args) -> int:
 
     delay = DEFAULT_MOTION_DELAY if args.motion_delay is None else max(0.0, args.motion_delay)
     build_server(getattr(args, "robot", None), delay).start_io()
-    return 0
+    return EXIT_OK

@@ -1,8 +1,9 @@
 """The `robolang` command: turns the phases' data into output and exit codes.
 
-Exit codes: 0 success, 1 problems found (diagnostics, failed solve, failed run), 2 usage error,
-bad robot file or internal error. Subcommand modules import their heavy dependencies inside
-their handlers so that `robolang check` starts fast.
+Exit codes (defined once, in runtime.cli.common): 0 success, 1 problems found (diagnostics, failed
+solve, failed run), 2 usage error, bad robot file or internal error, 130 interrupted. Subcommand
+modules import their heavy dependencies inside their handlers so that `robolang check` starts
+fast.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import sys
 
 from . import (check_cmd, controller_cmd, dryrun_cmd, fmt_cmd, kin_cmd, lsp_cmd, panel_cmd,
                run_cmd)
+from .common import EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
 
 SUBCOMMAND_MODULES = (check_cmd, dryrun_cmd, run_cmd, controller_cmd, kin_cmd, fmt_cmd, lsp_cmd,
                       panel_cmd)
@@ -43,26 +45,26 @@ def main(argv: list[str] | None = None) -> int:
         (sub or parser).error(f"unrecognized arguments: {' '.join(extra)}")
     if not getattr(args, "func", None):
         parser.print_help()
-        return 2
+        return EXIT_USAGE
     from kinematics.robot_file import RobotFileError
 
     try:
         return args.func(args)
     except RobotFileError as exc:
         print(f"robolang: error: bad robot file\n{exc.render()}", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     except KeyboardInterrupt:
         print("robolang: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except BrokenPipeError:
-        return 0
+        return EXIT_OK
     except MemoryError:
         print("robolang: error: out of memory", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     except Exception as exc:  # noqa: BLE001 - a bug of ours: say so, exit 2, no traceback
         print(f"robolang: internal error (this is a bug in robolang): {type(exc).__name__}: {exc}",
               file=sys.stderr)
-        return 2
+        return EXIT_USAGE
 
 
 if __name__ == "__main__":

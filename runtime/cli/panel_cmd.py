@@ -31,7 +31,7 @@ def register(subparsers) -> None:
 def panel_handler(args) -> int:
     import socket
 
-    from .check_cmd import robot_or_report
+    from .common import robot_or_report
 
     try:
         from runtime.panel.link import parse_address

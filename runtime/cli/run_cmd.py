@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from .check_cmd import EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, _exit_code, robot_or_report, use_color
+from .common import EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, exit_code, robot_or_report, use_color
 
 
 def register(subparsers) -> None:
@@ -71,7 +71,7 @@ def run_handler(args) -> int:
         return EXIT_USAGE
     checked = _checked(args, robot)
     if checked.plan is None:
-        return _exit_code(checked.diagnostics, strict=False) or EXIT_PROBLEMS
+        return exit_code(checked.diagnostics, strict=False) or EXIT_PROBLEMS
     try:
         from runtime.sim.simulator import SimOptions, simulate
     except ImportError as exc:
@@ -183,7 +183,7 @@ def plot_handler(args) -> int:
     else:  # a script; a missing file of any name ends here too: E002, exit 1, as for check
         checked = _checked(args, robot)
         if checked.plan is None:
-            return _exit_code(checked.diagnostics, strict=False) or EXIT_PROBLEMS
+            return exit_code(checked.diagnostics, strict=False) or EXIT_PROBLEMS
         record = from_plan(checked.plan, checked.result.program)
     try:
         written = plot_run(record, robot, args.output)
