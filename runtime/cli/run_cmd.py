@@ -78,8 +78,7 @@ def run_handler(args) -> int:
         print(f"error: the simulator is not available ({exc}); install robolang with its "
               "dependencies (pip install .)", file=sys.stderr)
         return EXIT_USAGE
-    from runtime.report import RunSetup, render_report, report_json, tracking_report
-    from runtime.run_record import from_simulation, save
+    from runtime.report import RunSetup, render_report, report_json
     from runtime.summary import summarize
 
     from .progress import ProgressBar
@@ -88,24 +87,21 @@ def run_handler(args) -> int:
                          quantize=not args.no_quantize)
     bar = ProgressBar(sys.stderr)
     try:
-        run = simulate(checked.plan, robot, options, progress=bar)
+        record = simulate(checked.plan, robot, options, progress=bar, program=checked.result.program)
     except ValueError as exc:  # e.g. a robot file without the dynamics a simulation needs
         bar.close()
         print(f"error: cannot simulate: {exc}", file=sys.stderr)
         return EXIT_USAGE
     bar.close()
-    record = from_simulation(run, checked.result.program, robot.joint_names)
-    report = tracking_report(record, checked.plan, robot, args.tolerance / 1000)
+    report = record.report(args.tolerance / 1000)
     setup = RunSetup(record.script, robot.name, args.feedforward, not args.no_gravity,
                      not args.no_quantize, checked.plan.duration, checked.plan.period)
     written = []
     try:
         if args.out:
-            save(record, args.out)
+            record.save(args.out)
         if args.plots:
-            from runtime.plots import plot_run
-
-            written = plot_run(record, robot, args.plots, report.tolerance)
+            written = record.plot(args.plots, robot, report.tolerance)
     except OSError as exc:
         print(f"error: cannot write: {exc.strerror or exc} ({exc.filename})", file=sys.stderr)
         return EXIT_USAGE
@@ -171,8 +167,7 @@ def plot_handler(args) -> int:
     robot = robot_or_report(args)
     if robot is None:
         return EXIT_USAGE
-    from runtime.plots import plot_run
-    from runtime.run_record import from_plan, load
+    from runtime.run_result import from_plan, load
 
     if _written_by_robolang(args.file):
         try:
@@ -186,7 +181,7 @@ def plot_handler(args) -> int:
             return exit_code(checked.diagnostics, strict=False) or EXIT_PROBLEMS
         record = from_plan(checked.plan, checked.result.program)
     try:
-        written = plot_run(record, robot, args.output)
+        written = record.plot(args.output, robot)
     except OSError as exc:
         print(f"error: cannot write: {exc.strerror or exc} ({exc.filename})", file=sys.stderr)
         return EXIT_USAGE

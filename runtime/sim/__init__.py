@@ -3,7 +3,7 @@ optional model feedforward, encoder quantization. `simulate(plan, robot)` runs a
 
 from .mjcf import build_mjcf, load_model
 from .pid import PidBank
-from .simulator import ArmSimulator, ArmState, SimOptions, SimulationRun, simulate
+from .simulator import ArmSimulator, ArmState, SimOptions, simulate
 
-__all__ = ["ArmSimulator", "ArmState", "PidBank", "SimOptions", "SimulationRun", "build_mjcf",
+__all__ = ["ArmSimulator", "ArmState", "PidBank", "SimOptions", "build_mjcf",
            "load_model", "simulate"]

@@ -9,7 +9,7 @@ once per period.
 
 Timing: `step(ref_k)` runs from t_k to t_{k+1} with the error ref_k − q(t_k) and returns the
 state at t_{k+1}. `simulate` pairs setpoint k with the measured state at t_k, so q[k] and
-q_ref[k] in a `SimulationRun` are compared at the same instant.
+q_ref[k] in the `RunResult` are compared at the same instant.
 
 The program starts with the arm at rest at the first setpoint and the PID integrators at zero,
 as on power-up: without feedforward the arm first sags a little under gravity until the integral
@@ -22,13 +22,16 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import dataclass
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
 from .feedforward import Feedforward
 from .mjcf import load_model, missing_dynamics_message
 from .pid import PidBank
+
+if TYPE_CHECKING:
+    from runtime.run_result import RunResult
 
 GRIPPER_TIME_CONSTANT = 0.02  # s: finger lag behind its (already ramped) setpoint; chosen
 PROGRESS_EVERY = 5000  # samples between progress callbacks
@@ -227,24 +230,6 @@ class _Trace:
     volts: np.ndarray
 
 
-@dataclass(frozen=True, eq=False)
-class SimulationRun:
-    """Arrays over all setpoints (N rows, the plan's sample count); row k is time k·period."""
-
-    time: np.ndarray  # (N,) s
-    q_ref: np.ndarray  # (N, 5) rad
-    qd_ref: np.ndarray  # (N, 5) rad/s
-    q: np.ndarray  # (N, 5) measured, rad
-    qd: np.ndarray  # (N, 5) rad/s
-    torque: np.ndarray  # (N, 5) N·m, mean over the period that ends at row k (0 at row 0)
-    gripper_ref: np.ndarray  # (N,) m
-    gripper: np.ndarray  # (N,) m
-    instruction: np.ndarray  # (N,) int, index into the program's instructions
-
-    def __len__(self) -> int:
-        return int(self.time.size)
-
-
 def _finite_block(block) -> None:
     for name in ("q", "qd", "qdd", "gripper"):
         values = getattr(block, name)
@@ -255,11 +240,13 @@ def _finite_block(block) -> None:
 
 
 def simulate(plan, robot, options: SimOptions = SimOptions(),
-             progress: Callable[[int, int], None] | None = None) -> SimulationRun:
+             progress: Callable[[int, int], None] | None = None, *, program=None) -> RunResult:
     """Run the plan's setpoints through the simulated arm; every array has the plan's N samples.
 
     Setpoint k is the reference of the period from row k to row k + 1; row 0 is the arm at rest
-    at the first setpoint."""
+    at the first setpoint. `program` (the checked IR) names the files in its order, the main
+    script first; without it they are numbered as the plan meets them."""
+    from runtime.run_result import from_arrays
     from runtime.setpoints import iter_blocks, sample_count
 
     sim = ArmSimulator(robot, options)
@@ -307,4 +294,6 @@ def simulate(plan, robot, options: SimOptions = SimOptions(),
                 progress(mark, n)
     if progress is not None:
         progress(n, n)
-    return SimulationRun(time, q_ref, qd_ref, q, qd, torque, gripper_ref, gripper, instruction)
+    arrays = dict(time=time, q_ref=q_ref, qd_ref=qd_ref, q=q, qd=qd, torque=torque,
+                  gripper_ref=gripper_ref, gripper=gripper, instruction=instruction)
+    return from_arrays(plan, robot, program, arrays)

@@ -17,7 +17,7 @@ from kinematics import default_robot
 from runtime.cli.main import main
 from runtime.pipeline import check_file
 from runtime.plots import equal_cube, figures
-from runtime.run_record import RunRecord, from_plan, load
+from runtime.run_result import RunResult, from_plan, load
 
 ROOT = Path(__file__).resolve().parents[2]
 ROBOT = default_robot()
@@ -157,12 +157,12 @@ def test_plot_refuses_stdout_as_its_folder(capsys):
     assert "folder" in capsys.readouterr().err
 
 
-def _base_sweep() -> RunRecord:
+def _base_sweep() -> RunResult:
     """A planned record that only turns the base: the tool tip sweeps an arc at one height."""
     n = 200
     q = np.tile(np.array(ROBOT.home, dtype=float), (n, 1))
     q[:, 0] = np.linspace(-1.0, 1.0, n)
-    return RunRecord(ROBOT.joint_names, np.arange(n) * 0.01, q, np.zeros_like(q), np.ones(n, int),
+    return RunResult(ROBOT.joint_names, np.arange(n) * 0.01, q, np.zeros_like(q), np.ones(n, int),
                      np.zeros(n), script="flat.robot")
 
 

@@ -16,7 +16,7 @@ from runtime.cli.progress import ProgressBar
 from runtime.pipeline import check_file, check_source
 from runtime.plots import figures
 from runtime.report import tracking_report
-from runtime.run_record import RunRecord, from_plan, load, save
+from runtime.run_result import RunResult, from_plan, load
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "pick_and_place.robot"
@@ -76,7 +76,7 @@ def test_report_max_error_is_the_largest_tip_deviation():
     rng = np.random.default_rng(0)
     offset = rng.normal(0, 1e-3, planned.q_ref.shape)
     offset[40] = 0.02  # one sample far off
-    record = RunRecord(planned.joint_names, planned.time, planned.q_ref, planned.qd_ref, planned.line,
+    record = RunResult(planned.joint_names, planned.time, planned.q_ref, planned.qd_ref, planned.line,
                        planned.gripper_ref, planned.q_ref + offset, planned.qd_ref, np.zeros_like(offset),
                        planned.gripper_ref)
     report = tracking_report(record, checked.plan, ROBOT, tolerance=0.0325)
@@ -102,7 +102,7 @@ def test_saved_run_loads_back(simulated, suffix):
 def test_save_and_load_a_planned_record(tmp_path):
     checked = check_file(str(EXAMPLE), ROBOT)
     record = from_plan(checked.plan, checked.result.program)
-    save(record, str(tmp_path / "p.npz"))
+    record.save(str(tmp_path / "p.npz"))
     again = load(str(tmp_path / "p.npz"))
     assert not again.simulated and np.array_equal(again.q_ref, record.q_ref)
 

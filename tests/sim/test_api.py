@@ -8,7 +8,8 @@ import pytest
 
 from kinematics import default_robot
 from runtime.pipeline import check_source
-from runtime.sim import ArmSimulator, ArmState, SimOptions, SimulationRun, simulate
+from runtime.run_result import RunResult
+from runtime.sim import ArmSimulator, ArmState, SimOptions, simulate
 
 from simtest_support import hold, robot_without_dynamics
 
@@ -99,7 +100,7 @@ def test_simulate_returns_arrays_over_every_setpoint_and_reports_progress():
     plan = _plan(robot)
     calls = []
     run = simulate(plan, robot, SimOptions(), progress=lambda done, total: calls.append((done, total)))
-    assert isinstance(run, SimulationRun)
+    assert isinstance(run, RunResult)
     n = plan.ticks + 1
     for name in ("time", "gripper_ref", "gripper", "instruction"):
         assert getattr(run, name).shape == (n,)

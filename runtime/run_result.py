@@ -1,10 +1,11 @@
-"""A run as plain arrays: what was planned and, if simulated, what the arm did.
+"""One run result: what was planned and, if simulated, what the arm did, as plain arrays.
 
-The one shape the tracking report, the plots and `robolang plot` read, whether it comes from a
-simulation, from a plan alone (planned motion only), or from a file robolang wrote: a run saved
-with `robolang run --out` (.npz with every array, or .csv with one row per sample, SI units), or
-a dry-run export (`robolang dryrun -o`: .csv, .json, ROS .json or .npz), which holds the planned
-motion only. Files are recognised by their content, not their name.
+`runtime.sim.simulate` returns it, `from_plan` makes one of the planned motion alone, and `load`
+reads one back from any file robolang wrote: a run saved with `robolang run --out` (.npz with
+every array, or .csv with one row per sample, SI units), or a dry-run export (`robolang dryrun
+-o`: .csv, .json, ROS .json or .npz), which holds the planned motion only. Files are recognised
+by their content, not their name. Like python-control's response objects, the result carries
+its own `.report()`, `.plot(folder)` and `.save(path)`, so a notebook needs no other import.
 """
 
 from __future__ import annotations
@@ -12,8 +13,10 @@ from __future__ import annotations
 import csv
 import json
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from types import SimpleNamespace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,26 +24,37 @@ from .atomic import open_output
 from .npz import write_npz
 from .provenance import provenance
 
+if TYPE_CHECKING:
+    from kinematics import RobotModel
+
+    from .report import TrackingReport
+
 
 @dataclass(frozen=True, eq=False)
-class RunRecord:
+class RunResult:
     joint_names: tuple[str, ...]
-    time: np.ndarray  # (N,) s
+    time: np.ndarray  # (N,) s; row k is time k·period
     q_ref: np.ndarray  # (N, 5) rad, the setpoints
     qd_ref: np.ndarray  # (N, 5) rad/s
     line: np.ndarray  # (N,) source line of each sample's instruction (0: unknown)
     gripper_ref: np.ndarray | None  # (N,) m; None when the file did not carry it (ROS shape)
-    q: np.ndarray | None = None  # (N, 5) measured joints; None for a planned-only record
+    q: np.ndarray | None = None  # (N, 5) measured joints; None for a planned-only result
     qd: np.ndarray | None = None
-    torque: np.ndarray | None = None  # (N, 5) N·m
+    torque: np.ndarray | None = None  # (N, 5) N·m, mean over the period that ends at row k
     gripper: np.ndarray | None = None  # (N,) m
     files: tuple[str, ...] = ()  # source files, the main script first
     file: np.ndarray | None = None  # (N,) index into `files` of each sample's source
     script: str = ""  # what the run is of, for titles: the main script (or the file read)
+    instruction: np.ndarray | None = None  # (N,) index into the program's instructions (not saved)
+    plan: object | None = field(default=None, repr=False)  # the runtime Plan it came from (not saved)
+    robot: RobotModel | None = field(default=None, repr=False)  # the arm it ran on (not saved)
 
     @property
     def simulated(self) -> bool:
         return self.q is not None
+
+    def __len__(self) -> int:
+        return int(self.time.size)
 
     def source_of(self, k: int) -> str:
         """`file:line` of sample k (just `Lline` when the run has one file)."""
@@ -48,46 +62,74 @@ class RunRecord:
             return f"L{int(self.line[k])}"
         return f"{Path(self.files[int(self.file[k])]).name}:{int(self.line[k])}"
 
+    def report(self, tolerance: float | None = None) -> TrackingReport:
+        """How well the arm tracked the plan (runtime.report); `tolerance` in m, by default the
+        paper's 32.5 mm. Needs a simulated result that still knows its plan and robot."""
+        from .report import DEFAULT_TOLERANCE, tracking_report
 
-def _sources(program, instruction) -> dict:
+        if not self.simulated or self.plan is None or self.robot is None:
+            raise ValueError("a tracking report needs a simulated run with its plan and robot "
+                             "(a loaded or planned-only result has neither)")
+        return tracking_report(self, self.plan, self.robot,
+                               DEFAULT_TOLERANCE if tolerance is None else tolerance)
+
+    def plot(self, folder: str | Path, robot: RobotModel | None = None,
+             tolerance: float | None = None) -> list[Path]:
+        """Write the figures (PNG and SVG) to `folder`; returns the files written. `robot`:
+        the arm for forward kinematics, by default the one the run was on (else the built-in)."""
+        from .plots import plot_run
+
+        if robot is None:
+            from kinematics import default_robot
+
+            robot = self.robot or default_robot()
+        return plot_run(self, robot, folder, tolerance)
+
+    def save(self, path: str | Path) -> None:
+        """Write atomically (.npz: every array; else CSV; `-`: CSV on stdout)."""
+        path = str(path)
+        binary = Path(path).suffix.lower() == ".npz"
+        with open_output(path, binary=binary) as handle:
+            (_write_npz if binary else _write_csv)(handle, self)
+
+
+def _sources(plan, program, instruction: np.ndarray) -> dict:
+    """Each sample's file and line; without the program, its instructions are the plan's."""
+    if program is None:
+        program = SimpleNamespace(files=(), instructions=[s.instruction for s in plan.segments])
     where = provenance(program)
     file, line = where.of(instruction)
     return {"files": where.files, "file": file, "line": line, "script": where.files[0]}
 
 
-def from_plan(plan, program) -> RunRecord:
+def from_plan(plan, program=None) -> RunResult:
     """The planned motion only (no simulation), for plots straight from a script."""
     from .setpoints import collect
 
     data = collect(plan)
-    return RunRecord(plan.robot.joint_names, data.time, data.q, data.qd,
-                     gripper_ref=data.gripper, **_sources(program, data.instruction))
+    return RunResult(plan.robot.joint_names, data.time, data.q, data.qd, gripper_ref=data.gripper,
+                     instruction=data.instruction, plan=plan, robot=plan.robot,
+                     **_sources(plan, program, data.instruction))
 
 
-def from_simulation(run, program, joint_names) -> RunRecord:
-    return RunRecord(tuple(joint_names), run.time, run.q_ref, run.qd_ref, gripper_ref=run.gripper_ref,
-                     q=run.q, qd=run.qd, torque=run.torque, gripper=run.gripper,
-                     **_sources(program, run.instruction))
+def from_arrays(plan, robot: RobotModel, program, arrays: dict[str, np.ndarray]) -> RunResult:
+    """A simulated result from the simulator's arrays (time, q_ref, qd_ref, q, qd, torque,
+    gripper_ref, gripper, instruction), with each sample's source."""
+    return RunResult(tuple(robot.joint_names), plan=plan, robot=robot, **arrays,
+                     **_sources(plan, program, arrays["instruction"]))
 
 
 _ARRAYS = ("time", "q_ref", "qd_ref", "line", "gripper_ref", "q", "qd", "torque", "gripper", "file")
 
 
-def save(record: RunRecord, path: str) -> None:
-    """Write atomically (a temporary file replaces `path` only when complete); `-`: CSV on stdout."""
-    binary = Path(path).suffix.lower() == ".npz"
-    with open_output(path, binary=binary) as handle:
-        (_write_npz if binary else _write_csv)(handle, record)
-
-
-def _write_npz(handle, record: RunRecord) -> None:
+def _write_npz(handle, record: RunResult) -> None:
     arrays = {name: getattr(record, name) for name in _ARRAYS if getattr(record, name) is not None}
     arrays["joint_names"] = np.array(record.joint_names)
     arrays["files"] = np.array(record.files or ("",))
     write_npz(handle, arrays)
 
 
-def _columns(record: RunRecord) -> list[tuple[str, np.ndarray]]:
+def _columns(record: RunResult) -> list[tuple[str, np.ndarray]]:
     cols = [("time_s", record.time), ("line", record.line)]
     groups = [("ref_rad", record.q_ref), ("ref_rad_s", record.qd_ref), ("rad", record.q),
               ("rad_s", record.qd), ("torque_nm", record.torque)]
@@ -101,7 +143,7 @@ def _columns(record: RunRecord) -> list[tuple[str, np.ndarray]]:
     return cols
 
 
-def _write_csv(handle, record: RunRecord) -> None:
+def _write_csv(handle, record: RunResult) -> None:
     """time_s, file, line, then the numbers; `file` is the source file's name, as in dryrun's CSV."""
     from .export import csv_text
 
@@ -120,7 +162,7 @@ class NotARun(ValueError):
     """The file is not one robolang wrote (or not one it can plot)."""
 
 
-def load(path: str) -> RunRecord:
+def load(path: str) -> RunResult:
     """Read any file robolang writes with setpoints in it; NotARun (a ValueError) says why not."""
     target = Path(path)
     try:
@@ -139,7 +181,7 @@ def _not_a_run(path: str, why: str) -> NotARun:
     return NotARun(f"{path}: not a saved robolang run or setpoint export ({why})")
 
 
-def _load_npz(target: Path, path: str) -> RunRecord:
+def _load_npz(target: Path, path: str) -> RunResult:
     try:
         with np.load(target, allow_pickle=False) as data:
             arrays = {k: data[k] for k in data.files}
@@ -154,11 +196,11 @@ def _load_npz(target: Path, path: str) -> RunRecord:
         raise _not_a_run(path, f"missing {', '.join(missing)}")
     names = tuple(str(n) for n in arrays.pop("joint_names"))
     files = tuple(str(f) for f in arrays.pop("files", ()))
-    return _checked(path, RunRecord(names, **{k: arrays.get(k) for k in _ARRAYS}, files=files,
+    return _checked(path, RunResult(names, **{k: arrays.get(k) for k in _ARRAYS}, files=files,
                                     script=files[0] if files else target.name))
 
 
-def _load_json(target: Path, path: str) -> RunRecord:
+def _load_json(target: Path, path: str) -> RunResult:
     try:
         document = json.loads(target.read_text(encoding="utf-8"))
         names = tuple(str(n) for n in document["joint_names"])
@@ -173,12 +215,12 @@ def _load_json(target: Path, path: str) -> RunRecord:
     line = np.array(extras.get("line", np.zeros(len(points))), dtype=np.int64)
     gripper = extras.get("gripper_m")
     file = extras.get("file")
-    return _checked(path, RunRecord(names, seconds, q, qd, line, None if gripper is None else np.array(gripper, float),
+    return _checked(path, RunResult(names, seconds, q, qd, line, None if gripper is None else np.array(gripper, float),
                                     files=files, file=None if file is None else np.array(file, dtype=np.int64),
                                     script=files[0] if files else target.name))
 
 
-def _load_csv(target: Path, path: str) -> RunRecord:
+def _load_csv(target: Path, path: str) -> RunResult:
     try:
         with open(target, encoding="utf-8", newline="") as handle:
             rows = list(csv.reader(handle))
@@ -214,15 +256,15 @@ def _load_csv(target: Path, path: str) -> RunRecord:
     line = column("line").astype(np.int64)
     if "instruction" in header:  # a dryrun export: the setpoints are the plan
         names = tuple(h[:-len("_rad")] for h in header if h.endswith("_rad"))
-        return _checked(path, RunRecord(names, table[:, 0], group(names, "rad"), group(names, "rad_s"), line,
+        return _checked(path, RunResult(names, table[:, 0], group(names, "rad"), group(names, "rad_s"), line,
                                         column("gripper_m"), **common))
     names = tuple(h[:-len("_ref_rad")] for h in header if h.endswith("_ref_rad"))
-    return _checked(path, RunRecord(names, table[:, 0], group(names, "ref_rad"), group(names, "ref_rad_s"), line,
+    return _checked(path, RunResult(names, table[:, 0], group(names, "ref_rad"), group(names, "ref_rad_s"), line,
                                     column("gripper_ref_m"), group(names, "rad"), group(names, "rad_s"),
                                     group(names, "torque_nm"), column("gripper_m"), **common))
 
 
-def _checked(path: str, record: RunRecord) -> RunRecord:
+def _checked(path: str, record: RunResult) -> RunResult:
     """The arrays agree in length and joints, so plotting cannot fail half way."""
     n = record.time.shape[0] if record.time is not None and record.time.ndim == 1 else -1
     if n < 1 or not record.joint_names:
