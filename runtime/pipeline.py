@@ -30,6 +30,12 @@ class Checked:
     def has_errors(self) -> bool:
         return self.result.has_errors
 
+    def render(self, format: str = "human", color: bool = False) -> str:
+        """The diagnostics as `robolang check` prints them (human, concise or json; one file)."""
+        from lang.render import render
+
+        return render(self.diagnostics, self.sources, format=format, color=color, files=1)
+
 
 def check_compiled(result: CompileResult, robot) -> Checked:
     """Motion checks and timing for a compile result (nothing more if it already has errors)."""

@@ -48,6 +48,10 @@ class TrackingReport:
     def passed(self) -> bool:
         return self.max_tip_error <= self.tolerance
 
+    def render(self, setup: RunSetup | None = None) -> str:
+        """The table `robolang run` prints (with `setup`, its first line too)."""
+        return render_report(self, setup)
+
 
 @dataclass(frozen=True)
 class RunSetup:

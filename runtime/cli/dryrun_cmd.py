@@ -29,7 +29,6 @@ def register(subparsers) -> None:
 def dryrun_handler(args) -> int:
     import json
 
-    from lang.render import render
     from runtime.export import export, format_for
     from runtime.pipeline import check_file
     from runtime.summary import render_summary, summarize, summary_json
@@ -44,11 +43,10 @@ def dryrun_handler(args) -> int:
         return EXIT_USAGE
     checked = check_file(args.file, robot)
     if checked.diagnostics and args.format == "human":
-        sys.stderr.write(render(checked.diagnostics, checked.sources, format="human",
-                                color=use_color(sys.stderr)))
+        sys.stderr.write(checked.render(color=use_color(sys.stderr)))
     if checked.plan is None:
         if args.format == "json":
-            sys.stdout.write(render(checked.diagnostics, checked.sources, format="json", files=1))
+            sys.stdout.write(checked.render(format="json"))
         return exit_code(checked.diagnostics, strict=False) or EXIT_PROBLEMS
     summary = summarize(checked.plan, checked.sources)
     if args.output:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import sys
 
-EXIT_OK, EXIT_USAGE = 0, 2
+from .common import EXIT_OK, EXIT_USAGE, robot_or_report
 
 
 def register(subparsers) -> None:
@@ -30,8 +30,6 @@ def register(subparsers) -> None:
 
 def panel_handler(args) -> int:
     import socket
-
-    from .common import robot_or_report
 
     try:
         from runtime.panel.link import parse_address

@@ -42,13 +42,11 @@ def register(subparsers) -> None:
 
 
 def _checked(args, robot):
-    from lang.render import render
     from runtime.pipeline import check_file
 
     checked = check_file(args.file, robot)
     if checked.diagnostics:
-        sys.stderr.write(render(checked.diagnostics, checked.sources, format="human",
-                                color=use_color(sys.stderr)))
+        sys.stderr.write(checked.render(color=use_color(sys.stderr)))
     return checked
 
 
@@ -78,7 +76,7 @@ def run_handler(args) -> int:
         print(f"error: the simulator is not available ({exc}); install robolang with its "
               "dependencies (pip install .)", file=sys.stderr)
         return EXIT_USAGE
-    from runtime.report import RunSetup, render_report, report_json
+    from runtime.report import RunSetup, report_json
     from runtime.summary import summarize
 
     from .progress import ProgressBar
@@ -114,7 +112,7 @@ def run_handler(args) -> int:
         document["out"] = args.out
         out.write(json.dumps(document, indent=1) + "\n")
     else:
-        out.write(render_report(report, setup))
+        out.write(report.render(setup))
         if args.out:
             out.write(f"saved the run to {'stdout' if to_stdout else args.out}\n")
         if written:
