@@ -1,5 +1,10 @@
 """Robot model, forward and closed-form inverse kinematics, and validation.
 
+Owns: the robot model and its TOML file, forward and inverse kinematics (every branch, in
+batches), orientation projection, singularity measures, tool paths (line, arc, SLERP) and IK
+along them. The bottom of the stack: the language and the runtime build on it.
+May import: nothing of ours (numpy and scipy only).
+
 Units everywhere inside robolang: metres, radians, seconds. The language (mm, degrees) and the
 robot file (units in its key names) are converted at the edges.
 """

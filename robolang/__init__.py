@@ -2,8 +2,8 @@
 
 Owns: nothing but this facade. Each function is a thin wrapper of the one the `robolang`
 command calls (runtime.pipeline's check, runtime.sim's simulate, runtime.run_result's
-RunResult), so a notebook gets the same data objects the command renders. May import every
-other package (kinematics, lang, runtime); none of them imports robolang.
+RunResult), so a notebook gets the same data objects the command renders.
+May import: kinematics, lang, runtime (the core), runtime.sim, runtime.cli. Nothing imports it.
 
 `import robolang` stays cheap: the functions import what they need when called, so nothing
 heavy (scipy, mujoco, matplotlib) loads until a script is checked, simulated or plotted.

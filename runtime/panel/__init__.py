@@ -2,4 +2,7 @@
 
 The panel is just another client of the controller (docs/protocol.md): closing the browser or
 stopping the panel never stops a program. Heavy imports (Starlette, uvicorn) live in `app`.
+
+Owns: the web page, its server, and the page's model of a run.
+May import: kinematics, lang, runtime (the core), runtime.controller (its client and protocol).
 """

@@ -1,5 +1,11 @@
 """The simulated arm (MuJoCo) and its controller: DC motors through gears, a PID per joint,
-optional model feedforward, encoder quantization. `simulate(plan, robot)` runs a checked plan."""
+optional model feedforward, encoder quantization. `simulate(plan, robot)` runs a checked plan
+and returns a runtime.run_result.RunResult.
+
+Owns: the MJCF model of the arm, the motor and PID models, feedforward, the simulation loop.
+May import: kinematics, runtime (the core: setpoints, run_result). Not the language, not the
+other subpackages; mujoco is imported by the modules that need it.
+"""
 
 from .mjcf import build_mjcf, load_model
 from .pid import PidBank
