@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from .check_cmd import EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, _exit_code, robot_or_report, use_color
+from .common import EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, exit_code, robot_or_report, use_color
 
 
 def register(subparsers) -> None:
@@ -42,13 +42,11 @@ def register(subparsers) -> None:
 
 
 def _checked(args, robot):
-    from lang.render import render
     from runtime.pipeline import check_file
 
     checked = check_file(args.file, robot)
     if checked.diagnostics:
-        sys.stderr.write(render(checked.diagnostics, checked.sources, format="human",
-                                color=use_color(sys.stderr)))
+        sys.stderr.write(checked.render(color=use_color(sys.stderr)))
     return checked
 
 
@@ -71,15 +69,14 @@ def run_handler(args) -> int:
         return EXIT_USAGE
     checked = _checked(args, robot)
     if checked.plan is None:
-        return _exit_code(checked.diagnostics, strict=False) or EXIT_PROBLEMS
+        return exit_code(checked.diagnostics, strict=False) or EXIT_PROBLEMS
     try:
         from runtime.sim.simulator import SimOptions, simulate
     except ImportError as exc:
         print(f"error: the simulator is not available ({exc}); install robolang with its "
               "dependencies (pip install .)", file=sys.stderr)
         return EXIT_USAGE
-    from runtime.report import RunSetup, render_report, report_json, tracking_report
-    from runtime.run_record import from_simulation, save
+    from runtime.report import RunSetup, report_json
     from runtime.summary import summarize
 
     from .progress import ProgressBar
@@ -88,24 +85,21 @@ def run_handler(args) -> int:
                          quantize=not args.no_quantize)
     bar = ProgressBar(sys.stderr)
     try:
-        run = simulate(checked.plan, robot, options, progress=bar)
+        record = simulate(checked.plan, robot, options, progress=bar, program=checked.result.program)
     except ValueError as exc:  # e.g. a robot file without the dynamics a simulation needs
         bar.close()
         print(f"error: cannot simulate: {exc}", file=sys.stderr)
         return EXIT_USAGE
     bar.close()
-    record = from_simulation(run, checked.result.program, robot.joint_names)
-    report = tracking_report(record, checked.plan, robot, args.tolerance / 1000)
+    report = record.report(args.tolerance / 1000)
     setup = RunSetup(record.script, robot.name, args.feedforward, not args.no_gravity,
                      not args.no_quantize, checked.plan.duration, checked.plan.period)
     written = []
     try:
         if args.out:
-            save(record, args.out)
+            record.save(args.out)
         if args.plots:
-            from runtime.plots import plot_run
-
-            written = plot_run(record, robot, args.plots, report.tolerance)
+            written = record.plot(args.plots, robot, report.tolerance)
     except OSError as exc:
         print(f"error: cannot write: {exc.strerror or exc} ({exc.filename})", file=sys.stderr)
         return EXIT_USAGE
@@ -118,7 +112,7 @@ def run_handler(args) -> int:
         document["out"] = args.out
         out.write(json.dumps(document, indent=1) + "\n")
     else:
-        out.write(render_report(report, setup))
+        out.write(report.render(setup))
         if args.out:
             out.write(f"saved the run to {'stdout' if to_stdout else args.out}\n")
         if written:
@@ -171,8 +165,7 @@ def plot_handler(args) -> int:
     robot = robot_or_report(args)
     if robot is None:
         return EXIT_USAGE
-    from runtime.plots import plot_run
-    from runtime.run_record import from_plan, load
+    from runtime.run_result import from_plan, load
 
     if _written_by_robolang(args.file):
         try:
@@ -183,10 +176,10 @@ def plot_handler(args) -> int:
     else:  # a script; a missing file of any name ends here too: E002, exit 1, as for check
         checked = _checked(args, robot)
         if checked.plan is None:
-            return _exit_code(checked.diagnostics, strict=False) or EXIT_PROBLEMS
+            return exit_code(checked.diagnostics, strict=False) or EXIT_PROBLEMS
         record = from_plan(checked.plan, checked.result.program)
     try:
-        written = plot_run(record, robot, args.output)
+        written = record.plot(args.output, robot)
     except OSError as exc:
         print(f"error: cannot write: {exc.strerror or exc} ({exc.filename})", file=sys.stderr)
         return EXIT_USAGE
