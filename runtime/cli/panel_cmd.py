@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import sys
 
-EXIT_OK, EXIT_USAGE = 0, 2
+from .common import EXIT_OK, EXIT_USAGE, robot_or_report
+
 PANEL_TOKEN_ENV = "ROBOLANG_PANEL_TOKEN"
 
 
@@ -39,8 +40,6 @@ def register(subparsers) -> None:
 
 def panel_handler(args) -> int:
     import socket
-
-    from .check_cmd import robot_or_report
 
     try:
         from runtime.panel.link import parse_address
