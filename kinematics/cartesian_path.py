@@ -76,7 +76,10 @@ class CartesianPath:
             from scipy.spatial.transform import Rotation
 
             axis = Rotation.from_matrix(rel).as_rotvec()
-        kx, ky, kz = axis / np.linalg.norm(axis)
+        norm = np.linalg.norm(axis)
+        if not norm > 0.0:  # a turn (1e-65 rad, say) below what the skew part can show: none
+            return r0, np.zeros((3, 3)), np.zeros((3, 3)), 0.0
+        kx, ky, kz = axis / norm
         k = np.array([[0.0, -kz, ky], [kz, 0.0, -kx], [-ky, kx, 0.0]])
         return r0, r0 @ k, r0 @ k @ k, angle
 

@@ -116,3 +116,20 @@ def test_closed_form_slerp_equals_scipys_from_tiny_to_half_turns(angle):
     u = np.linspace(0.0, 1.0, 21)
     expected = Slerp([0, 1], Rotation.from_matrix([r0, r1]))(u).as_matrix()
     assert np.abs(line([0, 0, 0], [0.1, 0, 0], r0, r1).rotations(u) - expected).max() < 1e-12
+
+
+def test_slerp_of_a_turn_too_small_for_its_skew_part_is_no_turn():
+    """Two frames 2.5e-65 rad apart (a generated program's MOVES) gave a zero axis and NaN
+    setpoints (an E999 in `check`); such a turn is none: every rotation is the start frame."""
+    from kinematics.cartesian_path import line
+
+    r0 = np.array([[5.96360975e-17, 2.26842812e-01, 9.73931383e-01],
+                   [-1.38901162e-17, 9.73931383e-01, -2.26842812e-01],
+                   [-1.00000000e+00, -4.95478405e-65, 6.12323400e-17]])
+    r1 = r0.copy()
+    r1[2, 1] = 0.0
+    path = line([0, 0, 0], [0.1, 0, 0], r0, r1)
+    assert path.angle > 0.0
+    rotations = path.rotations(np.linspace(0.0, 1.0, 5))
+    assert np.all(np.isfinite(rotations))
+    assert np.array_equal(rotations, np.broadcast_to(r0, rotations.shape))
