@@ -3,6 +3,7 @@ repeated, and prints project, peer, ratio (median) and the spread (min-max of th
 ratios), so the figures come from the same minutes of a noisy shared machine.
 
 Run: python benchmarks/peers.py [--repeats N] [--lines 1000,10000,100000] [--skip-scaling]
+                                [--only sim,movej,timing,parse,ik,moves,export,cold,scaling]
 (It also runs in a checkout from before issue 17, copied there, for the "before" figures: rows
 that need the newer internals are left out.)
 Peers are the optional `[bench]` extra (pip install -e .[bench]: ruckig, toppra, numba,
@@ -306,19 +307,27 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--lines", default="1000,10000,100000", help="program sizes for the scaling rows")
     parser.add_argument("--skip-scaling", action="store_true")
+    parser.add_argument("--only", help="comma-separated groups to run (default: all)")
     args = parser.parse_args()
+    only = set(args.only.split(",")) if args.only else None
+
+    def run(group: str) -> bool:
+        return only is None or group in only
+
     print(f"{'comparison':34s} {'robolang':>14s} {'peer':>14s}  {'ratio':>7s} [spread]")
-    simulation_rows(args.repeats)
-    movej_rows(args.repeats)
-    path_timing_rows(args.repeats)
-    parse_rows(args.repeats)
+    for group, rows in (("sim", simulation_rows), ("movej", movej_rows), ("timing", path_timing_rows),
+                        ("parse", parse_rows)):
+        if run(group):
+            rows(args.repeats)
     for name, why in (("roboticstoolbox", "batched IK vs RTB ik_LM, MOVES vs RTB ctraj + IK"),
                       ("numba", "batched IK vs a numba build of the same four-branch algorithm")):
         if not missing(name):
             print(f"not in this script yet: {why} (see benchmarks/bench_kinematics.py, bench_trajectory.py)")
-    export_rows(args.repeats)
-    cold_check_rows(args.repeats)
-    if not args.skip_scaling:
+    if run("export"):
+        export_rows(args.repeats)
+    if run("cold"):
+        cold_check_rows(args.repeats)
+    if run("scaling") and not args.skip_scaling:
         scaling_rows([int(x) for x in args.lines.split(",")])
 
 

@@ -160,6 +160,9 @@ def plan_path_timings(problems, refine: bool = True) -> list[PathTiming]:
 REFINE_ROUNDS = 3
 REFINE_SPLIT = 16
 REFINE_LOSS = 5e-4  # share of the duration a segment may lose before it is split
+# Stages timed side by side at most (about 400 bytes each while a chunk is timed): enough paths
+# per numpy step to amortise its overhead, a bounded share of memory however long the program.
+BATCH_ROWS = 1 << 16
 
 
 def _lossy_segments(prepared, timing: PathTiming) -> np.ndarray:
@@ -199,7 +202,12 @@ def _refine(prepared, segments: np.ndarray):
 
 
 def _time_prepared(prepared) -> list[PathTiming]:
-    """Time prepared paths (zero-length ones are already PathTimings), batched by shape."""
+    """Time prepared paths (zero-length ones are already PathTimings), batched by shape.
+
+    Within a shape the paths go longest first in chunks of at most `BATCH_ROWS` stages in all
+    (a longer path is a chunk of its own): the stage rows of one chunk only are alive at a time,
+    so peak memory follows the longest chunk, not the program's longest path times its path count.
+    """
     todo = [k for k, p in enumerate(prepared) if not isinstance(p, PathTiming)]
     out = list(prepared)
     groups: dict[tuple, list[int]] = {}
@@ -207,13 +215,22 @@ def _time_prepared(prepared) -> list[PathTiming]:
         _, ds, a, b, vmax, amax, cap, ap = prepared[k]
         groups.setdefault((vmax.size, ap is None), []).append(k)
     for members in groups.values():
-        if len(members) == 1:
-            k = members[0]
-            out[k] = _finish(prepared[k], _passes(_stage_constraints(*prepared[k][1:])))
-            continue
-        stages = [_stage_constraints(*prepared[k][1:]) for k in members]
-        for k, result in zip(members, _passes_batch(stages)):
-            out[k] = _finish(prepared[k], result)
+        members.sort(key=lambda k: -prepared[k][1].size)
+        start = 0
+        while start < len(members):
+            end, rows = start, 0
+            while end < len(members) and (end == start or rows + prepared[members[end]][1].size <= BATCH_ROWS):
+                rows += prepared[members[end]][1].size
+                end += 1
+            chunk = members[start:end]
+            start = end
+            if len(chunk) == 1:
+                k = chunk[0]
+                out[k] = _finish(prepared[k], _passes(_stage_constraints(*prepared[k][1:])))
+                continue
+            stages = [_stage_constraints(*prepared[k][1:]) for k in chunk]
+            for k, result in zip(chunk, _passes_batch(stages)):
+                out[k] = _finish(prepared[k], result)
     return out
 
 
@@ -426,9 +443,11 @@ def _passes(st: _Stages):
 def _passes_batch(stages: list[_Stages]) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """`_passes` for many paths side by side: stage i of every path in one numpy step.
 
-    Paths are sorted longest first and left-aligned, so at stage i the paths still running are a
-    leading slice [:n_i] (no work on padding). A path's stages beyond its end keep x = 0, which
-    is exactly the rest state its backward pass starts from.
+    Paths are sorted longest first, so at stage i the paths still running are a leading slice
+    [:n_i] (no work on paths that have ended). The rows are packed stage-major without padding:
+    stage i of the running paths is the contiguous block [off[i], off[i] + n_i), so memory is the
+    paths' own stage count, whatever the spread of their lengths. A path's grid points beyond its
+    end are not stored; its last one keeps x = 0, the rest state its backward pass starts from.
     """
     order = sorted(range(len(stages)), key=lambda p: -stages[p].ds.size)
     ordered = [stages[p] for p in order]
@@ -436,63 +455,70 @@ def _passes_batch(stages: list[_Stages]) -> list[tuple[np.ndarray, np.ndarray, n
     K = np.array([st.ds.size for st in ordered])
     Kmax = int(K[0])
     running = np.searchsorted(-K, -np.arange(Kmax), side="left")  # running[i] = #paths with K > i
-    m, m_up = ordered[0].dyn_A.shape[1], ordered[0].fw_G.shape[1]
-    inf = math.inf
-    # stage-major so that stage i of the running paths is one contiguous slice
-    A = np.full((Kmax, P, m), inf)
-    B = np.zeros((Kmax, P, m))
-    G = np.full((Kmax, P, m_up), inf)
-    H = np.zeros((Kmax, P, m_up))
-    xs = np.zeros((Kmax, P))
-    xs_code = np.zeros((Kmax, P), dtype=int)
-    ds = np.ones((Kmax, P))
-    for p, st in enumerate(ordered):
-        k = st.ds.size
-        A[:k, p], B[:k, p], G[:k, p], H[:k, p] = st.dyn_A, st.dyn_B, st.fw_G, st.fw_H
-        xs[:k, p], xs_code[:k, p], ds[:k, p] = st.xs, st.xs_code, st.ds
+    off = np.concatenate(([0], np.cumsum(running)))  # stage i of path p is row off[i] + p
+    # grid point i of path p (i <= K_p) is row goff[i] + p; gcount[i] = #paths with K >= i
+    gcount = np.concatenate(([P], running))
+    goff = np.concatenate(([0], np.cumsum(gcount)))
+    rows = np.concatenate([off[:k] + p for p, k in enumerate(K.tolist())])
+    grows = [goff[:k + 1] + p for p, k in enumerate(K.tolist())]
     code = ordered[0].code
+    inf = math.inf
 
-    hi = np.zeros((Kmax + 1, P))
-    hi_code = np.zeros((Kmax + 1, P), dtype=int)
-    dyn_code = np.zeros((Kmax, P), dtype=int)
+    def packed(field: str) -> np.ndarray:
+        parts = [getattr(st, field) for st in ordered]
+        out = np.empty((int(off[-1]),) + parts[0].shape[1:], dtype=parts[0].dtype)
+        out[rows] = np.concatenate(parts)
+        return out
+
+    A, B, G, H = packed("dyn_A"), packed("dyn_B"), packed("fw_G"), packed("fw_H")
+    xs, xs_code, ds = packed("xs"), packed("xs_code"), packed("ds")
+
+    G_rows = int(goff[-1])
+    hi = np.zeros(G_rows)
+    hi_code = np.zeros(G_rows, dtype=int)
+    dyn_code = np.zeros(int(off[-1]), dtype=int)
     h = np.zeros(P)
     for i in range(Kmax - 1, -1, -1):
-        n = running[i]
-        cand = A[i, :n] + B[i, :n] * h[:n, None]
+        n = int(running[i])
+        r0, r1 = int(off[i]), int(off[i]) + n
+        cand = A[r0:r1] + B[r0:r1] * h[:n, None]
         j = cand.argmin(axis=1)
         best = cand.min(axis=1)
         cj = code[j]
-        dyn_code[i, :n] = np.where(best != inf, cj, 0)
-        tighter = best < xs[i, :n]
-        hi_code[i, :n] = np.where(tighter, cj, xs_code[i, :n])
-        h[:n] = np.maximum(np.minimum(best, xs[i, :n]), 0.0)  # = best where tighter, else xs
-        hi[i, :n] = h[:n]
+        dyn_code[r0:r1] = np.where(best != inf, cj, 0)
+        tighter = best < xs[r0:r1]
+        g0 = int(goff[i])
+        hi_code[g0:g0 + n] = np.where(tighter, cj, xs_code[r0:r1])
+        h[:n] = np.maximum(np.minimum(best, xs[r0:r1]), 0.0)  # = best where tighter, else xs
+        hi[g0:g0 + n] = h[:n]
 
-    x = np.zeros((Kmax + 1, P))
-    codes = np.zeros((Kmax + 1, P), dtype=int)
+    x = np.zeros(G_rows)
+    codes = np.zeros(G_rows, dtype=int)
     xi = np.zeros(P)
     for i in range(Kmax):
-        n = running[i]
-        cand = G[i, :n] - H[i, :n] * xi[:n, None]
+        n = int(running[i])
+        r0, r1 = int(off[i]), int(off[i]) + n
+        g1 = int(goff[i + 1])  # grid point i + 1 of the running paths: rows [g1, g1 + n)
+        cand = G[r0:r1] - H[r0:r1] * xi[:n, None]
         j = cand.argmin(axis=1)
         u_static = cand.min(axis=1)
-        dsi2 = 2.0 * ds[i, :n]
-        h = hi[i + 1, :n]
+        dsi2 = 2.0 * ds[r0:r1]
+        h = hi[g1:g1 + n]
         step = xi[:n] + dsi2 * u_static
         brake = h - xi[:n] <= dsi2 * u_static
         xn = np.where(brake, h, step)
-        codes[i + 1, :n] = np.where(brake, hi_code[i + 1, :n], code[j])
+        codes[g1:g1 + n] = np.where(brake, hi_code[g1:g1 + n], code[j])
         xi[:n] = np.minimum(np.maximum(xn, 0.0), h)  # h >= 0, so this is the clamp of `_passes`
-        x[i + 1, :n] = xi[:n]
+        x[g1:g1 + n] = xi[:n]
 
     out: list = [None] * P
     for p, st in enumerate(ordered):
         k = int(K[p])
-        xp = x[:k + 1, p].copy()
+        xp = x[grows[p]]
         xp[k] = 0.0
-        cp = codes[:k + 1, p].copy()
+        cp = codes[grows[p]]
         cp[0] = cp[1]
-        cp[k] = dyn_code[k - 1, p] if st.dyn_A[k - 1].min() < inf else cp[k - 1]
+        cp[k] = dyn_code[off[k - 1] + p] if st.dyn_A[k - 1].min() < inf else cp[k - 1]
         u = (xp[1:] - xp[:-1]) / (2.0 * st.ds)
         out[order[p]] = (xp, u, cp)
     return out

@@ -63,3 +63,34 @@ def test_invalid_problem_in_a_batch_raises_like_alone():
                             max_path_speed=1.0)
     with pytest.raises(ValueError, match="strictly increasing"):
         plan_path_timings([bad])
+
+
+@pytest.mark.parametrize("rows", [1, 50, 400])
+def test_batch_in_bounded_chunks_equals_one_by_one(monkeypatch, rows):
+    """Chunks of at most `rows` stages (a longer path alone): the same timings as one by one."""
+    import runtime.path_timing as pt
+
+    rng = np.random.default_rng(17)
+    problems = [random_problem(rng, K, 0.3) for K in (120, 3, 60, 60, 1, 45, 200, 7, 7, 7, 90)]
+    problems.append(random_problem(rng, 30, 0.2, ap=0.5))
+    alone = [plan_path_timing(p) for p in problems]
+    monkeypatch.setattr(pt, "BATCH_ROWS", rows)
+    for one, many in zip(alone, plan_path_timings(problems)):
+        assert_same(one, many)
+
+
+def test_batch_memory_follows_the_stage_count_not_longest_times_paths():
+    """One 2,000-stage path among 300 four-stage ones: padding every path to the longest (the
+    former layout) held 2,000 x 301 stage rows, about 200 MB; the packed, chunked batch stays
+    within a few times the paths' own 3,200 stages."""
+    import tracemalloc
+
+    rng = np.random.default_rng(3)
+    problems = [random_problem(rng, 2000, 0.3)] + [random_problem(rng, 4, 0.3) for _ in range(300)]
+    tracemalloc.start()
+    try:
+        plan_path_timings(problems, refine=False)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 30e6, f"peak {peak / 1e6:.0f} MB"
