@@ -3,7 +3,7 @@ repeated, and prints project, peer, ratio (median) and the spread (min-max of th
 ratios), so the figures come from the same minutes of a noisy shared machine.
 
 Run: python benchmarks/peers.py [--repeats N] [--lines 1000,10000,100000] [--skip-scaling]
-                                [--only sim,movej,timing,parse,ik,moves,export,cold,scaling]
+                                [--only sim,movej,timing,parse,ik,export,cold,scaling]
 (It also runs in a checkout from before issue 17, copied there, for the "before" figures: rows
 that need the newer internals are left out.)
 Peers are the optional `[bench]` extra (pip install -e .[bench]: ruckig, toppra, numba,
@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import io
+import math
 import os
 import statistics
 import subprocess
@@ -249,6 +250,215 @@ def export_rows(repeats: int) -> None:
         print(f"  npz deflate level {level}: {t:.2f} s, {len(buffers[level].getvalue()) / 1e6:.2f} MB")
 
 
+def _numba_ik(solver, consts):
+    """The four-branch algorithm of kinematics/inverse.py (`candidates` + `_solve_block`'s wrap,
+    limit test and nearest-seed choice), one pose at a time, compiled by numba: the peer of the
+    numpy batch (joints, ok, branch; the failure explanation, not needed for reachable poses,
+    is left out)."""
+    import math
+
+    from numba import njit
+
+    axis_eps, reach_eps, elbow_snap, limit_eps = consts
+    d1, a1, a2, a3, d5 = solver.d1, solver.a1, solver.a2, solver.a3, solver.d5
+    lower, upper, full = np.array(solver.lower), np.array(solver.upper), np.array(solver.full_turn)
+    two_pi = 2.0 * math.pi
+    reach_tol = reach_eps * (a2 + a3)
+
+    @njit
+    def solve(positions, pitch, roll, seed, joints, ok, branch):
+        raw = np.empty((4, 5))
+        reach = np.empty(2, dtype=np.bool_)
+        for i in range(positions.shape[0]):
+            x, y, z, p, r = positions[i, 0], positions[i, 1], positions[i, 2], pitch[i], roll[i]
+            finite = (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)
+                      and math.isfinite(p) and math.isfinite(r))
+            if not finite:
+                x = y = z = p = r = 0.0
+            rho = math.hypot(x, y)
+            base = seed[i, 0] if rho < axis_eps else math.atan2(y, x)
+            cp, sp = math.cos(p), math.sin(p)
+            zw = z - d1 - d5 * sp
+            for b in range(2):
+                xw = (rho - a1 - d5 * cp) if b == 0 else (-rho - a1 + d5 * cp)
+                dist = math.hypot(xw, zw)
+                reach[b] = max(dist - (a2 + a3), abs(a2 - a3) - dist) <= reach_tol
+                c3 = min(max((dist * dist - (a2 * a2 + a3 * a3)) / (2.0 * a2 * a3), -1.0), 1.0)
+                if math.isnan(c3):
+                    c3 = 1.0
+                if abs(c3) > 1.0 - elbow_snap:
+                    c3 = 1.0 if c3 > 0 else -1.0
+                q3 = math.acos(c3)
+                shoulder = math.atan2(zw, xw)
+                k = math.atan2(a3 * math.sin(q3), a2 + a3 * c3)
+                plane = p if b == 0 else math.pi - p
+                for c, sign in ((2 * b, -1.0), (2 * b + 1, 1.0)):  # elbow up (q3 < 0), down
+                    raw[c, 0] = base + math.pi if b else base
+                    raw[c, 4] = r + math.pi if b else r
+                    raw[c, 1] = shoulder - sign * k
+                    raw[c, 2] = sign * q3
+                    raw[c, 3] = plane - raw[c, 1] - sign * q3
+            best, best_d = -1, math.inf
+            for c in range(4):
+                valid = reach[c // 2]
+                d = 0.0
+                for j in range(5):
+                    lo, hi = lower[j], upper[j]
+                    centre = seed[i, j] if full[j] else 0.5 * (lo + hi)
+                    w = raw[c, j] - two_pi * np.rint((raw[c, j] - centre) * (1.0 / two_pi))
+                    if full[j]:
+                        if w > hi + limit_eps:
+                            w -= two_pi
+                        if w < lo - limit_eps:
+                            w += two_pi
+                    valid = valid and lo - limit_eps <= w <= hi + limit_eps
+                    w = min(max(w, lo), hi)
+                    raw[c, j] = w
+                    d += (w - seed[i, j]) ** 2
+                if valid and d < best_d:
+                    best, best_d = c, d
+            ok[i] = best >= 0 and finite
+            branch[i] = best if ok[i] else -1
+            for j in range(5):
+                joints[i, j] = raw[best, j] if ok[i] else seed[i, j]
+
+    return solve
+
+
+IK_LM_TOL = 1e-12  # ik_LM's E = e^T W e / 2 < tol; its default 1e-6 leaves the tip ~1 mm off
+
+
+def _rtb_arm(robot):
+    """The arm as a Robotics Toolbox ETS (base turn, three pitch joints, roll): its FK equals
+    kinematics.forward (checked before timing)."""
+    import roboticstoolbox as rtb
+    from roboticstoolbox import ET
+
+    g = robot.geometry
+    arm = rtb.Robot(ET.tz(g.d1) * ET.Rz() * ET.tx(g.a1) * ET.Ry(flip=True) * ET.tx(g.a2)
+                    * ET.Ry(flip=True) * ET.tx(g.a3) * ET.Ry(flip=True) * ET.tx(g.d5) * ET.Rx(),
+                    name="scorbot-er-v-plus")
+    arm.qlim = np.array([robot.lower, robot.upper])
+    return arm
+
+
+def ik_rows(repeats: int) -> None:
+    """Batched IK (`solve_batch`) against a numba build of the same algorithm on 200,000 random
+    reachable poses, and against RTB's `ik_LM` per pose; MOVES expansion (line, SLERP, projection,
+    IK along the path: lang.path_check's steps) against RTB's `ctraj` + `ik_LM` from the previous
+    sample, same 301 samples."""
+    import kinematics.inverse as inv
+    from kinematics import Solver, default_robot, forward, solve_batch
+
+    robot = default_robot()
+    solver = Solver.from_model(robot)
+    rng = np.random.default_rng(0)
+    n = 200_000
+    poses = forward(robot.geometry, rng.uniform(robot.lower, robot.upper, (n, 5)))
+    positions, pitch, roll = np.ascontiguousarray(poses.positions), poses.pitch, poses.roll
+    home = np.array(robot.home, dtype=float)
+
+    def ours():
+        solve_batch(solver, positions, pitch, roll, home)
+
+    if not missing("numba"):
+        solve = _numba_ik(solver, (inv.AXIS_EPS, inv.REACH_EPS, inv.ELBOW_SNAP, inv.LIMIT_EPS))
+        seeds = np.broadcast_to(home, (n, 5))
+        joints, ok, branch = np.empty((n, 5)), np.empty(n, dtype=bool), np.empty(n, dtype=np.int8)
+        start = time.perf_counter()
+        solve(positions, pitch, roll, seeds, joints, ok, branch)  # compiles
+        compile_s = time.perf_counter() - start
+        ref = solve_batch(solver, positions, pitch, roll, home)
+        same = (np.abs(ref.joints - joints).max() <= 1e-12 and np.array_equal(ref.ok, ok)
+                and np.array_equal(ref.branch, branch))
+        t_ours, t_peer, ratios = paired(ours, lambda: solve(positions, pitch, roll, seeds, joints, ok, branch),
+                                        repeats)
+        row("batched IK vs numba, same algo", f"{n / t_ours / 1e6:.2f} M/s", f"{n / t_peer / 1e6:.2f} M/s",
+            [1.0 / r for r in ratios], "(speed fraction; goal >= 0.9)")
+        print(f"  numba: results {'equal to 1e-12' if same else 'DIFFERENT'}; import + compile "
+              f"{compile_s:.2f} s wall per process (no cache)")
+
+    if missing("roboticstoolbox"):
+        return
+    arm = _rtb_arm(robot)
+    m = 300
+    frames = np.tile(np.eye(4), (m, 1, 1))
+    frames[:, :3, :3], frames[:, :3, 3] = poses.rotations[:m], poses.positions[:m]
+    check = rng.uniform(robot.lower, robot.upper, 5)
+    fk = arm.fkine(check).A
+    mine = forward(robot.geometry, check)
+    assert np.abs(fk[:3, 3] - mine.positions[0]).max() < 1e-12 and np.abs(fk[:3, :3] - mine.rotations[0]).max() < 1e-12
+    few = (positions[:m], pitch[:m], roll[:m])
+    solutions = []
+
+    def peer():
+        solutions[:] = [arm.ik_LM(frames[i], q0=home, tol=IK_LM_TOL) for i in range(m)]
+
+    t_ours, t_peer, ratios = paired(lambda: solve_batch(solver, *few, home), peer, repeats)
+    tips = forward(robot.geometry, np.array([s.q for s in solutions])).positions
+    miss = np.linalg.norm(tips - positions[:m], axis=1)
+    within = np.mean(miss < 1e-4)
+    row(f"batched IK ({m}) vs RTB ik_LM/pose", f"{t_ours / m * 1e6:.2f} us", f"{t_peer / m * 1e6:.1f} us",
+        [1.0 / r for r in ratios], "(speed factor per pose)")
+    print(f"  ik_LM: success {np.mean([s.success for s in solutions]):.0%} by its own test, "
+          f"tip within 0.1 mm {within:.0%} (median miss {np.median(miss) * 1e3:.2f} mm); ours solved {solve_batch(solver, *few, home).ok.mean():.0%} exactly")
+    moves_rows(robot, arm, repeats)
+
+
+def ours_positions(solution, pose, goal, u) -> np.ndarray:
+    return pose.positions[0] + u[:, None] * (goal - pose.positions[0])
+
+
+def moves_rows(robot, arm, repeats: int) -> None:
+    """A 300 mm MOVES at 1 mm per sample: our expansion vs RTB ctraj + ik_LM (tolerance 1e-12,
+    a residual near ours; its default 1e-6 leaves the tip up to a millimetre off)."""
+    from roboticstoolbox import ctraj
+    from spatialmath import SE3
+
+    from kinematics import Arm, cartesian_path, project, solve_path
+
+    kin = Arm.from_model(robot)
+    start = np.array(robot.home, dtype=float)
+    pose = kin.forward(start)
+    # out along the arm's plane and down: the start frame stays reachable all the way (a 5-DOF
+    # arm cannot keep a frame across the plane), so ik_LM has a solution at every sample
+    radial = np.array([math.cos(start[0]), math.sin(start[0]), 0.0])
+    goal = pose.positions[0] + 0.24 * radial + np.array([0.0, 0.0, -0.18])
+    samples = 301
+    u = np.linspace(0.0, 1.0, samples)
+
+    def ours():
+        path = cartesian_path.line(pose.positions[0], goal, pose.rotations[0], pose.rotations[0])
+        positions, rotations = path.positions(u), path.rotations(u)
+        projection = project(positions, rotations, start[0])
+        mid = path.positions(0.5 * (u[:-1] + u[1:]))
+        return solve_path(kin.solver, robot.geometry, positions, projection.pitch, projection.roll, mid,
+                          start, projection.azimuth)
+
+    t0 = np.eye(4)
+    t0[:3, :3], t0[:3, 3] = pose.rotations[0], pose.positions[0]
+    t1 = t0.copy()
+    t1[:3, 3] = goal
+    joints, targets = [], []
+
+    def peer():
+        q = start
+        joints.clear()
+        targets.clear()
+        for frame in ctraj(SE3(t0, check=False), SE3(t1, check=False), samples):  # its own s(t)
+            targets.append(frame.t)
+            q = arm.ik_LM(frame.A, q0=q, tol=IK_LM_TOL).q
+            joints.append(q)
+
+    solution = ours()
+    t_ours, t_peer, ratios = paired(ours, peer, repeats)
+    row(f"MOVES 300 mm ({samples} samples) vs ctraj+ik_LM", f"{t_ours * 1e3:.2f} ms", f"{t_peer * 1e3:.1f} ms",
+        [1.0 / r for r in ratios], "(speed factor)")
+    ours_miss = np.linalg.norm(kin.tip(solution.joints) - ours_positions(solution, pose, goal, u), axis=1).max()
+    miss = np.linalg.norm(kin.tip(np.array(joints)) - np.array(targets), axis=1).max()
+    print(f"  tips off their path samples: ours {ours_miss * 1e3:.1e} mm, RTB {miss * 1e3:.1e} mm")
+
+
 # Runs the command and prints its wall time, CPU time, peak RSS (KB) and exit code. A small
 # launcher, so the child's peak RSS is its own: a child forked from this big process would count
 # the parent's pages it held until exec.
@@ -289,16 +499,25 @@ def cold_check_rows(repeats: int) -> None:
                   "  (goal < 0.3 s)")
 
 
+# Two 400 mm MOVES (1,600 grid segments each) appended to a generated program: with every path
+# padded to the longest one, they alone multiplied the path timing's memory.
+LONG_MOVES = "MOVES XYZPR(250, -200, 150, -90, 0)\nMOVES XYZPR(250, 200, 150, -90, 0)\n"
+
+
 def scaling_rows(line_counts: list[int]) -> None:
-    """`robolang check` and `dryrun` on programs of bench_check.generate (seed 0), one run each."""
+    """`robolang check` and `dryrun` on programs of bench_check.generate (seed 0), one run each;
+    then the 10,000-line one with LONG_MOVES appended. (The 100,000-line program runs past the
+    8-hour limit, E053: its dryrun stops after the check and the path timing.)"""
     print("scaling (program: benchmarks/bench_check.py generate(lines, seed=0)); one subprocess each:")
+    cases = [(f"{lines:>7,} lines", generate(lines), lines) for lines in line_counts]
+    cases.append(("10,000 + 2x400 mm MOVES", generate(10_000) + LONG_MOVES, 10_002))
     with tempfile.TemporaryDirectory() as tmp:
-        for lines in line_counts:
-            path = Path(tmp) / f"gen{lines}.robot"
-            path.write_text(generate(lines), encoding="utf-8")
+        for k, (label, text, lines) in enumerate(cases):
+            path = Path(tmp) / f"gen{k}.robot"
+            path.write_text(text, encoding="utf-8")
             for command in ("check", "dryrun"):
                 wall, cpu_s, rss, code = run_child(["-m", "runtime.cli.main", command, str(path)])
-                print(f"  {command:6s} {lines:>7,} lines: wall {wall:7.2f} s, CPU {cpu_s:7.2f} s, "
+                print(f"  {command:6s} {label}: wall {wall:7.2f} s, CPU {cpu_s:7.2f} s, "
                       f"{wall / lines * 1e3:6.3f} ms/line, peak RSS {rss:7.0f} MB, exit {code}")
 
 
@@ -319,10 +538,8 @@ def main() -> None:
                         ("parse", parse_rows)):
         if run(group):
             rows(args.repeats)
-    for name, why in (("roboticstoolbox", "batched IK vs RTB ik_LM, MOVES vs RTB ctraj + IK"),
-                      ("numba", "batched IK vs a numba build of the same four-branch algorithm")):
-        if not missing(name):
-            print(f"not in this script yet: {why} (see benchmarks/bench_kinematics.py, bench_trajectory.py)")
+    if run("ik"):
+        ik_rows(args.repeats)
     if run("export"):
         export_rows(args.repeats)
     if run("cold"):
