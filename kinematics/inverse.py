@@ -31,7 +31,7 @@ REACH_EPS = 1e-12  # slack on |cos q3| <= 1 for poses exactly at full stretch
 ELBOW_SNAP = 1e-12
 LIMIT_EPS = 1e-9  # rad: joint values this close outside a limit are clamped onto it
 TWO_PI = 2.0 * math.pi
-CHUNK = 32768  # poses per vectorised block: large enough to amortise numpy call overhead
+CHUNK = 8192  # poses per vectorised block: amortises numpy call overhead, stays in cache
 
 BRANCH_NAMES = ("front, elbow up", "front, elbow down", "back, elbow up", "back, elbow down")
 
@@ -81,7 +81,9 @@ class IKBatch:
 def elbow_cosine(c3: np.ndarray) -> np.ndarray:
     """cos q3 clipped to [-1, 1], NaN as 1, and snapped onto +-1 within ELBOW_SNAP, in place."""
     np.minimum(np.maximum(c3, -1.0, out=c3), 1.0, out=c3)  # cheaper than np.clip on short rows
-    c3[np.isnan(c3)] = 1.0
+    nan = np.isnan(c3)
+    if nan.any():
+        c3[nan] = 1.0
     near = np.abs(c3) > 1.0 - ELBOW_SNAP
     if near.any():
         c3[near] = np.sign(c3[near])
@@ -98,12 +100,17 @@ def candidates(solver: Solver, positions, pitch, roll, seed_base) -> tuple[np.nd
     (<= 0: reachable); too_close says it lies inside the inner circle rather than beyond reach.
     """
     s = solver
-    x, y, z = positions[:, 0], positions[:, 1], positions[:, 2]
+    x, y, z = np.ascontiguousarray(positions.T)  # contiguous rows: the ufuncs' fast loops
     rho = np.hypot(x, y)
-    base = np.where(rho < AXIS_EPS, seed_base, np.arctan2(y, x))
+    base = np.arctan2(y, x)
+    on_axis = rho < AXIS_EPS
+    if on_axis.any():
+        base = np.where(on_axis, seed_base, base)
     cp, sp = np.cos(pitch), np.sin(pitch)
     zw = z - s.d1 - s.d5 * sp
-    xw = np.stack((rho - s.a1 - s.d5 * cp, -rho - s.a1 + s.d5 * cp))  # (2, N): front, back
+    xw = np.empty((2, positions.shape[0]))  # front, back
+    np.subtract(rho - s.a1, s.d5 * cp, out=xw[0])
+    np.add(-rho - s.a1, s.d5 * cp, out=xw[1])
     dist = np.hypot(xw, zw)
     outer = dist - (s.a2 + s.a3)
     inner = abs(s.a2 - s.a3) - dist
@@ -161,9 +168,9 @@ def _wrap_joint(solver: Solver, j: int, v: np.ndarray, seed_j: np.ndarray) -> np
     lo, hi = solver.lower[j], solver.upper[j]
     centre = seed_j if solver.full_turn[j] else 0.5 * (lo + hi)
     w = v - TWO_PI * np.rint((v - centre) * (1.0 / TWO_PI))
-    if solver.full_turn[j]:
-        w = np.where(w > hi + LIMIT_EPS, w - TWO_PI, w)
-        w = np.where(w < lo - LIMIT_EPS, w + TWO_PI, w)
+    if solver.full_turn[j]:  # in place where needed: the same values as two np.where, fewer passes
+        np.subtract(w, TWO_PI, out=w, where=w > hi + LIMIT_EPS)
+        np.add(w, TWO_PI, out=w, where=w < lo - LIMIT_EPS)
     return w
 
 
@@ -198,25 +205,40 @@ def _solve_block(solver: Solver, positions, pitch, roll, seed, axis_base) -> IKB
     raw, excess, too_close = candidates(solver, positions, pitch, roll,
                                         seed_t[0] if axis_base is None else axis_base)
     reachable = excess <= REACH_EPS * (solver.a2 + solver.a3)  # (2, N)
-    valid = np.empty((4, n), dtype=bool)
-    valid[0:2], valid[2:4] = reachable[0], reachable[1]
-    dist = np.zeros((4, n))
-    wrapped = np.empty_like(raw)
-    unclipped = np.empty_like(raw)
-    for j in range(5):
-        w = unclipped[j] = _wrap_joint(solver, j, raw[j], seed_t[j])
+    # Joints 0 and 4 are the same for both elbows of a base branch (see `candidates`): they are
+    # wrapped, tested and measured on the two base branches only (rows (2, N), the others (4, N)).
+    valid2 = reachable.copy()
+    unclipped, clipped, square = [None] * 5, [None] * 5, [None] * 5
+    for j in (0, 4, 1, 2, 3):
+        if j == 1:
+            valid = np.repeat(valid2, 2, axis=0)  # (4, N), branch-major as `raw`
+        w = unclipped[j] = _wrap_joint(solver, j, raw[j, 0::2] if j in (0, 4) else raw[j], seed_t[j])
         lo, hi = solver.lower[j], solver.upper[j]
-        valid &= (w >= lo - LIMIT_EPS) & (w <= hi + LIMIT_EPS)
-        np.clip(w, lo, hi, out=wrapped[j])
-        d = wrapped[j] - seed_t[j]
-        dist += d * d
-    dist[~valid] = np.inf
+        inside = w >= lo - LIMIT_EPS
+        inside &= w <= hi + LIMIT_EPS
+        (valid2 if j in (0, 4) else valid).__iand__(inside)
+        c = clipped[j] = np.minimum(np.maximum(w, lo), hi)  # np.clip's values, less call overhead
+        d = square[j] = c - seed_t[j]
+        np.multiply(d, d, out=d)
+    # summed in joint order 0..4, as one accumulation over the joints would
+    dist = square[1].reshape(2, 2, n)
+    dist += square[0][:, None]
+    for j in (2, 3):
+        dist += square[j].reshape(2, 2, n)
+    dist += square[4][:, None]
+    dist = dist.reshape(4, n)
+    np.copyto(dist, np.inf, where=~valid)
     best = dist.argmin(axis=0)
     cols = np.arange(n)
-    ok = valid[best, cols]
+    flat4 = best * n + cols  # (branch, pose) as one index into the (4 N) rows
+    flat2 = (best >> 1) * n + cols  # the base branch's row of joints 0 and 4
+    ok = valid.reshape(-1)[flat4]
     if not all_finite:
         ok &= finite
-    joints = wrapped[:, best, cols].T
+    joints = np.empty((5, n))
+    for j in range(5):
+        np.take(clipped[j].reshape(-1), flat2 if j in (0, 4) else flat4, out=joints[j])
+    joints = joints.T
     if not ok.all():
         joints = np.where(ok[:, None], joints, seed)
     branch = np.where(ok, best, -1).astype(np.int8)
@@ -228,6 +250,7 @@ def _solve_block(solver: Solver, positions, pitch, roll, seed, axis_base) -> IKB
     close = np.zeros(n, dtype=bool)
     failed = np.flatnonzero(~ok)
     if failed.size:
+        unclipped = np.stack([np.repeat(w, 2, axis=0) if j in (0, 4) else w for j, w in enumerate(unclipped)])
         _explain(solver, failed, unclipped, reachable, excess, too_close, finite,
                  kind, amount, joint, limit, close)
     return IKBatch(joints, ok, branch, kind, amount, joint, limit, close)

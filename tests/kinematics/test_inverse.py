@@ -325,3 +325,31 @@ def test_reported_residual_is_measured_on_the_returned_joints_over_random_poses(
             assert measured < 1e-9
             on_axis_ok += i < 200
     assert on_axis_ok > 20  # the on-axis cases were really exercised
+
+
+def test_batch_with_failures_nan_seeds_and_axis_tips_in_several_chunks(monkeypatch):
+    """Joints 0 and 4 are wrapped per base branch and shared by both elbows: every field equals
+    the per-pose scalar solver, failures (reach, limits, non-finite) and on-axis tips included,
+    across chunk boundaries."""
+    import kinematics.inverse as inv
+
+    monkeypatch.setattr(inv, "CHUNK", 64)
+    rng = np.random.default_rng(11)
+    q = rng.uniform(np.array(ROBOT.lower) - 0.5, np.array(ROBOT.upper) + 0.5, (300, 5))
+    poses = forward(ROBOT.geometry, q)
+    positions = poses.positions.copy()
+    positions[::7] *= 2.5
+    positions[::11, :2] = 0.0
+    positions[::13] = np.nan
+    seeds = rng.uniform(ROBOT.lower, ROBOT.upper, (300, 5))
+    r = solve_batch(SOLVER, positions, poses.pitch, poses.roll, seeds)
+    assert 0 < r.ok.sum() < 300
+    for i in range(300):
+        one = solve_one(SOLVER, *positions[i], poses.pitch[i], poses.roll[i], tuple(seeds[i]))
+        assert bool(r.ok[i]) == one.ok
+        if one.ok:
+            assert np.allclose(r.joints[i], one.joints, atol=1e-12)
+            assert int(r.branch[i]) == one.branch
+        else:
+            assert np.array_equal(r.joints[i], seeds[i])
+            assert r.failure(i).kind is one.failure.kind
