@@ -138,9 +138,10 @@ def plan_path_timings(problems, refine: bool = True) -> list[PathTiming]:
     """`plan_path_timing` for many paths at once, with the same results.
 
     The stage constraints are row-wise, so all paths' rows are built in one go; the backward and
-    forward passes, sequential along each path, run once for all paths side by side (numpy over
-    paths instead of Python over one path's stages). For a program's many short MOVES and MOVECs
-    this is several times faster than timing them one by one.
+    forward passes, sequential along each path, run for many paths side by side (numpy over
+    paths instead of Python over one path's stages; in chunks of at most `BATCH_ROWS` stages, so
+    memory stays bounded). For a program's many short MOVES and MOVECs this is several times
+    faster than timing them one by one.
     """
     prepared = [_prepare(problem) for problem in problems]
     out = _time_prepared(prepared)
@@ -160,7 +161,7 @@ def plan_path_timings(problems, refine: bool = True) -> list[PathTiming]:
 REFINE_ROUNDS = 3
 REFINE_SPLIT = 16
 REFINE_LOSS = 5e-4  # share of the duration a segment may lose before it is split
-# Stages timed side by side at most (about 400 bytes each while a chunk is timed): enough paths
+# Stages timed side by side at most (about 1 kB each while their chunk is timed): enough paths
 # per numpy step to amortise its overhead, a bounded share of memory however long the program.
 BATCH_ROWS = 1 << 16
 
