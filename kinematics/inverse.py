@@ -195,9 +195,11 @@ def _limit_violation(solver: Solver, j: int, w: np.ndarray) -> tuple[np.ndarray,
 
 def _solve_block(solver: Solver, positions, pitch, roll, seed, axis_base) -> IKBatch:
     n = positions.shape[0]
-    finite = np.isfinite(positions).all(axis=1) & np.isfinite(pitch) & np.isfinite(roll)
-    all_finite = bool(finite.all())
+    # whole-array tests first (cheap reductions); the per-pose mask only when something is off
+    all_finite = bool(np.isfinite(positions).all() and np.isfinite(pitch).all() and np.isfinite(roll).all())
+    finite = None
     if not all_finite:
+        finite = np.isfinite(positions).all(axis=1) & np.isfinite(pitch) & np.isfinite(roll)
         positions = np.where(finite[:, None], positions, 0.0)
         pitch = np.where(finite, pitch, 0.0)
         roll = np.where(finite, roll, 0.0)
@@ -251,6 +253,8 @@ def _solve_block(solver: Solver, positions, pitch, roll, seed, axis_base) -> IKB
     failed = np.flatnonzero(~ok)
     if failed.size:
         unclipped = np.stack([np.repeat(w, 2, axis=0) if j in (0, 4) else w for j, w in enumerate(unclipped)])
+        if finite is None:
+            finite = np.ones(n, dtype=bool)
         _explain(solver, failed, unclipped, reachable, excess, too_close, finite,
                  kind, amount, joint, limit, close)
     return IKBatch(joints, ok, branch, kind, amount, joint, limit, close)
