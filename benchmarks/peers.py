@@ -375,8 +375,9 @@ def ik_rows(repeats: int) -> None:
                                         repeats)
         row("batched IK vs numba, same algo", f"{n / t_ours / 1e6:.2f} M/s", f"{n / t_peer / 1e6:.2f} M/s",
             [1.0 / r for r in ratios], "(speed fraction; goal >= 0.9)")
-        print(f"  numba: results {'equal to 1e-12' if same else 'DIFFERENT'}; import + compile "
-              f"{compile_s:.2f} s wall per process (no cache)")
+        imported = min(run_child(["-c", "import numba"])[0] for _ in range(3))
+        print(f"  numba: results {'equal to 1e-12' if same else 'DIFFERENT'}; a fresh process imports "
+              f"numba in {imported:.2f} s wall and compiles this kernel in {compile_s:.2f} s (no cache)")
 
     if missing("roboticstoolbox"):
         return
