@@ -86,7 +86,7 @@ def main() -> None:
     t_bare = best_of(args.repeats, lambda: bare.parse(text + "\n"))
     t_ours = best_of(args.repeats, lambda: parse(source))
     t_compile = best_of(args.repeats, lambda: compile_source(text, "bench.robot"))
-    from lang.reach import CheckOptions, resolve_motion
+    from runtime.motion.targets import CheckOptions, resolve_motion
     from runtime.pipeline import check_source as full_check
 
     result = check_source(text, "bench.robot", robot)

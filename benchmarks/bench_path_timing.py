@@ -1,4 +1,4 @@
-"""Benchmark `runtime.path_timing`: planning time, and durations against toppra if installed.
+"""Benchmark `runtime.motion.path_timing`: planning time, and durations against toppra if installed.
 
 Run:  python benchmarks/bench_path_timing.py [--moves N]
 
@@ -35,7 +35,7 @@ from scipy.interpolate import CubicSpline
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from runtime.path_timing import PathTimingProblem, plan_path_timing  # noqa: E402
+from runtime.motion.path_timing import PathTimingProblem, plan_path_timing  # noqa: E402
 from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 
 N_JOINTS = 5
@@ -143,9 +143,9 @@ def toppra_duration(s, q, vmax, amax, cap):
 
 def real_moves_against_toppra(count: int) -> None:
     from kinematics import Solver, default_robot
-    from runtime.motions import PathMotion, Stretched
+    from runtime.motion.motions import PathMotion, Stretched
     from runtime.pipeline import check_source
-    from runtime.planner import LIMIT_MARGIN
+    from runtime.motion.planner import LIMIT_MARGIN
 
     robot = default_robot()
     solver = Solver.from_model(robot)

@@ -87,7 +87,7 @@ def simulation_rows(repeats: int) -> None:
 
     from kinematics import default_robot
     from runtime.pipeline import check_file
-    from runtime.setpoints import collect
+    from runtime.motion.setpoints import collect
     from runtime.sim import ArmSimulator, SimOptions, simulate
 
     robot = default_robot()
@@ -135,7 +135,7 @@ def movej_rows(repeats: int) -> None:
         return
     from ruckig import InputParameter, Ruckig, Trajectory
 
-    from runtime.profiles import JointMoveProblem, plan_joint_move
+    from runtime.motion.profiles import JointMoveProblem, plan_joint_move
 
     rng = np.random.default_rng(17)
     moves = [(tuple(rng.uniform(-2, 2, 5).tolist()), tuple(rng.uniform(-2, 2, 5).tolist())) for _ in range(200)]
@@ -174,7 +174,7 @@ def path_timing_rows(repeats: int) -> None:
     import toppra.algorithm as algo
     import toppra.constraint as constraint
 
-    from runtime.path_timing import plan_path_timing
+    from runtime.motion.path_timing import plan_path_timing
 
     toppra.setup_logging("WARNING")
     s, q = random_path(np.random.default_rng(20180204), 1000)
@@ -214,7 +214,7 @@ def export_rows(repeats: int) -> None:
     from kinematics import default_robot
     from runtime.export import WRITERS
     from runtime.pipeline import check_source
-    from runtime.setpoints import collect
+    from runtime.motion.setpoints import collect
 
     checked = check_source(HOUR_PROGRAM, "hour.robot", default_robot())
     plan, program = checked.plan, checked.result.program

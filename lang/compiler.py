@@ -82,11 +82,11 @@ def compile_file(path: str, *, dof: int = 5, max_tool_speed: float | None = None
 
 
 def check(result: CompileResult, robot) -> CompileResult:
-    """Add the motion checks (reach, limits, arcs) of `lang.reach` to a clean compile result."""
+    """Add the motion checks (reach, limits, arcs) of `runtime.motion.targets` to a clean compile result."""
     if result.program is None or result.has_errors:
         return result
     try:
-        from .reach import check_motion  # lazy: kinematics is only needed from here on
+        from runtime.motion.targets import check_motion  # lazy: kinematics is only needed from here on
 
         extra = tuple(check_motion(result.program, robot))
     except Exception as exc:  # noqa: BLE001

@@ -25,7 +25,7 @@ import numpy as np
 from .atomic import open_output
 from .npz import write_npz as write_npz_arrays
 from .provenance import provenance
-from .setpoints import collect, iter_blocks
+from .motion.setpoints import collect, iter_blocks
 
 FORMATS = ("csv", "json", "ros", "npz")
 ROS_FRAME = "base"  # header.frame_id; JointTrajectory points are joint space, the frame is nominal

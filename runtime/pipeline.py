@@ -15,8 +15,8 @@ from lang.compiler import CompileResult, internal_error, in_source_order, compil
 @dataclass(frozen=True, eq=False)
 class Checked:
     result: CompileResult  # program (None if errors), every diagnostic, the sources read
-    plan: object | None  # runtime.planner.Plan when there were no errors
-    steps: tuple = ()  # lang.reach.Step per instruction, when the motion check ran (editors)
+    plan: object | None  # runtime.motion.planner.Plan when there were no errors
+    steps: tuple = ()  # runtime.motion.targets.Step per instruction, when the motion check ran (editors)
 
     @property
     def diagnostics(self):
@@ -36,9 +36,9 @@ def check_compiled(result: CompileResult, robot) -> Checked:
     if result.program is None or result.has_errors:
         return Checked(result, None)
     try:
-        from lang.reach import resolve_motion
+        from runtime.motion.targets import resolve_motion
 
-        from .planner import build_plan
+        from .motion.planner import build_plan
 
         resolution = resolve_motion(result.program, robot)
         diagnostics = result.diagnostics + resolution.diagnostics

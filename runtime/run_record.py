@@ -57,7 +57,7 @@ def _sources(program, instruction) -> dict:
 
 def from_plan(plan, program) -> RunRecord:
     """The planned motion only (no simulation), for plots straight from a script."""
-    from .setpoints import collect
+    from .motion.setpoints import collect
 
     data = collect(plan)
     return RunRecord(plan.robot.joint_names, data.time, data.q, data.qd,

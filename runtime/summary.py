@@ -12,7 +12,7 @@ import numpy as np
 
 from lang import ir
 
-from .motions import JointMotion, PathMotion, Stretched
+from .motion.motions import JointMotion, PathMotion, Stretched
 
 COMMANDS = {ir.MoveJ: "MOVEJ", ir.MoveS: "MOVES", ir.MoveC: "MOVEC", ir.Home: "HOME",
             ir.SetSpeed: "SPEED", ir.Delay: "DELAY"}

@@ -1,6 +1,6 @@
 """A run's motion as pieces queried by program time τ, so it can be slowed, held and resumed.
 
-The runner normally steps τ on the integer tick grid (exactly the setpoints `runtime.setpoints`
+The runner normally steps τ on the integer tick grid (exactly the setpoints `runtime.motion.setpoints`
 yields); after a pause or a stop ramp τ is off the grid and the pieces are evaluated at any τ.
 Derivatives are with respect to τ: the runner multiplies by the speed rate r = dτ/dt.
 """
@@ -12,16 +12,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from runtime.motions import JointMotion, fit_to_ticks
-from runtime.planner import LIMIT_MARGIN
-from runtime.profiles import JointMoveProblem, plan_joint_move
+from runtime.motion.motions import JointMotion, fit_to_ticks
+from runtime.motion.planner import LIMIT_MARGIN
+from runtime.motion.profiles import JointMoveProblem, plan_joint_move
 
 
 @dataclass(frozen=True, eq=False)
 class Piece:
     start_tick: int
     ticks: int
-    motion: object  # runtime.motions motion: at(t) -> (q, qd, qdd)
+    motion: object  # runtime.motion.motions motion: at(t) -> (q, qd, qdd)
     gripper_start: float  # opening, m
     gripper_end: float
     line: int | None  # source line running

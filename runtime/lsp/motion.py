@@ -161,8 +161,8 @@ def _serve(connection, robot_path: str | None) -> None:
     """The worker's loop: one request in, one report out, until the pipe closes."""
     from kinematics import load_robot
     import runtime.pipeline  # noqa: F401 - warm up the imports before the first request
-    import runtime.planner  # noqa: F401
-    import lang.reach  # noqa: F401
+    import runtime.motion.planner  # noqa: F401
+    import runtime.motion.targets  # noqa: F401
 
     robot = load_robot(robot_path)
     while True:

@@ -260,7 +260,7 @@ def simulate(plan, robot, options: SimOptions = SimOptions(),
 
     Setpoint k is the reference of the period from row k to row k + 1; row 0 is the arm at rest
     at the first setpoint."""
-    from runtime.setpoints import iter_blocks, sample_count
+    from runtime.motion.setpoints import iter_blocks, sample_count
 
     sim = ArmSimulator(robot, options)
     n = sample_count(plan)

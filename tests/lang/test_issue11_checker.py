@@ -146,7 +146,7 @@ def test_passes_that_start_elsewhere_are_still_checked():
 
 
 def test_replayed_passes_give_the_same_steps_as_checked_ones():
-    from lang.reach import resolve_motion
+    from runtime.motion.targets import resolve_motion
 
     program = compile_source("POS a = XYZPR(300, 0, 300, -90, 0)\nPOS b = XYZPR(400, 50, 250, -90, 0)\n"
                              "REPEAT 4\n  MOVES a\n  MOVEJ b\n  MOVES b\nEND\n", "t.robot").program

@@ -13,7 +13,7 @@ from runtime.export import _point_template, _points_text, csv_text, write_csv
 from runtime.npz import write_npz
 from runtime.pipeline import check_source
 from runtime.provenance import provenance
-from runtime.setpoints import iter_blocks
+from runtime.motion.setpoints import iter_blocks
 
 PROGRAM = "HOME\nMOVEJ JOINTS(10, 100, -80, -80, 20)\nCLOSE\nMOVES XYZPR(300, 0, 200, -90, 0)\nDELAY 0.3\n"
 

@@ -114,7 +114,7 @@ def test_simulate_returns_arrays_over_every_setpoint_and_reports_progress():
 
 
 def test_simulate_matches_stepping_by_hand():
-    from runtime.setpoints import collect
+    from runtime.motion.setpoints import collect
 
     robot = default_robot()
     plan = _plan(robot)
@@ -131,7 +131,7 @@ def test_simulate_matches_stepping_by_hand():
 def test_simulate_block_loop_equals_step_bit_for_bit(options):
     """`simulate` runs whole blocks (feedforward in numpy, torques and gripper after the loop);
     `step` one period at a time: every recorded value must be the same float."""
-    from runtime.setpoints import collect
+    from runtime.motion.setpoints import collect
 
     robot = default_robot()
     plan = _plan(robot)

@@ -9,7 +9,7 @@ import pytest
 
 from kinematics import default_robot, tip_positions
 from runtime.pipeline import check_file
-from runtime.setpoints import sample_count
+from runtime.motion.setpoints import sample_count
 from runtime.sim import SimOptions, simulate
 
 EXAMPLES = sorted((Path(__file__).parents[2] / "examples").glob("*.robot"))

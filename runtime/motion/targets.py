@@ -13,10 +13,10 @@ from dataclasses import dataclass
 
 from kinematics.cartesian_path import PLAN_RESOLUTION, Resolution
 
-from . import ir
-from .diagnostics import Diagnostic, Label, Severity
-from .path_check import FollowedPath, follow
-from .source import Span
+from lang import ir
+from lang.diagnostics import Diagnostic, Label, Severity
+from .follow import FollowedPath, follow
+from lang.source import Span
 
 # Orientation requests further than this from what 5 DOF reach are errors; closer ones are
 # projected silently (a hand-typed yaw of atan2(y, x) rounded to 0.1 deg must pass).

@@ -14,10 +14,10 @@ from scipy.spatial.transform import Rotation, Slerp
 from kinematics import Arm, default_robot
 from kinematics.cartesian_path import line
 from lang import ir
-from runtime.motions import PathMotion, Stretched
+from runtime.motion.motions import PathMotion, Stretched
 from runtime.pipeline import check_file, check_source
-from runtime.planner import LIMIT_MARGIN
-from runtime.setpoints import collect
+from runtime.motion.planner import LIMIT_MARGIN
+from runtime.motion.setpoints import collect
 
 ROBOT = default_robot()
 ARM = Arm.from_model(ROBOT)
@@ -329,7 +329,7 @@ def _exact_path_optimum(motion, cap, segments=8000):
     point of the line and its SLERP frame), same joint limits and tool-speed cap."""
     from kinematics import Solver, project
     from kinematics.path_ik import solve_on_branch, unwrap
-    from runtime.path_timing import PathTimingProblem, plan_path_timing
+    from runtime.motion.path_timing import PathTimingProblem, plan_path_timing
 
     u = np.linspace(0.0, 1.0, segments + 1)
     s = u * motion.scale

@@ -38,7 +38,7 @@ class Hold:
 
 @dataclass(frozen=True, eq=False)
 class JointMotion:
-    """MOVEJ and HOME: a synchronised trapezoid in joint space (runtime.profiles)."""
+    """MOVEJ and HOME: a synchronised trapezoid in joint space (runtime.motion.profiles)."""
 
     move: object  # profiles.JointMove
 

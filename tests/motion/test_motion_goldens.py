@@ -1,4 +1,4 @@
-"""Motion checks (lang/reach.py) on the corpus in motion_bad/: diagnostics against goldens.
+"""Motion checks (runtime/motion/targets.py) on the corpus in motion_bad/: diagnostics against goldens.
 
 `NAME.expected` holds the human code-frame form, so the numbers and fixes are reviewed too.
 Regenerate after an intended change with ROBOLANG_UPDATE_GOLDENS=1 and review the diff.

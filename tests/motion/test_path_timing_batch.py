@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from runtime.path_timing import PathTimingProblem, plan_path_timing, plan_path_timings
+from runtime.motion.path_timing import PathTimingProblem, plan_path_timing, plan_path_timings
 
 VMAX = np.array([0.35, 0.46, 0.46, 1.45, 1.85])
 AMAX = np.array([1.4, 1.8, 1.8, 5.8, 7.4])

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import ir
-from .diagnostics import Severity
+from lang import ir
+from lang.diagnostics import Severity
 
 # SLERP between two reachable frames generally leaves the reachable set in between; the planner
 # projects it (the dry run reports the residual per move). Only large departures are warned.

@@ -15,14 +15,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog
 
-from runtime.path_timing import (
+from runtime.motion.path_timing import (
     LIMIT_PATH_SPEED,
     PathTiming,
     PathTimingProblem,
     describe_limit,
     plan_path_timing,
 )
-from runtime.profiles import JointMoveProblem, plan_joint_move
+from runtime.motion.profiles import JointMoveProblem, plan_joint_move
 
 GRID_REL = 1e-9
 

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq
 
-from runtime.profiles import JointMoveProblem, plan_joint_move
+from runtime.motion.profiles import JointMoveProblem, plan_joint_move
 
 REL = 1e-12  # limits may be exceeded by rounding only
 

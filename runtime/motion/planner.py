@@ -1,6 +1,6 @@
 """From the checked program to a timed plan: one motion per executed instruction.
 
-Input is `lang.reach.resolve_motion`'s steps (joints before and after each instruction, the
+Input is `runtime.motion.targets.resolve_motion`'s steps (joints before and after each instruction, the
 followed path of every MOVES and MOVEC), so the plan moves exactly as the check walked. Each
 segment starts and ends at rest and lasts a whole number of controller periods. Limits come
 from the robot file, in one place: joint velocity (scaled by SPEED for joint moves) and
@@ -39,7 +39,7 @@ class Segment:
     instruction: ir.Instruction
     start_tick: int
     ticks: int
-    motion: object  # a runtime.motions motion, or None for instructions that take no time
+    motion: object  # a runtime.motion.motions motion, or None for instructions that take no time
     gripper_start: float  # opening, m
     gripper_end: float
     requested_speed: float | None = None  # m/s, MOVES/MOVEC
@@ -86,7 +86,7 @@ def _joint_motion(robot, start, end, fraction: float, options: PlanOptions) -> J
 class _PathWork:
     """A MOVES/MOVEC path's timing problem, kept until all paths are timed together."""
 
-    followed: object  # lang.path_check.FollowedPath
+    followed: object  # runtime.motion.follow.FollowedPath
     scale: float
     s: np.ndarray
     dq: np.ndarray
@@ -134,7 +134,7 @@ def _requested_speed(step, robot) -> float:
 
 def _time_paths(steps, robot, solver) -> dict[int, PathMotion | None]:
     """Every MOVES/MOVEC path of the program timed in one batch (step index -> motion)."""
-    # A path checked once for many loop passes (lang.reach replays it) is timed once too.
+    # A path checked once for many loop passes (runtime.motion.targets replays it) is timed once too.
     first: dict[tuple, int] = {}
     same = {i: first.setdefault((id(step.path), _requested_speed(step, robot)), i)
             for i, step in enumerate(steps) if isinstance(step.instruction, (ir.MoveS, ir.MoveC))}

@@ -81,7 +81,7 @@ def test_unreachable_via_point():
 def test_a_cartesian_target_uses_the_branch_nearest_the_current_joints():
     from kinematics import Arm
     from lang.compiler import compile_source
-    from lang.reach import CheckOptions, _Walker
+    from runtime.motion.targets import CheckOptions, _Walker
 
     elbow_down = tuple(math.radians(v) for v in (0, 20, 60, -100, 0))
     pose = Arm.from_model(ROBOT).forward(elbow_down)

@@ -5,7 +5,7 @@ import math
 import numpy as np
 from hypothesis import given, strategies as st
 
-from runtime.profiles import JointMoveProblem, plan_joint_move
+from runtime.motion.profiles import JointMoveProblem, plan_joint_move
 
 
 def numpy_reference(p: JointMoveProblem):

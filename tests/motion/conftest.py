@@ -1,0 +1,6 @@
+"""The motion tests share the language tests' span checks (tests/lang/langtest_support.py)."""
+
+import os
+import sys
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "lang"))
