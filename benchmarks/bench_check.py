@@ -72,7 +72,7 @@ def main() -> None:
     from lark import Lark
 
     from kinematics import default_robot
-    from lang.compiler import check_source, compile_source  # noqa: F401 (check_source: diagnostics count)
+    from lang.compiler import compile_source
     from lang.parser import parse
     from lang.source import SourceFile
 
@@ -87,9 +87,9 @@ def main() -> None:
     t_ours = best_of(args.repeats, lambda: parse(source))
     t_compile = best_of(args.repeats, lambda: compile_source(text, "bench.robot"))
     from runtime.motion.targets import CheckOptions, resolve_motion
-    from runtime.pipeline import check_source as full_check
+    from runtime.motion.check import check_source as full_check
 
-    result = check_source(text, "bench.robot", robot)
+    result = full_check(text, "bench.robot", robot).result
     program = compile_source(text, "bench.robot").program
     targets_only = CheckOptions(paths=False)
     t_targets = best_of(args.repeats, lambda: (compile_source(text, "bench.robot"),
@@ -139,7 +139,7 @@ def hostile_case(case: str) -> None:
     import resource
 
     from kinematics import default_robot
-    from runtime.pipeline import check_source as full_check
+    from runtime.motion.check import check_source as full_check
 
     robot = default_robot()
     text = _hostile_text(case)

@@ -1,4 +1,6 @@
-"""robolang's language front end: parse, resolve and check scripts into the IR (lang.ir).
+"""robolang's language front end: text -> AST -> IR (lang.ir), with the language's diagnostics.
+
+It imports nothing of the motion: the motion checks and the planner are runtime.motion.
 
 The pipeline entry points are re-exported lazily, so importing `lang.ir` or `lang.diagnostics`
 (as the kinematics and runtime packages do) does not load the parser.
@@ -6,12 +8,11 @@ The pipeline entry points are re-exported lazily, so importing `lang.ir` or `lan
 
 from __future__ import annotations
 
-__all__ = ["CompileResult", "compile_source", "compile_file", "check", "check_file",
-           "check_source", "render", "program_to_json", "program_from_json"]
+__all__ = ["CompileResult", "compile_source", "compile_file", "render", "program_to_json",
+           "program_from_json"]
 
 _EXPORTS = {
     "CompileResult": "compiler", "compile_source": "compiler", "compile_file": "compiler",
-    "check": "compiler", "check_file": "compiler", "check_source": "compiler",
     "render": "render", "program_to_json": "ir_json", "program_from_json": "ir_json",
 }
 

@@ -1,8 +1,9 @@
-"""The pipeline: read -> parse (with INCLUDEs) -> resolve -> (optionally) motion checks.
+"""The language pipeline: read -> parse (with INCLUDEs) -> resolve, into the IR.
 
 Each phase returns data; a phase runs only if the ones before it found no errors, so a typo does
-not come back as ten follow-on problems. Nothing here prints, exits or lets an exception escape:
-an unexpected exception becomes one E999 diagnostic that says it is a bug.
+not come back as ten follow-on problems. Nothing here prints or exits. The motion checks and the
+planner follow in runtime.motion.check, which is also where an unexpected exception (a bug of
+ours) becomes one E999 diagnostic, once, for every command.
 """
 
 from __future__ import annotations
@@ -43,67 +44,40 @@ class CompileResult:
 
 def compile_source(text: str, filename: str, *, loader: Loader | None = None,
                    dof: int = 5, max_tool_speed: float | None = None,
-                   include_path: tuple[str, ...] = (), parser: Parser = parse) -> CompileResult:
+                   include_path: tuple[str, ...] = (), parser: Parser = parse,
+                   sources: dict[str, SourceFile] | None = None) -> CompileResult:
     """Compile program text; INCLUDEs are read with `loader` (default: the file system, inside
     the folder of `filename` and the folders of `include_path` only). `parser` is parser.parse
-    or one that gives the same results faster (lang.incremental)."""
-    sources: dict[str, SourceFile] = {}
-    try:
-        loader = loader or confined_loader(filename, include_path)
-        return _compile(text, filename, loader, dof, sources, max_tool_speed, parser)
-    except Exception as exc:  # noqa: BLE001 - the pipeline must never raise
-        return internal_error(exc, filename, sources)
+    or one that gives the same results faster (lang.incremental). Every file read is added to
+    `sources` as it is read, so a caller that reports a bug of ours can show them."""
+    sources = {} if sources is None else sources
+    loader = loader or confined_loader(filename, include_path)
+    return _compile(text, filename, loader, dof, sources, max_tool_speed, parser)
 
 
 def compile_file(path: str, *, dof: int = 5, max_tool_speed: float | None = None,
-                 include_path: tuple[str, ...] = ()) -> CompileResult:
-    """Read and compile a file (UTF-8, a BOM is allowed); INCLUDEs as in compile_source."""
-    sources: dict[str, SourceFile] = {}
+                 include_path: tuple[str, ...] = (),
+                 sources: dict[str, SourceFile] | None = None) -> CompileResult:
+    """Read and compile a file (UTF-8, a BOM is allowed); INCLUDEs and `sources` as in
+    compile_source."""
+    sources = {} if sources is None else sources
     try:
-        try:
-            data = _read_bytes(path)
-        except OSError as exc:
-            empty = SourceFile.from_text(path, "")
-            sources[path] = empty
-            reason = exc.strerror or type(exc).__name__
-            return CompileResult(None, (error("E002", f"cannot read `{path}`: {reason}",
-                                              empty.span(0, 0), "unreadable"),), sources)
-        text, problem = decode(data)
-        if text is None:
-            empty = SourceFile.from_text(path, "")
-            sources[path] = empty
-            return CompileResult(None, (error("E002", f"`{path}` {problem}", empty.span(0, 0),
-                                              "not a robolang script",
-                                              help="save the file as UTF-8 text"),), sources)
-        return _compile(text, path, confined_loader(path, include_path), dof, sources,
-                        max_tool_speed)
-    except Exception as exc:  # noqa: BLE001
-        return internal_error(exc, path, sources)
-
-
-def check(result: CompileResult, robot) -> CompileResult:
-    """Add the motion checks (reach, limits, arcs) of `runtime.motion.targets` to a clean compile result."""
-    if result.program is None or result.has_errors:
-        return result
-    try:
-        from runtime.motion.targets import check_motion  # lazy: kinematics is only needed from here on
-
-        extra = tuple(check_motion(result.program, robot))
-    except Exception as exc:  # noqa: BLE001
-        name = result.program.files[0] if result.program.files else "<input>"
-        return internal_error(exc, name, dict(result.sources), result.diagnostics)
-    diagnostics = result.diagnostics + extra
-    program = None if any(d.is_error for d in extra) else result.program
-    return CompileResult(program, in_source_order(diagnostics, result.sources), result.sources)
-
-
-def check_file(path: str, robot) -> CompileResult:
-    return check(compile_file(path, dof=robot.dof, max_tool_speed=robot.max_cartesian_speed), robot)
-
-
-def check_source(text: str, filename: str, robot, *, loader: Loader | None = None) -> CompileResult:
-    return check(compile_source(text, filename, loader=loader, dof=robot.dof,
-                                max_tool_speed=robot.max_cartesian_speed), robot)
+        data = _read_bytes(path)
+    except OSError as exc:
+        empty = SourceFile.from_text(path, "")
+        sources[path] = empty
+        reason = exc.strerror or type(exc).__name__
+        return CompileResult(None, (error("E002", f"cannot read `{path}`: {reason}",
+                                          empty.span(0, 0), "unreadable"),), sources)
+    text, problem = decode(data)
+    if text is None:
+        empty = SourceFile.from_text(path, "")
+        sources[path] = empty
+        return CompileResult(None, (error("E002", f"`{path}` {problem}", empty.span(0, 0),
+                                          "not a robolang script",
+                                          help="save the file as UTF-8 text"),), sources)
+    return _compile(text, path, confined_loader(path, include_path), dof, sources,
+                    max_tool_speed)
 
 
 # --- reading ------------------------------------------------------------------------------------

@@ -58,7 +58,7 @@ def check(source: str, filename: str, robot) -> Outcome:
     """The same checker as `robolang check`, and the trajectory the loop will run."""
     from lang.compiler import refuse_includes
     from lang.render import render
-    from runtime.pipeline import check_source
+    from runtime.motion.check import check_source
 
     from .trajectory import from_plan
 

@@ -1,6 +1,6 @@
 """The motion check (reach, paths, timing) in a worker process, so it can be cancelled.
 
-The check is the one `robolang check` runs (runtime.pipeline.check_compiled). It takes up to
+The check is the one `robolang check` runs (runtime.motion.check.check_source). It takes up to
 seconds on a long program, so it runs after a pause, outside the server's process: a thread
 could not be stopped and would hold the interpreter lock while the user types. When the text
 changes the server kills the busy worker and starts a fresh one, which warms up (imports,
@@ -83,14 +83,12 @@ def overlay_loader(overlay: dict[str, str]):
 
 def run_check(request: MotionRequest, robot) -> MotionReport:
     """Compile and check one document as `robolang check` would; summarise it for hover."""
-    from lang.compiler import compile_source
-    from runtime.pipeline import check_compiled
+    from runtime.motion.check import check_source
 
     started = time.perf_counter()
     with gc_paused():
-        result = compile_source(request.text, request.filename,
-                                loader=overlay_loader(request.overlay), dof=robot.dof)
-        checked = check_compiled(result, robot)
+        checked = check_source(request.text, request.filename, robot,
+                               loader=overlay_loader(request.overlay))
         lines = summarize(checked, robot)
     duration = checked.plan.duration if checked.plan is not None else None
     return MotionReport(request.version, checked.diagnostics, dict(checked.sources), lines,
@@ -160,9 +158,7 @@ def limit_margin(robot, joints) -> tuple[int, float]:
 def _serve(connection, robot_path: str | None) -> None:
     """The worker's loop: one request in, one report out, until the pipe closes."""
     from kinematics import load_robot
-    import runtime.pipeline  # noqa: F401 - warm up the imports before the first request
-    import runtime.motion.planner  # noqa: F401
-    import runtime.motion.targets  # noqa: F401
+    import runtime.motion.check  # noqa: F401 - warm up the imports before the first request
 
     robot = load_robot(robot_path)
     while True:

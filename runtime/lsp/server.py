@@ -1,8 +1,8 @@
 """The pygls wiring: documents in, diagnostics and answers out.
 
-On every change the language phase (parse, names, units: lang.compiler) runs at once and its
-diagnostics are published. If it found no errors, the motion phase (runtime.pipeline, the same
-check as `robolang check`) is scheduled after a pause in a worker process (motion.py); a newer
+On every change the language phase of the one check (runtime.motion.check: parse, names, units)
+runs at once and its diagnostics are published. If it found no errors, the motion phase (the
+rest of the same check as `robolang check`) is scheduled after a pause in a worker process (motion.py); a newer
 change cancels it. Each phase ends with a `robolang/checked` notification {uri, version, phase,
 diagnostics, seconds} (phase: language, motion-started, motion or motion-cancelled), which
 tests and the benchmark wait for. Every request answers with a result, an empty result or an error; no input
@@ -16,17 +16,19 @@ import functools
 import os
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from lsprotocol import types
 from pygls.exceptions import JsonRpcInvalidParams
 from pygls.lsp.server import LanguageServer
 from pygls.uris import from_fs_path, to_fs_path
 
-from lang.compiler import CompileResult, compile_source
+from lang.compiler import CompileResult
 from lang.format import format_source
 from lang.incremental import ParseCache
 from lang.parser import KEYWORDS
 from lang.source import SourceFile
+from runtime.motion.check import check_source
 
 from . import convert
 from .actions import fixes
@@ -34,6 +36,9 @@ from .complete import completions, signature_help
 from .hover import hover_text
 from .index import Index, build_index
 from .motion import MotionReport, MotionRequest, MotionWorker, gc_paused, overlay_loader
+
+if TYPE_CHECKING:
+    from kinematics.robot import RobotModel
 
 DEFAULT_MOTION_DELAY = 0.4  # s of quiet typing before the motion check starts
 CHECKED = "robolang/checked"
@@ -69,7 +74,7 @@ class RobolangServer(LanguageServer):
         self.tasks: dict[str, asyncio.Task] = {}
         self.motion_lock = asyncio.Lock()
         self._worker: MotionWorker | None = None
-        self._dof: int | None = None
+        self._robot: RobotModel | None = None
 
     @property
     def worker(self) -> MotionWorker:
@@ -78,11 +83,11 @@ class RobolangServer(LanguageServer):
         return self._worker
 
     @property
-    def dof(self) -> int:
-        if self._dof is None:
+    def robot(self) -> RobotModel:
+        if self._robot is None:
             from kinematics import load_robot
-            self._dof = load_robot(self.robot_path).dof
-        return self._dof
+            self._robot = load_robot(self.robot_path)
+        return self._robot
 
     @property
     def encoding(self) -> str:
@@ -108,8 +113,9 @@ class RobolangServer(LanguageServer):
         old = self.documents.get(uri)
         cache = old.cache if old else ParseCache()
         with gc_paused():
-            result = compile_source(text, path, loader=overlay_loader(self.overlay()),
-                                    dof=self.dof, parser=cache.parse)
+            # the one check, its language phase only (the motion follows after a pause)
+            result = check_source(text, path, self.robot, loader=overlay_loader(self.overlay()),
+                                  parser=cache.parse, motion=False).result
         document = Document(uri, path, text_document.version or 0, text, result,
                             last_index=(old.index or old.last_index) if old else None,
                             published=old.published if old else set(), cache=cache)

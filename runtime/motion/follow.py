@@ -13,6 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from kinematics.arm import Arm
+from kinematics.cartesian_path import CartesianPath, Resolution
+from kinematics.robot import RobotModel
 from lang import ir
 from lang.diagnostics import Severity
 
@@ -25,13 +28,41 @@ PATH_ORIENTATION_WARNING = math.radians(5.0)
 class FollowedPath:
     """A path the arm can follow: its geometry, samples and the joints along it."""
 
-    path: object  # kinematics.cartesian_path.CartesianPath
+    path: CartesianPath
     u: np.ndarray  # (K,) sample parameters
     joints: np.ndarray  # (K, 5)
     pitch: np.ndarray  # (K,) ACL pitch of the SLERP orientation projected onto the reachable set
     roll: np.ndarray  # (K,) unwrapped along the path
     branch: int
     max_residual: float  # rad: largest angle between the joints' frames (FK) and the SLERP frames
+
+
+@dataclass(frozen=True)
+class PathStart:
+    """Where a path is followed from: the arm model and its joints before the move."""
+
+    arm: Arm
+    robot: RobotModel
+    joints: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Finding:
+    """A problem with a path, reported by the caller at the move's target (as data, so this
+    module needs nothing of the program walk that calls it)."""
+
+    code: str
+    severity: Severity
+    message: str
+    notes: tuple[str, ...] = ()
+    help: str | None = None
+    fix: tuple = ()
+
+
+@dataclass(frozen=True)
+class Followed:
+    path: FollowedPath | None  # None when the path cannot be followed (an error in `findings`)
+    findings: tuple[Finding, ...] = ()
 
 
 def end_rotation(target: ir.PoseTarget, pitch: float, roll: float) -> np.ndarray:
@@ -62,9 +93,9 @@ def _solve(arm, robot, joints, target_position, finish, arc, resolution):
     return path, u, positions, midpoints, projection, rotations, solution
 
 
-def follow(walker, move, arc, end_pitch: float, end_roll: float, resolution,
-           end_joints=None) -> FollowedPath | None:
-    """Solve the path of `move` from the walker's joints; report and return None if it fails.
+def follow(walker: PathStart, move: ir.MoveS | ir.MoveC, arc, end_pitch: float, end_roll: float,
+           resolution: Resolution, end_joints: tuple[float, ...] | None = None) -> Followed:
+    """Solve the path of `move` from the start's joints; what fails comes back as findings.
 
     The path ends in the frame of `end_joints` (the solved target), which on the base axis is
     the only place the base angle is known; without them, the frame of pitch and roll."""
@@ -81,42 +112,41 @@ def follow(walker, move, arc, end_pitch: float, end_roll: float, resolution,
     if solution.failure is not None:
         i = solution.failure_index
         where = _where(u[i], length, positions[i])
-        walker.report("E021", Severity.ERROR,
-                      f"a point {where} is unreachable: {solution.failure.describe(walker.robot)}",
-                      move.target.span, "target of this path", move.origin,
-                      notes=(f"the arm stays on the branch it starts on "
-                             f"({_branch_name(solution.branch)}) for the whole move",),
-                      **_detour(walker, move, end_pitch, end_roll, finish, resolution,
-                                (("path_fraction", round(float(u[i]), 4)),
-                                 ("position_mm", [round(float(v) * 1000, 1) for v in positions[i]]))))
-        return None
+        return Followed(None, (Finding(
+            "E021", Severity.ERROR,
+            f"a point {where} is unreachable: {solution.failure.describe(walker.robot)}",
+            notes=(f"the arm stays on the branch it starts on "
+                   f"({_branch_name(solution.branch)}) for the whole move",),
+            **_detour(walker, move, end_pitch, end_roll, finish, resolution,
+                      (("path_fraction", round(float(u[i]), 4)),
+                       ("position_mm", [round(float(v) * 1000, 1) for v in positions[i]])))),))
     if solution.jump_index is not None:
         i = solution.jump_index
         where = _where(0.5 * (u[i] + u[i + 1]), length, midpoints[i])
-        walker.report("E022", Severity.ERROR,
-                      f"the joints jump {where}: no continuous motion of this branch follows the path "
-                      f"(between two samples the arm would leave the path by {solution.jump_deviation * 1000:.1f} mm "
-                      f"and turn the tool {math.degrees(solution.jump_angle):.0f} deg away from it)",
-                      move.target.span, "target of this path", move.origin,
-                      notes=("this happens where the path passes through or near a singularity, "
-                             "e.g. the tip crossing the base axis",),
-                      **_detour(walker, move, end_pitch, end_roll, finish, resolution,
-                                (("path_fraction", round(float(0.5 * (u[i] + u[i + 1])), 4)),)))
-        return None
+        return Followed(None, (Finding(
+            "E022", Severity.ERROR,
+            f"the joints jump {where}: no continuous motion of this branch follows the path "
+            f"(between two samples the arm would leave the path by {solution.jump_deviation * 1000:.1f} mm "
+            f"and turn the tool {math.degrees(solution.jump_angle):.0f} deg away from it)",
+            notes=("this happens where the path passes through or near a singularity, "
+                   "e.g. the tip crossing the base axis",),
+            **_detour(walker, move, end_pitch, end_roll, finish, resolution,
+                      (("path_fraction", round(float(0.5 * (u[i] + u[i + 1])), 4)),))),))
     # measured on the joints returned, not taken from the projection
     joints = np.clip(solution.joints, walker.robot.lower, walker.robot.upper)
     turned = rotation_angles(walker.arm.forward(joints).rotations, rotations)
     residual = float(turned.max()) if turned.size else 0.0
+    findings: tuple[Finding, ...] = ()
     if residual > PATH_ORIENTATION_WARNING:
         i = int(np.argmax(turned))
-        walker.report("W034", Severity.WARNING,
-                      f"the SLERP orientation along this path is not reachable with 5 DOF; it is "
-                      f"projected, up to {math.degrees(residual):.1f} deg away {_where(u[i], length, positions[i])}",
-                      move.target.span, "target of this path", move.origin,
-                      notes=("a 5-DOF arm keeps its tool axis in the vertical plane through the base "
-                             "axis and the tip, which turns along this path",))
-    return FollowedPath(path, u, joints, unwrap(projection.pitch), unwrap(projection.roll),
-                        solution.branch, residual)
+        findings = (Finding(
+            "W034", Severity.WARNING,
+            f"the SLERP orientation along this path is not reachable with 5 DOF; it is "
+            f"projected, up to {math.degrees(residual):.1f} deg away {_where(u[i], length, positions[i])}",
+            notes=("a 5-DOF arm keeps its tool axis in the vertical plane through the base "
+                   "axis and the tip, which turns along this path",)),)
+    return Followed(FollowedPath(path, u, joints, unwrap(projection.pitch), unwrap(projection.roll),
+                                 solution.branch, residual), findings)
 
 
 def _where(u: float, length: float, point) -> str:
@@ -133,7 +163,8 @@ def _branch_name(branch: int) -> str:
 DETOUR_OFFSETS = (0.03, 0.06, 0.1, 0.15)  # m: how far from the straight line a detour may go
 
 
-def _detour(walker, move, pitch: float, roll: float, finish, resolution, fix: tuple) -> dict:
+def _detour(walker: PathStart, move: ir.MoveS | ir.MoveC, pitch: float, roll: float, finish,
+            resolution: Resolution, fix: tuple) -> dict:
     """Help for a MOVES that cannot be followed: an intermediate position that splits it into two
     straight moves the arm can follow, found by trying points beside the middle of the line."""
     if isinstance(move, ir.MoveC):

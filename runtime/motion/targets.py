@@ -15,7 +15,7 @@ from kinematics.cartesian_path import PLAN_RESOLUTION, Resolution
 
 from lang import ir
 from lang.diagnostics import Diagnostic, Label, Severity
-from .follow import FollowedPath, follow
+from .follow import FollowedPath, PathStart, follow
 from lang.source import Span
 
 # Orientation requests further than this from what 5 DOF reach are errors; closer ones are
@@ -346,8 +346,13 @@ def _follow_move(walker: _Walker, move) -> FollowedPath | None:
     if not walker.options.paths:
         walker.move_to(resolved, move.target.span, move.origin, warn_zero=isinstance(move, ir.MoveS))
         return None
-    followed = follow(walker, move, arc, resolved.pitch, resolved.roll, walker.options.resolution,
-                      resolved.joints)
+    outcome = follow(PathStart(walker.arm, walker.robot, walker.joints), move, arc, resolved.pitch,
+                     resolved.roll, walker.options.resolution, resolved.joints)
+    for found in outcome.findings:
+        walker.report(found.code, found.severity, found.message, move.target.span,
+                      "target of this path", move.origin, notes=found.notes, help=found.help,
+                      fix=found.fix)
+    followed = outcome.path
     if followed is None:
         return None
     end = ResolvedTarget(tuple(float(v) for v in followed.joints[-1]), resolved.pitch, resolved.roll)

@@ -140,15 +140,22 @@ def test_error_at_end_of_file_without_newline():
     assert_spans_inside(result)
 
 
-def test_internal_errors_become_E999(monkeypatch):
+def test_internal_errors_become_E999_once_at_the_check(monkeypatch):
+    """The language phase lets a bug of ours raise; the one check (the command boundary)
+    turns it into a single E999 that shows the file it was reading."""
     import lang.compiler as compiler
+    from kinematics import default_robot
+    from runtime.motion.check import check_source
 
     def boom(*args, **kwargs):
         raise RuntimeError("simulated bug")
 
     monkeypatch.setattr(compiler, "resolve", boom)
-    result = compile_source(PARK, "x.robot")
+    with pytest.raises(RuntimeError, match="simulated bug"):
+        compile_source(PARK, "x.robot")
+    result = check_source(PARK, "x.robot", default_robot())
     assert codes(result) == ["E999"] and "bug" in result.diagnostics[0].message
+    assert result.sources["x.robot"].text == PARK
 
 
 def test_many_syntax_errors_are_capped():

@@ -1,4 +1,4 @@
-"""Motion checks (runtime/motion/targets.py) on the corpus in motion_bad/: diagnostics against goldens.
+"""The one check (runtime/motion/check.py: language, motion, planner) on the corpus in motion_bad/: diagnostics against goldens.
 
 `NAME.expected` holds the human code-frame form, so the numbers and fixes are reviewed too.
 Regenerate after an intended change with ROBOLANG_UPDATE_GOLDENS=1 and review the diff.
@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from kinematics import default_robot
-from lang.compiler import check_file
+from runtime.motion.check import check_file
 from lang.render import render
 
 from langtest_support import assert_spans_inside

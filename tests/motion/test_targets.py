@@ -5,7 +5,7 @@ import math
 import pytest
 
 from kinematics import default_robot
-from lang.compiler import check_source
+from runtime.motion.check import check_source
 
 ROBOT = default_robot()
 
@@ -55,12 +55,13 @@ def test_orientation_fix_is_reachable():
     (d,) = diagnostics("MOVES 400, 100, 300, 0, 20, 40\n")
     assert d.code == "E024"
     fix = dict(d.fix)
-    assert codes(f"MOVES 400, 100, 300, {fix['roll_deg']}, {fix['pitch_deg']}, {fix['yaw_deg']}\n") == []
+    # reachable; the one check then times it, and the planner says the path from home is slowed
+    assert codes(f"MOVES 400, 100, 300, {fix['roll_deg']}, {fix['pitch_deg']}, {fix['yaw_deg']}\n") == ["W033"]
 
 
 def test_orientation_within_tolerance_is_projected():
     yaw = math.degrees(math.atan2(100, 400))
-    assert codes(f"MOVES 400, 100, 300, 0, 0, {yaw + 0.3:.3f}\n") == []
+    assert codes(f"MOVES 400, 100, 300, 0, 0, {yaw + 0.3:.3f}\n") == ["W033"]  # planner: slowed
     assert codes(f"MOVES 400, 100, 300, 0, 0, {yaw + 1.0:.3f}\n") == ["E024"]
 
 
