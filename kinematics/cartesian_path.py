@@ -29,7 +29,6 @@ class Resolution:
     max_samples: int = 20_000
 
 
-CHECK_RESOLUTION = Resolution(length=0.004, angle=math.radians(2.0), min_samples=8, max_samples=4000)
 PLAN_RESOLUTION = Resolution()
 
 

@@ -44,10 +44,6 @@ class OrientationProjection:
     azimuth: np.ndarray  # (N,) the arm plane used
     residual: np.ndarray  # (N,) radians between requested and reachable
 
-    def nearest_rpy(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The projected orientation as (roll, pitch, yaw) in the six-value convention."""
-        return self.roll, -self.pitch, self.azimuth
-
 
 def project(positions, rotations, seed_base=0.0) -> OrientationProjection:
     """Nearest reachable orientation at each position (N, 3) for requested rotations (N, 3, 3).

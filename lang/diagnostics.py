@@ -66,6 +66,3 @@ def error(code: str, message: str, span: Span, label: str = "", **extra) -> Diag
 def warning(code: str, message: str, span: Span, label: str = "", **extra) -> Diagnostic:
     return Diagnostic(code, Severity.WARNING, message, Label(span, label), **extra)
 
-
-def has_errors(diagnostics) -> bool:
-    return any(d.is_error for d in diagnostics)

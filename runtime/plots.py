@@ -8,9 +8,14 @@ runs also get the error itself (actual - expected) per joint.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from pathlib import Path
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from kinematics.robot import RobotModel
 
 EXPECTED = dict(color="tab:red", linewidth=1.4, label="expected")
 ACTUAL = dict(color="tab:blue", linewidth=1.0, label="actual")
@@ -213,7 +218,7 @@ def gripper_figure(record):
     return "gripper", figure
 
 
-def figures(record, robot, tolerance: float | None = None) -> list:
+def figures(record, robot: RobotModel, tolerance: float | None = None) -> list:
     """Every figure for a run as (name, Figure); planned-only records get no tracking error, and
     a file without the gripper (the ROS message shape) no gripper figure."""
     out = joint_figures(record) + tool_figures(record, robot.geometry)
@@ -224,7 +229,7 @@ def figures(record, robot, tolerance: float | None = None) -> list:
     return out
 
 
-def plot_run(record, robot, folder, tolerance: float | None = None) -> list[Path]:
+def plot_run(record, robot: RobotModel, folder, tolerance: float | None = None) -> list[Path]:
     """Write every figure of a run to `folder` as PNG and SVG; returns the files written."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)

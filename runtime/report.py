@@ -8,10 +8,15 @@ against a tolerance, by default the paper's 32.5 mm gripper radius.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import math
 from dataclasses import dataclass
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from kinematics.robot import RobotModel
 
 DEFAULT_TOLERANCE = 0.0325  # m: the gripper radius the paper judges its tracking by
 SETTLE_BAND = 0.0005  # m: settled once the tip stays within 0.5 mm of the setpoint
@@ -92,7 +97,7 @@ def _stop_ticks(plan) -> list[tuple[int, int, int]]:
     return out
 
 
-def tracking_report(record, plan, robot, tolerance: float = DEFAULT_TOLERANCE) -> TrackingReport:
+def tracking_report(record, plan, robot: RobotModel, tolerance: float = DEFAULT_TOLERANCE) -> TrackingReport:
     errors = record.q - record.q_ref
     joints = tuple(JointError(name, float(np.abs(errors[:, k]).max()), float(np.sqrt(np.mean(errors[:, k] ** 2))))
                    for k, name in enumerate(record.joint_names))

@@ -7,11 +7,13 @@ script (on the caller's thread), hand the trajectory to the loop, make the run d
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import errno
 import json
 import threading
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -24,6 +26,9 @@ from .protocol import ProtocolError
 from .runner import CommandError, Runner
 from .server import Limits, Server
 from .stream import Stream
+
+if TYPE_CHECKING:
+    from kinematics.robot import RobotModel
 
 VERSION = "0.1.0"
 
@@ -49,7 +54,7 @@ class Options:
 
 
 class Controller:
-    def __init__(self, robot, options: Options) -> None:
+    def __init__(self, robot: RobotModel, options: Options) -> None:
         if options.time_scale <= 0:
             raise ValueError("--time-scale must be positive")
         self.robot, self.options = robot, options
@@ -202,10 +207,6 @@ class Controller:
             raise
         self.log.barrier(2.0)  # the run row is on disk before anyone hears of it
         return result
-
-
-def options_dict(options: Options) -> dict:
-    return asdict(options)
 
 
 def _lock_log(path: str):

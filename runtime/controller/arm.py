@@ -9,28 +9,12 @@ so the controller runs (ideal) where MuJoCo is not installed.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING
 
+from runtime.arm_state import ArmState
 
-@dataclass(frozen=True)
-class ArmState:
-    """Same fields as runtime.sim.simulator.ArmState (duck-typed: the runner reads fields)."""
-
-    time: float
-    q: tuple
-    qd: tuple
-    torque: tuple
-    gripper: float
-
-
-class ArmLike(Protocol):
-    @property
-    def period(self) -> float: ...
-
-    def reset(self, q0, gripper=None): ...
-
-    def step(self, q_ref, qd_ref, qdd_ref, gripper_ref): ...
+if TYPE_CHECKING:
+    from kinematics.robot import RobotModel
 
 
 class ArmUnavailable(Exception):
@@ -40,7 +24,7 @@ class ArmUnavailable(Exception):
 class IdealArm:
     """An arm whose actual state is its reference, one controller period per step."""
 
-    def __init__(self, robot) -> None:
+    def __init__(self, robot: RobotModel) -> None:
         self._period = float(robot.controller_period)
         self._dof = robot.dof
         self._gripper = float(robot.gripper.max_opening)
@@ -81,7 +65,7 @@ def simulator_available() -> bool:
         return False
 
 
-def make_arm(kind: str, robot):
+def make_arm(kind: str, robot: RobotModel):
     """`ideal` or `sim`; ArmUnavailable says why a `sim` cannot be had."""
     if kind == "ideal":
         return IdealArm(robot)

@@ -16,6 +16,8 @@ does: on end of input, or when it sees its parent gone.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import os
 import pickle
 import select
@@ -27,6 +29,9 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
+
+if TYPE_CHECKING:
+    from kinematics.robot import RobotModel
 
 CHECK_SECONDS = 20.0  # wall-time budget of one check
 CHECK_MEMORY = 1024 * 1024 * 1024  # bytes: resident-set budget of the worker during a check
@@ -54,7 +59,7 @@ class CheckRefused(Exception):
         self.budget = budget  # "time" or "memory"
 
 
-def check(source: str, filename: str, robot) -> Outcome:
+def check(source: str, filename: str, robot: RobotModel) -> Outcome:
     """The same checker as `robolang check`, and the trajectory the loop will run."""
     from lang.compiler import refuse_includes
     from lang.render import render
@@ -105,7 +110,7 @@ def _resident_bytes(pid: int) -> int:
 class _Worker:
     """One checker child process, started warm (robot received, language imported)."""
 
-    def __init__(self, robot) -> None:
+    def __init__(self, robot: RobotModel) -> None:
         env = dict(os.environ)
         env["PYTHONPATH"] = _ROOT + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
         self.process = subprocess.Popen(
@@ -166,7 +171,7 @@ class _Worker:
 
 
 class Checker:
-    def __init__(self, robot, inline: bool = False, *, seconds: float | None = None,
+    def __init__(self, robot: RobotModel, inline: bool = False, *, seconds: float | None = None,
                  memory: int | None = None) -> None:
         self.robot, self.inline = robot, inline
         self.seconds = CHECK_SECONDS if seconds is None else seconds

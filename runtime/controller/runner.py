@@ -10,6 +10,8 @@ goes to `Stream`, which only appends to bounded queues. Deadlines are absolute
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import concurrent.futures
 import queue
 import threading
@@ -21,6 +23,9 @@ import numpy as np
 
 from . import scaling
 from .trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from kinematics.robot import RobotModel
 
 POLICIES = ("continue", "hold", "stop")
 IDLE_WALL_PERIOD = 0.5  # s of wall time between telemetry samples while nothing runs
@@ -91,7 +96,7 @@ class LoopStats:
 
 
 class Runner:
-    def __init__(self, arm, robot, stream, log, time_scale: float = 1.0,
+    def __init__(self, arm, robot: RobotModel, stream, log, time_scale: float = 1.0,
                  policy: str = "continue", arm_kind: str = "ideal", homed: bool = True) -> None:
         from kinematics import Arm
 

@@ -9,19 +9,20 @@ from __future__ import annotations
 
 import bisect
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 
-from runtime.motion.motions import JointMotion, fit_to_ticks
-from runtime.motion.planner import LIMIT_MARGIN
-from runtime.motion.profiles import JointMoveProblem, plan_joint_move
+from kinematics.robot import RobotModel
+from runtime.motion.motions import Motion, fit_to_ticks
+from runtime.motion.planner import Plan, joint_motion
 
 
 @dataclass(frozen=True, eq=False)
 class Piece:
     start_tick: int
     ticks: int
-    motion: object  # runtime.motion.motions motion: at(t) -> (q, qd, qdd)
+    motion: Motion
     gripper_start: float  # opening, m
     gripper_end: float
     line: int | None  # source line running
@@ -116,7 +117,7 @@ def _file(instruction) -> str | None:
     return origin.span.file if origin is not None else None
 
 
-def from_plan(plan) -> Trajectory:
+def from_plan(plan: Plan) -> Trajectory:
     """A checked program's plan: one piece per segment that takes time."""
     pieces = tuple(Piece(s.start_tick, s.ticks, s.motion, s.gripper_start, s.gripper_end,
                          _line(s.instruction), _file(s.instruction))
@@ -139,14 +140,13 @@ def relocate(trajectory: Trajectory, locate) -> Trajectory:
                       line, file)
 
 
-def home_move(robot, start, gripper: float, fraction: float = 0.5) -> Trajectory:
-    """A synchronised joint move from `start` to the robot's home (the `home` command)."""
+def home_move(robot: RobotModel, start: Sequence[float], gripper: float,
+              fraction: float = 0.5) -> Trajectory:
+    """A synchronised joint move from `start` to the robot's home (the `home` command), planned
+    by the planner as a HOME in a program is."""
     start = tuple(float(v) for v in start)
-    problem = JointMoveProblem(
-        start=start, goal=tuple(robot.home),
-        max_velocity=tuple(v * fraction * LIMIT_MARGIN for v in robot.max_speeds),
-        max_acceleration=tuple(a * LIMIT_MARGIN for a in robot.max_accels), synchronization="time")
-    motion, ticks = fit_to_ticks(JointMotion(plan_joint_move(problem)), robot.controller_period)
+    motion, ticks = fit_to_ticks(joint_motion(robot, start, robot.home, fraction),
+                                 robot.controller_period)
     pieces = (Piece(0, ticks, motion, gripper, gripper, None),) if ticks else ()
     return Trajectory(pieces, robot.controller_period, start, gripper, None)
 

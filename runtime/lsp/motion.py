@@ -10,6 +10,8 @@ summary per statement for hover (joints, reach margin, time in the cycle).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import contextlib
 import gc
 import math
@@ -20,6 +22,9 @@ from dataclasses import dataclass, replace
 
 from lang.diagnostics import Diagnostic
 from lang.source import SourceFile
+
+if TYPE_CHECKING:
+    from kinematics.robot import RobotModel
 
 MAX_TIMES = 5  # executions of one line whose times a hover lists
 
@@ -81,7 +86,7 @@ def overlay_loader(overlay: dict[str, str]):
     return load
 
 
-def run_check(request: MotionRequest, robot) -> MotionReport:
+def run_check(request: MotionRequest, robot: RobotModel) -> MotionReport:
     """Compile and check one document as `robolang check` would; summarise it for hover."""
     from runtime.motion.check import check_source
 
@@ -95,7 +100,7 @@ def run_check(request: MotionRequest, robot) -> MotionReport:
                         duration, time.perf_counter() - started)
 
 
-def summarize(checked, robot) -> dict[tuple[str, int, int], Execution]:
+def summarize(checked, robot: RobotModel) -> dict[tuple[str, int, int], Execution]:
     from lang import ir
 
     segments = checked.plan.segments if checked.plan is not None else ()
@@ -133,7 +138,7 @@ def summarize(checked, robot) -> dict[tuple[str, int, int], Execution]:
             for key, e in out.items()}
 
 
-def reach_margin(robot, joints) -> float:
+def reach_margin(robot: RobotModel, joints) -> float:
     """mm between the wrist centre's distance from the shoulder and the arm's full stretch.
 
     By the law of cosines on the upper arm (a2) and forearm (a3) with elbow angle q3 (q3 = 0
@@ -144,7 +149,7 @@ def reach_margin(robot, joints) -> float:
     return (g.wrist_reach_max - distance) * 1000.0
 
 
-def limit_margin(robot, joints) -> tuple[int, float]:
+def limit_margin(robot: RobotModel, joints) -> tuple[int, float]:
     """The joint closest to one of its limits, and how close (deg)."""
     margins = [(min(q - lo, hi - q), k + 1)
                for k, (q, lo, hi) in enumerate(zip(joints, robot.lower, robot.upper))]

@@ -74,7 +74,7 @@ def end_rotation(target: ir.PoseTarget, pitch: float, roll: float) -> np.ndarray
     return tool_rotations(yaw, pitch, roll)
 
 
-def _solve(arm, robot, joints, target_position, finish, arc, resolution):
+def _solve(arm, robot: RobotModel, joints, target_position, finish, arc, resolution):
     """Sample and solve a line (or `arc`) from `joints` to a target frame; no reporting."""
     from kinematics import cartesian_path, project, solve_path
 

@@ -1,7 +1,9 @@
 """The motions a plan is made of, each a trajectory you query by time (ruckig-style).
 
-Every motion starts and ends at rest and answers `at(t) -> (q, qd, qdd)` for an array of times
-in [0, duration], vectorised. `Stretched` slows a motion to a whole number of controller periods
+Every motion implements `Motion`: it starts and ends at rest, has a `duration` and answers
+`at(t) -> (q, qd, qdd)` for an array of times in [0, duration], vectorised; `at_ticks` samples
+it on the controller's integer tick grid (what the setpoint writer, the simulator and the
+controller all read). `Stretched` slows a motion to a whole number of controller periods
 so each move ends exactly on a setpoint: velocities scale by f, accelerations by f², f <= 1, so
 limits that held still hold.
 """
@@ -11,11 +13,35 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
+from kinematics.cartesian_path import CartesianPath
+from kinematics.inverse import Solver
 # At import, not on first use: a controller's loop must not pay for an import mid-run.
 from kinematics.path_ik import solve_on_branch
+
+from .path_timing import PathTiming
+from .profiles import JointMove
+
+Array = NDArray[np.float64]
+Sample = tuple[Array, Array, Array]  # q, qd, qdd: (n, dof) each
+
+
+class Motion(Protocol):
+    """A piece of trajectory from rest to rest, queried by time since its start."""
+
+    @property
+    def duration(self) -> float: ...
+
+    def at(self, t: ArrayLike) -> Sample: ...
+
+
+def at_ticks(motion: Motion, ticks: ArrayLike, period: float) -> Sample:
+    """The motion at whole controller periods since its start (tick k is t = k * period)."""
+    return motion.at(np.asarray(ticks, dtype=np.int64) * period)
 
 # Pure rotation has no length: its path parameter is the angle times this length, so the
 # timing problem stays well scaled. Only the joint limits bound such a move.
@@ -26,10 +52,10 @@ ROTATION_LENGTH = 0.1  # m per rad
 class Hold:
     """The arm at rest (DELAY, OPEN, CLOSE)."""
 
-    joints: np.ndarray  # (5,)
+    joints: Array  # (5,)
     duration: float
 
-    def at(self, t):
+    def at(self, t: ArrayLike) -> Sample:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         q = np.broadcast_to(self.joints, (t.size, self.joints.size)).copy()
         zero = np.zeros_like(q)
@@ -40,14 +66,14 @@ class Hold:
 class JointMotion:
     """MOVEJ and HOME: a synchronised trapezoid in joint space (runtime.motion.profiles)."""
 
-    move: object  # profiles.JointMove
+    move: JointMove
 
     @property
     def duration(self) -> float:
         return self.move.duration
 
-    def at(self, t):
-        return self.move.at(t)
+    def at(self, t: ArrayLike) -> Sample:
+        return self.move.at(np.asarray(t, dtype=float))
 
 
 @dataclass(frozen=True, eq=False)
@@ -65,7 +91,7 @@ class PathMotion:
     the same agreement at 1.75 x the sampling cost.
     """
 
-    path: object  # kinematics.cartesian_path.CartesianPath
+    path: CartesianPath
     s: np.ndarray  # (K,) path parameter of the grid samples, s = u * scale
     scale: float  # total path parameter
     joints: np.ndarray  # (K, 5) joints at the grid samples
@@ -74,8 +100,8 @@ class PathMotion:
     dq_ds: np.ndarray  # (K, 5)
     d2q_ds2: np.ndarray  # (K, 5)
     branch: int
-    timing: object  # path_timing.PathTiming
-    solver: object  # kinematics.Solver
+    timing: PathTiming
+    solver: Solver
 
     @property
     def duration(self) -> float:
@@ -108,7 +134,7 @@ class PathMotion:
         w = np.divide(s - self.s[left], width, out=np.zeros_like(s), where=width > 0)
         return left, np.minimum(np.maximum(w, 0.0), 1.0)
 
-    def at(self, t):
+    def at(self, t: ArrayLike) -> Sample:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         s, sd, sdd = self.timing.at(t)
         s = np.minimum(np.maximum(s, 0.0), self.scale)
@@ -139,7 +165,7 @@ class PathMotion:
         d1 = self.dq_ds[left] + (self.dq_ds[left + 1] - self.dq_ds[left]) * w[:, None]
         return (np.abs(d1) * self.timing.s_dot[:, None]).max(axis=0)
 
-    def tool_speed(self, t) -> np.ndarray:
+    def tool_speed(self, t: ArrayLike) -> np.ndarray:
         """Linear speed of the tool tip (m/s) at times t."""
         _, sd, _ = self.timing.at(np.atleast_1d(np.asarray(t, dtype=float)))
         length = self.path.length
@@ -150,11 +176,11 @@ class PathMotion:
 class Stretched:
     """`motion` slowed by `factor` (<= 1) to last `duration` = motion.duration / factor."""
 
-    motion: object
+    motion: Motion
     factor: float
     duration: float
 
-    def at(self, t):
+    def at(self, t: ArrayLike) -> Sample:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         q, qd, qdd = self.motion.at(np.minimum(t * self.factor, self.motion.duration))
         return q, qd * self.factor, qdd * (self.factor * self.factor)
@@ -167,7 +193,7 @@ def ticks_for(duration: float, period: float) -> int:
     return max(1, math.ceil(duration / period - 1e-9))
 
 
-def fit_to_ticks(motion, period: float):
+def fit_to_ticks(motion: Motion, period: float) -> tuple[Motion, int]:
     """The motion stretched to a whole number of periods, and that number."""
     ticks = ticks_for(motion.duration, period)
     if ticks == 0:

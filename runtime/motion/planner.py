@@ -12,15 +12,22 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from kinematics.inverse import Solver
+from kinematics.robot import RobotModel
 from lang import ir
 from lang.diagnostics import Diagnostic, Label, Severity
 
-from .motions import ROTATION_LENGTH, Hold, JointMotion, PathMotion, fit_to_ticks
-from .path_timing import PathTimingProblem, describe_limit, plan_path_timings
-from .profiles import JointMoveProblem, plan_joint_move
+from .follow import FollowedPath
+from .motions import (ROTATION_LENGTH, Array, Hold, JointMotion, Motion, PathMotion, at_ticks,
+                      fit_to_ticks)
+from .path_timing import PathTiming, PathTimingProblem, describe_limit, plan_path_timings
+from .profiles import JointMoveProblem, Synchronization, plan_joint_move
+from .targets import Step
 
 LIMIT_MARGIN = 0.995  # plan to 99.5 % of every limit; samples between grid points stay inside
 SLOWED = 0.98  # a path whose top speed stays below this share of the request was slowed
@@ -30,7 +37,7 @@ MAX_PROGRAM_SECONDS = 8 * 3600.0  # a work shift; longer programs (2.9 M setpoin
 
 @dataclass(frozen=True)
 class PlanOptions:
-    synchronization: str = "time"  # MOVEJ: "time" (time-optimal) or "phase" (straight in joints)
+    synchronization: Synchronization = "time"  # MOVEJ: "time" (time-optimal) or "phase" (straight in joints)
 
 
 @dataclass(frozen=True, eq=False)
@@ -39,7 +46,7 @@ class Segment:
     instruction: ir.Instruction
     start_tick: int
     ticks: int
-    motion: object  # a runtime.motion.motions motion, or None for instructions that take no time
+    motion: Motion | None  # None for instructions that take no time
     gripper_start: float  # opening, m
     gripper_end: float
     requested_speed: float | None = None  # m/s, MOVES/MOVEC
@@ -51,9 +58,23 @@ class Segment:
         return self.start_tick + self.ticks
 
 
+@dataclass(frozen=True)
+class PlanSample:
+    """The plan at some ticks: joints and their rates, gripper opening, instruction index."""
+
+    tick: np.ndarray  # (n,) int64
+    q: Array  # (n, dof) rad
+    qd: Array  # (n, dof) rad/s
+    qdd: Array  # (n, dof) rad/s²
+    gripper: Array  # (n,) opening, m
+    instruction: np.ndarray  # (n,) int: index into the program's instructions, -1 before any
+
+
 @dataclass(frozen=True, eq=False)
 class Plan:
-    robot: object
+    """A timed program, itself time-queryable: `at_ticks(k)` is setpoint k, `at(t)` any time."""
+
+    robot: RobotModel
     segments: tuple[Segment, ...]
     period: float
     diagnostics: tuple[Diagnostic, ...] = field(default=())
@@ -66,14 +87,47 @@ class Plan:
     def duration(self) -> float:
         return self.ticks * self.period
 
+    def at_ticks(self, ticks: ArrayLike) -> PlanSample:
+        """Setpoints at whole ticks (clamped to [0, ticks]); tick 0 is home at rest."""
+        tick = np.clip(np.atleast_1d(np.asarray(ticks, dtype=np.int64)), 0, self.ticks)
+        dof = self.robot.dof
+        q = np.broadcast_to(np.asarray(self.robot.home, dtype=float), (tick.size, dof)).copy()
+        qd, qdd = np.zeros_like(q), np.zeros_like(q)
+        gripper = np.full(tick.size, float(self.robot.gripper.max_opening))
+        instruction = np.full(tick.size, self.segments[0].index if self.segments else -1,
+                              dtype=np.int64)
+        timed = [s for s in self.segments if s.ticks > 0 and s.motion is not None]
+        if timed:
+            ends = np.array([s.end_tick for s in timed])
+            which = np.minimum(np.searchsorted(ends, tick, side="left"), len(timed) - 1)
+            for k, segment in enumerate(timed):
+                rows = np.flatnonzero((which == k) & (tick > 0))
+                if rows.size == 0 or segment.motion is None:
+                    continue
+                local = tick[rows] - segment.start_tick
+                q[rows], qd[rows], qdd[rows] = at_ticks(segment.motion, local, self.period)
+                fraction = local / segment.ticks
+                gripper[rows] = segment.gripper_start + (segment.gripper_end
+                                                         - segment.gripper_start) * fraction
+                instruction[rows] = segment.index
+        return PlanSample(tick, q, qd, qdd, gripper, instruction)
 
-def _speed_fraction(step, override: ir.Speed | None) -> float:
+    def at(self, t: ArrayLike) -> PlanSample:
+        """The plan at times t (s), on the tick grid (rounded down to a setpoint)."""
+        times = np.atleast_1d(np.asarray(t, dtype=float))
+        return self.at_ticks(np.floor(times / self.period + 1e-9).astype(np.int64))
+
+
+def _speed_fraction(step: Step, override: ir.Speed | None) -> float:
     if override is not None and override.fraction is not None:
         return override.fraction
     return step.speed
 
 
-def _joint_motion(robot, start, end, fraction: float, options: PlanOptions) -> JointMotion:
+def joint_motion(robot: RobotModel, start: Sequence[float], end: Sequence[float], fraction: float,
+                 options: PlanOptions | None = None) -> JointMotion:
+    """A joint move (MOVEJ, HOME, the controller's `home`) at `fraction` of the joint speeds."""
+    options = options or PlanOptions()
     problem = JointMoveProblem(
         start=tuple(start), goal=tuple(end),
         max_velocity=tuple(v * fraction * LIMIT_MARGIN for v in robot.max_speeds),
@@ -86,7 +140,7 @@ def _joint_motion(robot, start, end, fraction: float, options: PlanOptions) -> J
 class _PathWork:
     """A MOVES/MOVEC path's timing problem, kept until all paths are timed together."""
 
-    followed: object  # runtime.motion.follow.FollowedPath
+    followed: FollowedPath
     scale: float
     s: np.ndarray
     dq: np.ndarray
@@ -94,7 +148,7 @@ class _PathWork:
     problem: PathTimingProblem
 
 
-def _path_work(robot, followed, tool_speed: float) -> _PathWork | None:
+def _path_work(robot: RobotModel, followed: FollowedPath, tool_speed: float) -> _PathWork | None:
     """The path's timing problem, or None for a zero-length move (nothing to do)."""
     path = followed.path
     length, angle = path.length, path.angle
@@ -118,13 +172,13 @@ def _path_work(robot, followed, tool_speed: float) -> _PathWork | None:
     return _PathWork(followed, scale, s, dq, d2q, problem)
 
 
-def _path_motion(work: _PathWork, timing, solver) -> PathMotion:
+def _path_motion(work: _PathWork, timing: PathTiming, solver: Solver) -> PathMotion:
     f = work.followed
     return PathMotion(f.path, work.s, work.scale, f.joints, f.pitch, f.roll, work.dq, work.d2q,
                       f.branch, timing, solver)
 
 
-def _requested_speed(step, robot) -> float:
+def _requested_speed(step: Step, robot: RobotModel) -> float:
     """The tool speed a MOVES/MOVEC asks for, m/s: its own, or SPEED percent of the maximum."""
     override = step.instruction.speed
     if override is not None and override.linear is not None:
@@ -132,7 +186,8 @@ def _requested_speed(step, robot) -> float:
     return _speed_fraction(step, override) * robot.max_cartesian_speed
 
 
-def _time_paths(steps, robot, solver) -> dict[int, PathMotion | None]:
+def _time_paths(steps: Sequence[Step], robot: RobotModel,
+                solver: Solver) -> dict[int, PathMotion | None]:
     """Every MOVES/MOVEC path of the program timed in one batch (step index -> motion)."""
     # A path checked once for many loop passes (runtime.motion.targets replays it) is timed once too.
     first: dict[tuple, int] = {}
@@ -153,7 +208,7 @@ def _top_tool_speed(motion: PathMotion) -> float:
     return float(np.max(motion.timing.s_dot)) * motion.path.length / motion.scale if motion.scale > 0 else 0.0
 
 
-def _slowed(segment: Segment, motion: PathMotion, robot) -> Diagnostic | None:
+def _slowed(segment: Segment, motion: PathMotion, robot: RobotModel) -> Diagnostic | None:
     """W033 when a joint velocity limit, not the request, capped the path's top speed."""
     if segment.requested_speed is None or motion.path.length < ZERO_PATH:
         return None  # no length: a pure reorientation has no tool speed to fall short of
@@ -186,7 +241,8 @@ def _slowed(segment: Segment, motion: PathMotion, robot) -> Diagnostic | None:
         help_text, (("speed_mm_s", round(reached * 1000, 1)),), instruction.origin.chain)
 
 
-def build_plan(program: ir.Program, steps, robot, options: PlanOptions | None = None) -> Plan:
+def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
+               options: PlanOptions | None = None) -> Plan:
     """Time every step; `steps` must come from a resolution without errors."""
     from kinematics import Solver
 
@@ -208,7 +264,7 @@ def build_plan(program: ir.Program, steps, robot, options: PlanOptions | None = 
         motion = None
         if isinstance(instruction, (ir.MoveJ, ir.Home)):
             fraction = _speed_fraction(step, instruction.speed)
-            motion = _joint_motion(robot, step.start, step.end, fraction, options)
+            motion = joint_motion(robot, step.start, step.end, fraction, options)
         elif isinstance(instruction, (ir.MoveS, ir.MoveC)):
             requested = _requested_speed(step, robot)
             motion = paths[index]

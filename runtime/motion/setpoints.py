@@ -8,9 +8,14 @@ and never drifts). Sample 0 is the start (home, at rest); each segment contribut
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Iterator
+from typing import TYPE_CHECKING, Iterator
 
 import numpy as np
+
+from .motions import at_ticks
+
+if TYPE_CHECKING:
+    from .planner import Plan
 
 BLOCK_TICKS = 20_000  # samples per block: bounds memory for long segments
 
@@ -29,11 +34,11 @@ class SetpointBlock:
         return int(self.tick.size)
 
 
-def sample_count(plan) -> int:
+def sample_count(plan: Plan) -> int:
     return plan.ticks + 1
 
 
-def _start_block(plan) -> SetpointBlock:
+def _start_block(plan: Plan) -> SetpointBlock:
     q = np.array(plan.robot.home, dtype=float)[None, :]
     zero = np.zeros_like(q)
     first = plan.segments[0].index if plan.segments else -1
@@ -41,17 +46,16 @@ def _start_block(plan) -> SetpointBlock:
                          np.array([plan.robot.gripper.max_opening]), np.array([first]))
 
 
-def iter_blocks(plan, block_ticks: int = BLOCK_TICKS) -> Iterator[SetpointBlock]:
+def iter_blocks(plan: Plan, block_ticks: int = BLOCK_TICKS) -> Iterator[SetpointBlock]:
     """The setpoints in time order, a block at a time."""
     yield _start_block(plan)
     period = plan.period
     for segment in plan.segments:
-        if segment.ticks == 0:
+        if segment.ticks == 0 or segment.motion is None:
             continue
         for first in range(1, segment.ticks + 1, block_ticks):
             local = np.arange(first, min(first + block_ticks, segment.ticks + 1), dtype=np.int64)
-            t_local = local * period
-            q, qd, qdd = segment.motion.at(t_local)
+            q, qd, qdd = at_ticks(segment.motion, local, period)
             fraction = local / segment.ticks
             gripper = segment.gripper_start + (segment.gripper_end - segment.gripper_start) * fraction
             tick = segment.start_tick + local
@@ -59,7 +63,7 @@ def iter_blocks(plan, block_ticks: int = BLOCK_TICKS) -> Iterator[SetpointBlock]
                                 np.full(local.size, segment.index))
 
 
-def collect(plan) -> SetpointBlock:
+def collect(plan: Plan) -> SetpointBlock:
     """Every setpoint in one block, allocated once (no second copy of the whole run)."""
     n, dof = sample_count(plan), plan.robot.dof
     out = SetpointBlock(np.empty(n, dtype=np.int64), np.empty(n), np.empty((n, dof)), np.empty((n, dof)),

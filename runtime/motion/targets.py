@@ -12,11 +12,13 @@ import math
 from dataclasses import dataclass
 
 from kinematics.cartesian_path import PLAN_RESOLUTION, Resolution
+from kinematics.robot import RobotModel
 
 from lang import ir
 from lang.diagnostics import Diagnostic, Label, Severity
-from .follow import FollowedPath, PathStart, follow
 from lang.source import Span
+
+from .follow import FollowedPath, PathStart, follow
 
 # Orientation requests further than this from what 5 DOF reach are errors; closer ones are
 # projected silently (a hand-typed yaw of atan2(y, x) rounded to 0.1 deg must pass).
@@ -72,7 +74,7 @@ def _deg(v: float) -> str:
 class _Walker:
     """Carries the joint state through the program and collects diagnostics."""
 
-    def __init__(self, robot, options: CheckOptions):
+    def __init__(self, robot: RobotModel, options: CheckOptions):
         from kinematics import Arm
 
         self.arm = Arm.from_model(robot)
@@ -276,7 +278,7 @@ def _defined_at(target) -> tuple[Label, ...]:
     return (Label(target.defined, f"`{target.name}` defined here"),)
 
 
-def resolve_motion(program: ir.Program, robot, options: CheckOptions | None = None) -> MotionResolution:
+def resolve_motion(program: ir.Program, robot: RobotModel, options: CheckOptions | None = None) -> MotionResolution:
     """Walk the program as the controller will: joints before and after every instruction,
     paths for MOVES and MOVEC, and every problem found on the way, in program order."""
     walker = _Walker(robot, options or CheckOptions())
@@ -360,6 +362,6 @@ def _follow_move(walker: _Walker, move) -> FollowedPath | None:
     return followed
 
 
-def check_motion(program: ir.Program, robot, options: CheckOptions | None = None) -> list[Diagnostic]:
+def check_motion(program: ir.Program, robot: RobotModel, options: CheckOptions | None = None) -> list[Diagnostic]:
     """Every problem with the program's targets, arcs and paths, in program order."""
     return list(resolve_motion(program, robot, options).diagnostics)

@@ -7,6 +7,8 @@ plotly.min.js): nothing is fetched from the network at run time.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import asyncio
 import contextlib
 import json
@@ -22,6 +24,9 @@ from starlette.websockets import WebSocket, WebSocketDisconnect
 from .link import Address, ControllerLink, Refused, Unreachable
 from .model import PanelModel
 from .runs import check_script, plan_path, run_figures
+
+if TYPE_CHECKING:
+    from kinematics.robot import RobotModel
 
 STATIC = Path(__file__).parent / "static"
 PUSH_INTERVAL_S = 1 / 30  # at most 30 updates a second to each page
@@ -41,7 +46,7 @@ def plotly_js() -> Path | None:
 class Panel:
     """The link, the model and their background tasks, for the app's lifetime."""
 
-    def __init__(self, robot, address: Address, name: str = "robolang panel") -> None:
+    def __init__(self, robot: RobotModel, address: Address, name: str = "robolang panel") -> None:
         self.robot, self.address, self.name = robot, address, name
         self.model: PanelModel | None = None
         self.link: ControllerLink | None = None
@@ -245,7 +250,7 @@ async def _acks(websocket: WebSocket, acked: asyncio.Event) -> None:
                 acked.set()
 
 
-def serve(robot, controller: Address, sock, on_ready=None) -> None:
+def serve(robot: RobotModel, controller: Address, sock, on_ready=None) -> None:
     """Serve the panel on the bound socket `sock` until SIGINT/SIGTERM."""
     import uvicorn
 

@@ -13,9 +13,12 @@ import collections
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 from .geometry import picture, tips_mm
+
+if TYPE_CHECKING:
+    from kinematics.robot import RobotModel
 
 DRAW_POINTS = 1500  # plotted points per run, whatever the telemetry rate
 ENDS = {"run_completed": "completed", "run_stopped": "stopped", "run_faulted": "faulted"}
@@ -68,7 +71,7 @@ def event_text(event: dict) -> str:
 
 
 class PanelModel:
-    def __init__(self, robot, address: str, on_new_run: Callable[[int], None]) -> None:
+    def __init__(self, robot: RobotModel, address: str, on_new_run: Callable[[int], None]) -> None:
         self.robot, self.address, self._on_new_run = robot, address, on_new_run
         self.version = 0
         self._wake: asyncio.Future | None = None

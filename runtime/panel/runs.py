@@ -8,6 +8,8 @@ sequence number, decimated with `every`).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import asyncio
 import json
 
@@ -19,10 +21,13 @@ from .geometry import tips_mm
 from .link import Address, Unreachable, open_link
 from .model import DRAW_POINTS, point
 
+if TYPE_CHECKING:
+    from kinematics.robot import RobotModel
+
 FIGURE_TIMEOUT_S = 20.0
 
 
-def check_script(robot, source: str, filename: str) -> dict:
+def check_script(robot: RobotModel, source: str, filename: str) -> dict:
     """What the controller would say of the script (the same checker, includes refused)."""
     from runtime.controller.checker import check
 
@@ -31,7 +36,7 @@ def check_script(robot, source: str, filename: str) -> dict:
             "text": outcome.text}
 
 
-def plan_path(robot, source: str, filename: str, points: int = DRAW_POINTS) -> list | None:
+def plan_path(robot: RobotModel, source: str, filename: str, points: int = DRAW_POINTS) -> list | None:
     """The tool tip (mm) along the planned trajectory, or None if the script does not check."""
     from runtime.controller.checker import check
 
@@ -43,7 +48,7 @@ def plan_path(robot, source: str, filename: str, points: int = DRAW_POINTS) -> l
     return tips_mm(robot, q)
 
 
-async def run_figures(robot, address: Address, run: dict, name: str) -> list:
+async def run_figures(robot: RobotModel, address: Address, run: dict, name: str) -> list:
     """The plotted points of a logged run: its telemetry from `first_seq` to `last_seq`."""
     first, last = run.get("first_seq"), run.get("last_seq")
     if first is None:

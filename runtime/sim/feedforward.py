@@ -17,13 +17,18 @@ error kd·(q̇_ref − q̇) (no kick: the planned speed is continuous).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from kinematics.robot import RobotModel
 
 FRICTION_SPEED = 1e-3  # rad/s: below this the friction feedforward fades linearly to zero
 
 
 class Feedforward:
-    def __init__(self, model, robot, period: float):
+    def __init__(self, model, robot: RobotModel, period: float):
         import mujoco
 
         self._mujoco = mujoco

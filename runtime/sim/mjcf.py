@@ -25,11 +25,12 @@ import numpy as np
 
 #: Maps the last DH frame onto the tool frame (x along the approach axis); as kinematics.forward.
 from kinematics.forward import DH_TO_TOOL
+from kinematics.robot import RobotModel
 
 GRAVITY = 9.81  # m/s², standard gravity rounded as in the drive-train checks
 
 
-def missing_dynamics_message(robot) -> str | None:
+def missing_dynamics_message(robot: RobotModel) -> str | None:
     """None when the robot can be simulated; else what its robot file must add."""
     missing = robot.missing_dynamics()
     if not missing:
@@ -75,7 +76,7 @@ def _v(values) -> str:
     return " ".join(repr(float(v)) for v in values)
 
 
-def build_mjcf(robot, *, gravity: bool = True, physics_dt: float = 0.001) -> str:
+def build_mjcf(robot: RobotModel, *, gravity: bool = True, physics_dt: float = 0.001) -> str:
     """The MJCF XML of the arm; raises ValueError naming what a robot without dynamics lacks."""
     message = missing_dynamics_message(robot)
     if message is not None:
@@ -141,7 +142,7 @@ def build_mjcf(robot, *, gravity: bool = True, physics_dt: float = 0.001) -> str
     return "\n".join(lines) + "\n"
 
 
-def load_model(robot, *, gravity: bool = True, physics_dt: float = 0.001):
+def load_model(robot: RobotModel, *, gravity: bool = True, physics_dt: float = 0.001):
     """The compiled `mujoco.MjModel` of the arm."""
     import mujoco
 

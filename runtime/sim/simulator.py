@@ -22,13 +22,18 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import dataclass
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
+
+from runtime.arm_state import ArmState
 
 from .feedforward import Feedforward
 from .mjcf import load_model, missing_dynamics_message
 from .pid import PidBank
+
+if TYPE_CHECKING:
+    from kinematics.robot import RobotModel
 
 GRIPPER_TIME_CONSTANT = 0.02  # s: finger lag behind its (already ramped) setpoint; chosen
 PROGRESS_EVERY = 5000  # samples between progress callbacks
@@ -43,19 +48,10 @@ class SimOptions:
     anti_windup: bool = True  # off only to show what it prevents (tests)
 
 
-@dataclass(frozen=True)
-class ArmState:
-    time: float
-    q: tuple[float, ...]  # measured joints (after quantization if on), rad
-    qd: tuple[float, ...]  # joint speeds from the physics (no tachometer noise), rad/s
-    torque: tuple[float, ...]  # motor torque at the joint, mean over the last period, N·m
-    gripper: float  # finger opening, m
-
-
 class ArmSimulator:
     """The arm and its controller, advanced one controller period at a time."""
 
-    def __init__(self, robot, options: SimOptions = SimOptions()):
+    def __init__(self, robot: RobotModel, options: SimOptions = SimOptions()):
         import mujoco
 
         message = missing_dynamics_message(robot)
@@ -254,7 +250,7 @@ def _finite_block(block) -> None:
                              "the simulator takes finite setpoints only")
 
 
-def simulate(plan, robot, options: SimOptions = SimOptions(),
+def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),
              progress: Callable[[int, int], None] | None = None) -> SimulationRun:
     """Run the plan's setpoints through the simulated arm; every array has the plan's N samples.
 
