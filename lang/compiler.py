@@ -152,7 +152,7 @@ def confined_loader(script: str, include_path: tuple[str, ...] = ()) -> Loader:
             raise OutsideIncludePath(errno.EACCES, "outside the script's folder")
         return _read_bytes(path)
 
-    load.roots = roots  # type: ignore[attr-defined] - for the message
+    load.roots = roots  # type: ignore[attr-defined]  # for the message
     return load
 
 

@@ -33,6 +33,8 @@ from pathlib import Path
 if TYPE_CHECKING:
     from kinematics.robot import RobotModel
 
+    from .trajectory import Trajectory
+
 CHECK_SECONDS = 20.0  # wall-time budget of one check
 CHECK_MEMORY = 1024 * 1024 * 1024  # bytes: resident-set budget of the worker during a check
 READY_SECONDS = 60.0  # starting a worker: Python, numpy and the language imported
@@ -46,7 +48,7 @@ class Outcome:
     errors: int
     diagnostics: tuple  # JSON-ready dicts (Diagnostic.to_json)
     text: str  # the diagnostics rendered for a human, no colour
-    trajectory: object | None  # runtime.controller.trajectory.Trajectory when errors == 0
+    trajectory: Trajectory | None  # when errors == 0
 
 
 class CheckRefused(Exception):

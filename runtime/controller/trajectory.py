@@ -140,7 +140,7 @@ def relocate(trajectory: Trajectory, locate) -> Trajectory:
                       line, file)
 
 
-def home_move(robot: RobotModel, start: Sequence[float], gripper: float,
+def home_move(robot: RobotModel, start: Sequence[float] | np.ndarray, gripper: float,
               fraction: float = 0.5) -> Trajectory:
     """A synchronised joint move from `start` to the robot's home (the `home` command), planned
     by the planner as a HOME in a program is."""

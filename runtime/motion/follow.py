@@ -10,11 +10,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from kinematics.arc import Arc
 from kinematics.arm import Arm
 from kinematics.cartesian_path import CartesianPath, Resolution
+from kinematics.orientation import OrientationProjection
+from kinematics.path_ik import PathSolution
 from kinematics.robot import RobotModel
 from lang import ir
 from lang.diagnostics import Severity
@@ -37,6 +41,9 @@ class FollowedPath:
     max_residual: float  # rad: largest angle between the joints' frames (FK) and the SLERP frames
 
 
+Fix = tuple[tuple[str, object], ...]  # lang.diagnostics.Diagnostic.fix
+
+
 @dataclass(frozen=True)
 class PathStart:
     """Where a path is followed from: the arm model and its joints before the move."""
@@ -56,7 +63,7 @@ class Finding:
     message: str
     notes: tuple[str, ...] = ()
     help: str | None = None
-    fix: tuple = ()
+    fix: Fix = ()
 
 
 @dataclass(frozen=True)
@@ -74,7 +81,10 @@ def end_rotation(target: ir.PoseTarget, pitch: float, roll: float) -> np.ndarray
     return tool_rotations(yaw, pitch, roll)
 
 
-def _solve(arm, robot: RobotModel, joints, target_position, finish, arc, resolution):
+def _solve(arm: Arm, robot: RobotModel, joints: tuple[float, ...], target_position: Any,
+           finish: np.ndarray, arc: Arc | None, resolution: Resolution
+           ) -> tuple[CartesianPath, np.ndarray, np.ndarray, np.ndarray, OrientationProjection,
+                      np.ndarray, PathSolution]:
     """Sample and solve a line (or `arc`) from `joints` to a target frame; no reporting."""
     from kinematics import cartesian_path, project, solve_path
 
@@ -93,7 +103,7 @@ def _solve(arm, robot: RobotModel, joints, target_position, finish, arc, resolut
     return path, u, positions, midpoints, projection, rotations, solution
 
 
-def follow(walker: PathStart, move: ir.MoveS | ir.MoveC, arc, end_pitch: float, end_roll: float,
+def follow(walker: PathStart, move: ir.MoveS | ir.MoveC, arc: Arc | None, end_pitch: float, end_roll: float,
            resolution: Resolution, end_joints: tuple[float, ...] | None = None) -> Followed:
     """Solve the path of `move` from the start's joints; what fails comes back as findings.
 
@@ -111,6 +121,7 @@ def follow(walker: PathStart, move: ir.MoveS | ir.MoveC, arc, end_pitch: float, 
     length = path.length
     if solution.failure is not None:
         i = solution.failure_index
+        assert i is not None  # a failure has a sample
         where = _where(u[i], length, positions[i])
         return Followed(None, (Finding(
             "E021", Severity.ERROR,
@@ -149,7 +160,7 @@ def follow(walker: PathStart, move: ir.MoveS | ir.MoveC, arc, end_pitch: float, 
                                  solution.branch, residual), findings)
 
 
-def _where(u: float, length: float, point) -> str:
+def _where(u: float | np.floating[Any], length: float, point: np.ndarray) -> str:
     coords = ", ".join(f"{float(v) * 1000:.1f}" for v in point)
     return f"{u * 100:.0f}% along the path ({u * length * 1000:.1f} mm, at ({coords}) mm)"
 
@@ -163,8 +174,8 @@ def _branch_name(branch: int) -> str:
 DETOUR_OFFSETS = (0.03, 0.06, 0.1, 0.15)  # m: how far from the straight line a detour may go
 
 
-def _detour(walker: PathStart, move: ir.MoveS | ir.MoveC, pitch: float, roll: float, finish,
-            resolution: Resolution, fix: tuple) -> dict:
+def _detour(walker: PathStart, move: ir.MoveS | ir.MoveC, pitch: float, roll: float,
+            finish: np.ndarray, resolution: Resolution, fix: Fix) -> dict[str, Any]:
     """Help for a MOVES that cannot be followed: an intermediate position that splits it into two
     straight moves the arm can follow, found by trying points beside the middle of the line."""
     if isinstance(move, ir.MoveC):

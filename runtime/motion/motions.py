@@ -163,7 +163,8 @@ class PathMotion:
             return np.zeros(5)
         left, w = self._weights(s)
         d1 = self.dq_ds[left] + (self.dq_ds[left + 1] - self.dq_ds[left]) * w[:, None]
-        return (np.abs(d1) * self.timing.s_dot[:, None]).max(axis=0)
+        peak: np.ndarray = (np.abs(d1) * self.timing.s_dot[:, None]).max(axis=0)
+        return peak
 
     def tool_speed(self, t: ArrayLike) -> np.ndarray:
         """Linear speed of the tool tip (m/s) at times t."""

@@ -21,6 +21,7 @@ from kinematics.inverse import Solver
 from kinematics.robot import RobotModel
 from lang import ir
 from lang.diagnostics import Diagnostic, Label, Severity
+from lang.source import Span
 
 from .follow import FollowedPath
 from .motions import (ROTATION_LENGTH, Array, Hold, JointMotion, Motion, PathMotion, at_ticks,
@@ -180,7 +181,9 @@ def _path_motion(work: _PathWork, timing: PathTiming, solver: Solver) -> PathMot
 
 def _requested_speed(step: Step, robot: RobotModel) -> float:
     """The tool speed a MOVES/MOVEC asks for, m/s: its own, or SPEED percent of the maximum."""
-    override = step.instruction.speed
+    instruction = step.instruction
+    assert isinstance(instruction, (ir.MoveS, ir.MoveC))
+    override = instruction.speed
     if override is not None and override.linear is not None:
         return override.linear
     return _speed_fraction(step, override) * robot.max_cartesian_speed
@@ -190,16 +193,19 @@ def _time_paths(steps: Sequence[Step], robot: RobotModel,
                 solver: Solver) -> dict[int, PathMotion | None]:
     """Every MOVES/MOVEC path of the program timed in one batch (step index -> motion)."""
     # A path checked once for many loop passes (runtime.motion.targets replays it) is timed once too.
-    first: dict[tuple, int] = {}
+    first: dict[tuple[int, float], int] = {}
     same = {i: first.setdefault((id(step.path), _requested_speed(step, robot)), i)
             for i, step in enumerate(steps) if isinstance(step.instruction, (ir.MoveS, ir.MoveC))}
-    work = {i: _path_work(robot, steps[i].path, _requested_speed(steps[i], robot))
-            for i in set(same.values())}
-    pending = [i for i, w in work.items() if w is not None]
-    timings = plan_path_timings([work[i].problem for i in pending])
+    work: dict[int, _PathWork | None] = {}
+    for i in set(same.values()):
+        followed = steps[i].path
+        assert followed is not None  # a checked MOVES/MOVEC has its path
+        work[i] = _path_work(robot, followed, _requested_speed(steps[i], robot))
+    pending = [(i, w) for i, w in work.items() if w is not None]
+    timings = plan_path_timings([w.problem for _, w in pending])
     motions: dict[int, PathMotion | None] = {i: None for i in work}
-    for i, timing in zip(pending, timings):
-        motions[i] = _path_motion(work[i], timing, solver)
+    for (i, w), timing in zip(pending, timings):
+        motions[i] = _path_motion(w, timing, solver)
     return {i: motions[j] for i, j in same.items()}
 
 
@@ -213,13 +219,14 @@ def _slowed(segment: Segment, motion: PathMotion, robot: RobotModel) -> Diagnost
     if segment.requested_speed is None or motion.path.length < ZERO_PATH:
         return None  # no length: a pure reorientation has no tool speed to fall short of
     reached = segment.reached_speed
-    if reached >= SLOWED * segment.requested_speed:
+    if reached is None or reached >= SLOWED * segment.requested_speed:
         return None
     peak = int(np.argmax(motion.timing.s_dot))
     code = int(motion.timing.limiting[peak])
     if code <= 0 or code > robot.dof:  # acceleration-bound: a short move, not a slowed one
         return None
     instruction = segment.instruction
+    assert isinstance(instruction, (ir.MoveS, ir.MoveC))
     # Both offers rounded down, so each gives at most what the joints allow (17 % of 600 mm/s
     # is 102 mm/s: the percentage is offered with the speed it gives).
     allowed = math.floor(reached * 1000)
@@ -252,7 +259,7 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
     gripper = robot.gripper.max_opening  # programs start with the gripper open
     tick = 0
     segments: list[Segment] = []
-    slowed_at: dict = {}  # span -> W033s: a line run many times is reported once
+    slowed_at: dict[Span, list[Diagnostic]] = {}  # span -> W033s: a line run many times is reported once
     if not all(step.ok for step in steps):
         raise ValueError("a step failed its check; plan only checked programs")
     paths = _time_paths(steps, robot, solver)
@@ -261,14 +268,14 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
         requested = reached = None
         residual = 0.0
         grip_end = gripper
-        motion = None
+        motion: Motion | None = None
         if isinstance(instruction, (ir.MoveJ, ir.Home)):
             fraction = _speed_fraction(step, instruction.speed)
             motion = joint_motion(robot, step.start, step.end, fraction, options)
         elif isinstance(instruction, (ir.MoveS, ir.MoveC)):
             requested = _requested_speed(step, robot)
             motion = paths[index]
-            residual = step.path.max_residual if motion is not None else 0.0
+            residual = step.path.max_residual if motion is not None and step.path else 0.0
         elif isinstance(instruction, ir.Delay):
             motion = Hold(np.array(step.start), instruction.seconds)
         elif isinstance(instruction, ir.Grip):
@@ -295,7 +302,7 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
     return Plan(robot, tuple(segments), period, tuple(_once_per_line(slowed_at)))
 
 
-def _too_long(instruction, seconds: float) -> Diagnostic:
+def _too_long(instruction: ir.Instruction, seconds: float) -> Diagnostic:
     """E053: a program whose setpoints would not fit in memory or on a disk is refused."""
     return Diagnostic(
         "E053", Severity.ERROR,
@@ -306,7 +313,7 @@ def _too_long(instruction, seconds: float) -> Diagnostic:
         "check DELAY times, SPEED values (mm/s vs %) and REPEAT counts", (), instruction.origin.chain)
 
 
-def _once_per_line(by_span: dict) -> list[Diagnostic]:
+def _once_per_line(by_span: dict[Span, list[Diagnostic]]) -> list[Diagnostic]:
     out = []
     for found in by_span.values():
         first = found[0]

@@ -146,7 +146,7 @@ def _single_joint_time(d: float, v: float, a: float) -> float:
 _FLOAT = frozenset((float,))
 
 
-def _floats(name: str, values, n: int | None) -> tuple[float, ...]:
+def _floats(name: str, values: tuple[float, ...], n: int | None) -> tuple[float, ...]:
     """The values as finite Python floats. A tuple or list of floats is taken as is, which keeps a
     5-joint plan at a few µs (numpy's per-call overhead was most of it); anything else goes
     through `_as_vector`, whose checks and messages stay the reference. (A finite sum means every
@@ -157,7 +157,8 @@ def _floats(name: str, values, n: int | None) -> tuple[float, ...]:
     return tuple(_as_vector(name, values, n).tolist())
 
 
-def _move(start, goal, duration, accel_time, peak_velocity, synchronization) -> JointMove:
+def _move(start: tuple[float, ...], goal: tuple[float, ...], duration: float, accel_time: tuple[float, ...],
+          peak_velocity: tuple[float, ...], synchronization: Synchronization) -> JointMove:
     """A JointMove without the frozen dataclass's six `object.__setattr__` calls (a quarter of a
     plan's time); the fields are exactly those of `JointMove(...)`."""
     move = object.__new__(JointMove)

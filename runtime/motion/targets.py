@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
+from kinematics.arc import Arc
 from kinematics.cartesian_path import PLAN_RESOLUTION, Resolution
 from kinematics.robot import RobotModel
 
@@ -82,7 +84,7 @@ class _Walker:
         self.options = options
         self.joints: tuple[float, ...] = tuple(robot.home)
         self.diagnostics: list[Diagnostic] = []
-        self._seen: set[tuple] = set()
+        self._seen: set[tuple[str, Span, str]] = set()
         # After a move fails the arm's position is unknown: checks that compare with the
         # current position (zero-length moves, arcs from here) wait for the next known state.
         self.known = True
@@ -91,7 +93,7 @@ class _Walker:
 
     def report(self, code: str, severity: Severity, message: str, span: Span, label: str,
                origin: ir.Origin, *, notes: tuple[str, ...] = (), help: str | None = None,
-               fix: tuple = (), labels: tuple[Label, ...] = ()) -> None:
+               fix: tuple[tuple[str, object], ...] = (), labels: tuple[Label, ...] = ()) -> None:
         key = (code, span, message)
         if key in self._seen:  # the same target in every loop pass: say it once
             return
@@ -139,7 +141,8 @@ class _Walker:
             pose = self.arm.solve_rpy(target.position, o.roll, o.pitch, o.yaw, self.joints,
                                       self.options.orientation_tolerance)
             solution, pitch, roll = pose.solution, pose.pitch, pose.roll
-            if not pose.ok and solution.failure.kind is FailureKind.ORIENTATION:
+            if not pose.ok and solution.failure is not None \
+                    and solution.failure.kind is FailureKind.ORIENTATION:
                 yaw = math.atan2(target.position[1], target.position[0])
                 self.report("E024", Severity.ERROR,
                             f"orientation not reachable with 5 DOF: {math.degrees(pose.residual):.2f} deg "
@@ -159,13 +162,14 @@ class _Walker:
         if solution.ok:
             return ResolvedTarget(solution.joints, pitch, roll)
         failure = solution.failure
+        assert failure is not None  # not ok: there is a reason
         if failure.kind is FailureKind.OUT_OF_REACH:
             self.report("E020", Severity.ERROR, f"target {failure.describe(self.robot)}",
                         target.span, "cannot be reached", origin, labels=_defined_at(target),
                         notes=(f"the wrist centre must lie within {_mm(self.robot.geometry.wrist_reach_max)} mm "
                                f"of the shoulder at this pitch",),
                         **self._nearest_reachable(target.position, pitch, roll))
-        elif failure.kind is FailureKind.JOINT_LIMIT:
+        elif failure.kind is FailureKind.JOINT_LIMIT and failure.joint is not None:
             joint = self.robot.joints[failure.joint]
             self.report("E023", Severity.ERROR, f"target outside joint limits: {failure.describe(self.robot)}",
                         target.span, f"joint {failure.joint + 1} ({joint.name}) out of limits", origin,
@@ -176,7 +180,8 @@ class _Walker:
                         target.span, "not finite", origin)
         return None
 
-    def _nearest_reachable(self, position, pitch: float, roll: float) -> dict:
+    def _nearest_reachable(self, position: tuple[float, ...], pitch: float,
+                           roll: float) -> dict[str, Any]:
         """Help with the nearest reachable point on the line to the shoulder, by bisection."""
         g = self.robot.geometry
         shoulder = (0.0, 0.0, g.d1)
@@ -214,7 +219,7 @@ class _Walker:
         self.joints = resolved.joints
         self.known = True
 
-    def _warn_singular(self, joints, span: Span, origin: ir.Origin) -> None:
+    def _warn_singular(self, joints: tuple[float, ...], span: Span, origin: ir.Origin) -> None:
         m = self.arm.singularity(joints)
         elbow, axis = float(m.elbow[0]), float(m.axis_distance[0])
         if elbow < NEAR_SINGULAR_ELBOW:
@@ -227,11 +232,11 @@ class _Walker:
                         f"target near a singularity: the tip is {_mm(axis)} mm from the base axis",
                         span, "on the base axis the base angle is undetermined", origin)
 
-    def tip(self):
+    def tip(self) -> tuple[float, ...]:
         pose = self.arm.forward(self.joints)
         return tuple(float(v) for v in pose.positions[0])
 
-    def check_arc(self, move: ir.MoveC):
+    def check_arc(self, move: ir.MoveC) -> Arc | None:
         """Reject arcs whose three points do not define a circle the arm can follow."""
         from kinematics.arc import ArcProblem, arc_through
 
@@ -271,7 +276,7 @@ class _Walker:
         return arc
 
 
-def _defined_at(target) -> tuple[Label, ...]:
+def _defined_at(target: ir.PoseTarget) -> tuple[Label, ...]:
     """A label at the POS line that gave a named position its coordinates."""
     if target.defined is None or target.name is None or target.defined == target.span:
         return ()
@@ -287,7 +292,7 @@ def resolve_motion(program: ir.Program, robot: RobotModel, options: CheckOptions
     # A move checked from the same joint state as before gives the same path and the same
     # diagnostics (which the walker reports once per span anyway): every pass of a REPEAT after
     # the first starts where the one before did, so each pass is solved once, not 20,000 times.
-    seen: dict[tuple, tuple] = {}
+    seen: dict[tuple[Any, ...], tuple[FollowedPath | None, bool, tuple[float, ...], bool]] = {}
     for instruction in program.instructions:
         start = walker.joints
         path = None
@@ -305,7 +310,7 @@ def resolve_motion(program: ir.Program, robot: RobotModel, options: CheckOptions
         elif isinstance(instruction, ir.MoveJ):
             resolved = walker.solve(instruction.target, instruction.origin)
             ok = resolved is not None
-            if ok:
+            if resolved is not None:
                 walker.move_to(resolved, instruction.target.span, instruction.origin)
         elif isinstance(instruction, (ir.MoveS, ir.MoveC)):
             path = _follow_move(walker, instruction)
@@ -318,19 +323,19 @@ def resolve_motion(program: ir.Program, robot: RobotModel, options: CheckOptions
     return MotionResolution(tuple(steps), tuple(walker.diagnostics))
 
 
-def _replay_key(instruction, walker: _Walker) -> tuple | None:
+def _replay_key(instruction: ir.Instruction, walker: _Walker) -> tuple[Any, ...] | None:
     """What a move's check depends on: the move as written (not which loop pass or call led to
     it) and the walker's state. None for instructions that are cheap to check again."""
     kind = instruction.__class__
-    if kind is ir.MoveS or kind is ir.MoveJ:
+    if isinstance(instruction, (ir.MoveS, ir.MoveJ)):
         return kind, instruction.target, instruction.origin.span, walker.joints, walker.known
-    if kind is ir.MoveC:
+    if isinstance(instruction, ir.MoveC):
         return (kind, instruction.target, instruction.via, instruction.origin.span,
                 walker.joints, walker.known)
     return None
 
 
-def _follow_move(walker: _Walker, move) -> FollowedPath | None:
+def _follow_move(walker: _Walker, move: ir.MoveS | ir.MoveC) -> FollowedPath | None:
     """Check a MOVES or MOVEC: target, arc geometry, then the path; move the walker along it."""
     arc = None
     if isinstance(move, ir.MoveC):
@@ -348,6 +353,7 @@ def _follow_move(walker: _Walker, move) -> FollowedPath | None:
     if not walker.options.paths:
         walker.move_to(resolved, move.target.span, move.origin, warn_zero=isinstance(move, ir.MoveS))
         return None
+    assert resolved.pitch is not None and resolved.roll is not None  # a Cartesian target's
     outcome = follow(PathStart(walker.arm, walker.robot, walker.joints), move, arc, resolved.pitch,
                      resolved.roll, walker.options.resolution, resolved.joints)
     for found in outcome.findings:
