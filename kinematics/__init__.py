@@ -10,7 +10,7 @@ from .forward import Poses, forward, forward_dh, tip_positions, tool_rotations
 from .inverse import BRANCH_NAMES, IKBatch, Solver, solve_batch
 from .inverse_scalar import IKSolution, solve_one
 from .path_ik import PathSolution, solve_path
-from .orientation import OrientationProjection, project, rotation_angles, rpy_matrices
+from .orientation import Orientation, OrientationProjection, project, rotation_angles, rpy_matrices
 from .robot import DH, ArmGeometry, Gripper, Joint, RobotModel
 from .robot_file import RobotFileError, RobotFileProblem, default_robot, load_robot, parse_robot
 from .singularity import SingularityMeasure, singularity_measure
@@ -19,7 +19,7 @@ __all__ = [
     "Arm", "PoseSolution", "FailureKind", "IKFailure", "Poses", "forward", "forward_dh",
     "tip_positions", "tool_rotations", "BRANCH_NAMES", "IKBatch", "Solver", "solve_batch",
     "IKSolution", "solve_one", "OrientationProjection", "project", "rotation_angles",
-    "rpy_matrices", "DH", "ArmGeometry", "Gripper", "Joint", "RobotModel", "RobotFileError",
+    "rpy_matrices", "Orientation", "DH", "ArmGeometry", "Gripper", "Joint", "RobotModel", "RobotFileError",
     "RobotFileProblem", "default_robot", "load_robot", "parse_robot", "SingularityMeasure",
     "singularity_measure", "PathSolution", "solve_path",
 ]

@@ -26,6 +26,50 @@ def rpy_matrices(roll, pitch, yaw) -> np.ndarray:
     return tool_rotations(yaw, -np.asarray(pitch, dtype=float), roll)
 
 
+@dataclass(frozen=True, eq=False)
+class Orientation:
+    """One tool orientation, built from and read in either convention (like scipy's Rotation).
+
+    RPY is the six-value targets' roll, pitch, yaw (R = Rz(yaw) · Ry(pitch) · Rx(roll)); ACL is
+    the five-value targets' pitch (elevation, = -RPY pitch) and roll in the vertical plane at
+    azimuth `yaw`. The conversion between the two for a frame a 5-DOF arm reaches is the exact
+    identity rpy = (roll, -pitch, azimuth); only other frames need scipy (imported on use).
+    """
+
+    matrix: np.ndarray  # (3, 3)
+    _rpy: tuple[float, float, float] | None = None  # exact angles when built from angles
+
+    @classmethod
+    def from_rpy(cls, roll: float, pitch: float, yaw: float) -> "Orientation":
+        return cls(rpy_matrices(roll, pitch, yaw), (float(roll), float(pitch), float(yaw)))
+
+    @classmethod
+    def from_acl(cls, pitch: float, roll: float, azimuth: float) -> "Orientation":
+        """ACL pitch and roll in the arm plane at `azimuth` (the base angle), radians."""
+        return cls.from_rpy(roll, -pitch, azimuth)
+
+    @classmethod
+    def from_matrix(cls, matrix: np.ndarray) -> "Orientation":
+        return cls(np.array(matrix, dtype=float))
+
+    def as_matrix(self) -> np.ndarray:
+        return self.matrix.copy()
+
+    def as_rpy(self) -> tuple[float, float, float]:
+        """(roll, pitch, yaw), radians."""
+        if self._rpy is not None:
+            return self._rpy
+        from scipy.spatial.transform import Rotation
+
+        roll, pitch, yaw = Rotation.from_matrix(self.matrix).as_euler("xyz")
+        return float(roll), float(pitch), float(yaw)
+
+    def as_acl(self) -> tuple[float, float, float]:
+        """(pitch, roll, azimuth) of ACL; exact for the frames a 5-DOF arm reaches."""
+        roll, pitch, yaw = self.as_rpy()
+        return -pitch, roll, yaw
+
+
 def rotation_angles(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Angle (rad) of the rotation between matrices a and b, accurate for tiny angles too."""
     rel = np.einsum("...ji,...jk->...ik", a, b)

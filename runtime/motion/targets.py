@@ -14,6 +14,7 @@ from typing import Any
 
 from kinematics.arc import Arc
 from kinematics.cartesian_path import PLAN_RESOLUTION, Resolution
+from kinematics.orientation import Orientation
 from kinematics.robot import RobotModel
 
 from lang import ir
@@ -143,17 +144,19 @@ class _Walker:
             solution, pitch, roll = pose.solution, pose.pitch, pose.roll
             if not pose.ok and solution.failure is not None \
                     and solution.failure.kind is FailureKind.ORIENTATION:
-                yaw = math.atan2(target.position[1], target.position[0])
+                nearest = Orientation.from_acl(pitch, roll, math.atan2(target.position[1],
+                                                                       target.position[0]))
+                rpy_roll, rpy_pitch, yaw = nearest.as_rpy()
                 self.report("E024", Severity.ERROR,
                             f"orientation not reachable with 5 DOF: {math.degrees(pose.residual):.2f} deg "
                             f"from the nearest reachable one",
                             target.span, "this orientation", origin,
                             notes=("a 5-DOF arm keeps its tool axis in the vertical plane through "
                                    "the base axis and the tip",),
-                            help=f"the nearest reachable orientation is roll {_deg(roll)}, pitch "
-                                 f"{_deg(-pitch)}, yaw {_deg(yaw)} (ACL pitch {_deg(pitch)}, roll {_deg(roll)})",
-                            fix=(("roll_deg", round(math.degrees(roll), 3)),
-                                 ("pitch_deg", round(-math.degrees(pitch), 3)),
+                            help=f"the nearest reachable orientation is roll {_deg(rpy_roll)}, pitch "
+                                 f"{_deg(rpy_pitch)}, yaw {_deg(yaw)} (ACL pitch {_deg(pitch)}, roll {_deg(roll)})",
+                            fix=(("roll_deg", round(math.degrees(rpy_roll), 3)),
+                                 ("pitch_deg", round(math.degrees(rpy_pitch), 3)),
                                  ("yaw_deg", round(math.degrees(yaw), 3))))
                 return None
         else:

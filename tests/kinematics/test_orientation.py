@@ -116,3 +116,34 @@ def test_closed_form_slerp_equals_scipys_from_tiny_to_half_turns(angle):
     u = np.linspace(0.0, 1.0, 21)
     expected = Slerp([0, 1], Rotation.from_matrix([r0, r1]))(u).as_matrix()
     assert np.abs(line([0, 0, 0], [0.1, 0, 0], r0, r1).rotations(u) - expected).max() < 1e-12
+
+
+# --- the Orientation value type -------------------------------------------------------------
+
+from hypothesis import given as _given  # noqa: E402
+from hypothesis import strategies as _st  # noqa: E402
+
+_ANGLE = _st.floats(-3.0, 3.0)
+_PITCH = _st.floats(-1.5, 1.5)  # away from the RPY gimbal lock at +-90 deg
+
+
+@_given(_ANGLE, _PITCH, _ANGLE)
+def test_orientation_from_rpy_is_scipys_xyz_euler(roll, pitch, yaw):
+    from scipy.spatial.transform import Rotation
+
+    from kinematics import Orientation
+
+    expected = Rotation.from_euler("xyz", [roll, pitch, yaw]).as_matrix()
+    assert np.allclose(Orientation.from_rpy(roll, pitch, yaw).as_matrix(), expected, atol=1e-12)
+
+
+@_given(_PITCH, _ANGLE, _ANGLE)
+def test_orientation_acl_and_rpy_name_the_same_frame(pitch, roll, azimuth):
+    from kinematics import Orientation, tool_rotations
+
+    acl = Orientation.from_acl(pitch, roll, azimuth)
+    assert np.allclose(acl.as_matrix(), tool_rotations(azimuth, pitch, roll), atol=1e-12)
+    assert acl.as_rpy() == (roll, -pitch, azimuth)  # the exact identity, no round trip
+    # read back from the matrix alone (scipy), the same angles to rounding
+    again = Orientation.from_matrix(acl.as_matrix())
+    assert np.allclose(again.as_acl(), (pitch, roll, azimuth), atol=1e-9)
