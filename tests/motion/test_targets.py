@@ -113,3 +113,24 @@ def test_a_path_that_cannot_be_followed_comes_with_a_detour_that_can(start, end,
     assert "add `MOVES XYZPR(" in d.help
     repaired = first + f"MOVES {xyzpr(via)} SPEED 50 mm/s\nMOVES {xyzpr(end)} SPEED 50 mm/s\n"
     assert [c for c in codes(repaired) if c.startswith("E")] == []
+
+
+def test_path_following_takes_data_and_returns_findings():
+    """runtime.motion.follow is handed a PathStart (arm, robot, joints), not the program walker,
+    and gives back what failed as data; the walker reports it at the move."""
+    from kinematics import Arm
+    from kinematics.cartesian_path import PLAN_RESOLUTION
+    from lang.compiler import compile_source
+    from runtime.motion.follow import Followed, PathStart, follow
+
+    text = "MOVEJ XYZPR(150, -300, 150, -90, 0)\nMOVES XYZPR(150, 300, 150, -90, 0) SPEED 50 mm/s\n"
+    program = compile_source(text, "t.robot").program
+    arm = Arm.from_model(ROBOT)
+    first, move = program.instructions
+    start = arm.solve(first.target.position, math.radians(-90), 0.0, ROBOT.home)
+    assert start.ok
+    outcome = follow(PathStart(arm, ROBOT, tuple(start.joints)), move, None, math.radians(-90), 0.0,
+                     PLAN_RESOLUTION)
+    assert isinstance(outcome, Followed) and outcome.path is None
+    assert [f.code for f in outcome.findings] in (["E021"], ["E022"])
+    assert [d.code for d in diagnostics(text)] == [f.code for f in outcome.findings]
