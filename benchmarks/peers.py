@@ -89,7 +89,7 @@ def simulation_rows(repeats: int) -> None:
 
     from kinematics import default_robot
     from runtime.pipeline import check_file
-    from runtime.setpoints import collect
+    from runtime.motion.setpoints import collect
     from runtime.sim import ArmSimulator, SimOptions, simulate
 
     robot = default_robot()
@@ -137,7 +137,7 @@ def movej_rows(repeats: int) -> None:
         return
     from ruckig import InputParameter, Ruckig, Trajectory
 
-    from runtime.profiles import JointMoveProblem, plan_joint_move
+    from runtime.motion.profiles import JointMoveProblem, plan_joint_move
 
     rng = np.random.default_rng(17)
     moves = [(tuple(rng.uniform(-2, 2, 5).tolist()), tuple(rng.uniform(-2, 2, 5).tolist())) for _ in range(200)]
@@ -176,7 +176,7 @@ def path_timing_rows(repeats: int) -> None:
     import toppra.algorithm as algo
     import toppra.constraint as constraint
 
-    from runtime.path_timing import plan_path_timing
+    from runtime.motion.path_timing import plan_path_timing
 
     toppra.setup_logging("WARNING")
     s, q = random_path(np.random.default_rng(20180204), 1000)
@@ -216,7 +216,7 @@ def export_rows(repeats: int) -> None:
     from kinematics import default_robot
     from runtime.export import WRITERS
     from runtime.pipeline import check_source
-    from runtime.setpoints import collect
+    from runtime.motion.setpoints import collect
 
     checked = check_source(HOUR_PROGRAM, "hour.robot", default_robot())
     plan, program = checked.plan, checked.result.program
@@ -345,7 +345,7 @@ def _rtb_arm(robot):
 def ik_rows(repeats: int) -> None:
     """Batched IK (`solve_batch`) against a numba build of the same algorithm on 200,000 random
     reachable poses, and against RTB's `ik_LM` per pose; MOVES expansion (line, SLERP, projection,
-    IK along the path: lang.path_check's steps) against RTB's `ctraj` + `ik_LM` from the previous
+    IK along the path: runtime.motion.follow's steps) against RTB's `ctraj` + `ik_LM` from the previous
     sample, same 301 samples."""
     import kinematics.inverse as inv
     from kinematics import Solver, default_robot, forward, solve_batch

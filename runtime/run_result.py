@@ -104,7 +104,7 @@ def _sources(plan, program, instruction: np.ndarray) -> dict:
 
 def from_plan(plan, program=None) -> RunResult:
     """The planned motion only (no simulation), for plots straight from a script."""
-    from .setpoints import collect
+    from .motion.setpoints import collect
 
     data = collect(plan)
     return RunResult(plan.robot.joint_names, data.time, data.q, data.qd, gripper_ref=data.gripper,

@@ -16,6 +16,8 @@ does: on end of input, or when it sees its parent gone.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import os
 import pickle
 import select
@@ -27,6 +29,11 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
+
+if TYPE_CHECKING:
+    from kinematics.robot import RobotModel
+
+    from .trajectory import Trajectory
 
 CHECK_SECONDS = 20.0  # wall-time budget of one check
 CHECK_MEMORY = 1024 * 1024 * 1024  # bytes: resident-set budget of the worker during a check
@@ -41,7 +48,7 @@ class Outcome:
     errors: int
     diagnostics: tuple  # JSON-ready dicts (Diagnostic.to_json)
     text: str  # the diagnostics rendered for a human, no colour
-    trajectory: object | None  # runtime.controller.trajectory.Trajectory when errors == 0
+    trajectory: Trajectory | None  # when errors == 0
 
 
 class CheckRefused(Exception):
@@ -54,11 +61,11 @@ class CheckRefused(Exception):
         self.budget = budget  # "time" or "memory"
 
 
-def check(source: str, filename: str, robot) -> Outcome:
+def check(source: str, filename: str, robot: RobotModel) -> Outcome:
     """The same checker as `robolang check`, and the trajectory the loop will run."""
     from lang.compiler import refuse_includes
     from lang.render import render
-    from runtime.pipeline import check_source
+    from runtime.motion.check import check_source
 
     from .trajectory import from_plan
 
@@ -105,7 +112,7 @@ def _resident_bytes(pid: int) -> int:
 class _Worker:
     """One checker child process, started warm (robot received, language imported)."""
 
-    def __init__(self, robot) -> None:
+    def __init__(self, robot: RobotModel) -> None:
         env = dict(os.environ)
         env["PYTHONPATH"] = _ROOT + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
         self.process = subprocess.Popen(
@@ -166,7 +173,7 @@ class _Worker:
 
 
 class Checker:
-    def __init__(self, robot, inline: bool = False, *, seconds: float | None = None,
+    def __init__(self, robot: RobotModel, inline: bool = False, *, seconds: float | None = None,
                  memory: int | None = None) -> None:
         self.robot, self.inline = robot, inline
         self.seconds = CHECK_SECONDS if seconds is None else seconds

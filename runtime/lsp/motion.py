@@ -1,6 +1,6 @@
 """The motion check (reach, paths, timing) in a worker process, so it can be cancelled.
 
-The check is the one `robolang check` runs (runtime.pipeline.check_compiled). It takes up to
+The check is the one `robolang check` runs (runtime.motion.check.check_source). It takes up to
 seconds on a long program, so it runs after a pause, outside the server's process: a thread
 could not be stopped and would hold the interpreter lock while the user types. When the text
 changes the server kills the busy worker and starts a fresh one, which warms up (imports,
@@ -9,6 +9,8 @@ summary per statement for hover (joints, reach margin, time in the cycle).
 """
 
 from __future__ import annotations
+
+from typing import TYPE_CHECKING
 
 import contextlib
 import gc
@@ -20,6 +22,9 @@ from dataclasses import dataclass, replace
 
 from lang.diagnostics import Diagnostic
 from lang.source import SourceFile
+
+if TYPE_CHECKING:
+    from kinematics.robot import RobotModel
 
 MAX_TIMES = 5  # executions of one line whose times a hover lists
 
@@ -81,23 +86,21 @@ def overlay_loader(overlay: dict[str, str]):
     return load
 
 
-def run_check(request: MotionRequest, robot) -> MotionReport:
+def run_check(request: MotionRequest, robot: RobotModel) -> MotionReport:
     """Compile and check one document as `robolang check` would; summarise it for hover."""
-    from lang.compiler import compile_source
-    from runtime.pipeline import check_compiled
+    from runtime.motion.check import check_source
 
     started = time.perf_counter()
     with gc_paused():
-        result = compile_source(request.text, request.filename,
-                                loader=overlay_loader(request.overlay), dof=robot.dof)
-        checked = check_compiled(result, robot)
+        checked = check_source(request.text, request.filename, robot,
+                               loader=overlay_loader(request.overlay))
         lines = summarize(checked, robot)
     duration = checked.plan.duration if checked.plan is not None else None
     return MotionReport(request.version, checked.diagnostics, dict(checked.sources), lines,
                         duration, time.perf_counter() - started)
 
 
-def summarize(checked, robot) -> dict[tuple[str, int, int], Execution]:
+def summarize(checked, robot: RobotModel) -> dict[tuple[str, int, int], Execution]:
     from lang import ir
 
     segments = checked.plan.segments if checked.plan is not None else ()
@@ -135,7 +138,7 @@ def summarize(checked, robot) -> dict[tuple[str, int, int], Execution]:
             for key, e in out.items()}
 
 
-def reach_margin(robot, joints) -> float:
+def reach_margin(robot: RobotModel, joints) -> float:
     """mm between the wrist centre's distance from the shoulder and the arm's full stretch.
 
     By the law of cosines on the upper arm (a2) and forearm (a3) with elbow angle q3 (q3 = 0
@@ -146,7 +149,7 @@ def reach_margin(robot, joints) -> float:
     return (g.wrist_reach_max - distance) * 1000.0
 
 
-def limit_margin(robot, joints) -> tuple[int, float]:
+def limit_margin(robot: RobotModel, joints) -> tuple[int, float]:
     """The joint closest to one of its limits, and how close (deg)."""
     margins = [(min(q - lo, hi - q), k + 1)
                for k, (q, lo, hi) in enumerate(zip(joints, robot.lower, robot.upper))]
@@ -160,9 +163,7 @@ def limit_margin(robot, joints) -> tuple[int, float]:
 def _serve(connection, robot_path: str | None) -> None:
     """The worker's loop: one request in, one report out, until the pipe closes."""
     from kinematics import load_robot
-    import runtime.pipeline  # noqa: F401 - warm up the imports before the first request
-    import runtime.planner  # noqa: F401
-    import lang.reach  # noqa: F401
+    import runtime.motion.check  # noqa: F401 - warm up the imports before the first request
 
     robot = load_robot(robot_path)
     while True:

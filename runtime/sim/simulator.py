@@ -26,11 +26,14 @@ from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
+from runtime.arm_state import ArmState
+
 from .feedforward import Feedforward
 from .mjcf import load_model, missing_dynamics_message
 from .pid import PidBank
 
 if TYPE_CHECKING:
+    from kinematics.robot import RobotModel
     from runtime.run_result import RunResult
 
 GRIPPER_TIME_CONSTANT = 0.02  # s: finger lag behind its (already ramped) setpoint; chosen
@@ -46,19 +49,10 @@ class SimOptions:
     anti_windup: bool = True  # off only to show what it prevents (tests)
 
 
-@dataclass(frozen=True)
-class ArmState:
-    time: float
-    q: tuple[float, ...]  # measured joints (after quantization if on), rad
-    qd: tuple[float, ...]  # joint speeds from the physics (no tachometer noise), rad/s
-    torque: tuple[float, ...]  # motor torque at the joint, mean over the last period, N·m
-    gripper: float  # finger opening, m
-
-
 class ArmSimulator:
     """The arm and its controller, advanced one controller period at a time."""
 
-    def __init__(self, robot, options: SimOptions = SimOptions()):
+    def __init__(self, robot: RobotModel, options: SimOptions = SimOptions()):
         import mujoco
 
         message = missing_dynamics_message(robot)
@@ -239,7 +233,7 @@ def _finite_block(block) -> None:
                              "the simulator takes finite setpoints only")
 
 
-def simulate(plan, robot, options: SimOptions = SimOptions(),
+def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),
              progress: Callable[[int, int], None] | None = None, *, program=None) -> RunResult:
     """Run the plan's setpoints through the simulated arm; every array has the plan's N samples.
 
@@ -247,7 +241,7 @@ def simulate(plan, robot, options: SimOptions = SimOptions(),
     at the first setpoint. `program` (the checked IR) names the files in its order, the main
     script first; without it they are numbered as the plan meets them."""
     from runtime.run_result import from_arrays
-    from runtime.setpoints import iter_blocks, sample_count
+    from runtime.motion.setpoints import iter_blocks, sample_count
 
     sim = ArmSimulator(robot, options)
     n = sample_count(plan)

@@ -10,13 +10,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
+from kinematics.arc import Arc
 from kinematics.cartesian_path import PLAN_RESOLUTION, Resolution
+from kinematics.orientation import Orientation
+from kinematics.robot import RobotModel
 
-from . import ir
-from .diagnostics import Diagnostic, Label, Severity
-from .path_check import FollowedPath, follow
-from .source import Span
+from lang import ir
+from lang.diagnostics import Diagnostic, Label, Severity
+from lang.source import Span
+
+from .follow import FollowedPath, PathStart, follow
 
 # Orientation requests further than this from what 5 DOF reach are errors; closer ones are
 # projected silently (a hand-typed yaw of atan2(y, x) rounded to 0.1 deg must pass).
@@ -72,7 +77,7 @@ def _deg(v: float) -> str:
 class _Walker:
     """Carries the joint state through the program and collects diagnostics."""
 
-    def __init__(self, robot, options: CheckOptions):
+    def __init__(self, robot: RobotModel, options: CheckOptions):
         from kinematics import Arm
 
         self.arm = Arm.from_model(robot)
@@ -80,7 +85,7 @@ class _Walker:
         self.options = options
         self.joints: tuple[float, ...] = tuple(robot.home)
         self.diagnostics: list[Diagnostic] = []
-        self._seen: set[tuple] = set()
+        self._seen: set[tuple[str, Span, str]] = set()
         # After a move fails the arm's position is unknown: checks that compare with the
         # current position (zero-length moves, arcs from here) wait for the next known state.
         self.known = True
@@ -89,7 +94,7 @@ class _Walker:
 
     def report(self, code: str, severity: Severity, message: str, span: Span, label: str,
                origin: ir.Origin, *, notes: tuple[str, ...] = (), help: str | None = None,
-               fix: tuple = (), labels: tuple[Label, ...] = ()) -> None:
+               fix: tuple[tuple[str, object], ...] = (), labels: tuple[Label, ...] = ()) -> None:
         key = (code, span, message)
         if key in self._seen:  # the same target in every loop pass: say it once
             return
@@ -137,18 +142,21 @@ class _Walker:
             pose = self.arm.solve_rpy(target.position, o.roll, o.pitch, o.yaw, self.joints,
                                       self.options.orientation_tolerance)
             solution, pitch, roll = pose.solution, pose.pitch, pose.roll
-            if not pose.ok and solution.failure.kind is FailureKind.ORIENTATION:
-                yaw = math.atan2(target.position[1], target.position[0])
+            if not pose.ok and solution.failure is not None \
+                    and solution.failure.kind is FailureKind.ORIENTATION:
+                nearest = Orientation.from_acl(pitch, roll, math.atan2(target.position[1],
+                                                                       target.position[0]))
+                rpy_roll, rpy_pitch, yaw = nearest.as_rpy()
                 self.report("E024", Severity.ERROR,
                             f"orientation not reachable with 5 DOF: {math.degrees(pose.residual):.2f} deg "
                             f"from the nearest reachable one",
                             target.span, "this orientation", origin,
                             notes=("a 5-DOF arm keeps its tool axis in the vertical plane through "
                                    "the base axis and the tip",),
-                            help=f"the nearest reachable orientation is roll {_deg(roll)}, pitch "
-                                 f"{_deg(-pitch)}, yaw {_deg(yaw)} (ACL pitch {_deg(pitch)}, roll {_deg(roll)})",
-                            fix=(("roll_deg", round(math.degrees(roll), 3)),
-                                 ("pitch_deg", round(-math.degrees(pitch), 3)),
+                            help=f"the nearest reachable orientation is roll {_deg(rpy_roll)}, pitch "
+                                 f"{_deg(rpy_pitch)}, yaw {_deg(yaw)} (ACL pitch {_deg(pitch)}, roll {_deg(roll)})",
+                            fix=(("roll_deg", round(math.degrees(rpy_roll), 3)),
+                                 ("pitch_deg", round(math.degrees(rpy_pitch), 3)),
                                  ("yaw_deg", round(math.degrees(yaw), 3))))
                 return None
         else:
@@ -157,13 +165,14 @@ class _Walker:
         if solution.ok:
             return ResolvedTarget(solution.joints, pitch, roll)
         failure = solution.failure
+        assert failure is not None  # not ok: there is a reason
         if failure.kind is FailureKind.OUT_OF_REACH:
             self.report("E020", Severity.ERROR, f"target {failure.describe(self.robot)}",
                         target.span, "cannot be reached", origin, labels=_defined_at(target),
                         notes=(f"the wrist centre must lie within {_mm(self.robot.geometry.wrist_reach_max)} mm "
                                f"of the shoulder at this pitch",),
                         **self._nearest_reachable(target.position, pitch, roll))
-        elif failure.kind is FailureKind.JOINT_LIMIT:
+        elif failure.kind is FailureKind.JOINT_LIMIT and failure.joint is not None:
             joint = self.robot.joints[failure.joint]
             self.report("E023", Severity.ERROR, f"target outside joint limits: {failure.describe(self.robot)}",
                         target.span, f"joint {failure.joint + 1} ({joint.name}) out of limits", origin,
@@ -174,7 +183,8 @@ class _Walker:
                         target.span, "not finite", origin)
         return None
 
-    def _nearest_reachable(self, position, pitch: float, roll: float) -> dict:
+    def _nearest_reachable(self, position: tuple[float, ...], pitch: float,
+                           roll: float) -> dict[str, Any]:
         """Help with the nearest reachable point on the line to the shoulder, by bisection."""
         g = self.robot.geometry
         shoulder = (0.0, 0.0, g.d1)
@@ -212,7 +222,7 @@ class _Walker:
         self.joints = resolved.joints
         self.known = True
 
-    def _warn_singular(self, joints, span: Span, origin: ir.Origin) -> None:
+    def _warn_singular(self, joints: tuple[float, ...], span: Span, origin: ir.Origin) -> None:
         m = self.arm.singularity(joints)
         elbow, axis = float(m.elbow[0]), float(m.axis_distance[0])
         if elbow < NEAR_SINGULAR_ELBOW:
@@ -225,11 +235,11 @@ class _Walker:
                         f"target near a singularity: the tip is {_mm(axis)} mm from the base axis",
                         span, "on the base axis the base angle is undetermined", origin)
 
-    def tip(self):
+    def tip(self) -> tuple[float, ...]:
         pose = self.arm.forward(self.joints)
         return tuple(float(v) for v in pose.positions[0])
 
-    def check_arc(self, move: ir.MoveC):
+    def check_arc(self, move: ir.MoveC) -> Arc | None:
         """Reject arcs whose three points do not define a circle the arm can follow."""
         from kinematics.arc import ArcProblem, arc_through
 
@@ -269,14 +279,14 @@ class _Walker:
         return arc
 
 
-def _defined_at(target) -> tuple[Label, ...]:
+def _defined_at(target: ir.PoseTarget) -> tuple[Label, ...]:
     """A label at the POS line that gave a named position its coordinates."""
     if target.defined is None or target.name is None or target.defined == target.span:
         return ()
     return (Label(target.defined, f"`{target.name}` defined here"),)
 
 
-def resolve_motion(program: ir.Program, robot, options: CheckOptions | None = None) -> MotionResolution:
+def resolve_motion(program: ir.Program, robot: RobotModel, options: CheckOptions | None = None) -> MotionResolution:
     """Walk the program as the controller will: joints before and after every instruction,
     paths for MOVES and MOVEC, and every problem found on the way, in program order."""
     walker = _Walker(robot, options or CheckOptions())
@@ -285,7 +295,7 @@ def resolve_motion(program: ir.Program, robot, options: CheckOptions | None = No
     # A move checked from the same joint state as before gives the same path and the same
     # diagnostics (which the walker reports once per span anyway): every pass of a REPEAT after
     # the first starts where the one before did, so each pass is solved once, not 20,000 times.
-    seen: dict[tuple, tuple] = {}
+    seen: dict[tuple[Any, ...], tuple[FollowedPath | None, bool, tuple[float, ...], bool]] = {}
     for instruction in program.instructions:
         start = walker.joints
         path = None
@@ -303,7 +313,7 @@ def resolve_motion(program: ir.Program, robot, options: CheckOptions | None = No
         elif isinstance(instruction, ir.MoveJ):
             resolved = walker.solve(instruction.target, instruction.origin)
             ok = resolved is not None
-            if ok:
+            if resolved is not None:
                 walker.move_to(resolved, instruction.target.span, instruction.origin)
         elif isinstance(instruction, (ir.MoveS, ir.MoveC)):
             path = _follow_move(walker, instruction)
@@ -316,19 +326,19 @@ def resolve_motion(program: ir.Program, robot, options: CheckOptions | None = No
     return MotionResolution(tuple(steps), tuple(walker.diagnostics))
 
 
-def _replay_key(instruction, walker: _Walker) -> tuple | None:
+def _replay_key(instruction: ir.Instruction, walker: _Walker) -> tuple[Any, ...] | None:
     """What a move's check depends on: the move as written (not which loop pass or call led to
     it) and the walker's state. None for instructions that are cheap to check again."""
     kind = instruction.__class__
-    if kind is ir.MoveS or kind is ir.MoveJ:
+    if isinstance(instruction, (ir.MoveS, ir.MoveJ)):
         return kind, instruction.target, instruction.origin.span, walker.joints, walker.known
-    if kind is ir.MoveC:
+    if isinstance(instruction, ir.MoveC):
         return (kind, instruction.target, instruction.via, instruction.origin.span,
                 walker.joints, walker.known)
     return None
 
 
-def _follow_move(walker: _Walker, move) -> FollowedPath | None:
+def _follow_move(walker: _Walker, move: ir.MoveS | ir.MoveC) -> FollowedPath | None:
     """Check a MOVES or MOVEC: target, arc geometry, then the path; move the walker along it."""
     arc = None
     if isinstance(move, ir.MoveC):
@@ -346,8 +356,14 @@ def _follow_move(walker: _Walker, move) -> FollowedPath | None:
     if not walker.options.paths:
         walker.move_to(resolved, move.target.span, move.origin, warn_zero=isinstance(move, ir.MoveS))
         return None
-    followed = follow(walker, move, arc, resolved.pitch, resolved.roll, walker.options.resolution,
-                      resolved.joints)
+    assert resolved.pitch is not None and resolved.roll is not None  # a Cartesian target's
+    outcome = follow(PathStart(walker.arm, walker.robot, walker.joints), move, arc, resolved.pitch,
+                     resolved.roll, walker.options.resolution, resolved.joints)
+    for found in outcome.findings:
+        walker.report(found.code, found.severity, found.message, move.target.span,
+                      "target of this path", move.origin, notes=found.notes, help=found.help,
+                      fix=found.fix)
+    followed = outcome.path
     if followed is None:
         return None
     end = ResolvedTarget(tuple(float(v) for v in followed.joints[-1]), resolved.pitch, resolved.roll)
@@ -355,6 +371,6 @@ def _follow_move(walker: _Walker, move) -> FollowedPath | None:
     return followed
 
 
-def check_motion(program: ir.Program, robot, options: CheckOptions | None = None) -> list[Diagnostic]:
+def check_motion(program: ir.Program, robot: RobotModel, options: CheckOptions | None = None) -> list[Diagnostic]:
     """Every problem with the program's targets, arcs and paths, in program order."""
     return list(resolve_motion(program, robot, options).diagnostics)

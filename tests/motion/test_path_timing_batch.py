@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from runtime.path_timing import PathTimingProblem, plan_path_timing, plan_path_timings
+from runtime.motion.path_timing import PathTimingProblem, plan_path_timing, plan_path_timings
 
 VMAX = np.array([0.35, 0.46, 0.46, 1.45, 1.85])
 AMAX = np.array([1.4, 1.8, 1.8, 5.8, 7.4])
@@ -68,7 +68,7 @@ def test_invalid_problem_in_a_batch_raises_like_alone():
 @pytest.mark.parametrize("rows", [1, 50, 400])
 def test_batch_in_bounded_chunks_equals_one_by_one(monkeypatch, rows):
     """Chunks of at most `rows` stages (a longer path alone): the same timings as one by one."""
-    import runtime.path_timing as pt
+    import runtime.motion.path_timing as pt
 
     rng = np.random.default_rng(17)
     problems = [random_problem(rng, K, 0.3) for K in (120, 3, 60, 60, 1, 45, 200, 7, 7, 7, 90)]

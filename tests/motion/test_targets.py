@@ -5,7 +5,7 @@ import math
 import pytest
 
 from kinematics import default_robot
-from lang.compiler import check_source
+from runtime.motion.check import check_source
 
 ROBOT = default_robot()
 
@@ -55,12 +55,13 @@ def test_orientation_fix_is_reachable():
     (d,) = diagnostics("MOVES 400, 100, 300, 0, 20, 40\n")
     assert d.code == "E024"
     fix = dict(d.fix)
-    assert codes(f"MOVES 400, 100, 300, {fix['roll_deg']}, {fix['pitch_deg']}, {fix['yaw_deg']}\n") == []
+    # reachable; the one check then times it, and the planner says the path from home is slowed
+    assert codes(f"MOVES 400, 100, 300, {fix['roll_deg']}, {fix['pitch_deg']}, {fix['yaw_deg']}\n") == ["W033"]
 
 
 def test_orientation_within_tolerance_is_projected():
     yaw = math.degrees(math.atan2(100, 400))
-    assert codes(f"MOVES 400, 100, 300, 0, 0, {yaw + 0.3:.3f}\n") == []
+    assert codes(f"MOVES 400, 100, 300, 0, 0, {yaw + 0.3:.3f}\n") == ["W033"]  # planner: slowed
     assert codes(f"MOVES 400, 100, 300, 0, 0, {yaw + 1.0:.3f}\n") == ["E024"]
 
 
@@ -81,7 +82,7 @@ def test_unreachable_via_point():
 def test_a_cartesian_target_uses_the_branch_nearest_the_current_joints():
     from kinematics import Arm
     from lang.compiler import compile_source
-    from lang.reach import CheckOptions, _Walker
+    from runtime.motion.targets import CheckOptions, _Walker
 
     elbow_down = tuple(math.radians(v) for v in (0, 20, 60, -100, 0))
     pose = Arm.from_model(ROBOT).forward(elbow_down)
@@ -112,3 +113,24 @@ def test_a_path_that_cannot_be_followed_comes_with_a_detour_that_can(start, end,
     assert "add `MOVES XYZPR(" in d.help
     repaired = first + f"MOVES {xyzpr(via)} SPEED 50 mm/s\nMOVES {xyzpr(end)} SPEED 50 mm/s\n"
     assert [c for c in codes(repaired) if c.startswith("E")] == []
+
+
+def test_path_following_takes_data_and_returns_findings():
+    """runtime.motion.follow is handed a PathStart (arm, robot, joints), not the program walker,
+    and gives back what failed as data; the walker reports it at the move."""
+    from kinematics import Arm
+    from kinematics.cartesian_path import PLAN_RESOLUTION
+    from lang.compiler import compile_source
+    from runtime.motion.follow import Followed, PathStart, follow
+
+    text = "MOVEJ XYZPR(150, -300, 150, -90, 0)\nMOVES XYZPR(150, 300, 150, -90, 0) SPEED 50 mm/s\n"
+    program = compile_source(text, "t.robot").program
+    arm = Arm.from_model(ROBOT)
+    first, move = program.instructions
+    start = arm.solve(first.target.position, math.radians(-90), 0.0, ROBOT.home)
+    assert start.ok
+    outcome = follow(PathStart(arm, ROBOT, tuple(start.joints)), move, None, math.radians(-90), 0.0,
+                     PLAN_RESOLUTION)
+    assert isinstance(outcome, Followed) and outcome.path is None
+    assert [f.code for f in outcome.findings] in (["E021"], ["E022"])
+    assert [d.code for d in diagnostics(text)] == [f.code for f in outcome.findings]
