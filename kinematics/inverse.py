@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -210,7 +211,9 @@ def _solve_block(solver: Solver, positions, pitch, roll, seed, axis_base) -> IKB
     # Joints 0 and 4 are the same for both elbows of a base branch (see `candidates`): they are
     # wrapped, tested and measured on the two base branches only (rows (2, N), the others (4, N)).
     valid2 = reachable.copy()
-    unclipped, clipped, square = [None] * 5, [None] * 5, [None] * 5
+    unclipped: list[Any] = [None] * 5  # per joint: (2, N) for joints 0 and 4, else (4, N)
+    clipped: list[Any] = [None] * 5
+    square: list[Any] = [None] * 5
     for j in (0, 4, 1, 2, 3):
         if j == 1:
             valid = np.repeat(valid2, 2, axis=0)  # (4, N), branch-major as `raw`
@@ -252,10 +255,11 @@ def _solve_block(solver: Solver, positions, pitch, roll, seed, axis_base) -> IKB
     close = np.zeros(n, dtype=bool)
     failed = np.flatnonzero(~ok)
     if failed.size:
-        unclipped = np.stack([np.repeat(w, 2, axis=0) if j in (0, 4) else w for j, w in enumerate(unclipped)])
+        every = np.stack([np.repeat(w, 2, axis=0) if j in (0, 4) else w
+                          for j, w in enumerate(unclipped)])
         if finite is None:
             finite = np.ones(n, dtype=bool)
-        _explain(solver, failed, unclipped, reachable, excess, too_close, finite,
+        _explain(solver, failed, every, reachable, excess, too_close, finite,
                  kind, amount, joint, limit, close)
     return IKBatch(joints, ok, branch, kind, amount, joint, limit, close)
 

@@ -71,7 +71,8 @@ class Guard:
         await self.app(scope, receive, send)
 
     def _matches(self, given: str) -> bool:
-        return bool(given) and hmac.compare_digest(given.encode(), self.token.encode())
+        return self.token is not None and bool(given) and hmac.compare_digest(given.encode(),
+                                                                        self.token.encode())
 
 
 async def _deny(scope, receive, send, status: int, message: str) -> None:
