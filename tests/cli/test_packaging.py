@@ -46,7 +46,9 @@ def test_license_is_an_spdx_string():
 def test_every_folder_with_package_files_is_listed():
     """setuptools warns about (and will ignore) an importable folder missing from `packages`."""
     listed = set(PYPROJECT["tool"]["setuptools"]["packages"])
-    for top in ("kinematics", "lang", "runtime"):
+    tops = [p.name for p in ROOT.iterdir() if (p / "__init__.py").is_file()]
+    assert {"kinematics", "lang", "robolang", "runtime"} <= set(tops), tops
+    for top in tops:
         for folder in [ROOT / top, *[p for p in (ROOT / top).rglob("*") if p.is_dir()]]:
             if folder.name == "__pycache__" or not any(f.is_file() and not f.name.endswith(".pyc")
                                                        for f in folder.iterdir()):
