@@ -106,7 +106,8 @@ def register(subparsers) -> None:
     runs = subparsers.add_parser("runs", help="the controller's run history",
                                  description="List past runs, or show one with --run.")
     _address(runs)
-    runs.add_argument("--limit", type=int, default=20, help="how many (default 20)")
+    runs.add_argument("--limit", type=int, default=20, metavar="N",
+                      help="how many of the latest runs (default 20)")
     runs.add_argument("--run", type=int, default=None, metavar="ID", help="one run in full")
     runs.add_argument("--json", action="store_true", help="print JSON")
     runs.set_defaults(func=runs_handler)

@@ -23,7 +23,8 @@ def register(subparsers) -> None:
         description="Solve a pose given as X Y Z PITCH ROLL (mm, deg; ACL's five values) or, "
                     "with --rpy, X Y Z ROLL PITCH YAW (the six-value form). Lists every branch "
                     "and the one chosen nearest the seed (default: home).")
-    ik.add_argument("values", nargs="+", type=float, metavar="V")
+    ik.add_argument("values", nargs="+", type=float, metavar="V",
+                    help="X Y Z PITCH ROLL (mm, deg), or with --rpy X Y Z ROLL PITCH YAW")
     ik.add_argument("--rpy", action="store_true", help="six values: x y z roll pitch yaw")
     ik.add_argument("--seed", nargs=5, type=float, metavar="J", help="seed joints in degrees")
     ik.add_argument("--tolerance", type=float, default=None, metavar="DEG",

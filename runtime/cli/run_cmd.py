@@ -26,7 +26,8 @@ def register(subparsers) -> None:
     run.add_argument("--out", metavar="FILE",
                      help="save the run (setpoints, actual joints, torques): .csv or .npz; `-`: CSV on "
                           "stdout (the report then goes to stderr)")
-    run.add_argument("--format", choices=("human", "json"), default="human")
+    run.add_argument("--format", choices=("human", "json"), default="human",
+                     help="how to print the report and diagnostics (default: human)")
     run.set_defaults(func=run_handler)
 
     plot = subparsers.add_parser(
