@@ -347,15 +347,22 @@ def _follow(client, run_id: int, texts: dict, main: str) -> int:
             print(f"run {run_id} {verb} after {event.get('duration_s', 0):.2f} s "
                   f"(planned {event.get('planned_s', 0):.2f} s, {event.get('samples', 0):,} "
                   f"samples)" + (f": {event['reason']}" if event.get("reason") else ""))
-            print(f"tracking: max tool-tip error {event.get('max_tip_error_mm', 0):.3f} mm, "
-                  f"max joint error {event.get('max_joint_error_rad', 0):.5f} rad "
-                  "(setpoint vs actual)", flush=True)
+            print(tracking_line(event), flush=True)
             return EXIT_OK if kind == "run_completed" else EXIT_PROBLEMS
         elif kind in ("run_pausing", "run_paused", "run_resumed", "run_stopping",
                       "policy_applied"):
             detail = event.get("reason") or event.get("policy") or ""
             print(f"  {kind.removeprefix('run_').replace('_', ' ')}"
                   + (f" ({detail})" if detail else ""), flush=True)
+
+
+def tracking_line(event: dict) -> str:
+    """A finished run's tracking, in the command line's units (mm, deg) like `robolang run`."""
+    import math
+
+    return (f"tracking: max tool-tip error {event.get('max_tip_error_mm', 0):.3f} mm, "
+            f"max joint error {math.degrees(event.get('max_joint_error_rad', 0)):.3f} deg "
+            "(setpoint vs actual)")
 
 
 def status_handler(args) -> int:

@@ -146,3 +146,12 @@ def test_cli_connection_refused_is_exit_2(capsys):
     assert main(["status", "--port", str(port)]) == 2
     assert "cannot connect" in capsys.readouterr().err
     time.sleep(0)
+
+
+def test_follow_reports_joint_error_in_degrees_not_radians():
+    """`send --follow` spoke rad while every other command prints degrees (audit)."""
+    from runtime.cli.controller_cmd import tracking_line
+
+    line = tracking_line({"max_tip_error_mm": 4.221, "max_joint_error_rad": 0.016110})
+    assert line == ("tracking: max tool-tip error 4.221 mm, max joint error 0.923 deg "
+                    "(setpoint vs actual)")
