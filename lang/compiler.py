@@ -156,9 +156,14 @@ def confined_loader(script: str, include_path: tuple[str, ...] = ()) -> Loader:
     return load
 
 
+class IncludesRefused(PermissionError):
+    """An INCLUDE where no file is read at all (text from the controller's clients)."""
+
+
 def refuse_includes(path: str) -> bytes:
     """A loader for scripts from elsewhere (the controller's clients): INCLUDE reads no file."""
-    raise OSError(errno.EACCES, "INCLUDE is not available here: send one self-contained script")
+    raise IncludesRefused(errno.EACCES,
+                          "INCLUDE is not available here: send one self-contained script")
 
 
 # --- the phases ---------------------------------------------------------------------------------
@@ -271,6 +276,12 @@ class _Includer:
                 notes=("INCLUDE reads files inside the including script's folder tree only"
                        + (f" (allowed: {', '.join(roots)})" if roots else ""),),
                 help=f"to allow it, run with --include-path {os.path.dirname(path) or '.'}"))
+            return []
+        except IncludesRefused as exc:  # no file was looked for, so no path to blame
+            self.diagnostics.append(error(
+                "E015", f"cannot include `{statement.path}`: {exc.strerror}", span,
+                "no file is read here",
+                help="send it with `robolang send`, which resolves INCLUDEs on your side"))
             return []
         except OSError as exc:
             reason = "file not found" if isinstance(exc, FileNotFoundError) else \

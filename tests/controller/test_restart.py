@@ -117,6 +117,17 @@ def test_a_submitted_script_cannot_include_controller_files(robot):
     assert "root:" not in outcome.text
 
 
+def test_a_refused_include_says_to_use_send_not_where_files_are_looked_for(robot):
+    """The controller reads no file, so "looked for" and "relative to the including file" misled."""
+    from runtime.controller.checker import check
+
+    outcome = check('INCLUDE "lib/stations.robot"\nHOME\n', "sent.robot", robot)
+    (diagnostic,) = outcome.diagnostics
+    assert diagnostic["code"] == "E015" and diagnostic["label"] == "no file is read here"
+    assert diagnostic["notes"] == [] or diagnostic["notes"] == ()
+    assert "robolang send" in diagnostic["help"] and "looked for" not in outcome.text
+
+
 def test_rows_dropped_by_a_lagging_disk_are_recorded(tmp_path, monkeypatch):
     import sqlite3
 
