@@ -158,7 +158,9 @@ class _Resolver:
         self.define_positions()
         self.recursive_calls, found = structure.find_recursion(self.procs)
         self.diagnostics.extend(found)
-        self.diagnostics.extend(structure.unused_warnings(body, self.positions, self.procs))
+        # A position whose definition is already an error gets no "never used" warning as well.
+        defined = {n: d for n, d in self.positions.items() if self.values.get(n) is not None}
+        self.diagnostics.extend(structure.unused_warnings(body, defined, self.procs))
         out: list[ir.Instruction] = []
         total, too_big = 0, False
         for statement in body:

@@ -197,3 +197,11 @@ def test_values_survive_conversion_exactly():
     program = compile_text("MOVES 350, 0, 100, 0, 90, 0\n").program
     assert program.instructions[0].target.position == (0.35, 0.0, 0.1)
     assert program.instructions[0].target.orientation.pitch == math.pi / 2
+
+
+def test_a_position_whose_definition_is_an_error_is_not_also_never_used():
+    """Audit: `POS bad = XYZPR(1, 2)` got E012 and a W010 "never used" on top of it."""
+    codes = [d.code for d in compile_text("POS bad = XYZPR(350, 0, 50, -90)\nHOME\n").diagnostics]
+    assert codes == ["E012"]
+    codes = [d.code for d in compile_text("POS ok = XYZPR(350, 0, 50, -90, 0)\nHOME\n").diagnostics]
+    assert codes == ["W010"]  # a good, unused definition still warns
