@@ -21,6 +21,7 @@ from .suggest import closest, did_you_mean
 MAX_INSTRUCTIONS = 1_000_000
 MAX_DEPTH = 100  # REPEAT and CALL nesting, static and through calls
 MAX_MAGNITUDE = 1e9
+_LIMIT = f"1e{round(math.log10(MAX_MAGNITUDE))}"  # as a script would write it
 MAX_SUGGESTION_WORK = 100_000  # name comparisons for "did you mean" in one compile
 #: The slowest speeds a program may ask for (docs/language.md). Slower is not a speed a robot
 #: program means (0.1 mm/s crosses the 600 mm work envelope in 100 minutes), and numbers near
@@ -493,8 +494,13 @@ class _Resolver:
     def finite(self, value: Num, span: Span) -> bool:
         if math.isfinite(value.value) and abs(value.value) <= MAX_MAGNITUDE:
             return True
-        self.report(error("E003", "number is too large or not finite", span,
-                          f"beyond ±{MAX_MAGNITUDE:g}", help="write a plain decimal number"))
+        if math.isfinite(value.value):  # a plain decimal, only too large: say so, and the limit
+            self.report(error("E003", f"number {value.value:g} is too large", span,
+                              f"beyond ±{_LIMIT}",
+                              help=f"numbers are at most {_LIMIT} in size (mm, deg, s)"))
+            return False
+        self.report(error("E003", "number is not finite", span, "not allowed",
+                          help="write a plain decimal number"))
         return False
 
     def value(self, expr: ast.Expr, scope: _Scope) -> Value | None:

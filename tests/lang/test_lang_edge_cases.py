@@ -205,3 +205,10 @@ def test_a_position_whose_definition_is_an_error_is_not_also_never_used():
     assert codes == ["E012"]
     codes = [d.code for d in compile_text("POS ok = XYZPR(350, 0, 50, -90, 0)\nHOME\n").diagnostics]
     assert codes == ["W010"]  # a good, unused definition still warns
+
+
+def test_a_huge_but_finite_number_is_called_too_large_not_not_finite():
+    """Audit: 1e12 read "too large or not finite" with the help "write a plain decimal"."""
+    (diagnostic,) = compile_text("DELAY 1e12\n").diagnostics
+    assert diagnostic.code == "E003" and diagnostic.message == "number 1e+12 is too large"
+    assert diagnostic.primary.message == "beyond ±1e9" and "at most 1e9" in diagnostic.help
