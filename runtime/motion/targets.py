@@ -275,7 +275,8 @@ class _Walker:
             self.report("W042", Severity.WARNING,
                         f"MOVEC arc sweeps {math.degrees(arc.sweep):.0f} deg",
                         move.via.span, "via point", move.origin,
-                        notes=("arcs this long are often a mistaken via point",))
+                        notes=("arcs this long are often a mistaken via point",),
+                        help="check the via point, or split the arc into two MOVECs")
         return arc
 
 

@@ -37,6 +37,14 @@ def test_large_arc_angle_warns():
     assert codes(text) == ["W042"]
 
 
+def test_large_arc_warning_says_what_to_do():
+    """Audit: W042 had a note but no help line, though diagnostics.md gives the fix."""
+    text = ("MOVEJ XYZPR(300, 0, 200, -90, 0)\n"
+            "MOVEC XYZPR(300.5, -5, 200, -90, 0) VIA XYZPR(350, 50, 200, -90, 0)\n")
+    (d,) = diagnostics(text)
+    assert d.help == "check the via point, or split the arc into two MOVECs"
+
+
 def test_joint_limit_fix_is_machine_readable():
     (d,) = diagnostics("MOVEJ 0, 90, -90, -140, 0\n")
     assert d.code == "E023"
