@@ -10,7 +10,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .common import EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, exit_code, robot_or_report, use_color
+from .common import (EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, exit_code, include_option, robot_or_report,
+                     use_color)
 
 
 def register(subparsers) -> None:
@@ -23,7 +24,7 @@ def register(subparsers) -> None:
     check.add_argument("files", nargs="+", metavar="FILE", help="robolang scripts (.robot)")
     _format_option(check)
     check.add_argument("--strict", action="store_true", help="treat warnings as problems (exit 1)")
-    _include_option(check)
+    include_option(check)
     check.set_defaults(func=check_handler)
 
     compile_ = subparsers.add_parser(
@@ -35,14 +36,8 @@ def register(subparsers) -> None:
                           help="ir: the IR as JSON (default); source: the expanded flat script")
     compile_.add_argument("-o", "--output", metavar="OUT", help="write to OUT instead of stdout (`-`: stdout)")
     _format_option(compile_)
-    _include_option(compile_)
+    include_option(compile_)
     compile_.set_defaults(func=compile_handler)
-
-
-def _include_option(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--include-path", action="append", default=[], metavar="DIR",
-                        help="also allow INCLUDE to read files under DIR (repeatable); by default "
-                             "a script may include files inside its own folder tree only")
 
 
 def _format_option(parser: argparse.ArgumentParser) -> None:

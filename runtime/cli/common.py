@@ -63,3 +63,10 @@ def robot_or_report(args) -> RobotModel | None:
         problem = f"error: cannot read robot file: {exc}"
     print(problem, file=sys.stderr)
     return None
+
+
+def include_option(parser) -> None:
+    """`--include-path DIR` (repeatable), for every command that reads a script."""
+    parser.add_argument("--include-path", action="append", default=[], metavar="DIR",
+                        help="also allow INCLUDE to read files under DIR (repeatable); by default "
+                             "a script may include files inside its own folder tree only")

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import sys
 
-from .common import EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, exit_code, robot_or_report, use_color
+from .common import (EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, exit_code, include_option, robot_or_report,
+                     use_color)
 
 
 def register(subparsers) -> None:
@@ -23,6 +24,7 @@ def register(subparsers) -> None:
                           "trajectory_msgs/JointTrajectory message as JSON, no robolang extras")
     dry.add_argument("--format", choices=("human", "json"), default="human",
                      help="how to print the summary and diagnostics (default: human)")
+    include_option(dry)
     dry.set_defaults(func=dryrun_handler)
 
 
@@ -41,7 +43,7 @@ def dryrun_handler(args) -> int:
         print(f"error: cannot tell the format of `{args.output}`: use .csv, .json or .npz, "
               "or --output-format", file=sys.stderr)
         return EXIT_USAGE
-    checked = check_file(args.file, robot)
+    checked = check_file(args.file, robot, include_path=tuple(args.include_path))
     if checked.diagnostics and args.format == "human":
         sys.stderr.write(checked.render(color=use_color(sys.stderr)))
     if checked.plan is None:

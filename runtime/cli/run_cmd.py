@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import sys
 
-from .common import EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, exit_code, robot_or_report, use_color
+from .common import (EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, exit_code, include_option, robot_or_report,
+                     use_color)
 
 
 def register(subparsers) -> None:
@@ -28,6 +29,7 @@ def register(subparsers) -> None:
                           "stdout (the report then goes to stderr)")
     run.add_argument("--format", choices=("human", "json"), default="human",
                      help="how to print the report and diagnostics (default: human)")
+    include_option(run)
     run.set_defaults(func=run_handler)
 
     plot = subparsers.add_parser(
@@ -39,13 +41,14 @@ def register(subparsers) -> None:
     plot.add_argument("file", metavar="FILE",
                       help="saved run or dryrun export (.npz, .csv, .json) or script (.robot)")
     plot.add_argument("-o", "--output", metavar="DIR", default="plots", help="folder for the figures (default: plots)")
+    include_option(plot)
     plot.set_defaults(func=plot_handler)
 
 
 def _checked(args, robot):
     from runtime.pipeline import check_file
 
-    checked = check_file(args.file, robot)
+    checked = check_file(args.file, robot, include_path=tuple(args.include_path))
     if checked.diagnostics:
         sys.stderr.write(checked.render(color=use_color(sys.stderr)))
     return checked

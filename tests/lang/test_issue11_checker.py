@@ -245,3 +245,20 @@ def test_many_undefined_names_among_many_procedures_stay_linear():
     assert errors[0].help == "did you mean `p0`?"
     # suggestions stop at a budget of comparisons instead of growing with n * n
     assert sum(1 for d in errors if d.help) <= MAX_SUGGESTION_WORK // n + 1
+
+
+@pytest.mark.parametrize("command", [["dryrun"], ["run", "--tolerance", "100"],
+                                     ["plot", "-o", "PLOTS"]])
+def test_include_path_is_accepted_by_every_command_that_reads_a_script(tmp_path, command):
+    """A script that `check --include-path` passes can be planned, run and plotted the same way."""
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    (lib / "stations.robot").write_text("POS q = XYZPR(350, 0, 100, -90, 0)\n")
+    cell = tmp_path / "cell"
+    cell.mkdir()
+    (cell / "main.robot").write_text('INCLUDE "../lib/stations.robot"\nMOVEJ q\n')
+    argv = [str(tmp_path / "plots") if a == "PLOTS" else a for a in command]
+    refused = robolang(*argv, str(cell / "main.robot"))
+    assert refused.returncode == 1 and "E015" in refused.stdout + refused.stderr
+    allowed = robolang(*argv, "--include-path", str(lib), str(cell / "main.robot"))
+    assert allowed.returncode == 0, allowed.stdout + allowed.stderr
