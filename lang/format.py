@@ -186,17 +186,44 @@ def _with_comment(line: str, comment: str, column: int, has_code: bool) -> str:
 
 
 def _shape(node) -> object:
-    """A syntax tree without its positions (what a layout change must not touch)."""
-    if isinstance(node, Span):
-        return None
-    if is_dataclass(node):
-        values = []
-        for f in fields(node):
-            value = getattr(node, f.name)
-            if f.name == "func" and isinstance(value, str):
-                value = value.lower()  # built-in names are case-insensitive
-            values.append((f.name, _shape(value)))
-        return (type(node).__name__, tuple(values))
-    if isinstance(node, (tuple, list)):
-        return tuple(_shape(v) for v in node)
-    return node
+    """A syntax tree without its positions (what a layout change must not touch).
+
+    Flattened with an explicit stack, not recursion: the parser takes 1000-deep REPEAT nests,
+    and so must the formatter (a recursive walk overflowed near 300 levels: E999)."""
+    out: list = []
+    stack: list = [node]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, _Close):
+            out.append(item)
+        elif isinstance(item, Span):
+            out.append(None)
+        elif is_dataclass(item) and not isinstance(item, type):
+            out.append(("node", type(item).__name__))
+            children: list = []
+            for f in fields(item):
+                value = getattr(item, f.name)
+                if f.name == "func" and isinstance(value, str):
+                    value = value.lower()  # built-in names are case-insensitive
+                children += [("field", f.name), value]
+            stack.append(_CLOSE)
+            stack.extend(reversed(children))
+        elif isinstance(item, (tuple, list)):
+            out.append(("seq", len(item)))
+            stack.extend(reversed(item))
+        else:
+            out.append(item)
+    return tuple(out)
+
+
+class _Close:
+    """Marks the end of a node's fields in a flattened shape."""
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, _Close)
+
+    def __hash__(self) -> int:
+        return 0
+
+
+_CLOSE = _Close()

@@ -22,6 +22,9 @@ from .source import SourceFile, fast_constructor, make_span
 
 _OPENS = re.compile(r"[ \t\f\r]*(REPEAT|PROC)(?![A-Za-z0-9_])", re.IGNORECASE)
 _CLOSES = re.compile(r"[ \t\f\r]*END(?![A-Za-z0-9_])", re.IGNORECASE)
+#: Deeper blocks go to the whole-file parse: `shift` recurses per level (the parser does not,
+#: and takes 1000-deep nests), and the resolver refuses more than 100 levels anyway (E016).
+MAX_SHIFT_DEPTH = 100
 
 
 class ParseCache:
@@ -61,8 +64,8 @@ class ParseCache:
 
 
 def split(text: str) -> list[tuple[str, int, int]] | None:
-    """Top-level chunks as (text, start offset, first line), or None when blocks do not balance
-    or the text holds the parser's own markers."""
+    """Top-level chunks as (text, start offset, first line), or None when blocks do not balance,
+    nest deeper than MAX_SHIFT_DEPTH, or the text holds the parser's own markers."""
     if POISON in text or POISON_BLOCK in text:
         return None
     chunks = []
@@ -76,6 +79,8 @@ def split(text: str) -> list[tuple[str, int, int]] | None:
         end = len(text) if newline < 0 else newline + 1
         if _OPENS.match(text, offset, end):
             depth += 1
+            if depth > MAX_SHIFT_DEPTH:
+                return None
         elif _CLOSES.match(text, offset, end):
             depth -= 1
             if depth < 0:

@@ -136,3 +136,13 @@ def test_fmt_on_bad_files_reports_and_leaves_them(tmp_path):
     assert "error[E001]" in run.stderr and "error[E002]" in run.stderr
     assert "Traceback" not in run.stderr
     assert broken.read_text() == "MOVEJ (\n"
+
+
+def test_formatting_a_1000_deep_repeat_nest_is_not_an_internal_error():
+    # Fuzzing found `robolang fmt` exit 2 (E999, RecursionError in the shape comparison) from
+    # about 300 nested REPEATs, which the parser itself takes.
+    text = "REPEAT 2\n" * 1000 + "OPEN\n" + "END\n" * 1000
+    result = format_source(text, "deep.robot")
+    assert result.diagnostics == ()
+    assert result.text is not None and result.text.splitlines()[1] == "  REPEAT 2"
+    assert format_source(result.text, "deep.robot").text == result.text

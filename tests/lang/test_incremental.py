@@ -74,3 +74,17 @@ def test_an_edit_reparses_only_its_chunk():
         incremental.parse = real
     assert calls == ["MOVEJ 77, 90, -90, -90, 0\n"]
     assert module == parse(SourceFile.from_text("t.robot", edited))[0]
+
+
+def test_a_1000_deep_repeat_nest_parses_incrementally_like_the_whole_file():
+    # Fuzzing found the editor's check give E999 (RecursionError while moving cached trees)
+    # for nests of about 300 levels and more; deep chunks now take the whole-file parse.
+    from kinematics import default_robot
+    from runtime.motion.check import check_source
+
+    text = "OPEN\n" + "REPEAT 2\n" * 1000 + "OPEN\n" + "END\n" * 1000
+    cache = ParseCache()
+    for version in (text, "CLOSE\n" + text):
+        assert cache.parse(SourceFile.from_text("f", version))[0] is not None
+    checked = check_source(text, "f", default_robot(), parser=ParseCache().parse)
+    assert [d.code for d in checked.diagnostics] == ["E016"]

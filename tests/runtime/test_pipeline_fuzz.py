@@ -34,3 +34,19 @@ def test_mutated_numbers_never_break_the_pipeline(name, data):
     assert not [d for d in checked.diagnostics if d.code == "E999"], [d.message for d in checked.diagnostics]
     if checked.plan is None:
         assert any(d.is_error for d in checked.diagnostics)
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.integers(1, 600), st.sampled_from(["REPEAT 2", "PROC p{}"]))
+def test_deep_block_nests_never_break_the_check_or_the_formatter(depth, opener):
+    # The class of input that fuzzing found E999s with (formatter, incremental parse): the
+    # parser takes deep nests, so every later phase must too.
+    from lang.format import format_source
+    from lang.incremental import ParseCache
+
+    text = "".join(opener.format(i) + "\n" for i in range(depth)) + "OPEN\n" + "END\n" * depth
+    for parser in (None, ParseCache().parse):
+        checked = check_source(text, "deep.robot", ROBOT, **({"parser": parser} if parser else {}))
+        assert not [d for d in checked.diagnostics if d.code == "E999"], [d.message for d in checked.diagnostics]
+    formatted = format_source(text, "deep.robot")
+    assert not [d for d in formatted.diagnostics if d.code == "E999"]
