@@ -100,8 +100,14 @@ def _top(s, symbols: list, references: list) -> None:
 
 
 def _body(body, proc: str | None, params: tuple[str, ...], references: list) -> None:
-    for s in body:
-        if isinstance(s, (ast.MoveJ, ast.MoveS)):
+    """References of a block in source order; an explicit stack, as the parser takes nests
+    deeper than Python's recursion limit (a recursive walk raised on 1000-deep REPEATs)."""
+    pending = [iter(body)]
+    while pending:
+        s = next(pending[-1], None)
+        if s is None:
+            pending.pop()
+        elif isinstance(s, (ast.MoveJ, ast.MoveS)):
             _target(s.target, proc, params, references)
             _expr(s.speed, proc, params, references)
         elif isinstance(s, ast.MoveC):
@@ -114,7 +120,7 @@ def _body(body, proc: str | None, params: tuple[str, ...], references: list) -> 
             _expr(s.value, proc, params, references)
         elif isinstance(s, ast.Repeat):
             _expr(s.count, proc, params, references)
-            _body(s.body, proc, params, references)
+            pending.append(iter(s.body))
         elif isinstance(s, ast.Call):
             references.append(Reference(s.name, s.name_span, ("proc", None, s.name), proc))
             for a in s.args:
@@ -127,11 +133,14 @@ def _target(target: ast.Target, proc, params, references: list) -> None:
 
 
 def _expr(e, proc, params, references: list) -> None:
-    if isinstance(e, ast.Name):
-        scope = proc if e.name in params else None
-        references.append(Reference(e.name, e.span, ("value", scope, e.name), proc))
-    elif isinstance(e, ast.Neg):
-        _expr(e.operand, proc, params, references)
-    elif isinstance(e, ast.Apply):
-        for a in e.args:
-            _expr(a, proc, params, references)
+    """References in an expression in source order (explicit stack: OFFS nests can be deep)."""
+    stack = [e]
+    while stack:
+        e = stack.pop()
+        if isinstance(e, ast.Name):
+            scope = proc if e.name in params else None
+            references.append(Reference(e.name, e.span, ("value", scope, e.name), proc))
+        elif isinstance(e, ast.Neg):
+            stack.append(e.operand)
+        elif isinstance(e, ast.Apply):
+            stack.extend(reversed(e.args))

@@ -106,3 +106,14 @@ def test_a_slowed_path_gets_the_tool_speed_the_joints_allow():
         assert repaired.count("SPEED") == 1 and repaired.endswith("mm/s  # down\n") == text.endswith("# down\n")
         again = check_source(repaired, "t.robot", robot)
         assert not [d for d in again.diagnostics if d.code == "W033"]
+
+
+def test_the_index_of_a_3000_deep_repeat_and_offs_nest_lists_every_reference_in_order():
+    # Fuzzing found a RecursionError (hover, definition, rename) for nests the parser takes.
+    depth = 3000
+    text = ("POS a = XYZPR(1, 2, 3, 4, 5)\n" + "REPEAT 2\n" * depth
+            + "MOVEJ " + "OFFS(" * depth + "a" + ", 0, 0, b)" * depth + "\n" + "END\n" * depth)
+    index = build_index({"t.robot": SourceFile.from_text("t.robot", text)})
+    assert index is not None
+    assert [r.name for r in index.references] == ["a"] + ["b"] * depth
+    assert index.references[0].span.line == depth + 2
