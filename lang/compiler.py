@@ -62,7 +62,7 @@ def compile_file(path: str, *, dof: int = 5, max_tool_speed: float | None = None
     compile_source."""
     sources = {} if sources is None else sources
     try:
-        data = _read_bytes(path)
+        data = read_bytes(path)
     except OSError as exc:
         empty = SourceFile.from_text(path, "")
         sources[path] = empty
@@ -109,7 +109,7 @@ MAX_STATEMENT_LINES = 100_000
 _STATEMENT_LINE = re.compile(r"^[ \t\f\r]*[^\s#;]", re.M)
 
 
-def _read_bytes(path: str) -> bytes:
+def read_bytes(path: str) -> bytes:
     """A script's bytes: regular files only (not /dev/zero, a FIFO or a directory), size-capped."""
     # O_NONBLOCK: opening a FIFO for reading would otherwise wait for a writer, forever. The
     # type is checked on the open descriptor (no race with a rename) before anything is read.
@@ -150,7 +150,7 @@ def confined_loader(script: str, include_path: tuple[str, ...] = ()) -> Loader:
         if not any(real == root or real.startswith(root.rstrip(os.sep) + os.sep)
                    for root in roots):
             raise OutsideIncludePath(errno.EACCES, "outside the script's folder")
-        return _read_bytes(path)
+        return read_bytes(path)
 
     load.roots = roots  # type: ignore[attr-defined]  # for the message
     return load
@@ -203,7 +203,7 @@ class _Includer:
 
     def too_many_lines(self, source: SourceFile) -> bool:
         """E016 at the first statement line beyond MAX_STATEMENT_LINES (all files together)."""
-        if len(source.text) > MAX_SOURCE_BYTES:  # text not read by _read_bytes
+        if len(source.text) > MAX_SOURCE_BYTES:  # text not read by read_bytes
             self.diagnostics.append(error(
                 "E016", f"script is larger than {MAX_SOURCE_BYTES // (1024 * 1024)} MiB",
                 source.span(0, 0), "too large"))

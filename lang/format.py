@@ -19,13 +19,13 @@ from dataclasses import dataclass, fields, is_dataclass
 
 from .diagnostics import Diagnostic, error
 from .parser import KEYWORDS, parse
-from .resolver import _BUILTINS  # the built-in functions' names, owned by the resolver
+from .resolver import BUILTINS
 from .source import SourceFile, Span
 
 INDENT = "  "
 BLOCK_OPENERS = ("REPEAT", "PROC")
 _KEYWORDS = frozenset(KEYWORDS)
-_FUNCTIONS = frozenset(_BUILTINS)
+_FUNCTIONS = frozenset(BUILTINS)
 _ATTACHED_UNITS = ("%", "°")
 
 # Token classes, tried in order at each position (the same words the grammar's lexer knows).

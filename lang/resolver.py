@@ -73,7 +73,7 @@ _SLOTS: dict[str, tuple[str | None, dict[str | None, Callable[[float], float]], 
     "percent": ("%", {None: _same, "%": _same}, "a percentage (%)"),
     "count": (None, {None: _same}, "a plain whole number"),
 }
-_BUILTINS = {  # name -> (argument slots, argument names)
+BUILTINS = {  # name -> (argument slots, argument names); public: the formatter and editor read it
     "xyzpr": (("length",) * 3 + ("angle",) * 2, "x, y, z, pitch, roll"),
     "xyzrpy": (("length",) * 3 + ("angle",) * 3, "x, y, z, roll, pitch, yaw"),
     "joints": (None, ""),  # one angle per joint: the names come from _arg_names
@@ -388,7 +388,7 @@ class _Resolver:
         return Joints(ir.JointTarget(tuple(angles), span))
 
     def pose(self, args, scope: _Scope, span: Span, rpy: bool) -> Value | None:
-        slots = _BUILTINS["xyzrpy" if rpy else "xyzpr"][0]
+        slots = BUILTINS["xyzrpy" if rpy else "xyzpr"][0]
         number = self.number
         numbers = [number(a, scope, slot) for a, slot in zip(args, slots)]
         checked = _checked(numbers)
@@ -557,7 +557,7 @@ class _Resolver:
         notes = ()
         if kind == "name" and name in self.procs:
             notes = (f"`{name}` is a procedure; run it with CALL {name}(...)",)
-        elif kind == "name" and name.lower() in _BUILTINS:
+        elif kind == "name" and name.lower() in BUILTINS:
             notes = (f"{name.upper()} needs its values in parentheses: "
                      f"{name.upper()}({_arg_names(name.lower(), self.dof)})",)
         self.report(error("E010", f"undefined {kind} `{name}`", span, "not defined",
@@ -593,15 +593,15 @@ class _Resolver:
 
     def _apply(self, expr: ast.Apply, scope: _Scope) -> Value | None:
         func = expr.func.lower()
-        if func not in _BUILTINS:
+        if func not in BUILTINS:
             if expr.func in self.procs:
                 self.report(error("E013", f"`{expr.func}` is a procedure, not a value", expr.span,
                                   "procedure", help=f"run it on its own line: CALL {expr.func}(...)"))
                 return None
-            self.undefined(expr.func, expr.func_span, lambda: [b.upper() for b in _BUILTINS],
+            self.undefined(expr.func, expr.func_span, lambda: [b.upper() for b in BUILTINS],
                            "function")
             return None
-        slots, _ = _BUILTINS[func]
+        slots, _ = BUILTINS[func]
         names = _arg_names(func, self.dof)
         count = self.dof if slots is None else len(slots)
         if len(expr.args) != count:
@@ -680,7 +680,7 @@ def _arg_names(func: str, dof: int) -> str:
     """The argument names of a built-in for messages: `j1, j2, j3, j4, j5` for JOINTS."""
     if func == "joints":
         return ", ".join(f"j{k}" for k in range(1, dof + 1))
-    return _BUILTINS[func][1]
+    return BUILTINS[func][1]
 
 
 def _target_words(command: str, dof: int) -> str:

@@ -69,12 +69,12 @@ class _Outcome:
 def _format_file(path: str, *, write: bool, diff: bool) -> _Outcome:
     import difflib
 
-    from lang.compiler import _read_bytes, decode
+    from lang.compiler import read_bytes, decode
     from lang.format import format_source
     from lang.source import SourceFile
 
     try:
-        data = _read_bytes(path)
+        data = read_bytes(path)
     except OSError as exc:
         return _not_formatted(path, f"cannot read `{path}`: {exc.strerror or type(exc).__name__}",
                               "unreadable")

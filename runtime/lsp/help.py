@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from lang.resolver import _BUILTINS  # the built-ins' argument slots, owned by the resolver
+from lang.resolver import BUILTINS
 
 #: keyword -> (syntax, what it does and in which units)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -55,7 +55,7 @@ class Signature:
 
 def function_signature(name: str, dof: int = 5) -> Signature | None:
     """The signature of a built-in function (case-insensitive), or None."""
-    entry = _BUILTINS.get(name.lower())
+    entry = BUILTINS.get(name.lower())
     if entry is None:
         return None
     slots, names = entry
@@ -69,4 +69,4 @@ def function_signature(name: str, dof: int = 5) -> Signature | None:
 
 
 def function_names() -> list[str]:
-    return [name.upper() for name in _BUILTINS]
+    return [name.upper() for name in BUILTINS]

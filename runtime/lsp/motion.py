@@ -78,11 +78,11 @@ def gc_paused():
 
 def overlay_loader(overlay: dict[str, str]):
     """An INCLUDE loader that prefers the editor's unsaved text over the file on disk."""
-    from lang.compiler import _read_bytes
+    from lang.compiler import read_bytes
 
     def load(path: str):
         text = overlay.get(path)
-        return text if text is not None else _read_bytes(path)
+        return text if text is not None else read_bytes(path)
     return load
 
 
