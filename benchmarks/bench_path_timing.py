@@ -144,7 +144,7 @@ def toppra_duration(s, q, vmax, amax, cap):
 def real_moves_against_toppra(count: int) -> None:
     from kinematics import Solver, default_robot
     from runtime.motion.motions import PathMotion, Stretched
-    from runtime.pipeline import check_source
+    from runtime.motion.check import check_source
     from runtime.motion.planner import LIMIT_MARGIN
 
     robot = default_robot()

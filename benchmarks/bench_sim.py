@@ -20,7 +20,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from kinematics import default_robot  # noqa: E402
-from runtime.pipeline import check_file  # noqa: E402
+from runtime.motion.check import check_file  # noqa: E402
 from runtime.sim import ArmSimulator, SimOptions, simulate  # noqa: E402
 from runtime.sim.pid import PidBank  # noqa: E402
 from timing import best_of  # noqa: E402  (benchmarks/timing.py)

@@ -25,7 +25,7 @@ import numpy as np  # noqa: E402
 from kinematics import default_robot  # noqa: E402
 from runtime.motion.motions import PathMotion, Stretched  # noqa: E402
 from runtime.motion.path_timing import PathTimingProblem, plan_path_timing  # noqa: E402
-from runtime.pipeline import check_source  # noqa: E402
+from runtime.motion.check import check_source  # noqa: E402
 from runtime.motion.planner import LIMIT_MARGIN  # noqa: E402
 from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 

@@ -88,7 +88,7 @@ def simulation_rows(repeats: int) -> None:
     import mujoco
 
     from kinematics import default_robot
-    from runtime.pipeline import check_file
+    from runtime.motion.check import check_file
     from runtime.motion.setpoints import collect
     from runtime.sim import ArmSimulator, SimOptions, simulate
 
@@ -215,7 +215,7 @@ def export_rows(repeats: int) -> None:
     """Each export format of a one-hour program, against numpy writing the same arrays."""
     from kinematics import default_robot
     from runtime.export import WRITERS
-    from runtime.pipeline import check_source
+    from runtime.motion.check import check_source
     from runtime.motion.setpoints import collect
 
     checked = check_source(HOUR_PROGRAM, "hour.robot", default_robot())

@@ -1,7 +1,7 @@
 """robolang from Python: check, plan, simulate and plot .robot scripts (docs/api.md).
 
 Owns: nothing but this facade. Each function is a thin wrapper of the one the `robolang`
-command calls (runtime.pipeline's check, runtime.sim's simulate, runtime.run_result's
+command calls (runtime.motion.check's check, runtime.sim's simulate, runtime.run_result's
 RunResult), so a notebook gets the same data objects the command renders.
 May import: kinematics, lang, runtime (the core), runtime.sim, runtime.cli. Nothing imports it.
 
@@ -23,7 +23,7 @@ from runtime import __version__
 
 if TYPE_CHECKING:
     from kinematics import RobotModel
-    from runtime.pipeline import Checked
+    from runtime.motion.check import Checked
     from runtime.run_result import RunResult
 
 __all__ = ["CheckFailed", "__version__", "check", "load_robot", "load_run", "plan", "planned",
@@ -62,7 +62,7 @@ def check(script: str | os.PathLike[str], robot: RobotModel | None = None, *,
     """Check a script (a path, or program text) as `robolang check` does: language, motion and
     timing. Never raises for a bad script: the problems are in `.diagnostics`, `.render()`
     prints them, and `.plan` is the plan when there are no errors (else None)."""
-    from runtime.pipeline import check_compiled, check_file
+    from runtime.motion.check import check_compiled, check_file
 
     robot = robot or load_robot()
     if _is_path(script):
@@ -76,7 +76,7 @@ def check(script: str | os.PathLike[str], robot: RobotModel | None = None, *,
 
 def _checked(script, robot: RobotModel | None) -> Checked:
     """A check with a plan, from a Checked or a script; CheckFailed when there is none."""
-    from runtime.pipeline import Checked
+    from runtime.motion.check import Checked
 
     checked = script if isinstance(script, Checked) else check(script, robot)
     if checked.plan is None:
@@ -104,7 +104,7 @@ def simulate(script, robot: RobotModel | None = None, *, feedforward: bool = Fal
              progress: Callable[[int, int], None] | None = None) -> RunResult:
     """Run a script (path, text, a Checked, or a plan from `plan()`) on the simulated arm, as
     `robolang run` does; `.report()` is its tracking report. The robot defaults to the plan's."""
-    from runtime.pipeline import Checked
+    from runtime.motion.check import Checked
     from runtime.sim import SimOptions
     from runtime.sim import simulate as run
 

@@ -1,9 +1,9 @@
 """robolang's runtime: everything after the language, from a checked program to motion and output.
 
-Owns, in its top-level modules (the runtime core): the pipeline (`pipeline`: one check from text
-to diagnostics and a plan), setpoints and their exports, the run result (`run_result`), the
-tracking report, plots and summaries; and in `motion/` target solving, path following, joint
-profiles, path timing, the planner and the Motion protocol. Subpackages on top of the core:
+Owns, in its top-level modules (the runtime core): the exports of setpoints, the run result
+(`run_result`), the tracking report, plots and summaries; and in `motion/` the one check from
+text to diagnostics and a plan (`motion.check`), target solving, path following, joint profiles,
+path timing, the planner, setpoints and the Motion protocol. Subpackages on top of the core:
 `sim` (simulated arm), `controller` (the controller process), `lsp` (editor server), `panel`
 (web panel) and `cli` (the `robolang` command).
 May import: kinematics, lang. The core imports none of the subpackages.

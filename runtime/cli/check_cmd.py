@@ -47,7 +47,7 @@ def _format_option(parser: argparse.ArgumentParser) -> None:
 
 def check_handler(args) -> int:
     from lang.render import render, summary_line
-    from runtime.pipeline import check_file
+    from runtime.motion.check import check_file
 
     robot = robot_or_report(args)
     if robot is None:
@@ -74,7 +74,7 @@ def compile_handler(args) -> int:
 
     from lang.ir_json import program_to_json, program_to_source
     from lang.render import render
-    from runtime.pipeline import check_file
+    from runtime.motion.check import check_file
 
     robot = robot_or_report(args)
     if robot is None:

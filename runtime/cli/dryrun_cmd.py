@@ -32,7 +32,7 @@ def dryrun_handler(args) -> int:
     import json
 
     from runtime.export import export, format_for
-    from runtime.pipeline import check_file
+    from runtime.motion.check import check_file
     from runtime.summary import render_summary, summarize, summary_json
 
     robot = robot_or_report(args)

@@ -46,7 +46,7 @@ def register(subparsers) -> None:
 
 
 def _checked(args, robot):
-    from runtime.pipeline import check_file
+    from runtime.motion.check import check_file
 
     checked = check_file(args.file, robot, include_path=tuple(args.include_path))
     if checked.diagnostics:

@@ -133,7 +133,7 @@ def _warm_checker() -> None:
     """Import the language and the planner now, not when the first run's path is wanted (a
     cold import takes a second or more: the planned path would come after a short run)."""
     import runtime.controller.checker  # noqa: F401
-    import runtime.pipeline  # noqa: F401
+    import runtime.motion.check  # noqa: F401
     import lang.render  # noqa: F401
 
 

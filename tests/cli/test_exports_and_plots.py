@@ -15,7 +15,7 @@ import pytest
 
 from kinematics import default_robot
 from runtime.cli.main import main
-from runtime.pipeline import check_file
+from runtime.motion.check import check_file
 from runtime.plots import equal_cube, figures
 from runtime.run_result import RunResult, from_plan, load
 

@@ -70,7 +70,7 @@ def test_one_line_text_that_names_no_file_is_program_text():
 
 
 def test_check_of_a_path_equals_the_commands_check():
-    from runtime.pipeline import check_file
+    from runtime.motion.check import check_file
 
     path = ROOT / "examples" / "pick_and_place.robot"
     ours = robolang.check(path)

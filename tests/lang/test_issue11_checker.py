@@ -16,7 +16,7 @@ import pytest
 
 from kinematics import load_robot
 from lang.compiler import MAX_SOURCE_BYTES, MAX_STATEMENT_LINES, compile_source
-from runtime.pipeline import check_source
+from runtime.motion.check import check_source
 
 from langtest_support import compile_text
 

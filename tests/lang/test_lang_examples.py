@@ -32,7 +32,7 @@ def test_example_with_structure_uses_proc_repeat_offs():
 def test_example_checks_clean_exactly_as_robolang_check_runs(path):
     # the same pipeline as `robolang check`: targets, paths and their timing (W033)
     from kinematics import load_robot
-    from runtime.pipeline import check_file
+    from runtime.motion.check import check_file
 
     checked = check_file(str(path), load_robot(None))
     assert checked.diagnostics == ()

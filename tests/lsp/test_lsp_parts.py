@@ -89,7 +89,7 @@ def test_the_index_resolves_parameters_before_positions():
 
 
 def test_a_slowed_path_gets_the_tool_speed_the_joints_allow():
-    from runtime.pipeline import check_source
+    from runtime.motion.check import check_source
 
     robot = default_robot()
     for text in ("MOVEJ XYZPR(300, 0, 200, -90, 0)\nMOVES XYZPR(300, 0, 100, -90, 0)  # down\n",

@@ -15,7 +15,7 @@ from kinematics import Arm, default_robot
 from kinematics.cartesian_path import line
 from lang import ir
 from runtime.motion.motions import PathMotion, Stretched
-from runtime.pipeline import check_file, check_source
+from runtime.motion.check import check_file, check_source
 from runtime.motion.planner import LIMIT_MARGIN
 from runtime.motion.setpoints import collect
 

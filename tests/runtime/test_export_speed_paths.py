@@ -11,7 +11,7 @@ from hypothesis import given, strategies as st
 from kinematics import default_robot
 from runtime.export import _point_template, _points_text, csv_text, write_csv
 from runtime.npz import write_npz
-from runtime.pipeline import check_source
+from runtime.motion.check import check_source
 from runtime.provenance import provenance
 from runtime.motion.setpoints import iter_blocks
 

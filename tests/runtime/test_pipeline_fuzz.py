@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from kinematics import default_robot
-from runtime.pipeline import check_source
+from runtime.motion.check import check_source
 
 ROBOT = default_robot()
 EXAMPLES = {p.name: p.read_text() for p in sorted((Path(__file__).resolve().parents[2] / "examples").glob("*.robot"))}

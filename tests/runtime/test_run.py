@@ -13,7 +13,7 @@ import pytest
 from kinematics import default_robot
 from runtime.cli.main import main
 from runtime.cli.progress import ProgressBar
-from runtime.pipeline import check_file, check_source
+from runtime.motion.check import check_file, check_source
 from runtime.plots import figures
 from runtime.report import tracking_report
 from runtime.run_result import RunResult, from_plan, load

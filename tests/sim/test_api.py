@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from kinematics import default_robot
-from runtime.pipeline import check_source
+from runtime.motion.check import check_source
 from runtime.run_result import RunResult
 from runtime.sim import ArmSimulator, ArmState, SimOptions, simulate
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from kinematics import default_robot, tip_positions
-from runtime.pipeline import check_file
+from runtime.motion.check import check_file
 from runtime.motion.setpoints import sample_count
 from runtime.sim import SimOptions, simulate
 
