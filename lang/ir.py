@@ -90,6 +90,7 @@ class MoveJ:
     target: Target
     origin: Origin
     speed: Speed | None = None
+    zone: float = 0.0  # m: fly-by radius around the target; 0 is FINE (stop at it)
 
 
 @dataclass(frozen=True)
@@ -97,6 +98,7 @@ class MoveS:
     target: PoseTarget
     origin: Origin
     speed: Speed | None = None
+    zone: float = 0.0  # m: fly-by radius around the target; 0 is FINE (stop at it)
 
 
 @dataclass(frozen=True)
@@ -105,12 +107,14 @@ class MoveC:
     via: PoseTarget
     origin: Origin
     speed: Speed | None = None
+    zone: float = 0.0  # m: fly-by radius around the target; 0 is FINE (stop at it)
 
 
 @dataclass(frozen=True)
 class Home:
     origin: Origin
     speed: Speed | None = None
+    zone: float = 0.0  # m: fly-by radius around the target; 0 is FINE (stop at it)
 
 
 @dataclass(frozen=True)
@@ -131,7 +135,38 @@ class Grip:
     origin: Origin
 
 
-Instruction = Union[MoveJ, MoveS, MoveC, Home, SetSpeed, Delay, Grip]
+@dataclass(frozen=True)
+class SetOutput:
+    """SET OUT[n] ON|OFF: a digital output changes at this point of the program (takes no time)."""
+
+    channel: int  # 1-based, as written in OUT[n]
+    on: bool
+    origin: Origin
+    name: str | None = None  # the declared signal name (OUTPUT valve = OUT[1]), for messages
+
+
+WaitOutcome = Literal["met", "timeout", "assumed"]
+
+
+@dataclass(frozen=True)
+class WaitInput:
+    """WAIT IN[n] ON|OFF [TIMEOUT t], as one run met it.
+
+    In the executed trace a wait carries how long it held the arm (`seconds`) and how it ended:
+    "met" (the input reached the value), "timeout", or "assumed" (no input source: satisfied at
+    once, and reported so).
+    """
+
+    channel: int
+    on: bool
+    timeout: float | None  # s; None waits for as long as it takes
+    origin: Origin
+    name: str | None = None
+    seconds: float = 0.0
+    outcome: WaitOutcome = "assumed"
+
+
+Instruction = Union[MoveJ, MoveS, MoveC, Home, SetSpeed, Delay, Grip, SetOutput, WaitInput]
 Move = Union[MoveJ, MoveS, MoveC, Home]
 
 
