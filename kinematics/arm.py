@@ -10,7 +10,7 @@ from .failure import FailureKind, IKFailure
 from .forward import Poses, forward, tip_positions
 from .inverse import IKBatch, Solver, solve_batch
 from .inverse_scalar import IKSolution, solve_one
-from .orientation import OrientationProjection, project, rotation_angles, rpy_matrices
+from .orientation import Orientation, OrientationProjection, project, rotation_angles
 from .robot import RobotModel
 from .singularity import SingularityMeasure, singularity_measure
 
@@ -61,7 +61,7 @@ class Arm:
                            self.model.home if seed is None else seed)
 
     def project_rpy(self, positions, roll, pitch, yaw, seed_base=0.0) -> OrientationProjection:
-        return project(positions, rpy_matrices(roll, pitch, yaw), seed_base)
+        return project(positions, Orientation.from_rpy(roll, pitch, yaw).as_matrix(), seed_base)
 
     def solve_rpy(self, position, roll: float, pitch: float, yaw: float, seed=None,
                   tolerance: float | None = None) -> PoseSolution:
@@ -76,8 +76,8 @@ class Arm:
         if not all(np.isfinite(values)):
             return PoseSolution(IKSolution(seed, -1, IKFailure(FailureKind.NON_FINITE)),
                                 float("nan"), float("nan"), float("nan"), float("nan"))
-        requested = rpy_matrices(roll, pitch, yaw)
-        p = project(np.asarray(position, dtype=float), requested, seed[0])
+        requested = Orientation.from_rpy(roll, pitch, yaw)
+        p = project(np.asarray(position, dtype=float), requested.as_matrix(), seed[0])
         used_pitch, used_roll, residual = float(p.pitch[0]), float(p.roll[0]), float(p.residual[0])
         azimuth = float(p.azimuth[0])
         if tolerance is not None and residual > tolerance:
@@ -93,11 +93,11 @@ class Arm:
             solution = IKSolution(seed, -1, failure)
         return PoseSolution(solution, used_pitch, used_roll, measured, error, azimuth)
 
-    def pose_error(self, joints, position, rotation) -> tuple[float, float]:
+    def pose_error(self, joints, position, orientation: Orientation) -> tuple[float, float]:
         """(radians, metres) between the frame and tip of `joints` (forward kinematics) and a
-        requested rotation (3, 3) and position: what a reported residual must be measured by."""
+        requested orientation and position: what a reported residual must be measured by."""
         reached = self.forward(joints)
-        angle = float(rotation_angles(reached.rotations, np.asarray(rotation, dtype=float)[None])[0])
+        angle = float(rotation_angles(reached.rotations, orientation.as_matrix()[None])[0])
         return angle, float(np.linalg.norm(reached.positions[0] - np.asarray(position, dtype=float)))
 
     def singularity(self, q) -> SingularityMeasure:

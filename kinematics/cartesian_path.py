@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .arc import Arc
-from .orientation import rotation_angles
+from .orientation import Orientation, rotation_angles
 
 
 @dataclass(frozen=True)
@@ -72,9 +72,7 @@ class CartesianPath:
         if angle < 3.0:  # the axis from the skew part, well conditioned away from a half turn
             axis = np.array([rel[2, 1] - rel[1, 2], rel[0, 2] - rel[2, 0], rel[1, 0] - rel[0, 1]])
         else:
-            from scipy.spatial.transform import Rotation
-
-            axis = Rotation.from_matrix(rel).as_rotvec()
+            axis = Orientation.from_matrix(rel).as_rotvec()
         norm = np.linalg.norm(axis)
         if not norm > 0.0:  # a turn (1e-65 rad, say) below what the skew part can show: none
             return r0, np.zeros((3, 3)), np.zeros((3, 3)), 0.0

@@ -51,8 +51,11 @@ def tip_positions(geometry: ArmGeometry, q) -> np.ndarray:
     return out
 
 
-def _fill_rotations(rot, ca, sa, cp, sp, cc, sc) -> None:
-    """rot[..] = Rz(a) Ry(-p) Rx(c) from the angles' cosines and sines."""
+def fill_frames(rot: np.ndarray, ca: np.ndarray, sa: np.ndarray, cp: np.ndarray, sp: np.ndarray,
+                cc: np.ndarray, sc: np.ndarray) -> None:
+    """rot[..] = Rz(a) Ry(-p) Rx(c) from the angles' cosines and sines: the one formula, shared
+    by forward kinematics (which has the cosines already) and `orientation.Orientation` (the
+    way in for everyone else)."""
     sb = -sp
     rot[..., 0, 0] = ca * cp
     rot[..., 0, 1] = ca * sb * sc - sa * cc
@@ -63,14 +66,6 @@ def _fill_rotations(rot, ca, sa, cp, sp, cc, sc) -> None:
     rot[..., 2, 0] = -sb
     rot[..., 2, 1] = cp * sc
     rot[..., 2, 2] = cp * cc
-
-
-def tool_rotations(yaw, pitch, roll) -> np.ndarray:
-    """Rz(yaw) · Ry(-pitch) · Rx(roll) for arrays of angles: the frames a 5-DOF arm can reach."""
-    yaw, pitch, roll = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (yaw, pitch, roll)))
-    rot = np.empty(yaw.shape + (3, 3))
-    _fill_rotations(rot, np.cos(yaw), np.sin(yaw), np.cos(pitch), np.sin(pitch), np.cos(roll), np.sin(roll))
-    return rot
 
 
 def forward(geometry: ArmGeometry, q) -> Poses:
@@ -95,7 +90,7 @@ def forward(geometry: ArmGeometry, q) -> Poses:
         positions[lo:lo + _CHUNK, 0] = r * c1
         positions[lo:lo + _CHUNK, 1] = r * s1
         positions[lo:lo + _CHUNK, 2] = g.d1 + g.a2 * np.sin(b[:, 1]) + g.a3 * np.sin(q23) + g.d5 * sp
-        _fill_rotations(rotations[lo:lo + _CHUNK], c1, s1, cp, sp, np.cos(b[:, 4]), np.sin(b[:, 4]))
+        fill_frames(rotations[lo:lo + _CHUNK], c1, s1, cp, sp, np.cos(b[:, 4]), np.sin(b[:, 4]))
         facing_away = r < 0
         canonical = np.where(facing_away, np.pi - arm_pitch, arm_pitch)
         pitch[lo:lo + _CHUNK] = canonical - _TWO_PI * np.rint(canonical * (1.0 / _TWO_PI))

@@ -16,58 +16,109 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from .forward import tool_rotations
+from .forward import fill_frames
 from .inverse import AXIS_EPS
-
-
-def rpy_matrices(roll, pitch, yaw) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) of roll-pitch-yaw angles in this project's convention."""
-    return tool_rotations(yaw, -np.asarray(pitch, dtype=float), roll)
 
 
 @dataclass(frozen=True, eq=False)
 class Orientation:
-    """One tool orientation, built from and read in either convention (like scipy's Rotation).
+    """Tool orientations, built from and read in either convention (like scipy's Rotation).
 
-    RPY is the six-value targets' roll, pitch, yaw (R = Rz(yaw) · Ry(pitch) · Rx(roll)); ACL is
-    the five-value targets' pitch (elevation, = -RPY pitch) and roll in the vertical plane at
-    azimuth `yaw`. The conversion between the two for a frame a 5-DOF arm reaches is the exact
-    identity rpy = (roll, -pitch, azimuth); only other frames need scipy (imported on use).
+    The one place angles become frames and back. RPY is the six-value targets' roll, pitch, yaw
+    (R = Rz(yaw) · Ry(pitch) · Rx(roll)); ACL is the five-value targets' pitch (elevation,
+    = -RPY pitch) and roll in the vertical plane at azimuth `yaw` (R = Rz(azimuth) · Ry(-pitch) ·
+    Rx(roll), also the frame forward kinematics gives for azimuth q1, pitch q2+q3+q4, roll q5).
+    The conversion between the two for a frame a 5-DOF arm reaches is the exact identity
+    rpy = (roll, -pitch, azimuth); only other frames need scipy (imported on use).
+
+    Vectorised: the constructors take scalars or arrays (broadcast together); one orientation
+    has a (3, 3) matrix, a batch (..., 3, 3). The readers return what scipy's do: `as_rpy`,
+    `as_acl` and `as_rotvec` (3,) or (..., 3) arrays, `as_matrix` (3, 3) or (..., 3, 3) (read-only,
+    not copied).
     """
 
-    matrix: np.ndarray  # (3, 3)
-    _rpy: tuple[float, float, float] | None = None  # exact angles when built from angles
+    matrix: np.ndarray  # (..., 3, 3), read-only
+    # the exact (roll, pitch, yaw) when built from angles, stacked only when read
+    _rpy: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     @classmethod
-    def from_rpy(cls, roll: float, pitch: float, yaw: float) -> "Orientation":
-        return cls(rpy_matrices(roll, pitch, yaw), (float(roll), float(pitch), float(yaw)))
+    def from_rpy(cls, roll: ArrayLike, pitch: ArrayLike, yaw: ArrayLike) -> "Orientation":
+        """Roll, pitch, yaw (radians) in this project's convention: scipy's extrinsic "xyz"."""
+        roll_, pitch_, yaw_ = _angles(roll, pitch, yaw)
+        return cls(_frames(yaw_, -pitch_, roll_), (roll_, pitch_, yaw_))
 
     @classmethod
-    def from_acl(cls, pitch: float, roll: float, azimuth: float) -> "Orientation":
-        """ACL pitch and roll in the arm plane at `azimuth` (the base angle), radians."""
-        return cls.from_rpy(roll, -pitch, azimuth)
+    def from_acl(cls, pitch: ArrayLike, roll: ArrayLike, azimuth: ArrayLike) -> "Orientation":
+        """ACL pitch and roll (radians) in the arm plane at `azimuth` (the base angle)."""
+        pitch_, roll_, azimuth_ = _angles(pitch, roll, azimuth)
+        return cls(_frames(azimuth_, pitch_, roll_), (roll_, -pitch_, azimuth_))
 
     @classmethod
-    def from_matrix(cls, matrix: np.ndarray) -> "Orientation":
-        return cls(np.array(matrix, dtype=float))
+    def from_matrix(cls, matrix: ArrayLike) -> "Orientation":
+        m = np.array(matrix, dtype=float)
+        if m.shape[-2:] != (3, 3):
+            raise ValueError(f"expected rotation matrices of shape (..., 3, 3), got {m.shape}")
+        return cls(_read_only(m))
+
+    @property
+    def single(self) -> bool:
+        """One orientation (not a batch), like scipy's `Rotation.single`."""
+        return self.matrix.ndim == 2
+
+    def __len__(self) -> int:
+        if self.single:
+            raise TypeError("a single orientation has no len()")
+        return int(self.matrix.shape[0])
 
     def as_matrix(self) -> np.ndarray:
-        return self.matrix.copy()
+        """(3, 3) or (..., 3, 3), read-only: copy it to change it."""
+        return self.matrix
 
-    def as_rpy(self) -> tuple[float, float, float]:
-        """(roll, pitch, yaw), radians."""
+    def as_rpy(self) -> np.ndarray:
+        """(roll, pitch, yaw) in radians, (3,) or (..., 3): exact when built from angles."""
         if self._rpy is not None:
-            return self._rpy
+            return _read_only(np.stack(self._rpy, axis=-1))
         from scipy.spatial.transform import Rotation
 
-        roll, pitch, yaw = Rotation.from_matrix(self.matrix).as_euler("xyz")
-        return float(roll), float(pitch), float(yaw)
+        return _read_only(Rotation.from_matrix(self.matrix.reshape(-1, 3, 3)).as_euler("xyz")
+                          .reshape(self.matrix.shape[:-2] + (3,)))
 
-    def as_acl(self) -> tuple[float, float, float]:
-        """(pitch, roll, azimuth) of ACL; exact for the frames a 5-DOF arm reaches."""
-        roll, pitch, yaw = self.as_rpy()
-        return -pitch, roll, yaw
+    def as_acl(self) -> np.ndarray:
+        """(pitch, roll, azimuth) of ACL, (3,) or (..., 3); exact for the frames a 5-DOF arm
+        reaches when built from angles."""
+        rpy = self.as_rpy()
+        return _read_only(np.stack((-rpy[..., 1], rpy[..., 0], rpy[..., 2]), axis=-1))
+
+    def as_rotvec(self) -> np.ndarray:
+        """Rotation vectors (axis times angle, radians), (3,) or (..., 3), by scipy: well
+        conditioned up to and including a half turn."""
+        from scipy.spatial.transform import Rotation
+
+        return _read_only(Rotation.from_matrix(self.matrix.reshape(-1, 3, 3)).as_rotvec()
+                          .reshape(self.matrix.shape[:-2] + (3,)))
+
+    def angle_to(self, other: "Orientation") -> np.ndarray:
+        """Angles (rad) of the rotations from these frames to `other`'s (broadcast)."""
+        return rotation_angles(self.matrix, other.matrix)
+
+
+def _angles(a: ArrayLike, b: ArrayLike, c: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    a_, b_, c_ = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (a, b, c)))
+    return a_, b_, c_
+
+
+def _frames(azimuth: np.ndarray, pitch: np.ndarray, roll: np.ndarray) -> np.ndarray:
+    """Rz(azimuth) · Ry(-pitch) · Rx(roll), (..., 3, 3)."""
+    rot = np.empty(azimuth.shape + (3, 3))
+    fill_frames(rot, np.cos(azimuth), np.sin(azimuth), np.cos(pitch), np.sin(pitch), np.cos(roll), np.sin(roll))
+    return _read_only(rot)
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
 
 
 def rotation_angles(a: np.ndarray, b: np.ndarray) -> np.ndarray:

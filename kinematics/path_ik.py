@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .failure import FailureKind, IKFailure
-from .forward import tip_positions, tool_rotations
-from .orientation import rotation_angles
+from .forward import tip_positions
+from .orientation import Orientation, rotation_angles
 from .inverse import AXIS_EPS, LIMIT_EPS, REACH_EPS, TWO_PI, Solver, branch_raw, candidates
 from .robot import ArmGeometry
 
@@ -101,8 +101,9 @@ def _first_jump(geometry: ArmGeometry, track: np.ndarray, midpoints: np.ndarray,
     turns_on_axis = (on_axis[:-1] | on_axis[1:]) & (base_step > JUMP_ANGLE)
     middle = 0.5 * (track[:, :-1] + track[:, 1:])
     deviation = np.linalg.norm(tip_positions(geometry, middle.T) - midpoints, axis=1)
-    frames = tool_rotations(track[0], track[1] + track[2] + track[3], track[4])
-    mid_frames = tool_rotations(middle[0], middle[1] + middle[2] + middle[3], middle[4])
+    # the frames forward kinematics gives: azimuth q1, pitch q2 + q3 + q4, roll q5
+    frames = Orientation.from_acl(track[1] + track[2] + track[3], track[4], track[0]).as_matrix()
+    mid_frames = Orientation.from_acl(middle[1] + middle[2] + middle[3], middle[4], middle[0]).as_matrix()
     to_start = rotation_angles(frames[:-1], mid_frames)
     to_end = rotation_angles(mid_frames, frames[1:])
     detour = to_start + to_end - rotation_angles(frames[:-1], frames[1:])

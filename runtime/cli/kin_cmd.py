@@ -54,22 +54,30 @@ def _finite(values, what: str) -> bool:
 def run_fk(args: argparse.Namespace) -> int:
     if not _finite(args.joints, "joint angles"):
         return EXIT_USAGE
+    from kinematics import Orientation
+
     arm = _arm(args)
     q = [math.radians(v) for v in args.joints]
     pose = arm.forward(q)
     x, y, z = (float(v) * 1000 for v in pose.positions[0])
     pitch, roll = math.degrees(pose.pitch[0]), math.degrees(pose.roll[0])
     limits = [j.name for j, v in zip(arm.model.joints, q) if not j.lower <= v <= j.upper]
+    # pose.pitch and pose.roll face the tip; on the base axis the arm plane is the base angle's,
+    # turned half a turn when the arm reaches back over the base (forward's pitch = pi - P there)
+    if math.hypot(x, y) > 1e-9:
+        azimuth = math.atan2(y, x)
+    else:
+        facing_away = x * math.cos(q[0]) + y * math.sin(q[0]) < 0.0
+        azimuth = q[0] + math.pi if facing_away else q[0]
+    rpy = [math.degrees(v) for v in Orientation.from_acl(pose.pitch[0], pose.roll[0], azimuth).as_rpy()]
     result = {"x_mm": x, "y_mm": y, "z_mm": z, "pitch_deg": pitch, "roll_deg": roll,
-              "rpy_deg": [roll, -pitch, math.degrees(math.atan2(y, x)) if math.hypot(x, y) > 1e-9
-                          else args.joints[0]],
-              "outside_limits": limits}
+              "rpy_deg": rpy, "outside_limits": limits}
     if args.json:
         print(json.dumps(result, indent=2))
     else:
         print(f"tip      x {x:.3f}  y {y:.3f}  z {z:.3f} mm")
         print(f"ACL      pitch {pitch:.3f}  roll {roll:.3f} deg")
-        r, p, yw = result["rpy_deg"]
+        r, p, yw = rpy
         print(f"RPY      roll {r:.3f}  pitch {p:.3f}  yaw {yw:.3f} deg")
         if limits:
             print(f"warning: outside joint limits: {', '.join(limits)}")
@@ -89,7 +97,7 @@ def run_ik(args: argparse.Namespace) -> int:
         print("robolang ik: error: --tolerance takes a finite number of degrees >= 0, with --rpy",
               file=sys.stderr)
         return EXIT_USAGE
-    from kinematics import BRANCH_NAMES, rpy_matrices, tool_rotations
+    from kinematics import BRANCH_NAMES, Orientation
     from kinematics.inverse_scalar import solve_branches
 
     arm = _arm(args)
@@ -117,11 +125,11 @@ def run_ik(args: argparse.Namespace) -> int:
     }
     if solution.ok:  # measured on the joints returned: forward kinematics against the request
         if args.rpy:
-            requested = rpy_matrices(roll, pitch, yaw)
+            requested = Orientation.from_rpy(roll, pitch, yaw)
         else:
             on_axis = math.hypot(position[0], position[1]) < 1e-12
             yaw_plane = solution.joints[0] if on_axis else math.atan2(position[1], position[0])
-            requested = tool_rotations(yaw_plane, acl_pitch, acl_roll)
+            requested = Orientation.from_acl(acl_pitch, acl_roll, yaw_plane)
         angle, error = arm.pose_error(solution.joints, position, requested)
         result["check"] = {"position_error_mm": error * 1000, "orientation_error_deg": math.degrees(angle)}
     if args.json:

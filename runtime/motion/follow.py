@@ -17,7 +17,7 @@ import numpy as np
 from kinematics.arc import Arc
 from kinematics.arm import Arm
 from kinematics.cartesian_path import CartesianPath, Resolution
-from kinematics.orientation import OrientationProjection
+from kinematics.orientation import Orientation, OrientationProjection
 from kinematics.path_ik import PathSolution
 from kinematics.robot import RobotModel
 from lang import ir
@@ -74,11 +74,8 @@ class Followed:
 
 def end_rotation(target: ir.PoseTarget, pitch: float, roll: float) -> np.ndarray:
     """The reachable frame at a target off the base axis, from its ACL pitch and roll."""
-    from kinematics import tool_rotations
-
     x, y, _ = target.position
-    yaw = math.atan2(y, x)
-    return tool_rotations(yaw, pitch, roll)
+    return Orientation.from_acl(pitch, roll, math.atan2(y, x)).as_matrix()
 
 
 def _solve(arm: Arm, robot: RobotModel, joints: tuple[float, ...], target_position: Any,

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from kinematics import default_robot, forward, forward_dh, rpy_matrices, tip_positions
+from kinematics import Orientation, default_robot, forward, forward_dh, tip_positions
 
 ROBOT = default_robot()
 GEOMETRY = ROBOT.geometry
@@ -49,7 +49,7 @@ def test_rpy_convention_is_scipy_extrinsic_xyz():
     rng = np.random.default_rng(2)
     rpy = rng.uniform(-math.pi, math.pi, (1000, 3))
     expected = Rotation.from_euler("xyz", rpy).as_matrix()
-    assert np.abs(rpy_matrices(rpy[:, 0], rpy[:, 1], rpy[:, 2]) - expected).max() < 1e-14
+    assert np.abs(Orientation.from_rpy(rpy[:, 0], rpy[:, 1], rpy[:, 2]).as_matrix() - expected).max() < 1e-14
 
 
 def test_pointing_down_is_rpy_pitch_plus_90_and_acl_pitch_minus_90():
@@ -57,7 +57,7 @@ def test_pointing_down_is_rpy_pitch_plus_90_and_acl_pitch_minus_90():
     pose = forward(GEOMETRY, q)
     assert math.degrees(pose.pitch[0]) == pytest.approx(-90)
     assert pose.rotations[0][:, 0] == pytest.approx([0, 0, -1], abs=1e-12)  # approach axis down
-    assert pose.rotations[0] == pytest.approx(rpy_matrices(0.0, math.pi / 2, 0.0), abs=1e-12)
+    assert pose.rotations[0] == pytest.approx(Orientation.from_rpy(0.0, math.pi / 2, 0.0).as_matrix(), abs=1e-12)
 
 
 def test_reaching_back_reports_pitch_and_roll_facing_the_tip():
@@ -65,7 +65,7 @@ def test_reaching_back_reports_pitch_and_roll_facing_the_tip():
     pose = forward(GEOMETRY, q)
     tip = pose.positions[0]
     facing = np.arctan2(tip[1], tip[0])
-    expected = rpy_matrices(pose.roll[0], -pose.pitch[0], facing)
+    expected = Orientation.from_rpy(pose.roll[0], -pose.pitch[0], facing).as_matrix()
     assert np.abs(pose.rotations[0] - expected).max() < 1e-12
 
 

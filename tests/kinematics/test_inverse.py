@@ -8,7 +8,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from kinematics import (Arm, FailureKind, Solver, default_robot, forward, project, rotation_angles,
-                        rpy_matrices, solve_batch, solve_one)
+                        Orientation, solve_batch, solve_one)
 from kinematics.inverse import LIMIT_EPS
 
 ROBOT = default_robot()
@@ -277,7 +277,7 @@ def test_on_axis_six_value_target_takes_the_base_angle_from_the_frame():
     assert pose.ok
     assert pose.solution.joints[0] == pytest.approx(math.radians(60), abs=1e-12)
     reached = arm.forward(pose.solution.joints)
-    assert rotation_angles(reached.rotations, rpy_matrices(0.0, 0.0, math.radians(60))[None])[0] < 1e-12
+    assert rotation_angles(reached.rotations, Orientation.from_rpy(0.0, 0.0, math.radians(60)).as_matrix()[None])[0] < 1e-12
     assert pose.residual < 1e-12
 
 
@@ -308,7 +308,7 @@ def test_reported_residual_is_measured_on_the_returned_joints_over_random_poses(
             roll, pitch, yaw = Rotation.from_matrix(rotation).as_euler("xyz")
         else:
             roll, pitch, yaw = angles[i]
-            rotation = rpy_matrices(roll, pitch, yaw)
+            rotation = Orientation.from_rpy(roll, pitch, yaw).as_matrix()
         pose = arm.solve_rpy(positions[i], roll, pitch, yaw, ROBOT.home)
         if not pose.ok:
             continue

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from kinematics import Arm, FailureKind, default_robot, project, rotation_angles, rpy_matrices, tool_rotations
+from kinematics import Arm, FailureKind, Orientation, default_robot, project, rotation_angles
 
 ARM = Arm.from_model(default_robot())
 angles = st.floats(-math.pi, math.pi, allow_nan=False)
@@ -19,7 +19,7 @@ def brute_force_residual(position, rotation, steps=241):
     azimuth = math.atan2(position[1], position[0])
     grid = np.linspace(-math.pi, math.pi, steps)
     pitch, roll = np.meshgrid(grid, grid)
-    frames = tool_rotations(np.full(pitch.size, azimuth), pitch.ravel(), roll.ravel())
+    frames = Orientation.from_acl(pitch.ravel(), roll.ravel(), np.full(pitch.size, azimuth)).as_matrix()
     return rotation_angles(frames, np.broadcast_to(rotation, frames.shape)).min()
 
 
@@ -27,11 +27,11 @@ def brute_force_residual(position, rotation, steps=241):
 @given(st.tuples(coordinate, coordinate, coordinate).filter(lambda p: math.hypot(p[0], p[1]) > 1e-3),
        angles, angles, angles)
 def test_projection_is_no_worse_than_a_fine_grid(position, roll, pitch, yaw):
-    rotation = rpy_matrices(roll, pitch, yaw)
+    rotation = Orientation.from_rpy(roll, pitch, yaw).as_matrix()
     result = project(np.array(position), rotation)
     # the exact optimum can only beat the grid, never lose to it
     assert result.residual[0] <= brute_force_residual(position, rotation) + 1e-9
-    reached = tool_rotations(result.azimuth, result.pitch, result.roll)
+    reached = Orientation.from_acl(result.pitch, result.roll, result.azimuth).as_matrix()
     assert rotation_angles(reached, rotation[None])[0] == pytest.approx(result.residual[0], abs=1e-12)
 
 
@@ -40,7 +40,7 @@ def test_residual_equals_scipy_rotation_magnitude():
     positions = rng.uniform(-0.5, 0.5, (2000, 3))
     rotations = Rotation.random(2000, random_state=1)
     result = project(positions, rotations.as_matrix())
-    reached = Rotation.from_matrix(tool_rotations(result.azimuth, result.pitch, result.roll))
+    reached = Rotation.from_matrix(Orientation.from_acl(result.pitch, result.roll, result.azimuth).as_matrix())
     assert np.abs((reached.inv() * rotations).magnitude() - result.residual).max() < 1e-12
 
 
@@ -49,7 +49,7 @@ def test_reachable_orientations_project_onto_themselves():
     positions = rng.uniform(-0.5, 0.5, (5000, 3))
     azimuth = np.arctan2(positions[:, 1], positions[:, 0])
     pitch, roll = rng.uniform(-math.pi, math.pi, (2, 5000))
-    result = project(positions, tool_rotations(azimuth, pitch, roll))
+    result = project(positions, Orientation.from_acl(pitch, roll, azimuth).as_matrix())
     assert result.residual.max() < 1e-12
     assert np.abs(np.angle(np.exp(1j * (result.pitch - pitch)))).max() < 1e-12
     assert np.abs(np.angle(np.exp(1j * (result.roll - roll)))).max() < 1e-12
@@ -84,7 +84,8 @@ def test_back_branch_frame_identity():
     # Rz(q1 + pi) Ry(-(pi - P)) Rx(R + pi) = Rz(q1) Ry(-P) Rx(R): the two base branches agree
     rng = np.random.default_rng(3)
     q1, p, r = rng.uniform(-math.pi, math.pi, (3, 100))
-    assert np.allclose(tool_rotations(q1 + math.pi, math.pi - p, r + math.pi), tool_rotations(q1, p, r))
+    assert np.allclose(Orientation.from_acl(math.pi - p, r + math.pi, q1 + math.pi).as_matrix(),
+                       Orientation.from_acl(p, r, q1).as_matrix())
 
 
 def test_solve_rpy_rejects_or_projects_by_tolerance():
@@ -156,11 +157,11 @@ def test_orientation_from_rpy_is_scipys_xyz_euler(roll, pitch, yaw):
 
 @_given(_PITCH, _ANGLE, _ANGLE)
 def test_orientation_acl_and_rpy_name_the_same_frame(pitch, roll, azimuth):
-    from kinematics import Orientation, tool_rotations
+    from kinematics import Orientation
 
     acl = Orientation.from_acl(pitch, roll, azimuth)
-    assert np.allclose(acl.as_matrix(), tool_rotations(azimuth, pitch, roll), atol=1e-12)
-    assert acl.as_rpy() == (roll, -pitch, azimuth)  # the exact identity, no round trip
+    assert np.allclose(acl.as_matrix(), Orientation.from_rpy(roll, -pitch, azimuth).as_matrix(), atol=1e-12)
+    assert tuple(acl.as_rpy()) == (roll, -pitch, azimuth)  # the exact identity, no round trip
     # read back from the matrix alone (scipy), the same angles to rounding
     again = Orientation.from_matrix(acl.as_matrix())
     assert np.allclose(again.as_acl(), (pitch, roll, azimuth), atol=1e-9)

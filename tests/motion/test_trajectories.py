@@ -219,9 +219,9 @@ def test_random_programs_keep_every_property(statements):
 # -- issue 9 -----------------------------------------------------------------------------------
 
 def _frame_error(joints, roll, pitch, yaw):
-    from kinematics import rotation_angles, rpy_matrices
+    from kinematics import Orientation, rotation_angles
 
-    frame = rpy_matrices(math.radians(roll), math.radians(pitch), math.radians(yaw))
+    frame = Orientation.from_rpy(math.radians(roll), math.radians(pitch), math.radians(yaw)).as_matrix()
     return math.degrees(rotation_angles(ARM.forward(joints).rotations, frame[None])[0])
 
 
