@@ -117,7 +117,7 @@ def arc_through(start, via, end) -> Arc | ArcProblem:
 
     # Cross product from the vertex opposite the longest side (its two edges are the shortest,
     # which keeps the rounding error of the area smallest).
-    longest_pair = max(sides, key=sides.get)
+    longest_pair = max(sides, key=lambda side: sides[side])
     apex_name = ({"start", "via", "end"} - set(longest_pair)).pop()
     apex = pts[apex_name]
     e1, e2 = pts[longest_pair[0]] - apex, pts[longest_pair[1]] - apex
@@ -152,14 +152,18 @@ def arc_through(start, via, end) -> Arc | ArcProblem:
     sweep = angle(c)
     via_angle = min(via_angle, sweep)  # they can only cross through rounding (via ≈ end)
     return Arc(
-        center=tuple(float(x) for x in center),
+        center=_point(center),
         radius=radius,
-        normal=tuple(float(x) for x in normal),
-        u=tuple(float(x) for x in u),
-        v=tuple(float(x) for x in v),
+        normal=_point(normal),
+        u=_point(u),
+        v=_point(v),
         sweep=sweep,
         via_angle=via_angle,
-        start=tuple(float(x) for x in a),
-        via=tuple(float(x) for x in b),
-        end=tuple(float(x) for x in c),
+        start=_point(a),
+        via=_point(b),
+        end=_point(c),
     )
+
+
+def _point(a: np.ndarray) -> tuple[float, float, float]:
+    return float(a[0]), float(a[1]), float(a[2])

@@ -109,13 +109,17 @@ def _elbow(s: Solver, xw: float, zw: float):
     return max(outer, inner), inner > outer, q3, math.atan2(zw, xw), k
 
 
+# One branch of a pose: (branch, raw joints or None, fitted joints or None, reach failure or None)
+_Branch = tuple[int, tuple[float, ...] | None, list[float] | None, IKFailure | None]
+
+
 def _branches(s: Solver, x: float, y: float, z: float, pitch: float, roll: float, seed,
-              axis_base: float | None):
+              axis_base: float | None) -> list[_Branch]:
     """Per branch (in BRANCH_NAMES order): (branch, raw joints, fitted joints or None, reach
     failure or None). Raw joints are None when the branch is out of reach."""
     rho, base, cp, zw = _plane(s, x, y, z, pitch, seed, axis_base)
     reach_tol = REACH_EPS * (s.a2 + s.a3)
-    out = []
+    out: list[_Branch] = []
     for b in (0, 1):
         xw = (rho - s.a1 - s.d5 * cp) if b == 0 else (-rho - s.a1 + s.d5 * cp)
         excess, too_close, q3, shoulder, k = _elbow(s, xw, zw)
@@ -188,7 +192,7 @@ def solve_branches(solver: Solver, x: float, y: float, z: float, pitch: float, r
         return tuple(IKSolution(tuple(seed), -1, IKFailure(FailureKind.NON_FINITE)) for _ in range(4))
     out = []
     for branch, raw, cand, far in _branches(solver, x, y, z, pitch, roll, seed, axis_base):
-        if far is not None:
+        if raw is None:  # out of reach (`far` says by how much): no joints
             out.append(IKSolution(tuple(seed), branch, far))
         elif cand is None:
             amount, j, lim = _worst_violation(solver, raw, seed)

@@ -136,6 +136,7 @@ def solve_path(solver: Solver, geometry: ArmGeometry, positions, pitch, roll, mi
         progress = min(x for x in (index, jump, math.inf) if x is not None)
         if best is None or progress > best[0]:
             best = (progress, solution)
+    assert best is not None  # `matching` is not empty
     return best[1]
 
 

@@ -104,6 +104,11 @@ class _Reader:
                 out.append(float(item))
         return tuple(out)
 
+    def triple(self, data: dict, key: str, where: str) -> tuple[float, float, float]:
+        """Three numbers (a point or principal values), NaN where one is missing or bad."""
+        x, y, z = self.numbers(data, key, where, 3)
+        return x, y, z
+
     def stages(self, data: dict, key: str, where: str) -> float:
         """A gear ratio: one number, or an array of stage ratios that multiply."""
         full = f"{where}{key}"
@@ -175,8 +180,9 @@ def _dynamics(r: _Reader, data: dict, where: str) -> LinkDynamics | None:
         return None
     w = f"{where}dynamics."
     mass = r.number(table, "mass_kg", w, positive=True)
-    com = tuple(v / 1000.0 for v in r.numbers(table, "com_mm", w, 3))
-    inertia = r.numbers(table, "inertia_kg_m2", w, 3)
+    cx, cy, cz = r.triple(table, "com_mm", w)
+    com = (cx / 1000.0, cy / 1000.0, cz / 1000.0)
+    inertia = r.triple(table, "inertia_kg_m2", w)
     if all(math.isfinite(v) for v in inertia):
         if min(inertia) < 0:
             r.problem(f"{w}inertia_kg_m2", f"expected principal inertias >= 0, found {list(inertia)}")

@@ -63,7 +63,7 @@ def open_output(path: str, binary: bool):
 def _written_through(target: Path, shown: str, binary: bool):
     """A device or FIFO: open it for writing as it is (O_TRUNC means nothing to these)."""
     try:
-        handle = open(target, "wb" if binary else "w", **({} if binary else _TEXT))
+        handle = open(target, "wb" if binary else "w", encoding=_encoding(binary), newline=_newline(binary))
     except OSError as exc:
         raise OSError(exc.errno, exc.strerror, shown) from None
     try:
@@ -73,7 +73,12 @@ def _written_through(target: Path, shown: str, binary: bool):
         raise OSError(exc.errno, exc.strerror, shown) from None
 
 
-_TEXT = {"encoding": "utf-8", "newline": "\n"}
+def _encoding(binary: bool) -> str | None:
+    return None if binary else "utf-8"
+
+
+def _newline(binary: bool) -> str | None:
+    return None if binary else "\n"  # text is written with \n line ends on every platform
 
 
 @contextlib.contextmanager
@@ -101,7 +106,8 @@ def replaced_atomically(path: str, binary: bool, mode: int | None = None, shown:
             os.umask(umask)
             mode = 0o666 & ~umask  # as a plain open() would create it, not mkstemp's 0600
         os.fchmod(descriptor, mode)
-        with os.fdopen(descriptor, "wb" if binary else "w", **({} if binary else _TEXT)) as handle:
+        with os.fdopen(descriptor, "wb" if binary else "w", encoding=_encoding(binary),
+                       newline=_newline(binary)) as handle:
             yield handle
             handle.flush()
             os.replace(temporary, target)  # still under the lock, so no sweep can take it
@@ -115,7 +121,7 @@ def replaced_atomically(path: str, binary: bool, mode: int | None = None, shown:
 
 def sweep_partials(folder: Path) -> list[Path]:
     """Remove the temporaries of writers that died (nobody holds their lock); returns them."""
-    removed = []
+    removed: list[Path] = []
     try:
         candidates = [p for p in folder.iterdir()
                       if p.name.startswith(".") and PARTIAL_MARK in p.name and p.name.endswith(PARTIAL_SUFFIX)]

@@ -79,7 +79,7 @@ def _mark_lines(axes, record) -> None:
     spans = _line_spans(record)
     known = bool(record.line.size) and bool(np.any(record.line > 0))
     duration = max(float(record.time[-1] - record.time[0]), 1e-9) if record.time.size else 1.0
-    occupied = [[] for _ in range(LABEL_ROWS)]  # per row, (left, right) in axes fraction
+    occupied: list[list[tuple[float, float]]] = [[] for _ in range(LABEL_ROWS)]  # per row, (left, right) in axes fraction
     axes.figure.canvas.draw()  # the layout decides the axes' width, which the labels depend on
     for k, (start, end, sample) in enumerate(spans):
         if k % 2:

@@ -27,6 +27,7 @@ from .provenance import provenance
 if TYPE_CHECKING:
     from kinematics import RobotModel
 
+    from .motion.planner import Plan
     from .report import TrackingReport
 
 
@@ -46,7 +47,7 @@ class RunResult:
     file: np.ndarray | None = None  # (N,) index into `files` of each sample's source
     script: str = ""  # what the run is of, for titles: the main script (or the file read)
     instruction: np.ndarray | None = None  # (N,) index into the program's instructions (not saved)
-    plan: object | None = field(default=None, repr=False)  # the runtime Plan it came from (not saved)
+    plan: Plan | None = field(default=None, repr=False)  # the plan it came from (not saved)
     robot: RobotModel | None = field(default=None, repr=False)  # the arm it ran on (not saved)
 
     @property
@@ -93,30 +94,47 @@ class RunResult:
             (_write_npz if binary else _write_csv)(handle, self)
 
 
-def _sources(plan, program, instruction: np.ndarray) -> dict:
+@dataclass(frozen=True)
+class _Sources:
+    """Each sample's file (index into `files`) and line, and the main script."""
+
+    files: tuple[str, ...]
+    file: np.ndarray
+    line: np.ndarray
+    script: str
+
+
+def _sources(plan: Plan, program, instruction: np.ndarray) -> _Sources:
     """Each sample's file and line; without the program, its instructions are the plan's."""
     if program is None:
         program = SimpleNamespace(files=(), instructions=[s.instruction for s in plan.segments])
     where = provenance(program)
     file, line = where.of(instruction)
-    return {"files": where.files, "file": file, "line": line, "script": where.files[0]}
+    return _Sources(where.files, file, line, where.files[0])
 
 
-def from_plan(plan, program=None) -> RunResult:
+def from_plan(plan: Plan, program=None) -> RunResult:
     """The planned motion only (no simulation), for plots straight from a script."""
     from .motion.setpoints import collect
 
     data = collect(plan)
-    return RunResult(plan.robot.joint_names, data.time, data.q, data.qd, gripper_ref=data.gripper,
-                     instruction=data.instruction, plan=plan, robot=plan.robot,
-                     **_sources(plan, program, data.instruction))
+    where = _sources(plan, program, data.instruction)
+    return RunResult(plan.robot.joint_names, data.time, data.q, data.qd, where.line, gripper_ref=data.gripper,
+                     files=where.files, file=where.file, script=where.script,
+                     instruction=data.instruction, plan=plan, robot=plan.robot)
 
 
-def from_arrays(plan, robot: RobotModel, program, arrays: dict[str, np.ndarray]) -> RunResult:
+def from_arrays(plan: Plan, robot: RobotModel, program, arrays: dict[str, np.ndarray]) -> RunResult:
     """A simulated result from the simulator's arrays (time, q_ref, qd_ref, q, qd, torque,
     gripper_ref, gripper, instruction), with each sample's source."""
-    return RunResult(tuple(robot.joint_names), plan=plan, robot=robot, **arrays,
-                     **_sources(plan, program, arrays["instruction"]))
+    unknown = set(arrays) - {"time", "q_ref", "qd_ref", "q", "qd", "torque", "gripper_ref", "gripper",
+                             "instruction"}
+    if unknown:
+        raise TypeError(f"from_arrays: unexpected arrays {sorted(unknown)}")
+    where = _sources(plan, program, arrays["instruction"])
+    return RunResult(tuple(robot.joint_names), arrays["time"], arrays["q_ref"], arrays["qd_ref"], where.line,
+                     arrays["gripper_ref"], arrays["q"], arrays["qd"], arrays["torque"], arrays["gripper"],
+                     where.files, where.file, where.script, arrays["instruction"], plan=plan, robot=robot)
 
 
 _ARRAYS = ("time", "q_ref", "qd_ref", "line", "gripper_ref", "q", "qd", "torque", "gripper", "file")
@@ -196,8 +214,10 @@ def _load_npz(target: Path, path: str) -> RunResult:
         raise _not_a_run(path, f"missing {', '.join(missing)}")
     names = tuple(str(n) for n in arrays.pop("joint_names"))
     files = tuple(str(f) for f in arrays.pop("files", ()))
-    return _checked(path, RunResult(names, **{k: arrays.get(k) for k in _ARRAYS}, files=files,
-                                    script=files[0] if files else target.name))
+    get = arrays.get
+    return _checked(path, _Loaded(names, get("time"), get("q_ref"), get("qd_ref"), get("line"), get("gripper_ref"),
+                                  get("q"), get("qd"), get("torque"), get("gripper"), get("file"), files=files,
+                                  script=files[0] if files else target.name))
 
 
 def _load_json(target: Path, path: str) -> RunResult:
@@ -215,9 +235,9 @@ def _load_json(target: Path, path: str) -> RunResult:
     line = np.array(extras.get("line", np.zeros(len(points))), dtype=np.int64)
     gripper = extras.get("gripper_m")
     file = extras.get("file")
-    return _checked(path, RunResult(names, seconds, q, qd, line, None if gripper is None else np.array(gripper, float),
-                                    files=files, file=None if file is None else np.array(file, dtype=np.int64),
-                                    script=files[0] if files else target.name))
+    return _checked(path, _Loaded(names, seconds, q, qd, line, None if gripper is None else np.array(gripper, float),
+                                  files=files, file=None if file is None else np.array(file, dtype=np.int64),
+                                  script=files[0] if files else target.name))
 
 
 def _load_csv(target: Path, path: str) -> RunResult:
@@ -238,33 +258,52 @@ def _load_csv(target: Path, path: str) -> RunResult:
     files: list[str] = []
     file = None
     if text_columns:
-        column = header.index("file")
-        names_seen = {}
-        file = np.array([names_seen.setdefault(r[column], len(names_seen)) for r in rows[1:]])
+        file_column = header.index("file")
+        names_seen: dict[str, int] = {}
+        file = np.array([names_seen.setdefault(r[file_column], len(names_seen)) for r in rows[1:]])
         files = list(names_seen)
     header = [header[k] for k in numeric]
 
-    def column(name):
+    def column(name: str) -> np.ndarray | None:
         return table[:, header.index(name)] if name in header else None
 
-    def group(names, suffix):
+    def group(names: tuple[str, ...], suffix: str) -> np.ndarray | None:
         idx = [header.index(f"{n}_{suffix}") for n in names if f"{n}_{suffix}" in header]
         return table[:, idx] if idx and len(idx) == len(names) else None
 
     script = files[0] if len(files) == 1 else ", ".join(files) or target.name
-    common = dict(files=tuple(files), file=file, script=script)
-    line = column("line").astype(np.int64)
+    line = table[:, header.index("line")].astype(np.int64)  # the header has `line` (checked above)
     if "instruction" in header:  # a dryrun export: the setpoints are the plan
         names = tuple(h[:-len("_rad")] for h in header if h.endswith("_rad"))
-        return _checked(path, RunResult(names, table[:, 0], group(names, "rad"), group(names, "rad_s"), line,
-                                        column("gripper_m"), **common))
+        return _checked(path, _Loaded(names, table[:, 0], group(names, "rad"), group(names, "rad_s"), line,
+                                      column("gripper_m"), files=tuple(files), file=file, script=script))
     names = tuple(h[:-len("_ref_rad")] for h in header if h.endswith("_ref_rad"))
-    return _checked(path, RunResult(names, table[:, 0], group(names, "ref_rad"), group(names, "ref_rad_s"), line,
-                                    column("gripper_ref_m"), group(names, "rad"), group(names, "rad_s"),
-                                    group(names, "torque_nm"), column("gripper_m"), **common))
+    return _checked(path, _Loaded(names, table[:, 0], group(names, "ref_rad"), group(names, "ref_rad_s"), line,
+                                  column("gripper_ref_m"), group(names, "rad"), group(names, "rad_s"),
+                                  group(names, "torque_nm"), column("gripper_m"), files=tuple(files), file=file,
+                                  script=script))
 
 
-def _checked(path: str, record: RunResult) -> RunResult:
+@dataclass(frozen=True)
+class _Loaded:
+    """What a file gave, before `_checked` makes sure it is a run: any array may be missing."""
+
+    joint_names: tuple[str, ...]
+    time: np.ndarray | None
+    q_ref: np.ndarray | None
+    qd_ref: np.ndarray | None
+    line: np.ndarray | None
+    gripper_ref: np.ndarray | None
+    q: np.ndarray | None = None
+    qd: np.ndarray | None = None
+    torque: np.ndarray | None = None
+    gripper: np.ndarray | None = None
+    file: np.ndarray | None = None
+    files: tuple[str, ...] = ()
+    script: str = ""
+
+
+def _checked(path: str, record: _Loaded) -> RunResult:
     """The arrays agree in length and joints, so plotting cannot fail half way."""
     n = record.time.shape[0] if record.time is not None and record.time.ndim == 1 else -1
     if n < 1 or not record.joint_names:
@@ -281,4 +320,8 @@ def _checked(path: str, record: RunResult) -> RunResult:
             raise _not_a_run(path, f"{name} has {value.shape[0] if value.ndim else 0} values, expected {n}")
     if record.file is not None and (record.file.min() < 0 or record.file.max() >= max(len(record.files), 1)):
         raise _not_a_run(path, "file indices outside the file table")
-    return record
+    time, q_ref, qd_ref, line = record.time, record.q_ref, record.qd_ref, record.line
+    if time is None or q_ref is None or qd_ref is None or line is None:  # the checks above rule it out
+        raise _not_a_run(path, "missing time, q_ref, qd_ref or line")
+    return RunResult(record.joint_names, time, q_ref, qd_ref, line, record.gripper_ref, record.q, record.qd,
+                     record.torque, record.gripper, record.files, record.file, record.script)

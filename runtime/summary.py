@@ -96,7 +96,7 @@ def render_summary(summary: Summary, width: int = 44) -> str:
     for row in summary.rows:
         command = row.command if len(row.command) <= width else row.command[:width - 1] + "…"
         speed = ""
-        if row.tool_speed is not None:
+        if row.tool_speed is not None and row.requested_speed is not None:  # both or neither (a path)
             speed = f"{row.tool_speed * 1000:.0f}/{row.requested_speed * 1000:.0f}"
         lines.append(f"{row.line:>5}  {command:<{width}} {row.start:>8.2f} {row.duration:>7.2f} "
                      f"{row.peak_percent:>5.0f}%  {row.peak_joint:<13} {speed:>15}"

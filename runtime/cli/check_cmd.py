@@ -9,9 +9,13 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import TYPE_CHECKING
 
 from .common import (EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, exit_code, include_option, robot_or_report,
                      use_color)
+
+if TYPE_CHECKING:
+    from lang.diagnostics import Diagnostic
 
 
 def register(subparsers) -> None:
@@ -52,7 +56,7 @@ def check_handler(args) -> int:
     robot = robot_or_report(args)
     if robot is None:
         return EXIT_USAGE
-    diagnostics = []
+    diagnostics: list[Diagnostic] = []
     sources: dict = {}
     for path in args.files:
         result = check_file(path, robot, include_path=tuple(args.include_path))

@@ -102,7 +102,7 @@ def run_ik(args: argparse.Namespace) -> int:
 
     arm = _arm(args)
     seed = tuple(math.radians(v) for v in args.seed) if args.seed else arm.model.home
-    position = tuple(v / 1000 for v in args.values[:3])
+    position = (args.values[0] / 1000, args.values[1] / 1000, args.values[2] / 1000)
     residual = axis_base = None
     if args.rpy:
         roll, pitch, yaw = (math.radians(v) for v in args.values[3:])
@@ -113,7 +113,8 @@ def run_ik(args: argparse.Namespace) -> int:
     else:
         acl_pitch, acl_roll = (math.radians(v) for v in args.values[3:])
         solution = arm.solve(position, acl_pitch, acl_roll, seed)
-    branches = solve_branches(arm.solver, *position, acl_pitch, acl_roll, seed, axis_base)
+    x, y, z = position
+    branches = solve_branches(arm.solver, x, y, z, acl_pitch, acl_roll, seed, axis_base)
     result = {
         "ok": solution.ok,
         "joints_deg": [math.degrees(v) for v in solution.joints] if solution.ok else None,

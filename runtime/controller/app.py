@@ -175,9 +175,10 @@ class Controller:
         if self.lifeline is not None:
             self.lifeline.watch()  # the checker may have started a new worker
         diagnostics, text, errors = list(outcome.diagnostics), outcome.text, outcome.errors
+        trajectory = outcome.trajectory  # None exactly when there are errors
         if table is not None and diagnostics:  # name the files and lines the operator wrote
             diagnostics, text = table.diagnostics(diagnostics, source)
-        if errors:
+        if errors or trajectory is None:
             self.log.update_run(run_id, status="refused", ended=time.time(),
                                 reason=f"{errors} error(s) in the script",
                                 diagnostics=json.dumps(diagnostics))
@@ -185,7 +186,6 @@ class Controller:
             self.log.barrier(2.0)
             raise ProtocolError("check_failed", f"the script has {errors} error(s); not run",
                                 run_id=run_id, diagnostics=diagnostics, text=text)
-        trajectory = outcome.trajectory
         if table is not None:
             trajectory = traj.relocate(trajectory, table.locate)
         if home_first:

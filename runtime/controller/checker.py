@@ -118,20 +118,24 @@ class _Worker:
         self.process = subprocess.Popen(
             [sys.executable, "-m", "runtime.controller.checker"], stdin=subprocess.PIPE,
             stdout=subprocess.PIPE, env=env, cwd=_ROOT, close_fds=True)
-        _send(self.process.stdin, robot)
+        stdin, stdout = self.process.stdin, self.process.stdout
+        if stdin is None or stdout is None:  # PIPE gives both; kept typed as the streams
+            raise OSError("the checker process has no pipes")
+        self._stdin, self._stdout = stdin, stdout
+        _send(self._stdin, robot)
         self._ready = False
 
     def ready(self, timeout: float) -> None:
         if not self._ready:
             self._wait(timeout, memory=None)
-            _receive(self.process.stdout)  # "ready"
+            _receive(self._stdout)  # "ready"
             self._ready = True
 
     def check(self, source: str, filename: str, seconds: float, memory: int) -> Outcome:
         self.ready(READY_SECONDS)
-        _send(self.process.stdin, (source, filename))
+        _send(self._stdin, (source, filename))
         self._wait(seconds, memory)
-        reply = _receive(self.process.stdout)
+        reply = _receive(self._stdout)
         if isinstance(reply, BaseException):
             raise reply
         return reply
@@ -139,7 +143,7 @@ class _Worker:
     def _wait(self, seconds: float, memory: int | None) -> None:
         """Until a reply starts; CheckRefused (after a kill) when the budget runs out first."""
         deadline = time.monotonic() + seconds
-        fd = self.process.stdout.fileno()
+        fd = self._stdout.fileno()
         while True:
             readable, _, _ = select.select([fd], [], [], _POLL)
             if readable:
@@ -157,7 +161,7 @@ class _Worker:
         if self.process.poll() is None:
             self.process.kill()
         self.process.wait()
-        for stream in (self.process.stdin, self.process.stdout):
+        for stream in (self._stdin, self._stdout):
             try:
                 stream.close()
             except OSError:
@@ -165,7 +169,7 @@ class _Worker:
 
     def close(self) -> None:
         try:
-            self.process.stdin.close()  # end of input: the worker exits on its own
+            self._stdin.close()  # end of input: the worker exits on its own
             self.process.wait(5.0)
         except (OSError, subprocess.TimeoutExpired):
             pass
@@ -196,6 +200,8 @@ class Checker:
             return check(source, filename, self.robot)
         with self._lock:
             worker = self._worker
+            if worker is None:  # closed (the controller is shutting down)
+                raise RuntimeError("the checker is closed")
             try:
                 return worker.check(source, filename, self.seconds, self.memory)
             except CheckRefused:
@@ -251,7 +257,7 @@ def _serve() -> None:
         except EOFError:
             return
         try:
-            reply = check(source, filename, robot)
+            reply: Outcome | RuntimeError = check(source, filename, robot)
         except Exception as exc:  # noqa: BLE001 - the controller reports it
             reply = RuntimeError(f"{type(exc).__name__}: {exc}")
         _send(stdout, reply)

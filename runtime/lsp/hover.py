@@ -41,17 +41,16 @@ def hover_text(source: SourceFile, offset: int, index: Index | None,
     if word is not None:
         name = word[0]
         symbol, _ = index.at(source.name, offset) if index is not None else (None, None)
-        if symbol is not None:
+        if symbol is not None and index is not None:  # a symbol comes from the index
             parts.append(_symbol_text(symbol, index, (sources or {}).get(symbol.span.file, source)))
             if symbol.kind in ("POS", "JPOS") and execution is None:
                 execution = _first_move_to(motion, symbol.name)
         elif name.upper() in COMMANDS:
             syntax, doc = COMMANDS[name.upper()]
             parts.append(f"```robolang\n{syntax}\n```\n{doc}")
-        elif function_signature(name) is not None:
-            signature = function_signature(name)
+        elif (signature := function_signature(name)) is not None:
             parts.append(f"```robolang\n{signature.label}\n```\n{signature.doc}")
-    if execution is not None:
+    if execution is not None and motion is not None:  # an execution comes from the motion
         parts.append(execution_text(execution, motion))
     elif motion is None and word is not None and word[0].upper().startswith("MOVE"):
         parts.append("_motion check pending (it runs after a pause in typing)_")
@@ -103,8 +102,9 @@ def execution_text(e: Execution, motion: MotionReport) -> str:
     if e.joints_deg is not None:
         joints = ", ".join(f"{v:.1f}" for v in e.joints_deg)
         lines.append(f"- joints the arm takes: ({joints}) deg")
-        lines.append(f"- reach margin: {e.reach_margin_mm:.1f} mm before full stretch; closest "
-                     f"joint limit: joint {e.limit_margin[0]}, {e.limit_margin[1]:.1f} deg away")
+        if e.reach_margin_mm is not None and e.limit_margin is not None:  # set with the joints
+            lines.append(f"- reach margin: {e.reach_margin_mm:.1f} mm before full stretch; closest "
+                         f"joint limit: joint {e.limit_margin[0]}, {e.limit_margin[1]:.1f} deg away")
     elif e.kind in ("MoveJ", "MoveS", "MoveC"):
         lines.append("- not reached: see the diagnostics")
     if e.times:

@@ -194,7 +194,7 @@ class RobolangServer(LanguageServer):
         """(document, offset, the text of its line up to the position), or Nones if outside."""
         document = self.document(uri)
         offset = self.offset(document, where) if document else None
-        if offset is None:
+        if document is None or offset is None:
             return None, None, ""
         source = document.source
         line, _ = source.position(offset)
@@ -271,7 +271,7 @@ def build_server(robot_path: str | None = None,
     def hover(ls: RobolangServer, params: types.HoverParams):
         document = ls.document(params.text_document.uri)
         offset = ls.offset(document, params.position) if document else None
-        if offset is None:
+        if document is None or offset is None:
             return None
         motion = document.motion if document.motion and document.motion.version == document.version else None
         text = hover_text(document.source, offset, ls.index(document), motion,
@@ -284,7 +284,9 @@ def build_server(robot_path: str | None = None,
         """(document, index, the symbol defined or referenced at the position); Nones if none."""
         document = ls.document(text_document.uri)
         offset = ls.offset(document, position) if document else None
-        index = ls.index(document) if offset is not None else None
+        if document is None or offset is None:
+            return document, None, None
+        index = ls.index(document)
         if index is None:
             return document, None, None
         symbol, _ = index.at(document.path, offset)
@@ -348,7 +350,7 @@ def build_server(robot_path: str | None = None,
     def document_symbols(ls: RobolangServer, params: types.DocumentSymbolParams):
         document = ls.document(params.text_document.uri)
         index = (ls.index(document) or document.last_index) if document else None
-        if index is None:
+        if document is None or index is None:
             return []
         source = document.source
         kinds = {"POS": types.SymbolKind.Constant, "JPOS": types.SymbolKind.Constant,

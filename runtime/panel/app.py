@@ -49,14 +49,26 @@ class Panel:
     def __init__(self, robot: RobotModel, address: Address, name: str = "robolang panel",
                  token: str | None = None) -> None:
         self.robot, self.address, self.name, self.token = robot, address, name, token
-        self.model: PanelModel | None = None
-        self.link: ControllerLink | None = None
+        self._model: PanelModel | None = None  # both made by `start`, inside the event loop
+        self._link: ControllerLink | None = None
         self._tasks: list[asyncio.Task] = []
 
+    @property
+    def model(self) -> PanelModel:
+        if self._model is None:
+            raise RuntimeError("the panel has not been started")
+        return self._model
+
+    @property
+    def link(self) -> ControllerLink:
+        if self._link is None:
+            raise RuntimeError("the panel has not been started")
+        return self._link
+
     async def start(self) -> None:
-        self.model = PanelModel(self.robot, str(self.address), self._new_run)
-        self.link = ControllerLink(self.address, self.name, self.model.on_event,
-                                   self.model.set_link, self._connected, self.token)
+        self._model = PanelModel(self.robot, str(self.address), self._new_run)
+        self._link = ControllerLink(self.address, self.name, self.model.on_event,
+                                    self.model.set_link, self._connected, self.token)
         self._tasks = [asyncio.create_task(self.link.run()),
                        asyncio.create_task(self._poll_status()),
                        asyncio.create_task(asyncio.to_thread(_warm_checker))]
@@ -216,7 +228,8 @@ def build_app(panel: Panel) -> Starlette:
         the last, from everything new by then. A slow page gets fewer, fuller updates,
         never a queue of stale ones (which would put its numbers seconds behind)."""
         await websocket.accept()
-        model, cursor, version = panel.model, {}, -1
+        model, version = panel.model, -1
+        cursor: dict = {}
         acked = asyncio.Event()
         closed = asyncio.create_task(_acks(websocket, acked))
         try:

@@ -41,6 +41,12 @@ def joint_frames(model: RobotModel, q) -> np.ndarray:
     return out
 
 
+def _mm(point: np.ndarray) -> tuple[float, float, float]:
+    """A point in m as mm rounded to the micrometre."""
+    x, y, z = (round(float(v) * 1000.0, 3) for v in point)
+    return x, y, z
+
+
 def picture(model: RobotModel, q, gripper_mm: float) -> ArmPicture:
     """The arm at joints q (rad) with the gripper open gripper_mm."""
     frames = joint_frames(model, q)
@@ -52,8 +58,7 @@ def picture(model: RobotModel, q, gripper_mm: float) -> ArmPicture:
     root = tip - finger
     fingers = (root + half * side + finger, root + half * side,
                root - half * side, root - half * side + finger)
-    mm = lambda p: tuple(round(float(v) * 1000.0, 3) for v in p)  # noqa: E731
-    return ArmPicture(tuple(mm(p) for p in frames), tuple(mm(p) for p in fingers), mm(tip),
+    return ArmPicture(tuple(_mm(p) for p in frames), tuple(_mm(p) for p in fingers), _mm(tip),
                       round(math.degrees(float(pose.pitch[0])), 3),
                       round(math.degrees(float(pose.roll[0])), 3))
 

@@ -177,7 +177,7 @@ class PanelModel:
             self._on_new_run(run_id)
         return self.run
 
-    def _other(self, kind: str, event: dict) -> None:
+    def _other(self, kind: str | None, event: dict) -> None:  # None: a message with no kind
         self.events.append({"seq": event.get("seq"), "event": kind, "run": event.get("run"),
                             "wall": event.get("wall"), "text": event_text(event)})
         run_id = event.get("run")

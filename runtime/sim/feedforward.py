@@ -38,10 +38,13 @@ class Feedforward:
         self._data = mujoco.MjData(model)
         self._half = period / 2.0
         self._eighth_t2 = period * period / 8.0
-        self._friction = [j.dynamics.friction for j in robot.joints]
-        self._emf = [j.motor.joint_emf_damping for j in robot.joints]
-        self._inv_gain = [1.0 / j.motor.joint_torque_per_volt for j in robot.joints]
-        self._kd = [j.pid.kd for j in robot.joints]
+        from .mjcf import simulated_joints
+
+        tables = simulated_joints(robot)
+        self._friction = [t.dynamics.friction for t in tables]
+        self._emf = [t.motor.joint_emf_damping for t in tables]
+        self._inv_gain = [1.0 / t.motor.joint_torque_per_volt for t in tables]
+        self._kd = [t.pid.kd for t in tables]
 
     def reset(self) -> None:
         """No state between samples (kept for symmetry with the PID)."""

@@ -19,13 +19,14 @@ Contacts are off: the planner keeps the arm inside its limits and the model has 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
 #: Maps the last DH frame onto the tool frame (x along the approach axis); as kinematics.forward.
 from kinematics.forward import DH_TO_TOOL
-from kinematics.robot import RobotModel
+from kinematics.robot import LinkDynamics, Motor, PidGains, RobotModel
 
 GRAVITY = 9.81  # m/s², standard gravity rounded as in the drive-train checks
 
@@ -39,6 +40,27 @@ def missing_dynamics_message(robot: RobotModel) -> str | None:
     return (f"robot '{robot.name}' ({robot.source}) has no simulation data: add {tables} to its "
             "robot file (masses and inertias, motor and gears, PID gains; see the built-in "
             "SCORBOT-ER V plus file for the keys)")
+
+
+@dataclass(frozen=True)
+class SimulatedJoint:
+    """One joint's simulation tables, all present: what the simulator reads. (A robot file may
+    leave them out, so a `Joint` holds them as optional; this is the checked form.)"""
+
+    dynamics: LinkDynamics
+    motor: Motor
+    pid: PidGains
+
+
+def simulated_joints(robot: RobotModel) -> tuple[SimulatedJoint, ...]:
+    """Every joint's simulation tables; ValueError saying what the robot file must add when
+    any is missing (`missing_dynamics_message`)."""
+    out = []
+    for joint in robot.joints:
+        if joint.dynamics is None or joint.motor is None or joint.pid is None:
+            raise ValueError(missing_dynamics_message(robot))
+        out.append(SimulatedJoint(joint.dynamics, joint.motor, joint.pid))
+    return tuple(out)
 
 
 def _quat_mul(a, b):
@@ -78,9 +100,7 @@ def _v(values) -> str:
 
 def build_mjcf(robot: RobotModel, *, gravity: bool = True, physics_dt: float = 0.001) -> str:
     """The MJCF XML of the arm; raises ValueError naming what a robot without dynamics lacks."""
-    message = missing_dynamics_message(robot)
-    if message is not None:
-        raise ValueError(message)
+    tables = simulated_joints(robot)
     if not (physics_dt > 0 and math.isfinite(physics_dt)):
         raise ValueError(f"physics_dt must be a positive number of seconds, got {physics_dt!r}")
     g = -GRAVITY if gravity else 0.0
@@ -102,14 +122,14 @@ def build_mjcf(robot: RobotModel, *, gravity: bool = True, physics_dt: float = 0
     indent = "    "
     parent_pos = (0.0, 0.0, 0.0)
     parent_rot = (1.0, 0.0, 0.0, 0.0)
-    for i, joint in enumerate(robot.joints):
-        dh, dyn = joint.dh, joint.dynamics
+    for i, (joint, table) in enumerate(zip(robot.joints, tables)):
+        dh, dyn = joint.dh, table.dynamics
         quat = _quat_mul(parent_rot, _qz(dh.theta_offset))
         lines.append(f'{indent}<body name="link{i + 1}" pos="{_v(parent_pos)}" quat="{_v(quat)}">')
         inner = indent + "  "
         lines.append(
             f'{inner}<joint name={quoteattr(joint.name)} type="hinge" axis="0 0 1" '
-            f'range="{joint.lower!r} {joint.upper!r}" armature="{joint.motor.armature!r}" '
+            f'range="{joint.lower!r} {joint.upper!r}" armature="{table.motor.armature!r}" '
             f'damping="{dyn.damping!r}" frictionloss="{dyn.friction!r}" '
             f'solreffriction="{friction_time!r} 1"/>')
         # DH frame i inside this body: translation (a, 0, d), rotation Rx(alpha)
@@ -131,8 +151,8 @@ def build_mjcf(robot: RobotModel, *, gravity: bool = True, physics_dt: float = 0
         lines.append("    " + "  " * i + "</body>")
     lines.append("  </worldbody>")
     lines.append("  <actuator>")
-    for joint in robot.joints:
-        m = joint.motor
+    for joint, table in zip(robot.joints, tables):
+        m = table.motor
         lines.append(
             f'    <general name={quoteattr(joint.name + "_motor")} joint={quoteattr(joint.name)} '
             f'gaintype="fixed" gainprm="{m.joint_torque_per_volt!r}" biastype="affine" '

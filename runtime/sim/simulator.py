@@ -29,7 +29,7 @@ import numpy as np
 from runtime.arm_state import ArmState
 
 from .feedforward import Feedforward
-from .mjcf import load_model, missing_dynamics_message
+from .mjcf import load_model, simulated_joints
 from .pid import PidBank
 
 if TYPE_CHECKING:
@@ -55,9 +55,7 @@ class ArmSimulator:
     def __init__(self, robot: RobotModel, options: SimOptions = SimOptions()):
         import mujoco
 
-        message = missing_dynamics_message(robot)
-        if message is not None:
-            raise ValueError(message)
+        tables = simulated_joints(robot)  # ValueError naming what the robot file lacks
         period = robot.controller_period
         dt = options.physics_dt
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
@@ -77,10 +75,10 @@ class ArmSimulator:
         # the feedforward gets its own copy of the model (it turns constraints off in it): a
         # copy is ~5x cheaper than compiling the MJCF again
         self._ff = Feedforward(copy.deepcopy(self.model), robot, period) if options.feedforward else None
-        motors = [j.motor for j in robot.joints]
+        motors = [t.motor for t in tables]
         self._counts = [m.encoder_counts_per_rad for m in motors] if options.quantize else None
         # the PID reads the encoders itself (see PidBank): `_follow` hands it the true angles
-        self._pid = PidBank([j.pid for j in robot.joints], [m.voltage for m in motors], period,
+        self._pid = PidBank([t.pid for t in tables], [m.voltage for m in motors], period,
                             anti_windup=options.anti_windup, encoder_counts=self._counts)
         self._gain = [m.joint_torque_per_volt for m in motors]
         self._emf = [m.joint_emf_damping for m in motors]
@@ -181,12 +179,12 @@ class ArmSimulator:
             out_qd += qvel.tolist()
             out_volts += volts
         n = self._n
-        true_q, qd, volts = (np.array(x).reshape(-1, n) for x in (out_q, out_qd, out_volts))
+        true_q, qd, held = (np.array(x).reshape(-1, n) for x in (out_q, out_qd, out_volts))
         measured = self._measure(true_q)
         if len(q_refs):
-            self._measured, self._q, self._volts = measured[-1].tolist(), q, volts[-1].tolist()
+            self._measured, self._q, self._volts = measured[-1].tolist(), q, held[-1].tolist()
             self._tick += len(q_refs)
-        return _Trace(measured, true_q, qd, volts)
+        return _Trace(measured, true_q, qd, held)
 
     def _torques(self, q0, q, volts) -> np.ndarray:
         """Mean motor torque at each joint over each period (N·m), from the held voltage and the
@@ -251,7 +249,8 @@ def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),
     q, qd, torque = np.empty((n, dof)), np.empty((n, dof)), np.empty((n, dof))
     gripper_ref, gripper = np.empty(n), np.empty(n)
     instruction = np.empty(n, dtype=np.int64)
-    carry = None  # the last setpoint so far: (q_ref, feedforward, gripper_ref) lists
+    # the last setpoint so far: q_ref, its feedforward volts (None without feedforward), gripper_ref
+    carry: tuple[list[float], list[float] | None, float] | None = None
     done = 0
     for block in iter_blocks(plan):
         _finite_block(block)
@@ -272,7 +271,7 @@ def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),
             refs_ff = None if bff is None else bff[:-1]
         else:  # row k follows the period whose reference is setpoint k - 1
             targets, refs_q, refs_g = rows, [carry[0]] + bq[:-1], [carry[2]] + bg[:-1]
-            refs_ff = None if bff is None else [carry[1]] + bff[:-1]
+            refs_ff = None if bff is None or carry[1] is None else [carry[1]] + bff[:-1]
         carry = (bq[-1], None if bff is None else bff[-1], bg[-1])
         if len(targets):
             q0 = sim._q

@@ -58,6 +58,14 @@ def test_closed_checker_leaves_no_worker(robot):
     assert _gone(pid)
 
 
+def test_a_check_after_close_is_refused_by_name(robot):
+    # found by mypy (`_worker` is None once closed): it was an AttributeError on None
+    checker = Checker(robot)
+    checker.close()
+    with pytest.raises(RuntimeError, match="the checker is closed"):
+        checker.check("HOME\n", "late.robot")
+
+
 def test_submit_over_budget_gets_its_own_code_not_internal(make_controller, monkeypatch):
     monkeypatch.setattr(checker_module, "CHECK_SECONDS", 0.3)
     ctl = make_controller(inline_check=False, heartbeat=5.0)  # a worker starts in ~1 s

@@ -267,3 +267,21 @@ def test_panel_with_no_controller_says_unreachable_and_refuses_commands_with_503
         assert failure.value.code == 400
     finally:
         assert panel.stop() == 0
+
+
+def test_a_panel_not_started_says_so():
+    # found by mypy (model and link are made by `start`): it was an AttributeError on None
+    from runtime.panel.app import Panel
+
+    panel = Panel(ROBOT, parse_address("127.0.0.1:7421"))
+    with pytest.raises(RuntimeError, match="not been started"):
+        panel.model.delta({})
+    with pytest.raises(RuntimeError, match="not been started"):
+        _ = panel.link.up
+
+
+def test_the_picture_is_in_mm_rounded_to_the_micrometre():
+    pic = picture(ROBOT, HOME, 40.0)
+    tip = tip_positions(ROBOT.geometry, HOME)[0]
+    assert pic.tip_mm == tuple(round(float(v) * 1000.0, 3) for v in tip)
+    assert all(len(p) == 3 for p in pic.frames_mm + pic.fingers_mm)

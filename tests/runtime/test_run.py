@@ -116,6 +116,24 @@ def test_loading_something_else_is_a_clear_error(tmp_path, capsys):
     assert "not a saved robolang run" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("drop", ["shoulder_rad_s", "wrist_roll_rad_s"])
+def test_a_dryrun_csv_without_a_joint_column_is_refused_by_name(tmp_path, drop):
+    """The loader checks what a file gave before it makes a RunResult (whose setpoint arrays
+    are never None): a joint's speed column missing is named, not a crash later."""
+    good = tmp_path / "short.csv"
+    script = tmp_path / "short.robot"
+    script.write_text(SHORT)
+    assert main(["dryrun", str(script), "-o", str(good)]) == 0
+    assert np.array_equal(load(str(good)).q_ref[:, 2], np.loadtxt(good, delimiter=",", skiprows=1,
+                                                                 usecols=6))
+    rows = [line.split(",") for line in good.read_text().splitlines()]
+    k = rows[0].index(drop)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("\n".join(",".join(r[:k] + r[k + 1:]) for r in rows) + "\n")
+    with pytest.raises(ValueError, match="missing qd_ref"):
+        load(str(bad))
+
+
 def test_plot_files_are_valid_png_and_svg(simulated):
     _, folder = simulated
     plots = folder / "plots"
