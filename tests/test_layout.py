@@ -12,15 +12,17 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 OURS = ("kinematics", "lang", "runtime", "robolang")
-SUBPACKAGES = ("runtime.cli", "runtime.sim", "runtime.controller", "runtime.lsp", "runtime.panel")
-DOCUMENTED = ("kinematics", "runtime", *SUBPACKAGES, "robolang")
+SUBPACKAGES = ("runtime.cli", "runtime.sim", "runtime.controller", "runtime.lsp", "runtime.panel",
+               "runtime.interpreter")
+MOTION = "runtime.motion"  # part of the runtime core, and the one part a package may import alone
+DOCUMENTED = ("kinematics", "runtime", MOTION, *SUBPACKAGES, "robolang")
 
 
 def _unit(module: str) -> str:
-    """The layer an imported module belongs to: a top-level package, a runtime subpackage, or
-    `runtime` for the runtime core (its top-level modules and runtime.motion)."""
+    """The layer an imported module belongs to: a top-level package, a runtime subpackage,
+    `runtime.motion`, or `runtime` for the rest of the runtime core (its top-level modules)."""
     parts = module.split(".")
-    if parts[0] == "runtime" and ".".join(parts[:2]) in SUBPACKAGES:
+    if parts[0] == "runtime" and ".".join(parts[:2]) in (*SUBPACKAGES, MOTION):
         return ".".join(parts[:2])
     return parts[0]
 
@@ -49,8 +51,11 @@ def _allowed(package: str) -> tuple[str, set[str]]:
     match = re.search(r"May import: (.+?)\.(?:\s|$)", " ".join(doc.split()))
     assert match, f"{package}: no `May import:` line in its docstring"
     text = match.group(1)
-    return doc, {name for name in re.findall(r"[a-z]+(?:\.[a-z]+)?", text) if _unit(name) == name
-                 and name.split(".")[0] in OURS}
+    allowed = {name for name in re.findall(r"[a-z]+(?:\.[a-z]+)?", text) if _unit(name) == name
+               and name.split(".")[0] in OURS}
+    if "runtime" in allowed or package == "runtime":  # the core includes the motion layer
+        allowed.add(MOTION)
+    return doc, allowed
 
 
 @pytest.mark.parametrize("package", DOCUMENTED)
@@ -60,6 +65,15 @@ def test_package_docstring_says_what_it_owns_and_may_import(package):
     allowed.add(package)
     wrong = sorted((f, m) for f, m in _imports(package) if _unit(m) not in allowed)
     assert not wrong, f"{package} may import {sorted(allowed)}, but imports {wrong}"
+
+
+def test_the_interpreter_may_import_the_motion_layer_but_not_the_rest_of_the_core():
+    """The rule can fail: what runtime.interpreter may import is narrower than `runtime`."""
+    _, allowed = _allowed("runtime.interpreter")
+    assert allowed == {"kinematics", "lang", MOTION}
+    assert _unit("runtime.motion.planner") in allowed
+    for other in ("runtime.run_result", "runtime.arm_state", "runtime.sim.simulator", "runtime.cli.main"):
+        assert _unit(other) not in allowed, other
 
 
 def test_nothing_of_ours_imports_robolang_but_itself():

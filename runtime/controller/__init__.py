@@ -7,6 +7,6 @@ ramp for pause/stop), `stream` (sequence numbers and fan-out), `log` (the SQLite
 `runner` (the real-time loop), `connection` and `server` (the network side), `app` (wiring),
 `client`.
 
-May import: kinematics, lang, runtime (the core: pipeline, motion), runtime.sim (the simulated
+May import: kinematics, lang, runtime (the core: the motion layer, ArmState), runtime.sim (the simulated
 arm it drives). Not cli, lsp or panel: they are its clients.
 """

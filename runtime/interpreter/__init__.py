@@ -1,5 +1,6 @@
 """The interpreter: runs a compiled program and hands its motion requests to the motion layer.
 
-Owns: the input sources (inputs.py) and, from issue 13, the program's execution. May import:
-kinematics, lang, runtime.motion.
+Owns: the input sources (inputs.py) and, from issue 13, the program's execution.
+May import: kinematics, lang, runtime.motion. Not the rest of the runtime core (run results,
+exports, plots) nor the subpackages on top of it (tests/test_layout.py checks this).
 """

@@ -6,5 +6,5 @@ cancelled), `hover`, `complete` (completion, signature help), `actions` (code ac
 values) and `server` (the pygls wiring). pygls is imported only by `robolang lsp`.
 
 Owns: the editor's view of a script (diagnostics, hover, completion, definitions, actions).
-May import: kinematics, lang, runtime (the core: pipeline, motion). No simulation, no controller.
+May import: kinematics, lang, runtime (the core: the motion check). No simulation, no controller.
 """

@@ -1,8 +1,9 @@
 """The motion layer: everything that turns a checked program's targets into motion.
 
-Owns target solving and validation (targets), path following (follow), joint profiles
+Owns: target solving and validation (targets), path following (follow), joint profiles
 (profiles), path timing (path_timing), the planner and its time-queryable Plan (planner), the
 Motion protocol and its moves (motions), setpoint sampling (setpoints), and the one check from
-source to diagnostics (check). It may import kinematics and lang only; the rest of runtime
-imports it (tests/motion/test_layers.py checks this).
+source to diagnostics (check).
+May import: kinematics, lang. The rest of runtime imports it, never the other way
+(tests/motion/test_layers.py and tests/test_layout.py check this).
 """
