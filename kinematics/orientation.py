@@ -105,7 +105,9 @@ class Orientation:
 
 
 def _angles(a: ArrayLike, b: ArrayLike, c: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    a_, b_, c_ = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (a, b, c)))
+    """The angles as float arrays broadcast together, copied (kept for `as_rpy`: a caller's
+    array changed later must not change them)."""
+    a_, b_, c_ = np.broadcast_arrays(*(np.array(v, dtype=float) for v in (a, b, c)))
     return a_, b_, c_
 
 

@@ -226,3 +226,11 @@ def test_fk_rpy_on_the_base_axis_names_the_fk_frame_when_reaching_back(q1, q2, s
     assert (result["pitch_deg"] > 90.0) == (side < 0)  # forward's pitch faces back over the base
     frame = forward(ROBOT.geometry, np.radians(joints)).rotations[0]
     assert np.abs(_rpy_frame(result) - frame).max() < 1e-9
+
+
+def test_angles_kept_for_as_rpy_are_the_callers_at_construction():
+    roll = np.array([0.1, 0.2])
+    o = Orientation.from_rpy(roll, 0.0, 0.0)
+    roll[:] = 9.0  # the caller reuses its array
+    assert np.array_equal(o.as_rpy()[:, 0], [0.1, 0.2])
+    assert np.abs(o.as_matrix() - Orientation.from_rpy([0.1, 0.2], 0.0, 0.0).as_matrix()).max() == 0.0
