@@ -66,10 +66,13 @@ def run_fk(args: argparse.Namespace) -> int:
     # turned half a turn when the arm reaches back over the base (forward's pitch = pi - P there)
     if math.hypot(x, y) > 1e-9:
         azimuth = math.atan2(y, x)
+        yaw = math.degrees(azimuth)
     else:
-        facing_away = x * math.cos(q[0]) + y * math.sin(q[0]) < 0.0
-        azimuth = q[0] + math.pi if facing_away else q[0]
-    rpy = [math.degrees(v) for v in Orientation.from_acl(pose.pitch[0], pose.roll[0], azimuth).as_rpy()]
+        turn = 180.0 if x * math.cos(q[0]) + y * math.sin(q[0]) < 0.0 else 0.0  # reaching back
+        azimuth = q[0] + math.radians(turn)
+        yaw = args.joints[0] + turn  # the base angle as typed, not through radians and back
+    rpy_roll, rpy_pitch, _ = Orientation.from_acl(pose.pitch[0], pose.roll[0], azimuth).as_rpy()
+    rpy = [math.degrees(rpy_roll), math.degrees(rpy_pitch), yaw]  # the yaw is the azimuth exactly
     result = {"x_mm": x, "y_mm": y, "z_mm": z, "pitch_deg": pitch, "roll_deg": roll,
               "rpy_deg": rpy, "outside_limits": limits}
     if args.json:
