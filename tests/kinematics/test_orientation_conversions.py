@@ -226,6 +226,8 @@ def test_fk_rpy_on_the_base_axis_names_the_fk_frame_when_reaching_back(q1, q2, s
     assert (result["pitch_deg"] > 90.0) == (side < 0)  # forward's pitch faces back over the base
     frame = forward(ROBOT.geometry, np.radians(joints)).rotations[0]
     assert np.abs(_rpy_frame(result) - frame).max() < 1e-9
+    # the yaw is the base angle as typed (reaching out, as before) or half a turn from it
+    assert result["rpy_deg"][2] == joints[0] + (0.0 if side > 0 else 180.0)
 
 
 def test_angles_kept_for_as_rpy_are_the_callers_at_construction():
