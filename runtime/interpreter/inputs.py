@@ -9,6 +9,10 @@ from __future__ import annotations
 
 from typing import Protocol
 
+#: The digital channels a program, a scenario and the controller may use: IN[1]..IN[16] and
+#: OUT[1]..OUT[16], as the SCORBOT's Controller-B has them. One range, checked at every boundary.
+CHANNELS = range(1, 17)
+
 
 class Inputs(Protocol):
     @property
