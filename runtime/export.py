@@ -8,6 +8,11 @@ Formats (documented in docs/dryrun.md):
 - ROS: exactly a ROS 2 `trajectory_msgs/msg/JointTrajectory` as a message dictionary (header with
   stamp and frame_id, joint_names, points), no other key, so a message loader takes it as is.
 - NPZ: arrays time, q, qd, qdd (N x 5), gripper, instruction, file, line; files; joint_names.
+- Programs with digital I/O (SET, WAIT) also get, and only they (so every other export keeps
+  its bytes): CSV columns `out_<n>` (0/1 per output used) and `wait_in` (the input a sample
+  waits on, 0 if none); a JSON `robolang.io` section (each output change and each wait with
+  its start, hold, outcome and source); NPZ arrays out_channels, out, wait_in, set_*, wait_*.
+  The ROS message has no place for I/O: it stays exactly a JointTrajectory.
 Every format names the file of each setpoint: a line number alone is ambiguous with INCLUDE.
 Output is deterministic: the same script and robot give the same bytes (the zip entries of the
 .npz carry a fixed date). CSV and JSON are streamed block by block; every format goes through
@@ -23,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from .atomic import open_output
+from .io_trace import IoTrace, io_trace
 from .npz import write_npz as write_npz_arrays
 from .provenance import provenance
 from .motion.setpoints import collect, iter_blocks
@@ -43,18 +49,31 @@ def write_csv(handle, plan, program) -> None:
     where = provenance(program)
     files = [csv_text(f) for f in where.files]
     names = plan.robot.joint_names
+    io = io_trace(plan)
     header = (["time_s", "file", "line", "instruction"] + [f"{n}_rad" for n in names]
-              + [f"{n}_rad_s" for n in names] + [f"{n}_rad_s2" for n in names] + ["gripper_m"])
+              + [f"{n}_rad_s" for n in names] + [f"{n}_rad_s2" for n in names] + ["gripper_m"]
+              + _io_header(io))
     handle.write(",".join(header) + "\n")
-    row = ",".join(["%.12g", "%s", "%d", "%d"] + ["%.12g"] * (3 * len(names) + 1)) + "\n"
+    row = ",".join(["%.12g", "%s", "%d", "%d"] + ["%.12g"] * (3 * len(names) + 1)
+                   + ["%d"] * (len(header) - 3 * len(names) - 5)) + "\n"
     for block in iter_blocks(plan):
         index = block.instruction
         columns = ([block.time.tolist(), [files[f] for f in where.file[index].tolist()],
                     where.line[index].tolist(), index.tolist()]
                    + np.concatenate((block.q, block.qd, block.qdd), axis=1).T.tolist()
-                   + [block.gripper.tolist()])
+                   + [block.gripper.tolist()] + _io_columns(io, block))
         values = tuple(chain.from_iterable(zip(*columns)))
         handle.write(row * len(block) % values if len(block) else "\n")
+
+
+def _io_header(io: IoTrace | None) -> list[str]:
+    return [] if io is None else [f"out_{c}" for c in io.output_channels] + ["wait_in"]
+
+
+def _io_columns(io: IoTrace | None, block) -> list[list[int]]:
+    if io is None:
+        return []
+    return io.output_states(block.tick).T.tolist() + [io.waiting_on(block.instruction).tolist()]
 
 
 def csv_text(text: str) -> str:
@@ -120,7 +139,11 @@ def write_json(handle, plan, program) -> None:
 
     _write_trajectory(handle, plan, keep)
     handle.write(', "robolang": ')
-    handle.write(json.dumps({"gripper_m": gripper, "files": list(where.files), "file": file, "line": line}))
+    extras = {"gripper_m": gripper, "files": list(where.files), "file": file, "line": line}
+    io = io_trace(plan)
+    if io is not None:
+        extras["io"] = io.to_json(where)
+    handle.write(json.dumps(extras))
     handle.write("}\n")
 
 
@@ -132,7 +155,27 @@ def write_npz(handle, plan, program) -> None:
               "gripper": data.gripper, "instruction": data.instruction, "file": file, "line": line,
               "files": np.array(where.files),
               "joint_names": np.array(plan.robot.joint_names)}
+    io = io_trace(plan)
+    if io is not None:
+        arrays.update(_io_arrays(io, data))
     write_npz_arrays(handle, arrays)
+
+
+def _io_arrays(io: IoTrace, data) -> dict[str, np.ndarray]:
+    """The I/O of a program in arrays: per sample, and one row per output change and wait."""
+    waits = io.waits
+    return {"out_channels": np.array(io.output_channels, dtype=np.int64),
+            "out": io.output_states(data.tick), "wait_in": io.waiting_on(data.instruction),
+            "set_time": np.array([e.tick * io.period for e in io.outputs], dtype=float),
+            "set_channel": np.array([e.channel for e in io.outputs], dtype=np.int64),
+            "set_on": np.array([e.on for e in io.outputs], dtype=bool),
+            "wait_start": np.array([w.start_tick * io.period for w in waits], dtype=float),
+            "wait_seconds": np.array([w.ticks * io.period for w in waits], dtype=float),
+            "wait_channel": np.array([w.channel for w in waits], dtype=np.int64),
+            "wait_on": np.array([w.on for w in waits], dtype=bool),
+            "wait_timeout": np.array([np.nan if w.timeout is None else w.timeout for w in waits],
+                                     dtype=float),
+            "wait_outcome": np.array([w.outcome for w in waits], dtype="<U7")}
 
 
 WRITERS = {"npz": write_npz, "json": write_json, "ros": write_ros, "csv": write_csv}

@@ -218,13 +218,94 @@ def gripper_figure(record):
     return "gripper", figure
 
 
+WAIT_COLORS = {"met": "tab:green", "timeout": "tab:red", "assumed": "0.55", "": "tab:blue"}
+
+
+def _io_lanes(io) -> list[tuple[str, int, str | None]]:
+    """(kind, channel, name) per lane: outputs first, then the inputs waited on."""
+    lanes: list[tuple[str, int, str | None]] = []
+    for channel in io.output_channels:
+        name = next((e.name for e in io.outputs if e.channel == channel and e.name), None)
+        lanes.append(("OUT", channel, name))
+    for channel in io.input_channels:
+        name = next((w.name for w in io.waits if w.channel == channel and w.name), None)
+        lanes.append(("IN", channel, name))
+    return lanes
+
+
+def io_figure(record):
+    """The gripper plot of a program with I/O: the opening on top, then one lane per signal,
+    outputs as steps and each wait as a span shaded by how it ended (met, timeout, or assumed
+    by a dry run without inputs: a mark, since it held no time)."""
+    from matplotlib.patches import Patch
+
+    from .io_trace import signal
+
+    io = record.io
+    lanes = _io_lanes(io)
+    end = float(record.time[-1]) if record.time.size else 0.0
+    figure, (grip, axes) = _figure(2, 1.0)
+    figure.set_figheight(2.4 + 0.42 * len(lanes))
+    grip.plot(record.time, record.gripper_ref * 1000 if record.gripper_ref is not None
+              else np.zeros_like(record.time), **EXPECTED)
+    if record.gripper is not None:
+        grip.plot(record.time, record.gripper * 1000, **ACTUAL)
+    grip.set_ylabel("gripper (mm)")
+    grip.set_title(_title(record, "gripper and digital I/O"), pad=26)
+    grip.grid(alpha=0.3)
+    grip.legend(loc="best", fontsize=8)
+    lane_of = {(kind, channel): k for k, (kind, channel, _) in enumerate(lanes)}
+    for (kind, channel), k in lane_of.items():
+        axes.axhline(k + 0.3, color="0.85", linewidth=0.6, zorder=0)  # the lane's OFF level
+        if kind != "OUT":
+            continue
+        events = [e for e in io.outputs if e.channel == channel]
+        times = [0.0] + [e.tick * io.period for e in events] + [end]
+        values = [0] + [int(e.on) for e in events]
+        axes.step(times, [k + 0.3 - 0.6 * v for v in values + values[-1:]], where="post",
+                  color="tab:orange", linewidth=1.4)
+    seen = set()
+    for w in io.waits:
+        k = lane_of[("IN", w.channel)]
+        start, seconds = w.start_tick * io.period, w.ticks * io.period
+        color = WAIT_COLORS.get(w.outcome, "tab:blue")
+        seen.add(w.outcome)
+        if seconds > 0:
+            axes.axvspan(start, start + seconds, ymin=0, ymax=1, color=color, alpha=0.12, zorder=0)
+            axes.broken_barh([(start, seconds)], (k - 0.3, 0.6), color=color, alpha=0.75)
+            axes.text(start + seconds / 2, k, f"{seconds:.2f} s {w.outcome}".strip(),
+                      fontsize=7, ha="center", va="center", color="white")
+        else:
+            axes.plot([start], [k], marker="|", markersize=14, color=color, linestyle="")
+            axes.text(start, k, f" {w.outcome or 'held'}", fontsize=7, color="0.35",
+                      va="center", ha="left")
+    axes.set_yticks(range(len(lanes)))
+    axes.set_yticklabels([signal(kind, channel, None, name) for kind, channel, name in lanes],
+                         fontsize=8)
+    axes.set_ylim(len(lanes) - 0.5, -0.5)  # the first lane on top
+    axes.set_xlim(grip.get_xlim())
+    axes.set_xlabel("time (s)")
+    axes.grid(alpha=0.3, axis="x")
+    handles = [Patch(color="tab:orange", label="output (up: ON)")]
+    handles += [Patch(color=WAIT_COLORS[o], alpha=0.75, label=f"wait {o or 'held'}"
+                      + (" (no input source: 0 s)" if o == "assumed" else ""))
+                for o in ("met", "timeout", "assumed", "") if o in seen]
+    axes.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7,
+                frameon=False)
+    _mark_lines(grip, record)
+    return "io_timeline", figure
+
+
 def figures(record, robot: RobotModel, tolerance: float | None = None) -> list:
     """Every figure for a run as (name, Figure); planned-only records get no tracking error, and
-    a file without the gripper (the ROS message shape) no gripper figure."""
+    a file without the gripper (the ROS message shape) no gripper figure. A program with digital
+    I/O gets the I/O timeline in place of the gripper figure (the gripper is its top panel)."""
     out = joint_figures(record) + tool_figures(record, robot.geometry)
     if record.simulated:
         out.append(error_figure(record, robot.geometry, tolerance))
-    if record.gripper_ref is not None:
+    if getattr(record, "io", None) is not None:
+        out.append(io_figure(record))
+    elif record.gripper_ref is not None:
         out.append(gripper_figure(record))
     return out
 

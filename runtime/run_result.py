@@ -27,6 +27,8 @@ from .provenance import provenance
 if TYPE_CHECKING:
     from kinematics import RobotModel
 
+    from .io_trace import IoTrace
+
     from .report import TrackingReport
 
 
@@ -48,6 +50,8 @@ class RunResult:
     instruction: np.ndarray | None = None  # (N,) index into the program's instructions (not saved)
     plan: object | None = field(default=None, repr=False)  # the runtime Plan it came from (not saved)
     robot: RobotModel | None = field(default=None, repr=False)  # the arm it ran on (not saved)
+    #: The program's digital I/O (output changes, waits), None for a program without any
+    io: IoTrace | None = field(default=None, repr=False)
 
     @property
     def simulated(self) -> bool:
@@ -104,18 +108,21 @@ def _sources(plan, program, instruction: np.ndarray) -> dict:
 
 def from_plan(plan, program=None) -> RunResult:
     """The planned motion only (no simulation), for plots straight from a script."""
+    from .io_trace import io_trace
     from .motion.setpoints import collect
 
     data = collect(plan)
     return RunResult(plan.robot.joint_names, data.time, data.q, data.qd, gripper_ref=data.gripper,
-                     instruction=data.instruction, plan=plan, robot=plan.robot,
+                     instruction=data.instruction, plan=plan, robot=plan.robot, io=io_trace(plan),
                      **_sources(plan, program, data.instruction))
 
 
 def from_arrays(plan, robot: RobotModel, program, arrays: dict[str, np.ndarray]) -> RunResult:
     """A simulated result from the simulator's arrays (time, q_ref, qd_ref, q, qd, torque,
     gripper_ref, gripper, instruction), with each sample's source."""
-    return RunResult(tuple(robot.joint_names), plan=plan, robot=robot, **arrays,
+    from .io_trace import io_trace
+
+    return RunResult(tuple(robot.joint_names), plan=plan, robot=robot, **arrays, io=io_trace(plan),
                      **_sources(plan, program, arrays["instruction"]))
 
 
@@ -187,6 +194,7 @@ def _load_npz(target: Path, path: str) -> RunResult:
             arrays = {k: data[k] for k in data.files}
     except (OSError, zipfile.BadZipFile, ValueError, EOFError) as exc:
         raise _not_a_run(path, "not a .npz archive" if "pickle" in str(exc) else str(exc)) from None
+    io = _npz_io(arrays)
     if "q_ref" not in arrays and "q" in arrays and "instruction" in arrays:  # a dryrun export
         arrays = {"time": arrays.get("time"), "q_ref": arrays.pop("q"), "qd_ref": arrays.pop("qd", None),
                   "gripper_ref": arrays.pop("gripper", None), **{k: arrays.get(k) for k in
@@ -197,7 +205,32 @@ def _load_npz(target: Path, path: str) -> RunResult:
     names = tuple(str(n) for n in arrays.pop("joint_names"))
     files = tuple(str(f) for f in arrays.pop("files", ()))
     return _checked(path, RunResult(names, **{k: arrays.get(k) for k in _ARRAYS}, files=files,
-                                    script=files[0] if files else target.name))
+                                    script=files[0] if files else target.name, io=io))
+
+
+def _npz_io(arrays: dict):
+    """The I/O arrays of a dry-run .npz export, if it has them (and a clock to read them by)."""
+    from .io_trace import from_npz
+
+    time = arrays.get("time")
+    if time is None or time.ndim != 1 or time.size < 2:
+        return None
+    try:
+        return from_npz(arrays, float(time[1] - time[0]))
+    except (KeyError, ValueError, TypeError):
+        return None
+
+
+def _json_io(extras: dict, seconds: np.ndarray):
+    from .io_trace import from_json
+
+    section = extras.get("io")
+    if not isinstance(section, dict) or seconds.size < 2:
+        return None
+    try:
+        return from_json(section, float(seconds[1] - seconds[0]))
+    except (KeyError, ValueError, TypeError, AttributeError):
+        return None
 
 
 def _load_json(target: Path, path: str) -> RunResult:
@@ -217,7 +250,8 @@ def _load_json(target: Path, path: str) -> RunResult:
     file = extras.get("file")
     return _checked(path, RunResult(names, seconds, q, qd, line, None if gripper is None else np.array(gripper, float),
                                     files=files, file=None if file is None else np.array(file, dtype=np.int64),
-                                    script=files[0] if files else target.name))
+                                    script=files[0] if files else target.name,
+                                    io=_json_io(extras, seconds)))
 
 
 def _load_csv(target: Path, path: str) -> RunResult:
@@ -257,11 +291,22 @@ def _load_csv(target: Path, path: str) -> RunResult:
     if "instruction" in header:  # a dryrun export: the setpoints are the plan
         names = tuple(h[:-len("_rad")] for h in header if h.endswith("_rad"))
         return _checked(path, RunResult(names, table[:, 0], group(names, "rad"), group(names, "rad_s"), line,
-                                        column("gripper_m"), **common))
+                                        column("gripper_m"), **common, io=_csv_io(header, table)))
     names = tuple(h[:-len("_ref_rad")] for h in header if h.endswith("_ref_rad"))
     return _checked(path, RunResult(names, table[:, 0], group(names, "ref_rad"), group(names, "ref_rad_s"), line,
                                     column("gripper_ref_m"), group(names, "rad"), group(names, "rad_s"),
                                     group(names, "torque_nm"), column("gripper_m"), **common))
+
+
+def _csv_io(header: list[str], table: np.ndarray):
+    """The I/O of a dry-run CSV export from its out_<n> and wait_in columns (None: none)."""
+    from .io_trace import from_columns
+
+    if "wait_in" not in header or table.shape[0] < 2:
+        return None
+    outputs = {int(h[4:]): table[:, k] for k, h in enumerate(header)
+               if h.startswith("out_") and h[4:].isdigit()}
+    return from_columns(outputs, table[:, header.index("wait_in")], float(table[1, 0] - table[0, 0]))
 
 
 def _checked(path: str, record: RunResult) -> RunResult:

@@ -15,7 +15,7 @@ from lang import ir
 from .motion.motions import JointMotion, PathMotion, Stretched
 
 COMMANDS = {ir.MoveJ: "MOVEJ", ir.MoveS: "MOVES", ir.MoveC: "MOVEC", ir.Home: "HOME",
-            ir.SetSpeed: "SPEED", ir.Delay: "DELAY"}
+            ir.SetSpeed: "SPEED", ir.Delay: "DELAY", ir.SetOutput: "SET", ir.WaitInput: "WAIT"}
 
 
 @dataclass(frozen=True)
@@ -30,6 +30,10 @@ class Row:
     peak_joint: str  # that joint's name ("" if the arm does not move)
     tool_speed: float | None  # m/s reached, MOVES/MOVEC
     requested_speed: float | None  # m/s requested
+    #: SET and WAIT only: "OUT[1] ON", or how the wait ended ("met after 2.50 s", "timeout after
+    #: 5.00 s", "assumed: no I/O scenario"); "" for every other command
+    io: str = ""
+    io_fields: tuple[tuple[str, object], ...] = ()  # the same as data, for the JSON form
 
 
 @dataclass(frozen=True)
@@ -38,6 +42,8 @@ class Summary:
     cycle_time: float
     setpoints: int
     period: float
+    #: Said under the table when a WAIT was assumed met (no input source), else ""
+    io_note: str = ""
 
 
 def _peak_velocity(motion) -> np.ndarray:
@@ -71,10 +77,30 @@ def _statement_text(instruction, sources) -> str:
     return " ".join(text.split())
 
 
+def _io(instruction, seconds: float) -> tuple[str, tuple[tuple[str, object], ...]]:
+    """How a SET or WAIT went: words for the row, and the same as fields for JSON."""
+    from .io_trace import signal
+
+    if isinstance(instruction, ir.SetOutput):
+        return (signal("OUT", instruction.channel, instruction.on, instruction.name),
+                (("kind", "set"), ("channel", instruction.channel), ("on", instruction.on),
+                 ("name", instruction.name)))
+    if not isinstance(instruction, ir.WaitInput):
+        return "", ()
+    what = signal("IN", instruction.channel, instruction.on, instruction.name)
+    fields = (("kind", "wait"), ("channel", instruction.channel), ("on", instruction.on),
+              ("name", instruction.name), ("timeout_s", instruction.timeout),
+              ("outcome", instruction.outcome), ("held_s", seconds))
+    if instruction.outcome == "assumed":
+        return f"{what}: assumed, no input source", fields
+    return f"{what}: {instruction.outcome} after {seconds:.2f} s", fields
+
+
 def summarize(plan, sources) -> Summary:
     robot = plan.robot
     limits = np.array(robot.max_speeds)
     rows = []
+    assumed = 0
     for segment in plan.segments:
         instruction = segment.instruction
         if isinstance(instruction, ir.SetSpeed):
@@ -86,8 +112,12 @@ def summarize(plan, sources) -> Summary:
                         _context(instruction), segment.start_tick * plan.period,
                         segment.ticks * plan.period, float(peak[k] * 100),
                         robot.joints[k].name if peak[k] > 0 else "",
-                        segment.reached_speed, segment.requested_speed))
-    return Summary(tuple(rows), plan.duration, plan.ticks + 1, plan.period)
+                        segment.reached_speed, segment.requested_speed,
+                        *_io(instruction, segment.ticks * plan.period)))
+        assumed += isinstance(instruction, ir.WaitInput) and instruction.outcome == "assumed"
+    note = (f"{assumed} WAIT(s) assumed met at once: no I/O scenario, so inputs read OFF and "
+            "waits do not hold (docs/io.md)") if assumed else ""
+    return Summary(tuple(rows), plan.duration, plan.ticks + 1, plan.period, note)
 
 
 def render_summary(summary: Summary, width: int = 44) -> str:
@@ -100,18 +130,25 @@ def render_summary(summary: Summary, width: int = 44) -> str:
             speed = f"{row.tool_speed * 1000:.0f}/{row.requested_speed * 1000:.0f}"
         lines.append(f"{row.line:>5}  {command:<{width}} {row.start:>8.2f} {row.duration:>7.2f} "
                      f"{row.peak_percent:>5.0f}%  {row.peak_joint:<13} {speed:>15}"
+                     + (f"  [{row.io}]" if row.io else "")
                      + (f"  ({row.context})" if row.context else ""))
+    if summary.io_note:
+        lines.append(summary.io_note)
     lines.append(f"cycle time {summary.cycle_time:.2f} s, {summary.setpoints:,} setpoints at "
                  f"{1 / summary.period:.0f} Hz")
     return "\n".join(lines) + "\n"
 
 
 def summary_json(summary: Summary) -> dict:
-    return {"cycle_time_s": summary.cycle_time, "setpoints": summary.setpoints,
+    document = {"cycle_time_s": summary.cycle_time, "setpoints": summary.setpoints,
             "period_s": summary.period,
             "rows": [{"file": r.file, "line": r.line, "command": r.command, "context": r.context,
                       "start_s": r.start, "duration_s": r.duration,
                       "peak_joint_speed_percent": r.peak_percent, "peak_joint": r.peak_joint,
                       "tool_speed_mm_s": None if r.tool_speed is None else r.tool_speed * 1000,
-                      "requested_speed_mm_s": None if r.requested_speed is None else r.requested_speed * 1000}
+                      "requested_speed_mm_s": None if r.requested_speed is None else r.requested_speed * 1000,
+                      **({"io": {"text": r.io, **dict(r.io_fields)}} if r.io else {})}
                      for r in summary.rows]}
+    if summary.io_note:
+        document["io_note"] = summary.io_note
+    return document
