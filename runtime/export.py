@@ -139,7 +139,7 @@ def write_json(handle, plan, program) -> None:
 
     _write_trajectory(handle, plan, keep)
     handle.write(', "robolang": ')
-    extras = {"gripper_m": gripper, "files": list(where.files), "file": file, "line": line}
+    extras: dict[str, object] = {"gripper_m": gripper, "files": list(where.files), "file": file, "line": line}
     io = io_trace(plan)
     if io is not None:
         extras["io"] = io.to_json(where)

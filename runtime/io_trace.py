@@ -146,12 +146,12 @@ def from_columns(outputs: dict[int, np.ndarray], wait_in: np.ndarray, period: fl
             events.append(OutputEvent(int(k), channel, bool(values[k + 1]), -1))
     events.sort(key=lambda e: (e.tick, e.channel))
     waits = []
-    channel = np.asarray(wait_in, dtype=np.int64)
-    edges = np.flatnonzero(np.diff(np.concatenate(([0], channel, [0]))))
+    waiting = np.asarray(wait_in, dtype=np.int64)
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], waiting, [0]))))
     for a, b in zip(edges[:-1], edges[1:]):
-        if channel[a] != 0:
+        if waiting[a] != 0:
             start = max(int(a) - 1, 0)  # sample 0 is the start itself, not a held sample
-            waits.append(WaitSpan(start, int(b) - 1 - start, int(channel[a]), True, None, "", -1))
+            waits.append(WaitSpan(start, int(b) - 1 - start, int(waiting[a]), True, None, "", -1))
     return IoTrace(tuple(events), tuple(waits), period)
 
 

@@ -123,6 +123,16 @@ def _address(parser: argparse.ArgumentParser, client: bool = True) -> None:
                                  f"${TOKEN_ENV} if set)")
 
 
+def address_options(parser: argparse.ArgumentParser) -> None:
+    """--host, --port and --token-file, for another command that talks to the controller."""
+    _address(parser)
+
+
+def run_client(args, body) -> int:
+    """Connect, run `body(client)`, turn link and request errors into exit codes (io_cmd)."""
+    return _run_client(args, body)
+
+
 def read_token(path: str | None, env: str) -> str | None:
     """A token from the first line of `path`, else from the environment variable `env`."""
     if path is not None:

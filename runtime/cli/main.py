@@ -11,12 +11,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import (check_cmd, controller_cmd, dryrun_cmd, fmt_cmd, kin_cmd, lsp_cmd, panel_cmd,
-               run_cmd)
+from . import (check_cmd, controller_cmd, dryrun_cmd, fmt_cmd, io_cmd, kin_cmd, lsp_cmd,
+               panel_cmd, run_cmd)
 from .common import EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
 
-SUBCOMMAND_MODULES = (check_cmd, dryrun_cmd, run_cmd, controller_cmd, kin_cmd, fmt_cmd, lsp_cmd,
-                      panel_cmd)
+SUBCOMMAND_MODULES = (check_cmd, dryrun_cmd, run_cmd, controller_cmd, io_cmd, kin_cmd, fmt_cmd,
+                      lsp_cmd, panel_cmd)
 
 
 def build_parser() -> argparse.ArgumentParser:

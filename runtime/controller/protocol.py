@@ -10,6 +10,8 @@ import json
 from dataclasses import dataclass, field
 from typing import Any
 
+from runtime.interpreter.inputs import CHANNELS
+
 MAX_FRAME = 1 << 20  # bytes per frame, newline excluded; a longer frame closes the connection
 MAX_SOURCE = 512 * 1024  # characters of a submitted script
 PROTOCOL_VERSION = 1
@@ -59,7 +61,7 @@ _BOOL = (bool,)
 _LIST = (list,)
 
 #: Commands that change the arm's state: beyond loopback they need the control token.
-CONTROL_COMMANDS = frozenset({"submit", "pause", "resume", "stop", "home", "release"})
+CONTROL_COMMANDS = frozenset({"submit", "pause", "resume", "stop", "home", "release", "set_input"})
 #: Commands that only read (telemetry, history): the read token if one is set, else open.
 READ_COMMANDS = frozenset({"status", "subscribe", "unsubscribe", "runs"})
 
@@ -76,6 +78,9 @@ COMMANDS: dict[str, tuple[Field, ...]] = {
     "stop": (),
     "home": (Field("bind", _BOOL, default=True),),
     "release": (),
+    # a digital input, as a sensor would set it (docs/io.md): IN[1]..IN[16]
+    "set_input": (Field("channel", _INT, required=True, low=CHANNELS.start, high=CHANNELS.stop - 1),
+                  Field("on", _BOOL, required=True)),
     "subscribe": (Field("from_seq", _INT, default=None, low=0, high=INT64_MAX),
                   Field("telemetry", _BOOL, default=True),
                   Field("every", _INT, default=1, low=1, high=1_000_000)),

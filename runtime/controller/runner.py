@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import scaling
+from .io import OutputPoint, WaitPoint, channels_on, describe
 from .trajectory import Trajectory
 
 if TYPE_CHECKING:
@@ -74,6 +75,10 @@ class Active:
     max_tip_error: float = 0.0  # m
     max_joint_error: float = 0.0  # rad
     at_rest_reported: bool = False
+    io_next: int = 0  # the trajectory's next I/O point (runtime.controller.io)
+    waiting: WaitPoint | None = None  # the WAIT holding the arm
+    waited: int = 0  # ticks it has held (not counting while paused)
+    end_reason: str | None = None  # why a run stops by itself (a wait that ended off plan)
 
 
 class LoopStats:
@@ -120,6 +125,8 @@ class Runner:
         # cut off mid-motion), so no program starts until a home run has completed
         self.homed = homed
         self.died: str | None = None  # why the loop thread ended, if it did
+        self.inputs: dict[int, bool] = {}  # digital inputs as clients set them (all OFF at start)
+        self.outputs: dict[int, bool] = {}  # digital outputs as programs set them
         self.actual = arm.reset(tuple(self.hold_q), self.hold_gripper)
         self.idle_every = max(1, round(IDLE_WALL_PERIOD * self.time_scale / self.period))
         self.tick = 0
@@ -246,7 +253,8 @@ class Runner:
                 "tip_mm": [round(v * 1e3, 3) for v in tips[1].tolist()],
                 "tip_error_mm": round(tip_error * 1e3, 4),
                 "gripper_ref_mm": round(grip * 1e3, 3),
-                "gripper_mm": round(float(measured.gripper) * 1e3, 3)})
+                "gripper_mm": round(float(measured.gripper) * 1e3, 3),
+                **self._wait_telemetry(active)})
             if active is not None and active.first_seq is None:
                 active.first_seq = seq
         if active is not None and joint_error > FAULT_ERROR:
@@ -256,13 +264,23 @@ class Runner:
         self._publish_snapshot(line, file)
 
     def _setpoint(self, a: Active):
-        """The next setpoint of the active run, advancing τ at rate r."""
+        """The next setpoint of the active run, advancing τ at rate r (held at a WAIT)."""
+        if a.waiting is not None:
+            if self._wait_over(a):
+                self._io_due(a)
+            return self._held(a)
         if a.samples == 0:
+            self._io_due(a)
+            if a.waiting is not None:
+                return self._held(a)
             point = a.trajectory.at_tick(0)
             return point.q, point.dq * a.rate, point.ddq, point.gripper, point.line, point.file
         if a.tick is not None and a.rate == 1.0 and a.target == 1.0:
             a.tick += 1
             a.tau = a.tick * self.period
+            self._io_due(a)
+            if a.waiting is not None:
+                return self._held(a)
             point = a.trajectory.at_tick(a.tick)
             return point.q, point.dq, point.ddq, point.gripper, point.line, point.file
         a.tick = None
@@ -274,20 +292,114 @@ class Runner:
         rate, step = scaling.advance(a.rate, rate_dot, a.target, self.period)
         applied = (rate - a.rate) / self.period  # ṙ actually used (less on the last step)
         a.rate, a.rate_dot = rate, applied
-        a.tau = min(a.tau + step, a.trajectory.duration)
+        a.tau = min(a.tau + step, a.trajectory.duration, self._next_wait_tau(a))
+        self._io_due(a)
+        if a.waiting is not None:
+            return self._held(a)
         point = a.trajectory.at(a.tau)
         qdd = point.ddq * rate * rate + point.dq * applied
         return point.q, point.dq * rate, qdd, point.gripper, point.line, point.file
 
+    # -- digital I/O (docs/io.md) ---------------------------------------------------------
+
+    def _next_wait_tau(self, a: Active) -> float:
+        """Program time of the next WAIT not yet reached: τ stops there (at rest)."""
+        for point in a.trajectory.io[a.io_next:]:
+            if isinstance(point, WaitPoint):
+                return point.tick * self.period
+        return float("inf")
+
+    def _io_due(self, a: Active) -> None:
+        """Apply the I/O points the run has reached, in program order, up to a WAIT that holds."""
+        io = a.trajectory.io
+        while a.waiting is None and a.io_next < len(io):
+            here = a.tick if a.tick is not None else a.tau / self.period + 1e-9
+            point = io[a.io_next]
+            if point.tick > here:
+                return
+            a.io_next += 1
+            if isinstance(point, OutputPoint):
+                changed = self.outputs.get(point.channel, False) != point.on
+                self.outputs[point.channel] = point.on
+                self.stream.event("output_changed", a.run_id, t=round(self.actual.time, 6),
+                                  channel=point.channel, on=point.on, changed=changed,
+                                  name=point.name, file=point.file, line=point.line)
+            else:
+                a.waiting, a.waited = point, 0
+                self.stream.event("wait_started", a.run_id, t=round(self.actual.time, 6),
+                                  channel=point.channel, on=point.on, timeout_s=point.timeout,
+                                  name=point.name, file=point.file, line=point.line,
+                                  input=self.inputs.get(point.channel, False))
+                if self.inputs.get(point.channel, False) == point.on:
+                    self._end_wait(a, "met")
+
+    def _wait_over(self, a: Active) -> bool:
+        """One more tick of the WAIT holding the arm; True once it has ended as planned."""
+        w = a.waiting
+        assert w is not None
+        if a.intent != "run":
+            return False  # paused or stopping: the wait, and its timeout, hold too
+        a.waited += 1
+        if self.inputs.get(w.channel, False) == w.on:
+            return self._end_wait(a, "met")
+        if w.timeout is not None and a.waited * self.period >= w.timeout - 1e-9:
+            return self._end_wait(a, "timeout")
+        return False
+
+    def _end_wait(self, a: Active, outcome: str) -> bool:
+        """Report the wait's end; go on past its planned hold when it ended as the program was
+        planned (met, or timed out where the plan took the timeout), else stop the run there."""
+        w = a.waiting
+        assert w is not None
+        self.stream.event("wait_ended", a.run_id, t=round(self.actual.time, 6),
+                          channel=w.channel, on=w.on, outcome=outcome,
+                          waited_s=round(a.waited * self.period, 6), planned=w.outcome,
+                          file=w.file, line=w.line)
+        expected = "timeout" if w.outcome == "timeout" else "met"
+        if outcome != expected:
+            a.end_reason = (f"{describe(w)} timed out after {a.waited * self.period:g} s"
+                            if outcome == "timeout" else
+                            f"{describe(w)} was met after {a.waited * self.period:g} s, but the "
+                            "program was planned with it timing out")
+            a.intent, a.target, a.at_rest_reported = "stop", 0.0, False
+            self.state = "stopped"
+            return False
+        a.waiting = None
+        if a.tick is not None:
+            a.tick = w.end_tick
+            a.tau = a.tick * self.period
+        else:
+            a.tau = w.end_tick * self.period
+        return True
+
+    def _wait_telemetry(self, a: Active | None) -> dict:
+        """A sample taken while a WAIT holds says so: {"wait": {channel, on, s held}}."""
+        if a is None or a.waiting is None:
+            return {}
+        return {"wait": {"channel": a.waiting.channel, "on": a.waiting.on,
+                         "s": round(a.waited * self.period, 6)}}
+
+    def _held(self, a: Active):
+        """The arm at rest where the run is (at a WAIT: its line); no rate while not running."""
+        if a.intent != "run":
+            a.rate, a.rate_dot = 0.0, 0.0  # a wait holds the arm still: pause and stop at once
+        point = a.trajectory.at_tick(a.tick) if a.tick is not None else a.trajectory.at(a.tau)
+        zero = np.zeros_like(point.q)
+        line, file = point.line, point.file
+        if a.waiting is not None:
+            line, file = a.waiting.line, a.waiting.file
+        return point.q, zero, zero.copy(), point.gripper, line, file
+
     def _after_sample(self, a: Active) -> None:
         done = a.tau >= a.trajectory.duration - 1e-12 if a.tick is None else \
             a.tick >= a.trajectory.ticks
+        done = done and a.waiting is None and a.io_next >= len(a.trajectory.io)
         if done:
             self._finish(a, "completed")
         elif a.rate == 0.0 and a.target == 0.0 and not a.at_rest_reported:
             a.at_rest_reported = True
             if a.intent == "stop":
-                self._finish(a, "stopped")
+                self._finish(a, "stopped", a.end_reason)
             else:
                 self.stream.event("run_paused", a.run_id, t=round(self.actual.time, 6),
                                   tau=round(a.tau, 6), at_rest=True)
@@ -332,6 +444,11 @@ class Runner:
                 "planned_s": round(a.trajectory.duration, 6), "samples": a.samples,
                 "bound": a.bound is not None, "bound_by": a.bound, "intent": a.intent},
             "last_run": self.last_run, "q": [round(v, 6) for v in self.actual.q],
+            "io": {"inputs_on": channels_on(self.inputs), "outputs_on": channels_on(self.outputs),
+                   "waiting": None if a is None or a.waiting is None else {
+                       "channel": a.waiting.channel, "on": a.waiting.on,
+                       "timeout_s": a.waiting.timeout, "line": a.waiting.line,
+                       "file": a.waiting.file, "s": round(a.waited * self.period, 6)}},
             "at_home": self._at_home(), "homed": self.homed}
 
     def _at_home(self) -> bool:
@@ -433,6 +550,20 @@ class Runner:
         elif self.policy == "stop" and a.intent != "stop":
             self._ramp_down(a, "stop", "link lost (policy stop)")
         return {"applied": self.policy}
+
+    def _cmd_set_input(self, c: Command) -> dict:
+        """A client sets IN[channel] (the range was checked at the protocol boundary)."""
+        channel, on = int(c.args["channel"]), bool(c.args["on"])
+        changed = self.inputs.get(channel, False) != on
+        self.inputs[channel] = on
+        a = self.active
+        self.stream.event("input_changed", a.run_id if a else None, t=round(self.actual.time, 6),
+                          channel=channel, on=on, changed=changed, conn=c.conn)
+        waiting = a.waiting if a is not None else None
+        return {"channel": channel, "on": on, "changed": changed,
+                "inputs_on": channels_on(self.inputs),
+                "waiting": None if waiting is None else {"channel": waiting.channel,
+                                                         "on": waiting.on, "line": waiting.line}}
 
     def _need_active(self) -> Active:
         if self.active is None:

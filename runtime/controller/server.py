@@ -457,6 +457,9 @@ class Server:
     def _do_release(self, conn, args) -> dict:
         return self.app.runner.post("release", conn.id)
 
+    def _do_set_input(self, conn, args) -> dict:
+        return self.app.runner.post("set_input", conn.id, channel=args["channel"], on=args["on"])
+
     def _do_home(self, conn, args) -> dict:
         return self.app.home(conn, args["bind"])
 

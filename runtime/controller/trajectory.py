@@ -17,6 +17,9 @@ from kinematics.robot import RobotModel
 from runtime.motion.motions import Motion, fit_to_ticks
 from runtime.motion.planner import Plan, joint_motion
 
+from .io import IoPoint, io_points
+from .io import moved as later
+
 
 @dataclass(frozen=True, eq=False)
 class Piece:
@@ -47,6 +50,7 @@ class Trajectory:
     start_gripper: float
     start_line: int | None
     start_file: str | None = None
+    io: tuple[IoPoint, ...] = ()  # SET and WAIT points in program order (runtime.controller.io)
 
     @property
     def ticks(self) -> int:
@@ -124,7 +128,8 @@ def from_plan(plan: Plan) -> Trajectory:
                    for s in plan.segments if s.ticks > 0 and s.motion is not None)
     first = plan.segments[0].instruction if plan.segments else None
     return Trajectory(pieces, plan.period, tuple(plan.robot.home),
-                      float(plan.robot.gripper.max_opening), _line(first), _file(first))
+                      float(plan.robot.gripper.max_opening), _line(first), _file(first),
+                      io_points(plan))
 
 
 def relocate(trajectory: Trajectory, locate) -> Trajectory:
@@ -137,7 +142,7 @@ def relocate(trajectory: Trajectory, locate) -> Trajectory:
                          where(p.line)[1], where(p.line)[0]) for p in trajectory.pieces)
     file, line = where(trajectory.start_line)
     return Trajectory(pieces, trajectory.period, trajectory.start_q, trajectory.start_gripper,
-                      line, file)
+                      line, file, tuple(later(p, 0, locate) for p in trajectory.io))
 
 
 def home_move(robot: RobotModel, start: Sequence[float] | np.ndarray, gripper: float,
@@ -157,4 +162,5 @@ def concat(first: Trajectory, second: Trajectory) -> Trajectory:
     moved = tuple(Piece(p.start_tick + offset, p.ticks, p.motion, p.gripper_start, p.gripper_end,
                         p.line, p.file) for p in second.pieces)
     return Trajectory(first.pieces + moved, first.period, first.start_q, first.start_gripper,
-                      first.start_line)
+                      first.start_line, first.start_file,
+                      first.io + tuple(later(p, offset) for p in second.io))
