@@ -23,7 +23,8 @@ def register(subparsers) -> None:
         "io", help="the controller's digital inputs and outputs",
         description="Set a digital input of the controller as a sensor would, or show the "
                     "inputs, the outputs and the WAIT holding the arm (docs/io.md).")
-    commands = io.add_subparsers(dest="io_command", metavar="ACTION")
+    commands = io.add_subparsers(dest="io_command", metavar="ACTION",
+                                 help="set (an input) or show (inputs, outputs, the WAIT)")
     set_ = commands.add_parser("set", help="set an input: robolang io set IN[3] ON",
                                description="Set a digital input (IN[1] to IN[16]) ON or OFF.")
     set_.add_argument("signal", metavar="IN[n]", help="the input, as IN[3] (or just 3)")
