@@ -24,6 +24,7 @@ DRAW_POINTS = 1500  # plotted points per run, whatever the telemetry rate
 ENDS = {"run_completed": "completed", "run_stopped": "stopped", "run_faulted": "faulted"}
 RATE_WINDOW_S = 1.0
 OPEN = ("submitted", "running", "pausing", "paused", "stopping")  # run statuses still open
+IO_EVENTS = ("input_changed", "output_changed", "wait_started", "wait_ended")
 
 
 @dataclass
@@ -76,6 +77,7 @@ class PanelModel:
         self.robot, self.address, self._on_new_run = robot, address, on_new_run
         self.version = 0
         self._wake: asyncio.Future | None = None
+        self.io: dict = {"inputs_on": [], "outputs_on": [], "waiting": None}  # digital I/O
         self.link: dict = {"up": False, "address": address, "since": time.time(),
                            "error": "connecting", "conn": None, "hello": None}
         self.status: dict | None = None
@@ -119,6 +121,8 @@ class PanelModel:
 
     def set_status(self, status: dict) -> None:
         self.status = status
+        if isinstance(status.get("io"), dict):  # an older controller has no `io`
+            self.io = status["io"]
         run = self.run
         if run is not None and status.get("run") and status["run"].get("id") == run.id:
             if "bound_by" in status["run"]:  # the controller names the holder: take it
@@ -180,6 +184,8 @@ class PanelModel:
     def _other(self, kind: str, event: dict) -> None:
         self.events.append({"seq": event.get("seq"), "event": kind, "run": event.get("run"),
                             "wall": event.get("wall"), "text": event_text(event)})
+        if kind in IO_EVENTS:
+            self._io_event(kind, event)
         run_id = event.get("run")
         if run_id is None or kind in ("client_connected", "client_lost"):
             return
@@ -220,6 +226,23 @@ class PanelModel:
         elif kind == "run_interrupted":
             run.status, run.holder = "interrupted", None
         run.version += 1
+
+    def _io_event(self, kind: str, event: dict) -> None:
+        """The I/O strip follows the events at once (the status poll confirms it later)."""
+        io = {"inputs_on": list(self.io.get("inputs_on") or []),
+              "outputs_on": list(self.io.get("outputs_on") or []),
+              "waiting": self.io.get("waiting")}
+        channel = event.get("channel")
+        if kind in ("input_changed", "output_changed") and isinstance(channel, int):
+            key = "inputs_on" if kind == "input_changed" else "outputs_on"
+            on = set(io[key]) - {channel}
+            io[key] = sorted(on | ({channel} if event.get("on") else set()))
+        elif kind == "wait_started":
+            io["waiting"] = {k: event.get(k) for k in ("channel", "on", "timeout_s", "line",
+                                                        "file", "name")}
+        elif kind == "wait_ended":
+            io["waiting"] = None
+        self.io = io
 
     def set_run_details(self, run_id: int, details: dict, planned_path: list | None) -> None:
         run = self.run
@@ -282,7 +305,7 @@ class PanelModel:
                          "live": self.live(), "holder": self.holder_text(),
                          "stats": {"received": self.received, "last_seq": self.last_seq,
                                    "rate_hz": round(self.rate_hz(), 1)},
-                         "status": _status_view(self.status)}
+                         "status": _status_view(self.status), "io": self.io}
         run = self.run
         if run is not None:
             if cursor.get("run") != run.id:

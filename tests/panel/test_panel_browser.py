@@ -102,6 +102,25 @@ def test_page_loads_with_plotly_from_the_panel_and_nothing_from_the_network(
     shots(page, "loaded")
 
 
+def test_io_strip_shows_the_inputs_a_client_sets(browser, controllers, panels, shots):
+    from runtime.controller.client import Client
+
+    controller = controllers(time_scale=8)
+    panel = panels(controller.address)
+    page, errors = open_panel(browser, panel)
+    assert page.evaluate("document.querySelectorAll('#io-in .lamp').length") == 16
+    assert page.evaluate("document.querySelectorAll('#io-out .lamp.on').length") == 0
+    with Client("127.0.0.1", controller.port) as client:
+        client.request("set_input", channel=3, on=True)
+        client.request("set_input", channel=16, on=True)
+    page.wait_for_function("document.querySelectorAll('#io-in .lamp.on').length === 2",
+                           timeout=20000)
+    lit = page.eval_on_selector_all("#io-in .lamp.on", "els => els.map(e => e.textContent)")
+    assert lit == ["3", "16"] and text(page, "#io-wait") == "no WAIT"
+    shots(page, "io_strip")
+    assert not errors, errors
+
+
 def test_program_sent_from_page_runs_to_end_with_numbers_and_line_updating(
         browser, controllers, panels, shots):
     controller = controllers(time_scale=2)  # 12 s: time to see the numbers change, even under load

@@ -267,3 +267,24 @@ def test_panel_with_no_controller_says_unreachable_and_refuses_commands_with_503
         assert failure.value.code == 400
     finally:
         assert panel.stop() == 0
+
+
+def test_io_strip_follows_events_and_status():
+    m = model()
+    assert m.delta({})["io"] == {"inputs_on": [], "outputs_on": [], "waiting": None}
+    m.on_event({"event": "input_changed", "seq": 1, "run": None, "channel": 3, "on": True})
+    m.on_event({"event": "output_changed", "seq": 2, "run": 7, "channel": 1, "on": True})
+    m.on_event({"event": "output_changed", "seq": 3, "run": 7, "channel": 2, "on": True})
+    m.on_event({"event": "wait_started", "seq": 4, "run": 7, "channel": 4, "on": False,
+                "timeout_s": 5.0, "line": 9, "file": "a.robot"})
+    io = m.delta({})["io"]
+    assert io["inputs_on"] == [3] and io["outputs_on"] == [1, 2]
+    assert io["waiting"]["channel"] == 4 and io["waiting"]["line"] == 9
+    m.on_event({"event": "output_changed", "seq": 5, "run": 7, "channel": 1, "on": False})
+    m.on_event({"event": "wait_ended", "seq": 6, "run": 7, "channel": 4, "outcome": "met"})
+    io = m.delta({})["io"]
+    assert io["outputs_on"] == [2] and io["waiting"] is None
+    m.set_status({"state": "idle", "io": {"inputs_on": [5], "outputs_on": [], "waiting": None}})
+    assert m.delta({})["io"]["inputs_on"] == [5]  # the controller's word wins
+    m.set_status({"state": "idle"})  # an older controller without `io`: the strip stays
+    assert m.delta({})["io"]["inputs_on"] == [5]

@@ -348,6 +348,7 @@ function onUpdate(msg) {
   if (msg.points && msg.points.length) live.points.push(...msg.points);
   if (msg.lines && msg.lines.length) { live.lines = (live.lines || []).concat(msg.lines); markRun(msg.lines); }
   showLive(msg.live);
+  if (msg.io) showIo(msg.io);
   $("received").textContent = msg.stats.received;
   $("rate").textContent = msg.stats.rate_hz;
   if (msg.events && msg.events.length) {
@@ -360,6 +361,29 @@ function onUpdate(msg) {
     while (list.children.length > 80) list.lastChild.remove();
   }
   updateButtons();
+}
+
+// The I/O strip: IN[1..16] and OUT[1..16] as lamps (green: ON), and the WAIT holding the arm.
+const IO_CHANNELS = 16;
+function showIo(io) {
+  for (const [id, on, kind] of [["io-in", io.inputs_on || [], "IN"], ["io-out", io.outputs_on || [], "OUT"]]) {
+    const box = $(id);
+    if (box.children.length !== IO_CHANNELS) {
+      box.textContent = "";
+      for (let c = 1; c <= IO_CHANNELS; c++) {
+        const lamp = document.createElement("span");
+        lamp.className = "lamp";
+        lamp.textContent = c;
+        lamp.title = `${kind}[${c}]`;
+        box.appendChild(lamp);
+      }
+    }
+    for (let c = 1; c <= IO_CHANNELS; c++) box.children[c - 1].classList.toggle("on", on.includes(c));
+  }
+  const w = io.waiting;
+  $("io-wait").textContent = w ? `waiting for IN[${w.channel}] ${w.on ? "ON" : "OFF"} at line ${w.line}` +
+    (w.timeout_s !== null && w.timeout_s !== undefined ? ` (timeout ${w.timeout_s} s)` : "") : "no WAIT";
+  $("io-wait").className = w ? "waiting" : "muted";
 }
 
 // Why a program would be refused `not_at_home` now, from the controller's status (null: it
