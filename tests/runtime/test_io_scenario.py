@@ -311,3 +311,52 @@ def test_every_code_is_documented(code):
     docs = Path(__file__).resolve().parents[2] / "docs"
     assert f"| {code} |" in (docs / "diagnostics.md").read_text(encoding="utf-8")
     assert f"| {code} |" in (docs / "io.md").read_text(encoding="utf-8")
+
+
+# -- the locator on TOML a person may write, and on anything at all ---------------------------
+
+
+def test_locator_finds_keys_past_comments_strings_and_multiline_arrays():
+    from runtime.io_toml import Locator
+
+    text = ('# a comment with [[brackets]] and = signs\n'
+            'description = """two\nlines [x] = 1"""\n'
+            '[[input]]  # IN[3]\n'
+            '"channel" = 3\n'
+            "changes = [ # ON, then OFF\n"
+            "  [1.5, 'ON'],  # a string with ] in it: ']'\n"
+            "  [2.5, \"OFF\"],\n"
+            "]\n"
+            '[[input]]\n'
+            'channel = 4\n')
+    where = Locator(text)
+    assert text[where.key(("input", 0, "channel")).start:].startswith('"channel"')
+    change = where.value(("input", 0, "changes", 1, 0))
+    assert text[change.start:change.end] == "2.5"
+    value = where.value(("input", 0, "changes", 0, 1))
+    assert text[value.start:value.end] == "'ON'"
+    second = where.value(("input", 1, "channel"))
+    assert text[second.start:second.end] == "4"
+    missing = where.key(("input", 1, "missing"))  # a missing key: its table's header
+    assert text[missing.start:missing.end] == "[[input]]" and text[missing.end:] == "\nchannel = 4\n"
+
+
+_PIECES = st.sampled_from(["[[input]]", "[[rule]]", "channel = ", "changes = [", "[", "]", ",",
+                           "1", "-2.5", "nan", "inf", "true", "\"ON\"", "'x'", "\"OUT[1] ON\"",
+                           "when = ", "then = ", "after = ", "# c", "\n", " ", "=", "{", "}",
+                           "\"\"\"", "initial = ", "17", "99999999999999999999", "é", "\\"])
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(_PIECES, max_size=40))
+def test_property_any_text_gives_diagnostics_inside_the_file_never_an_exception(pieces):
+    text = "".join(pieces)
+    source = SourceFile.from_text("f.toml", text)
+    scenario, found = parse_scenario(source)
+    assert scenario is not None or any(d.is_error for d in found)
+    for d in found:
+        assert d.code in CODES and d.help
+        for label in (d.primary, *d.secondary):
+            s = label.span
+            assert 0 <= s.start <= s.end <= len(text)
+            assert (s.line, s.column) == source.position(s.start)
