@@ -163,19 +163,9 @@ def write_npz(handle, plan, program) -> None:
 
 def _io_arrays(io: IoTrace, data) -> dict[str, np.ndarray]:
     """The I/O of a program in arrays: per sample, and one row per output change and wait."""
-    waits = io.waits
     return {"out_channels": np.array(io.output_channels, dtype=np.int64),
             "out": io.output_states(data.tick), "wait_in": io.waiting_on(data.instruction),
-            "set_time": np.array([e.tick * io.period for e in io.outputs], dtype=float),
-            "set_channel": np.array([e.channel for e in io.outputs], dtype=np.int64),
-            "set_on": np.array([e.on for e in io.outputs], dtype=bool),
-            "wait_start": np.array([w.start_tick * io.period for w in waits], dtype=float),
-            "wait_seconds": np.array([w.ticks * io.period for w in waits], dtype=float),
-            "wait_channel": np.array([w.channel for w in waits], dtype=np.int64),
-            "wait_on": np.array([w.on for w in waits], dtype=bool),
-            "wait_timeout": np.array([np.nan if w.timeout is None else w.timeout for w in waits],
-                                     dtype=float),
-            "wait_outcome": np.array([w.outcome for w in waits], dtype="<U7")}
+            **io.event_arrays()}
 
 
 WRITERS = {"npz": write_npz, "json": write_json, "ros": write_ros, "csv": write_csv}

@@ -77,6 +77,29 @@ class IoTrace:
             table[w.index] = w.channel
         return table[np.clip(instruction, -1, table.size - 2)]
 
+    def waiting_at(self, tick: np.ndarray) -> np.ndarray:
+        """(n,) the input channel waited on at each tick (0: none): a wait holds the samples
+        after its start, to its end (what `waiting_on` says from the instructions)."""
+        tick = np.asarray(tick, dtype=np.int64)
+        out = np.zeros(tick.size, dtype=np.int64)
+        for w in self.waits:
+            out[(tick > w.start_tick) & (tick <= w.end_tick)] = w.channel
+        return out
+
+    def event_arrays(self) -> dict[str, np.ndarray]:
+        """One row per output change (set_*) and per wait (wait_*), as the .npz files hold them."""
+        waits = self.waits
+        return {"set_time": np.array([e.tick * self.period for e in self.outputs], dtype=float),
+                "set_channel": np.array([e.channel for e in self.outputs], dtype=np.int64),
+                "set_on": np.array([e.on for e in self.outputs], dtype=bool),
+                "wait_start": np.array([w.start_tick * self.period for w in waits], dtype=float),
+                "wait_seconds": np.array([w.ticks * self.period for w in waits], dtype=float),
+                "wait_channel": np.array([w.channel for w in waits], dtype=np.int64),
+                "wait_on": np.array([w.on for w in waits], dtype=bool),
+                "wait_timeout": np.array([np.nan if w.timeout is None else w.timeout
+                                          for w in waits], dtype=float),
+                "wait_outcome": np.array([w.outcome for w in waits], dtype="<U7")}
+
     def to_json(self, where=None) -> dict:
         """The `robolang.io` section of the JSON export (file/line from a Provenance)."""
         def source(index: int) -> dict:

@@ -133,7 +133,18 @@ def _write_npz(handle, record: RunResult) -> None:
     arrays = {name: getattr(record, name) for name in _ARRAYS if getattr(record, name) is not None}
     arrays["joint_names"] = np.array(record.joint_names)
     arrays["files"] = np.array(record.files or ("",))
+    if record.io is not None:  # only a program with I/O: every other file keeps its bytes
+        ticks = _ticks(record)
+        arrays.update({"out_channels": np.array(record.io.output_channels, dtype=np.int64),
+                       "out": record.io.output_states(ticks), "wait_in": record.io.waiting_at(ticks),
+                       **record.io.event_arrays()})
     write_npz(handle, arrays)
+
+
+def _ticks(record: RunResult) -> np.ndarray:
+    """Each sample's tick on the I/O trace's grid."""
+    assert record.io is not None
+    return np.round(record.time / record.io.period).astype(np.int64)
 
 
 def _columns(record: RunResult) -> list[tuple[str, np.ndarray]]:
@@ -147,6 +158,11 @@ def _columns(record: RunResult) -> list[tuple[str, np.ndarray]]:
         cols.append(("gripper_ref_m", record.gripper_ref))
     if record.gripper is not None:
         cols.append(("gripper_m", record.gripper))
+    if record.io is not None:  # out_<n> and wait_in, as in a dry-run CSV
+        ticks = _ticks(record)
+        states = record.io.output_states(ticks)
+        cols += [(f"out_{c}", states[:, k]) for k, c in enumerate(record.io.output_channels)]
+        cols.append(("wait_in", record.io.waiting_at(ticks)))
     return cols
 
 
@@ -295,7 +311,8 @@ def _load_csv(target: Path, path: str) -> RunResult:
     names = tuple(h[:-len("_ref_rad")] for h in header if h.endswith("_ref_rad"))
     return _checked(path, RunResult(names, table[:, 0], group(names, "ref_rad"), group(names, "ref_rad_s"), line,
                                     column("gripper_ref_m"), group(names, "rad"), group(names, "rad_s"),
-                                    group(names, "torque_nm"), column("gripper_m"), **common))
+                                    group(names, "torque_nm"), column("gripper_m"), **common,
+                                    io=_csv_io(header, table)))
 
 
 def _csv_io(header: list[str], table: np.ndarray):

@@ -173,3 +173,29 @@ def test_the_gripper_plot_becomes_an_io_timeline(checked, robot, tmp_path):
     assert "gripper" in names and "io_timeline" not in names
     written = record.plot(tmp_path)
     assert (tmp_path / "io_timeline.png").stat().st_size > 10_000 and written
+
+
+@pytest.mark.parametrize("suffix", ["npz", "csv"])
+def test_a_saved_run_keeps_its_io(checked, tmp_path, suffix):
+    record = from_plan(checked.plan, checked.result.program)
+    record.save(tmp_path / f"run.{suffix}")
+    back = load(str(tmp_path / f"run.{suffix}"))
+    assert [(e.tick, e.channel, e.on) for e in back.io.outputs] == \
+        [(e.tick, e.channel, e.on) for e in sorted(record.io.outputs, key=lambda e: (e.tick, e.channel))]
+    assert [(w.start_tick, w.ticks) for w in back.io.waits if w.ticks] == [(315, 250)]
+
+
+def test_a_simulated_run_carries_the_io_into_its_plots(robot, tmp_path):
+    pytest.importorskip("mujoco")
+    from runtime.sim import simulate
+
+    checked = io_checked("MOVEJ JOINTS(10, 100, -90, -80, 0)\nSET OUT[1] ON\nWAIT IN[2] ON\nHOME\n",
+                         robot, [(0.3, "met")])
+    record = simulate(checked.plan, robot, program=checked.result.program)
+    assert record.simulated and record.io is not None and record.io.waits[0].ticks == 30
+    record.save(tmp_path / "sim.csv")
+    header = (tmp_path / "sim.csv").read_text().splitlines()[0].split(",")
+    assert header[-2:] == ["out_1", "wait_in"]
+    assert (tmp_path / "plots").exists() is False
+    record.plot(tmp_path / "plots")
+    assert (tmp_path / "plots" / "io_timeline.png").exists()
