@@ -248,3 +248,27 @@ def test_client_inputs_plan_waits_as_met_and_read_the_set_values():
     import pickle
 
     assert pickle.loads(pickle.dumps(inputs)).value(3, 0.0) is True  # to the checker's worker
+
+
+def test_a_wait_first_and_a_set_last(make_controller, robot):
+    plan = io_checked("WAIT IN[1] ON\nMOVEJ JOINTS(10, 100, -90, -80, 0)\nHOME\nSET OUT[16] ON\n",
+                      robot, [(0.0, "assumed")]).plan
+    trajectory = traj.from_plan(plan)
+    assert [p.tick for p in trajectory.io] == [0, trajectory.ticks]
+    ctl = _controller(make_controller, trajectory)
+    with Client(*ctl.address) as client:
+        client.request("subscribe", telemetry=False)
+        run = client.request("submit", source="x", filename="io.robot", bind=False)["run_id"]
+        _next(client, "wait_started")
+        status = client.request("status")
+        assert status["io"]["waiting"]["line"] == 1 and status["run"]["tau"] == 0.0
+        client.request("set_input", channel=1, on=True)
+        assert wait_status(ctl.db_path, run)["status"] == "completed"
+        assert client.request("status")["io"]["outputs_on"] == [16]  # the SET after the last move
+
+
+def test_relocate_renames_the_io_lines(io_trajectory):
+    moved = traj.relocate(io_trajectory, lambda line: ("cell.robot", line + 100))
+    assert [(p.file, p.line) for p in moved.io] == [("cell.robot", 102), ("cell.robot", 103),
+                                                    ("cell.robot", 104), ("cell.robot", 105)]
+    assert [p.tick for p in moved.io] == [p.tick for p in io_trajectory.io]
