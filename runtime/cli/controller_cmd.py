@@ -394,6 +394,11 @@ def status_handler(args) -> int:
             last = status["last_run"]
             print(f"last run {last['run']}: {last['status']} after {last['duration_s']:.2f} s, "
                   f"max tool-tip error {last['max_tip_error_mm']:.3f} mm")
+        io = status.get("io") or {}
+        if io.get("inputs_on") or io.get("outputs_on") or io.get("waiting"):
+            from .io_cmd import render_io
+
+            print(render_io(io).replace("\n", "; "))
         loop = status["loop"]
         print(f"clients {len(status['clients'])}, next seq {status['next_seq']}, loop late "
               f"p99 {loop['late_ms_p99']:.2f} ms (max {loop['late_ms_max']:.2f}), log backlog "

@@ -272,3 +272,14 @@ def test_relocate_renames_the_io_lines(io_trajectory):
     assert [(p.file, p.line) for p in moved.io] == [("cell.robot", 102), ("cell.robot", 103),
                                                     ("cell.robot", 104), ("cell.robot", 105)]
     assert [p.tick for p in moved.io] == [p.tick for p in io_trajectory.io]
+
+
+def test_cli_status_shows_the_io_when_any_is_on(make_controller, capsys):
+    ctl = make_controller()
+    port = str(ctl.address[1])
+    assert main(["status", "--port", port]) == 0
+    assert "inputs ON" not in capsys.readouterr().out  # nothing on: no line
+    with Client(*ctl.address) as client:
+        client.request("set_input", channel=7, on=True)
+    assert main(["status", "--port", port]) == 0
+    assert "inputs ON:  IN[7]; outputs ON: none; no WAIT holding the arm" in capsys.readouterr().out
