@@ -15,6 +15,7 @@ report with the interpreter's own.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import TYPE_CHECKING, Sequence
 
 from lang import ir
@@ -25,6 +26,9 @@ from .inputs import Inputs, NoInputs
 
 if TYPE_CHECKING:
     from kinematics.robot import RobotModel
+
+
+_NOWHERE = ir.Origin(Span("", 0, 0, 1, 1, 1, 1))  # stands in for every origin in memo keys
 
 
 class ProgramClock:
@@ -43,6 +47,10 @@ class ProgramClock:
         self.joints = tuple(float(v) for v in robot.home)
         self.speed = robot.default_speed_percent / 100.0
         self.exact = True
+        # (start joints, SPEED, the instructions without their origins) -> (ticks, end joints,
+        # SPEED after, exact): a loop's passes repeat the same stretch from the same pose, and
+        # are timed once (a stretch's time depends on nothing else)
+        self._memo: dict[tuple, tuple[int, tuple[float, ...], float, bool]] = {}
 
     def seconds(self, emitted: Sequence[ir.Instruction]) -> float:
         """Program time (s) when the instruction after `emitted` starts."""
@@ -52,6 +60,16 @@ class ProgramClock:
         return self.ticks * self.robot.controller_period
 
     def _advance(self, new: tuple[ir.Instruction, ...]) -> None:
+        key = (self.joints, self.speed, tuple(replace(i, origin=_NOWHERE) for i in new))
+        found = self._memo.get(key)
+        if found is None:
+            found = self._memo[key] = self._time(new)
+        ticks, self.joints, self.speed, exact = found
+        self.ticks += ticks
+        self.exact = self.exact and exact
+
+    def _time(self, new: tuple[ir.Instruction, ...]) -> tuple[int, tuple[float, ...], float, bool]:
+        """(ticks, end joints, SPEED after, exact) of `new` from the current joints and SPEED."""
         from runtime.motion.planner import build_plan
         from runtime.motion.targets import resolve_motion
 
@@ -62,14 +80,12 @@ class ProgramClock:
         program = ir.Program((*prefix, *new), ())
         steps = resolve_motion(program, self.robot).steps
         good = next((k for k, s in enumerate(steps) if not s.ok), len(steps))
-        if good < len(steps):
-            self.exact = False
+        exact = good == len(steps)
         if good <= len(prefix):
-            return
+            return 0, self.joints, self.speed, exact
         plan = build_plan(program, steps[:good], self.robot)
-        self.ticks += sum(s.ticks for s in plan.segments[len(prefix):])
-        self.joints = tuple(float(v) for v in steps[good - 1].end)
-        self.speed = steps[good - 1].speed
+        return (sum(s.ticks for s in plan.segments[len(prefix):]),
+                tuple(float(v) for v in steps[good - 1].end), steps[good - 1].speed, exact)
 
 
 class InputsOracle:

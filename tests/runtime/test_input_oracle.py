@@ -105,3 +105,19 @@ def test_clock_after_an_unreachable_target_is_a_lower_bound(robot):
     clock = ProgramClock(robot)
     t = clock.seconds(program.instructions)
     assert not clock.exact and t > 0
+
+
+def test_clock_in_a_loop_times_each_repeated_stretch_once(robot):
+    from lang.compiler import compile_source
+    from runtime.motion.check import check_compiled
+
+    result = compile_source("SPEED 40\nREPEAT 30\n  MOVEJ JOINTS(30, 90, -90, -60, 0)\n"
+                            "  MOVES XYZPR(300, 0, 200, -90, 0) SPEED 100 mm/s\n  CLOSE\n  HOME\n"
+                            "  OPEN\nEND\n", "loop.robot")
+    plan = check_compiled(result, robot).plan
+    instructions = result.program.instructions
+    clock = ProgramClock(robot)
+    for k in range(0, len(instructions), 5):  # a WAIT every 5 instructions, as a loop would
+        assert clock.seconds(instructions[:k]) == pytest.approx(
+            plan.segments[k].start_tick * plan.period, abs=1e-9), k
+    assert len(clock._memo) <= 6  # 5 and 150 share a period: the passes repeat a few stretches
