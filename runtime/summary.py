@@ -61,8 +61,10 @@ def _peak_velocity(motion) -> np.ndarray:
 def _context(instruction) -> str:
     parts = []
     for frame in instruction.origin.chain:
-        if frame.kind == "loop":
-            parts.append(f"pass {frame.iteration} of REPEAT at {frame.span.line}")
+        if frame.kind == "loop" and frame.name.startswith("FOR "):  # "FOR row = 1": its value
+            parts.append(f"{frame.name} at {frame.span.line}")
+        elif frame.kind == "loop":  # REPEAT, WHILE
+            parts.append(f"pass {frame.iteration} of {frame.name} at {frame.span.line}")
         else:
             parts.append(f"in {frame.name} from {frame.span.line}")
     return "; ".join(parts)

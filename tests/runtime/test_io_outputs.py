@@ -199,3 +199,31 @@ def test_a_simulated_run_carries_the_io_into_its_plots(robot, tmp_path):
     assert (tmp_path / "plots").exists() is False
     record.plot(tmp_path / "plots")
     assert (tmp_path / "plots" / "io_timeline.png").exists()
+
+
+def test_summary_context_names_the_loop_kind(checked):
+    from dataclasses import replace
+
+    from runtime.summary import _context
+
+    instruction = checked.result.program.instructions[1]
+    span = instruction.origin.span
+    chain = (ir.Frame("loop", "FOR row = 1", span, 2), ir.Frame("loop", "WHILE", span, 3),
+             ir.Frame("loop", "REPEAT", span, 1), ir.Frame("call", "pick", span))
+    moved = replace(instruction, origin=ir.Origin(span, chain))
+    assert _context(moved) == (f"FOR row = 1 at {span.line}; pass 3 of WHILE at {span.line}; "
+                               f"pass 1 of REPEAT at {span.line}; in pick from {span.line}")
+
+
+def test_the_example_scenario_loads_cleanly():
+    from pathlib import Path
+
+    from runtime.io_scenario import load_scenario
+
+    inputs, found = load_scenario(Path(__file__).resolve().parents[2] / "examples" / "parts.toml")
+    assert inputs is not None and found == []
+    assert inputs.value(3, 0.0) is True  # the first part is there
+    inputs.output_changed(1, True, 10.0)
+    inputs.output_changed(1, False, 20.0)
+    assert inputs.value(3, 10.1) is True and inputs.value(3, 10.2) is False
+    assert inputs.met_at(3, True, 21.0, None) == 25.0
