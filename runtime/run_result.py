@@ -27,6 +27,7 @@ from .provenance import provenance
 if TYPE_CHECKING:
     from kinematics import RobotModel
 
+    from .io_trace import IoTrace
     from .motion.planner import Plan
     from .report import TrackingReport
 
@@ -49,6 +50,8 @@ class RunResult:
     instruction: np.ndarray | None = None  # (N,) index into the program's instructions (not saved)
     plan: Plan | None = field(default=None, repr=False)  # the plan it came from (not saved)
     robot: RobotModel | None = field(default=None, repr=False)  # the arm it ran on (not saved)
+    #: The program's digital I/O (output changes, waits), None for a program without any
+    io: IoTrace | None = field(default=None, repr=False)
 
     @property
     def simulated(self) -> bool:
@@ -115,13 +118,15 @@ def _sources(plan: Plan, program, instruction: np.ndarray) -> _Sources:
 
 def from_plan(plan: Plan, program=None) -> RunResult:
     """The planned motion only (no simulation), for plots straight from a script."""
+    from .io_trace import io_trace
     from .motion.setpoints import collect
 
     data = collect(plan)
     where = _sources(plan, program, data.instruction)
     return RunResult(plan.robot.joint_names, data.time, data.q, data.qd, where.line, gripper_ref=data.gripper,
                      files=where.files, file=where.file, script=where.script,
-                     instruction=data.instruction, plan=plan, robot=plan.robot)
+                     instruction=data.instruction, plan=plan, robot=plan.robot,
+                     io=io_trace(plan))
 
 
 def from_arrays(plan: Plan, robot: RobotModel, program, arrays: dict[str, np.ndarray]) -> RunResult:
@@ -131,10 +136,13 @@ def from_arrays(plan: Plan, robot: RobotModel, program, arrays: dict[str, np.nda
                              "instruction"}
     if unknown:
         raise TypeError(f"from_arrays: unexpected arrays {sorted(unknown)}")
+    from .io_trace import io_trace
+
     where = _sources(plan, program, arrays["instruction"])
     return RunResult(tuple(robot.joint_names), arrays["time"], arrays["q_ref"], arrays["qd_ref"], where.line,
                      arrays["gripper_ref"], arrays["q"], arrays["qd"], arrays["torque"], arrays["gripper"],
-                     where.files, where.file, where.script, arrays["instruction"], plan=plan, robot=robot)
+                     where.files, where.file, where.script, arrays["instruction"], plan=plan, robot=robot,
+                     io=io_trace(plan))
 
 
 _ARRAYS = ("time", "q_ref", "qd_ref", "line", "gripper_ref", "q", "qd", "torque", "gripper", "file")
@@ -144,7 +152,18 @@ def _write_npz(handle, record: RunResult) -> None:
     arrays = {name: getattr(record, name) for name in _ARRAYS if getattr(record, name) is not None}
     arrays["joint_names"] = np.array(record.joint_names)
     arrays["files"] = np.array(record.files or ("",))
+    if record.io is not None:  # only a program with I/O: every other file keeps its bytes
+        ticks = _ticks(record)
+        arrays.update({"out_channels": np.array(record.io.output_channels, dtype=np.int64),
+                       "out": record.io.output_states(ticks), "wait_in": record.io.waiting_at(ticks),
+                       **record.io.event_arrays()})
     write_npz(handle, arrays)
+
+
+def _ticks(record: RunResult) -> np.ndarray:
+    """Each sample's tick on the I/O trace's grid."""
+    assert record.io is not None
+    return np.round(record.time / record.io.period).astype(np.int64)
 
 
 def _columns(record: RunResult) -> list[tuple[str, np.ndarray]]:
@@ -158,6 +177,11 @@ def _columns(record: RunResult) -> list[tuple[str, np.ndarray]]:
         cols.append(("gripper_ref_m", record.gripper_ref))
     if record.gripper is not None:
         cols.append(("gripper_m", record.gripper))
+    if record.io is not None:  # out_<n> and wait_in, as in a dry-run CSV
+        ticks = _ticks(record)
+        states = record.io.output_states(ticks)
+        cols += [(f"out_{c}", states[:, k]) for k, c in enumerate(record.io.output_channels)]
+        cols.append(("wait_in", record.io.waiting_at(ticks)))
     return cols
 
 
@@ -205,6 +229,7 @@ def _load_npz(target: Path, path: str) -> RunResult:
             arrays = {k: data[k] for k in data.files}
     except (OSError, zipfile.BadZipFile, ValueError, EOFError) as exc:
         raise _not_a_run(path, "not a .npz archive" if "pickle" in str(exc) else str(exc)) from None
+    io = _npz_io(arrays)
     if "q_ref" not in arrays and "q" in arrays and "instruction" in arrays:  # a dryrun export
         arrays = {"time": arrays.get("time"), "q_ref": arrays.pop("q"), "qd_ref": arrays.pop("qd", None),
                   "gripper_ref": arrays.pop("gripper", None), **{k: arrays.get(k) for k in
@@ -217,7 +242,32 @@ def _load_npz(target: Path, path: str) -> RunResult:
     get = arrays.get
     return _checked(path, _Loaded(names, get("time"), get("q_ref"), get("qd_ref"), get("line"), get("gripper_ref"),
                                   get("q"), get("qd"), get("torque"), get("gripper"), get("file"), files=files,
-                                  script=files[0] if files else target.name))
+                                  script=files[0] if files else target.name, io=io))
+
+
+def _npz_io(arrays: dict):
+    """The I/O arrays of a dry-run .npz export, if it has them (and a clock to read them by)."""
+    from .io_trace import from_npz
+
+    time = arrays.get("time")
+    if time is None or time.ndim != 1 or time.size < 2:
+        return None
+    try:
+        return from_npz(arrays, float(time[1] - time[0]))
+    except (KeyError, ValueError, TypeError):
+        return None
+
+
+def _json_io(extras: dict, seconds: np.ndarray):
+    from .io_trace import from_json
+
+    section = extras.get("io")
+    if not isinstance(section, dict) or seconds.size < 2:
+        return None
+    try:
+        return from_json(section, float(seconds[1] - seconds[0]))
+    except (KeyError, ValueError, TypeError, AttributeError):
+        return None
 
 
 def _load_json(target: Path, path: str) -> RunResult:
@@ -237,7 +287,8 @@ def _load_json(target: Path, path: str) -> RunResult:
     file = extras.get("file")
     return _checked(path, _Loaded(names, seconds, q, qd, line, None if gripper is None else np.array(gripper, float),
                                   files=files, file=None if file is None else np.array(file, dtype=np.int64),
-                                  script=files[0] if files else target.name))
+                                  script=files[0] if files else target.name,
+                                  io=_json_io(extras, seconds)))
 
 
 def _load_csv(target: Path, path: str) -> RunResult:
@@ -276,12 +327,24 @@ def _load_csv(target: Path, path: str) -> RunResult:
     if "instruction" in header:  # a dryrun export: the setpoints are the plan
         names = tuple(h[:-len("_rad")] for h in header if h.endswith("_rad"))
         return _checked(path, _Loaded(names, table[:, 0], group(names, "rad"), group(names, "rad_s"), line,
-                                      column("gripper_m"), files=tuple(files), file=file, script=script))
+                                      column("gripper_m"), files=tuple(files), file=file, script=script,
+                                      io=_csv_io(header, table)))
     names = tuple(h[:-len("_ref_rad")] for h in header if h.endswith("_ref_rad"))
     return _checked(path, _Loaded(names, table[:, 0], group(names, "ref_rad"), group(names, "ref_rad_s"), line,
                                   column("gripper_ref_m"), group(names, "rad"), group(names, "rad_s"),
                                   group(names, "torque_nm"), column("gripper_m"), files=tuple(files), file=file,
-                                  script=script))
+                                  script=script, io=_csv_io(header, table)))
+
+
+def _csv_io(header: list[str], table: np.ndarray):
+    """The I/O of a dry-run CSV export from its out_<n> and wait_in columns (None: none)."""
+    from .io_trace import from_columns
+
+    if "wait_in" not in header or table.shape[0] < 2:
+        return None
+    outputs = {int(h[4:]): table[:, k] for k, h in enumerate(header)
+               if h.startswith("out_") and h[4:].isdigit()}
+    return from_columns(outputs, table[:, header.index("wait_in")], float(table[1, 0] - table[0, 0]))
 
 
 @dataclass(frozen=True)
@@ -301,6 +364,7 @@ class _Loaded:
     file: np.ndarray | None = None
     files: tuple[str, ...] = ()
     script: str = ""
+    io: IoTrace | None = None
 
 
 def _checked(path: str, record: _Loaded) -> RunResult:
@@ -324,4 +388,5 @@ def _checked(path: str, record: _Loaded) -> RunResult:
     if time is None or q_ref is None or qd_ref is None or line is None:  # the checks above rule it out
         raise _not_a_run(path, "missing time, q_ref, qd_ref or line")
     return RunResult(record.joint_names, time, q_ref, qd_ref, line, record.gripper_ref, record.q, record.qd,
-                     record.torque, record.gripper, record.files, record.file, record.script)
+                     record.torque, record.gripper, record.files, record.file, record.script,
+                     io=record.io)

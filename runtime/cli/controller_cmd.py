@@ -123,6 +123,16 @@ def _address(parser: argparse.ArgumentParser, client: bool = True) -> None:
                                  f"${TOKEN_ENV} if set)")
 
 
+def address_options(parser: argparse.ArgumentParser) -> None:
+    """--host, --port and --token-file, for another command that talks to the controller."""
+    _address(parser)
+
+
+def run_client(args, body) -> int:
+    """Connect, run `body(client)`, turn link and request errors into exit codes (io_cmd)."""
+    return _run_client(args, body)
+
+
 def read_token(path: str | None, env: str) -> str | None:
     """A token from the first line of `path`, else from the environment variable `env`."""
     if path is not None:
@@ -384,6 +394,11 @@ def status_handler(args) -> int:
             last = status["last_run"]
             print(f"last run {last['run']}: {last['status']} after {last['duration_s']:.2f} s, "
                   f"max tool-tip error {last['max_tip_error_mm']:.3f} mm")
+        io = status.get("io") or {}
+        if io.get("inputs_on") or io.get("outputs_on") or io.get("waiting"):
+            from .io_cmd import render_io
+
+            print(render_io(io).replace("\n", "; "))
         loop = status["loop"]
         print(f"clients {len(status['clients'])}, next seq {status['next_seq']}, loop late "
               f"p99 {loop['late_ms_p99']:.2f} ms (max {loop['late_ms_max']:.2f}), log backlog "
