@@ -65,10 +65,19 @@ class Target:
 
 
 @dataclass(frozen=True, slots=True)
+class Zone:
+    """`ZONE 10 mm` (fly by within that distance of the target) or `ZONE FINE` (value None)."""
+
+    value: Expr | None
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
 class MoveJ:
     target: Target
     speed: Expr | None
     span: Span
+    zone: Zone | None = None  # ZONE on the move; None: the ZONE setting in force
 
 
 @dataclass(frozen=True, slots=True)
@@ -76,6 +85,7 @@ class MoveS:
     target: Target
     speed: Expr | None
     span: Span
+    zone: Zone | None = None  # ZONE on the move; None: the ZONE setting in force
 
 
 @dataclass(frozen=True, slots=True)
@@ -84,17 +94,27 @@ class MoveC:
     via: Target
     speed: Expr | None
     span: Span
+    zone: Zone | None = None  # ZONE on the move; None: the ZONE setting in force
 
 
 @dataclass(frozen=True, slots=True)
 class Home:
     speed: Expr | None
     span: Span
+    zone: Zone | None = None  # ZONE on the move; None: the ZONE setting in force
 
 
 @dataclass(frozen=True, slots=True)
 class SetSpeed:
     value: Expr
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class ZoneSetting:
+    """ZONE 10 mm / ZONE FINE: the zone of the moves that follow (in program order, like SPEED)."""
+
+    zone: Zone
     span: Span
 
 
@@ -167,7 +187,7 @@ class Poison:
     span: Span
 
 
-Statement = Union[MoveJ, MoveS, MoveC, Home, SetSpeed, Delay, Grip, PosDef, Repeat, ProcDef,
+Statement = Union[MoveJ, MoveS, MoveC, Home, SetSpeed, ZoneSetting, Delay, Grip, PosDef, Repeat, ProcDef,
                   Call, Include, Poison]
 
 

@@ -25,6 +25,8 @@ CODES: dict[str, str] = {
     "E051": "DELAY negative or not finite",
     "E052": "loop count not a positive whole number",
     "E053": "program runs longer than the 8-hour limit",
+    "E057": "fly-by zones overlap: a zone is larger than half of a move next to it",
+    "E058": "ZONE negative or not a length",
     # targets (kinematics)
     "E020": "target out of reach",
     "E021": "point along a path is unreachable",
@@ -44,6 +46,9 @@ CODES: dict[str, str] = {
     "W033": "path slowed below the requested speed",
     "W034": "SLERP orientation along a path projected by more than 5 deg",
     "W042": "MOVEC arc angle large",
+    "W057": "tool speed dips through a blend below half the requested speed",
+    "W058": "zone ignored before a forced stop (DELAY, OPEN/CLOSE, SET OUT, WAIT, end of program)",
+    "W059": "blend shortened or prevented by the arm's limits",
     "W060": "zero-length move",
     "W061": "number without a unit where the unit is ambiguous (reserved)",
     # the tool itself

@@ -28,7 +28,7 @@ POISON = "\ue000"
 POISON_BLOCK = "\ue001"
 
 KEYWORDS = ("MOVEJ", "MOVES", "MOVEC", "VIA", "HOME", "SPEED", "DELAY", "OPEN", "CLOSE", "REPEAT",
-            "PROC", "END", "CALL", "INCLUDE", "POS", "JPOS")
+            "PROC", "END", "CALL", "INCLUDE", "POS", "JPOS", "ZONE", "FINE")
 _COMMANDS = ("MOVEJ", "MOVES", "MOVEC", "HOME", "SPEED", "DELAY", "OPEN", "CLOSE", "REPEAT",
              "CALL", "POS", "JPOS", "PROC", "INCLUDE", "END")
 #: Words from ACL, RAPID, URScript and KRL that users type by habit, and what to write instead.
@@ -317,6 +317,8 @@ _MoveS = fast_constructor(ast.MoveS)
 _MoveC = fast_constructor(ast.MoveC)
 _Home = fast_constructor(ast.Home)
 _SetSpeed = fast_constructor(ast.SetSpeed)
+_Zone = fast_constructor(ast.Zone)
+_ZoneSetting = fast_constructor(ast.ZoneSetting)
 _Delay = fast_constructor(ast.Delay)
 _Grip = fast_constructor(ast.Grip)
 _Repeat = fast_constructor(ast.Repeat)
@@ -352,6 +354,18 @@ def _spans(file: str, first: Span, last: Span) -> Span:
 def _values(children) -> tuple:
     """The expressions among `children`, without the PLUS tokens of unary pluses."""
     return tuple(c for c in children if c.__class__ is not Token)
+
+
+def _options(children, fixed: int):
+    """A move's last fixed child (its target), SPEED and ZONE options (either order), and the
+    node that ends it (for the span)."""
+    speed = zone = None
+    for option in children[fixed:]:
+        if option.__class__ is ast.Zone:
+            zone = option
+        else:
+            speed = option
+    return children[fixed - 1], speed, zone, children[-1]
 
 
 class _ToAst:
@@ -408,27 +422,34 @@ class _ToAst:
         return children[-1]
 
     def movej(self, children):
-        last = children[-1]
-        speed = last if len(children) > 2 else None
-        return _MoveJ(children[1], speed, _from_token(self.file, children[0], last.span))
+        target, speed, zone, last = _options(children, 2)
+        return _MoveJ(target, speed, _from_token(self.file, children[0], last.span), zone)
 
     def moves(self, children):
-        last = children[-1]
-        speed = last if len(children) > 2 else None
-        return _MoveS(children[1], speed, _from_token(self.file, children[0], last.span))
+        target, speed, zone, last = _options(children, 2)
+        return _MoveS(target, speed, _from_token(self.file, children[0], last.span), zone)
 
     def movec(self, children):
-        last = children[-1]
-        speed = last if len(children) > 4 else None
-        return _MoveC(children[1], children[3], speed,
-                      _from_token(self.file, children[0], last.span))
+        target, speed, zone, last = _options(children, 4)
+        return _MoveC(children[1], target, speed,
+                      _from_token(self.file, children[0], last.span), zone)
 
     def home(self, children):
         keyword = children[0]
         if len(children) == 1:
-            return _Home(None, _token_span(self.file, keyword))
-        speed = children[1]
-        return _Home(speed, _from_token(self.file, keyword, speed.span))
+            return _Home(None, _token_span(self.file, keyword), None)
+        _, speed, zone, last = _options(children, 1)
+        return _Home(speed, _from_token(self.file, keyword, last.span), zone)
+
+    def zone(self, children):
+        value = children[-1]
+        if value.__class__ is Token:  # FINE
+            return _Zone(None, _tokens(self.file, children[0], value))
+        return _Zone(value, _from_token(self.file, children[0], value.span))
+
+    def zone_setting(self, children):
+        zone = children[0]
+        return _ZoneSetting(zone, zone.span)
 
     def speed(self, children):
         value = children[-1]

@@ -136,6 +136,7 @@ class _Resolver:
         self.procs: dict[str, ast.ProcDef] = {}
         self.recursive_calls: set[int] = set()  # id() of CALL nodes closing a cycle
         self.chain: tuple[ir.Frame, ...] = ()
+        self.zone = 0.0  # m: the ZONE setting in force (program order, like SPEED); 0 is FINE
         self.defining: str | None = None  # POS being evaluated: later positions not visible
         self.called: set[str] = set()
         self.expression_depth = 0  # OFFS(OFFS(...)) nesting being evaluated
@@ -254,25 +255,32 @@ class _Resolver:
         if kind is ast.MoveJ:
             target = self.move_target(s.target, scope, "MOVEJ")
             speed = self.move_speed(s.speed, scope, linear_ok=False, command="MOVEJ")
-            if target is not None and speed is not False:
-                out.append(ir.MoveJ(target.target, ir.Origin(s.span, self.chain), speed))
+            zone = self.move_zone(s.zone, scope)
+            if target is not None and speed is not False and zone is not None:
+                out.append(ir.MoveJ(target.target, ir.Origin(s.span, self.chain), speed, zone))
         elif kind is ast.MoveS or kind is ast.MoveC:
             command = "MOVES" if kind is ast.MoveS else "MOVEC"
             target = self.move_target(s.target, scope, command)
             via = self.move_target(s.via, scope, command + " VIA") if kind is ast.MoveC \
                 else None
             speed = self.move_speed(s.speed, scope, linear_ok=True, command=command)
-            if target is None or speed is False or (kind is ast.MoveC and via is None):
+            zone = self.move_zone(s.zone, scope)
+            if target is None or speed is False or zone is None or (kind is ast.MoveC and via is None):
                 return
             if kind is ast.MoveS:
-                out.append(ir.MoveS(target.target, ir.Origin(s.span, self.chain), speed))
+                out.append(ir.MoveS(target.target, ir.Origin(s.span, self.chain), speed, zone))
             else:
                 out.append(ir.MoveC(target.target, via.target, ir.Origin(s.span, self.chain),
-                                    speed))
+                                    speed, zone))
         elif kind is ast.Home:
             speed = self.move_speed(s.speed, scope, linear_ok=False, command="HOME")
-            if speed is not False:
-                out.append(ir.Home(ir.Origin(s.span, self.chain), speed))
+            zone = self.move_zone(s.zone, scope)
+            if speed is not False and zone is not None:
+                out.append(ir.Home(ir.Origin(s.span, self.chain), speed, zone))
+        elif kind is ast.ZoneSetting:
+            zone = self.zone_value(s.zone, scope)
+            if zone is not None:
+                self.zone = zone
         elif kind is ast.SetSpeed:
             percent = self.percent(s.value, scope, "SPEED")
             if percent is not None:
@@ -433,6 +441,40 @@ class _Resolver:
             return False
         percent = self.percent(expr, scope, command + " ... SPEED", value)
         return False if percent is None else ir.Speed(fraction=percent / 100.0)
+
+    def move_zone(self, zone: ast.Zone | None, scope: _Scope) -> float | None:
+        """A move's zone in metres: its own ZONE or the setting in force; None if wrong."""
+        return self.zone if zone is None else self.zone_value(zone, scope)
+
+    def zone_value(self, zone: ast.Zone, scope: _Scope) -> float | None:
+        """ZONE FINE is 0; ZONE n is a length (mm without a unit, or mm or m), not negative (E058)."""
+        if zone.value is None:
+            return 0.0
+        value = self.value(zone.value, scope)
+        if isinstance(value, Unknown):
+            return self.zone  # an unchecked parameter: checked again where it is called
+        if not isinstance(value, Num):
+            self.report(error("E058", "ZONE needs a length (mm or m) or FINE, but this is a "
+                                      "position", zone.value.span, "a position",
+                              help="write e.g. ZONE 10 mm, or ZONE FINE to stop at the target"))
+            return None
+        if value.unit not in (None, "mm", "m"):
+            self.report(error("E058", f"ZONE is a distance: unit `{value.unit}` does not fit "
+                                      "(expected mm or m)", zone.value.span,
+                              f"`{value.unit}` not allowed",
+                              help="write e.g. ZONE 10 mm (a plain number is in mm)"))
+            return None
+        if not self.finite(value, zone.value.span):
+            return None
+        metres = value.value * (1.0 if value.unit == "m" else 1e-3)
+        if metres < 0:
+            self.report(error("E058", f"ZONE cannot be negative ({_fmt(value.value)} "
+                                      f"{value.unit or 'mm'})", zone.value.span, "negative",
+                              help="write ZONE FINE (or ZONE 0) to stop at the target, or a "
+                                   "positive distance such as ZONE 10 mm",
+                              fix=(("zone_mm", 0.0),)))
+            return None
+        return metres
 
     def percent(self, expr: ast.Expr, scope: _Scope, what: str, value=None) -> float | None:
         if value is None:

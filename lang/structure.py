@@ -216,6 +216,16 @@ def walk(body, params: frozenset = frozenset()) -> Iterator[tuple[ast.Statement,
 
 
 def exprs_of(statement) -> list[ast.Expr]:
+    zone = getattr(statement, "zone", None)
+    if isinstance(statement, ast.ZoneSetting) or (zone is not None and zone.value is not None
+                                                  and not isinstance(statement, ast.ZoneSetting)):
+        inner = statement.zone.value
+        rest = [] if isinstance(statement, ast.ZoneSetting) else _move_exprs(statement)
+        return rest + ([inner] if inner is not None else [])
+    return _move_exprs(statement)
+
+
+def _move_exprs(statement) -> list[ast.Expr]:
     if isinstance(statement, (ast.MoveJ, ast.MoveS)):
         return [*statement.target.values, *([statement.speed] if statement.speed else [])]
     if isinstance(statement, ast.MoveC):
