@@ -23,6 +23,7 @@ from lang import ir
 from lang.diagnostics import Diagnostic, Label, Severity
 from lang.source import Span
 
+from .blend import Blend, Chain, Window, plan_chains
 from .follow import FollowedPath
 from .motions import (ROTATION_LENGTH, Array, Hold, JointMotion, Motion, PathMotion, at_ticks,
                       fit_to_ticks)
@@ -53,6 +54,12 @@ class Segment:
     requested_speed: float | None = None  # m/s, MOVES/MOVEC
     reached_speed: float | None = None  # m/s, the path's top tool speed
     max_residual: float = 0.0  # rad, orientation projected along the path
+    #: A blend between two moves (runtime.motion.blend): `instruction` is the move whose zone
+    #: it flies by (its setpoints carry that line). None for every other segment.
+    blend: Blend | None = None
+    #: False where the segment hands over to a blend or from one to the next move while moving
+    #: (a fly-by); True where the arm is at rest at its end (every FINE move: in-position waits).
+    ends_at_rest: bool = True
 
     @property
     def end_tick(self) -> int:
@@ -79,6 +86,7 @@ class Plan:
     segments: tuple[Segment, ...]
     period: float
     diagnostics: tuple[Diagnostic, ...] = field(default=())
+    blends: tuple[Blend, ...] = field(default=())  # every blend, in time order
 
     @property
     def ticks(self) -> int:
@@ -250,7 +258,10 @@ def _slowed(segment: Segment, motion: PathMotion, robot: RobotModel) -> Diagnost
 
 def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
                options: PlanOptions | None = None) -> Plan:
-    """Time every step; `steps` must come from a resolution without errors."""
+    """Time every step; `steps` must come from a resolution without errors.
+
+    Moves joined by fly-by zones are timed together (runtime.motion.blend): each becomes a
+    shortened move segment, with a blend segment between it and the next."""
     from kinematics import Solver
 
     options = options or PlanOptions()
@@ -262,9 +273,25 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
     slowed_at: dict[Span, list[Diagnostic]] = {}  # span -> W033s: a line run many times is reported once
     if not all(step.ok for step in steps):
         raise ValueError("a step failed its check; plan only checked programs")
-    paths = _time_paths(steps, robot, solver)
+    speeds = {i: _requested_speed(step, robot) for i, step in enumerate(steps)
+              if isinstance(step.instruction, (ir.MoveS, ir.MoveC))}
+    chained = plan_chains(steps, robot, speeds)
+    if any(d.is_error for d in chained.diagnostics):
+        return Plan(robot, (), period, chained.diagnostics)
+    members = {i: (chain, k) for chain in chained.chains for k, i in enumerate(chain.steps)}
+    cuts = {id(chain): _chain_ticks(chain, period) for chain in chained.chains}
+    blends: list[Blend] = []
+    paths = _time_paths([s if i not in members else replace(s, instruction=ir.SetSpeed(0.0, s.instruction.origin))
+                         for i, s in enumerate(steps)], robot, solver)
     for index, step in enumerate(steps):
         instruction = step.instruction
+        if index in members:
+            chain, k = members[index]
+            made = _chain_segments(chain, k, cuts[id(chain)], tick, gripper, speeds)
+            segments.extend(made)
+            blends.extend(m.blend for m in made if m.blend is not None)
+            tick = made[-1].end_tick
+            continue
         requested = reached = None
         residual = 0.0
         grip_end = gripper
@@ -299,7 +326,58 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
         gripper = grip_end
         if tick * period > MAX_PROGRAM_SECONDS:
             return Plan(robot, tuple(segments), period, (_too_long(instruction, tick * period),))
-    return Plan(robot, tuple(segments), period, tuple(_once_per_line(slowed_at)))
+    return Plan(robot, tuple(segments), period,
+                tuple(_once_per_line(slowed_at)) + chained.diagnostics, tuple(blends))
+
+
+def _chain_ticks(chain: Chain, period: float) -> tuple[Motion, list[int]]:
+    """The chain's motion on whole ticks, and the tick that ends each of its parts (moves and
+    blends alternately), rounded to the nearest setpoint."""
+    motion, ticks = fit_to_ticks(chain.motion, period)
+    scale = ticks * period / chain.motion.duration if chain.motion.duration > 0 else 0.0
+    times = chain.motion.time_at(np.asarray(chain.boundaries)) * scale
+    ends = [min(ticks, int(round(t / period))) for t in times]
+    ends[-1] = ticks
+    for k in range(1, len(ends)):
+        ends[k] = max(ends[k], ends[k - 1])
+    return motion, ends
+
+
+def _chain_segments(chain: Chain, k: int, cut: tuple[Motion, list[int]], tick: int,
+                    gripper: float, speeds: dict[int, float]) -> list[Segment]:
+    """Move k of the chain (shortened) and the blend after it, unless it is the last; `tick` is
+    where the move begins. Each is a `Window` of the chain's one motion on the tick grid."""
+    motion, ends = cut
+    begin = ends[2 * k - 1] if k else 0
+    origin = tick - begin  # the chain's first tick
+    parts: list[tuple[int, int, Blend | None]] = [(begin, ends[2 * k], None)]
+    if k < len(chain.blends):
+        parts.append((ends[2 * k], ends[2 * k + 1], chain.blends[k]))
+    index = chain.steps[k]
+    instruction = chain.instructions[k]
+    last = k == len(chain.steps) - 1
+    out = []
+    for start, end, blend in parts:
+        ticks = end - start
+        window = Window(motion, start * motion_period(motion, ends), ticks * motion_period(motion, ends)) \
+            if ticks else None
+        requested = reached = None
+        if blend is not None:
+            blend = replace(blend, start_tick=origin + start, end_tick=origin + end)
+        elif index in speeds:
+            requested = speeds[index]
+            s0 = chain.boundaries[2 * k - 1] if k else 0.0
+            timing = chain.motion.timing
+            inside = (timing.s >= s0) & (timing.s <= chain.boundaries[2 * k])
+            reached = float(np.max(timing.s_dot[inside])) * requested if inside.any() else 0.0
+        out.append(Segment(index, instruction, origin + start, ticks, window, gripper, gripper,
+                           requested, reached, 0.0, blend, ends_at_rest=last and blend is None))
+    return out
+
+
+def motion_period(motion: Motion, ends: list[int]) -> float:
+    """Seconds per tick of a chain's motion fitted to `ends[-1]` ticks (the controller period)."""
+    return motion.duration / ends[-1] if ends[-1] else 0.0
 
 
 def _too_long(instruction: ir.Instruction, seconds: float) -> Diagnostic:
