@@ -126,6 +126,15 @@ class Gripper:
 
 
 @dataclass(frozen=True)
+class InPosition:
+    """When a FINE stop counts as reached: the tool tip within `band` (m) of the target, or
+    `timeout` (s) passed (the run reports which)."""
+
+    band: float = 0.0005
+    timeout: float = 2.0
+
+
+@dataclass(frozen=True)
 class RobotModel:
     name: str
     joints: tuple[Joint, ...]
@@ -135,6 +144,7 @@ class RobotModel:
     default_speed_percent: float
     controller_period: float
     source: str = "<built-in>"
+    in_position: InPosition = InPosition()
 
     @property
     def dof(self) -> int:

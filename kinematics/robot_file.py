@@ -15,7 +15,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from .robot import DH, Gripper, Joint, LinkDynamics, Motor, PidGains, RobotModel
+from .robot import DH, Gripper, InPosition, Joint, LinkDynamics, Motor, PidGains, RobotModel
 
 DEFAULT_ROBOT_FILE = "scorbot_er_vplus.toml"
 
@@ -146,7 +146,7 @@ def _toml_type(value: Any) -> str:
 
 
 _TOP_KEYS = ("format", "name", "controller_period_s", "cartesian", "speed", "home", "gripper",
-             "joints")
+             "joints", "in_position")
 _JOINT_KEYS = ("name", "d_mm", "a_mm", "alpha_deg", "theta_offset_deg", "limits_deg",
                "max_speed_deg_s", "max_accel_deg_s2") + RESERVED_JOINT_TABLES
 
@@ -308,6 +308,8 @@ def parse_robot(data: dict, source: str) -> RobotModel:
         close_time=r.number(gripper_data, "close_time_s", "gripper.", nonnegative=True),
     )
 
+    in_position = _in_position(r, data)
+
     joints_data = data.get("joints")
     joints: list[Joint] = []
     if not isinstance(joints_data, list):
@@ -341,7 +343,20 @@ def parse_robot(data: dict, source: str) -> RobotModel:
         default_speed_percent=default_percent,
         controller_period=period,
         source=source,
+        in_position=in_position,
     )
+
+
+def _in_position(r: _Reader, data: dict) -> InPosition:
+    """[in_position] band_mm, timeout_s: when a FINE stop is reached (optional: 0.5 mm, 2 s)."""
+    table = data.get("in_position", {})
+    if not isinstance(table, dict):
+        r.problem("in_position", f"expected a table, found {_toml_type(table)}")
+        return InPosition()
+    r.unknown_keys(table, ("band_mm", "timeout_s"), "in_position.")
+    band = r.number(table, "band_mm", "in_position.", positive=True, default=0.5) / 1000.0
+    timeout = r.number(table, "timeout_s", "in_position.", positive=True, default=2.0)
+    return InPosition(band, timeout)
 
 
 def load_robot(path: str | Path | None = None) -> RobotModel:

@@ -36,6 +36,8 @@ class StopPoint:
     error: float  # m, tip error at that moment
     settle_time: float | None  # s after `time` until within SETTLE_BAND for good; None: the next move began first
     final: bool = False  # the program's last move: the run ends here
+    wait: float | None = None  # s the in-position wait held the next instruction (FINE), if waited
+    in_position: bool | None = None  # whether that wait ended in the band (False: its timeout)
 
 
 @dataclass(frozen=True)
@@ -96,6 +98,8 @@ def _stop_ticks(plan) -> list[tuple[int, int, int]]:
     moves = [s for s in plan.segments if s.ticks and isinstance(s.instruction, (ir.MoveJ, ir.MoveS, ir.MoveC, ir.Home))]
     out = []
     for k, segment in enumerate(moves):
+        if not segment.ends_at_rest or segment.blend is not None:
+            continue  # flies by into a blend: not a stop point
         horizon = moves[k + 1].start_tick if k + 1 < len(moves) else plan.ticks
         out.append((segment.end_tick, horizon, segment.instruction.origin.span.line))
     return out
@@ -108,7 +112,10 @@ def tracking_report(record, plan, robot: RobotModel, tolerance: float = DEFAULT_
     tip = tip_errors(record, robot.geometry)
     worst = int(np.argmax(tip))
     stops = []
-    for end, horizon, line in _stop_ticks(plan):
+    waits = {w.plan_tick: w for w in getattr(record, "waits", ())}
+    for end_tick, horizon_tick, line in _stop_ticks(plan):
+        end, horizon = record.row_of(end_tick), record.row_of(horizon_tick, after_wait=True)
+        wait = waits.get(end_tick)
         after = tip[end:horizon + 1]
         outside = np.flatnonzero(after > SETTLE_BAND)
         if outside.size == 0:
@@ -117,7 +124,9 @@ def tracking_report(record, plan, robot: RobotModel, tolerance: float = DEFAULT_
             settle = float((outside[-1] + 1) * plan.period)
         else:
             settle = None
-        stops.append(StopPoint(line, end * plan.period, float(tip[end]), settle, horizon >= plan.ticks))
+        stops.append(StopPoint(line, end * plan.period, float(tip[end]), settle,
+                               horizon_tick >= plan.ticks, None if wait is None else wait.seconds,
+                               None if wait is None else wait.in_position))
     return TrackingReport(joints, float(tip[worst]), float(record.time[worst]), int(record.line[worst]),
                           float(np.sqrt(np.mean(tip ** 2))), tuple(stops), tolerance,
                           float(record.time[-1]) if record.time.size else 0.0)
@@ -130,13 +139,23 @@ def render_report(report: TrackingReport, setup: RunSetup | None = None) -> str:
         lines.append(f"{j.name:<12} {math.degrees(j.max_error):>14.3f} {math.degrees(j.rms_error):>9.3f}")
     lines.append(f"tool tip: max deviation {report.max_tip_error * 1000:.2f} mm at {report.max_tip_time:.2f} s "
                  f"(line {report.worst_line}), RMS {report.rms_tip_error * 1000:.2f} mm")
+    waited = any(stop.wait is not None for stop in report.stops)
     if report.stops:
-        lines.append(f"{'stop at line':>12} {'time s':>8} {'error mm':>9} {'settled after s':>16}")
+        lines.append(f"{'stop at line':>12} {'time s':>8} {'error mm':>9} {'settled after s':>16}"
+                     + (f" {'FINE wait s':>12}" if waited else ""))
         for stop in report.stops:
             settle = f"{stop.settle_time:.2f}" if stop.settle_time is not None else (
                 "program ended" if stop.final else "next move began")
-            lines.append(f"{stop.line:>12} {stop.time:>8.2f} {stop.error * 1000:>9.3f} {settle:>16}")
+            wait = "" if not waited else " " + (
+                f"{stop.wait:>12.2f}" if stop.in_position else
+                f"{f'{stop.wait:.2f} timeout':>12}" if stop.wait is not None else f"{'-':>12}")
+            lines.append(f"{stop.line:>12} {stop.time:>8.2f} {stop.error * 1000:>9.3f} {settle:>16}"
+                         + wait)
         lines.append(f"settled: the tool tip stays within {SETTLE_BAND * 1000:g} mm of its setpoint from then on")
+        if waited:
+            total = sum(stop.wait or 0.0 for stop in report.stops)
+            lines.append(f"FINE wait: each stop held the next instruction until the tool tip was in "
+                         f"position (the robot file's band), {total:.2f} s in all")
     verdict = "PASS" if report.passed else "FAIL"
     lines.append(f"{verdict}: max tool-tip deviation {report.max_tip_error * 1000:.2f} mm "
                  f"{'within' if report.passed else 'beyond'} the tolerance of {report.tolerance * 1000:.1f} mm")
@@ -152,5 +171,7 @@ def report_json(report: TrackingReport) -> dict:
         "joints": [{"name": j.name, "max_error_deg": math.degrees(j.max_error),
                     "rms_error_deg": math.degrees(j.rms_error)} for j in report.joints],
         "stops": [{"line": s.line, "time_s": s.time, "error_mm": s.error * 1000,
-                   "settle_time_s": s.settle_time} for s in report.stops],
+                   "settle_time_s": s.settle_time,
+                   **({} if s.wait is None else {"fine_wait_s": s.wait, "in_position": s.in_position})}
+                  for s in report.stops],
     }

@@ -48,6 +48,15 @@ class RunResult:
     instruction: np.ndarray | None = None  # (N,) index into the program's instructions (not saved)
     plan: object | None = field(default=None, repr=False)  # the runtime Plan it came from (not saved)
     robot: RobotModel | None = field(default=None, repr=False)  # the arm it ran on (not saved)
+    #: In-position waits at FINE stops (runtime.sim.simulator.FineWait), in time order (not saved)
+    waits: tuple = field(default=(), repr=False)
+
+    def row_of(self, plan_tick: int, after_wait: bool = False) -> int:
+        """The row of the plan's setpoint `plan_tick` in this run (waits insert rows); with
+        `after_wait`, the row where the next instruction begins after a wait at that setpoint."""
+        rows = sum(w.ticks for w in self.waits
+                   if w.plan_tick < plan_tick or (after_wait and w.plan_tick == plan_tick))
+        return plan_tick + rows
 
     @property
     def simulated(self) -> bool:
@@ -112,10 +121,11 @@ def from_plan(plan, program=None) -> RunResult:
                      **_sources(plan, program, data.instruction))
 
 
-def from_arrays(plan, robot: RobotModel, program, arrays: dict[str, np.ndarray]) -> RunResult:
+def from_arrays(plan, robot: RobotModel, program, arrays: dict[str, np.ndarray],
+                waits: tuple = ()) -> RunResult:
     """A simulated result from the simulator's arrays (time, q_ref, qd_ref, q, qd, torque,
-    gripper_ref, gripper, instruction), with each sample's source."""
-    return RunResult(tuple(robot.joint_names), plan=plan, robot=robot, **arrays,
+    gripper_ref, gripper, instruction), with each sample's source and the in-position waits."""
+    return RunResult(tuple(robot.joint_names), plan=plan, robot=robot, **arrays, waits=waits,
                      **_sources(plan, program, arrays["instruction"]))
 
 

@@ -12,6 +12,7 @@ import numpy as np
 
 from lang import ir
 
+from .motion.blend import Window
 from .motion.motions import JointMotion, PathMotion, Stretched
 
 COMMANDS = {ir.MoveJ: "MOVEJ", ir.MoveS: "MOVES", ir.MoveC: "MOVEC", ir.Home: "HOME",
@@ -30,6 +31,23 @@ class Row:
     peak_joint: str  # that joint's name ("" if the arm does not move)
     tool_speed: float | None  # m/s reached, MOVES/MOVEC
     requested_speed: float | None  # m/s requested
+    blend: bool = False  # the blend at the end of this line's move (its fly-by zone)
+
+
+@dataclass(frozen=True)
+class BlendRow:
+    """One blend: where, between which moves, its zone, and the time it saved."""
+
+    file: str
+    line: int  # the move that ends in the zone
+    next_line: int  # the move it joins
+    kinds: str  # "MOVES -> MOVEJ"
+    zone: float  # m, as written
+    used: float  # m (less than `zone` where W059 shortened it)
+    start: float  # s
+    duration: float  # s
+    saved: float  # s against stopping at the corner
+    max_distance: float  # m, the blended path's farthest point from the corner (<= used)
 
 
 @dataclass(frozen=True)
@@ -38,9 +56,13 @@ class Summary:
     cycle_time: float
     setpoints: int
     period: float
+    blends: tuple[BlendRow, ...] = ()
 
 
-def _peak_velocity(motion) -> np.ndarray:
+def _peak_velocity(motion, ticks: int = 0, period: float = 0.0) -> np.ndarray:
+    if isinstance(motion, Window):  # part of a chain: its setpoints (a blend is short)
+        _, qd, _ = motion.at(np.arange(ticks + 1) * period)
+        return np.abs(qd).max(axis=0)
     factor = 1.0
     while isinstance(motion, Stretched):
         factor *= motion.factor
@@ -79,15 +101,37 @@ def summarize(plan, sources) -> Summary:
         instruction = segment.instruction
         if isinstance(instruction, ir.SetSpeed):
             continue
-        peak = _peak_velocity(segment.motion) / limits if segment.motion is not None else np.zeros(5)
+        peak = _peak_velocity(segment.motion, segment.ticks, plan.period) / limits \
+            if segment.motion is not None else np.zeros(5)
         k = int(np.argmax(peak))
         span = instruction.origin.span
-        rows.append(Row(span.file, span.line, _statement_text(instruction, sources),
+        blend = segment.blend is not None
+        text = _statement_text(instruction, sources)
+        rows.append(Row(span.file, span.line, f"~ blend (ZONE {segment.blend.used * 1000:g} mm)"
+                        if segment.blend is not None else text,
                         _context(instruction), segment.start_tick * plan.period,
                         segment.ticks * plan.period, float(peak[k] * 100),
                         robot.joints[k].name if peak[k] > 0 else "",
-                        segment.reached_speed, segment.requested_speed))
-    return Summary(tuple(rows), plan.duration, plan.ticks + 1, plan.period)
+                        segment.reached_speed, segment.requested_speed, blend))
+    blends = tuple(_blend_row(plan, b) for b in plan.blends)
+    return Summary(tuple(rows), plan.duration, plan.ticks + 1, plan.period, blends)
+
+
+def _blend_row(plan, blend) -> BlendRow:
+    first = plan_instruction(plan, blend.index)
+    second = plan_instruction(plan, blend.next_index)
+    return BlendRow(first.origin.span.file, first.origin.span.line, second.origin.span.line,
+                    " -> ".join(blend.kinds), blend.zone, blend.used,
+                    blend.start_tick * plan.period, (blend.end_tick - blend.start_tick) * plan.period,
+                    blend.saved, blend.max_distance)
+
+
+def plan_instruction(plan, index: int):
+    """The instruction of the step `index` (the plan's segments carry them)."""
+    for segment in plan.segments:
+        if segment.index == index:
+            return segment.instruction
+    raise KeyError(index)
 
 
 def render_summary(summary: Summary, width: int = 44) -> str:
@@ -103,7 +147,23 @@ def render_summary(summary: Summary, width: int = 44) -> str:
                      + (f"  ({row.context})" if row.context else ""))
     lines.append(f"cycle time {summary.cycle_time:.2f} s, {summary.setpoints:,} setpoints at "
                  f"{1 / summary.period:.0f} Hz")
+    if summary.blends:
+        lines += render_blends(summary.blends)
     return "\n".join(lines) + "\n"
+
+
+def render_blends(blends: tuple[BlendRow, ...]) -> list[str]:
+    """The blend table: one row per blend with the time it saved against a stop at the corner."""
+    saved = sum(b.saved for b in blends)
+    lines = [f"{len(blends)} blend(s) (fly-by zones), saving {saved:.2f} s against stopping at "
+             "every corner:",
+             f"{'line':>5}  {'into':>4}  {'moves':<15} {'zone mm':>8} {'start s':>8} {'time s':>7} "
+             f"{'saved s':>8} {'max from corner mm':>19}"]
+    for b in blends:
+        zone = f"{b.used * 1000:.1f}" + ("" if b.used == b.zone else f"/{b.zone * 1000:.1f}")
+        lines.append(f"{b.line:>5}  {b.next_line:>4}  {b.kinds:<15} {zone:>8} {b.start:>8.2f} "
+                     f"{b.duration:>7.2f} {b.saved:>8.2f} {b.max_distance * 1000:>19.1f}")
+    return lines
 
 
 def summary_json(summary: Summary) -> dict:
@@ -113,5 +173,11 @@ def summary_json(summary: Summary) -> dict:
                       "start_s": r.start, "duration_s": r.duration,
                       "peak_joint_speed_percent": r.peak_percent, "peak_joint": r.peak_joint,
                       "tool_speed_mm_s": None if r.tool_speed is None else r.tool_speed * 1000,
-                      "requested_speed_mm_s": None if r.requested_speed is None else r.requested_speed * 1000}
-                     for r in summary.rows]}
+                      "requested_speed_mm_s": None if r.requested_speed is None else r.requested_speed * 1000,
+                      **({"blend": True} if r.blend else {})}
+                     for r in summary.rows],
+            **({"blends": [{"file": b.file, "line": b.line, "next_line": b.next_line,
+                            "moves": b.kinds, "zone_mm": b.zone * 1000, "used_mm": b.used * 1000,
+                            "start_s": b.start, "duration_s": b.duration, "saved_s": b.saved,
+                            "max_distance_from_corner_mm": b.max_distance * 1000}
+                           for b in summary.blends]} if summary.blends else {})}

@@ -23,6 +23,9 @@ def register(subparsers) -> None:
                      help="add gravity compensation and velocity/acceleration feedforward to the PID")
     run.add_argument("--no-gravity", action="store_true", help="simulate without gravity")
     run.add_argument("--no-quantize", action="store_true", help="ideal encoders (no count quantization)")
+    run.add_argument("--no-in-position", action="store_true",
+                     help="do not wait at FINE stops for the tool tip to be in position (the robot "
+                          "file's [in_position] band) before the next instruction")
     run.add_argument("--plots", metavar="DIR", help="write PNG and SVG figures to DIR")
     run.add_argument("--out", metavar="FILE",
                      help="save the run (setpoints, actual joints, torques): .csv or .npz; `-`: CSV on "
@@ -86,7 +89,7 @@ def run_handler(args) -> int:
     from .progress import ProgressBar
 
     options = SimOptions(gravity=not args.no_gravity, feedforward=args.feedforward,
-                         quantize=not args.no_quantize)
+                         quantize=not args.no_quantize, in_position=not args.no_in_position)
     bar = ProgressBar(sys.stderr)
     try:
         record = simulate(checked.plan, robot, options, progress=bar, program=checked.result.program)
@@ -97,7 +100,7 @@ def run_handler(args) -> int:
     bar.close()
     report = record.report(args.tolerance / 1000)
     setup = RunSetup(record.script, robot.name, args.feedforward, not args.no_gravity,
-                     not args.no_quantize, checked.plan.duration, checked.plan.period)
+                     not args.no_quantize, float(record.time[-1]), checked.plan.period)
     written = []
     try:
         if args.out:

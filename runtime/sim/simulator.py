@@ -47,6 +47,25 @@ class SimOptions:
     quantize: bool = True
     physics_dt: float = 0.001
     anti_windup: bool = True  # off only to show what it prevents (tests)
+    #: FINE stops: after a move that ends at rest, hold its target until the tool tip is within
+    #: the robot file's [in_position] band (or its timeout) before the next instruction starts.
+    #: The run then has more samples than the plan (`RunResult.waits` says where). `robolang
+    #: run` turns it on (off with --no-in-position); off here keeps one sample per setpoint.
+    in_position: bool = False
+
+
+@dataclass(frozen=True)
+class FineWait:
+    """One in-position wait of a FINE stop: how long the arm was held at the target."""
+
+    line: int  # source line of the move
+    instruction: int  # its index in the program
+    plan_tick: int  # the plan's setpoint at the target (the wait comes after it)
+    row: int  # the run's row of that setpoint; the wait's rows follow it
+    ticks: int  # periods held
+    seconds: float
+    in_position: bool  # False: the timeout ended the wait
+    error: float  # m, tip error when the wait ended
 
 
 class ArmSimulator:
@@ -233,32 +252,50 @@ def _finite_block(block) -> None:
                              "the simulator takes finite setpoints only")
 
 
+def _fine_ends(plan) -> dict[int, tuple[int, int]]:
+    """Plan tick -> (instruction index, line) of every move that ends at rest (FINE)."""
+    from lang import ir
+
+    moves = (ir.MoveJ, ir.MoveS, ir.MoveC, ir.Home)
+    return {seg.end_tick: (seg.index, seg.instruction.origin.span.line) for seg in plan.segments
+            if seg.ticks and seg.ends_at_rest and seg.blend is None
+            and isinstance(seg.instruction, moves)}
+
+
 def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),
              progress: Callable[[int, int], None] | None = None, *, program=None) -> RunResult:
-    """Run the plan's setpoints through the simulated arm; every array has the plan's N samples.
+    """Run the plan's setpoints through the simulated arm; every array has the plan's N samples
+    (plus the rows of the in-position waits with `options.in_position`).
 
     Setpoint k is the reference of the period from row k to row k + 1; row 0 is the arm at rest
     at the first setpoint. `program` (the checked IR) names the files in its order, the main
     script first; without it they are numbered as the plan meets them."""
+    from kinematics import tip_positions
     from runtime.run_result import from_arrays
     from runtime.motion.setpoints import iter_blocks, sample_count
 
     sim = ArmSimulator(robot, options)
     n = sample_count(plan)
     dof = robot.dof
-    time = np.empty(n)
-    q_ref, qd_ref, qdd_ref = np.empty((n, dof)), np.empty((n, dof)), np.empty((n, dof))
-    q, qd, torque = np.empty((n, dof)), np.empty((n, dof)), np.empty((n, dof))
-    gripper_ref, gripper = np.empty(n), np.empty(n)
-    instruction = np.empty(n, dtype=np.int64)
+    fine = _fine_ends(plan) if options.in_position else {}
+    band, timeout = robot.in_position.band, robot.in_position.timeout
+    most = max(1, math.ceil(timeout / plan.period - 1e-9))
+    rows_max = n + len(fine) * most
+    time = np.empty(rows_max)
+    q_ref, qd_ref, qdd_ref = np.empty((rows_max, dof)), np.empty((rows_max, dof)), np.empty((rows_max, dof))
+    q, qd, torque = np.empty((rows_max, dof)), np.empty((rows_max, dof)), np.empty((rows_max, dof))
+    gripper_ref, gripper = np.empty(rows_max), np.empty(rows_max)
+    instruction = np.empty(rows_max, dtype=np.int64)
     carry = None  # the last setpoint so far: (q_ref, feedforward, gripper_ref) lists
     done = 0
+    shift = 0  # rows of in-position waits so far: plan tick k is row k + shift
+    waits: list[FineWait] = []
     for block in iter_blocks(plan):
         _finite_block(block)
-        rows = block.tick
+        rows = block.tick + shift
         if not len(rows):
             continue
-        time[rows] = block.time
+        time[rows] = rows * plan.period
         q_ref[rows], qd_ref[rows], qdd_ref[rows] = block.q, block.qd, block.qdd
         gripper_ref[rows] = block.gripper
         instruction[rows] = block.instruction
@@ -282,12 +319,37 @@ def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),
             grips = sim._gripper_follow(refs_g, sim._gripper)
             gripper[targets] = grips
             sim._gripper = grips[-1]
-        before, done = done, done + len(rows)
+        end = int(block.tick[-1])
+        if end in fine:
+            index, line = fine[end]
+            row = int(rows[-1])
+            held, error = 0, 0.0
+            goal = tip_positions(robot.geometry, np.asarray(carry[0])[None, :])[0]
+            while True:
+                error = float(np.linalg.norm(tip_positions(robot.geometry, q[row + held][None, :])[0] - goal))
+                if error <= band or held >= most:
+                    break
+                k = row + held + 1
+                q0 = sim._q
+                trace = sim._follow([carry[0]], None if carry[1] is None else [carry[1]])
+                q[k], qd[k] = trace.measured[0], trace.qd[0]
+                torque[k] = sim._torques(q0, trace.q, trace.volts)[0]
+                gripper[k] = sim._gripper = sim._gripper_follow([carry[2]], sim._gripper)[0]
+                time[k] = k * plan.period
+                q_ref[k], qd_ref[k], qdd_ref[k] = carry[0], 0.0, 0.0
+                gripper_ref[k], instruction[k] = carry[2], index
+                held += 1
+            waits.append(FineWait(line, index, end, row, held, held * plan.period,
+                                  error <= band, error))
+            shift += held
+        before, done = done, done + len(block)
         if progress is not None:
             for mark in range((before // PROGRESS_EVERY + 1) * PROGRESS_EVERY, done + 1, PROGRESS_EVERY):
                 progress(mark, n)
     if progress is not None:
         progress(n, n)
-    arrays = dict(time=time, q_ref=q_ref, qd_ref=qd_ref, q=q, qd=qd, torque=torque,
-                  gripper_ref=gripper_ref, gripper=gripper, instruction=instruction)
-    return from_arrays(plan, robot, program, arrays)
+    used = n + shift
+    arrays = dict(time=time[:used], q_ref=q_ref[:used], qd_ref=qd_ref[:used], q=q[:used],
+                  qd=qd[:used], torque=torque[:used], gripper_ref=gripper_ref[:used],
+                  gripper=gripper[:used], instruction=instruction[:used])
+    return from_arrays(plan, robot, program, arrays, tuple(waits))
