@@ -98,6 +98,27 @@ def _mark_lines(axes, record) -> None:
                 break
 
 
+BLEND = dict(color="tab:orange", alpha=0.18, zorder=0, linewidth=0)
+
+
+def _blend_rows(record) -> list[tuple[int, int]]:
+    """(first, last) row of each blend of the run's plan (fly-by zones), [] without a plan."""
+    plan = getattr(record, "plan", None)
+    out = []
+    for blend in getattr(plan, "blends", ()):
+        first, last = record.row_of(blend.start_tick), record.row_of(blend.end_tick)
+        if 0 <= first < last < len(record):
+            out.append((first, last))
+    return out
+
+
+def _shade_blends(axes, record) -> None:
+    """Orange bands where the plan flies by a zone (a blend between two moves)."""
+    for k, (first, last) in enumerate(_blend_rows(record)):
+        axes.axvspan(record.time[first], record.time[last], label="blend (zone)" if k == 0 else None,
+                     **BLEND)
+
+
 def joint_figures(record) -> list:
     """A figure per joint, like the paper's Figure 4: angle and speed over time, and for a
     simulated run the tracking error, which the two lines above cannot show when it is small."""
@@ -125,6 +146,9 @@ def joint_figures(record) -> list:
         axes[-1].set_xlabel("time (s)")
         for axis in axes:
             axis.grid(alpha=0.3)
+            _shade_blends(axis, record)
+        if _blend_rows(record):
+            position.legend(loc="best", fontsize=8)
         figures.append((f"joint_{k + 1}_{name}", figure))
     return figures
 
@@ -157,6 +181,7 @@ def tool_figures(record, geometry) -> list:
             axis.plot(record.time, actual[:, k], **ACTUAL)
         axis.set_ylabel(f"{name} (mm)")
         axis.grid(alpha=0.3)
+        _shade_blends(axis, record)
     axes[0].set_title(_title(record, "tool tip"))
     axes[0].legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("time (s)")
@@ -166,6 +191,10 @@ def tool_figures(record, geometry) -> list:
     space.plot(expected[:, 0], expected[:, 1], expected[:, 2], **EXPECTED)
     if actual is not None:
         space.plot(actual[:, 0], actual[:, 1], actual[:, 2], **ACTUAL)
+    for k, (first, last) in enumerate(_blend_rows(record)):
+        part = expected[first:last + 1]
+        space.plot(part[:, 0], part[:, 1], part[:, 2], color="tab:orange", linewidth=3.0,
+                   label="blend (zone)" if k == 0 else None)
     centre, half = equal_cube(expected if actual is None else np.vstack((expected, actual)))
     space.set_xlim(centre[0] - half, centre[0] + half)
     space.set_ylim(centre[1] - half, centre[1] + half)

@@ -74,6 +74,14 @@ class Active:
     max_tip_error: float = 0.0  # m
     max_joint_error: float = 0.0  # rad
     at_rest_reported: bool = False
+    # FINE stops (on the tick grid): hold the target until the tip is within the robot file's
+    # in-position band or its timeout; `holding` is the tick held, `waits` what each took
+    in_position: bool = True
+    tip_error: float = 0.0  # m, of the last sample
+    holding: int | None = None
+    hold_start: int = 0  # `samples` when the hold began
+    waited: set = field(default_factory=set)
+    waits: list = field(default_factory=list)
 
 
 class LoopStats:
@@ -233,6 +241,7 @@ class Runner:
         tip_error = float(np.linalg.norm(tips[0] - tips[1]))
         if active is not None:
             active.samples += 1
+            active.tip_error = tip_error
             active.max_tip_error = max(active.max_tip_error, tip_error)
             active.max_joint_error = max(active.max_joint_error, joint_error)
         if active is not None or self.tick % self.idle_every == 0:
@@ -261,6 +270,10 @@ class Runner:
             point = a.trajectory.at_tick(0)
             return point.q, point.dq * a.rate, point.ddq, point.gripper, point.line, point.file
         if a.tick is not None and a.rate == 1.0 and a.target == 1.0:
+            if a.holding is not None:  # in-position wait: the target again, at rest
+                point = a.trajectory.at_tick(a.tick)
+                zero = np.zeros_like(point.q)
+                return point.q, zero, zero, point.gripper, point.line, point.file
             a.tick += 1
             a.tau = a.tick * self.period
             point = a.trajectory.at_tick(a.tick)
@@ -279,7 +292,29 @@ class Runner:
         qdd = point.ddq * rate * rate + point.dq * applied
         return point.q, point.dq * rate, qdd, point.gripper, point.line, point.file
 
+    def _in_position(self, a: Active) -> bool:
+        """False while a FINE stop holds the run at its target (on the tick grid only: after a
+        pause the run follows τ and a stop is not waited for)."""
+        if a.holding is None:
+            if not a.in_position or a.tick is None or a.tick in a.waited \
+                    or a.tick not in a.trajectory.fine_ticks:
+                return True
+            a.holding, a.hold_start = a.tick, a.samples
+            a.waited.add(a.tick)
+        band, timeout = self.robot.in_position.band, self.robot.in_position.timeout
+        held = (a.samples - a.hold_start) * self.period
+        if a.tip_error > band and held < timeout and a.intent == "run":
+            return False
+        point = a.trajectory.at_tick(a.holding)
+        a.waits.append({"line": point.line, "file": point.file, "wait_s": round(held, 6),
+                        "in_position": a.tip_error <= band,
+                        "tip_error_mm": round(a.tip_error * 1e3, 4)})
+        a.holding = None
+        return True
+
     def _after_sample(self, a: Active) -> None:
+        if not self._in_position(a):
+            return
         done = a.tau >= a.trajectory.duration - 1e-12 if a.tick is None else \
             a.tick >= a.trajectory.ticks
         if done:
@@ -302,7 +337,9 @@ class Runner:
         summary = {"status": status, "duration_s": round(duration, 6), "samples": a.samples,
                    "planned_s": round(a.trajectory.duration, 6),
                    "max_tip_error_mm": round(a.max_tip_error * 1e3, 4),
-                   "max_joint_error_rad": round(a.max_joint_error, 6)}
+                   "max_joint_error_rad": round(a.max_joint_error, 6),
+                   "in_position_waits": a.waits,
+                   "in_position_wait_s": round(sum(w["wait_s"] for w in a.waits), 6)}
         last = self.stream.next_seq - 1
         self.log.update_run(a.run_id, status=status, reason=reason, ended=time.time(),
                             first_seq=a.first_seq, last_seq=last, duration_s=summary["duration_s"],
@@ -372,7 +409,8 @@ class Runner:
         if kind == "home" or c.args.get("homes"):
             self.homed = True  # the run starts by homing: from here on the position is known
         a = Active(c.args["run_id"], kind, trajectory,
-                   c.conn if c.args.get("bind", True) else None, self.tick + 1)
+                   c.conn if c.args.get("bind", True) else None, self.tick + 1,
+                   in_position=bool(c.args.get("in_position", True)))
         self.active = a
         self.state = "running"
         self.log.update_run(a.run_id, status="running", started=time.time(),

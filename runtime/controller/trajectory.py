@@ -27,6 +27,7 @@ class Piece:
     gripper_end: float
     line: int | None  # source line running
     file: str | None = None  # the file of `line` (a script's INCLUDEd files have their own)
+    fine: bool = False  # a move that ends at rest (FINE): the runner waits there until in position
 
 
 @dataclass(frozen=True, eq=False)
@@ -51,6 +52,11 @@ class Trajectory:
     @property
     def ticks(self) -> int:
         return self.pieces[-1].start_tick + self.pieces[-1].ticks if self.pieces else 0
+
+    @property
+    def fine_ticks(self) -> frozenset[int]:
+        """The ticks at which a FINE move reaches its target (in-position waits)."""
+        return frozenset(p.start_tick + p.ticks for p in self.pieces if p.fine)
 
     @property
     def duration(self) -> float:
@@ -119,8 +125,12 @@ def _file(instruction) -> str | None:
 
 def from_plan(plan: Plan) -> Trajectory:
     """A checked program's plan: one piece per segment that takes time."""
+    from lang import ir
+
+    moves = (ir.MoveJ, ir.MoveS, ir.MoveC, ir.Home)
     pieces = tuple(Piece(s.start_tick, s.ticks, s.motion, s.gripper_start, s.gripper_end,
-                         _line(s.instruction), _file(s.instruction))
+                         _line(s.instruction), _file(s.instruction),
+                         s.ends_at_rest and s.blend is None and isinstance(s.instruction, moves))
                    for s in plan.segments if s.ticks > 0 and s.motion is not None)
     first = plan.segments[0].instruction if plan.segments else None
     return Trajectory(pieces, plan.period, tuple(plan.robot.home),
@@ -134,7 +144,7 @@ def relocate(trajectory: Trajectory, locate) -> Trajectory:
         return (None, None) if line is None else locate(line)
 
     pieces = tuple(Piece(p.start_tick, p.ticks, p.motion, p.gripper_start, p.gripper_end,
-                         where(p.line)[1], where(p.line)[0]) for p in trajectory.pieces)
+                         where(p.line)[1], where(p.line)[0], p.fine) for p in trajectory.pieces)
     file, line = where(trajectory.start_line)
     return Trajectory(pieces, trajectory.period, trajectory.start_q, trajectory.start_gripper,
                       line, file)
@@ -155,6 +165,6 @@ def concat(first: Trajectory, second: Trajectory) -> Trajectory:
     """`second` after `first` (a home move before a program that starts at home)."""
     offset = first.ticks
     moved = tuple(Piece(p.start_tick + offset, p.ticks, p.motion, p.gripper_start, p.gripper_end,
-                        p.line, p.file) for p in second.pieces)
+                        p.line, p.file, p.fine) for p in second.pieces)
     return Trajectory(first.pieces + moved, first.period, first.start_q, first.start_gripper,
                       first.start_line)
