@@ -45,6 +45,8 @@ from .targets import Step
 LIMIT_MARGIN = 0.995  # as the planner: aim a hair inside every limit
 SAMPLE_LENGTH = 0.001  # m between blend samples (the planner's path resolution)
 SAMPLE_ANGLE = math.radians(0.5)  # rad of joint motion between samples of a joint piece
+BLEND_ANGLE = math.radians(0.05)  # ... and of a joint-space blend (a cubic: finer, so the
+# Hermite interpolation between samples follows the slopes the timing used)
 MIN_SAMPLES = 16
 REVERSAL = math.radians(175.0)  # a corner turning back further than this cannot be blended
 SHRINK_TRIES = 4  # a blend that fails its check is halved this many times before it is dropped
@@ -307,7 +309,7 @@ def joint_blend(a: Track, ia: int, b: Track, ib: int, arm, robot: RobotModel
     q0, q1 = a.joints[ia], b.joints[ib]
     m0, m1 = _slopes(a)[ia] * length, _slopes(b)[ib] * length
     turn = float(np.max(np.abs(q1 - q0))) + float(np.max(np.abs(m0 - m1)))
-    count = max(MIN_SAMPLES, math.ceil(turn / SAMPLE_ANGLE))
+    count = max(MIN_SAMPLES, math.ceil(turn / BLEND_ANGLE))
     w = np.linspace(0.0, 1.0, count + 1)
     joints = _hermite(q0, m0, q1, m1, w)
     joints[0], joints[-1] = q0, q1
@@ -441,7 +443,7 @@ def plan_chains(steps: Sequence[Step], robot: RobotModel, tool_speeds: dict[int,
         a, b = track(i), track(j)
         limit = 0.5 * min(a.length, b.length)
         if zone > limit + 1e-12:
-            fits = math.floor(limit * 1e4) / 10.0  # mm, rounded down to 0.1 mm
+            fits = math.floor(limit * 1e4 + 1e-6) / 10.0  # mm, rounded down to 0.1 mm
             short, which = (a, "this move") if a.length <= b.length else (b, "the next move")
             report.add("E057", Severity.ERROR, move,
                        f"zone {_mm(zone)} mm overlaps: it is more than half of {which} "
@@ -493,9 +495,9 @@ def _make_blend(steps, i, j, a: Track, b: Track, arm, solver, robot, report: _Re
                 report.add("W059", Severity.WARNING, move,
                            f"blend shortened to {_mm(used)} mm of the {_mm(zone)} mm zone: the "
                            f"blended path with the full zone has a {reason}",
-                           "zone shortened", help_text=f"write ZONE {math.floor(used * 1e4) / 10:g} mm "
+                           "zone shortened", help_text=f"write ZONE {math.floor(used * 1e4 + 1e-6) / 10:g} mm "
                            "to say so, or move the corner",
-                           fix=(("zone_mm", math.floor(used * 1e4) / 10),))
+                           fix=(("zone_mm", math.floor(used * 1e4 + 1e-6) / 10),))
             return piece, ia, ib, used
         reason = {"unreachable": "point out of reach", "joint limit": "joint outside its limits",
                   "branch jump": "branch jump (a singularity inside the zone)",

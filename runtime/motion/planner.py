@@ -332,11 +332,14 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
 
 def _chain_ticks(chain: Chain, period: float) -> tuple[Motion, list[int]]:
     """The chain's motion on whole ticks, and the tick that ends each of its parts (moves and
-    blends alternately), rounded to the nearest setpoint."""
+    blends alternately)."""
     motion, ticks = fit_to_ticks(chain.motion, period)
     scale = ticks * period / chain.motion.duration if chain.motion.duration > 0 else 0.0
     times = chain.motion.time_at(np.asarray(chain.boundaries)) * scale
-    ends = [min(ticks, int(round(t / period))) for t in times]
+    # a move hands over at the first tick inside its blend, a blend at the last tick inside
+    # it: every setpoint of a blend segment lies on the blend (within its zone)
+    ends = [min(ticks, math.ceil(t / period - 1e-9) if k % 2 == 0 else math.floor(t / period + 1e-9))
+            for k, t in enumerate(times)]
     ends[-1] = ticks
     for k in range(1, len(ends)):
         ends[k] = max(ends[k], ends[k - 1])
