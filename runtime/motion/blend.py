@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Any, Sequence, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -131,7 +131,8 @@ class ChainMotion:
 
     def time_at(self, s: ArrayLike) -> np.ndarray:
         """The times at which the chain passes path parameters s (grid points: exact)."""
-        return np.interp(np.asarray(s, dtype=float), self.timing.s, self.timing.times)
+        out: np.ndarray = np.interp(np.asarray(s, dtype=float), self.timing.s, self.timing.times)
+        return out
 
 
 # --- a move sampled for blending ---------------------------------------------------------------
@@ -160,7 +161,7 @@ def _arc(tips: np.ndarray) -> np.ndarray:
     return np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(tips, axis=0), axis=1))))
 
 
-def track_of(step: Step, index: int, robot: RobotModel, arm, tool_speed: float | None) -> Track:
+def track_of(step: Step, index: int, robot: RobotModel, arm: Any, tool_speed: float | None) -> Track:
     """The samples of one checked move (`tool_speed` for MOVES/MOVEC, m/s)."""
     instruction = step.instruction
     if isinstance(instruction, (ir.MoveS, ir.MoveC)):
@@ -171,8 +172,8 @@ def track_of(step: Step, index: int, robot: RobotModel, arm, tool_speed: float |
         return Track(index, True, arc / tool_speed, np.asarray(followed.joints, dtype=float), tips,
                      arc, tool_speed, np.asarray(followed.pitch), np.asarray(followed.roll))
     start, end = np.asarray(step.start, dtype=float), np.asarray(step.end, dtype=float)
-    fraction = step.speed if instruction.speed is None or instruction.speed.fraction is None \
-        else instruction.speed.fraction
+    own = cast(Any, instruction).speed
+    fraction = step.speed if own is None or own.fraction is None else own.fraction
     limits = np.asarray(robot.max_speeds) * fraction * LIMIT_MARGIN
     seconds = float(np.max(np.abs(end - start) / limits))
     count = max(MIN_SAMPLES, math.ceil(float(np.max(np.abs(end - start))) / SAMPLE_ANGLE))
@@ -192,7 +193,8 @@ def track_of(step: Step, index: int, robot: RobotModel, arm, tool_speed: float |
 def _slopes(track: Track) -> np.ndarray:
     if track.s.size < 3 or track.s[-1] <= 0:
         return np.zeros_like(track.joints)
-    return np.gradient(track.joints, track.s, axis=0, edge_order=2)
+    out: np.ndarray = np.gradient(track.joints, track.s, axis=0, edge_order=2)
+    return out
 
 
 def _tangent(track: Track, i: int) -> np.ndarray:
@@ -231,14 +233,15 @@ class BlendFailure:
     reason: str  # "unreachable", "joint limit", "branch jump", "reversal"
 
 
-def _hermite(p0, m0, p1, m1, w):
+def _hermite(p0: Any, m0: Any, p1: Any, m1: Any, w: np.ndarray) -> Any:
     w = w[:, None] if np.ndim(p0) else w
     w2, w3 = w * w, w * w * w
     return ((2 * w3 - 3 * w2 + 1) * p0 + (w3 - 2 * w2 + w) * m0 + (-2 * w3 + 3 * w2) * p1
             + (w3 - w2) * m1)
 
 
-def _bezier_points(corner, p0, t0, p3, t3) -> np.ndarray:
+def _bezier_points(corner: np.ndarray, p0: np.ndarray, t0: np.ndarray, p3: np.ndarray,
+                   t3: np.ndarray) -> np.ndarray:
     """Control points of the blend's tool curve, all inside the sphere through the farther cut
     point around the corner: P1 = P0 + a t0 with a = 2/3 t0·(C - P0) gives |P1 - C|² = |P0 - C|²
     - 8/9 (t0·(C - P0))² (and likewise for P2)."""
@@ -250,12 +253,12 @@ def _bezier_points(corner, p0, t0, p3, t3) -> np.ndarray:
 def _bezier(control: np.ndarray, w: np.ndarray) -> np.ndarray:
     w = w[:, None]
     v = 1.0 - w
-    return (v ** 3 * control[0] + 3 * v * v * w * control[1] + 3 * v * w * w * control[2]
+    return cast(np.ndarray, v ** 3 * control[0] + 3 * v * v * w * control[1] + 3 * v * w * w * control[2]
             + w ** 3 * control[3])
 
 
-def cartesian_blend(a: Track, ia: int, b: Track, ib: int, corner: np.ndarray, solver,
-                    geometry) -> BlendPiece | BlendFailure:
+def cartesian_blend(a: Track, ia: int, b: Track, ib: int, corner: np.ndarray, solver: Any,
+                    geometry: Any) -> BlendPiece | BlendFailure:
     """The Bezier blend from sample ia of `a` to sample ib of `b`, solved on a's branch."""
     from kinematics.path_ik import solve_path
 
@@ -276,9 +279,10 @@ def cartesian_blend(a: Track, ia: int, b: Track, ib: int, corner: np.ndarray, so
     # pitch and roll as cubic Hermite in arc length between the two paths' values and slopes
     ends = []
     for track, i in ((a, ia), (b, ib)):
+        pitch, roll = cast(np.ndarray, track.pitch), cast(np.ndarray, track.roll)
         grads = [np.gradient(values, track.arc, edge_order=1)[i] if track.arc.size > 2 else 0.0
-                 for values in (track.pitch, track.roll)]
-        ends.append((np.array([track.pitch[i], track.roll[i]]), np.array(grads) * length))
+                 for values in (pitch, roll)]
+        ends.append((np.array([pitch[i], roll[i]]), np.array(grads) * length))
     (v0, m0), (v1, m1) = ends
     v1 = v1 + 2 * math.pi * np.round((v0 - v1) / (2 * math.pi))
     angles = _hermite(v0, m0, v1, m1, arc / length if length > 0 else arc)
@@ -301,7 +305,7 @@ def cartesian_blend(a: Track, ia: int, b: Track, ib: int, corner: np.ndarray, so
     return BlendPiece(s, joints, positions, speeds)
 
 
-def joint_blend(a: Track, ia: int, b: Track, ib: int, arm, robot: RobotModel
+def joint_blend(a: Track, ia: int, b: Track, ib: int, arm: Any, robot: RobotModel
                 ) -> BlendPiece | BlendFailure:
     """The joint-space Hermite blend from sample ia of `a` to sample ib of `b` over the s-length
     the two cuts removed, with both moves' slopes dq/ds at the cuts."""
@@ -412,7 +416,7 @@ def plan_chains(steps: Sequence[Step], robot: RobotModel, tool_speeds: dict[int,
 
     report = _Reporter()
     zoned = [i for i, st in enumerate(steps)
-             if isinstance(st.instruction, MOVES) and st.instruction.zone > 0]
+             if isinstance(st.instruction, MOVES) and cast(Any, st.instruction).zone > 0]
     if not zoned:
         return ChainPlan((), ())
     arm = Arm.from_model(robot)
@@ -439,7 +443,7 @@ def plan_chains(steps: Sequence[Step], robot: RobotModel, tool_speeds: dict[int,
                        help_text="write ZONE FINE on this move (or give the zone to a move that is "
                                  "followed by another move)")
             continue
-        zone = move.zone
+        zone = cast(Any, move).zone
         a, b = track(i), track(j)
         limit = 0.5 * min(a.length, b.length)
         if zone > limit + 1e-12:
@@ -471,13 +475,14 @@ def plan_chains(steps: Sequence[Step], robot: RobotModel, tool_speeds: dict[int,
 
 
 def _corner(track: Track) -> np.ndarray:
-    return track.tips[-1]
+    return cast(np.ndarray, track.tips[-1])
 
 
-def _make_blend(steps, i, j, a: Track, b: Track, arm, solver, robot, report: _Reporter):
+def _make_blend(steps: Sequence[Step], i: int, j: int, a: Track, b: Track, arm: Any, solver: Any,
+                robot: RobotModel, report: _Reporter) -> tuple[BlendPiece, int, int, float] | None:
     """The blend at the end of move i (or None, reported), halving the zone while its path fails."""
     move = steps[i].instruction
-    zone = move.zone
+    zone = cast(Any, move).zone
     corner = _corner(a)
     reason = ""
     for attempt in range(SHRINK_TRIES + 1):
@@ -517,8 +522,8 @@ def _make_blend(steps, i, j, a: Track, b: Track, arm, solver, robot, report: _Re
     return None
 
 
-def _chains(steps, pieces, tracks: dict[int, Track], robot: RobotModel, report: _Reporter
-            ) -> tuple[Chain, ...]:
+def _chains(steps: Sequence[Step], pieces: dict[int, tuple[BlendPiece, int, int, float]],
+            tracks: dict[int, Track], robot: RobotModel, report: _Reporter) -> tuple[Chain, ...]:
     """Consecutive blended moves joined into chains, each timed as one path (with every member
     also timed alone, for the time each blend saves)."""
     from .path_timing import plan_path_timings
@@ -526,16 +531,20 @@ def _chains(steps, pieces, tracks: dict[int, Track], robot: RobotModel, report: 
     groups: list[list[int]] = []
     for i in sorted(pieces):
         j = _next_timed(steps, i)
+        assert j is not None  # a blend has a move after it
         if groups and groups[-1][-1] == i:
             groups[-1].append(j)
         else:
             groups.append([i, j])
-    built = []
+    built: list[Any] = []
     problems: list[PathTimingProblem] = []
     vmax = np.asarray(robot.max_speeds) * LIMIT_MARGIN
     amax = np.asarray(robot.max_accels) * LIMIT_MARGIN
     for group in groups:
-        s_parts, q_parts, boundaries, blends = [], [], [], []
+        s_parts: list[np.ndarray] = []
+        q_parts: list[np.ndarray] = []
+        boundaries: list[float] = []
+        blends: list[Blend] = []
         offset = 0.0
         start_sample = 0
         for k, i in enumerate(group):
@@ -559,8 +568,9 @@ def _chains(steps, pieces, tracks: dict[int, Track], robot: RobotModel, report: 
             corner = _corner(t)
             distance = np.linalg.norm(piece.tips - corner, axis=1)
             a_ins, b_ins = steps[i].instruction, steps[group[k + 1]].instruction
+            x, y, z = (float(v) for v in corner)
             blends.append(Blend(i, group[k + 1], (NAMES[type(a_ins)], NAMES[type(b_ins)]),
-                                a_ins.zone, used, tuple(float(v) for v in corner),
+                                cast(Any, a_ins).zone, used, (x, y, z),
                                 float(distance.max()), float(distance.min())))
         s = np.concatenate(s_parts)
         q = np.concatenate(q_parts)
@@ -579,18 +589,20 @@ def _chains(steps, pieces, tracks: dict[int, Track], robot: RobotModel, report: 
                 problems.append(PathTimingProblem(t.s, t.joints, dq, d2q, vmax, amax, 1.0))
     timings = plan_path_timings(problems)
     chains = []
-    for c, (group, s, q, dq, d2q, boundaries, blends) in enumerate(built):
+    for c, (group, s, q, dq, d2q, cuts, found) in enumerate(built):
         motion = ChainMotion(s, q, dq, d2q, timings[c])
         alone = tuple(timings[alone_index[i]] for i in group)
-        blends = _savings(group, blends, boundaries, motion, alone, pieces, tracks, report, steps)
+        saved = _savings(group, found, cuts, motion, alone, pieces, tracks, report, steps)
         chains.append(Chain(tuple(group), tuple(steps[i].instruction for i in group),
-                            tuple(blends), motion, boundaries,
+                            tuple(saved), motion, cuts,
                             tuple(t.duration for t in alone)))
     return tuple(chains)
 
 
-def _savings(group, blends, boundaries, motion: ChainMotion, alone, pieces, tracks, report,
-             steps) -> list[Blend]:
+def _savings(group: list[int], blends: list[Blend], boundaries: tuple[float, ...],
+             motion: ChainMotion, alone: tuple[PathTiming, ...],
+             pieces: dict[int, tuple[BlendPiece, int, int, float]], tracks: dict[int, Track],
+             report: _Reporter, steps: Sequence[Step]) -> list[Blend]:
     """Each blend's saving: the time the two moves alone spend from the first cut to the corner
     and from the corner to the second cut, less the time the blend takes."""
     from dataclasses import replace
@@ -611,7 +623,7 @@ def _savings(group, blends, boundaries, motion: ChainMotion, alone, pieces, trac
             inside = (motion.timing.s >= s0) & (motion.timing.s <= s1)
             piece = pieces[i][0]
             sd = motion.timing.s_dot[inside]
-            along = np.interp(motion.timing.s[inside] - s0, piece.s, piece.speeds)
+            along = np.interp(motion.timing.s[inside] - s0, piece.s, cast(np.ndarray, piece.speeds))
             speed = float(np.min(sd * along)) if sd.size else None
             want = min(a_t.speed, b_t.speed)
             if speed is not None and speed < SPEED_DIP * want:
