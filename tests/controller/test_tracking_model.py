@@ -38,8 +38,11 @@ def test_controller_sim_and_run_report_the_same_tracking_error(make_controller):
     row = wait_status(ctl.db_path, started["run_id"], timeout=300)
     assert row["status"] == "completed"
     # the controller held the arm at home for a moment before the run (run: a fresh reset);
-    # that moves the figure by micrometres, the old one-period misalignment by 0.76 mm
-    assert row["max_tip_error_mm"] == pytest.approx(expected, abs=0.02)
+    # that moves the figure by micrometres, the old one-period misalignment by 0.76 mm. Both now
+    # wait at every FINE stop until the tip is in position (issue 14): the idle hold shifts
+    # where a wait ends by a period, which moves the figure by up to 0.05 mm (0, 20, 100, 300
+    # idle periods give 3.883, 3.883, 3.929, 3.866 mm), still far below a misalignment
+    assert row["max_tip_error_mm"] == pytest.approx(expected, abs=0.1)
 
 
 def test_the_ideal_arm_samples_at_the_reference(make_controller):
