@@ -7,7 +7,10 @@ Formats (documented in docs/dryrun.md):
   gripper opening and source (file, line) of every point.
 - ROS: exactly a ROS 2 `trajectory_msgs/msg/JointTrajectory` as a message dictionary (header with
   stamp and frame_id, joint_names, points), no other key, so a message loader takes it as is.
-- NPZ: arrays time, q, qd, qdd (N x 5), gripper, instruction, file, line; files; joint_names.
+- NPZ: arrays time, q, qd, qdd (N x 5), gripper, instruction, file, line; files; joint_names;
+  with fly-by zones also `blend` (1 at the setpoints inside a blend), and the JSON's `robolang`
+  object a `blends` list (ticks, lines, zone). Setpoints through a blend carry the line of the
+  move whose zone it is, in every format.
 Every format names the file of each setpoint: a line number alone is ambiguous with INCLUDE.
 Output is deterministic: the same script and robot give the same bytes (the zip entries of the
 .npz carry a fixed date). CSV and JSON are streamed block by block; every format goes through
@@ -120,8 +123,30 @@ def write_json(handle, plan, program) -> None:
 
     _write_trajectory(handle, plan, keep)
     handle.write(', "robolang": ')
-    handle.write(json.dumps({"gripper_m": gripper, "files": list(where.files), "file": file, "line": line}))
+    extras = {"gripper_m": gripper, "files": list(where.files), "file": file, "line": line}
+    if plan.blends:  # only with zones, so a program without stays byte for byte as it was
+        extras["blends"] = blend_table(plan, where)
+    handle.write(json.dumps(extras))
     handle.write("}\n")
+
+
+def blend_table(plan, where) -> list[dict]:
+    """Each blend: the setpoints it spans (ticks, both ends included) and the lines it joins."""
+    out = []
+    for blend in plan.blends:
+        files, lines = where.of(np.array([blend.index, blend.next_index]))
+        out.append({"first_tick": blend.start_tick, "last_tick": blend.end_tick,
+                    "file": int(files[0]), "line": int(lines[0]), "next_line": int(lines[1]),
+                    "moves": " -> ".join(blend.kinds), "zone_m": blend.used})
+    return out
+
+
+def blend_mask(plan, n: int) -> np.ndarray:
+    """(n,) 1 at every setpoint inside a blend (after its first tick, up to its last), else 0."""
+    mask = np.zeros(n, dtype=np.int8)
+    for blend in plan.blends:
+        mask[blend.start_tick + 1:blend.end_tick + 1] = 1
+    return mask
 
 
 def write_npz(handle, plan, program) -> None:
@@ -132,6 +157,8 @@ def write_npz(handle, plan, program) -> None:
               "gripper": data.gripper, "instruction": data.instruction, "file": file, "line": line,
               "files": np.array(where.files),
               "joint_names": np.array(plan.robot.joint_names)}
+    if plan.blends:  # only with zones (see write_json)
+        arrays["blend"] = blend_mask(plan, data.time.size)
     write_npz_arrays(handle, arrays)
 
 

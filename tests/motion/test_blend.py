@@ -320,3 +320,40 @@ def test_controller_trajectory_marks_fine_pieces_only():
     ends = [s.end_tick for s in plan.segments if s.ticks and s.ends_at_rest and s.blend is None]
     assert fine == ends and plan.blends[0].start_tick not in fine
     assert math.isclose(trajectory.duration, plan.duration)
+
+
+def test_exports_carry_the_blend_with_its_source_line(tmp_path):
+    import json
+
+    from runtime.export import export
+
+    checked = check(PAIRS["moves_movej"])
+    plan = checked.plan
+    [blend] = plan.blends
+    export(str(tmp_path / "p.json"), plan, checked.result.program)
+    extras = json.loads((tmp_path / "p.json").read_text())["robolang"]
+    [row] = extras["blends"]
+    assert (row["first_tick"], row["last_tick"]) == (blend.start_tick, blend.end_tick)
+    assert row["line"] == 7 and row["next_line"] == 8 and row["moves"] == "MOVES -> MOVEJ"
+    assert set(extras["line"][blend.start_tick + 1:blend.end_tick + 1]) == {7}
+    export(str(tmp_path / "p.npz"), plan, checked.result.program)
+    with np.load(tmp_path / "p.npz") as data:
+        inside = np.flatnonzero(data["blend"])
+        assert inside[0] == blend.start_tick + 1 and inside[-1] == blend.end_tick
+        assert set(data["line"][inside].tolist()) == {7}
+    export(str(tmp_path / "p.csv"), plan, checked.result.program)
+    rows = (tmp_path / "p.csv").read_text().splitlines()[1:]
+    assert {r.split(",")[2] for r in rows[blend.start_tick + 1:blend.end_tick + 1]} == {"7"}
+
+
+def test_summary_lists_each_blend_and_its_saving():
+    from runtime.summary import render_summary, summarize, summary_json
+
+    checked = check(PAIRS["movej_moves"])
+    summary = summarize(checked.plan, checked.sources)
+    [row] = summary.blends
+    assert row.line == 7 and row.next_line == 8 and row.saved > 0 and row.max_distance <= row.used
+    text = render_summary(summary)
+    assert "~ blend (ZONE 20 mm)" in text and "1 blend(s)" in text
+    assert summary_json(summary)["blends"][0]["saved_s"] == pytest.approx(row.saved)
+    assert sum(r.duration for r in summary.rows) == pytest.approx(summary.cycle_time)
