@@ -105,7 +105,9 @@ class RunResult:
 def _sources(plan, program, instruction: np.ndarray) -> dict:
     """Each sample's file and line; without the program, its instructions are the plan's."""
     if program is None:
-        program = SimpleNamespace(files=(), instructions=[s.instruction for s in plan.segments])
+        # one instruction per index (a blend is a second segment of its move's instruction)
+        ordered = {s.index: s.instruction for s in plan.segments}
+        program = SimpleNamespace(files=(), instructions=[ordered[k] for k in sorted(ordered)])
     where = provenance(program)
     file, line = where.of(instruction)
     return {"files": where.files, "file": file, "line": line, "script": where.files[0]}

@@ -105,6 +105,11 @@ def summarize(checked, robot: RobotModel) -> dict[tuple[str, int, int], Executio
 
     segments = checked.plan.segments if checked.plan is not None else ()
     period = checked.plan.period if checked.plan is not None else 0.0
+    # an instruction's ticks, first to last: a move with a zone is two segments (it, its blend)
+    spans: dict[int, tuple[int, int]] = {}
+    for seg in segments:
+        first, last = spans.get(seg.index, (seg.start_tick, seg.end_tick))
+        spans[seg.index] = (min(first, seg.start_tick), max(last, seg.end_tick))
     out: dict[tuple[str, int, int], Execution] = {}
     times: dict[tuple, list] = {}
     counts: dict[tuple, int] = {}
@@ -113,11 +118,11 @@ def summarize(checked, robot: RobotModel) -> dict[tuple[str, int, int], Executio
         span = instruction.origin.span
         key = (span.file, span.start, span.end)
         counts[key] = counts.get(key, 0) + 1
-        if index < len(segments):
-            seg = segments[index]
+        if index in spans:
+            first, last = spans[index]
             found = times.setdefault(key, [])
             if len(found) < MAX_TIMES:
-                found.append((seg.start_tick * period, seg.end_tick * period))
+                found.append((first * period, last * period))
         if key in out:
             continue
         target = getattr(instruction, "target", None)

@@ -48,6 +48,8 @@ SAMPLE_ANGLE = math.radians(0.5)  # rad of joint motion between samples of a joi
 BLEND_ANGLE = math.radians(0.05)  # ... and of a joint-space blend (a cubic: finer, so the
 # Hermite interpolation between samples follows the slopes the timing used)
 MIN_SAMPLES = 16
+BLEND_TURN = math.radians(0.5)  # rad the tool's direction may turn between blend samples
+GRADING = 2.0  # neighbouring grid intervals of a chain differ by at most this factor
 REVERSAL = math.radians(175.0)  # a corner turning back further than this cannot be blended
 SHRINK_TRIES = 4  # a blend that fails its check is halved this many times before it is dropped
 SPEED_DIP = 0.5  # W057 below this share of the requested tool speed inside a Cartesian blend
@@ -270,7 +272,8 @@ def cartesian_blend(a: Track, ia: int, b: Track, ib: int, corner: np.ndarray, so
     points = _bezier(control, dense)
     cumulative = _arc(points)
     length = float(cumulative[-1])
-    count = max(MIN_SAMPLES, math.ceil(length / SAMPLE_LENGTH))
+    turn = math.acos(min(max(float(np.dot(t0, t3)), -1.0), 1.0))  # the curve turns this much
+    count = max(MIN_SAMPLES, math.ceil(length / SAMPLE_LENGTH), math.ceil(turn / BLEND_TURN))
     arc = np.linspace(0.0, length, count + 1)
     w = np.interp(arc, cumulative, dense)
     positions = _bezier(control, w)
@@ -328,6 +331,27 @@ def joint_blend(a: Track, ia: int, b: Track, ib: int, arm: Any, robot: RobotMode
         joints[0], joints[-1] = q0, q1
         tips = arm.tip(joints)
     return BlendPiece(w * length, joints, tips, None)
+
+
+def graded(s: np.ndarray, q: np.ndarray, rounds: int = 12) -> tuple[np.ndarray, np.ndarray]:
+    """The chain's grid with every interval at most GRADING times its neighbours (a move's 1 mm
+    samples next to a tight blend's 0.05 mm ones are split, midpoints on the cubic Hermite the
+    motion samples): the timing holds the limits at grid points and interpolates d²q/ds²
+    between them, which across a sudden change of spacing let sampled accelerations pass it."""
+    for _ in range(rounds):
+        h = np.diff(s)
+        if h.size < 2:
+            break
+        neighbour = np.minimum(np.r_[np.inf, h[:-1]], np.r_[h[1:], np.inf])
+        split = np.flatnonzero(h > GRADING * neighbour)
+        if split.size == 0:
+            break
+        slopes = np.gradient(q, s, axis=0, edge_order=2)
+        m0, m1 = slopes[split] * h[split, None], slopes[split + 1] * h[split, None]
+        middle = _hermite(q[split], m0, q[split + 1], m1, np.full(split.size, 0.5))
+        s = np.insert(s, split + 1, s[split] + 0.5 * h[split])
+        q = np.insert(q, split + 1, middle, axis=0)
+    return s, q
 
 
 # --- the program walk: which moves blend, and the checks ----------------------------------------
@@ -572,8 +596,7 @@ def _chains(steps: Sequence[Step], pieces: dict[int, tuple[BlendPiece, int, int,
             blends.append(Blend(i, group[k + 1], (NAMES[type(a_ins)], NAMES[type(b_ins)]),
                                 cast(Any, a_ins).zone, used, (x, y, z),
                                 float(distance.max()), float(distance.min())))
-        s = np.concatenate(s_parts)
-        q = np.concatenate(q_parts)
+        s, q = graded(np.concatenate(s_parts), np.concatenate(q_parts))
         dq = np.gradient(q, s, axis=0, edge_order=2)
         d2q = np.gradient(dq, s, axis=0, edge_order=2)
         built.append((group, s, q, dq, d2q, tuple(boundaries), blends))

@@ -197,13 +197,15 @@ def _requested_speed(step: Step, robot: RobotModel) -> float:
     return _speed_fraction(step, override) * robot.max_cartesian_speed
 
 
-def _time_paths(steps: Sequence[Step], robot: RobotModel,
-                solver: Solver) -> dict[int, PathMotion | None]:
-    """Every MOVES/MOVEC path of the program timed in one batch (step index -> motion)."""
+def _time_paths(steps: Sequence[Step], robot: RobotModel, solver: Solver,
+                skip: frozenset[int] = frozenset()) -> dict[int, PathMotion | None]:
+    """Every MOVES/MOVEC path of the program timed in one batch (step index -> motion), but
+    those in `skip` (moves joined by blends, timed with their chain)."""
     # A path checked once for many loop passes (runtime.motion.targets replays it) is timed once too.
     first: dict[tuple[int, float], int] = {}
     same = {i: first.setdefault((id(step.path), _requested_speed(step, robot)), i)
-            for i, step in enumerate(steps) if isinstance(step.instruction, (ir.MoveS, ir.MoveC))}
+            for i, step in enumerate(steps)
+            if isinstance(step.instruction, (ir.MoveS, ir.MoveC)) and i not in skip}
     work: dict[int, _PathWork | None] = {}
     for i in set(same.values()):
         followed = steps[i].path
@@ -281,8 +283,7 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
     members = {i: (chain, k) for chain in chained.chains for k, i in enumerate(chain.steps)}
     cuts = {id(chain): _chain_ticks(chain, period) for chain in chained.chains}
     blends: list[Blend] = []
-    paths = _time_paths([s if i not in members else replace(s, instruction=ir.SetSpeed(0.0, s.instruction.origin))
-                         for i, s in enumerate(steps)], robot, solver)
+    paths = _time_paths(steps, robot, solver, skip=frozenset(members))
     for index, step in enumerate(steps):
         instruction = step.instruction
         if index in members:

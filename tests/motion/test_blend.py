@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from kinematics import Arm, default_robot
@@ -87,6 +87,15 @@ def _move(kind, c, z):
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(st.tuples(st.sampled_from(["MOVES", "MOVEJ", "MOVES SPEED 100 mm/s"]), corner,
                           zone), min_size=2, max_size=5))
+# tiny moves with 1 mm zones at sharp corners: sampled accelerations passed the limits until the
+# blends were sampled by the angle they turn and the chain's grid was graded
+@example([("MOVES", (290.0, 0.0, 150.0), "ZONE FINE"), ("MOVES", (293.0, 0.0, 150.0), "ZONE 1 mm"),
+          ("MOVEJ", (290.0, 0.0, 153.0), "ZONE FINE")])
+@example([("MOVES", (290.0, 0.0, 150.0), "ZONE FINE"), ("MOVES", (292.0, 0.0, 150.0), "ZONE 1 mm"),
+          ("MOVES", (290.0, 0.0, 151.0), "ZONE FINE")])
+@example([("MOVES", (290.0, 0.0, 150.0), "ZONE 1 mm"),
+          ("MOVES SPEED 100 mm/s", (290.0, 0.0, 160.0), "ZONE FINE")])
+@example([("MOVES", (290.0, 0.0, 150.0), "ZONE 1 mm"), ("MOVEJ", (290.0, 0.0, 157.0), "ZONE FINE")])
 def test_random_programs_with_zones_are_continuous_in_zone_and_in_limits(moves):
     lines = [_move(kind.split()[0], c, z) + (" SPEED 100 mm/s" if "mm/s" in kind else "")
              for kind, c, z in moves]
