@@ -366,3 +366,37 @@ def test_summary_lists_each_blend_and_its_saving():
     assert "~ blend (ZONE 20 mm)" in text and "1 blend(s)" in text
     assert summary_json(summary)["blends"][0]["saved_s"] == pytest.approx(row.saved)
     assert sum(r.duration for r in summary.rows) == pytest.approx(summary.cycle_time)
+
+
+def test_a_blend_that_fails_its_path_check_is_halved_with_w059(monkeypatch):
+    """The blended path is checked like every path; here the full zone's path is made to fail
+    (as a joint limit would), so the zone is halved and said so, with the zone that works."""
+    import runtime.motion.blend as blend
+
+    real = blend.cartesian_blend
+
+    def fails_when_wide(a, ia, b, ib, corner, solver, geometry):
+        if np.linalg.norm(a.tips[ia] - corner) > 0.012:
+            return blend.BlendFailure("joint limit")
+        return real(a, ia, b, ib, corner, solver, geometry)
+
+    monkeypatch.setattr(blend, "cartesian_blend", fails_when_wide)
+    checked = check("MOVES a\nMOVES b ZONE 20 mm\nMOVES c\n")
+    [d] = [d for d in checked.diagnostics if d.code == "W059"]
+    assert "shortened to 10.0 mm" in d.message and "joint outside its limits" in d.message
+    assert dict(d.fix)["zone_mm"] == 10.0
+    [made] = checked.plan.blends
+    assert made.zone == 0.02 and made.used == 0.01 and made.max_distance <= 0.01 + 1e-9
+
+
+def test_a_blend_that_never_passes_is_prevented_with_w059(monkeypatch):
+    import runtime.motion.blend as blend
+
+    monkeypatch.setattr(blend, "cartesian_blend",
+                        lambda *args: blend.BlendFailure("unreachable"))
+    checked = check("MOVES a\nMOVES b ZONE 20 mm\nMOVES c\n")
+    [d] = [d for d in checked.diagnostics if d.code == "W059"]
+    assert "prevented" in d.message and "out of reach" in d.message
+    assert checked.plan is not None and not checked.plan.blends
+    stop = [s for s in checked.plan.segments if s.instruction.origin.span.line == 7][0]
+    assert stop.ends_at_rest  # the arm stops at the corner, as FINE
