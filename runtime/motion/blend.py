@@ -268,14 +268,21 @@ def cartesian_blend(a: Track, ia: int, b: Track, ib: int, corner: np.ndarray, so
     if float(np.dot(t0, t3)) < math.cos(REVERSAL):
         return BlendFailure("reversal")
     control = _bezier_points(corner, a.tips[ia], t0, b.tips[ib], t3)
-    dense = np.linspace(0.0, 1.0, 401)
+    # Samples spaced by length (SAMPLE_LENGTH) and by how far the direction turns (BLEND_TURN),
+    # whichever is finer there: a sharp corner's curvature gathers at the apex.
+    dense = np.linspace(0.0, 1.0, 4001)
     points = _bezier(control, dense)
-    cumulative = _arc(points)
+    steps = np.diff(points, axis=0)
+    step_length = np.linalg.norm(steps, axis=1)
+    cumulative = np.concatenate(([0.0], np.cumsum(step_length)))
     length = float(cumulative[-1])
-    turn = math.acos(min(max(float(np.dot(t0, t3)), -1.0), 1.0))  # the curve turns this much
-    count = max(MIN_SAMPLES, math.ceil(length / SAMPLE_LENGTH), math.ceil(turn / BLEND_TURN))
-    arc = np.linspace(0.0, length, count + 1)
-    w = np.interp(arc, cumulative, dense)
+    unit = steps / np.maximum(step_length, 1e-300)[:, None]
+    turning = np.arccos(np.clip(np.einsum("ij,ij->i", unit[:-1], unit[1:]), -1.0, 1.0))
+    cost = np.concatenate(([0.0], np.cumsum(step_length / SAMPLE_LENGTH
+                                            + np.r_[turning, 0.0] / BLEND_TURN)))
+    count = max(MIN_SAMPLES, math.ceil(float(cost[-1])))
+    w = np.interp(np.linspace(0.0, float(cost[-1]), count + 1), cost, dense)
+    arc = np.interp(w, dense, cumulative)
     positions = _bezier(control, w)
     positions[0], positions[-1] = a.tips[ia], b.tips[ib]
     assert a.pitch is not None and a.roll is not None and b.pitch is not None and b.roll is not None

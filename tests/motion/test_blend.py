@@ -84,7 +84,7 @@ def _move(kind, c, z):
     return f"{kind} {where} {z}"
 
 
-@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(st.tuples(st.sampled_from(["MOVES", "MOVEJ", "MOVES SPEED 100 mm/s"]), corner,
                           zone), min_size=2, max_size=5))
 # tiny moves with 1 mm zones at sharp corners: sampled accelerations passed the limits until the
@@ -96,6 +96,11 @@ def _move(kind, c, z):
 @example([("MOVES", (290.0, 0.0, 150.0), "ZONE 1 mm"),
           ("MOVES SPEED 100 mm/s", (290.0, 0.0, 160.0), "ZONE FINE")])
 @example([("MOVES", (290.0, 0.0, 150.0), "ZONE 1 mm"), ("MOVEJ", (290.0, 0.0, 157.0), "ZONE FINE")])
+# a 150 deg corner at 300 mm/s: the curvature gathers at the blend's apex (sampled accelerations
+# passed the limits by 6.6 % until the blend was sampled by turning angle, not evenly by length)
+@example([("MOVES", (375.4, 76.9, 219.0), "ZONE 33 mm"),
+          ("MOVES SPEED 100 mm/s", (323.6, -77.3, 196.9), "ZONE 37 mm"),
+          ("MOVES", (392.9, -16.9, 160.9), "ZONE FINE")])
 def test_random_programs_with_zones_are_continuous_in_zone_and_in_limits(moves):
     lines = [_move(kind.split()[0], c, z) + (" SPEED 100 mm/s" if "mm/s" in kind else "")
              for kind, c, z in moves]
