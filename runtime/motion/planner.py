@@ -288,10 +288,14 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
         instruction = step.instruction
         if index in members:
             chain, k = members[index]
-            made = _chain_segments(chain, k, cuts[id(chain)], tick, gripper, speeds)
+            residual = step.path.max_residual if step.path is not None else 0.0
+            made = _chain_segments(chain, k, cuts[id(chain)], tick, gripper, speeds, residual,
+                                   period)
             segments.extend(made)
             blends.extend(m.blend for m in made if m.blend is not None)
             tick = made[-1].end_tick
+            if tick * period > MAX_PROGRAM_SECONDS:
+                return Plan(robot, tuple(segments), period, (_too_long(instruction, tick * period),))
             continue
         requested = reached = None
         residual = 0.0
@@ -348,7 +352,8 @@ def _chain_ticks(chain: Chain, period: float) -> tuple[Motion, list[int]]:
 
 
 def _chain_segments(chain: Chain, k: int, cut: tuple[Motion, list[int]], tick: int,
-                    gripper: float, speeds: dict[int, float]) -> list[Segment]:
+                    gripper: float, speeds: dict[int, float], residual: float,
+                    period: float) -> list[Segment]:
     """Move k of the chain (shortened) and the blend after it, unless it is the last; `tick` is
     where the move begins. Each is a `Window` of the chain's one motion on the tick grid."""
     motion, ends = cut
@@ -363,8 +368,7 @@ def _chain_segments(chain: Chain, k: int, cut: tuple[Motion, list[int]], tick: i
     out = []
     for start, end, blend in parts:
         ticks = end - start
-        window = Window(motion, start * motion_period(motion, ends), ticks * motion_period(motion, ends)) \
-            if ticks else None
+        window = Window(motion, start * period, ticks * period) if ticks else None
         requested = reached = None
         if blend is not None:
             blend = replace(blend, start_tick=origin + start, end_tick=origin + end)
@@ -375,13 +379,9 @@ def _chain_segments(chain: Chain, k: int, cut: tuple[Motion, list[int]], tick: i
             inside = (timing.s >= s0) & (timing.s <= chain.boundaries[2 * k])
             reached = float(np.max(timing.s_dot[inside])) * requested if inside.any() else 0.0
         out.append(Segment(index, instruction, origin + start, ticks, window, gripper, gripper,
-                           requested, reached, 0.0, blend, ends_at_rest=last and blend is None))
+                           requested, reached, residual if blend is None else 0.0, blend,
+                           ends_at_rest=last and blend is None))
     return out
-
-
-def motion_period(motion: Motion, ends: list[int]) -> float:
-    """Seconds per tick of a chain's motion fitted to `ends[-1]` ticks (the controller period)."""
-    return motion.duration / ends[-1] if ends[-1] else 0.0
 
 
 def _too_long(instruction: ir.Instruction, seconds: float) -> Diagnostic:
