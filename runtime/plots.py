@@ -89,12 +89,17 @@ def _mark_lines(axes, record) -> None:
         text = record.source_of(sample)
         centre = (0.5 * (start + end) - record.time[0]) / duration
         half = 0.5 * _label_width(text, axes)
+        # a label at either end of the axis is moved inside it, as long as it stays over its move
+        centre = min(max(centre, half), 1.0 - half)
+        if not (start - record.time[0]) / duration <= centre <= (end - record.time[0]) / duration:
+            centre = (0.5 * (start + end) - record.time[0]) / duration  # cannot: leave it out below
         left, right = centre - half, centre + half
         for row, taken in enumerate(occupied):
             if left >= 0 and right <= 1 and all(right <= a or left >= b for a, b in taken):
                 taken.append((left, right))
-                axes.text(0.5 * (start + end), 1.0 + 0.07 * row, text, transform=axes.get_xaxis_transform(),
-                          ha="center", va="bottom", fontsize=LABEL_POINTS, color="0.35", gid="source-label")
+                axes.text(record.time[0] + centre * duration, 1.0 + 0.07 * row, text,
+                          transform=axes.get_xaxis_transform(), ha="center", va="bottom",
+                          fontsize=LABEL_POINTS, color="0.35", gid="source-label")
                 break
 
 

@@ -70,18 +70,20 @@ class RunSetup:
     quantize: bool
     duration: float  # s of program time
     period: float  # s, the controller period
+    waits: float = 0.0  # s the FINE stops' in-position waits added to the run
 
     def describe(self) -> str:
         control = ("PID per joint + gravity and velocity/acceleration feedforward" if self.feedforward
                    else "PID per joint, no feedforward")
-        return (f"simulated {self.script} on the {self.arm} for {self.duration:.2f} s: {control}, "
+        waited = f" (+{self.waits:.2f} s of in-position waits)" if self.waits else ""
+        return (f"simulated {self.script} on the {self.arm} for {self.duration:.2f} s{waited}: {control}, "
                 f"{1 / self.period:.0f} Hz, gravity {'on' if self.gravity else 'off'}, "
                 f"encoders {'quantized' if self.quantize else 'ideal'}")
 
     def to_json(self) -> dict:
         return {"script": self.script, "arm": self.arm, "controller": "pid", "feedforward": self.feedforward,
                 "gravity": self.gravity, "quantize": self.quantize, "duration_s": self.duration,
-                "period_s": self.period}
+                "period_s": self.period, **({"in_position_wait_s": self.waits} if self.waits else {})}
 
 
 def tip_errors(record, geometry) -> np.ndarray:

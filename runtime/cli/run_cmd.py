@@ -100,7 +100,8 @@ def run_handler(args) -> int:
     bar.close()
     report = record.report(args.tolerance / 1000)
     setup = RunSetup(record.script, robot.name, args.feedforward, not args.no_gravity,
-                     not args.no_quantize, float(record.time[-1]), checked.plan.period)
+                     not args.no_quantize, checked.plan.duration, checked.plan.period,
+                     sum(w.seconds for w in record.waits))
     written = []
     try:
         if args.out:
