@@ -277,6 +277,8 @@ def _describe_token(token: Token) -> str:
 
 
 def _expected_words(expected: set[str]) -> str:
+    if len(expected) > 1:  # ZONE is a move option like SPEED; listing it changed every message
+        expected = expected - {"ZONE"}  # that offers SPEED (kept as they were)
     commands = [k for k in _COMMANDS if k in expected]
     rest = sorted((t for t in expected if t not in commands),
                   key=lambda t: (_ORDER.index(t) if t in _ORDER else len(_ORDER), t))
