@@ -125,12 +125,8 @@ def _file(instruction) -> str | None:
 
 def from_plan(plan: Plan) -> Trajectory:
     """A checked program's plan: one piece per segment that takes time."""
-    from lang import ir
-
-    moves = (ir.MoveJ, ir.MoveS, ir.MoveC, ir.Home)
     pieces = tuple(Piece(s.start_tick, s.ticks, s.motion, s.gripper_start, s.gripper_end,
-                         _line(s.instruction), _file(s.instruction),
-                         s.ends_at_rest and s.blend is None and isinstance(s.instruction, moves))
+                         _line(s.instruction), _file(s.instruction), s.fine)
                    for s in plan.segments if s.ticks > 0 and s.motion is not None)
     first = plan.segments[0].instruction if plan.segments else None
     return Trajectory(pieces, plan.period, tuple(plan.robot.home),

@@ -65,6 +65,13 @@ class Segment:
     def end_tick(self) -> int:
         return self.start_tick + self.ticks
 
+    @property
+    def fine(self) -> bool:
+        """A move that ends at rest at its target (FINE, or a zone that was not flown by): where
+        the simulator and the controller wait until the arm is in position."""
+        return (self.ticks > 0 and self.ends_at_rest and self.blend is None
+                and isinstance(self.instruction, (ir.MoveJ, ir.MoveS, ir.MoveC, ir.Home)))
+
 
 @dataclass(frozen=True)
 class PlanSample:

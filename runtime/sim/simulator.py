@@ -254,12 +254,8 @@ def _finite_block(block) -> None:
 
 def _fine_ends(plan) -> dict[int, tuple[int, int]]:
     """Plan tick -> (instruction index, line) of every move that ends at rest (FINE)."""
-    from lang import ir
-
-    moves = (ir.MoveJ, ir.MoveS, ir.MoveC, ir.Home)
     return {seg.end_tick: (seg.index, seg.instruction.origin.span.line) for seg in plan.segments
-            if seg.ticks and seg.ends_at_rest and seg.blend is None
-            and isinstance(seg.instruction, moves)}
+            if seg.fine}
 
 
 def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),

@@ -60,9 +60,10 @@ def assert_plan_properties(plan):
     # no jumps between consecutive setpoints: a step is at most what the speed limit allows
     steps = np.abs(np.diff(data.q, axis=0))
     assert (steps <= VMAX * plan.period * (1 + 1e-6) + 1e-12).all()
-    # every move ends exactly at its target, at rest
+    # every move ends exactly at its target, at rest (but where it flies by into a blend:
+    # ends_at_rest is False only for the parts of a fly-by zone, issue 14)
     for segment in plan.segments:
-        if segment.ticks == 0:
+        if segment.ticks == 0 or not segment.ends_at_rest:
             continue
         last = np.flatnonzero(data.tick == segment.end_tick)[0]
         motion = base_motion(segment)
