@@ -232,7 +232,7 @@ class BlendPiece:
 
 @dataclass(frozen=True)
 class BlendFailure:
-    reason: str  # "unreachable", "joint limit", "branch jump", "reversal"
+    reason: str  # "unreachable", "joint limit", "branch jump", "reversal", "outside the zone"
 
 
 def _hermite(p0: Any, m0: Any, p1: Any, m1: Any, w: np.ndarray) -> Any:
@@ -315,7 +315,7 @@ def cartesian_blend(a: Track, ia: int, b: Track, ib: int, corner: np.ndarray, so
     return BlendPiece(s, joints, positions, speeds)
 
 
-def joint_blend(a: Track, ia: int, b: Track, ib: int, arm: Any, robot: RobotModel
+def joint_blend(a: Track, ia: int, b: Track, ib: int, arm: Any, robot: RobotModel, zone: float
                 ) -> BlendPiece | BlendFailure:
     """The joint-space Hermite blend from sample ia of `a` to sample ib of `b` over the s-length
     the two cuts removed, with both moves' slopes dq/ds at the cuts."""
@@ -337,6 +337,9 @@ def joint_blend(a: Track, ia: int, b: Track, ib: int, arm: Any, robot: RobotMode
         joints = _hermite(q0, m0, q1, m1, w)
         joints[0], joints[-1] = q0, q1
         tips = arm.tip(joints)
+    # the tool stays within the zone here too (a Cartesian blend does by construction)
+    if float(np.max(np.linalg.norm(tips - a.tips[-1], axis=1))) > zone + 1e-9:
+        return BlendFailure("outside the zone")
     return BlendPiece(w * length, joints, tips, None)
 
 
@@ -525,7 +528,7 @@ def _make_blend(steps: Sequence[Step], i: int, j: int, a: Track, b: Track, arm: 
         if a.cartesian and b.cartesian:
             piece = cartesian_blend(a, ia, b, ib, corner, solver, robot.geometry)
         else:
-            piece = joint_blend(a, ia, b, ib, arm, robot)
+            piece = joint_blend(a, ia, b, ib, arm, robot, used)
         if isinstance(piece, BlendPiece):
             if attempt:
                 report.add("W059", Severity.WARNING, move,
@@ -537,7 +540,8 @@ def _make_blend(steps: Sequence[Step], i: int, j: int, a: Track, b: Track, arm: 
             return piece, ia, ib, used
         reason = {"unreachable": "point out of reach", "joint limit": "joint outside its limits",
                   "branch jump": "branch jump (a singularity inside the zone)",
-                  "reversal": "reversal"}[piece.reason]
+                  "reversal": "reversal",
+                  "outside the zone": "tool path that leaves the zone"}[piece.reason]
         if piece.reason == "reversal":
             report.add("W059", Severity.WARNING, move,
                        "blend prevented: the path turns back on itself at this target (more than "
