@@ -63,14 +63,14 @@ def assert_smooth(plan):
 
 
 def assert_in_zone(plan, data):
-    """Every setpoint of a Cartesian-Cartesian blend is within its zone of the corner."""
+    """Every setpoint of every blend is within its zone of the corner (forward kinematics of
+    the setpoints, not the planner's own figure)."""
     for blend in plan.blends:
         assert blend.max_distance <= blend.used + 1e-9
-        if blend.kinds[0] in ("MOVES", "MOVEC") and blend.kinds[1] in ("MOVES", "MOVEC"):
-            rows = slice(blend.start_tick, blend.end_tick + 1)
-            tips = ARM.tip(data.q[rows])
-            distance = np.linalg.norm(tips - np.array(blend.corner), axis=1)
-            assert distance.max() <= blend.used + 1e-6, (blend, distance.max())
+        rows = slice(blend.start_tick, blend.end_tick + 1)
+        tips = ARM.tip(data.q[rows])
+        distance = np.linalg.norm(tips - np.array(blend.corner), axis=1)
+        assert distance.max() <= blend.used + 1e-6, (blend, distance.max())
 
 
 # -- properties -----------------------------------------------------------------------------------
