@@ -100,10 +100,12 @@ def planned(script, robot: RobotModel | None = None) -> RunResult:
 
 
 def simulate(script, robot: RobotModel | None = None, *, feedforward: bool = False,
-             gravity: bool = True, quantize: bool = True,
+             gravity: bool = True, quantize: bool = True, in_position: bool = False,
              progress: Callable[[int, int], None] | None = None) -> RunResult:
     """Run a script (path, text, a Checked, or a plan from `plan()`) on the simulated arm, as
-    `robolang run` does; `.report()` is its tracking report. The robot defaults to the plan's."""
+    `robolang run` does; `.report()` is its tracking report. The robot defaults to the plan's.
+    `in_position=True` waits at FINE stops until the arm is in position, as `robolang run`
+    does (`.waits` lists them; the result then has more rows than the plan has setpoints)."""
     from runtime.motion.check import Checked
     from runtime.sim import SimOptions
     from runtime.sim import simulate as run
@@ -113,7 +115,8 @@ def simulate(script, robot: RobotModel | None = None, *, feedforward: bool = Fal
         timed, program = checked.plan, checked.result.program
     else:  # a plan: its files are numbered in the order the plan meets them
         timed, program = script, None
-    options = SimOptions(gravity=gravity, feedforward=feedforward, quantize=quantize)
+    options = SimOptions(gravity=gravity, feedforward=feedforward, quantize=quantize,
+                         in_position=in_position)
     return run(timed, robot or timed.robot, options, progress=progress, program=program)
 
 
