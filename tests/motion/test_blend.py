@@ -405,3 +405,35 @@ def test_a_blend_that_never_passes_is_prevented_with_w059(monkeypatch):
     assert checked.plan is not None and not checked.plan.blends
     stop = [s for s in checked.plan.segments if s.instruction.origin.span.line == 7][0]
     assert stop.ends_at_rest  # the arm stops at the corner, as FINE
+
+
+def test_a_speed_between_two_moves_does_not_stop_the_blend():
+    plan = plan_of("MOVES a\nMOVES b ZONE 20 mm\nSPEED 30\nMOVEJ c\n")
+    [blend] = plan.blends
+    assert blend.kinds == ("MOVES", "MOVEJ")
+    ticks = [(s.start_tick, s.end_tick) for s in plan.segments]
+    assert all(a[1] <= b[0] or b[1] == b[0] for a, b in zip(ticks, ticks[1:]))  # in time order
+    assert_smooth(plan)
+
+
+@pytest.mark.parametrize("stop", ["output", "wait"])
+def test_a_zone_before_set_out_or_wait_is_w058(stop):
+    """SET OUT and WAIT (issue 13's IR) stop the arm like DELAY: the zone before them is ignored."""
+    from dataclasses import replace
+
+    from lang import ir
+    from runtime.motion.planner import build_plan
+    from runtime.motion.targets import resolve_motion
+
+    checked = check("MOVES a\nMOVES b ZONE 20 mm\nMOVES c\n")
+    program = checked.result.program
+    origin = program.instructions[1].origin
+    extra = ir.SetOutput(1, True, origin) if stop == "output" else ir.WaitInput(1, True, 0.5, origin)
+    instructions = program.instructions[:2] + (extra,) + program.instructions[2:]
+    program = replace(program, instructions=instructions)
+    resolution = resolve_motion(program, ROBOT)
+    plan = build_plan(program, resolution.steps, ROBOT)
+    codes = [d.code for d in plan.diagnostics]
+    assert "W058" in codes and not plan.blends
+    word = "SET OUT" if stop == "output" else "a WAIT"
+    assert word in [d for d in plan.diagnostics if d.code == "W058"][0].message
