@@ -240,6 +240,15 @@ def _slowed(segment: Segment, motion: PathMotion, robot: RobotModel) -> Diagnost
         return None
     peak = int(np.argmax(motion.timing.s_dot))
     code = int(motion.timing.limiting[peak])
+    where = float(motion.timing.s[peak] / motion.scale * 100)  # the timing's (refined) grid
+    return _w033(segment, code, where, robot)
+
+
+def _w033(segment: Segment, code: int, where: float, robot: RobotModel) -> Diagnostic | None:
+    """W033 for a move whose top speed `segment.reached_speed` was capped by limit `code` at
+    `where` percent of its path (None when that is not a joint velocity limit)."""
+    reached, requested = segment.reached_speed, segment.requested_speed
+    assert reached is not None and requested is not None
     if code <= 0 or code > robot.dof:  # acceleration-bound: a short move, not a slowed one
         return None
     instruction = segment.instruction
@@ -249,7 +258,6 @@ def _slowed(segment: Segment, motion: PathMotion, robot: RobotModel) -> Diagnost
     allowed = math.floor(reached * 1000)
     percent = math.floor(allowed / (robot.max_cartesian_speed * 1000) * 1000) / 10
     joint = robot.joints[code - 1]
-    where = float(motion.timing.s[peak] / motion.scale * 100)  # the timing's (refined) grid
     help_text = (f"the joints allow {allowed} mm/s on this path: ask for that "
                  f"(`SPEED {allowed} mm/s` on the move, or SPEED {percent:g}, which is "
                  f"{round(percent * robot.max_cartesian_speed * 10, 1):g} mm/s) to get a steady "
@@ -257,7 +265,7 @@ def _slowed(segment: Segment, motion: PathMotion, robot: RobotModel) -> Diagnost
     return Diagnostic(
         "W033", Severity.WARNING,
         f"path slowed to {allowed} mm/s of the requested "
-        f"{segment.requested_speed * 1000:.0f} mm/s by joint {code} ({joint.name})'s velocity limit",
+        f"{requested * 1000:.0f} mm/s by joint {code} ({joint.name})'s velocity limit",
         Label(instruction.target.span, f"top speed at {where:.0f}% of the path"),
         (Label(instruction.origin.span, "in this command"),),
         (f"limited by the {describe_limit(code, robot.dof)} "
@@ -298,6 +306,9 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
             residual = step.path.max_residual if step.path is not None else 0.0
             made = _chain_segments(chain, k, cuts[id(chain)], tick, gripper, speeds, residual,
                                    period)
+            slowed = _slowed_in_chain(made[0], chain, k, robot)
+            if slowed is not None:
+                slowed_at.setdefault(slowed.primary.span, []).append(slowed)
             segments.extend(made)
             blends.extend(m.blend for m in made if m.blend is not None)
             tick = made[-1].end_tick
@@ -340,6 +351,23 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
             return Plan(robot, tuple(segments), period, (_too_long(instruction, tick * period),))
     return Plan(robot, tuple(segments), period,
                 tuple(_once_per_line(slowed_at)) + chained.diagnostics, tuple(blends))
+
+
+def _slowed_in_chain(segment: Segment, chain: Chain, k: int, robot: RobotModel) -> Diagnostic | None:
+    """W033 for a MOVES/MOVEC of a chain whose top speed a joint velocity limit capped, as for a
+    move on its own (the blends are left out: a corner may slow the tool, W057 says so)."""
+    if segment.requested_speed is None or segment.reached_speed is None \
+            or segment.reached_speed >= SLOWED * segment.requested_speed:
+        return None
+    s0 = chain.boundaries[2 * k - 1] if k else 0.0
+    s1 = chain.boundaries[2 * k]
+    timing = chain.motion.timing
+    inside = np.flatnonzero((timing.s >= s0) & (timing.s <= s1))
+    if inside.size == 0 or s1 <= s0:
+        return None
+    peak = int(inside[np.argmax(timing.s_dot[inside])])
+    where = float((timing.s[peak] - s0) / (s1 - s0) * 100)  # of the part of the move flown
+    return _w033(segment, int(timing.limiting[peak]), where, robot)
 
 
 def _chain_ticks(chain: Chain, period: float) -> tuple[Motion, list[int]]:

@@ -437,3 +437,12 @@ def test_a_zone_before_set_out_or_wait_is_w058(stop):
     assert "W058" in codes and not plan.blends
     word = "SET OUT" if stop == "output" else "a WAIT"
     assert word in [d for d in plan.diagnostics if d.code == "W058"][0].message
+
+
+def test_a_chained_move_slowed_by_a_joint_is_w033_as_on_its_own():
+    text = ("MOVEJ XYZPR(300, 0, 150, -90, 0)\nMOVES XYZPR(300, 20, 150, -90, 0) SPEED 150 mm/s{}\n"
+            "MOVES XYZPR(330, 20, 150, -90, 0) SPEED 150 mm/s\n")
+    alone = [d for d in check(text.format("")).diagnostics if d.code == "W033"]
+    chained = [d for d in check(text.format(" ZONE 5 mm")).diagnostics if d.code == "W033"]
+    assert [d.primary.span.line for d in alone] == [d.primary.span.line for d in chained] == [8]
+    assert chained[0].message == alone[0].message
