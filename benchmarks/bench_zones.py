@@ -1,6 +1,6 @@
 """Fly-by zones (issue 14): what blending saves, and that it stays inside its bounds.
 
-Run: python benchmarks/bench_zones.py
+Run: python benchmarks/bench_zones.py [N]   (N random programs for the last line, default 120)
 For examples/palletize.robot and examples/pick_and_place.robot against their zone versions
 (examples/*_zones.robot: zones at the approach points, the pick and place points FINE):
 - cycle time planned (dry run), and simulated with the in-position waits at every FINE stop
@@ -51,6 +51,37 @@ def blend_figures(plan, robot) -> tuple[float, float, float, float]:
     return ratio, distance, v_use, a_use
 
 
+def random_programs(robot, count: int, seed: int = 10) -> tuple[int, int, float, float, float]:
+    """Random MOVES/MOVEJ programs with random zones (as tests/motion/test_blend.py draws them):
+    (programs planned with blends, blends, worst zone ratio, worst sampled acceleration use,
+    worst per-period acceleration use: the change of the sampled velocity over one period)."""
+    import random
+
+    from runtime.motion.check import check_source
+
+    rng = random.Random(seed)
+    planned = blends = 0
+    ratio = sampled = per_period = 0.0
+    accel = np.array(robot.max_accels)
+    for _ in range(count):
+        lines = ["MOVEJ XYZPR(350, 0, 200, -90, 0)"]
+        for _ in range(rng.randint(2, 5)):
+            kind = rng.choice(["MOVES", "MOVEJ", "MOVES"])
+            x, y, z = rng.uniform(290, 400), rng.uniform(-100, 100), rng.uniform(150, 260)
+            zone = rng.choice(["ZONE FINE"] + [f"ZONE {rng.randint(1, 40)} mm"] * 3)
+            lines.append(f"{kind} XYZPR({x:.1f}, {y:.1f}, {z:.1f}, -90, 0) {zone}")
+        plan = check_source("\n".join(lines) + "\n", "random.robot", robot).plan
+        if plan is None or not plan.blends:
+            continue
+        planned += 1
+        blends += len(plan.blends)
+        data = collect(plan)
+        ratio = max([ratio] + [b.max_distance / b.used for b in plan.blends])
+        sampled = max(sampled, float((np.abs(data.qdd) / accel).max()))
+        per_period = max(per_period, float((np.abs(np.diff(data.qd, axis=0)) / plan.period / accel).max()))
+    return planned, blends, ratio, sampled, per_period
+
+
 def main() -> int:
     robot = default_robot()
     worst = 0.0
@@ -74,6 +105,12 @@ def main() -> int:
               f"{ratio:.3f} of the zone (<= 1)")
         print(f"  joint limits through the blends: velocity {v_use:.3f}, acceleration {a_use:.3f} "
               "of the limit (<= 1)")
+    count = int(sys.argv[1]) if len(sys.argv) > 1 else 120
+    planned, blends, ratio, sampled, per_period = random_programs(robot, count)
+    worst = max(worst, ratio, sampled)
+    print(f"{count} random programs with random zones: {planned} planned with {blends} blends; "
+          f"farthest {ratio:.3f} of the zone, accelerations at the setpoints {sampled:.3f} of the "
+          f"limit, over one period {per_period:.3f}")
     print("PASS" if worst <= 1.0 + 1e-9 else "FAIL: a bound is exceeded")
     return 0 if worst <= 1.0 + 1e-9 else 1
 

@@ -55,7 +55,7 @@ def assert_smooth(plan):
     step_qd = np.abs(np.diff(data.qd, axis=0))
     # The timing holds the accelerations at its grid points (every setpoint's qdd is inside, as
     # asserted above); the mean acceleration over one period may exceed them a little where the
-    # geometry turns fast between grid points (worst 1.029 over 120 random zone programs).
+    # geometry turns fast between grid points (`benchmarks/bench_zones.py`: 1.021 at most).
     assert (step_qd <= AMAX * period * 1.05 + 1e-9).all()
     mid = 0.5 * (data.qd[1:] + data.qd[:-1])
     assert np.abs(np.diff(data.q, axis=0) / period - mid).max() < 0.05
