@@ -36,6 +36,7 @@ RESYNC = 0.25  # s late: give up catching up and restart the schedule
 # fast (tests/controller/test_ramp_sampled.py). Where the plan itself is above it, the ramp holds
 # the rate until it can slow down inside the limit.
 RAMP_MARGIN = 0.93
+MAX_WAITS_LISTED = 100  # in-position waits a run's summary lists one by one (all are counted)
 
 
 class CommandError(Exception):
@@ -81,7 +82,10 @@ class Active:
     holding: int | None = None
     hold_start: int = 0  # `samples` when the hold began
     waited: set = field(default_factory=set)
-    waits: list = field(default_factory=list)
+    waits: list = field(default_factory=list)  # the first MAX_WAITS_LISTED, for the summary
+    wait_count: int = 0
+    wait_total: float = 0.0  # s
+    wait_timeouts: int = 0
 
 
 class LoopStats:
@@ -306,9 +310,13 @@ class Runner:
         if a.tip_error > band and held < timeout and a.intent == "run":
             return False
         point = a.trajectory.at_tick(a.holding)
-        a.waits.append({"line": point.line, "file": point.file, "wait_s": round(held, 6),
-                        "in_position": a.tip_error <= band,
-                        "tip_error_mm": round(a.tip_error * 1e3, 4)})
+        a.wait_count += 1
+        a.wait_total += held
+        a.wait_timeouts += a.tip_error > band
+        if len(a.waits) < MAX_WAITS_LISTED:
+            a.waits.append({"line": point.line, "file": point.file, "wait_s": round(held, 6),
+                            "in_position": a.tip_error <= band,
+                            "tip_error_mm": round(a.tip_error * 1e3, 4)})
         a.holding = None
         return True
 
@@ -338,8 +346,9 @@ class Runner:
                    "planned_s": round(a.trajectory.duration, 6),
                    "max_tip_error_mm": round(a.max_tip_error * 1e3, 4),
                    "max_joint_error_rad": round(a.max_joint_error, 6),
-                   "in_position_waits": a.waits,
-                   "in_position_wait_s": round(sum(w["wait_s"] for w in a.waits), 6)}
+                   "in_position_waits": a.waits, "in_position_wait_count": a.wait_count,
+                   "in_position_wait_s": round(a.wait_total, 6),
+                   "in_position_timeouts": a.wait_timeouts}
         last = self.stream.next_seq - 1
         self.log.update_run(a.run_id, status=status, reason=reason, ended=time.time(),
                             first_seq=a.first_seq, last_seq=last, duration_s=summary["duration_s"],
