@@ -114,8 +114,7 @@ def test_random_programs_with_zones_are_continuous_in_zone_and_in_limits(moves):
     # nothing is silently not blended: every zone is a blend or a W058/W059 at its line
     zoned = [i for i, line in enumerate(lines) if "FINE" not in line]
     flagged = {d.primary.span.line for d in checked.diagnostics if d.code in ("W058", "W059")}
-    blended = {plan.segments[0].instruction.origin.span.line * 0 + s.instruction.origin.span.line
-               for s in plan.segments if s.blend is not None}
+    blended = {s.instruction.origin.span.line for s in plan.segments if s.blend is not None}
     for i in zoned:
         line = i + 7  # 5 POS lines, the first MOVEJ, then 1-based
         assert line in blended or line in flagged, (line, lines)
