@@ -8,6 +8,8 @@ form of an expanded program and the check that the front end and the IR agree.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from typing import Any
 
 from . import ir
@@ -44,6 +46,9 @@ def _instruction(i: ir.Instruction) -> dict:
         data = {"op": "grip", "close": i.close}
     else:
         raise TypeError(f"not an IR instruction: {i!r}")
+    zone = getattr(i, "zone", 0.0)
+    if zone:  # only a fly-by zone is written: IR without zones reads as it did
+        data["zone"] = zone
     data["origin"] = {"span": i.origin.span.to_json(),
                       "chain": [{"kind": f.kind, "name": f.name, "span": f.span.to_json(),
                                  "iteration": f.iteration} for f in i.origin.chain]}
@@ -80,6 +85,12 @@ def program_from_json(data: dict) -> ir.Program:
 
 
 def _read_instruction(d: dict) -> ir.Instruction:
+    instruction = _read_plain(d)
+    zone = float(d.get("zone", 0.0))
+    return replace(instruction, zone=zone) if zone and hasattr(instruction, "zone") else instruction
+
+
+def _read_plain(d: dict) -> ir.Instruction:
     origin = ir.Origin(_span(d["origin"]["span"]),
                        tuple(ir.Frame(f["kind"], f["name"], _span(f["span"]), f["iteration"])
                              for f in d["origin"]["chain"]))
@@ -133,6 +144,11 @@ def program_to_source(program: ir.Program) -> str:
 
 
 def _line(i: ir.Instruction) -> str:
+    zone = getattr(i, "zone", 0.0)
+    return _plain_line(i) + (f" ZONE {_num(zone)} m" if zone else "")
+
+
+def _plain_line(i: ir.Instruction) -> str:
     if isinstance(i, ir.MoveJ):
         return f"MOVEJ {_source_target(i.target)}{_source_speed(i.speed)}"
     if isinstance(i, ir.MoveS):

@@ -445,3 +445,15 @@ def test_a_chained_move_slowed_by_a_joint_is_w033_as_on_its_own():
     chained = [d for d in check(text.format(" ZONE 5 mm")).diagnostics if d.code == "W033"]
     assert [d.primary.span.line for d in alone] == [d.primary.span.line for d in chained] == [8]
     assert chained[0].message == alone[0].message
+
+
+def test_zones_survive_the_ir_json_and_the_flat_source():
+    from lang.ir_json import program_from_json, program_to_json, program_to_source
+
+    program = check(PAIRS["movec_movej"]).result.program
+    again = program_from_json(program_to_json(program))
+    assert [getattr(i, "zone", 0.0) for i in again.instructions] == \
+        [getattr(i, "zone", 0.0) for i in program.instructions]
+    flat = check_source(program_to_source(program), "flat.robot", ROBOT)
+    assert flat.plan is not None and len(flat.plan.blends) == 1
+    assert flat.plan.blends[0].kinds == ("MOVEC", "MOVEJ")
