@@ -7,7 +7,10 @@ Formats (documented in docs/dryrun.md):
   gripper opening and source (file, line) of every point.
 - ROS: exactly a ROS 2 `trajectory_msgs/msg/JointTrajectory` as a message dictionary (header with
   stamp and frame_id, joint_names, points), no other key, so a message loader takes it as is.
-- NPZ: arrays time, q, qd, qdd (N x 5), gripper, instruction, file, line; files; joint_names.
+- NPZ: arrays time, q, qd, qdd (N x 5), gripper, instruction, file, line; files; joint_names;
+  with fly-by zones also `blend` (1 at the setpoints inside a blend), and the JSON's `robolang`
+  object a `blends` list (ticks, lines, zone). Setpoints through a blend carry the line of the
+  move whose zone it is, in every format.
 - Programs with digital I/O (SET, WAIT) also get, and only they (so every other export keeps
   its bytes): CSV columns `out_<n>` (0/1 per output used) and `wait_in` (the input a sample
   waits on, 0 if none); a JSON `robolang.io` section (each output change and each wait with
@@ -143,8 +146,29 @@ def write_json(handle, plan, program) -> None:
     io = io_trace(plan)
     if io is not None:
         extras["io"] = io.to_json(where)
+    if plan.blends:  # only with zones, so a program without stays byte for byte as it was
+        extras["blends"] = blend_table(plan, where)
     handle.write(json.dumps(extras))
     handle.write("}\n")
+
+
+def blend_table(plan, where) -> list[dict]:
+    """Each blend: the setpoints it spans (ticks, both ends included) and the lines it joins."""
+    out = []
+    for blend in plan.blends:
+        files, lines = where.of(np.array([blend.index, blend.next_index]))
+        out.append({"first_tick": blend.start_tick, "last_tick": blend.end_tick,
+                    "file": int(files[0]), "line": int(lines[0]), "next_line": int(lines[1]),
+                    "moves": " -> ".join(blend.kinds), "zone_m": blend.used})
+    return out
+
+
+def blend_mask(plan, n: int) -> np.ndarray:
+    """(n,) 1 at every setpoint inside a blend (after its first tick, up to its last), else 0."""
+    mask = np.zeros(n, dtype=np.int8)
+    for blend in plan.blends:
+        mask[blend.start_tick + 1:blend.end_tick + 1] = 1
+    return mask
 
 
 def write_npz(handle, plan, program) -> None:
@@ -158,6 +182,8 @@ def write_npz(handle, plan, program) -> None:
     io = io_trace(plan)
     if io is not None:
         arrays.update(_io_arrays(io, data))
+    if plan.blends:  # only with zones (see write_json)
+        arrays["blend"] = blend_mask(plan, data.time.size)
     write_npz_arrays(handle, arrays)
 
 

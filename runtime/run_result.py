@@ -52,6 +52,15 @@ class RunResult:
     robot: RobotModel | None = field(default=None, repr=False)  # the arm it ran on (not saved)
     #: The program's digital I/O (output changes, waits), None for a program without any
     io: IoTrace | None = field(default=None, repr=False)
+    #: In-position waits at FINE stops (runtime.sim.simulator.FineWait), in time order (not saved)
+    waits: tuple = field(default=(), repr=False)
+
+    def row_of(self, plan_tick: int, after_wait: bool = False) -> int:
+        """The row of the plan's setpoint `plan_tick` in this run (waits insert rows); with
+        `after_wait`, the row where the next instruction begins after a wait at that setpoint."""
+        rows = sum(w.ticks for w in self.waits
+                   if w.plan_tick < plan_tick or (after_wait and w.plan_tick == plan_tick))
+        return plan_tick + rows
 
     @property
     def simulated(self) -> bool:
@@ -110,7 +119,9 @@ class _Sources:
 def _sources(plan: Plan, program, instruction: np.ndarray) -> _Sources:
     """Each sample's file and line; without the program, its instructions are the plan's."""
     if program is None:
-        program = SimpleNamespace(files=(), instructions=[s.instruction for s in plan.segments])
+        # one instruction per index (a blend is a second segment of its move's instruction)
+        ordered = {s.index: s.instruction for s in plan.segments}
+        program = SimpleNamespace(files=(), instructions=[ordered[k] for k in sorted(ordered)])
     where = provenance(program)
     file, line = where.of(instruction)
     return _Sources(where.files, file, line, where.files[0])
@@ -129,9 +140,10 @@ def from_plan(plan: Plan, program=None) -> RunResult:
                      io=io_trace(plan))
 
 
-def from_arrays(plan: Plan, robot: RobotModel, program, arrays: dict[str, np.ndarray]) -> RunResult:
+def from_arrays(plan: Plan, robot: RobotModel, program, arrays: dict[str, np.ndarray],
+                waits: tuple = ()) -> RunResult:
     """A simulated result from the simulator's arrays (time, q_ref, qd_ref, q, qd, torque,
-    gripper_ref, gripper, instruction), with each sample's source."""
+    gripper_ref, gripper, instruction), with each sample's source and the in-position waits."""
     unknown = set(arrays) - {"time", "q_ref", "qd_ref", "q", "qd", "torque", "gripper_ref", "gripper",
                              "instruction"}
     if unknown:
@@ -142,7 +154,7 @@ def from_arrays(plan: Plan, robot: RobotModel, program, arrays: dict[str, np.nda
     return RunResult(tuple(robot.joint_names), arrays["time"], arrays["q_ref"], arrays["qd_ref"], where.line,
                      arrays["gripper_ref"], arrays["q"], arrays["qd"], arrays["torque"], arrays["gripper"],
                      where.files, where.file, where.script, arrays["instruction"], plan=plan, robot=robot,
-                     io=io_trace(plan))
+                     io=io_trace(plan), waits=waits)
 
 
 _ARRAYS = ("time", "q_ref", "qd_ref", "line", "gripper_ref", "q", "qd", "torque", "gripper", "file")

@@ -37,6 +37,7 @@ RESYNC = 0.25  # s late: give up catching up and restart the schedule
 # fast (tests/controller/test_ramp_sampled.py). Where the plan itself is above it, the ramp holds
 # the rate until it can slow down inside the limit.
 RAMP_MARGIN = 0.93
+MAX_WAITS_LISTED = 100  # in-position waits a run's summary lists one by one (all are counted)
 
 
 class CommandError(Exception):
@@ -79,6 +80,17 @@ class Active:
     waiting: WaitPoint | None = None  # the WAIT holding the arm
     waited: int = 0  # ticks it has held (not counting while paused)
     end_reason: str | None = None  # why a run stops by itself (a wait that ended off plan)
+    # FINE stops (on the tick grid): hold the target until the tip is within the robot file's
+    # in-position band or its timeout; `holding` is the tick held, `waits` what each took
+    in_position: bool = True
+    tip_error: float = 0.0  # m, of the last sample
+    holding: int | None = None
+    hold_start: int = 0  # `samples` when the hold began
+    fine_waited: set = field(default_factory=set)  # FINE ticks already held
+    waits: list = field(default_factory=list)  # the first MAX_WAITS_LISTED, for the summary
+    wait_count: int = 0
+    wait_total: float = 0.0  # s
+    wait_timeouts: int = 0
 
 
 class LoopStats:
@@ -240,6 +252,7 @@ class Runner:
         tip_error = float(np.linalg.norm(tips[0] - tips[1]))
         if active is not None:
             active.samples += 1
+            active.tip_error = tip_error
             active.max_tip_error = max(active.max_tip_error, tip_error)
             active.max_joint_error = max(active.max_joint_error, joint_error)
         if active is not None or self.tick % self.idle_every == 0:
@@ -276,6 +289,10 @@ class Runner:
             point = a.trajectory.at_tick(0)
             return point.q, point.dq * a.rate, point.ddq, point.gripper, point.line, point.file
         if a.tick is not None and a.rate == 1.0 and a.target == 1.0:
+            if a.holding is not None:  # in-position wait: the target again, at rest
+                point = a.trajectory.at_tick(a.tick)
+                zero = np.zeros_like(point.q)
+                return point.q, zero, zero, point.gripper, point.line, point.file
             a.tick += 1
             a.tau = a.tick * self.period
             self._io_due(a)
@@ -390,7 +407,34 @@ class Runner:
             line, file = a.waiting.line, a.waiting.file
         return point.q, zero, zero.copy(), point.gripper, line, file
 
+
+    def _in_position(self, a: Active) -> bool:
+        """False while a FINE stop holds the run at its target (on the tick grid only: after a
+        pause the run follows τ and a stop is not waited for)."""
+        if a.holding is None:
+            if not a.in_position or a.tick is None or a.tick in a.fine_waited \
+                    or a.tick not in a.trajectory.fine_ticks:
+                return True
+            a.holding, a.hold_start = a.tick, a.samples
+            a.fine_waited.add(a.tick)
+        band, timeout = self.robot.in_position.band, self.robot.in_position.timeout
+        held = (a.samples - a.hold_start) * self.period
+        if a.tip_error > band and held < timeout and a.intent == "run":
+            return False
+        point = a.trajectory.at_tick(a.holding)
+        a.wait_count += 1
+        a.wait_total += held
+        a.wait_timeouts += a.tip_error > band
+        if len(a.waits) < MAX_WAITS_LISTED:
+            a.waits.append({"line": point.line, "file": point.file, "wait_s": round(held, 6),
+                            "in_position": a.tip_error <= band,
+                            "tip_error_mm": round(a.tip_error * 1e3, 4)})
+        a.holding = None
+        return True
+
     def _after_sample(self, a: Active) -> None:
+        if not self._in_position(a):
+            return
         done = a.tau >= a.trajectory.duration - 1e-12 if a.tick is None else \
             a.tick >= a.trajectory.ticks
         done = done and a.waiting is None and a.io_next >= len(a.trajectory.io)
@@ -414,7 +458,10 @@ class Runner:
         summary = {"status": status, "duration_s": round(duration, 6), "samples": a.samples,
                    "planned_s": round(a.trajectory.duration, 6),
                    "max_tip_error_mm": round(a.max_tip_error * 1e3, 4),
-                   "max_joint_error_rad": round(a.max_joint_error, 6)}
+                   "max_joint_error_rad": round(a.max_joint_error, 6),
+                   "in_position_waits": a.waits, "in_position_wait_count": a.wait_count,
+                   "in_position_wait_s": round(a.wait_total, 6),
+                   "in_position_timeouts": a.wait_timeouts}
         last = self.stream.next_seq - 1
         self.log.update_run(a.run_id, status=status, reason=reason, ended=time.time(),
                             first_seq=a.first_seq, last_seq=last, duration_s=summary["duration_s"],
@@ -489,7 +536,8 @@ class Runner:
         if kind == "home" or c.args.get("homes"):
             self.homed = True  # the run starts by homing: from here on the position is known
         a = Active(c.args["run_id"], kind, trajectory,
-                   c.conn if c.args.get("bind", True) else None, self.tick + 1)
+                   c.conn if c.args.get("bind", True) else None, self.tick + 1,
+                   in_position=bool(c.args.get("in_position", True)))
         self.active = a
         self.state = "running"
         self.log.update_run(a.run_id, status="running", started=time.time(),

@@ -23,6 +23,7 @@ from lang import ir
 from lang.diagnostics import Diagnostic, Label, Severity
 from lang.source import Span
 
+from .blend import Blend, Chain, Window, plan_chains
 from .follow import FollowedPath
 from .motions import (ROTATION_LENGTH, Array, Hold, JointMotion, Motion, PathMotion, at_ticks,
                       fit_to_ticks)
@@ -53,10 +54,23 @@ class Segment:
     requested_speed: float | None = None  # m/s, MOVES/MOVEC
     reached_speed: float | None = None  # m/s, the path's top tool speed
     max_residual: float = 0.0  # rad, orientation projected along the path
+    #: A blend between two moves (runtime.motion.blend): `instruction` is the move whose zone
+    #: it flies by (its setpoints carry that line). None for every other segment.
+    blend: Blend | None = None
+    #: False where the segment hands over to a blend or from one to the next move while moving
+    #: (a fly-by); True where the arm is at rest at its end (every FINE move: in-position waits).
+    ends_at_rest: bool = True
 
     @property
     def end_tick(self) -> int:
         return self.start_tick + self.ticks
+
+    @property
+    def fine(self) -> bool:
+        """A move that ends at rest at its target (FINE, or a zone that was not flown by): where
+        the simulator and the controller wait until the arm is in position."""
+        return (self.ticks > 0 and self.ends_at_rest and self.blend is None
+                and isinstance(self.instruction, (ir.MoveJ, ir.MoveS, ir.MoveC, ir.Home)))
 
 
 @dataclass(frozen=True)
@@ -79,6 +93,7 @@ class Plan:
     segments: tuple[Segment, ...]
     period: float
     diagnostics: tuple[Diagnostic, ...] = field(default=())
+    blends: tuple[Blend, ...] = field(default=())  # every blend, in time order
 
     @property
     def ticks(self) -> int:
@@ -189,13 +204,15 @@ def _requested_speed(step: Step, robot: RobotModel) -> float:
     return _speed_fraction(step, override) * robot.max_cartesian_speed
 
 
-def _time_paths(steps: Sequence[Step], robot: RobotModel,
-                solver: Solver) -> dict[int, PathMotion | None]:
-    """Every MOVES/MOVEC path of the program timed in one batch (step index -> motion)."""
+def _time_paths(steps: Sequence[Step], robot: RobotModel, solver: Solver,
+                skip: frozenset[int] = frozenset()) -> dict[int, PathMotion | None]:
+    """Every MOVES/MOVEC path of the program timed in one batch (step index -> motion), but
+    those in `skip` (moves joined by blends, timed with their chain)."""
     # A path checked once for many loop passes (runtime.motion.targets replays it) is timed once too.
     first: dict[tuple[int, float], int] = {}
     same = {i: first.setdefault((id(step.path), _requested_speed(step, robot)), i)
-            for i, step in enumerate(steps) if isinstance(step.instruction, (ir.MoveS, ir.MoveC))}
+            for i, step in enumerate(steps)
+            if isinstance(step.instruction, (ir.MoveS, ir.MoveC)) and i not in skip}
     work: dict[int, _PathWork | None] = {}
     for i in set(same.values()):
         followed = steps[i].path
@@ -223,6 +240,15 @@ def _slowed(segment: Segment, motion: PathMotion, robot: RobotModel) -> Diagnost
         return None
     peak = int(np.argmax(motion.timing.s_dot))
     code = int(motion.timing.limiting[peak])
+    where = float(motion.timing.s[peak] / motion.scale * 100)  # the timing's (refined) grid
+    return _w033(segment, code, where, robot)
+
+
+def _w033(segment: Segment, code: int, where: float, robot: RobotModel) -> Diagnostic | None:
+    """W033 for a move whose top speed `segment.reached_speed` was capped by limit `code` at
+    `where` percent of its path (None when that is not a joint velocity limit)."""
+    reached, requested = segment.reached_speed, segment.requested_speed
+    assert reached is not None and requested is not None
     if code <= 0 or code > robot.dof:  # acceleration-bound: a short move, not a slowed one
         return None
     instruction = segment.instruction
@@ -232,7 +258,6 @@ def _slowed(segment: Segment, motion: PathMotion, robot: RobotModel) -> Diagnost
     allowed = math.floor(reached * 1000)
     percent = math.floor(allowed / (robot.max_cartesian_speed * 1000) * 1000) / 10
     joint = robot.joints[code - 1]
-    where = float(motion.timing.s[peak] / motion.scale * 100)  # the timing's (refined) grid
     help_text = (f"the joints allow {allowed} mm/s on this path: ask for that "
                  f"(`SPEED {allowed} mm/s` on the move, or SPEED {percent:g}, which is "
                  f"{round(percent * robot.max_cartesian_speed * 10, 1):g} mm/s) to get a steady "
@@ -240,7 +265,7 @@ def _slowed(segment: Segment, motion: PathMotion, robot: RobotModel) -> Diagnost
     return Diagnostic(
         "W033", Severity.WARNING,
         f"path slowed to {allowed} mm/s of the requested "
-        f"{segment.requested_speed * 1000:.0f} mm/s by joint {code} ({joint.name})'s velocity limit",
+        f"{requested * 1000:.0f} mm/s by joint {code} ({joint.name})'s velocity limit",
         Label(instruction.target.span, f"top speed at {where:.0f}% of the path"),
         (Label(instruction.origin.span, "in this command"),),
         (f"limited by the {describe_limit(code, robot.dof)} "
@@ -250,7 +275,10 @@ def _slowed(segment: Segment, motion: PathMotion, robot: RobotModel) -> Diagnost
 
 def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
                options: PlanOptions | None = None) -> Plan:
-    """Time every step; `steps` must come from a resolution without errors."""
+    """Time every step; `steps` must come from a resolution without errors.
+
+    Moves joined by fly-by zones are timed together (runtime.motion.blend): each becomes a
+    shortened move segment, with a blend segment between it and the next."""
     from kinematics import Solver
 
     options = options or PlanOptions()
@@ -262,9 +290,31 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
     slowed_at: dict[Span, list[Diagnostic]] = {}  # span -> W033s: a line run many times is reported once
     if not all(step.ok for step in steps):
         raise ValueError("a step failed its check; plan only checked programs")
-    paths = _time_paths(steps, robot, solver)
+    speeds = {i: _requested_speed(step, robot) for i, step in enumerate(steps)
+              if isinstance(step.instruction, (ir.MoveS, ir.MoveC))}
+    chained = plan_chains(steps, robot, speeds)
+    if any(d.is_error for d in chained.diagnostics):
+        return Plan(robot, (), period, chained.diagnostics)
+    members = {i: (chain, k) for chain in chained.chains for k, i in enumerate(chain.steps)}
+    cuts = {id(chain): _chain_ticks(chain, period) for chain in chained.chains}
+    blends: list[Blend] = []
+    paths = _time_paths(steps, robot, solver, skip=frozenset(members))
     for index, step in enumerate(steps):
         instruction = step.instruction
+        if index in members:
+            chain, k = members[index]
+            residual = step.path.max_residual if step.path is not None else 0.0
+            made = _chain_segments(chain, k, cuts[id(chain)], tick, gripper, speeds, residual,
+                                   period)
+            slowed = _slowed_in_chain(made[0], chain, k, robot)
+            if slowed is not None:
+                slowed_at.setdefault(slowed.primary.span, []).append(slowed)
+            segments.extend(made)
+            blends.extend(m.blend for m in made if m.blend is not None)
+            tick = made[-1].end_tick
+            if tick * period > MAX_PROGRAM_SECONDS:
+                return Plan(robot, tuple(segments), period, (_too_long(instruction, tick * period),))
+            continue
         requested = reached = None
         residual = 0.0
         grip_end = gripper
@@ -301,7 +351,74 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
         gripper = grip_end
         if tick * period > MAX_PROGRAM_SECONDS:
             return Plan(robot, tuple(segments), period, (_too_long(instruction, tick * period),))
-    return Plan(robot, tuple(segments), period, tuple(_once_per_line(slowed_at)))
+    return Plan(robot, tuple(segments), period,
+                tuple(_once_per_line(slowed_at)) + chained.diagnostics, tuple(blends))
+
+
+def _slowed_in_chain(segment: Segment, chain: Chain, k: int, robot: RobotModel) -> Diagnostic | None:
+    """W033 for a MOVES/MOVEC of a chain whose top speed a joint velocity limit capped, as for a
+    move on its own (the blends are left out: a corner may slow the tool, W057 says so)."""
+    if segment.requested_speed is None or segment.reached_speed is None \
+            or segment.reached_speed >= SLOWED * segment.requested_speed:
+        return None
+    s0 = chain.boundaries[2 * k - 1] if k else 0.0
+    s1 = chain.boundaries[2 * k]
+    timing = chain.motion.timing
+    inside = np.flatnonzero((timing.s >= s0) & (timing.s <= s1))
+    if inside.size == 0 or s1 <= s0:
+        return None
+    peak = int(inside[np.argmax(timing.s_dot[inside])])
+    where = float((timing.s[peak] - s0) / (s1 - s0) * 100)  # of the part of the move flown
+    return _w033(segment, int(timing.limiting[peak]), where, robot)
+
+
+def _chain_ticks(chain: Chain, period: float) -> tuple[Motion, list[int]]:
+    """The chain's motion on whole ticks, and the tick that ends each of its parts (moves and
+    blends alternately)."""
+    motion, ticks = fit_to_ticks(chain.motion, period)
+    scale = ticks * period / chain.motion.duration if chain.motion.duration > 0 else 0.0
+    times = chain.motion.time_at(np.asarray(chain.boundaries)) * scale
+    # a move hands over at the first tick inside its blend, a blend at the last tick inside
+    # it: every setpoint of a blend segment lies on the blend (within its zone)
+    ends = [min(ticks, math.ceil(t / period - 1e-9) if k % 2 == 0 else math.floor(t / period + 1e-9))
+            for k, t in enumerate(times)]
+    ends[-1] = ticks
+    for k in range(1, len(ends)):
+        ends[k] = max(ends[k], ends[k - 1])
+    return motion, ends
+
+
+def _chain_segments(chain: Chain, k: int, cut: tuple[Motion, list[int]], tick: int,
+                    gripper: float, speeds: dict[int, float], residual: float,
+                    period: float) -> list[Segment]:
+    """Move k of the chain (shortened) and the blend after it, unless it is the last; `tick` is
+    where the move begins. Each is a `Window` of the chain's one motion on the tick grid."""
+    motion, ends = cut
+    begin = ends[2 * k - 1] if k else 0
+    origin = tick - begin  # the chain's first tick
+    parts: list[tuple[int, int, Blend | None]] = [(begin, ends[2 * k], None)]
+    if k < len(chain.blends):
+        parts.append((ends[2 * k], ends[2 * k + 1], chain.blends[k]))
+    index = chain.steps[k]
+    instruction = chain.instructions[k]
+    last = k == len(chain.steps) - 1
+    out = []
+    for start, end, blend in parts:
+        ticks = end - start
+        window = Window(motion, start * period, ticks * period) if ticks else None
+        requested = reached = None
+        if blend is not None:
+            blend = replace(blend, start_tick=origin + start, end_tick=origin + end)
+        elif index in speeds:
+            requested = speeds[index]
+            s0 = chain.boundaries[2 * k - 1] if k else 0.0
+            timing = chain.motion.timing
+            inside = (timing.s >= s0) & (timing.s <= chain.boundaries[2 * k])
+            reached = float(np.max(timing.s_dot[inside])) * requested if inside.any() else 0.0
+        out.append(Segment(index, instruction, origin + start, ticks, window, gripper, gripper,
+                           requested, reached, residual if blend is None else 0.0, blend,
+                           ends_at_rest=last and blend is None))
+    return out
 
 
 def _too_long(instruction: ir.Instruction, seconds: float) -> Diagnostic:
