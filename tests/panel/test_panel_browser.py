@@ -324,7 +324,7 @@ def test_without_the_controllers_token_the_page_is_read_only_and_with_it_sends(
         browser, controllers, panels, shots, tmp_path):
     secret = tmp_path / "token"
     secret.write_text("s3cret-for-the-arm\n")
-    controller = controllers(time_scale=2, token_file=str(secret))
+    controller = controllers(time_scale=1, token_file=str(secret))  # 12.8 s: still running at Stop
     watcher = panels(controller.address)  # no token: it may watch, not command
     operator = panels(controller.address, env={"ROBOLANG_CONTROLLER_TOKEN": "s3cret-for-the-arm"})
     page, errors = open_panel(browser, watcher)
