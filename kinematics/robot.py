@@ -7,6 +7,7 @@ the derived quantities that several phases need.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 
@@ -144,19 +145,19 @@ class RobotModel:
     def joint_names(self) -> tuple[str, ...]:
         return tuple(j.name for j in self.joints)
 
-    @property
+    @functools.cached_property  # asked per move and sample: built once
     def lower(self) -> tuple[float, ...]:
         return tuple(j.lower for j in self.joints)
 
-    @property
+    @functools.cached_property  # asked per move and sample: built once
     def upper(self) -> tuple[float, ...]:
         return tuple(j.upper for j in self.joints)
 
-    @property
+    @functools.cached_property  # asked per move and sample: built once
     def max_speeds(self) -> tuple[float, ...]:
         return tuple(j.max_speed for j in self.joints)
 
-    @property
+    @functools.cached_property  # asked per move and sample: built once
     def max_accels(self) -> tuple[float, ...]:
         return tuple(j.max_accel for j in self.joints)
 

@@ -229,7 +229,7 @@ def _time_prepared(prepared) -> list[PathTiming]:
                 k = chunk[0]
                 out[k] = _finish(prepared[k], _passes(_stage_constraints(*prepared[k][1:])))
                 continue
-            stages = [_stage_constraints(*prepared[k][1:]) for k in chunk]
+            stages = _stages_of_chunk([prepared[k] for k in chunk])
             for k, result in zip(chunk, _passes_batch(stages)):
                 out[k] = _finish(prepared[k], result)
     return out
@@ -309,28 +309,67 @@ class _Stages:
 
 
 def _stage_constraints(ds, a, b, vmax, amax, cap, ap) -> _Stages:
-    """The linear constraints of every stage in (u, x) (see the module docstring)."""
+    """The linear constraints of every stage of one path in (u, x) (see the module docstring)."""
+    K, n = ds.size, vmax.size
+    return _stage_rows(ds, a[:-1], a[1:], b[:-1], b[1:], vmax, np.broadcast_to(amax, (K, n)), cap,
+                       None if ap is None else np.full((K, 1), ap))
+
+
+def _stages_of_chunk(chunk: list) -> list[_Stages]:
+    """`_stage_constraints` of many prepared paths (same joint count and constraint set) in one
+    set of row-wise numpy steps over all their stages: the same values, row for row, without
+    the per-path overhead of some forty small numpy calls (a program has thousands of paths)."""
+    if len(chunk) == 1:
+        return [_stage_constraints(*chunk[0][1:])]
+    counts = [p[1].size for p in chunk]
+    ds = np.concatenate([p[1] for p in chunk])
+    a_lo = np.concatenate([p[2][:-1] for p in chunk])
+    a_hi = np.concatenate([p[2][1:] for p in chunk])
+    b_lo = np.concatenate([p[3][:-1] for p in chunk])
+    b_hi = np.concatenate([p[3][1:] for p in chunk])
+    vmax = np.repeat(np.array([p[4] for p in chunk]), counts, axis=0)
+    amax = np.repeat(np.array([p[5] for p in chunk]), counts, axis=0)
+    cap = np.repeat(np.array([p[6] for p in chunk]), counts)[:, None]
+    ap = None if chunk[0][7] is None else np.repeat(np.array([p[7] for p in chunk]), counts)[:, None]
+    rows = _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap)
+    out, start = [], 0
+    for k in counts:
+        end = start + k
+        out.append(_Stages(rows.ds[start:end], rows.xs[start:end], rows.xs_code[start:end], rows.code,
+                           rows.dyn_A[start:end], rows.dyn_B[start:end], rows.fw_G[start:end],
+                           rows.fw_H[start:end]))
+        start = end
+    return out
+
+
+def _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap) -> _Stages:
+    """The constraint rows of stages given row-wise: ds (K,), dq/ds and d²q/ds² at each stage's
+    start (`a_lo`, `b_lo`) and end (`a_hi`, `b_hi`), (K, n); the limits per row or shared:
+    vmax (n,) or (K, n), amax (K, n), cap a scalar or (K, 1), ap None or (K, 1)."""
     K = ds.size
-    n = vmax.size
+    n = a_lo.shape[1]
     two_ds = 2.0 * ds[:, None]
 
-    # Velocity ceiling at every grid point: x <= min(cap², (v_k / |dq_k/ds|)²).
+    # Velocity ceiling at every stage's start point: x <= min(cap², (v_k / |dq_k/ds|)²).
     with np.errstate(divide="ignore", over="ignore"):
-        xv_joint = np.where(a != 0.0, (vmax / np.abs(a)) ** 2, np.inf)
+        xv_joint = np.where(a_lo != 0.0, (vmax / np.abs(a_lo)) ** 2, np.inf)
     kv = np.argmin(xv_joint, axis=1)
-    xv_j = xv_joint[np.arange(K + 1), kv]
-    xv = np.minimum(xv_j, cap * cap)
-    xv_code = np.where(xv_j < cap * cap, kv + 1, LIMIT_PATH_SPEED)
+    xv_j = xv_joint[np.arange(K), kv]
+    cap2 = cap * cap
+    if np.ndim(cap2):
+        cap2 = cap2[:, 0]
+    xv = np.minimum(xv_j, cap2)
+    xv_code = np.where(xv_j < cap2, kv + 1, LIMIT_PATH_SPEED)
 
     # Constraint lines per stage i: -γ <= α u + β x <= γ, normalised to α >= 0.
-    alpha = [a[:-1], a[1:] + two_ds * b[1:]]  # at s_i, and at s_{i+1} with x_{i+1} = x + 2Δu
-    beta = [b[:-1], b[1:]]
-    gamma = [np.broadcast_to(amax, (K, n))] * 2
+    alpha = [a_lo, a_hi + two_ds * b_hi]  # at s_i, and at s_{i+1} with x_{i+1} = x + 2Δu
+    beta = [b_lo, b_hi]
+    gamma = [amax] * 2
     line_code = [-(np.arange(n) + 1)] * 2
     if ap is not None:
         alpha.append(np.ones((K, 1)))
         beta.append(np.zeros((K, 1)))
-        gamma.append(np.full((K, 1), ap))
+        gamma.append(ap)
         line_code.append(np.array([n + 1]))
     al, be, ga = (np.concatenate(m, axis=1) for m in (alpha, beta, gamma))
     code = np.concatenate(line_code)
@@ -344,23 +383,18 @@ def _stage_constraints(ds, a, b, vmax, amax, cap, ap) -> _Stages:
 
     # Static x bound: every (lower j, upper l) pair gives c x <= d with
     # c = al_j be_l - al_l be_j,  d = ga_j al_l + ga_l al_j  (d >= 0 because (0, 0) is feasible).
+    pair_min, jl = _tightest_pairs(al, be, ga, lo_al, lo_be, lo_ga)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        c = lo_al[:, :, None] * be[:, None, :] - al[:, None, :] * lo_be[:, :, None]
-        d = lo_ga[:, :, None] * al[:, None, :] + ga[:, None, :] * lo_al[:, :, None]
-        pair = np.where(c > 0.0, d / np.where(c > 0.0, c, 1.0), np.inf)
         # Lines with α = 0 are plain x bounds: |β| x <= γ.
         direct = np.where((al == 0.0) & (be != 0.0), ga / np.abs(be), np.inf)
     m_up = al.shape[1]
-    flat = pair.reshape(K, -1)
-    jl = np.argmin(flat, axis=1)
-    pair_min = flat[np.arange(K), jl]
     j_idx, l_idx = np.divmod(jl, m_up)
     # Label a pair by its lower row's constraint, or the upper's when the lower is x_{i+1} >= 0.
     pair_code = np.where(j_idx == m_up, code[l_idx], code[np.minimum(j_idx, m_up - 1)])
     kd = np.argmin(direct, axis=1)
     direct_min = direct[np.arange(K), kd]
-    xs = xv[:-1].copy()
-    xs_code = xv_code[:-1].copy()
+    xs = xv
+    xs_code = xv_code
     for cand, cc in ((pair_min, pair_code), (direct_min, code[kd])):
         better = cand < xs
         xs[better] = cand[better]
@@ -381,6 +415,33 @@ def _stage_constraints(ds, a, b, vmax, amax, cap, ap) -> _Stages:
         fw_H = np.where(up_ok, be / safe_al, 0.0)
 
     return _Stages(ds, xs, xs_code, code, dyn_A, dyn_B, fw_G, fw_H)
+
+
+# Stage rows per block of the pairwise bound: its (rows, m + 1, m) temporaries stay in cache.
+PAIR_BLOCK = 1024
+
+
+def _tightest_pairs(al, be, ga, lo_al, lo_be, lo_ga) -> tuple[np.ndarray, np.ndarray]:
+    """Per stage, the smallest pairwise bound d / c over (lower j, upper l) with c > 0 (inf where
+    none) and its flat index j * m + l: a block of rows at a time, with in-place products, so
+    the (K, m + 1, m) arrays never leave the cache (the same values as whole-array numpy)."""
+    K, m = al.shape
+    pair_min = np.empty(K)
+    jl = np.empty(K, dtype=np.intp)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for r0 in range(0, K, PAIR_BLOCK):
+            r1 = min(r0 + PAIR_BLOCK, K)
+            c = lo_al[r0:r1, :, None] * be[r0:r1, None, :]
+            c -= al[r0:r1, None, :] * lo_be[r0:r1, :, None]
+            d = lo_ga[r0:r1, :, None] * al[r0:r1, None, :]
+            d += ga[r0:r1, None, :] * lo_al[r0:r1, :, None]
+            pair = np.full(c.shape, np.inf)
+            np.divide(d, c, out=pair, where=c > 0.0)
+            flat = pair.reshape(r1 - r0, -1)
+            best = np.argmin(flat, axis=1)
+            jl[r0:r1] = best
+            pair_min[r0:r1] = flat[np.arange(r1 - r0), best]
+    return pair_min, jl
 
 
 def _passes(st: _Stages):

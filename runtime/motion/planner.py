@@ -24,6 +24,7 @@ from lang.diagnostics import Diagnostic, Label, Severity
 from lang.source import Span
 
 from .follow import FollowedPath
+from .gradients import path_derivatives
 from .motions import (ROTATION_LENGTH, Array, Hold, JointMotion, Motion, PathMotion, at_ticks,
                       fit_to_ticks)
 from .path_timing import PathTiming, PathTimingProblem, describe_limit, plan_path_timings
@@ -149,21 +150,17 @@ class _PathWork:
     problem: PathTimingProblem
 
 
-def _path_work(robot: RobotModel, followed: FollowedPath, tool_speed: float) -> _PathWork | None:
-    """The path's timing problem, or None for a zero-length move (nothing to do)."""
-    path = followed.path
-    length, angle = path.length, path.angle
-    scale = max(length, ROTATION_LENGTH * angle)
-    if scale < ZERO_PATH:
-        return None
-    s = followed.u * scale
+def _path_scale(followed: FollowedPath) -> float | None:
+    """The path parameter's length scale, or None for a zero-length move (nothing to time)."""
+    scale = max(followed.path.length, ROTATION_LENGTH * followed.path.angle)
+    return None if scale < ZERO_PATH else scale
+
+
+def _path_work(robot: RobotModel, followed: FollowedPath, tool_speed: float, scale: float,
+               s: np.ndarray, dq: np.ndarray, d2q: np.ndarray) -> _PathWork:
+    """The path's timing problem, from its grid s and dq/ds, d²q/ds² along it."""
+    length = followed.path.length
     joints = followed.joints
-    if len(s) > 2:
-        dq = np.gradient(joints, s, axis=0, edge_order=2)
-        d2q = np.gradient(dq, s, axis=0, edge_order=2)
-    else:
-        dq = np.zeros_like(joints)
-        d2q = np.zeros_like(joints)
     cap = tool_speed * scale / length if length > 0 else 1e6
     problem = PathTimingProblem(
         s=s, q=joints, dq_ds=dq, d2q_ds2=d2q,
@@ -196,17 +193,29 @@ def _time_paths(steps: Sequence[Step], robot: RobotModel,
     first: dict[tuple[int, float], int] = {}
     same = {i: first.setdefault((id(step.path), _requested_speed(step, robot)), i)
             for i, step in enumerate(steps) if isinstance(step.instruction, (ir.MoveS, ir.MoveC))}
-    work: dict[int, _PathWork | None] = {}
+    scales: dict[int, float | None] = {}
     for i in set(same.values()):
         followed = steps[i].path
         assert followed is not None  # a checked MOVES/MOVEC has its path
-        work[i] = _path_work(robot, followed, _requested_speed(steps[i], robot))
+        scales[i] = _path_scale(followed)
+    timed = [(i, scale) for i, scale in scales.items() if scale is not None]
+    grids = [_path(steps[i]).u * scale for i, scale in timed]
+    dq, d2q = path_derivatives([_path(steps[i]).joints for i, _ in timed], grids)
+    work: dict[int, _PathWork | None] = {i: None for i in scales}
+    for k, (i, scale) in enumerate(timed):
+        work[i] = _path_work(robot, _path(steps[i]), _requested_speed(steps[i], robot), scale,
+                             grids[k], dq[k], d2q[k])
     pending = [(i, w) for i, w in work.items() if w is not None]
     timings = plan_path_timings([w.problem for _, w in pending])
     motions: dict[int, PathMotion | None] = {i: None for i in work}
     for (i, w), timing in zip(pending, timings):
         motions[i] = _path_motion(w, timing, solver)
     return {i: motions[j] for i, j in same.items()}
+
+
+def _path(step: Step) -> FollowedPath:
+    assert step.path is not None  # a checked MOVES/MOVEC has its path
+    return step.path
 
 
 def _top_tool_speed(motion: PathMotion) -> float:

@@ -1,0 +1,78 @@
+"""dq/ds and d²q/ds² of many sampled paths at once, equal bit for bit to `np.gradient`.
+
+The planner differentiates every MOVES/MOVEC path's joints along its grid (second-order
+differences, `edge_order=2`). Called once per path that is two small numpy calls each of some
+twenty steps; a program has thousands of paths. Here all paths are stacked and each step runs
+once over all their rows, with numpy's own formulas in numpy's own order of operations
+(including its switch to the uniform-spacing formula when a grid's steps are all equal), so the
+results are the same floats.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+
+def path_derivatives(joints: Sequence[np.ndarray], grids: Sequence[np.ndarray]
+                     ) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """dq/ds and d²q/ds² along each path (joints (K, n) on grid s (K,)): `np.gradient` twice,
+    second order; zeros for a path of two samples (a line needs no curvature)."""
+    curved = [k for k, s in enumerate(grids) if s.size > 2]
+    dq = [np.zeros_like(q) for q in joints]
+    d2q = [np.zeros_like(q) for q in joints]
+    first = gradients([joints[k] for k in curved], [grids[k] for k in curved])
+    second = gradients(first, [grids[k] for k in curved])
+    for k, d1, d2 in zip(curved, first, second):
+        dq[k], d2q[k] = d1, d2
+    return dq, d2q
+
+
+def gradients(values: Sequence[np.ndarray], grids: Sequence[np.ndarray]) -> list[np.ndarray]:
+    """`np.gradient(v, s, axis=0, edge_order=2)` for each (v (K, n), s (K,)) pair, K >= 3."""
+    if not values:
+        return []
+    counts = np.array([s.size for s in grids])
+    if counts.min() < 3:
+        raise ValueError("each path needs at least 3 samples for second-order differences")
+    f = np.concatenate(values)
+    s = np.concatenate(grids)
+    starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
+    ends = starts + counts - 1
+    dx = np.diff(s)  # across a boundary between paths: unused
+    first_dx = dx[starts]
+    # numpy takes a grid whose steps all equal its first as uniform (the scalar formulas)
+    same = dx == np.repeat(first_dx, counts)[:-1]
+    same[ends[:-1]] = True  # the step from one path into the next is not one of either's
+    uniform = np.logical_and.reduceat(same, starts)
+    out = np.empty_like(f)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        dx1, dx2 = dx[:-1], dx[1:]
+        a = (-(dx2) / (dx1 * (dx1 + dx2)))[:, None]
+        b = ((dx2 - dx1) / (dx1 * dx2))[:, None]
+        c = (dx1 / (dx2 * (dx1 + dx2)))[:, None]
+        out[1:-1] = a * f[:-2] + b * f[1:-1] + c * f[2:]
+        rows = np.flatnonzero(np.repeat(uniform, counts)[1:-1]) + 1
+        if rows.size:
+            step = np.repeat(first_dx, counts)[rows][:, None]
+            out[rows] = (f[rows + 1] - f[rows - 1]) / (2. * step)
+        _edges(out, f, dx, starts, ends, uniform)
+    return np.split(out, starts[1:])
+
+
+def _edges(out: np.ndarray, f: np.ndarray, dx: np.ndarray, starts: np.ndarray, ends: np.ndarray,
+           uniform: np.ndarray) -> None:
+    """numpy's second-order one-sided differences at both ends of every path."""
+    u = uniform[:, None]
+    h = dx[starts][:, None]
+    dx1, dx2 = dx[starts][:, None], dx[starts + 1][:, None]
+    a = np.where(u, -1.5 / h, -(2. * dx1 + dx2) / (dx1 * (dx1 + dx2)))
+    b = np.where(u, 2. / h, (dx1 + dx2) / (dx1 * dx2))
+    c = np.where(u, -0.5 / h, - dx1 / (dx2 * (dx1 + dx2)))
+    out[starts] = a * f[starts] + b * f[starts + 1] + c * f[starts + 2]
+    dx1, dx2 = dx[ends - 2][:, None], dx[ends - 1][:, None]
+    a = np.where(u, 0.5 / h, (dx2) / (dx1 * (dx1 + dx2)))
+    b = np.where(u, -2. / h, - (dx2 + dx1) / (dx1 * dx2))
+    c = np.where(u, 1.5 / h, (2. * dx2 + dx1) / (dx2 * (dx1 + dx2)))
+    out[ends] = a * f[ends - 2] + b * f[ends - 1] + c * f[ends]
