@@ -99,13 +99,17 @@ def _first_jump(geometry: ArmGeometry, track: np.ndarray, midpoints: np.ndarray,
         return None, 0.0, 0.0
     base_step = np.abs(np.diff(track[0]))
     turns_on_axis = (on_axis[:-1] | on_axis[1:]) & (base_step > JUMP_ANGLE)
+    k = track.shape[1]
     middle = 0.5 * (track[:, :-1] + track[:, 1:])
     deviation = np.linalg.norm(tip_positions(geometry, middle.T) - midpoints, axis=1)
-    frames = tool_rotations(track[0], track[1] + track[2] + track[3], track[4])
-    mid_frames = tool_rotations(middle[0], middle[1] + middle[2] + middle[3], middle[4])
-    to_start = rotation_angles(frames[:-1], mid_frames)
-    to_end = rotation_angles(mid_frames, frames[1:])
-    detour = to_start + to_end - rotation_angles(frames[:-1], frames[1:])
+    # the samples' and the midpoints' frames in one call, the three angles in another
+    both = np.concatenate((track, middle), axis=1)
+    frames = tool_rotations(both[0], both[1] + both[2] + both[3], both[4])
+    ends, mid_frames = frames[:k], frames[k:]
+    angles = rotation_angles(np.concatenate((ends[:-1], mid_frames, ends[:-1])),
+                             np.concatenate((mid_frames, ends[1:], ends[1:])))
+    to_start, to_end, direct = angles[:k - 1], angles[k - 1:2 * k - 2], angles[2 * k - 2:]
+    detour = to_start + to_end - direct
     jumps = (deviation > JUMP_TOLERANCE) | (detour > JUMP_ANGLE) | turns_on_axis
     if not jumps.any():
         return None, 0.0, 0.0

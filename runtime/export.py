@@ -25,6 +25,7 @@ import numpy as np
 from .atomic import open_output
 from .npz import write_npz as write_npz_arrays
 from .provenance import provenance
+from .row_cache import RowTexts
 from .motion.setpoints import collect, iter_blocks
 
 FORMATS = ("csv", "json", "ros", "npz")
@@ -37,24 +38,43 @@ def format_for(path: str) -> str | None:
 
 
 def write_csv(handle, plan, program) -> None:
-    """One `%` format per block (the row template repeated): the same text as `format(x, ".12g")`
-    value by value (both are CPython's printf-style `g` conversion), at one call per block
-    instead of one per value."""
+    """`%` formats per block (row templates repeated): the same text as `format(x, ".12g")` value
+    by value (both are CPython's printf-style `g` conversion), at one call per block instead of
+    one per value. The joint and gripper columns of a block that comes again (a REPEAT's next
+    pass) are formatted once (`RowTexts`); time and source are formatted per row around them."""
     where = provenance(program)
     files = [csv_text(f) for f in where.files]
     names = plan.robot.joint_names
     header = (["time_s", "file", "line", "instruction"] + [f"{n}_rad" for n in names]
               + [f"{n}_rad_s" for n in names] + [f"{n}_rad_s2" for n in names] + ["gripper_m"])
     handle.write(",".join(header) + "\n")
-    row = ",".join(["%.12g", "%s", "%d", "%d"] + ["%.12g"] * (3 * len(names) + 1)) + "\n"
+    values = RowTexts(_csv_values(len(names)))
     for block in iter_blocks(plan):
+        if not len(block):
+            handle.write("\n")
+            continue
+        rest = values.rows(block.q, block.qd, block.qdd, block.gripper)
         index = block.instruction
-        columns = ([block.time.tolist(), [files[f] for f in where.file[index].tolist()],
-                    where.line[index].tolist(), index.tolist()]
-                   + np.concatenate((block.q, block.qd, block.qdd), axis=1).T.tolist()
-                   + [block.gripper.tolist()])
-        values = tuple(chain.from_iterable(zip(*columns)))
-        handle.write(row * len(block) % values if len(block) else "\n")
+        first = int(index[0])
+        if (index == first).all():  # a block is one instruction: its source columns are constant
+            source = f"{files[int(where.file[first])]},{int(where.line[first])},{first}".replace("%", "%%")
+            row = "%.12g," + source + ",%s\n"
+            handle.write(row * len(block) % tuple(chain.from_iterable(zip(block.time.tolist(), rest))))
+            continue
+        columns = [block.time.tolist(), [files[f] for f in where.file[index].tolist()],
+                   where.line[index].tolist(), index.tolist(), rest]
+        handle.write("%.12g,%s,%d,%d,%s\n" * len(block) % tuple(chain.from_iterable(zip(*columns))))
+
+
+def _csv_values(dof: int):
+    """The CSV text of the joint and gripper columns, one string per row."""
+    row = ",".join(["%.12g"] * (3 * dof + 1))
+
+    def render(arrays) -> list[str]:
+        q, qd, qdd, gripper = arrays
+        columns = np.concatenate((q, qd, qdd), axis=1).T.tolist() + [gripper.tolist()]
+        return ("\n".join([row] * len(gripper)) % tuple(chain.from_iterable(zip(*columns)))).split("\n")
+    return render
 
 
 def csv_text(text: str) -> str:
@@ -64,26 +84,36 @@ def csv_text(text: str) -> str:
     return text
 
 
-def _point_template(dof: int) -> str:
+def _point_template(dof: int) -> tuple[str, str]:
     """One JointTrajectoryPoint exactly as `json.dumps` writes its dictionary, with `%r` for the
-    floats (json writes finite floats with float.__repr__) and `%d` for the stamp."""
+    floats (json writes finite floats with float.__repr__) and `%d` for the stamp: the part
+    up to the stamp's seconds, and the rest."""
     vector = "[" + ", ".join(["%r"] * dof) + "]"
     return ('{"positions": ' + vector + ', "velocities": ' + vector + ', "accelerations": ' + vector
-            + ', "effort": [], "time_from_start": {"sec": %d, "nanosec": %d}}')
+            + ', "effort": [], "time_from_start": {"sec": ', '%d, "nanosec": %d}}')
 
 
-def _points_text(block, nanos_per_tick: int, template: str) -> str:
-    """The block's points, comma-separated: one `%` format for the block when every value is
-    finite; otherwise `json.dumps` point by point (it spells NaN and Infinity its own way)."""
+def _point_values(template: str):
+    """The text of each point up to its stamp, one string per row."""
+    def render(arrays) -> list[str]:
+        columns = np.concatenate(arrays, axis=1).T.tolist()
+        return ("\n".join([template] * len(arrays[0])) % tuple(chain.from_iterable(zip(*columns)))).split("\n")
+    return render
+
+
+def _points_text(block, nanos_per_tick: int, stamp: str, values: RowTexts) -> str:
+    """The block's points, comma-separated: `%` formats per block when every value is finite,
+    the joint values of a block seen before formatted only once (`values`); otherwise
+    `json.dumps` point by point (it spells NaN and Infinity its own way)."""
     seconds, nanos = np.divmod(block.tick.astype(np.int64) * nanos_per_tick, 1_000_000_000)
     if not all(np.isfinite(x).all() for x in (block.q, block.qd, block.qdd)):
         return ",".join(json.dumps({"positions": block.q[k].tolist(), "velocities": block.qd[k].tolist(),
                                     "accelerations": block.qdd[k].tolist(), "effort": [],
                                     "time_from_start": {"sec": int(seconds[k]), "nanosec": int(nanos[k])}})
                         for k in range(len(block)))
-    columns = (np.concatenate((block.q, block.qd, block.qdd), axis=1).T.tolist()
-               + [seconds.tolist(), nanos.tolist()])
-    return ",".join([template] * len(block)) % tuple(chain.from_iterable(zip(*columns)))
+    heads = values.rows(block.q, block.qd, block.qdd)
+    return ",".join(["%s" + stamp] * len(block)) % tuple(chain.from_iterable(
+        zip(heads, seconds.tolist(), nanos.tolist())))
 
 
 def _write_trajectory(handle, plan, on_block) -> None:
@@ -92,12 +122,13 @@ def _write_trajectory(handle, plan, on_block) -> None:
             "joint_names": list(plan.robot.joint_names)}
     handle.write(json.dumps(head)[:-1] + ', "points": [')
     nanos_per_tick = round(plan.period * 1e9)
-    template = _point_template(plan.robot.dof)
+    point, stamp = _point_template(plan.robot.dof)
+    values = RowTexts(_point_values(point))
     first = True
     for block in iter_blocks(plan):
         on_block(block)
         if len(block):
-            handle.write(("" if first else ",") + _points_text(block, nanos_per_tick, template))
+            handle.write(("" if first else ",") + _points_text(block, nanos_per_tick, stamp, values))
             first = False
     handle.write("]")
 

@@ -109,7 +109,7 @@ def follow(walker: PathStart, move: ir.MoveS | ir.MoveC, arc: Arc | None, end_pi
 
     The path ends in the frame of `end_joints` (the solved target), which on the base axis is
     the only place the base angle is known; without them, the frame of pitch and roll."""
-    from kinematics import rotation_angles
+    from kinematics import rotation_angles, tool_rotations
     from kinematics.path_ik import unwrap
 
     if end_joints is None:
@@ -145,7 +145,9 @@ def follow(walker: PathStart, move: ir.MoveS | ir.MoveC, arc: Arc | None, end_pi
                       (("path_fraction", round(float(0.5 * (u[i] + u[i + 1])), 4)),))),))
     # measured on the joints returned, not taken from the projection
     joints = np.clip(solution.joints, walker.robot.lower, walker.robot.upper)
-    turned = rotation_angles(walker.arm.forward(joints).rotations, rotations)
+    # the joints' tool frames (forward kinematics' rotations, without the positions)
+    turned = rotation_angles(tool_rotations(joints[:, 0], joints[:, 1] + joints[:, 2] + joints[:, 3],
+                                            joints[:, 4]), rotations)
     residual = float(turned.max()) if turned.size else 0.0
     findings: tuple[Finding, ...] = ()
     if residual > PATH_ORIENTATION_WARNING:
