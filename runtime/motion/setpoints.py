@@ -12,12 +12,14 @@ from typing import TYPE_CHECKING, Iterator
 
 import numpy as np
 
-from .motions import at_ticks
+from .motions import Sample, at_ticks
+from .path_batch import batchable, sample_paths
 
 if TYPE_CHECKING:
-    from .planner import Plan
+    from .planner import Plan, Segment
 
 BLOCK_TICKS = 20_000  # samples per block: bounds memory for long segments
+BATCH_TICKS = 2_048  # setpoints of short segments sampled together (their arrays stay in cache)
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,20 +49,61 @@ def _start_block(plan: Plan) -> SetpointBlock:
 
 
 def iter_blocks(plan: Plan, block_ticks: int = BLOCK_TICKS) -> Iterator[SetpointBlock]:
-    """The setpoints in time order, a block at a time."""
+    """The setpoints in time order, a block at a time (a segment's ticks, or `block_ticks` of a
+    longer one). Short segments are taken a window of about `block_ticks` setpoints at a time,
+    and the MOVES/MOVEC motions of a window sampled together (`path_batch`: the same values,
+    without paying numpy's per-call cost once per short move)."""
     yield _start_block(plan)
-    period = plan.period
+    window: list[Segment] = []
+    size = 0
     for segment in plan.segments:
         if segment.ticks == 0 or segment.motion is None:
             continue
-        for first in range(1, segment.ticks + 1, block_ticks):
-            local = np.arange(first, min(first + block_ticks, segment.ticks + 1), dtype=np.int64)
-            q, qd, qdd = at_ticks(segment.motion, local, period)
-            fraction = local / segment.ticks
-            gripper = segment.gripper_start + (segment.gripper_end - segment.gripper_start) * fraction
-            tick = segment.start_tick + local
-            yield SetpointBlock(tick, tick * period, q, qd, qdd, gripper,
-                                np.full(local.size, segment.index))
+        if segment.ticks > block_ticks:
+            yield from _window(plan, window)
+            window, size = [], 0
+            yield from _long_segment(plan, segment, block_ticks)
+            continue
+        if size + segment.ticks > min(block_ticks, BATCH_TICKS):
+            yield from _window(plan, window)
+            window, size = [], 0
+        window.append(segment)
+        size += segment.ticks
+    yield from _window(plan, window)
+
+
+def _block(plan: Plan, segment: Segment, local: np.ndarray, sample: Sample) -> SetpointBlock:
+    q, qd, qdd = sample
+    fraction = local / segment.ticks
+    gripper = segment.gripper_start + (segment.gripper_end - segment.gripper_start) * fraction
+    tick = segment.start_tick + local
+    return SetpointBlock(tick, tick * plan.period, q, qd, qdd, gripper, np.full(local.size, segment.index))
+
+
+def _long_segment(plan: Plan, segment: Segment, block_ticks: int) -> Iterator[SetpointBlock]:
+    assert segment.motion is not None
+    for first in range(1, segment.ticks + 1, block_ticks):
+        local = np.arange(first, min(first + block_ticks, segment.ticks + 1), dtype=np.int64)
+        yield _block(plan, segment, local, at_ticks(segment.motion, local, plan.period))
+
+
+def _window(plan: Plan, segments: list[Segment]) -> Iterator[SetpointBlock]:
+    """Blocks of short segments, one each; their path motions sampled in one batch."""
+    locals_ = [np.arange(1, segment.ticks + 1, dtype=np.int64) for segment in segments]
+    paths = {}
+    for k, segment in enumerate(segments):
+        assert segment.motion is not None
+        found = batchable(segment.motion)
+        if found is not None:
+            paths[k] = found
+    if len({id(m.solver) for m, _ in paths.values()}) > 1:  # one solver per batch (one robot)
+        paths = {}
+    batched = dict(zip(paths, sample_paths([(m, f, locals_[k].astype(np.int64) * plan.period)
+                                            for k, (m, f) in paths.items()])))
+    for k, segment in enumerate(segments):
+        assert segment.motion is not None
+        sample = batched[k] if k in batched else at_ticks(segment.motion, locals_[k], plan.period)
+        yield _block(plan, segment, locals_[k], sample)
 
 
 def collect(plan: Plan) -> SetpointBlock:
