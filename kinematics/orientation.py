@@ -72,12 +72,21 @@ class Orientation:
 
 def rotation_angles(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Angle (rad) of the rotation between matrices a and b, accurate for tiny angles too."""
-    # aᵀ b as einsum("...ji,...jk->...ik") sums it, in the same order, at a third of its cost
-    products = a[..., :, :, None] * b[..., :, None, :]
-    rel = products[..., 0, :, :] + products[..., 1, :, :] + products[..., 2, :, :]
-    sin = 0.5 * np.sqrt((rel[..., 2, 1] - rel[..., 1, 2]) ** 2 + (rel[..., 0, 2] - rel[..., 2, 0]) ** 2
-                        + (rel[..., 1, 0] - rel[..., 0, 1]) ** 2)
-    cos = 0.5 * (rel[..., 0, 0] + rel[..., 1, 1] + rel[..., 2, 2] - 1.0)
+    # (aᵀ b)_ik summed as einsum("...ji,...jk->...ik") sums it, j = 0, 1, 2 in order: the same
+    # floats. Few matrices: one broadcast product (a third of einsum's cost); many: one 1-D
+    # operation per entry, since numpy's loops over an inner axis of 3 cost more than the sums.
+    if a.size < 2304 and b.size < 2304:
+        products = a[..., :, :, None] * b[..., :, None, :]
+        rel = products[..., 0, :, :] + products[..., 1, :, :] + products[..., 2, :, :]
+
+        def entry(i: int, k: int) -> np.ndarray:
+            return rel[..., i, k]
+    else:
+        def entry(i: int, k: int) -> np.ndarray:
+            return a[..., 0, i] * b[..., 0, k] + a[..., 1, i] * b[..., 1, k] + a[..., 2, i] * b[..., 2, k]
+    sin = 0.5 * np.sqrt((entry(2, 1) - entry(1, 2)) ** 2 + (entry(0, 2) - entry(2, 0)) ** 2
+                        + (entry(1, 0) - entry(0, 1)) ** 2)
+    cos = 0.5 * (entry(0, 0) + entry(1, 1) + entry(2, 2) - 1.0)
     return np.arctan2(sin, cos)
 
 

@@ -35,6 +35,7 @@ class PathSolution:
     jump_index: int | None  # first segment [i, i+1] whose midpoint leaves the path
     jump_deviation: float  # m, at jump_index: how far the joint-space midpoint's tip leaves the path
     jump_angle: float = 0.0  # rad, at jump_index: how far its tool frame turns out of the way
+    jumps_checked: bool = True  # False: `solve_path(defer_jumps=True)` left the jump test to the caller
 
     @property
     def ok(self) -> bool:
@@ -95,34 +96,60 @@ def _first_jump(geometry: ArmGeometry, track: np.ndarray, midpoints: np.ndarray,
     no position, only the frame). A sample on the base axis (`on_axis`) takes its base angle
     from the path's frame; if that differs from its neighbour's by more than JUMP_ANGLE the base
     would have to turn with the tip standing still: a jump too."""
-    if track.shape[1] < 2:
-        return None, 0.0, 0.0
-    base_step = np.abs(np.diff(track[0]))
-    turns_on_axis = (on_axis[:-1] | on_axis[1:]) & (base_step > JUMP_ANGLE)
-    k = track.shape[1]
-    middle = 0.5 * (track[:, :-1] + track[:, 1:])
-    deviation = np.linalg.norm(tip_positions(geometry, middle.T) - midpoints, axis=1)
+    return first_jumps(geometry, [track], [midpoints], [on_axis])[0]
+
+
+def first_jumps(geometry: ArmGeometry, tracks: list[np.ndarray], midpoints: list[np.ndarray],
+                on_axis: list[np.ndarray]) -> list[tuple[int | None, float, float]]:
+    """`_first_jump` of many paths (tracks (5, K), midpoints (K-1, 3), on_axis (K,) each) in one
+    set of numpy steps over all their segments: the same elementwise arithmetic, so the same
+    values; a program's thousands of short paths pay numpy's per-call cost once."""
+    counts = [t.shape[1] for t in tracks]
+    out: list[tuple[int | None, float, float]] = [(None, 0.0, 0.0)] * len(tracks)
+    if not tracks or max(counts) < 2:
+        return out
+    track = np.concatenate(tracks, axis=1)
+    starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
+    # segment j joins samples j and j + 1 of one path
+    pair = np.concatenate([s + np.arange(k - 1) for s, k in zip(starts.tolist(), counts) if k >= 2])
+    axis = np.concatenate(on_axis)
+    base_step = np.abs(track[0, pair + 1] - track[0, pair])
+    turns_on_axis = (axis[pair] | axis[pair + 1]) & (base_step > JUMP_ANGLE)
+    middle = 0.5 * (track[:, pair] + track[:, pair + 1])
+    mids = np.concatenate([m for m, k in zip(midpoints, counts) if k >= 2])
+    deviation = np.linalg.norm(tip_positions(geometry, middle.T) - mids, axis=1)
     # the samples' and the midpoints' frames in one call, the three angles in another
     both = np.concatenate((track, middle), axis=1)
     frames = tool_rotations(both[0], both[1] + both[2] + both[3], both[4])
-    ends, mid_frames = frames[:k], frames[k:]
-    angles = rotation_angles(np.concatenate((ends[:-1], mid_frames, ends[:-1])),
-                             np.concatenate((mid_frames, ends[1:], ends[1:])))
-    to_start, to_end, direct = angles[:k - 1], angles[k - 1:2 * k - 2], angles[2 * k - 2:]
+    n, m = track.shape[1], pair.size
+    ends, mid_frames = frames[:n], frames[n:]
+    angles = rotation_angles(np.concatenate((ends[pair], mid_frames, ends[pair])),
+                             np.concatenate((mid_frames, ends[pair + 1], ends[pair + 1])))
+    to_start, to_end, direct = angles[:m], angles[m:2 * m], angles[2 * m:]
     detour = to_start + to_end - direct
     jumps = (deviation > JUMP_TOLERANCE) | (detour > JUMP_ANGLE) | turns_on_axis
     if not jumps.any():
-        return None, 0.0, 0.0
-    i = int(np.argmax(jumps))
-    return i, float(deviation[i]), float(max(to_start[i], to_end[i], base_step[i]))
+        return out
+    first = 0
+    for p, k in enumerate(counts):
+        if k < 2:
+            continue
+        found = np.flatnonzero(jumps[first:first + k - 1])
+        if found.size:
+            i = first + int(found[0])
+            out[p] = (int(found[0]), float(deviation[i]), float(max(to_start[i], to_end[i], base_step[i])))
+        first += k - 1
+    return out
 
 
 def solve_path(solver: Solver, geometry: ArmGeometry, positions, pitch, roll, midpoints,
-               start, axis_base=None) -> PathSolution:
+               start, axis_base=None, defer_jumps: bool = False) -> PathSolution:
     """Joints along a path sampled at `positions` (K, 3) with ACL pitch/roll (K,), starting from
     the joints `start`; `midpoints` (K-1, 3) are the path's points halfway between samples.
     `axis_base` (K,): the base angle where a sample is on the base axis (the azimuth of the
-    path's frame there, `OrientationProjection.azimuth`); default the start's base angle."""
+    path's frame there, `OrientationProjection.azimuth`); default the start's base angle.
+    `defer_jumps`: when one branch reproduces the start and reaches every sample, return it
+    with `jumps_checked` False; the caller runs `first_jumps` (for many paths at once)."""
     positions = np.asarray(positions, dtype=float)
     tracks, excess, matching = _tracks(solver, positions, np.asarray(pitch, float),
                                        np.asarray(roll, float), start, axis_base)
@@ -132,6 +159,8 @@ def solve_path(solver: Solver, geometry: ArmGeometry, positions, pitch, roll, mi
     best = None
     for b in matching:
         index, failure = _first_failure(solver, tracks[b], excess[b // 2], geometry)
+        if defer_jumps and len(matching) == 1 and failure is None:
+            return PathSolution(tracks[b].T.copy(), b, None, None, None, 0.0, 0.0, jumps_checked=False)
         jump, deviation, angle = (None, 0.0, 0.0) if failure else _first_jump(geometry, tracks[b], midpoints, on_axis)
         solution = PathSolution(tracks[b].T.copy(), b, index, failure, jump, deviation, angle)
         if solution.ok:

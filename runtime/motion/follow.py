@@ -8,6 +8,7 @@ The trajectory generator times exactly these samples, so check and dry run canno
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -66,10 +67,24 @@ class Finding:
     fix: Fix = ()
 
 
+@dataclass(frozen=True, eq=False)
+class Pending:
+    """What is left of a path's check after `follow(defer=True)`: the jump test and the
+    orientation residual, run for many paths at once by `finish_pending`."""
+
+    track: np.ndarray  # (5, K) the branch's joints along the path, unclipped
+    midpoints: np.ndarray  # (K-1, 3)
+    on_axis: np.ndarray  # (K,) bool
+    rotations: np.ndarray  # (K, 3, 3) the SLERP frames
+    positions: np.ndarray  # (K, 3)
+
+
 @dataclass(frozen=True)
 class Followed:
     path: FollowedPath | None  # None when the path cannot be followed (an error in `findings`)
     findings: tuple[Finding, ...] = ()
+    # with `defer`: the checks still to run; `path.max_residual` is NaN until `finish_pending`
+    pending: Pending | None = None
 
 
 def end_rotation(target: ir.PoseTarget, pitch: float, roll: float) -> np.ndarray:
@@ -82,7 +97,7 @@ def end_rotation(target: ir.PoseTarget, pitch: float, roll: float) -> np.ndarray
 
 
 def _solve(arm: Arm, robot: RobotModel, joints: tuple[float, ...], target_position: Any,
-           finish: np.ndarray, arc: Arc | None, resolution: Resolution
+           finish: np.ndarray, arc: Arc | None, resolution: Resolution, defer: bool = False
            ) -> tuple[CartesianPath, np.ndarray, np.ndarray, np.ndarray, OrientationProjection,
                       np.ndarray, PathSolution]:
     """Sample and solve a line (or `arc`) from `joints` to a target frame; no reporting."""
@@ -99,17 +114,22 @@ def _solve(arm: Arm, robot: RobotModel, joints: tuple[float, ...], target_positi
     projection = project(positions, rotations, joints[0])
     midpoints = path.positions(0.5 * (u[:-1] + u[1:]))
     solution = solve_path(arm.solver, robot.geometry, positions, projection.pitch, projection.roll,
-                          midpoints, joints, projection.azimuth)
+                          midpoints, joints, projection.azimuth, defer_jumps=defer)
     return path, u, positions, midpoints, projection, rotations, solution
 
 
 def follow(walker: PathStart, move: ir.MoveS | ir.MoveC, arc: Arc | None, end_pitch: float, end_roll: float,
-           resolution: Resolution, end_joints: tuple[float, ...] | None = None) -> Followed:
+           resolution: Resolution, end_joints: tuple[float, ...] | None = None,
+           defer: bool = False) -> Followed:
     """Solve the path of `move` from the start's joints; what fails comes back as findings.
 
     The path ends in the frame of `end_joints` (the solved target), which on the base axis is
-    the only place the base angle is known; without them, the frame of pitch and roll."""
+    the only place the base angle is known; without them, the frame of pitch and roll.
+    `defer`: where the start fixes the branch and every sample is reachable, leave the jump test
+    and the orientation residual in `Followed.pending` for `finish_pending` (the end joints and
+    samples are final either way)."""
     from kinematics import rotation_angles, tool_rotations
+    from kinematics.inverse import AXIS_EPS
     from kinematics.path_ik import unwrap
 
     if end_joints is None:
@@ -117,7 +137,7 @@ def follow(walker: PathStart, move: ir.MoveS | ir.MoveC, arc: Arc | None, end_pi
     else:
         finish = walker.arm.forward(end_joints).rotations[0]
     path, u, positions, midpoints, projection, rotations, solution = _solve(
-        walker.arm, walker.robot, walker.joints, move.target.position, finish, arc, resolution)
+        walker.arm, walker.robot, walker.joints, move.target.position, finish, arc, resolution, defer)
     length = path.length
     if solution.failure is not None:
         i = solution.failure_index
@@ -145,9 +165,19 @@ def follow(walker: PathStart, move: ir.MoveS | ir.MoveC, arc: Arc | None, end_pi
                       (("path_fraction", round(float(0.5 * (u[i] + u[i + 1])), 4)),))),))
     # measured on the joints returned, not taken from the projection
     joints = np.clip(solution.joints, walker.robot.lower, walker.robot.upper)
+    followed = FollowedPath(path, u, joints, unwrap(projection.pitch), unwrap(projection.roll),
+                            solution.branch, math.nan)
+    if not solution.jumps_checked:
+        on_axis = np.hypot(positions[:, 0], positions[:, 1]) < AXIS_EPS  # as solve_path tests it
+        return Followed(followed, (), Pending(solution.joints.T, midpoints, on_axis, rotations, positions))
     # the joints' tool frames (forward kinematics' rotations, without the positions)
     turned = rotation_angles(tool_rotations(joints[:, 0], joints[:, 1] + joints[:, 2] + joints[:, 3],
                                             joints[:, 4]), rotations)
+    return _measured(followed, turned, positions)
+
+
+def _measured(followed: FollowedPath, turned: np.ndarray, positions: np.ndarray) -> Followed:
+    """The path with its orientation residual (`turned`: per sample, rad), and W034 if large."""
     residual = float(turned.max()) if turned.size else 0.0
     findings: tuple[Finding, ...] = ()
     if residual > PATH_ORIENTATION_WARNING:
@@ -155,11 +185,42 @@ def follow(walker: PathStart, move: ir.MoveS | ir.MoveC, arc: Arc | None, end_pi
         findings = (Finding(
             "W034", Severity.WARNING,
             f"the SLERP orientation along this path is not reachable with 5 DOF; it is "
-            f"projected, up to {math.degrees(residual):.1f} deg away {_where(u[i], length, positions[i])}",
+            f"projected, up to {math.degrees(residual):.1f} deg away "
+            f"{_where(followed.u[i], followed.path.length, positions[i])}",
             notes=("a 5-DOF arm keeps its tool axis in the vertical plane through the base "
                    "axis and the tip, which turns along this path",)),)
-    return Followed(FollowedPath(path, u, joints, unwrap(projection.pitch), unwrap(projection.roll),
-                                 solution.branch, residual), findings)
+    return Followed(dataclasses.replace(followed, max_residual=residual), findings)
+
+
+def finish_pending(robot: RobotModel, paths: list[tuple[FollowedPath, Pending]]) -> list[Followed] | None:
+    """The deferred checks of many followed paths at once: each path with its residual and its
+    W034, as `follow` without `defer` gives; None if any path jumps (the caller then checks the
+    program again without deferring, so what it reports is exactly what `follow` reports)."""
+    from kinematics import rotation_angles, tool_rotations
+    from kinematics.path_ik import first_jumps
+
+    out: list[Followed] = []
+    start = 0
+    while start < len(paths):  # chunks of about FINISH_SAMPLES samples: their arrays stay in cache
+        end, size = start, 0
+        while end < len(paths) and (end == start or size + paths[end][0].u.size <= FINISH_SAMPLES):
+            size += paths[end][0].u.size
+            end += 1
+        chunk = paths[start:end]
+        start = end
+        jumps = first_jumps(robot.geometry, [p.track for _, p in chunk], [p.midpoints for _, p in chunk],
+                            [p.on_axis for _, p in chunk])
+        if any(index is not None for index, _, _ in jumps):
+            return None
+        joints = np.concatenate([f.joints for f, _ in chunk])
+        turned = rotation_angles(tool_rotations(joints[:, 0], joints[:, 1] + joints[:, 2] + joints[:, 3],
+                                                joints[:, 4]), np.concatenate([p.rotations for _, p in chunk]))
+        bounds = np.cumsum([0] + [f.joints.shape[0] for f, _ in chunk]).tolist()
+        out += [_measured(f, turned[a:b], p.positions) for (f, p), a, b in zip(chunk, bounds[:-1], bounds[1:])]
+    return out
+
+
+FINISH_SAMPLES = 2048  # path samples per batch of deferred checks
 
 
 def _where(u: float | np.floating[Any], length: float, point: np.ndarray) -> str:

@@ -8,6 +8,7 @@ span, with the numbers and, where one exists, the fix.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -21,7 +22,7 @@ from lang import ir
 from lang.diagnostics import Diagnostic, Label, Severity
 from lang.source import Span
 
-from .follow import FollowedPath, PathStart, follow
+from .follow import FollowedPath, PathStart, Pending, finish_pending, follow
 
 # Orientation requests further than this from what 5 DOF reach are errors; closer ones are
 # projected silently (a hand-typed yaw of atan2(y, x) rounded to 0.1 deg must pass).
@@ -89,6 +90,10 @@ class _Walker:
         # After a move fails the arm's position is unknown: checks that compare with the
         # current position (zero-length moves, arcs from here) wait for the next known state.
         self.known = True
+        # Paths whose jump test and residual are left for one batch at the end (`defer`): each
+        # with where its W034 would have gone in `diagnostics`, and the move it belongs to.
+        self.defer = True
+        self.pending: list[tuple[FollowedPath, Pending, int, ir.MoveS | ir.MoveC]] = []
 
     # -- reporting -------------------------------------------------------------------------
 
@@ -289,8 +294,22 @@ def _defined_at(target: ir.PoseTarget) -> tuple[Label, ...]:
 
 def resolve_motion(program: ir.Program, robot: RobotModel, options: CheckOptions | None = None) -> MotionResolution:
     """Walk the program as the controller will: joints before and after every instruction,
-    paths for MOVES and MOVEC, and every problem found on the way, in program order."""
-    walker = _Walker(robot, options or CheckOptions())
+    paths for MOVES and MOVEC, and every problem found on the way, in program order.
+
+    The paths' jump tests and orientation residuals, which change nothing of the walk unless a
+    path jumps, run for all paths in one batch after it; if one does jump the walk is done
+    again checking each path in turn (a jump is an error: such a program is not planned)."""
+    resolution = _resolve(program, robot, options or CheckOptions(), defer=True)
+    if resolution is None:
+        resolution = _resolve(program, robot, options or CheckOptions(), defer=False)
+    assert resolution is not None  # without deferring there is nothing to fall back from
+    return resolution
+
+
+def _resolve(program: ir.Program, robot: RobotModel, options: CheckOptions,
+             defer: bool) -> MotionResolution | None:
+    walker = _Walker(robot, options)
+    walker.defer = defer
     steps = []
     speed = robot.default_speed_percent / 100.0
     # A move checked from the same joint state as before gives the same path and the same
@@ -324,7 +343,37 @@ def resolve_motion(program: ir.Program, robot: RobotModel, options: CheckOptions
         if key is not None:
             seen[key] = (path, ok, walker.joints, walker.known)
         steps.append(Step(instruction, start, walker.joints, speed, path, ok))
+    if walker.pending and not _finish_pending(walker, steps):
+        return None
     return MotionResolution(tuple(steps), tuple(walker.diagnostics))
+
+
+def _finish_pending(walker: _Walker, steps: list[Step]) -> bool:
+    """Run the deferred path checks; put each path's residual into its steps and its W034 where
+    checking the path in turn would have reported it. False if a path jumps (or a W034 would
+    have silenced a later report of the same text): the walk must be done without deferring."""
+    finished = finish_pending(walker.robot, [(path, pending) for path, pending, _, _ in walker.pending])
+    if finished is None:
+        return False
+    later = set(walker._seen)  # what the walk reported: a W034 must not repeat one of these
+    inserts = []
+    for (_, _, at, move), outcome in zip(walker.pending, finished):
+        for found in outcome.findings:
+            key = (found.code, move.target.span, found.message)
+            if key in later:
+                return False
+            later.add(key)
+            secondary = (Label(move.origin.span, "in this command"),) if move.origin.span != move.target.span else ()
+            inserts.append((at, Diagnostic(found.code, found.severity, found.message,
+                                           Label(move.target.span, "target of this path"), secondary,
+                                           found.notes, found.help, found.fix, move.origin.chain)))
+    for at, diagnostic in reversed(inserts):  # stable: equal positions keep their order
+        walker.diagnostics.insert(at, diagnostic)
+    replaced = {id(path): outcome.path for (path, _, _, _), outcome in zip(walker.pending, finished)}
+    for k, step in enumerate(steps):
+        if step.path is not None and id(step.path) in replaced:
+            steps[k] = dataclasses.replace(step, path=replaced[id(step.path)])
+    return True
 
 
 def _replay_key(instruction: ir.Instruction, walker: _Walker) -> tuple[Any, ...] | None:
@@ -359,7 +408,9 @@ def _follow_move(walker: _Walker, move: ir.MoveS | ir.MoveC) -> FollowedPath | N
         return None
     assert resolved.pitch is not None and resolved.roll is not None  # a Cartesian target's
     outcome = follow(PathStart(walker.arm, walker.robot, walker.joints), move, arc, resolved.pitch,
-                     resolved.roll, walker.options.resolution, resolved.joints)
+                     resolved.roll, walker.options.resolution, resolved.joints, defer=walker.defer)
+    if outcome.pending is not None and outcome.path is not None:
+        walker.pending.append((outcome.path, outcome.pending, len(walker.diagnostics), move))
     for found in outcome.findings:
         walker.report(found.code, found.severity, found.message, move.target.span,
                       "target of this path", move.origin, notes=found.notes, help=found.help,
