@@ -146,7 +146,7 @@ def solve_one(solver: Solver, x: float, y: float, z: float, pitch: float, roll: 
     best_dist = math.inf
     best_branch = -1
     nearest_reach: tuple[float, bool] = (math.inf, False)
-    least_violation: tuple[float, int, float] = (math.inf, -1, 0.0)
+    unfit: list[tuple[float, ...]] = []  # candidates past a limit: measured only if no candidate fits (the report)
     reach_tol = REACH_EPS * (s.a2 + s.a3)
     for b in (0, 1):
         xw = (rho - s.a1 - s.d5 * cp) if b == 0 else (-rho - s.a1 + s.d5 * cp)
@@ -161,9 +161,7 @@ def solve_one(solver: Solver, x: float, y: float, z: float, pitch: float, roll: 
             raw = (base + b * math.pi, q2, sign * q3, plane_pitch - q2 - sign * q3, roll + b * math.pi)
             cand = _fit(s, raw, seed)
             if cand is None:
-                worst = _worst_violation(s, raw, seed)
-                if worst[0] < least_violation[0]:
-                    least_violation = worst
+                unfit.append(raw)
                 continue
             d = ((cand[0] - seed[0]) ** 2 + (cand[1] - seed[1]) ** 2 + (cand[2] - seed[2]) ** 2
                  + (cand[3] - seed[3]) ** 2 + (cand[4] - seed[4]) ** 2)
@@ -171,6 +169,11 @@ def solve_one(solver: Solver, x: float, y: float, z: float, pitch: float, roll: 
                 best, best_dist, best_branch = tuple(cand), d, 2 * b + e
     if best is not None:
         return IKSolution(best, best_branch, None)
+    least_violation: tuple[float, int, float] = (math.inf, -1, 0.0)
+    for raw in unfit:  # in branch order, as the candidates were tried
+        worst = _worst_violation(s, raw, seed)
+        if worst[0] < least_violation[0]:
+            least_violation = worst
     if least_violation[1] >= 0:
         amount, j, lim = least_violation
         return IKSolution(tuple(seed), -1, IKFailure(FailureKind.JOINT_LIMIT, amount, j, lim))

@@ -9,6 +9,7 @@ or folded (sin q3 = 0) or the tip is on the base axis (r = 0, the base angle is 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,3 +33,12 @@ def singularity_measure(geometry: ArmGeometry, q) -> SingularityMeasure:
     elbow = np.abs(np.sin(q[:, 2]))
     distance = np.abs(r)
     return SingularityMeasure(elbow, distance, elbow * distance / (g.a1 + g.reach))
+
+
+def elbow_and_axis(geometry: ArmGeometry, q) -> tuple[float, float]:
+    """(elbow, axis_distance) of `singularity_measure` for one joint vector, in plain floats
+    (the same operations in the same order; the checker asks this of every target)."""
+    g = geometry
+    q23 = q[1] + q[2]
+    r = g.a1 + g.a2 * math.cos(q[1]) + g.a3 * math.cos(q23) + g.d5 * math.cos(q23 + q[3])
+    return abs(math.sin(q[2])), abs(r)

@@ -228,8 +228,9 @@ class _Walker:
         self.known = True
 
     def _warn_singular(self, joints: tuple[float, ...], span: Span, origin: ir.Origin) -> None:
-        m = self.arm.singularity(joints)
-        elbow, axis = float(m.elbow[0]), float(m.axis_distance[0])
+        from kinematics.singularity import elbow_and_axis
+
+        elbow, axis = elbow_and_axis(self.robot.geometry, joints)
         if elbow < NEAR_SINGULAR_ELBOW:
             self.report("W032", Severity.WARNING,
                         "target near a singularity: the elbow is almost fully stretched or folded",

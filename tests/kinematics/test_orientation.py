@@ -164,3 +164,23 @@ def test_orientation_acl_and_rpy_name_the_same_frame(pitch, roll, azimuth):
     # read back from the matrix alone (scipy), the same angles to rounding
     again = Orientation.from_matrix(acl.as_matrix())
     assert np.allclose(again.as_acl(), (pitch, roll, azimuth), atol=1e-9)
+
+
+def test_rotation_angles_equal_the_einsum_formula_bit_for_bit_short_and_long():
+    """Both ways `rotation_angles` forms aT b (one broadcast product for few matrices, one 1-D
+    operation per entry for many) sum as einsum does."""
+    import numpy as np
+    from scipy.spatial.transform import Rotation
+
+    from kinematics.orientation import rotation_angles
+
+    for n in (1, 7, 255, 256, 3000):
+        a = Rotation.random(n, random_state=n).as_matrix()
+        b = Rotation.random(n, random_state=n + 1).as_matrix()
+        rel = np.einsum("...ji,...jk->...ik", a, b)
+        sin = 0.5 * np.sqrt((rel[..., 2, 1] - rel[..., 1, 2]) ** 2 + (rel[..., 0, 2] - rel[..., 2, 0]) ** 2
+                            + (rel[..., 1, 0] - rel[..., 0, 1]) ** 2)
+        cos = 0.5 * (rel[..., 0, 0] + rel[..., 1, 1] + rel[..., 2, 2] - 1.0)
+        assert np.array_equal(rotation_angles(a, b), np.arctan2(sin, cos))
+        want = Rotation.from_matrix(a).inv() * Rotation.from_matrix(b)
+        assert np.allclose(rotation_angles(a, b), want.magnitude(), atol=1e-12)

@@ -27,3 +27,18 @@ def test_tip_on_the_base_axis_is_singular():
 def test_well_conditioned_pose_scores_high():
     m = singularity_measure(ROBOT.geometry, np.radians([0, 60, -90, -60, 0]))
     assert m.manipulability[0] > 0.3
+
+
+def test_scalar_elbow_and_axis_equal_the_vectorised_measure_bit_for_bit():
+    import numpy as np
+
+    from kinematics import default_robot
+    from kinematics.singularity import elbow_and_axis, singularity_measure
+
+    geometry = default_robot().geometry
+    q = np.random.default_rng(5).uniform(-3.5, 3.5, (5000, 5))
+    q[:10, 2] = 0.0  # stretched elbows: exactly zero
+    measure = singularity_measure(geometry, q)
+    scalar = np.array([elbow_and_axis(geometry, tuple(row)) for row in q.tolist()])
+    assert np.array_equal(scalar[:, 0], measure.elbow)
+    assert np.array_equal(scalar[:, 1], measure.axis_distance)
