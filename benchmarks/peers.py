@@ -3,7 +3,7 @@ repeated, and prints project, peer, ratio (median) and the spread (min-max of th
 ratios), so the figures come from the same minutes of a noisy shared machine.
 
 Run: python benchmarks/peers.py [--repeats N] [--lines 1000,10000,100000] [--skip-scaling]
-                                [--only sim,movej,timing,parse,ik,export,cold,scaling]
+                                [--only sim,movej,timing,parse,ik,setpoints,export,cold,scaling]
 (It also runs in a checkout from before issue 17, copied there, for the "before" figures: rows
 that need the newer internals are left out.)
 Peers are the optional `[bench]` extra (pip install -e .[bench]: ruckig, toppra, numba,
@@ -209,6 +209,31 @@ def parse_rows(repeats: int) -> None:
     t_ours, t_peer, ratios = paired(lambda: parse(source), lambda: bare.parse(text + "\n"), repeats)
     row("parse 10k lines vs bare Lark", f"{t_ours * 1e3:.0f} ms", f"{t_peer * 1e3:.0f} ms", ratios,
         "(time ratio; goal <= 1.1)")
+
+
+def setpoint_rows(repeats: int) -> None:
+    """MOVES setpoints per second (goal >= 3 M/s): the 60 random MOVES of bench_trajectory.py,
+    sampled as the setpoint stream does (`iter_blocks`, the path motions of a window batched),
+    and motion by motion (`at` per move, the old way). No peer: CPU time, best of the repeats."""
+    from bench_trajectory import program
+
+    from kinematics import default_robot
+    from runtime.motion.check import check_source
+    from runtime.motion.setpoints import iter_blocks
+
+    plan = check_source(program("MOVES", 60), "moves.robot", default_robot()).plan
+    segments = [s for s in plan.segments if type(s.instruction).__name__ == "MoveS" and s.ticks]
+    count = sum(s.ticks for s in segments)
+    total = plan.ticks + 1
+
+    def each():
+        for segment in segments:
+            segment.motion.at(np.arange(1, segment.ticks + 1) * plan.period)
+
+    stream = min(cpu(lambda: sum(len(b) for b in iter_blocks(plan))) for _ in range(repeats))
+    alone = min(cpu(each) for _ in range(repeats))
+    print(f"MOVES setpoints, {len(segments)} moves: stream (iter_blocks) {total / stream / 1e6:.2f} M/s, "
+          f"motion by motion {count / alone / 1e6:.2f} M/s  (no peer; goal >= 3 M/s)")
 
 
 def export_rows(repeats: int) -> None:
@@ -541,6 +566,8 @@ def main() -> None:
             rows(args.repeats)
     if run("ik"):
         ik_rows(args.repeats)
+    if run("setpoints"):
+        setpoint_rows(args.repeats)
     if run("export"):
         export_rows(args.repeats)
     if run("cold"):

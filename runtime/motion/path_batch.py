@@ -83,35 +83,59 @@ def sample_paths(items: list[tuple[PathMotion, float | None, np.ndarray]]) -> li
     width = path_s[right] - path_s[left]
     w = np.divide(s - path_s[left], width, out=np.zeros_like(s), where=width > 0)
     w = np.minimum(np.maximum(w, 0.0), 1.0)
-    row = np.concatenate([m._table for m in motions])[left]
-    w = w[:, None]
-    values = row[:, :15] + row[:, 15:30] * w
-    seeds, d1, d2 = values[:, 0:5], values[:, 5:10], values[:, 10:15]
-    angles = ((row[:, 36:38] * w + row[:, 34:36]) * w + row[:, 32:34]) * w + row[:, 30:32]
-    positions = np.concatenate([m.path.positions(u[a:b]) for m, a, b in zip(motions, bounds[:-1], bounds[1:])])
+    # component-major from here ((columns, rows) arrays): numpy's loops then run along the rows,
+    # not along inner axes of 2 to 5 values
+    table = np.ascontiguousarray(np.concatenate([m._table for m in motions]).T)
+    col = np.take(table, left, axis=1)
+    values = col[:15] + col[15:30] * w
+    seeds, d1, d2 = values[0:5], values[5:10], values[10:15]
+    angles = ((col[36:38] * w + col[34:36]) * w + col[32:34]) * w + col[30:32]
+    x, y, z = _positions(motions, u, seg, bounds)
     branch = np.repeat(np.array([m.branch for m in motions]), counts)
-    raw = _branch_rows(motions[0].solver, positions, angles[:, 0], angles[:, 1], branch, seeds[:, 0]).T
-    q = raw + TWO_PI * np.round((seeds - raw) / TWO_PI)
-    last, first = u >= 1.0, u <= 0.0
-    q[last] = np.array([m.joints[-1] for m in motions])[seg[last]]
-    q[first] = np.array([m.joints[0] for m in motions])[seg[first]]
-    qd = d1 * sd[:, None]
-    qdd = d2 * (sd * sd)[:, None] + d1 * sdd[:, None]
+    raw = _branch_rows(motions[0].solver, x, y, z, angles[0], angles[1], branch, seeds[0])
+    q_t = raw + TWO_PI * np.round((seeds - raw) / TWO_PI)
+    qd_t = d1 * sd
+    qdd_t = d2 * (sd * sd) + d1 * sdd
     # Stretched.at: rates scaled by the stretch
     factors = [1.0 if f is None else f for _, f, _ in items]
     if any(f is not None for _, f, _ in items):
-        qd = qd * per_row(factors)[:, None]
-        qdd = qdd * per_row([f * f for f in factors])[:, None]
+        qd_t = qd_t * per_row(factors)
+        qdd_t = qdd_t * per_row([f * f for f in factors])
+    q, qd, qdd = (np.ascontiguousarray(a.T) for a in (q_t, qd_t, qdd_t))
+    last, first = u >= 1.0, u <= 0.0
+    q[last] = np.array([m.joints[-1] for m in motions])[seg[last]]
+    q[first] = np.array([m.joints[0] for m in motions])[seg[first]]
     return [(q[a:b], qd[a:b], qdd[a:b]) for a, b in zip(bounds[:-1], bounds[1:])]
 
 
-def _branch_rows(solver: Solver, positions: np.ndarray, pitch: np.ndarray, roll: np.ndarray,
-                 branch: np.ndarray, seed_base: np.ndarray) -> np.ndarray:
+def _positions(motions: list[PathMotion], u: np.ndarray, seg: np.ndarray,
+               bounds: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """x, y, z of `CartesianPath.positions(u)` of every row's path: lines all at once (start +
+    u (end - start), the end exactly at u >= 1), arcs one by one."""
+    starts = np.array([m.path.start for m in motions])
+    deltas = np.array([m.path.end - m.path.start for m in motions])
+    ends = np.array([m.path.end for m in motions])
+    at_end = u >= 1.0
+    out = []
+    for c in range(3):
+        v = starts[seg, c] + u * deltas[seg, c]
+        v[at_end] = ends[seg[at_end], c]
+        out.append(v)
+    for k, m in enumerate(motions):
+        if m.path.arc is not None:
+            a, b = bounds[k], bounds[k + 1]
+            points = m.path.positions(u[a:b])
+            for c in range(3):
+                out[c][a:b] = points[:, c]
+    return out[0], out[1], out[2]
+
+
+def _branch_rows(solver: Solver, x: np.ndarray, y: np.ndarray, z: np.ndarray, pitch: np.ndarray,
+                 roll: np.ndarray, branch: np.ndarray, seed_base: np.ndarray) -> np.ndarray:
     """`kinematics.inverse.branch_raw` with a branch per row: raw joints (5, N)."""
     s = solver
     back = branch >= 2
     down = (branch % 2) == 1
-    x, y, z = positions[:, 0], positions[:, 1], positions[:, 2]
     rho = np.hypot(x, y)
     base = np.where(rho < AXIS_EPS, seed_base, np.arctan2(y, x))
     cp, sp = np.cos(pitch), np.sin(pitch)
@@ -123,7 +147,7 @@ def _branch_rows(solver: Solver, positions: np.ndarray, pitch: np.ndarray, roll:
     q3 = np.arccos(c3) * np.where(down, 1.0, -1.0)
     q2 = np.arctan2(zw, xw) - np.arctan2(s.a3 * np.sin(q3), s.a2 + s.a3 * c3)
     half_turn = np.where(back, math.pi, 0.0)  # math.pi * back of branch_raw
-    raw = np.empty((5, positions.shape[0]))
+    raw = np.empty((5, x.size))
     raw[0] = base + half_turn
     raw[1] = q2
     raw[2] = q3
