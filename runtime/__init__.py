@@ -1,6 +1,7 @@
 """robolang's runtime: everything after the language, from a checked program to motion and output.
 
-Owns, in its top-level modules (the runtime core): the exports of setpoints, the run result
+Owns, in its top-level modules (the runtime core): the exports of setpoints (and `row_cache`,
+which formats a repeated block of values once), the run result
 (`run_result`), the tracking report, plots and summaries; and in `motion/` the one check from
 text to diagnostics and a plan (`motion.check`), target solving, path following, joint profiles,
 path timing, the planner, setpoints and the Motion protocol. Subpackages on top of the core:

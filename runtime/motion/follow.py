@@ -96,18 +96,25 @@ def end_rotation(target: ir.PoseTarget, pitch: float, roll: float) -> np.ndarray
     return tool_rotations(yaw, pitch, roll)
 
 
+def _frame(joints: tuple[float, ...]) -> np.ndarray:
+    """The tool frame of one joint vector: forward kinematics' rotation, without the rest."""
+    from kinematics import tool_rotations
+
+    return tool_rotations(joints[0], joints[1] + joints[2] + joints[3], joints[4])
+
+
 def _solve(arm: Arm, robot: RobotModel, joints: tuple[float, ...], target_position: Any,
            finish: np.ndarray, arc: Arc | None, resolution: Resolution, defer: bool = False
            ) -> tuple[CartesianPath, np.ndarray, np.ndarray, np.ndarray, OrientationProjection,
                       np.ndarray, PathSolution]:
     """Sample and solve a line (or `arc`) from `joints` to a target frame; no reporting."""
-    from kinematics import cartesian_path, project, solve_path
+    from kinematics import cartesian_path, project, solve_path, tip_positions
 
-    pose = arm.forward(joints)
+    position, rotation = tip_positions(robot.geometry, joints)[0], _frame(joints)
     if arc is None:
-        path = cartesian_path.line(pose.positions[0], target_position, pose.rotations[0], finish)
+        path = cartesian_path.line(position, target_position, rotation, finish)
     else:
-        path = cartesian_path.circular(arc, pose.rotations[0], finish)
+        path = cartesian_path.circular(arc, rotation, finish)
     u = path.grid(resolution)
     positions = path.positions(u)
     rotations = path.rotations(u)
@@ -135,7 +142,7 @@ def follow(walker: PathStart, move: ir.MoveS | ir.MoveC, arc: Arc | None, end_pi
     if end_joints is None:
         finish = end_rotation(move.target, end_pitch, end_roll)
     else:
-        finish = walker.arm.forward(end_joints).rotations[0]
+        finish = _frame(end_joints)
     path, u, positions, midpoints, projection, rotations, solution = _solve(
         walker.arm, walker.robot, walker.joints, move.target.position, finish, arc, resolution, defer)
     length = path.length
