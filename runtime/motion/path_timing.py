@@ -164,6 +164,7 @@ REFINE_LOSS = 5e-4  # share of the duration a segment may lose before it is spli
 # Stages timed side by side at most (about 1 kB each while their chunk is timed): enough paths
 # per numpy step to amortise its overhead, a bounded share of memory however long the program.
 BATCH_ROWS = 1 << 16
+STAGE_ROWS = 4096  # stages whose constraint rows are built in one set of numpy steps
 
 
 def _lossy_segments(prepared, timing: PathTiming) -> np.ndarray:
@@ -229,7 +230,15 @@ def _time_prepared(prepared) -> list[PathTiming]:
                 k = chunk[0]
                 out[k] = _finish(prepared[k], _passes(_stage_constraints(*prepared[k][1:])))
                 continue
-            stages = _stages_of_chunk([prepared[k] for k in chunk])
+            stages = []
+            first = 0
+            while first < len(chunk):  # constraint rows built a cache-sized group of paths at a time
+                last, size = first, 0
+                while last < len(chunk) and (last == first or size + prepared[chunk[last]][1].size <= STAGE_ROWS):
+                    size += prepared[chunk[last]][1].size
+                    last += 1
+                stages += _stages_of_chunk([prepared[k] for k in chunk[first:last]])
+                first = last
             for k, result in zip(chunk, _passes_batch(stages)):
                 out[k] = _finish(prepared[k], result)
     return out

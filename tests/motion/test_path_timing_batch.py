@@ -75,6 +75,7 @@ def test_batch_in_bounded_chunks_equals_one_by_one(monkeypatch, rows):
     problems.append(random_problem(rng, 30, 0.2, ap=0.5))
     alone = [plan_path_timing(p) for p in problems]
     monkeypatch.setattr(pt, "BATCH_ROWS", rows)
+    monkeypatch.setattr(pt, "STAGE_ROWS", max(1, rows // 3))  # constraint rows built in groups too
     for one, many in zip(alone, plan_path_timings(problems)):
         assert_same(one, many)
 
