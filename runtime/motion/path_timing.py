@@ -146,8 +146,8 @@ def plan_path_timings(problems, refine: bool = True) -> list[PathTiming]:
     prepared = [_prepare(problem) for problem in problems]
     out = _time_prepared(prepared)
     for _ in range(REFINE_ROUNDS if refine else 0):
-        split = {k: _lossy_segments(prepared[k], out[k]) for k in range(len(out))
-                 if not isinstance(prepared[k], PathTiming)}
+        open_ = [k for k in range(len(out)) if not isinstance(prepared[k], PathTiming)]
+        split = dict(zip(open_, _lossy_segments_many([prepared[k] for k in open_], [out[k] for k in open_])))
         todo = [k for k, segments in split.items() if segments.size]
         if not todo:
             break
@@ -186,6 +186,40 @@ def _lossy_segments(prepared, timing: PathTiming) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         loss = np.diff(timing.times) - ds / fastest
     return np.flatnonzero(candidate & (loss > REFINE_LOSS * timing.duration))
+
+
+def _lossy_segments_many(prepared: list, timings: list[PathTiming]) -> list[np.ndarray]:
+    """`_lossy_segments` of many paths in one set of numpy steps over all their grid points
+    and segments (the same elementwise arithmetic, so the same segments)."""
+    if len({p[4].size for p in prepared}) > 1 or len(prepared) < 2:
+        return [_lossy_segments(p, t) for p, t in zip(prepared, timings)]
+    points = [t.s_dot.size for t in timings]  # K + 1 per path
+    segs = [t.s_ddot.size for t in timings]
+    a = np.concatenate([p[2] for p in prepared])
+    vmax = np.repeat(np.array([p[4] for p in prepared]), points, axis=0)
+    cap = np.repeat(np.array([p[6] for p in prepared]), points)
+    x = np.concatenate([t.s_dot for t in timings]) ** 2
+    with np.errstate(divide="ignore", over="ignore"):
+        ceiling = np.minimum(np.min(np.where(a != 0.0, (vmax / np.abs(a)) ** 2, np.inf), axis=1), cap * cap)
+    at_ceiling = x >= ceiling * (1.0 - 1e-6)
+    starts = np.concatenate(([0], np.cumsum(points)[:-1]))
+    left = np.concatenate([g + np.arange(k) for g, k in zip(starts.tolist(), segs)])  # grid point i of segment i
+    u = np.concatenate([t.s_ddot for t in timings])
+    inner = np.ones(u.size, dtype=bool)  # segment i has a next segment in its path
+    inner[np.cumsum(segs) - 1] = False
+    flips = np.zeros(u.size, dtype=bool)
+    flips[:-1] = (u[:-1] * u[1:] < 0.0) & inner[:-1]
+    turning = flips.copy()
+    turning[1:] |= flips[:-1]
+    candidate = (at_ceiling[left] != at_ceiling[left + 1]) | turning
+    fastest = np.sqrt(np.maximum(x[left], x[left + 1]))
+    times = np.concatenate([t.times for t in timings])
+    ds = np.concatenate([p[1] for p in prepared])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        loss = (times[left + 1] - times[left]) - ds / fastest
+    lossy = candidate & (loss > np.repeat(np.array([REFINE_LOSS * t.duration for t in timings]), segs))
+    bounds = np.concatenate(([0], np.cumsum(segs)))
+    return [np.flatnonzero(lossy[b0:b1]) for b0, b1 in zip(bounds[:-1].tolist(), bounds[1:].tolist())]
 
 
 def _refine(prepared, segments: np.ndarray):
