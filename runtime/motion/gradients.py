@@ -22,11 +22,22 @@ def path_derivatives(joints: Sequence[np.ndarray], grids: Sequence[np.ndarray]
     curved = [k for k, s in enumerate(grids) if s.size > 2]
     dq = [np.zeros_like(q) for q in joints]
     d2q = [np.zeros_like(q) for q in joints]
-    first = gradients([joints[k] for k in curved], [grids[k] for k in curved])
-    second = gradients(first, [grids[k] for k in curved])
-    for k, d1, d2 in zip(curved, first, second):
-        dq[k], d2q[k] = d1, d2
+    start = 0
+    while start < len(curved):  # groups of about GROUP_SAMPLES: bounded temporaries
+        end, size = start, 0
+        while end < len(curved) and (end == start or size + grids[curved[end]].size <= GROUP_SAMPLES):
+            size += grids[curved[end]].size
+            end += 1
+        group = curved[start:end]
+        start = end
+        first = gradients([joints[k] for k in group], [grids[k] for k in group])
+        second = gradients(first, [grids[k] for k in group])
+        for k, d1, d2 in zip(group, first, second):
+            dq[k], d2q[k] = d1, d2
     return dq, d2q
+
+
+GROUP_SAMPLES = 16_384  # path samples differentiated in one set of numpy steps
 
 
 def gradients(values: Sequence[np.ndarray], grids: Sequence[np.ndarray]) -> list[np.ndarray]:

@@ -189,8 +189,23 @@ def _lossy_segments(prepared, timing: PathTiming) -> np.ndarray:
 
 
 def _lossy_segments_many(prepared: list, timings: list[PathTiming]) -> list[np.ndarray]:
-    """`_lossy_segments` of many paths in one set of numpy steps over all their grid points
-    and segments (the same elementwise arithmetic, so the same segments)."""
+    """`_lossy_segments` of many paths, in groups of about STAGE_ROWS grid points (bounded
+    temporaries), each group in one set of numpy steps."""
+    out: list[np.ndarray] = []
+    start = 0
+    while start < len(prepared):
+        end, size = start, 0
+        while end < len(prepared) and (end == start or size + timings[end].s_dot.size <= STAGE_ROWS):
+            size += timings[end].s_dot.size
+            end += 1
+        out += _lossy_group(prepared[start:end], timings[start:end])
+        start = end
+    return out
+
+
+def _lossy_group(prepared: list, timings: list[PathTiming]) -> list[np.ndarray]:
+    """`_lossy_segments` of a group of paths in one set of numpy steps over all their grid
+    points and segments (the same elementwise arithmetic, so the same segments)."""
     if len({p[4].size for p in prepared}) > 1 or len(prepared) < 2:
         return [_lossy_segments(p, t) for p, t in zip(prepared, timings)]
     points = [t.s_dot.size for t in timings]  # K + 1 per path

@@ -94,6 +94,9 @@ class _Walker:
         # with where its W034 would have gone in `diagnostics`, and the move it belongs to.
         self.defer = True
         self.pending: list[tuple[FollowedPath, Pending, int, ir.MoveS | ir.MoveC]] = []
+        self.pending_samples = 0
+        # each finished path by the id of the placeholder the steps hold (kept alive with it)
+        self.finished: dict[int, tuple[FollowedPath, FollowedPath]] = {}
 
     # -- reporting -------------------------------------------------------------------------
 
@@ -344,36 +347,45 @@ def _resolve(program: ir.Program, robot: RobotModel, options: CheckOptions,
         if key is not None:
             seen[key] = (path, ok, walker.joints, walker.known)
         steps.append(Step(instruction, start, walker.joints, speed, path, ok))
-    if walker.pending and not _finish_pending(walker, steps):
+        if walker.pending_samples > PENDING_SAMPLES and not _finish_pending(walker):
+            return None
+    if walker.pending and not _finish_pending(walker):
         return None
+    if walker.finished:
+        for k, step in enumerate(steps):
+            if step.path is not None and id(step.path) in walker.finished:
+                steps[k] = dataclasses.replace(step, path=walker.finished[id(step.path)][1])
     return MotionResolution(tuple(steps), tuple(walker.diagnostics))
 
 
-def _finish_pending(walker: _Walker, steps: list[Step]) -> bool:
-    """Run the deferred path checks; put each path's residual into its steps and its W034 where
-    checking the path in turn would have reported it. False if a path jumps (or a W034 would
-    have silenced a later report of the same text): the walk must be done without deferring."""
+# path samples whose deferred checks may wait at a time: bounds the memory they hold
+PENDING_SAMPLES = 50_000
+
+
+def _finish_pending(walker: _Walker) -> bool:
+    """Run the deferred path checks; keep each path with its residual for the steps, and put its
+    W034 where checking the path in turn would have reported it. False if a path jumps (or a
+    W034 would repeat a report made since): the walk must be done without deferring."""
     finished = finish_pending(walker.robot, [(path, pending) for path, pending, _, _ in walker.pending])
     if finished is None:
         return False
-    later = set(walker._seen)  # what the walk reported: a W034 must not repeat one of these
     inserts = []
     for (_, _, at, move), outcome in zip(walker.pending, finished):
         for found in outcome.findings:
             key = (found.code, move.target.span, found.message)
-            if key in later:
+            if key in walker._seen:  # reported since the path was followed: order would differ
                 return False
-            later.add(key)
+            walker._seen.add(key)  # as `report` does: later reports of the same text are silent
             secondary = (Label(move.origin.span, "in this command"),) if move.origin.span != move.target.span else ()
             inserts.append((at, Diagnostic(found.code, found.severity, found.message,
                                            Label(move.target.span, "target of this path"), secondary,
                                            found.notes, found.help, found.fix, move.origin.chain)))
     for at, diagnostic in reversed(inserts):  # stable: equal positions keep their order
         walker.diagnostics.insert(at, diagnostic)
-    replaced = {id(path): outcome.path for (path, _, _, _), outcome in zip(walker.pending, finished)}
-    for k, step in enumerate(steps):
-        if step.path is not None and id(step.path) in replaced:
-            steps[k] = dataclasses.replace(step, path=replaced[id(step.path)])
+    for (path, _, _, _), outcome in zip(walker.pending, finished):
+        assert outcome.path is not None  # a path without a jump is followed
+        walker.finished[id(path)] = (path, outcome.path)
+    walker.pending, walker.pending_samples = [], 0
     return True
 
 
@@ -412,6 +424,7 @@ def _follow_move(walker: _Walker, move: ir.MoveS | ir.MoveC) -> FollowedPath | N
                      resolved.roll, walker.options.resolution, resolved.joints, defer=walker.defer)
     if outcome.pending is not None and outcome.path is not None:
         walker.pending.append((outcome.path, outcome.pending, len(walker.diagnostics), move))
+        walker.pending_samples += outcome.path.u.size
     for found in outcome.findings:
         walker.report(found.code, found.severity, found.message, move.target.span,
                       "target of this path", move.origin, notes=found.notes, help=found.help,

@@ -54,9 +54,13 @@ def assert_same(a, b):
                 assert np.array_equal(getattr(x.path, name), getattr(y.path, name))
 
 
+@pytest.mark.parametrize("pending", [50_000, 1, 300])  # held to the end, or finished every few paths
 @pytest.mark.parametrize("text", [WARNINGS, (BAD / "path_orientation.robot").read_text(),
                                   generate(600, seed=2)], ids=["warnings", "path_orientation", "generated"])
-def test_deferred_checks_equal_checking_each_path_in_turn(text):
+def test_deferred_checks_equal_checking_each_path_in_turn(text, pending, monkeypatch):
+    import runtime.motion.targets as targets
+
+    monkeypatch.setattr(targets, "PENDING_SAMPLES", pending)
     deferred, one_by_one, optimistic = both(text)
     assert optimistic is not None  # no jump: the batch was used, not the fallback
     assert_same(deferred, one_by_one)

@@ -29,7 +29,11 @@ def test_batched_gradients_equal_numpy_bit_for_bit(paths, seed):
         assert np.array_equal(got, np.gradient(v, s, axis=0, edge_order=2))
 
 
-def test_path_derivatives_of_two_sample_paths_are_zero_and_others_match_numpy():
+@pytest.mark.parametrize("group", [1, 8, 16_384])  # paths differentiated in groups of samples
+def test_path_derivatives_of_two_sample_paths_are_zero_and_others_match_numpy(group, monkeypatch):
+    import runtime.motion.gradients as module
+
+    monkeypatch.setattr(module, "GROUP_SAMPLES", group)
     rng = np.random.default_rng(4)
     grids = [np.array([0.0, 0.3]), np.linspace(0.0, 0.3, 7), np.linspace(0.0, 0.2, 3)]
     joints = [rng.normal(size=(s.size, 5)) for s in grids]
