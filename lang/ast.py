@@ -50,7 +50,59 @@ class Apply:
     span: Span
 
 
-Expr = Union[Number, Name, Neg, Apply]
+@dataclass(frozen=True, slots=True)
+class BinOp:
+    """`left op right` for + - * / (units checked in lang/types.py and at run time)."""
+
+    op: str
+    left: "Expr"
+    right: "Expr"
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Compare:
+    """`left op right` for == != <> < <= > >=: a truth value."""
+
+    op: str
+    left: "Expr"
+    right: "Expr"
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Logic:
+    """`left AND right`, `left OR right` (both sides are always evaluated: no side effects)."""
+
+    op: str  # "and" or "or"
+    left: "Expr"
+    right: "Expr"
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Not:
+    operand: "Expr"
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Signal:
+    """`IN[n]` or `OUT[n]`: a digital input (read in a condition) or an output (SET)."""
+
+    output: bool
+    channel: "Expr"
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Fine:
+    """`ZONE FINE`: stop exactly at the target (a zone of 0)."""
+
+    span: Span
+
+
+Expr = Union[Number, Name, Neg, Apply, BinOp, Compare, Logic, Not, Signal]
 
 
 @dataclass(frozen=True, slots=True)
@@ -69,6 +121,9 @@ class MoveJ:
     target: Target
     speed: Expr | None
     span: Span
+    zone: "Expr | Fine | None" = None  # ZONE option on this move
+    frame: Name | None = None  # IN frame: the target is given in this work frame
+    repeated: tuple[Span, ...] = ()  # options given twice (E074), for the checker
 
 
 @dataclass(frozen=True, slots=True)
@@ -76,6 +131,9 @@ class MoveS:
     target: Target
     speed: Expr | None
     span: Span
+    zone: "Expr | Fine | None" = None  # ZONE option on this move
+    frame: Name | None = None  # IN frame: the target is given in this work frame
+    repeated: tuple[Span, ...] = ()  # options given twice (E074), for the checker
 
 
 @dataclass(frozen=True, slots=True)
@@ -84,12 +142,18 @@ class MoveC:
     via: Target
     speed: Expr | None
     span: Span
+    zone: "Expr | Fine | None" = None
+    frame: Name | None = None  # both the target and the via point are in this frame
+    repeated: tuple[Span, ...] = ()
 
 
 @dataclass(frozen=True, slots=True)
 class Home:
     speed: Expr | None
     span: Span
+    zone: "Expr | Fine | None" = None
+    frame: Name | None = None  # not allowed on HOME (E074), kept for the message
+    repeated: tuple[Span, ...] = ()
 
 
 @dataclass(frozen=True, slots=True)
@@ -167,8 +231,164 @@ class Poison:
     span: Span
 
 
+# --- variables, control flow, I/O, frames (issue 13) ---------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class VarDef:
+    """VAR name = value: a variable of the program (top level) or of its PROC (local)."""
+
+    name: str
+    name_span: Span
+    value: Expr
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Assign:
+    name: str
+    name_span: Span
+    value: Expr
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class For:
+    """FOR var = start TO stop [STEP step] ... END (stop included; STEP 1 when omitted)."""
+
+    var: str
+    var_span: Span
+    start: Expr
+    stop: Expr
+    step: Expr | None
+    body: tuple["Statement", ...]
+    header: Span
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class While:
+    condition: Expr
+    body: tuple["Statement", ...]
+    header: Span
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Branch:
+    """One `IF cond THEN` or `ELSEIF cond THEN` and its statements."""
+
+    condition: Expr
+    body: tuple["Statement", ...]
+    header: Span
+
+
+@dataclass(frozen=True, slots=True)
+class If:
+    branches: tuple[Branch, ...]  # IF, then each ELSEIF
+    orelse: tuple["Statement", ...] | None  # the ELSE statements, None without ELSE
+    else_span: Span | None
+    header: Span
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Break:
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Continue:
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class ZoneSetting:
+    """ZONE 10 mm / ZONE FINE: the zone of the moves that follow (program order, like SPEED)."""
+
+    value: "Expr | Fine"
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Tool:
+    """TOOL 160 mm: the tool centre point's distance from the flange along the tool axis."""
+
+    value: Expr
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class FrameDef:
+    """FRAME name = x, y, z, rz: a work object (origin and a rotation about z)."""
+
+    name: str
+    name_span: Span
+    values: tuple[Expr, ...]
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class SignalDef:
+    """INPUT name = IN[n] / OUTPUT name = OUT[n]: a named digital signal, declared once."""
+
+    output: bool
+    name: str
+    name_span: Span
+    signal: Signal
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class SetOutput:
+    signal: Expr  # OUT[n] or an OUTPUT name
+    on: bool
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class WaitInput:
+    """WAIT IN[n] ON [TIMEOUT t], with the `ON TIMEOUT ... END` block that follows it, if any."""
+
+    signal: Expr
+    on: bool
+    timeout: Expr | None
+    handler: tuple["Statement", ...] | None
+    span: Span
+    handler_span: Span | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class OnTimeout:
+    """An `ON TIMEOUT ... END` block; the parser folds it into the WAIT just before it, so one
+    left in a body is misplaced (E080)."""
+
+    body: tuple["Statement", ...]
+    header: Span
+    span: Span
+
+
 Statement = Union[MoveJ, MoveS, MoveC, Home, SetSpeed, Delay, Grip, PosDef, Repeat, ProcDef,
-                  Call, Include, Poison]
+                  Call, Include, Poison, VarDef, Assign, For, While, If, Break, Continue,
+                  ZoneSetting, Tool, FrameDef, SignalDef, SetOutput, WaitInput, OnTimeout]
+
+#: Statements that hold other statements (for walks): type -> its bodies
+BLOCKS = (Repeat, ProcDef, For, While, If, WaitInput, OnTimeout)
+
+
+def bodies(statement: "Statement") -> tuple[tuple["Statement", ...], ...]:
+    """The statement lists inside a block statement, in source order (none for others)."""
+    kind = statement.__class__
+    if kind is If:
+        assert isinstance(statement, If)
+        out = tuple(b.body for b in statement.branches)
+        return out + ((statement.orelse,) if statement.orelse is not None else ())
+    if kind is WaitInput:
+        assert isinstance(statement, WaitInput)
+        return (statement.handler,) if statement.handler is not None else ()
+    if kind in (Repeat, ProcDef, For, While, OnTimeout):
+        return (statement.body,)  # type: ignore[union-attr]
+    return ()
 
 
 @dataclass(frozen=True, slots=True)

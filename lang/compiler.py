@@ -20,7 +20,7 @@ from . import ast
 from .diagnostics import Diagnostic, Label, error
 from .ir import Program
 from .parser import MAX_SYNTAX_ERRORS, parse
-from .resolver import resolve
+from .interpret import execute
 from .source import SourceFile, Span
 
 #: Reads an included file: returns its bytes (or text); raises OSError if it cannot.
@@ -184,9 +184,9 @@ def _compile(text: str, filename: str, loader: Loader, dof: int,
     body = _Includer(loader, sources, diagnostics, parser).expand(main)
     if body is None or any(d.is_error for d in diagnostics):
         return CompileResult(None, in_source_order(diagnostics, sources), sources)
-    program, found = resolve(body, tuple(sources), dof=dof, max_tool_speed=max_tool_speed)
-    diagnostics.extend(found)
-    return CompileResult(program, in_source_order(diagnostics, sources), sources)
+    execution = execute(body, tuple(sources), dof=dof, max_tool_speed=max_tool_speed)
+    diagnostics.extend(execution.diagnostics)
+    return CompileResult(execution.program, in_source_order(diagnostics, sources), sources)
 
 
 class _Includer:

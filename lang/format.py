@@ -23,7 +23,11 @@ from .resolver import BUILTINS
 from .source import SourceFile, Span
 
 INDENT = "  "
-BLOCK_OPENERS = ("REPEAT", "PROC")
+BLOCK_OPENERS = ("REPEAT", "PROC", "FOR", "WHILE", "IF", "ON")
+#: Lines that close one block part and open the next: indented like the IF they belong to.
+BLOCK_MIDDLES = ("ELSEIF", "ELSE")
+#: Tokens after which + and - are binary operators (a value ends there).
+_VALUE_ENDS = ("number", "unit", "value_name")
 _KEYWORDS = frozenset(KEYWORDS)
 _FUNCTIONS = frozenset(BUILTINS)
 _ATTACHED_UNITS = ("%", "°")
@@ -35,7 +39,7 @@ _TOKEN = re.compile(r"""
   | (?P<string>"[^"\n]*")
   | (?P<number>([0-9]+(\.[0-9]*)?|\.[0-9]+)(e[+-]?[0-9]+)?)
   | (?P<name>[a-z_][a-z0-9_]*)
-  | (?P<punct>[(),=+\-%°])
+  | (?P<punct>==|!=|<>|<=|>=|[(),=+\-*/<>\[\]%°])
 """, re.IGNORECASE | re.VERBOSE)
 _UNIT = re.compile(r"[ \t\f\r]*((mm/s|m/s|mm|ms|m|deg|rad|s)(?![a-z0-9_])|%|°)", re.IGNORECASE)
 
@@ -64,7 +68,7 @@ def format_source(text: str, filename: str = "<input>") -> FormatResult:
     before, problems = parse(source)
     if before is None:
         return FormatResult(None, tuple(problems))
-    formatted = layout(text)
+    formatted = layout(text, _name_positions(before))
     after, _ = parse(SourceFile.from_text(filename, formatted))
     if after is None or _shape(before) != _shape(after):
         # A bug of ours: refuse rather than change what the program means.
@@ -75,24 +79,32 @@ def format_source(text: str, filename: str = "<input>") -> FormatResult:
     return FormatResult(formatted, ())
 
 
-def layout(text: str) -> str:
-    """The canonical layout, without any check (see format_source)."""
+def layout(text: str, names: frozenset[tuple[int, int]] | None = None) -> str:
+    """The canonical layout, without any check (see format_source).
+
+    `names`: (line, column) of the words the parser read as names (1-based, as in spans). A
+    word such as `to` is a keyword only where the grammar expects one (`PROC t(from, to)` keeps
+    its parameter); without `names`, every keyword-like word is taken for a keyword."""
     newline = "\r\n" if "\r\n" in text else "\n"
     rows: list[list] = []  # [code, comment token or None], [] for a blank line
     depth = 0
-    for raw in text.replace("\r\n", "\n").split("\n"):
+    for number, raw in enumerate(text.replace("\r\n", "\n").split("\n"), start=1):
         tokens = tokenize(raw)
         code = [t for t in tokens if t.kind not in ("ws", "comment")]
+        if names is not None:
+            code = [Token("value_name", t.text, t.start)
+                    if t.kind == "name" and (number, t.start + 1) in names else t for t in code]
         comment = next((t for t in tokens if t.kind == "comment"), None)
         if not code and comment is None:
             if rows and rows[-1]:
                 rows.append([])
             continue
         first = code[0].text.upper() if code else ""
-        if first == "END":
+        keyword = bool(code) and code[0].kind == "name"
+        if keyword and first in ("END",) + BLOCK_MIDDLES:
             depth = max(0, depth - 1)
         rows.append([INDENT * depth + join(code) if code else INDENT * depth, comment])
-        if first in BLOCK_OPENERS:
+        if keyword and first in BLOCK_OPENERS + BLOCK_MIDDLES:
             depth += 1
     while rows and not rows[-1]:
         rows.pop()
@@ -146,14 +158,41 @@ def join(code: list[Token]) -> str:
     previous: Token | None = None
     for i, token in enumerate(code):
         text = _canonical(token, previous, code[i + 1] if i + 1 < len(code) else None)
-        if previous is not None and _space_between(previous, token):
+        if previous is not None and _space_between(previous, token, code[i - 2] if i >= 2
+                                                   else None):
             parts.append(" ")
         parts.append(text)
         previous = token
     return "".join(parts)
 
 
+def _name_positions(module) -> frozenset[tuple[int, int]]:
+    """(line, column) of every word the parser took as a name (see layout)."""
+    from . import ast
+
+    found: set[tuple[int, int]] = set()
+    stack: list = [module]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, (tuple, list)):
+            stack.extend(item)
+            continue
+        if not is_dataclass(item) or isinstance(item, (type, Span)):
+            continue
+        if isinstance(item, (ast.Name, ast.Param)):
+            found.add((item.span.line, item.span.column))
+        for f in fields(item):
+            value = getattr(item, f.name)
+            if f.name in ("name_span", "var_span") and isinstance(value, Span):
+                found.add((value.line, value.column))
+            elif not isinstance(value, (str, int, float, bool, Span)) and value is not None:
+                stack.append(value)
+    return frozenset(found)
+
+
 def _canonical(token: Token, previous: Token | None, following: Token | None) -> str:
+    if token.kind == "value_name":
+        return token.text
     if token.kind == "name":
         upper = token.text.upper()
         if upper in _KEYWORDS:
@@ -167,14 +206,29 @@ def _canonical(token: Token, previous: Token | None, following: Token | None) ->
     return token.text
 
 
-def _space_between(a: Token, b: Token) -> bool:
-    if b.text in (",", ")") or b.text == "(" or a.text == "(":
+def _space_between(a: Token, b: Token, before_a: Token | None = None) -> bool:
+    if b.text in (",", ")", "]") or a.text in ("(", "["):
         return False
-    if a.kind == "punct" and a.text in ("-", "+"):
-        return False  # unary signs only: the grammar has no binary minus
+    if b.text == "(" and a.kind in ("name", "value_name") and a.text.upper() not in _KEYWORDS:
+        return False  # a call: OFFS(...), CALL go(...)
+    if b.text == "(" and a.kind == "value_name":
+        return False
+    if b.text == "[" and a.text.upper() in ("IN", "OUT"):
+        return False
+    if a.kind == "punct" and a.text in ("-", "+") and not _binary(before_a):
+        return False  # a unary sign sticks to its value
     if b.kind == "unit" and b.text in _ATTACHED_UNITS:
         return False
     return True
+
+
+def _binary(before: Token | None) -> bool:
+    """Whether a + or - after `before` is a binary operator (a value ends at `before`)."""
+    if before is None:
+        return False
+    if before.kind in _VALUE_ENDS or before.text in (")", "]"):
+        return True
+    return before.kind == "name" and before.text.upper() not in _KEYWORDS
 
 
 def _with_comment(line: str, comment: str, column: int, has_code: bool) -> str:

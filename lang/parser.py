@@ -9,9 +9,8 @@ every independent syntax error (one per line) without follow-on errors, and offs
 from __future__ import annotations
 
 import functools
-import threading
 import unicodedata
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from importlib import resources
 
 from lark import Lark, Token
@@ -28,16 +27,23 @@ POISON = "\ue000"
 POISON_BLOCK = "\ue001"
 
 KEYWORDS = ("MOVEJ", "MOVES", "MOVEC", "VIA", "HOME", "SPEED", "DELAY", "OPEN", "CLOSE", "REPEAT",
-            "PROC", "END", "CALL", "INCLUDE", "POS", "JPOS")
+            "PROC", "END", "CALL", "INCLUDE", "POS", "JPOS", "VAR", "FOR", "TO", "STEP", "WHILE",
+            "IF", "THEN", "ELSEIF", "ELSE", "BREAK", "CONTINUE", "AND", "OR", "NOT", "INPUT",
+            "OUTPUT", "IN", "OUT", "SET", "ON", "OFF", "WAIT", "TIMEOUT", "TOOL", "FRAME", "ZONE",
+            "FINE")
 _COMMANDS = ("MOVEJ", "MOVES", "MOVEC", "HOME", "SPEED", "DELAY", "OPEN", "CLOSE", "REPEAT",
-             "CALL", "POS", "JPOS", "PROC", "INCLUDE", "END")
+             "CALL", "POS", "JPOS", "PROC", "INCLUDE", "END", "VAR", "FOR", "WHILE", "IF", "BREAK",
+             "CONTINUE", "ZONE", "SET", "WAIT", "INPUT", "OUTPUT", "TOOL", "FRAME")
+#: The commands listed in the "unknown command" note: the old list, then the new ones.
 #: Words from ACL, RAPID, URScript and KRL that users type by habit, and what to write instead.
 _HABITS = {
     "MOVE": "MOVEJ", "MOVED": "MOVEJ", "MOVEL": "MOVES", "MOVELD": "MOVES", "MOVEP": "MOVEJ",
     "MOVEABSJ": "MOVEJ", "PTP": "MOVEJ", "LIN": "MOVES", "CIRC": "MOVEC", "MOVECD": "MOVEC",
-    "WAIT": "DELAY", "WAITTIME": "DELAY", "SLEEP": "DELAY", "GOSUB": "CALL", "FOR": "REPEAT",
-    "LOOP": "REPEAT", "ENDPROC": "END", "ENDFOR": "END", "ENDLOOP": "END", "DEFP": "POS",
-    "JAW": "OPEN or CLOSE", "GRIP": "CLOSE",
+    "WAITTIME": "DELAY", "SLEEP": "DELAY", "GOSUB": "CALL", "LOOP": "REPEAT",
+    "ENDPROC": "END", "ENDFOR": "END", "ENDLOOP": "END", "ENDWHILE": "END", "ENDIF": "END",
+    "DEFP": "POS", "JAW": "OPEN or CLOSE", "GRIP": "CLOSE", "SETDO": "SET", "WAITDI": "WAIT",
+    "DIM": "VAR", "LOCAL": "VAR", "DEFINE": "VAR", "ELSIF": "ELSEIF", "ELIF": "ELSEIF",
+    "EXIT": "BREAK", "TOOLDATA": "TOOL", "WOBJ": "FRAME", "BASE": "FRAME",
 }
 #: Habits with no one-word translation: the whole help line.
 _HABIT_HELP = {
@@ -50,33 +56,68 @@ _WORDS = {
 }
 _ORDER = ("COMMA", "LPAR", "RPAR", "EQUAL", "NUMBER", "MINUS", "PLUS", "NAME", "UNIT", "STRING")
 _UNITS = {"°": "deg"}
+#: First words of lines that open a block closed by END (ON: `ON TIMEOUT`).
+_BLOCK_WORDS = ("REPEAT", "PROC", "FOR", "WHILE", "IF", "ON")
 
 
 @functools.cache
-def _lark() -> tuple[Lark, "_ToAst"]:
-    """The parser and its embedded transformer, built on first use (not at import) and then
-    shared by the whole process."""
+def _lark() -> Lark:
+    """The parser, built on first use (not at import) and then shared by the whole process.
+
+    Only its tables and lexer are shared: the AST is built by callbacks bound to one
+    `_Context` per file name (`_callbacks`), so no parse changes anything another sees."""
     grammar = resources.files(__package__).joinpath("grammar.lark").read_text(encoding="utf-8")
-    to_ast = _ToAst()
-    return Lark(grammar, parser="lalr", maybe_placeholders=True, transformer=to_ast), to_ast
+    return Lark(grammar, parser="lalr", maybe_placeholders=True, transformer=_ToAst(_Context("", True)))
+
+
+@functools.lru_cache(maxsize=64)
+def _callbacks(file: str, plus: bool) -> dict:
+    """Lark's rule callbacks, rebound to an immutable `_ToAst(_Context(file, plus))`.
+
+    Lark wraps a method in a child filter (for inlined rules) or calls it directly; the wrappers
+    are copied with the new method, so the result is what Lark would build for that transformer,
+    at a fraction of the cost (cached: the editor re-parses one file name over and over)."""
+    import copy
+
+    lark = _lark()
+    proto_callbacks = lark.parser.parser.parser.callbacks
+    builder = _ToAst(_Context(file, plus))
+    out = {}
+    for rule, callback in proto_callbacks.items():
+        target = getattr(callback, "node_builder", callback)
+        owner = getattr(target, "__self__", None)
+        if owner is None or owner.__class__ is not _ToAst:
+            out[rule] = callback
+            continue
+        rebound = getattr(builder, target.__name__)
+        if target is callback:
+            out[rule] = rebound
+        else:
+            wrapper = copy.copy(callback)
+            wrapper.node_builder = rebound
+            out[rule] = wrapper
+    return out
 
 
 def parse(source: SourceFile) -> tuple[ast.Module | None, list[Diagnostic]]:
-    """Parse one file. Returns the module (None if there were syntax errors) and diagnostics."""
-    lark, to_ast = _lark()
-    with to_ast.lock:  # the transformer is shared: one parse at a time
-        to_ast.file = source.name
-        to_ast.plus = "+" in source.text
-        return _parse(lark, source)
+    """Parse one file. Returns the module (None if there were syntax errors) and diagnostics.
+
+    Safe to call from several threads at once: nothing shared is changed by a parse."""
+    return _parse(_lark(), source, _callbacks(source.name, "+" in source.text))
 
 
-def _parse(lark: Lark, source: SourceFile) -> tuple[ast.Module | None, list[Diagnostic]]:
+def _parse(lark: Lark, source: SourceFile, callbacks: dict
+           ) -> tuple[ast.Module | None, list[Diagnostic]]:
+    from lark.parsers.lalr_parser import _Parser
+
     text = source.text
     work = text.replace(POISON, "?").replace(POISON_BLOCK, "?") + "\n"
     diagnostics: list[Diagnostic] = []
+    frontend = lark.parser
+    tables = frontend.parser.parser.parse_table
     while True:
         try:
-            module = lark.parse(work)
+            module = _Parser(tables, callbacks).parse(frontend._make_lexer_thread(work), "start")
         except UnexpectedInput as exc:
             diagnostics.append(_syntax_diagnostic(exc, source, work))
             if len(diagnostics) >= MAX_SYNTAX_ERRORS:
@@ -121,7 +162,7 @@ def _poison(work: str, exc: UnexpectedInput) -> str | None:
     word = stripped.split(None, 1)[0].upper() if stripped else ""
     word = "".join(ch for ch in word if ch.isalnum() or ch == "_")
     error_on_first_word = start + indent >= pos
-    if word in ("REPEAT", "PROC") and not _is_poison(stripped):
+    if word in _BLOCK_WORDS and not _is_poison(stripped):
         marker = POISON_BLOCK
     elif word == "END" and not error_on_first_word:
         return work[:start + indent] + "END" + " " * (len(stripped) - 3) + work[end:]
@@ -154,6 +195,10 @@ def _syntax_diagnostic(exc: UnexpectedInput, source: SourceFile, work: str) -> D
     if token.type == "END" and "END" not in expected and "MOVEJ" in expected:
         return error("E001", "END without a matching REPEAT or PROC", span, "nothing to close",
                      help="remove this line, or add the REPEAT or PROC it should close")
+    statement_word = _statement_word(source, pos, expected)
+    if statement_word is not None:  # `MOVE p`: a NAME could start an assignment `n = ...`
+        token, span = statement_word
+        expected = {"MOVEJ"}
     if "MOVEJ" in expected and token.type == "NAME":
         word = str(token)
         hint = _HABITS.get(word.upper())
@@ -170,13 +215,14 @@ def _syntax_diagnostic(exc: UnexpectedInput, source: SourceFile, work: str) -> D
         extra = {"help": help_text} if help_text else {}
         return error("E001", f"unknown command `{token}`", span, "not a robolang command",
                      notes=("commands: " + ", ".join(_COMMANDS),), **extra)
-    if token.type in ("PROC", "INCLUDE", "POS", "JPOS") and "MOVEJ" in expected:
+    if token.type in ("PROC", "INCLUDE", "POS", "JPOS", "FRAME", "TOOL", "INPUT", "OUTPUT") \
+            and "MOVEJ" in expected:
         return error("E001", f"{token.type} is only allowed at the top level of a file, "
                              "not inside PROC or REPEAT", span, "move this out of the block")
     if "NAME" in expected and token.type in KEYWORDS:
         return error("E001", f"`{token}` is a keyword and cannot be used as a name", span,
                      "expected a name here", help=f"choose another name, e.g. `{str(token).lower()}_1`")
-    want = _expected_words(expected)
+    want = _expected_words(_without_operators(expected))
     extra = {}
     glued = _glued(str(token), [k for k in KEYWORDS if k in expected]) \
         if token.type == "NAME" else None
@@ -184,7 +230,65 @@ def _syntax_diagnostic(exc: UnexpectedInput, source: SourceFile, work: str) -> D
         extra["help"] = _glued_help(glued)
     elif "COMMA" in expected and token.type in ("NUMBER", "MINUS", "PLUS", "NAME"):
         extra["help"] = "values are separated by commas: add a ',' before this"
+    else:
+        usage = _usage_of_line(source, pos)
+        if usage is not None:
+            extra["help"] = usage
     return error("E001", f"unexpected {found}; expected {want}", span, f"expected {want}", **extra)
+
+
+#: How each statement that is new in issue 13 is written, for the help line of a syntax error.
+_USAGE = {
+    "VAR": "write e.g. `VAR n = 3` or `VAR h = 50 mm`",
+    "FOR": "write e.g. `FOR i = 0 TO 2` (or `... STEP 1`), its statements, then `END`",
+    "WHILE": "write e.g. `WHILE n < 3`, its statements, then `END`",
+    "IF": "write e.g. `IF n > 2 THEN`, then ELSEIF/ELSE if needed, and `END`",
+    "ELSEIF": "write e.g. `ELSEIF n > 2 THEN`",
+    "SET": "write e.g. `SET OUT[1] ON` or `SET valve OFF`",
+    "WAIT": "WAIT waits for a digital input: `WAIT IN[3] ON [TIMEOUT 5 s]`; to pause for a "
+            "time, write `DELAY 2`",
+    "INPUT": "write e.g. `INPUT part = IN[3]`",
+    "OUTPUT": "write e.g. `OUTPUT valve = OUT[1]`",
+    "TOOL": "write e.g. `TOOL 160 mm`",
+    "FRAME": "write e.g. `FRAME table = 400, 0, 50, 30` (x, y, z in mm, rotation about z in deg)",
+    "ZONE": "write e.g. `ZONE 10 mm` or `ZONE FINE`",
+    "ON": "a WAIT's handler is `ON TIMEOUT`, its statements, then `END`",
+}
+
+
+def _usage_of_line(source: SourceFile, pos: int) -> str | None:
+    text = source.text
+    start = text.rfind("\n", 0, pos) + 1
+    words = text[start:pos + 1].split(None, 1)
+    return _USAGE.get(words[0].upper()) if words else None
+
+
+#: Operators that may follow any complete value: listing them all after every value would bury
+#: what the statement itself still needs.
+_OPERATORS = frozenset(("STAR", "SLASH", "COMPARE", "AND", "OR", "RSQB"))
+
+
+def _without_operators(expected: set[str]) -> set[str]:
+    if "NAME" in expected or "NUMBER" in expected:  # a value may start here: +/- are unary
+        return expected - _OPERATORS
+    return expected - _OPERATORS - {"MINUS", "PLUS"}
+
+
+def _statement_word(source: SourceFile, pos: int, expected: set[str]) -> tuple[Token, Span] | None:
+    """The first word of the line when the error is right after it and only `=` would have
+    fitted: the word was meant as a command (`MOVE p`, `SPEED50`), not as an assignment."""
+    if "EQUAL" not in expected or len(expected) > 1:
+        return None
+    text = source.text
+    start = text.rfind("\n", 0, pos) + 1
+    line = text[start:pos]
+    stripped = line.lstrip(" \t\f\r")
+    words = stripped.split()
+    if len(words) != 1 or not words[0].replace("_", "a").isalnum():
+        return None
+    begin = start + len(line) - len(stripped)
+    span = source.span(begin, begin + len(words[0]))
+    return Token("NAME", words[0], begin, span.line, span.column), span
 
 
 def _glued(word: str, keywords) -> tuple[str, str] | None:
@@ -224,7 +328,7 @@ def _bad_character(exc: UnexpectedCharacters, source: SourceFile, pos: int) -> D
         return error("E001", "non-breaking or special space character", span,
                      "replace with a plain space")
     shown = ch if ch.isprintable() else f"U+{ord(ch):04X}" if ch else "end of file"
-    allowed = {t for t in _acceptable(exc) if not t.startswith("POISON")}
+    allowed = _without_operators({t for t in _acceptable(exc) if not t.startswith("POISON")})
     want = _expected_words(allowed) if allowed else None
     return error("E001", f"unexpected character '{shown}'" + (f"; expected {want}" if want else ""),
                  span, "not allowed here")
@@ -250,7 +354,7 @@ def _open_blocks(text: str) -> list[tuple[str, int, int]]:
         stripped = line.lstrip()
         word = stripped.split(None, 1)[0].upper() if stripped else ""
         start = offset + len(line) - len(stripped)
-        if word in ("REPEAT", "PROC"):
+        if word in _BLOCK_WORDS:
             stack.append((word, start, start + len(word)))
         elif word == "END" and stack:
             stack.pop()
@@ -281,7 +385,8 @@ def _expected_words(expected: set[str]) -> str:
     rest = sorted((t for t in expected if t not in commands),
                   key=lambda t: (_ORDER.index(t) if t in _ORDER else len(_ORDER), t))
     if {"NUMBER", "NAME", "MINUS", "PLUS"} <= set(rest):
-        rest = [t for t in rest if t not in ("NUMBER", "MINUS", "PLUS", "NAME")]
+        rest = [t for t in rest if t not in ("NUMBER", "MINUS", "PLUS", "NAME", "LPAR", "IN",
+                                             "OUT", "NOT")]
         rest.insert(0, "VALUE")
     words = [_WORDS.get(t, t if t in KEYWORDS else f"'{t.lower()}'") for t in rest]
     if len(commands) > 3:
@@ -326,6 +431,25 @@ _Call = fast_constructor(ast.Call)
 _Include = fast_constructor(ast.Include)
 _PosDef = fast_constructor(ast.PosDef)
 _Poison = fast_constructor(ast.Poison)
+_BinOp = fast_constructor(ast.BinOp)
+_Compare = fast_constructor(ast.Compare)
+_Logic = fast_constructor(ast.Logic)
+_Not = fast_constructor(ast.Not)
+_Signal = fast_constructor(ast.Signal)
+_Fine = fast_constructor(ast.Fine)
+_ZoneSetting = fast_constructor(ast.ZoneSetting)
+_Tool = fast_constructor(ast.Tool)
+_FrameDef = fast_constructor(ast.FrameDef)
+_VarDef = fast_constructor(ast.VarDef)
+_Assign = fast_constructor(ast.Assign)
+_For = fast_constructor(ast.For)
+_While = fast_constructor(ast.While)
+_Break = fast_constructor(ast.Break)
+_Continue = fast_constructor(ast.Continue)
+_SignalDef = fast_constructor(ast.SignalDef)
+_SetOutput = fast_constructor(ast.SetOutput)
+_WaitInput = fast_constructor(ast.WaitInput)
+_OnTimeout = fast_constructor(ast.OnTimeout)
 
 
 def _token_span(file: str, t: Token) -> Span:
@@ -354,21 +478,77 @@ def _values(children) -> tuple:
     return tuple(c for c in children if c.__class__ is not Token)
 
 
+@dataclass(frozen=True)
+class _Context:
+    """What the callbacks of one parse need to know: the file name (for spans) and whether
+    the text has a '+' at all (with none, there are no PLUS tokens to filter out)."""
+
+    file: str
+    plus: bool
+
+
+@dataclass(frozen=True)
+class _Option:
+    """One option of a move (SPEED, ZONE, IN frame) until the move's callback sorts them."""
+
+    kind: str
+    value: object
+    keyword: Span
+    end: Span
+
+
+@dataclass(frozen=True)
+class _Clause:
+    """An ELSEIF (condition set) or ELSE (condition None) clause, for if_block."""
+
+    condition: object
+    body: tuple
+    header: Span
+
+
+_IfNode = fast_constructor(ast.If)
+_Branch = fast_constructor(ast.Branch)
+
+
+def _exprs(children) -> list:
+    """The AST nodes among `children` (no tokens)."""
+    return [c for c in children if c.__class__ is not Token]
+
+
+def attach_handlers(statements: tuple) -> tuple:
+    """Fold each `ON TIMEOUT ... END` into the WAIT ... TIMEOUT just before it.
+
+    The handler is a statement of its own in the grammar (one token of lookahead cannot tell
+    a WAIT's handler from the next statement), so the folding happens here, for every body;
+    one that follows no WAIT with a TIMEOUT stays an ast.OnTimeout, reported as E080."""
+    if not any(s.__class__ is ast.OnTimeout for s in statements):
+        return statements
+    out: list = []
+    for statement in statements:
+        previous = out[-1] if out else None
+        if statement.__class__ is ast.OnTimeout and previous.__class__ is ast.WaitInput \
+                and previous.handler is None and previous.timeout is not None:
+            out[-1] = replace(previous, handler=statement.body, handler_span=statement.header,
+                              span=previous.span)
+        else:
+            out.append(statement)
+    return tuple(out)
+
+
 class _ToAst:
-    """Rule callbacks for the embedded transformer; `file` is set (under `lock`) per parse.
+    """Rule callbacks for the embedded transformer, bound to one immutable `_Context`.
 
     Deliberately not a lark.Transformer: Lark would route every rule without a method here (the
     inlined `_expr`, `_stmt`, ...) through Transformer.__default__, two extra calls per reduction;
     without it they get Lark's plain Tree constructor, as in a bare parse.
     """
 
-    def __init__(self):
-        self.lock = threading.Lock()  # held for a whole parse: `file` and `plus` are per parse
-        self.file = ""  # the name of the file being parsed, for spans
-        self.plus = True  # whether the text has a '+': with none, no PLUS token to filter out
+    def __init__(self, context: _Context):
+        self.file = context.file  # plain attributes: read on every reduction
+        self.plus = context.plus
 
     def start(self, children):
-        return _Module(self.file, tuple(children))
+        return _Module(self.file, attach_handlers(tuple(children)))
 
     # expressions
     def number(self, children):
@@ -384,7 +564,7 @@ class _ToAst:
         return _Name(str(token), _token_span(self.file, token))
 
     def neg(self, children):
-        operand = children[1]
+        operand = children[-1]
         return _Neg(operand, _from_token(self.file, children[0], operand.span))
 
     def apply(self, children):
@@ -392,6 +572,40 @@ class _ToAst:
         file = self.file
         args = _values(children[1:-1]) if self.plus else tuple(children[1:-1])
         return _Apply(str(func), _token_span(file, func), args, _tokens(file, func, children[-1]))
+
+    def _binary(self, children, make, lower: bool = False):
+        left, op, right = children[0], children[1], children[-1]
+        text = str(op).lower() if lower else str(op)
+        return make(text, left, right, _spans(self.file, left.span, right.span))
+
+    def add(self, children):
+        return self._binary(children, _BinOp)
+
+    def mul(self, children):
+        return self._binary(children, _BinOp)
+
+    def compare(self, children):
+        return self._binary(children, _Compare)
+
+    def or_op(self, children):
+        return self._binary(children, _Logic, lower=True)
+
+    def and_op(self, children):
+        return self._binary(children, _Logic, lower=True)
+
+    def not_op(self, children):
+        operand = children[-1]
+        return _Not(operand, _from_token(self.file, children[0], operand.span))
+
+    def group(self, children):
+        return children[-2]  # ( expr ): the expression itself; the formatter keeps the parens
+
+    def signal(self, children):
+        keyword = children[0]
+        return _Signal(keyword.type == "OUT", children[-2], _tokens(self.file, keyword, children[-1]))
+
+    def fine(self, children):
+        return _Fine(_token_span(self.file, children[0]))
 
     def target(self, children):
         first, last = children[0], children[-1]
@@ -405,30 +619,63 @@ class _ToAst:
 
     # motion
     def move_speed(self, children):
-        return children[-1]
+        value = children[-1]
+        return _Option("speed", value, _token_span(self.file, children[0]), value.span)
+
+    def move_zone(self, children):
+        value = children[-1]
+        return _Option("zone", value, _token_span(self.file, children[0]), value.span)
+
+    def move_frame(self, children):
+        token = children[-1]
+        name = _Name(str(token), _token_span(self.file, token))
+        return _Option("frame", name, _token_span(self.file, children[0]), name.span)
+
+    @staticmethod
+    def _options(options) -> tuple:
+        """(speed, zone, frame, repeated keyword spans) from a move's options."""
+        found: dict = {}
+        repeated: list = []
+        for option in options:
+            if option.kind in found:
+                repeated.append(option.keyword)
+            else:
+                found[option.kind] = option.value
+        return found.get("speed"), found.get("zone"), found.get("frame"), tuple(repeated)
 
     def movej(self, children):
-        last = children[-1]
-        speed = last if len(children) > 2 else None
-        return _MoveJ(children[1], speed, _from_token(self.file, children[0], last.span))
+        if len(children) == 2:
+            target = children[1]
+            return _MoveJ(target, None, _from_token(self.file, children[0], target.span), None,
+                          None, ())
+        speed, zone, frame, repeated = self._options(children[2:])
+        return _MoveJ(children[1], speed, _from_token(self.file, children[0], children[-1].end),
+                      zone, frame, repeated)
 
     def moves(self, children):
-        last = children[-1]
-        speed = last if len(children) > 2 else None
-        return _MoveS(children[1], speed, _from_token(self.file, children[0], last.span))
+        if len(children) == 2:
+            target = children[1]
+            return _MoveS(target, None, _from_token(self.file, children[0], target.span), None,
+                          None, ())
+        speed, zone, frame, repeated = self._options(children[2:])
+        return _MoveS(children[1], speed, _from_token(self.file, children[0], children[-1].end),
+                      zone, frame, repeated)
 
     def movec(self, children):
-        last = children[-1]
-        speed = last if len(children) > 4 else None
+        if len(children) == 4:
+            return _MoveC(children[1], children[3], None,
+                          _from_token(self.file, children[0], children[3].span), None, None, ())
+        speed, zone, frame, repeated = self._options(children[4:])
         return _MoveC(children[1], children[3], speed,
-                      _from_token(self.file, children[0], last.span))
+                      _from_token(self.file, children[0], children[-1].end), zone, frame, repeated)
 
     def home(self, children):
         keyword = children[0]
         if len(children) == 1:
-            return _Home(None, _token_span(self.file, keyword))
-        speed = children[1]
-        return _Home(speed, _from_token(self.file, keyword, speed.span))
+            return _Home(None, _token_span(self.file, keyword), None, None, ())
+        speed, zone, frame, repeated = self._options(children[1:])
+        return _Home(speed, _from_token(self.file, keyword, children[-1].end), zone, frame,
+                     repeated)
 
     def speed(self, children):
         value = children[-1]
@@ -444,13 +691,30 @@ class _ToAst:
     def close(self, children):
         return _Grip(True, _token_span(self.file, children[0]))
 
+    def zone_setting(self, children):
+        value = children[-1]
+        return _ZoneSetting(value, _from_token(self.file, children[0], value.span))
+
+    def tool(self, children):
+        value = children[-1]
+        return _Tool(value, _from_token(self.file, children[0], value.span))
+
+    def frame_def(self, children):
+        name = children[1]
+        values = tuple(_exprs(children[2:]))
+        file = self.file
+        return _FrameDef(str(name), _token_span(file, name), values,
+                         _from_token(file, children[0], values[-1].span))
+
     # structure
     def repeat(self, children):
         keyword = children[0]
-        first = 2 if children[1].__class__ is Token else 1  # skip a unary plus
+        first = 1
+        while children[first].__class__ is Token:  # skip unary pluses
+            first += 1
         count = children[first]
         file = self.file
-        return _Repeat(count, tuple(children[first + 1:-1]),
+        return _Repeat(count, attach_handlers(tuple(children[first + 1:-1])),
                        _from_token(file, keyword, count.span),
                        _tokens(file, keyword, children[-1]))
 
@@ -469,7 +733,7 @@ class _ToAst:
         if body and body[0].__class__ is tuple:
             params, header_end = body[0]
             body = body[1:]
-        return _ProcDef(str(name), _token_span(file, name), params, tuple(body),
+        return _ProcDef(str(name), _token_span(file, name), params, attach_handlers(tuple(body)),
                         _tokens(file, keyword, header_end), _tokens(file, keyword, children[-1]))
 
     def call_args(self, children):
@@ -503,8 +767,120 @@ class _ToAst:
         return _PosDef(True, str(name), _token_span(file, name), value,
                        _from_token(file, children[0], value.span))
 
+    # variables and control flow
+    def var_def(self, children):
+        name, value = children[1], children[-1]
+        file = self.file
+        return _VarDef(str(name), _token_span(file, name), value,
+                       _from_token(file, children[0], value.span))
+
+    def assign(self, children):
+        name, value = children[0], children[-1]
+        file = self.file
+        name_span = _token_span(file, name)
+        return _Assign(str(name), name_span, value, _from_token(file, name, value.span))
+
+    def for_loop(self, children):
+        keyword, var = children[0], children[1]
+        file = self.file
+        inner = [c for c in children[2:-1] if c.__class__ is not Token]
+        parts = [c for c in inner if c.__class__ in _EXPRESSIONS]  # start, stop[, step]
+        body = [c for c in inner if c.__class__ not in _EXPRESSIONS]
+        step = parts[2] if len(parts) > 2 else None
+        return _For(str(var), _token_span(file, var), parts[0], parts[1], step,
+                    attach_handlers(tuple(body)), _from_token(file, keyword, parts[-1].span),
+                    _tokens(file, keyword, children[-1]))
+
+    def while_loop(self, children):
+        keyword = children[0]
+        rest = _exprs(children[1:-1])
+        condition = rest[0]
+        file = self.file
+        return _While(condition, attach_handlers(tuple(rest[1:])),
+                      _from_token(file, keyword, condition.span),
+                      _tokens(file, keyword, children[-1]))
+
+    def elseif_clause(self, children):
+        rest = _exprs(children[1:])
+        condition = rest[0]
+        then = next(c for c in children if c.__class__ is Token and c.type == "THEN")
+        return _Clause(condition, attach_handlers(tuple(rest[1:])),
+                       _tokens(self.file, children[0], then))
+
+    def else_clause(self, children):
+        return _Clause(None, attach_handlers(tuple(_exprs(children[1:]))),
+                       _token_span(self.file, children[0]))
+
+    def if_block(self, children):
+        keyword = children[0]
+        file = self.file
+        rest = _exprs(children[1:-1])
+        condition = rest[0]
+        then = next(c for c in children if c.__class__ is Token and c.type == "THEN")
+        header = _tokens(file, keyword, then)
+        body = []
+        clauses = []
+        for child in rest[1:]:
+            if child.__class__ is _Clause:
+                clauses.append(child)
+            else:
+                body.append(child)
+        branches = [_Branch(condition, attach_handlers(tuple(body)), header)]
+        orelse = None
+        else_span = None
+        for clause in clauses:
+            if clause.condition is None:
+                orelse, else_span = clause.body, clause.header
+            else:
+                branches.append(_Branch(clause.condition, clause.body, clause.header))
+        return _IfNode(tuple(branches), orelse, else_span, header,
+                       _tokens(file, keyword, children[-1]))
+
+    def break_(self, children):
+        return _Break(_token_span(self.file, children[0]))
+
+    def continue_(self, children):
+        return _Continue(_token_span(self.file, children[0]))
+
+    # I/O
+    def signal_def(self, children):
+        keyword, name, signal = children[0], children[1], children[-1]
+        file = self.file
+        return _SignalDef(keyword.type == "OUTPUT", str(name), _token_span(file, name), signal,
+                          _from_token(file, keyword, signal.span))
+
+    def set_output(self, children):
+        keyword, state = children[0], children[-1]
+        signal = _exprs(children[1:-1])[0]
+        return _SetOutput(signal, state.type == "ON", _tokens(self.file, keyword, state))
+
+    def wait_input(self, children):
+        keyword = children[0]
+        file = self.file
+        state_index = next(i for i, c in enumerate(children)
+                           if c.__class__ is Token and c.type in ("ON", "OFF"))
+        signal = _exprs(children[1:state_index])[0]
+        state = children[state_index]
+        timeout_exprs = _exprs(children[state_index + 1:])
+        timeout = timeout_exprs[0] if timeout_exprs else None
+        end = _from_token(file, keyword, timeout.span) if timeout is not None \
+            else _tokens(file, keyword, state)
+        return _WaitInput(signal, state.type == "ON", timeout, None, end, None)
+
+    def on_timeout(self, children):
+        keyword = children[0]
+        file = self.file
+        return _OnTimeout(tuple(_exprs(children[2:-1])), _tokens(file, keyword, children[1]),
+                          _tokens(file, keyword, children[-1]))
+
     def poison(self, children):
         return _Poison(_token_span(self.file, children[0]))
 
     def poison_block(self, children):
         return _Poison(_tokens(self.file, children[0], children[-1]))
+
+
+_EXPRESSIONS = (ast.Number, ast.Name, ast.Neg, ast.Apply, ast.BinOp, ast.Compare, ast.Logic,
+                ast.Not, ast.Signal)
+
+

@@ -632,6 +632,12 @@ class _Resolver:
                             defined=None))
 
 
+#: The expander, public for lang.interpret (which runs the new statements on top of it).
+Expander = _Resolver
+Scope = _Scope
+Num_ = Num
+
+
 # --- helpers -----------------------------------------------------------------------------------
 
 

@@ -18,12 +18,14 @@ def check_nesting(body: tuple[ast.Statement, ...], max_depth: int) -> list[Diagn
     stack = [(s, 1) for s in body]
     while stack:
         statement, depth = stack.pop()
-        if isinstance(statement, (ast.Repeat, ast.ProcDef)):
+        if isinstance(statement, ast.BLOCKS):
             if depth > max_depth:
+                header = getattr(statement, "header", statement.span)
                 return [error("E016", f"blocks nested more than {max_depth} deep",
-                              statement.header, "too deep here",
+                              header, "too deep here",
                               help="flatten the nesting, or move inner blocks into a PROC")]
-            stack.extend((s, depth + 1) for s in statement.body)
+            for body in ast.bodies(statement):
+                stack.extend((s, depth + 1) for s in body)
     return []
 
 
@@ -182,10 +184,15 @@ def unused_warnings(body, positions: dict[str, ast.PosDef],
             if kind is ast.Name:
                 if e.name not in params:
                     used_names.add(e.name)
-            elif kind is ast.Neg:
+            elif kind is ast.Neg or kind is ast.Not:
                 stack.append(e.operand)
             elif kind is ast.Apply:
                 stack.extend(e.args)
+            elif kind is ast.BinOp or kind is ast.Compare or kind is ast.Logic:
+                stack.append(e.left)
+                stack.append(e.right)
+            elif kind is ast.Signal:
+                stack.append(e.channel)
         if isinstance(statement, ast.Call):
             used_procs.add(statement.name)
     diagnostics = []
@@ -211,18 +218,36 @@ def walk(body, params: frozenset = frozenset()) -> Iterator[tuple[ast.Statement,
         if isinstance(statement, ast.ProcDef):
             inner = frozenset(p.name for p in statement.params)
             stack.extend((s, inner) for s in reversed(statement.body))
-        elif isinstance(statement, ast.Repeat):
-            stack.extend((s, scope) for s in reversed(statement.body))
+        else:
+            for block in reversed(ast.bodies(statement)):
+                stack.extend((s, scope) for s in reversed(block))
 
 
 def exprs_of(statement) -> list[ast.Expr]:
     if isinstance(statement, (ast.MoveJ, ast.MoveS)):
-        return [*statement.target.values, *([statement.speed] if statement.speed else [])]
+        return [*statement.target.values, *([statement.speed] if statement.speed else []),
+                *_options(statement)]
     if isinstance(statement, ast.MoveC):
         return [*statement.target.values, *statement.via.values,
-                *([statement.speed] if statement.speed else [])]
+                *([statement.speed] if statement.speed else []), *_options(statement)]
     if isinstance(statement, ast.Home):
-        return [statement.speed] if statement.speed else []
+        return [*([statement.speed] if statement.speed else []), *_options(statement)]
+    if isinstance(statement, (ast.VarDef, ast.Assign, ast.Tool)):
+        return [statement.value]
+    if isinstance(statement, ast.ZoneSetting):
+        return [] if isinstance(statement.value, ast.Fine) else [statement.value]
+    if isinstance(statement, ast.For):
+        return [statement.start, statement.stop, *([statement.step] if statement.step else [])]
+    if isinstance(statement, ast.While):
+        return [statement.condition]
+    if isinstance(statement, ast.If):
+        return [b.condition for b in statement.branches]
+    if isinstance(statement, ast.FrameDef):
+        return list(statement.values)
+    if isinstance(statement, ast.SetOutput):
+        return [statement.signal]
+    if isinstance(statement, ast.WaitInput):
+        return [statement.signal, *([statement.timeout] if statement.timeout else [])]
     if isinstance(statement, (ast.SetSpeed, ast.Delay)):
         return [statement.value]
     if isinstance(statement, ast.Repeat):
@@ -234,16 +259,30 @@ def exprs_of(statement) -> list[ast.Expr]:
     return []
 
 
+def _options(move) -> list[ast.Expr]:
+    """The zone and frame of a move, as expressions (a frame is a name that is used)."""
+    out: list[ast.Expr] = []
+    if move.zone is not None and not isinstance(move.zone, ast.Fine):
+        out.append(move.zone)
+    if move.frame is not None:
+        out.append(move.frame)
+    return out
+
+
 def names_in(expr: ast.Expr) -> Iterator[ast.Name]:
     stack = [expr]
     while stack:
         e = stack.pop()
         if isinstance(e, ast.Name):
             yield e
-        elif isinstance(e, ast.Neg):
+        elif isinstance(e, (ast.Neg, ast.Not)):
             stack.append(e.operand)
         elif isinstance(e, ast.Apply):
             stack.extend(e.args)
+        elif isinstance(e, (ast.BinOp, ast.Compare, ast.Logic)):
+            stack.extend((e.left, e.right))
+        elif isinstance(e, ast.Signal):
+            stack.append(e.channel)
 
 
 def _calls_in(body) -> Iterator[ast.Call]:

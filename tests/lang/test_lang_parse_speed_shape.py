@@ -135,10 +135,29 @@ def test_fast_constructor_matches_the_dataclass_constructor():
 
 
 def test_one_parser_per_process_with_embedded_transformer():
-    lark, to_ast = parser._lark()
-    assert parser._lark()[0] is lark
-    assert lark.options.transformer is to_ast
+    lark = parser._lark()
+    assert parser._lark() is lark
     assert not lark.options.propagate_positions
+
+
+def test_each_parse_builds_its_tree_with_its_own_immutable_callbacks():
+    """Issue 12: no transformer is shared and mutated under a lock. The callbacks of a parse
+    are bound to a frozen context for its file name; the shared parser's own are never used."""
+    import dataclasses as dc
+
+    a = parser._callbacks("a.robot", True)
+    b = parser._callbacks("b.robot", True)
+    assert a is not b
+    bound = [getattr(c, "node_builder", c) for c in a.values()]
+    owners = {id(m.__self__) for m in bound if getattr(m, "__self__", None).__class__ is parser._ToAst}
+    assert len(owners) == 1  # one builder object for the whole parse
+    builder = next(m.__self__ for m in bound if getattr(m, "__self__", None).__class__ is parser._ToAst)
+    assert builder.file == "a.robot"
+    assert not hasattr(builder, "lock")
+    with pytest.raises(dc.FrozenInstanceError):
+        parser._Context("x", True).file = "y"  # type: ignore[misc]
+    module, _ = parser.parse(SourceFile.from_text("b.robot", "MOVEJ 1, 2, 3, 4, 5\n"))
+    assert module is not None and module.body[0].span.file == "b.robot"
 
 
 def test_parses_from_threads_keep_their_own_file_names():
