@@ -21,6 +21,7 @@ from .diagnostics import Diagnostic, Label, error
 from .ir import Program
 from .parser import MAX_SYNTAX_ERRORS, parse
 from .interpret import execute
+from .types import check_types
 from .source import SourceFile, Span
 
 #: Reads an included file: returns its bytes (or text); raises OSError if it cannot.
@@ -183,6 +184,10 @@ def _compile(text: str, filename: str, loader: Loader, dof: int,
     diagnostics: list[Diagnostic] = []
     body = _Includer(loader, sources, diagnostics, parser).expand(main)
     if body is None or any(d.is_error for d in diagnostics):
+        return CompileResult(None, in_source_order(diagnostics, sources), sources)
+    static = check_types(body)
+    if any(d.is_error for d in static):
+        diagnostics.extend(static)
         return CompileResult(None, in_source_order(diagnostics, sources), sources)
     execution = execute(body, tuple(sources), dof=dof, max_tool_speed=max_tool_speed)
     diagnostics.extend(execution.diagnostics)

@@ -42,8 +42,16 @@ def _instruction(i: ir.Instruction) -> dict:
         data = {"op": "delay", "seconds": i.seconds}
     elif isinstance(i, ir.Grip):
         data = {"op": "grip", "close": i.close}
+    elif isinstance(i, ir.SetOutput):
+        data = {"op": "set_output", "channel": i.channel, "on": i.on, "name": i.name}
+    elif isinstance(i, ir.WaitInput):
+        data = {"op": "wait_input", "channel": i.channel, "on": i.on, "timeout": i.timeout,
+                "name": i.name, "seconds": i.seconds, "outcome": i.outcome}
     else:
         raise TypeError(f"not an IR instruction: {i!r}")
+    zone = getattr(i, "zone", 0.0)
+    if zone:  # FINE (0) is left out: the IR of programs without ZONE is as before
+        data["zone"] = zone
     data["origin"] = {"span": i.origin.span.to_json(),
                       "chain": [{"kind": f.kind, "name": f.name, "span": f.span.to_json(),
                                  "iteration": f.iteration} for f in i.origin.chain]}
@@ -84,15 +92,23 @@ def _read_instruction(d: dict) -> ir.Instruction:
                        tuple(ir.Frame(f["kind"], f["name"], _span(f["span"]), f["iteration"])
                              for f in d["origin"]["chain"]))
     op = d["op"]
+    zone = float(d.get("zone", 0.0))
     if op == "movej":
-        return ir.MoveJ(_read_target(d["target"]), origin, _read_speed(d["speed"]))
+        return ir.MoveJ(_read_target(d["target"]), origin, _read_speed(d["speed"]), zone)
     if op == "moves":
-        return ir.MoveS(_read_target(d["target"]), origin, _read_speed(d["speed"]))
+        return ir.MoveS(_read_target(d["target"]), origin, _read_speed(d["speed"]), zone)
     if op == "movec":
         return ir.MoveC(_read_target(d["target"]), _read_target(d["via"]), origin,
-                        _read_speed(d["speed"]))
+                        _read_speed(d["speed"]), zone)
     if op == "home":
-        return ir.Home(origin, _read_speed(d["speed"]))
+        return ir.Home(origin, _read_speed(d["speed"]), zone)
+    if op == "set_output":
+        return ir.SetOutput(int(d["channel"]), bool(d["on"]), origin, d.get("name"))
+    if op == "wait_input":
+        timeout = d.get("timeout")
+        return ir.WaitInput(int(d["channel"]), bool(d["on"]),
+                            None if timeout is None else float(timeout), origin, d.get("name"),
+                            float(d.get("seconds", 0.0)), d.get("outcome", "assumed"))
     if op == "speed":
         return ir.SetSpeed(float(d["fraction"]), origin)
     if op == "delay":
@@ -133,15 +149,21 @@ def program_to_source(program: ir.Program) -> str:
 
 
 def _line(i: ir.Instruction) -> str:
+    zone = f" ZONE {_num(i.zone)} m" if getattr(i, "zone", 0.0) else ""
     if isinstance(i, ir.MoveJ):
-        return f"MOVEJ {_source_target(i.target)}{_source_speed(i.speed)}"
+        return f"MOVEJ {_source_target(i.target)}{_source_speed(i.speed)}{zone}"
     if isinstance(i, ir.MoveS):
-        return f"MOVES {_source_target(i.target)}{_source_speed(i.speed)}"
+        return f"MOVES {_source_target(i.target)}{_source_speed(i.speed)}{zone}"
     if isinstance(i, ir.MoveC):
         return (f"MOVEC {_source_target(i.target)} VIA {_source_target(i.via)}"
-                f"{_source_speed(i.speed)}")
+                f"{_source_speed(i.speed)}{zone}")
     if isinstance(i, ir.Home):
-        return f"HOME{_source_speed(i.speed)}"
+        return f"HOME{_source_speed(i.speed)}{zone}"
+    if isinstance(i, ir.SetOutput):
+        return f"SET OUT[{i.channel}] {'ON' if i.on else 'OFF'}"
+    if isinstance(i, ir.WaitInput):
+        timeout = f" TIMEOUT {_num(i.timeout)} s" if i.timeout is not None else ""
+        return f"WAIT IN[{i.channel}] {'ON' if i.on else 'OFF'}{timeout}"
     if isinstance(i, ir.SetSpeed):
         return f"SPEED {_num(i.fraction * 100)}%"
     if isinstance(i, ir.Delay):

@@ -102,6 +102,8 @@ def render_human(d: Diagnostic, sources: Mapping[str, SourceFile], *, color: boo
 
 def _frame_text(frame) -> str:
     where = f"{frame.span.file}:{frame.span.line}:{frame.span.column}"
+    if frame.kind == "loop" and frame.name.startswith("FOR "):  # "FOR i = 2": the index's value
+        return f"in pass {frame.name[4:]} of FOR at {where}"
     if frame.kind == "loop":
         return f"in pass {frame.iteration} of {frame.name} at {where}"
     return f"in procedure `{frame.name}`, called from {where}"
