@@ -17,10 +17,10 @@ from dataclasses import fields, is_dataclass
 
 from . import ast
 from .diagnostics import Diagnostic
-from .parser import POISON, POISON_BLOCK, parse
+from .parser import POISON, POISON_BLOCK, attach_handlers, parse
 from .source import SourceFile, fast_constructor, make_span
 
-_OPENS = re.compile(r"[ \t\f\r]*(REPEAT|PROC)(?![A-Za-z0-9_])", re.IGNORECASE)
+_OPENS = re.compile(r"[ \t\f\r]*(REPEAT|PROC|FOR|WHILE|IF|ON)(?![A-Za-z0-9_])", re.IGNORECASE)
 _CLOSES = re.compile(r"[ \t\f\r]*END(?![A-Za-z0-9_])", re.IGNORECASE)
 #: Deeper blocks go to the whole-file parse: `shift` recurses per level (the parser does not,
 #: and takes 1000-deep nests), and the resolver refuses more than 100 levels anyway (E016).
@@ -51,6 +51,9 @@ class ParseCache:
                 was = moved.get(text)
                 if was is not None:
                     statements = shift(old[was], start - was[1], line - was[2])
+                elif _deep(text):
+                    self._files.pop(source.name, None)
+                    return parse(source)  # `shift` recurses per nested expression
                 else:
                     module, problems = parse(SourceFile.from_text(source.name, text))
                     if module is None or problems:
@@ -60,7 +63,13 @@ class ParseCache:
             new[key] = statements
             body.extend(statements)
         self._files[source.name] = new
-        return ast.Module(source.name, tuple(body)), []
+        # A WAIT and its `ON TIMEOUT` block are two top-level chunks: fold them as parse does.
+        return ast.Module(source.name, attach_handlers(tuple(body))), []
+
+
+def _deep(text: str) -> bool:
+    """Whether a chunk may hold expressions too deep for the recursive `shift`."""
+    return sum(text.count(c) for c in "(+-*/<>=") > MAX_SHIFT_DEPTH
 
 
 def split(text: str) -> list[tuple[str, int, int]] | None:
@@ -128,6 +137,16 @@ def _shifters() -> dict:
                 args.append(f"S({value}.file, {value}.start + d, {value}.end + d, "
                             f"{value}.line + l, {value}.column, {value}.end_line + l, "
                             f"{value}.end_column)")
+            elif f.type == "Span | None":
+                args.append(f"(None if {value} is None else S({value}.file, {value}.start + d, "
+                            f"{value}.end + d, {value}.line + l, {value}.column, "
+                            f"{value}.end_line + l, {value}.end_column))")
+            elif f.type == "tuple[Span, ...]":
+                args.append(f"tuple([S(v.file, v.start + d, v.end + d, v.line + l, v.column, "
+                            f"v.end_line + l, v.end_column) for v in {value}])")
+            elif f.type.startswith("tuple") and f.type.endswith("| None"):
+                args.append(f"(None if {value} is None else "
+                            f"tuple([SH[v.__class__](v, d, l) for v in {value}]))")
             elif f.type in _PLAIN:
                 args.append(value)
             elif f.type.startswith("tuple"):

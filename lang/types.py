@@ -12,9 +12,9 @@ from __future__ import annotations
 
 from typing import Sequence
 
-from . import ast, values
+from . import ast, structure, values
 from .diagnostics import Diagnostic, Label, error
-from .resolver import BUILTINS
+from .resolver import BUILTINS, MAX_DEPTH
 
 _LOOPS = (ast.For, ast.While, ast.Repeat)
 
@@ -91,6 +91,12 @@ class _Checker:
             self.statement(statement, scope, loops)
 
     def statement(self, s, scope: dict[str, str | None] | None, loops: tuple) -> None:
+        for expr in structure.exprs_of(s):
+            deep = _too_deep(expr)
+            if deep is not None:
+                self.report(error("E016", f"expression nested more than {MAX_DEPTH} deep", deep,
+                                  "too deep here", help="split it with VAR name = ... lines"))
+                return
         kind = s.__class__
         if kind in (ast.MoveJ, ast.MoveS, ast.MoveC, ast.Home):
             for repeated in s.repeated:
@@ -283,6 +289,25 @@ class _Checker:
                     return None
             return "position" if func in BUILTINS else None
         return None
+
+
+def _too_deep(expr) -> object:
+    """The span of an expression nested deeper than MAX_DEPTH (operators, calls), or None."""
+    stack = [(expr, 1)]
+    while stack:
+        e, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            return e.span
+        kind = e.__class__
+        if kind in (ast.BinOp, ast.Compare, ast.Logic):
+            stack += [(e.left, depth + 1), (e.right, depth + 1)]
+        elif kind in (ast.Neg, ast.Not):
+            stack.append((e.operand, depth + 1))
+        elif kind is ast.Apply:
+            stack += [(a, depth + 1) for a in e.args]
+        elif kind is ast.Signal:
+            stack.append((e.channel, depth + 1))
+    return None
 
 
 def _words(dim: str) -> str:
