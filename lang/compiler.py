@@ -21,6 +21,8 @@ from .diagnostics import Diagnostic, Label, error
 from .ir import Program
 from .parser import MAX_SYNTAX_ERRORS, parse
 from .interpret import execute
+from .resolver import MAX_DEPTH
+from .structure import check_nesting
 from .types import check_types
 from .source import SourceFile, Span
 
@@ -185,7 +187,7 @@ def _compile(text: str, filename: str, loader: Loader, dof: int,
     body = _Includer(loader, sources, diagnostics, parser).expand(main)
     if body is None or any(d.is_error for d in diagnostics):
         return CompileResult(None, in_source_order(diagnostics, sources), sources)
-    static = check_types(body)
+    static = check_nesting(body, MAX_DEPTH) or check_types(body)  # types.py walks recursively
     if any(d.is_error for d in static):
         diagnostics.extend(static)
         return CompileResult(None, in_source_order(diagnostics, sources), sources)

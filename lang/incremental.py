@@ -69,7 +69,10 @@ class ParseCache:
 
 def _deep(text: str) -> bool:
     """Whether a chunk may hold expressions too deep for the recursive `shift`."""
-    return sum(text.count(c) for c in "(+-*/<>=") > MAX_SHIFT_DEPTH
+    if len(text) < MAX_SHIFT_DEPTH:
+        return False
+    return any(sum(line.count(c) for c in "(+-*/<>=") > MAX_SHIFT_DEPTH
+               for line in text.split("\n") if len(line) > MAX_SHIFT_DEPTH)
 
 
 def split(text: str) -> list[tuple[str, int, int]] | None:

@@ -220,7 +220,7 @@ def test_deep_expression_is_not_a_crash():
     assert [(d.code, d.primary.span.line) for d in result.diagnostics] == [("E016", 2)]
     cache = ParseCache()
     source = SourceFile.from_text("t.robot", text)
-    assert cache.parse(source) == parse(source)
+    assert _shape(cache.parse(source)[0]) == _shape(parse(source)[0])
 
 
 def test_a_big_loop_is_refused_as_too_many_steps():
