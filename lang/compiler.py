@@ -20,7 +20,7 @@ from . import ast
 from .diagnostics import Diagnostic, Label, error
 from .ir import Program
 from .parser import MAX_SYNTAX_ERRORS, parse
-from .interpret import execute
+from .explore import explore
 from .resolver import MAX_DEPTH
 from .structure import check_nesting
 from .types import check_types
@@ -39,6 +39,10 @@ class CompileResult:
     program: Program | None
     diagnostics: tuple[Diagnostic, ...]
     sources: dict[str, SourceFile] = field(default_factory=dict)  # every file read, for rendering
+    #: The traces of the other input stories the checker explored (lang/explore.py): `program`
+    #: is the default one (inputs OFF, WAITs met); these are checked for motion too.
+    paths: tuple[Program, ...] = ()
+    tool: float | None = None  # TOOL: the tool centre point's offset from the flange (m)
 
     @property
     def has_errors(self) -> bool:
@@ -191,9 +195,22 @@ def _compile(text: str, filename: str, loader: Loader, dof: int,
     if any(d.is_error for d in static):
         diagnostics.extend(static)
         return CompileResult(None, in_source_order(diagnostics, sources), sources)
-    execution = execute(body, tuple(sources), dof=dof, max_tool_speed=max_tool_speed)
-    diagnostics.extend(execution.diagnostics)
-    return CompileResult(execution.program, in_source_order(diagnostics, sources), sources)
+    exploration = explore(body, tuple(sources), dof=dof, max_tool_speed=max_tool_speed)
+    runs = (exploration.default, *exploration.others)
+    seen: set = set()
+    for run in runs:
+        for d in run.diagnostics:
+            key = (d.code, d.primary.span, d.message)
+            if key not in seen:
+                seen.add(key)
+                diagnostics.append(d)
+    diagnostics.extend(exploration.notes)
+    failed = any(run.program is None for run in runs)
+    program = None if failed else exploration.default.program
+    paths = () if failed else tuple(run.program for run in exploration.others
+                                    if run.program is not None)
+    return CompileResult(program, in_source_order(diagnostics, sources), sources, paths,
+                         exploration.default.tool)
 
 
 class _Includer:

@@ -26,8 +26,8 @@ def exit_code(diagnostics, strict: bool = False) -> int:
         return EXIT_USAGE
     if any(d.is_error for d in diagnostics):
         return EXIT_PROBLEMS
-    if strict and diagnostics:
-        return EXIT_PROBLEMS
+    if strict and any(d.severity.value == "warning" for d in diagnostics):
+        return EXIT_PROBLEMS  # notes (I07x: what the checker could not follow) do not count
     return EXIT_OK
 
 

@@ -88,15 +88,26 @@ def _motion(result: CompileResult, robot: RobotModel) -> Checked:
         return Checked(result, None)
     resolution = resolve_motion(result.program, robot)
     diagnostics = result.diagnostics + resolution.diagnostics
+    other_errors = False
+    if result.paths:  # the other input stories: every move they run is checked as well
+        seen = {(d.code, d.primary.span, d.message) for d in diagnostics}
+        for path in result.paths:
+            for d in resolve_motion(path, robot).diagnostics:
+                key = (d.code, d.primary.span, d.message)
+                other_errors = other_errors or d.is_error
+                if key not in seen:
+                    seen.add(key)
+                    diagnostics += (d,)
     plan = None
-    if not any(d.is_error for d in resolution.diagnostics):
+    if not any(d.is_error for d in resolution.diagnostics) and not other_errors:
         plan = build_plan(result.program, resolution.steps, robot)
         diagnostics += plan.diagnostics
         if any(d.is_error for d in plan.diagnostics):  # e.g. E053, too long to run
             plan = None
     program = result.program if plan is not None else None
     return Checked(CompileResult(program, in_source_order(diagnostics, result.sources),
-                                 result.sources), plan, resolution.steps)
+                                 result.sources, result.paths if program is not None else (),
+                                 result.tool), plan, resolution.steps)
 
 
 def _main_file(result: CompileResult) -> str:

@@ -278,6 +278,8 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
             residual = step.path.max_residual if motion is not None and step.path else 0.0
         elif isinstance(instruction, ir.Delay):
             motion = Hold(np.array(step.start), instruction.seconds)
+        elif isinstance(instruction, ir.WaitInput):  # SetOutput takes no time
+            motion = Hold(np.array(step.start), instruction.seconds)
         elif isinstance(instruction, ir.Grip):
             grip_end = 0.0 if instruction.close else robot.gripper.max_opening
             seconds = robot.gripper.close_time if instruction.close else robot.gripper.open_time

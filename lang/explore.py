@@ -1,0 +1,107 @@
+"""Checking what depends on inputs: run the program once per input story the checker can
+enumerate, so every branch an input can take is checked before anything moves.
+
+Each input read (`IF IN[2]`, `WHILE NOT part`) and each WAIT with an `ON TIMEOUT` handler is a
+fork. The first run answers every question with the default (inputs OFF, WAITs met: what a dry
+run without a scenario does); each later run replays a recorded prefix of answers and then takes
+the other value at one fork, depth first, until MAX_PATHS runs. A fork not followed because of
+that bound gets an info diagnostic (I070) at its span, never a silent skip; a WAIT with a
+TIMEOUT and no handler gets I072 (its timeout stops the program, E056, and is not run here).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence
+
+from . import ast, ir
+from .diagnostics import Diagnostic, Label, Severity
+from .interpret import Execution, Offline, execute
+from .source import Span
+
+MAX_PATHS = 16
+
+
+@dataclass(frozen=True)
+class Exploration:
+    default: Execution  # inputs OFF, waits met
+    others: tuple[Execution, ...]  # the other input stories
+    notes: tuple[Diagnostic, ...]  # I070 / I072
+
+    @property
+    def forks(self) -> bool:
+        return bool(self.others)
+
+
+@dataclass
+class _Scripted(Offline):
+    """Answers from `script`, then defaults; records every question asked (kind, span)."""
+
+    script: list = field(default_factory=list)
+    asked: list = field(default_factory=list)  # (kind, span, answer) in order
+    waits_without_handler: list = field(default_factory=list)
+    handled: frozenset = frozenset()
+
+    def _answer(self, kind: str, span: Span, default: object) -> object:
+        k = len(self.asked)
+        answer = self.script[k] if k < len(self.script) else default
+        self.asked.append((kind, span, answer))
+        return answer
+
+    def read(self, channel: int, span: Span, emitted: Sequence[ir.Instruction]) -> bool | None:
+        return bool(self._answer("read", span, False))
+
+    def wait(self, channel: int, on: bool, timeout: float | None, span: Span,
+             emitted: Sequence[ir.Instruction]) -> tuple[ir.WaitOutcome, float]:
+        if timeout is None:
+            return "assumed", 0.0
+        if span not in self.handled:
+            self.waits_without_handler.append(span)
+            return "assumed", 0.0
+        if self._answer("wait", span, "met") == "timeout":
+            return "timeout", timeout
+        return "assumed", 0.0
+
+
+def _handled_waits(body: Sequence[ast.Statement]) -> frozenset[Span]:
+    found = set()
+    stack = list(body)
+    while stack:
+        s = stack.pop()
+        if isinstance(s, ast.WaitInput) and s.handler is not None:
+            found.add(s.span)
+        for inner in ast.bodies(s):
+            stack.extend(inner)
+    return frozenset(found)
+
+
+def explore(statements: Sequence[ast.Statement], files: tuple[str, ...], *, dof: int = 5,
+            max_tool_speed: float | None = None, max_paths: int = MAX_PATHS) -> Exploration:
+    handled = _handled_waits(statements)
+    pending: list[list[tuple[str, Span, object]]] = [[]]  # answers to replay, depth first
+    runs: list[Execution] = []
+    not_followed: dict[Span, None] = {}
+    no_handler: dict[Span, None] = {}
+    while pending:
+        script = pending.pop()
+        if len(runs) >= max_paths:
+            not_followed.setdefault(script[-1][1])
+            continue
+        oracle = _Scripted(script=[answer for _, _, answer in script], handled=handled)
+        runs.append(execute(statements, files, dof=dof, max_tool_speed=max_tool_speed,
+                            oracle=oracle))
+        for span in oracle.waits_without_handler:
+            no_handler.setdefault(span)
+        asked = oracle.asked
+        for k in range(len(asked) - 1, len(script) - 1, -1):
+            kind, span, answer = asked[k]
+            other = (not answer) if kind == "read" else ("timeout" if answer == "met" else "met")
+            pending.append(list(asked[:k]) + [(kind, span, other)])
+    notes = [Diagnostic("I070", Severity.NOTE, "this input's other value is not checked: the "
+                        f"checker follows at most {max_paths} input stories per program",
+                        Label(span, "not explored further")) for span in not_followed]
+    notes += [Diagnostic("I072", Severity.NOTE, "if the input does not come within the "
+                         "TIMEOUT, the program stops here (E056)", Label(span, "no ON TIMEOUT"),
+                         help="add `ON TIMEOUT` ... `END` after this line to handle it")
+              for span in no_handler]
+    return Exploration(runs[0], tuple(runs[1:]), tuple(notes))
