@@ -43,6 +43,10 @@ class CompileResult:
     #: is the default one (inputs OFF, WAITs met); these are checked for motion too.
     paths: tuple[Program, ...] = ()
     tool: float | None = None  # TOOL: the tool centre point's offset from the flange (m)
+    #: The program as the interpreter runs it (top-level statements, INCLUDEs spliced in): a
+    #: tree with control flow, which runtime.interpreter runs again against real inputs.
+    code: tuple[ast.Statement, ...] = ()
+    reads_inputs: bool = False  # whether any run asked an input question
 
     @property
     def has_errors(self) -> bool:
@@ -210,7 +214,7 @@ def _compile(text: str, filename: str, loader: Loader, dof: int,
     paths = () if failed else tuple(run.program for run in exploration.others
                                     if run.program is not None)
     return CompileResult(program, in_source_order(diagnostics, sources), sources, paths,
-                         exploration.default.tool)
+                         exploration.default.tool, tuple(body), exploration.asked)
 
 
 class _Includer:

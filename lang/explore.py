@@ -27,6 +27,7 @@ class Exploration:
     default: Execution  # inputs OFF, waits met
     others: tuple[Execution, ...]  # the other input stories
     notes: tuple[Diagnostic, ...]  # I070 / I072
+    asked: bool = False  # whether the program asked any input question
 
     @property
     def forks(self) -> bool:
@@ -41,6 +42,10 @@ class _Scripted(Offline):
     asked: list = field(default_factory=list)  # (kind, span, answer) in order
     waits_without_handler: list = field(default_factory=list)
     handled: frozenset = frozenset()
+    reads: int = 0  # WAITs without a fork count too: they ask the input source
+
+    def output(self, channel: int, on: bool, emitted: Sequence[ir.Instruction]) -> None:
+        self.reads += 1
 
     def _answer(self, kind: str, span: Span, default: object) -> object:
         k = len(self.asked)
@@ -53,6 +58,7 @@ class _Scripted(Offline):
 
     def wait(self, channel: int, on: bool, timeout: float | None, span: Span,
              emitted: Sequence[ir.Instruction]) -> tuple[ir.WaitOutcome, float]:
+        self.reads += 1
         if timeout is None:
             return "assumed", 0.0
         if span not in self.handled:
@@ -82,6 +88,7 @@ def explore(statements: Sequence[ast.Statement], files: tuple[str, ...], *, dof:
     runs: list[Execution] = []
     not_followed: dict[Span, None] = {}
     no_handler: dict[Span, None] = {}
+    asked_any = False
     while pending:
         script = pending.pop()
         if len(runs) >= max_paths:
@@ -93,6 +100,8 @@ def explore(statements: Sequence[ast.Statement], files: tuple[str, ...], *, dof:
         for span in oracle.waits_without_handler:
             no_handler.setdefault(span)
         asked = oracle.asked
+        asked_any = asked_any or bool(asked) or bool(oracle.waits_without_handler) or \
+            oracle.reads > 0
         for k in range(len(asked) - 1, len(script) - 1, -1):
             kind, span, answer = asked[k]
             other = (not answer) if kind == "read" else ("timeout" if answer == "met" else "met")
@@ -104,4 +113,4 @@ def explore(statements: Sequence[ast.Statement], files: tuple[str, ...], *, dof:
                          "TIMEOUT, the program stops here (E056)", Label(span, "no ON TIMEOUT"),
                          help="add `ON TIMEOUT` ... `END` after this line to handle it")
               for span in no_handler]
-    return Exploration(runs[0], tuple(runs[1:]), tuple(notes))
+    return Exploration(runs[0], tuple(runs[1:]), tuple(notes), asked_any)

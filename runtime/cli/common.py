@@ -70,3 +70,37 @@ def include_option(parser) -> None:
     parser.add_argument("--include-path", action="append", default=[], metavar="DIR",
                         help="also allow INCLUDE to read files under DIR (repeatable); by default "
                              "a script may include files inside its own folder tree only")
+
+
+def io_option(parser) -> None:
+    """`--io SCENARIO.toml`: where the program's digital inputs come from (dryrun, run)."""
+    parser.add_argument("--io", metavar="SCENARIO", default=None,
+                        help="I/O scenario (TOML: input timelines and rules); without one, "
+                             "inputs read OFF and every WAIT is satisfied at once, and the "
+                             "dry run says so")
+
+
+def with_inputs(args, checked, robot):
+    """`checked` run against the --io scenario (or the stated default), or None after saying
+    on stderr why the scenario cannot be used. Programs without I/O are returned as they are."""
+    from runtime.interpreter.inputs import NoInputs
+    from runtime.interpreter.run import run_with_inputs
+
+    inputs = NoInputs()
+    if getattr(args, "io", None):
+        try:
+            from runtime.io_scenario import load_scenario  # branch i13io
+        except ImportError:
+            print("error: --io needs runtime/io_scenario.py (I/O scenarios), which this build "
+                  "does not have", file=sys.stderr)
+            return None
+        loaded, problems = load_scenario(args.io)
+        for problem in problems:
+            print(problem.render() if hasattr(problem, "render") else str(problem),
+                  file=sys.stderr)
+        if loaded is None:
+            return None
+        inputs = loaded
+    if checked.result.reads_inputs:
+        print(f"inputs: {inputs.description}", file=sys.stderr)
+    return run_with_inputs(checked, robot, inputs)

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import sys
 
-from .common import (EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, exit_code, include_option, robot_or_report,
+from .common import (EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, exit_code, include_option, io_option,
+                     robot_or_report, with_inputs,
                      use_color)
 
 
@@ -25,6 +26,7 @@ def register(subparsers) -> None:
     dry.add_argument("--format", choices=("human", "json"), default="human",
                      help="how to print the summary and diagnostics (default: human)")
     include_option(dry)
+    io_option(dry)
     dry.set_defaults(func=dryrun_handler)
 
 
@@ -44,6 +46,11 @@ def dryrun_handler(args) -> int:
               "or --output-format", file=sys.stderr)
         return EXIT_USAGE
     checked = check_file(args.file, robot, include_path=tuple(args.include_path))
+    if checked.plan is not None:
+        ran = with_inputs(args, checked, robot)
+        if ran is None:
+            return EXIT_USAGE
+        checked = ran
     if checked.diagnostics and args.format == "human":
         sys.stderr.write(checked.render(color=use_color(sys.stderr)))
     if checked.plan is None:

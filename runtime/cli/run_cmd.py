@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import sys
 
-from .common import (EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, exit_code, include_option, robot_or_report,
+from .common import (EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, exit_code, include_option, io_option,
+                     robot_or_report, with_inputs,
                      use_color)
 
 
@@ -30,6 +31,7 @@ def register(subparsers) -> None:
     run.add_argument("--format", choices=("human", "json"), default="human",
                      help="how to print the report and diagnostics (default: human)")
     include_option(run)
+    io_option(run)
     run.set_defaults(func=run_handler)
 
     plot = subparsers.add_parser(
@@ -72,6 +74,13 @@ def run_handler(args) -> int:
         print(f"error: {problem}", file=sys.stderr)
         return EXIT_USAGE
     checked = _checked(args, robot)
+    if checked.plan is not None and hasattr(args, "io"):
+        ran = with_inputs(args, checked, robot)
+        if ran is None:
+            return EXIT_USAGE
+        if ran is not checked and ran.diagnostics:
+            sys.stderr.write(ran.render(color=use_color(sys.stderr)))
+        checked = ran
     if checked.plan is None:
         return exit_code(checked.diagnostics, strict=False) or EXIT_PROBLEMS
     try:

@@ -1,5 +1,5 @@
 """The interpreter: runs a compiled program and hands its motion requests to the motion layer.
 
-Owns: the input sources (inputs.py) and, from issue 13, the program's execution. May import:
+Owns: the input sources (inputs.py) and running a checked program against them with program time (run.py; the language semantics are lang.interpret). May import:
 kinematics, lang, runtime.motion.
 """

@@ -107,7 +107,8 @@ def _motion(result: CompileResult, robot: RobotModel) -> Checked:
     program = result.program if plan is not None else None
     return Checked(CompileResult(program, in_source_order(diagnostics, result.sources),
                                  result.sources, result.paths if program is not None else (),
-                                 result.tool), plan, resolution.steps)
+                                 result.tool, result.code, result.reads_inputs), plan,
+                   resolution.steps)
 
 
 def _main_file(result: CompileResult) -> str:

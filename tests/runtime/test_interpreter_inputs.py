@@ -1,0 +1,115 @@
+"""runtime.interpreter.run: a checked program run against an input source, with program time
+from planning what ran before each question (no scenario file needed: a small Inputs here)."""
+
+from __future__ import annotations
+
+import pytest
+
+from kinematics import load_robot
+from lang import ir
+from runtime.interpreter.inputs import NoInputs
+from runtime.interpreter.run import run_with_inputs
+from runtime.motion.check import check_source
+
+
+class AfterOutput:
+    """IN[3] goes ON `delay` s after OUT[1] goes ON (a valve and its sensor)."""
+
+    description = "test rule"
+
+    def __init__(self, delay: float):
+        self.delay = delay
+        self.on_at: float | None = None
+        self.questions: list[float] = []
+
+    def value(self, channel, t):
+        self.questions.append(t)
+        return self.on_at is not None and t >= self.on_at
+
+    def met_at(self, channel, on, t, timeout):
+        self.questions.append(t)
+        if self.on_at is None:
+            return None
+        met = max(t, self.on_at)
+        return met if timeout is None or met - t <= timeout else None
+
+    def output_changed(self, channel, on, t):
+        if channel == 1 and on:
+            self.on_at = t + self.delay
+
+
+SCRIPT = """POS p = XYZPR(330, 20, 100, -90, 0)
+MOVEJ p
+SET OUT[1] ON
+WAIT IN[3] ON TIMEOUT 5 s
+ON TIMEOUT
+  OPEN
+END
+IF IN[3] THEN
+  HOME
+END
+"""
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot(None)
+
+
+def _run(text, robot, inputs):
+    checked = check_source(text, "t.robot", robot)
+    assert checked.plan is not None, checked.render()
+    return checked, run_with_inputs(checked, robot, inputs)
+
+
+def test_wait_is_met_after_the_rule_delay_at_planned_time(robot):
+    inputs = AfterOutput(1.5)
+    checked, ran = _run(SCRIPT, robot, inputs)
+    wait = next(i for i in ran.result.program.instructions if isinstance(i, ir.WaitInput))
+    assert wait.outcome == "met" and wait.seconds == pytest.approx(1.5)
+    move_time = checked.plan.segments[0].ticks * checked.plan.period
+    assert inputs.questions[0] == pytest.approx(move_time)  # asked after the MOVEJ's time
+    kinds = [type(i).__name__ for i in ran.result.program.instructions]
+    assert kinds == ["MoveJ", "SetOutput", "WaitInput", "Home"]
+    held = ran.plan.segments[2]
+    assert isinstance(held.instruction, ir.WaitInput)
+    assert held.ticks * ran.plan.period == pytest.approx(1.5)  # the planner holds the arm
+
+
+def test_timeout_runs_the_handler(robot):
+    _, ran = _run(SCRIPT, robot, AfterOutput(9.0))
+    kinds = [type(i).__name__ for i in ran.result.program.instructions]
+    assert kinds == ["MoveJ", "SetOutput", "WaitInput", "Grip"]
+    assert ran.result.program.instructions[2].outcome == "timeout"
+
+
+def test_timeout_without_handler_is_e056(robot):
+    _, ran = _run("SET OUT[2] ON\nWAIT IN[3] ON TIMEOUT 1 s\nHOME\n", robot, AfterOutput(0.1))
+    assert ran.plan is None
+    assert [d.code for d in ran.diagnostics if d.is_error] == ["E056"]
+
+
+def test_no_inputs_is_the_stated_default(robot):
+    _, ran = _run(SCRIPT, robot, NoInputs())
+    wait = next(i for i in ran.result.program.instructions if isinstance(i, ir.WaitInput))
+    assert wait.outcome == "assumed" and wait.seconds == 0.0
+
+
+def test_programs_without_io_keep_their_plan(robot):
+    checked = check_source("HOME\n", "t.robot", robot)
+    assert run_with_inputs(checked, robot, AfterOutput(1.0)) is checked
+
+
+def test_check_explores_both_values_of_an_input(robot):
+    text = ("POS ok = XYZPR(330, 20, 100, -90, 0)\nPOS far = XYZPR(900, 0, 100, -90, 0)\n"
+            "IF IN[2] THEN\n  MOVEJ far\nELSE\n  MOVEJ ok\nEND\n")
+    checked = check_source(text, "t.robot", robot)
+    assert [(d.code, d.primary.span.line) for d in checked.diagnostics if d.is_error] == \
+        [("E020", 4)]  # only the IN[2] ON story reaches it: checked before anything moves
+
+
+def test_unfollowed_forks_are_reported(robot):
+    text = "FOR i = 1 TO 8\n  IF IN[1] THEN\n    OPEN\n  END\nEND\n"
+    checked = check_source(text, "t.robot", robot)
+    assert any(d.code == "I070" and d.primary.span.line == 2 for d in checked.diagnostics)
+    assert checked.plan is not None
