@@ -173,6 +173,21 @@ class RobotModel:
     def geometry(self) -> "ArmGeometry":
         return ArmGeometry.from_model(self)
 
+    @property
+    def tool_length(self) -> float:
+        """Distance from the wrist pitch axis to the tool centre point along the tool axis (m):
+        the last joint's DH d (145.125 mm to the SCORBOT's gripper tip)."""
+        return self.joints[-1].dh.d
+
+    def with_tool(self, length: float) -> "RobotModel":
+        """The same arm with another tool: its centre point `length` m from the wrist pitch
+        axis along the tool axis (a program's `TOOL` line)."""
+        from dataclasses import replace
+
+        last = self.joints[-1]
+        joints = self.joints[:-1] + (replace(last, dh=replace(last.dh, d=length)),)
+        return replace(self, joints=joints)
+
 
 @dataclass(frozen=True)
 class ArmGeometry:

@@ -83,7 +83,8 @@ def run_with_inputs(checked: Checked, robot: RobotModel, inputs: Inputs) -> Chec
     result = checked.result
     if not result.reads_inputs or not result.code or result.program is None:
         return checked
-    oracle = TimedOracle(inputs, robot, result.program.files)
+    timing = robot.with_tool(result.tool) if result.tool is not None else robot
+    oracle = TimedOracle(inputs, timing, result.program.files)
     run = execute(result.code, result.program.files, dof=robot.dof,
                   max_tool_speed=robot.max_cartesian_speed, oracle=oracle)
     language = tuple(d for d in result.diagnostics if d.code.startswith(("W0", "I0"))

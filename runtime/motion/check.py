@@ -86,6 +86,8 @@ def _motion(result: CompileResult, robot: RobotModel) -> Checked:
 
     if result.program is None or result.has_errors:
         return Checked(result, None)
+    if result.tool is not None:  # TOOL 160 mm: the program's tool centre point
+        robot = robot.with_tool(result.tool)
     resolution = resolve_motion(result.program, robot)
     diagnostics = result.diagnostics + resolution.diagnostics
     other_errors = False
