@@ -1,4 +1,4 @@
-# Stack parts from a feeder onto a 2 x 3 pallet, using PROC, REPEAT and OFFS.
+# Stack parts from a feeder onto a 2 x 3 pallet, using PROC, two nested FOR loops, REPEAT and OFFS.
 
 POS feeder = XYZPR(300, -150, 100, -90, 0)
 POS pallet = XYZPR(330, 20, 100, -90, 0)     # first pallet slot
@@ -19,12 +19,12 @@ END
 SPEED 60
 MOVEJ safe
 OPEN
-CALL transfer(feeder, pallet, 80)
-CALL transfer(feeder, OFFS(pallet, 50, 0, 0), 80)
-CALL transfer(feeder, OFFS(pallet, 100, 0, 0), 80)
-CALL transfer(feeder, OFFS(pallet, 0, 60, 0), 80)
-CALL transfer(feeder, OFFS(pallet, 50, 60, 0), 80)
-CALL transfer(feeder, OFFS(pallet, 100, 60, 0), 80)
+FOR row = 0 TO 1                   # 2 rows, 60 mm apart
+  FOR column = 0 TO 2              # 3 slots a row, 50 mm apart
+    CALL transfer(feeder, OFFS(pallet, column * 50, row * 60, 0), 80)
+  END
+END
+# the pallet is full
 MOVEJ safe
 REPEAT 2                 # signal "pallet full" with the gripper
   CLOSE

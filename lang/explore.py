@@ -19,7 +19,7 @@ from .diagnostics import Diagnostic, Label, Severity
 from .interpret import Execution, Offline, execute
 from .source import Span
 
-MAX_PATHS = 16
+MAX_PATHS = 64
 
 
 @dataclass(frozen=True)
