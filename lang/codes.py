@@ -25,6 +25,25 @@ CODES: dict[str, str] = {
     "E051": "DELAY negative or not finite",
     "E052": "loop count not a positive whole number",
     "E053": "program runs longer than the 8-hour limit",
+    # run time (found by the interpreter; `check` runs every input story first)
+    "E054": "division by zero",
+    "E055": "SQRT of a negative number",
+    "E056": "WAIT timed out and has no ON TIMEOUT handler",
+    "E058": "ZONE negative or not a length",
+    # variables, control flow, I/O, frames (issue 13)
+    "E070": "units do not fit in an expression",
+    "E071": "a truth value where a number is needed, or the reverse",
+    "E072": "variable not declared, or used before it has a value",
+    "E073": "variable name already taken by a position, frame or signal",
+    "E074": "move option given twice, or not allowed on this move",
+    "E075": "BREAK or CONTINUE outside a loop",
+    "E076": "FOR bounds not numbers, or STEP 0",
+    "E077": "WHILE ran more passes than the guard allows",
+    "E078": "FOR variable assigned inside its loop",
+    "E079": "signal of the wrong kind, channel not 1-64, or declared twice",
+    "E080": "ON TIMEOUT not right after a WAIT ... TIMEOUT",
+    "E081": "TOOL given twice, after a move, or out of range",
+    "E082": "FRAME does not have 4 values",
     # targets (kinematics)
     "E020": "target out of reach",
     "E021": "point along a path is unreachable",
@@ -46,6 +65,10 @@ CODES: dict[str, str] = {
     "W042": "MOVEC arc angle large",
     "W060": "zero-length move",
     "W061": "number without a unit where the unit is ambiguous (reserved)",
+    "W070": "FOR runs zero times",
+    # notes: what the checker could not follow, said instead of skipped
+    "I070": "an input story not checked (more than the checker follows)",
+    "I072": "a WAIT whose timeout would stop the program",
     # the tool itself
     "E999": "internal error (a bug in robolang, not in the script)",
 }

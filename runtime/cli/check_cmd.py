@@ -33,7 +33,10 @@ def register(subparsers) -> None:
                     "intermediate representation; a script with errors prints none (exit 1).")
     compile_.add_argument("file", metavar="FILE", help="robolang script (.robot)")
     compile_.add_argument("--emit", choices=("ir", "source"), default="ir",
-                          help="ir: the IR as JSON (default); source: the expanded flat script")
+                          help="ir: the IR as JSON (default): `code`, the program with its "
+                               "control flow (constants folded), and `instructions`, the moves "
+                               "and settings it executes (inputs OFF, WAITs met); source: the "
+                               "executed trace as a flat script")
     compile_.add_argument("-o", "--output", metavar="OUT", help="write to OUT instead of stdout (`-`: stdout)")
     _format_option(compile_)
     include_option(compile_)
@@ -90,7 +93,11 @@ def compile_handler(args) -> int:
     if args.emit == "source":
         text = program_to_source(result.program)
     else:
-        text = json.dumps(program_to_json(result.program), indent=1) + "\n"
+        from lang.code import code_to_json
+
+        document = program_to_json(result.program)
+        document["code"] = code_to_json(result.code)  # the program with its control flow
+        text = json.dumps(document, indent=1) + "\n"
     if args.output:
         from runtime.atomic import open_output
 
