@@ -12,7 +12,6 @@ VAR clear = 80 mm
 VAR placed = 0
 
 SPEED 60
-ZONE 10 mm                               # fly by the approach points
 MOVEJ safe
 FOR row = 0 TO 1
   FOR column = 0 TO 2
@@ -23,18 +22,17 @@ FOR row = 0 TO 1
       MOVEJ safe                         # no part: step back and leave this slot empty
       CONTINUE
     END
-    MOVES feeder SPEED 20% ZONE FINE
+    MOVES feeder SPEED 20%
     SET vacuum ON
     DELAY 0.3
     MOVES OFFS(feeder, 0, 0, clear) SPEED 100 mm/s
     MOVEJ OFFS(slot, 0, 0, clear)
-    MOVES slot SPEED 60 mm/s ZONE FINE
+    MOVES slot SPEED 60 mm/s
     SET vacuum OFF
     placed = placed + 1
     MOVES OFFS(slot, 0, 0, clear) SPEED 100 mm/s
   END
 END
-ZONE FINE
 IF placed == 0 THEN                      # nothing came: signal it with the gripper
   CLOSE
   OPEN

@@ -195,7 +195,7 @@ def _compile(text: str, filename: str, loader: Loader, dof: int,
     body = _Includer(loader, sources, diagnostics, parser).expand(main)
     if body is None or any(d.is_error for d in diagnostics):
         return CompileResult(None, in_source_order(diagnostics, sources), sources)
-    static = check_nesting(body, MAX_DEPTH) or check_types(body)  # types.py walks recursively
+    static = check_nesting(tuple(body), MAX_DEPTH) or check_types(body)  # types.py walks recursively
     if any(d.is_error for d in static):
         diagnostics.extend(static)
         return CompileResult(None, in_source_order(diagnostics, sources), sources)

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Protocol, Sequence
+from typing import Any, Iterable, Protocol, Sequence
 
 from . import ast, ir, values
 from .diagnostics import Diagnostic, Label, Severity, error
@@ -167,8 +167,8 @@ class Interpreter(Expander):
                 self.expand(proc.body, scope, [])
         return out
 
-    def statement(self, s: ast.Statement, scope: Scope, out: list) -> None:
-        kind = s.__class__
+    def statement(self, s: Any, scope: Scope, out: list) -> None:
+        kind = s.__class__  # dispatch on the exact class: `s` is the matching node
         if kind in _MOVES:
             self.move(s, scope, out)
         elif kind is ast.VarDef:
@@ -219,8 +219,8 @@ class Interpreter(Expander):
             self.report(error("E074", "a move option is given twice", repeated, "second time",
                               help="give SPEED, ZONE and IN at most once on a move"))
             return
-        frame = self.frame_of(s, scope)
-        if frame is False:
+        ok, frame = self.frame_of(s, scope)
+        if not ok:
             return
         zone = self.zone if s.zone is None else self.zone_value(s.zone, scope)
         if zone is None:
@@ -258,20 +258,20 @@ class Interpreter(Expander):
             out.append(ir.MoveC(_in_frame(target.target, frame), _in_frame(via.target, frame),
                                 origin, speed, zone))
 
-    def frame_of(self, s, scope: Scope) -> Frame | None | bool:
-        """The move's frame, None without one, False if it is wrong (reported)."""
+    def frame_of(self, s: Any, scope: Scope) -> tuple[bool, Frame | None]:
+        """(False, None) if the move's frame is wrong (reported), else (True, frame or None)."""
         if s.frame is None:
-            return None
+            return True, None
         if s.__class__ is ast.Home:
             self.report(error("E074", "HOME is a joint position: it has no frame", s.frame.span,
                               "not for HOME", help="remove `IN ...`"))
-            return False
+            return False, None
         name = s.frame.name
         if name not in self.frames:
             self.undefined(name, s.frame.span, lambda: list(self.frames), "frame")
-            return False
+            return False, None
         frame = self.frames[name]
-        return False if frame is None else frame
+        return frame is not None, frame
 
     def zone_value(self, expr, scope: Scope) -> float | None:
         """A zone in metres (FINE = 0), or None after E058."""
@@ -585,8 +585,9 @@ class Interpreter(Expander):
         step = self.value(s.step, scope) if s.step is not None else Num(1.0, None, s.header)
         if start is None or stop is None or step is None:
             return
+        passes: Iterable[Any]
         if any(isinstance(v, Unknown) for v in (start, stop, step)):
-            passes: list = [Unknown()]
+            passes = [Unknown()]
         else:
             for part, node in ((start, s.start), (stop, s.stop), (step, s.step or s.start)):
                 if not isinstance(part, Num):
@@ -608,8 +609,8 @@ class Interpreter(Expander):
             d = step.value if s.step is None or step.unit == unit else \
                 values.to_si(step.value, step.unit) / values.to_si(1.0, unit)
             if d == 0:
-                self.fail("E076", "FOR with STEP 0 never ends", (s.step or s.header).span
-                          if hasattr(s.step, "span") else s.header, "STEP 0",
+                self.fail("E076", "FOR with STEP 0 never ends",
+                          s.step.span if s.step is not None else s.header, "STEP 0",
                           help="write STEP 1, or a negative STEP to count down")
             if not all(math.isfinite(v) for v in (a, b, d)):
                 self.report(error("E003", "FOR bounds are not finite", s.header, "not finite"))
@@ -780,8 +781,9 @@ def _respan(value, span: Span):
     return respan(value, span)
 
 
-def _span_of(value, default: Span) -> Span:
-    return getattr(value, "span", default)
+def _span_of(value: Any, default: Span) -> Span:
+    span = getattr(value, "span", default)
+    return span if isinstance(span, Span) else default
 
 
 def _unit_words(value: Num) -> str:

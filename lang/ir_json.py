@@ -96,9 +96,9 @@ def _read_instruction(d: dict) -> ir.Instruction:
     if op == "movej":
         return ir.MoveJ(_read_target(d["target"]), origin, _read_speed(d["speed"]), zone)
     if op == "moves":
-        return ir.MoveS(_read_target(d["target"]), origin, _read_speed(d["speed"]), zone)
+        return ir.MoveS(_read_pose(d["target"]), origin, _read_speed(d["speed"]), zone)
     if op == "movec":
-        return ir.MoveC(_read_target(d["target"]), _read_target(d["via"]), origin,
+        return ir.MoveC(_read_pose(d["target"]), _read_pose(d["via"]), origin,
                         _read_speed(d["speed"]), zone)
     if op == "home":
         return ir.Home(origin, _read_speed(d["speed"]), zone)
@@ -128,6 +128,13 @@ def _read_target(d: dict) -> ir.Target:
     return ir.PoseTarget((x, y, z), orientation, _span(d["span"]), d["name"])
 
 
+def _read_pose(d: dict) -> ir.PoseTarget:
+    target = _read_target(d)
+    if not isinstance(target, ir.PoseTarget):
+        raise ValueError("MOVES and MOVEC need a Cartesian target")
+    return target
+
+
 def _read_speed(d: dict | None) -> ir.Speed | None:
     if d is None:
         return None
@@ -149,7 +156,8 @@ def program_to_source(program: ir.Program) -> str:
 
 
 def _line(i: ir.Instruction) -> str:
-    zone = f" ZONE {_num(i.zone)} m" if getattr(i, "zone", 0.0) else ""
+    zone_m: float = getattr(i, "zone", 0.0)
+    zone = f" ZONE {_num(zone_m)} m" if zone_m else ""
     if isinstance(i, ir.MoveJ):
         return f"MOVEJ {_source_target(i.target)}{_source_speed(i.speed)}{zone}"
     if isinstance(i, ir.MoveS):

@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 import unicodedata
 from dataclasses import dataclass, replace
+from typing import Any
 from importlib import resources
 
 from lark import Lark, Token
@@ -117,7 +118,8 @@ def _parse(lark: Lark, source: SourceFile, callbacks: dict
     tables = frontend.parser.parser.parse_table
     while True:
         try:
-            module = _Parser(tables, callbacks).parse(frontend._make_lexer_thread(work), "start")
+            lexer: Any = frontend._make_lexer_thread(work)  # a LexerThread for text input
+            module = _Parser(tables, callbacks).parse(lexer, "start")
         except UnexpectedInput as exc:
             diagnostics.append(_syntax_diagnostic(exc, source, work))
             if len(diagnostics) >= MAX_SYNTAX_ERRORS:
@@ -203,6 +205,7 @@ def _syntax_diagnostic(exc: UnexpectedInput, source: SourceFile, work: str) -> D
         word = str(token)
         hint = _HABITS.get(word.upper())
         glued = _glued(word, _COMMANDS)
+        help_text: str | None
         if word.upper() in _HABIT_HELP:
             help_text = _HABIT_HELP[word.upper()]
         elif hint is not None:

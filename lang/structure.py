@@ -7,7 +7,7 @@ check runs first and stops the resolver before anything recursive sees a deep tr
 from __future__ import annotations
 
 from collections import deque
-from typing import Iterator
+from typing import Any, Iterator
 
 from . import ast
 from .diagnostics import Diagnostic, Label, error, warning
@@ -167,7 +167,9 @@ def _path_within(start: str, goal: str, calls: dict[str, list[ast.Call]],
                 queue.append(site.name)
     path = [goal]
     while path[-1] != start:
-        path.append(parents[path[-1]])
+        parent = parents[path[-1]]
+        assert parent is not None  # only `start` has no parent
+        path.append(parent)
     return path[::-1]
 
 
@@ -177,7 +179,7 @@ def unused_warnings(body, positions: dict[str, ast.PosDef],
     used_names: set[str] = set()
     used_procs: set[str] = set()
     for statement, params in walk(body):
-        stack = list(exprs_of(statement))  # names_in, inlined: it runs on every expression
+        stack: list[Any] = list(exprs_of(statement))  # names_in, inlined: it runs on every one
         while stack:
             e = stack.pop()
             kind = e.__class__

@@ -10,11 +10,12 @@ not known (each call may pass another), so expressions with one are checked when
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Any, Sequence
 
 from . import ast, structure, values
 from .diagnostics import Diagnostic, Label, error
 from .resolver import BUILTINS, MAX_DEPTH
+from .source import Span
 
 _LOOPS = (ast.For, ast.While, ast.Repeat)
 
@@ -291,7 +292,7 @@ class _Checker:
         return None
 
 
-def _too_deep(expr) -> object:
+def _too_deep(expr: Any) -> Span | None:
     """The span of an expression nested deeper than MAX_DEPTH (operators, calls), or None."""
     stack = [(expr, 1)]
     while stack:

@@ -71,7 +71,7 @@ def test_bad_robot_file_exits_2_without_traceback(script, tmp_path, capsys):
 
 def test_internal_error_exits_2(script, capsys, monkeypatch):
     import lang.compiler as compiler
-    monkeypatch.setattr(compiler, "execute", lambda *a, **k: 1 / 0)
+    monkeypatch.setattr(compiler, "explore", lambda *a, **k: 1 / 0)
     assert run("check", script("HOME\n")) == 2
     assert "E999" in capsys.readouterr().out
 

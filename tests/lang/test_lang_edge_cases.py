@@ -150,7 +150,7 @@ def test_internal_errors_become_E999_once_at_the_check(monkeypatch):
     def boom(*args, **kwargs):
         raise RuntimeError("simulated bug")
 
-    monkeypatch.setattr(compiler, "execute", boom)
+    monkeypatch.setattr(compiler, "explore", boom)
     with pytest.raises(RuntimeError, match="simulated bug"):
         compile_source(PARK, "x.robot")
     result = check_source(PARK, "x.robot", default_robot())
