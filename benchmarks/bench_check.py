@@ -57,6 +57,57 @@ def generate(lines: int, seed: int = 0) -> str:
     return "\n".join(out[:lines]) + "\n"
 
 
+def generate_structured(lines: int, seed: int = 0) -> str:
+    """The same kind of program written with issue 13's language: variables, nested FOR loops
+    with an index, IF/ELSEIF/ELSE on variables, WHILE with a counter, expressions in targets."""
+    rng = random.Random(seed)
+    out = ["# generated benchmark program (loops and conditions)", "SPEED 50",
+           "JPOS park = JOINTS(0, 90, -90, -90, 0)", "VAR lift = 20 mm",
+           "PROC pick(p)", "  MOVEJ OFFS(p, 0, 0, 60)", "  MOVES p SPEED 30%", "  CLOSE",
+           "  MOVES OFFS(p, 0, 0, 60)", "END"]
+    names = []
+    k = 0
+    while len(out) < lines:
+        x, y, z = rng.uniform(260, 400), rng.uniform(-140, 140), rng.uniform(90, 280)
+        if len(names) < 200:
+            names.append(f"p{len(names)}")
+            out.append(f"POS {names[-1]} = XYZPR({x:.1f}, {y:.1f}, {z:.1f}, -90, 0)")
+            continue
+        k += 1
+        a, b = rng.choice(names), rng.choice(names)
+        choice = rng.random()
+        if choice < 0.3:
+            out += ["FOR i = 0 TO 2", f"  MOVEJ OFFS({a}, i * 5, 0, 0)", "  IF i == 1 THEN",
+                    f"    MOVES OFFS({b}, 0, i * 5 mm, 0) SPEED 40%", "  ELSEIF i > 1 THEN",
+                    f"    MOVEJ OFFS({b}, 0, 0, lift)", "  ELSE", f"    MOVEJ {b}", "  END", "END"]
+        elif choice < 0.5:
+            out += [f"VAR n{k} = 0", f"WHILE n{k} < 2", f"  MOVEJ OFFS({a}, 0, 0, n{k} * 10)",
+                    f"  n{k} = n{k} + 1", "END"]
+        elif choice < 0.65:
+            out += ["FOR row = 0 TO 1", "  FOR col = 0 TO 1",
+                    f"    MOVEJ OFFS({a}, col * 10, row * 10, 0)", "  END", "END"]
+        elif choice < 0.75:
+            out += ["FOR j = 1 TO 2", f"  CALL pick(OFFS({a}, j * 5, 0, 0))", "END"]
+        elif choice < 0.9:
+            out += [f"MOVEJ {a}", "OPEN", f"DELAY {rng.uniform(0, 1):.2f}"]
+        else:
+            out.append(f"MOVES XYZPR({x:.1f}, {y:.1f}, {z:.1f}, -90, 0) SPEED 40%")
+    out.append("MOVEJ park")
+    return "\n".join(out) + "\n"  # whole blocks: a few lines over `lines`
+
+
+def _per_move(text: str, robot, repeats: int) -> tuple[float, int, int]:
+    """(full check seconds, executed moves, diagnostics) of one program."""
+    from runtime.motion.check import check_source as full_check
+
+    result = full_check(text, "bench.robot", robot)
+    assert result.result.program is not None, result.render()[:2000]
+    moves = sum(1 for i in result.result.program.instructions
+                if type(i).__name__.startswith(("Move", "Home")))
+    seconds = best_of(max(1, repeats), lambda: full_check(text, "bench.robot", robot))
+    return seconds, moves, len(result.diagnostics)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--lines", type=int, default=10_000)
@@ -111,6 +162,18 @@ def main() -> None:
     print(f"check, targets (compile + every target's IK): {t_targets * 1000:7.1f} ms   (goal < 1000 ms)")
     print(f"full check (+ every MOVES/MOVEC path's IK and time scaling): {t_check * 1000:7.1f} ms")
     print(f"robolang check {small.name}, cold process: {cold * 1000:7.1f} ms   (goal < 500 ms)")
+    # Issue 13: the same size of program with loops and conditions, checked per executed move
+    # no slower than the flat one (the interpreter runs it; every move it executes is checked).
+    structured = generate_structured(args.lines)
+    flat_s, flat_moves, _ = _per_move(text, robot, args.repeats // 2)
+    loop_s, loop_moves, loop_d = _per_move(structured, robot, args.repeats // 2)
+    t_loop_compile = best_of(args.repeats, lambda: compile_source(structured, "bench.robot"))
+    print(f"script with loops and conditions: {args.lines:,} lines; {loop_moves:,} moves executed; "
+          f"{loop_d} diagnostics; compile {t_loop_compile * 1000:.1f} ms")
+    print(f"full check per executed move: flat {flat_s / flat_moves * 1e6:7.1f} us "
+          f"({flat_moves:,} moves, {flat_s * 1000:.0f} ms), loops and conditions "
+          f"{loop_s / loop_moves * 1e6:7.1f} us ({loop_moves:,} moves, {loop_s * 1000:.0f} ms); "
+          f"ratio {loop_s / loop_moves / (flat_s / flat_moves):.2f} (goal <= 1)")
     for case in HOSTILE:  # each in a fresh process, so its peak memory is its own
         subprocess.run([sys.executable, __file__, "--case", case], cwd=ROOT, check=True)
 

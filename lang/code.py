@@ -44,7 +44,7 @@ def _node(node: Any) -> Any:
             return {"const": folded[0], "unit": folded[1]}
     if not is_dataclass(node):
         return repr(node)
-    out: dict[str, Any] = {"op": type(node).__name__.lower()}
+    out: dict[str, Any] = {"node": type(node).__name__.lower()}
     for f in fields(node):
         if f.name in _SKIP:
             continue

@@ -78,8 +78,13 @@ def run_handler(args) -> int:
         ran = with_inputs(args, checked, robot)
         if ran is None:
             return EXIT_USAGE
-        if ran is not checked and ran.diagnostics:
-            sys.stderr.write(ran.render(color=use_color(sys.stderr)))
+        if ran is not checked:  # what the run with inputs found beyond the check (printed)
+            from lang.render import render
+
+            shown = {(d.code, d.primary.span, d.message) for d in checked.diagnostics}
+            new = [d for d in ran.diagnostics if (d.code, d.primary.span, d.message) not in shown]
+            if new:
+                sys.stderr.write(render(new, ran.sources, color=use_color(sys.stderr), files=1))
         checked = ran
     if checked.plan is None:
         return exit_code(checked.diagnostics, strict=False) or EXIT_PROBLEMS

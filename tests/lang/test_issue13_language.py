@@ -386,3 +386,46 @@ def test_incremental_parse_equals_a_whole_parse_on_new_blocks(text, cut):
         if whole is not None:
             assert inc == whole
             assert _shape(inc) == _shape(whole)
+
+
+@st.composite
+def broken_new_programs(draw) -> str:
+    """New-construct programs with a token dropped, doubled or swapped: any text gets
+    diagnostics, never an internal error."""
+    words = draw(new_programs()).replace("\n", " \n ").split(" ")
+    for _ in range(draw(st.integers(1, 3))):
+        i = draw(st.integers(0, len(words) - 1))
+        how = draw(st.sampled_from(["drop", "double", "swap", "junk"]))
+        if how == "drop":
+            del words[i]
+        elif how == "double":
+            words.insert(i, words[i])
+        elif how == "swap" and i + 1 < len(words):
+            words[i], words[i + 1] = words[i + 1], words[i]
+        else:
+            words[i] = draw(st.sampled_from(["0", "-", "*", "(", "]", "END", "ON", "IN[0]",
+                                             "1e999", "mm", "TO", "THEN", "NOT", "/ 0"]))
+    return " ".join(words).replace(" \n ", "\n")
+
+
+@settings(max_examples=80, deadline=None)
+@given(broken_new_programs())
+def test_broken_new_programs_never_raise(text):
+    result = compile_text(text)
+    assert not [d for d in result.diagnostics if d.code == "E999"], (text, result.diagnostics)
+    formatted = format_source(text, "t.robot")
+    assert not [d for d in formatted.diagnostics if d.code == "E999"], text
+
+
+def test_emit_ir_code_has_the_control_flow_and_folds_constants():
+    from lang.code import code_to_json, fold
+
+    module, _ = parse(SourceFile.from_text("t.robot", P + "FOR i = 0 TO 2\n  MOVEJ OFFS(p, i * 50, "
+                                                     "2 * 25 mm, 0)\nEND\n"))
+    code = code_to_json(module.body)
+    loop = code["main"][1]
+    assert loop["node"] == "for" and loop["var"] == "i" and loop["line"] == 2
+    args = loop["body"][0]["target"]["values"][0]["args"]
+    assert args[1]["node"] == "binop" and args[1]["op"] == "*"  # i * 50 needs the loop
+    assert args[2] == {"const": 50.0, "unit": "mm"}  # folded
+    assert fold(parse(SourceFile.from_text("t", "VAR a = 1 / 0\n"))[0].body[0].value) is None

@@ -113,3 +113,46 @@ def test_unfollowed_forks_are_reported(robot):
     checked = check_source(text, "t.robot", robot)
     assert any(d.code == "I070" and d.primary.span.line == 2 for d in checked.diagnostics)
     assert checked.plan is not None
+
+
+def _cli(*args, cwd=None):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    return subprocess.run([sys.executable, "-m", "runtime.cli.main", *args], cwd=cwd or root,
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_dryrun_states_the_default_inputs(tmp_path):
+    script = tmp_path / "a.robot"
+    script.write_text("WAIT IN[3] ON\nHOME\n")
+    done = _cli("dryrun", str(script))
+    assert done.returncode == 0, done.stderr
+    assert "inputs: no I/O scenario: inputs read OFF, every WAIT is satisfied at once" in done.stderr
+
+
+def test_dryrun_io_option_is_wired(tmp_path):
+    script = tmp_path / "a.robot"
+    script.write_text("WAIT IN[3] ON\nHOME\n")
+    scenario = tmp_path / "s.toml"
+    scenario.write_text("")
+    done = _cli("dryrun", str(script), "--io", str(scenario))
+    try:
+        import runtime.io_scenario  # noqa: F401  (branch i13io)
+    except ImportError:
+        assert done.returncode == 2 and "--io needs runtime/io_scenario.py" in done.stderr
+    else:
+        assert done.returncode in (0, 1, 2) and "Traceback" not in done.stderr
+
+
+def test_compile_emits_code_and_instructions(tmp_path):
+    import json
+
+    script = tmp_path / "a.robot"
+    script.write_text("FOR i = 1 TO 2\n  OPEN\nEND\n")
+    done = _cli("compile", str(script))
+    document = json.loads(done.stdout)
+    assert document["code"]["main"][0]["node"] == "for"
+    assert [i["op"] for i in document["instructions"]] == ["grip", "grip"]
