@@ -5,7 +5,7 @@
 
 const MARKER = /^\s*[#;]\s*robolang\b/i;
 const ROBOT_FRAMEWORK = /^\s*\*{3}/; // "*** Settings ***", "*** Test Cases ***", ...
-const STATEMENT = /^\s*(POS|JPOS|MOVEJ|MOVES|MOVEC|HOME|SPEED|DELAY|OPEN|CLOSE|REPEAT|PROC|CALL|INCLUDE)\b/i;
+const STATEMENT = /^\s*(POS|JPOS|MOVEJ|MOVES|MOVEC|HOME|SPEED|DELAY|OPEN|CLOSE|REPEAT|PROC|CALL|INCLUDE|VAR|FOR|WHILE|IF|ZONE|TOOL|FRAME|INPUT|OUTPUT|SET|WAIT)\b/i;
 const LOOKED_AT = 50; // lines
 
 function isRobolang(text) {

@@ -171,7 +171,7 @@ async def test_completion_and_signature_help(client):
     proc = next(s for s in symbols if s.name == "transfer")
     assert [c.name for c in proc.children] == ["from", "to", "clear"]
     help_ = await client.text_document_signature_help_async(types.SignatureHelpParams(
-        text_document=at, position=position_of(text, "OFFS(pallet, 50, 0", shift=14)))
+        text_document=at, position=position_of(text, "OFFS(pallet, column * 50", shift=14)))
     assert help_.signatures[0].label.startswith("OFFS(position")
     assert help_.active_parameter == 1
     proc_help = await client.text_document_signature_help_async(types.SignatureHelpParams(
