@@ -69,6 +69,7 @@ CODES: dict[str, str] = {
     # notes: what the checker could not follow, said instead of skipped
     "I070": "an input story not checked (more than the checker follows)",
     "I072": "a WAIT whose timeout would stop the program",
+    "I073": "an input polled by a loop, checked for coming ON within a few reads",
     # the tool itself
     "E999": "internal error (a bug in robolang, not in the script)",
 }

@@ -3,7 +3,8 @@ enumerate, so every branch an input can take is checked before anything moves.
 
 Each input read (`IF IN[2]`, `WHILE NOT part`) and each WAIT with an `ON TIMEOUT` handler is a
 fork. The first run answers every question with the default (inputs OFF, WAITs met: what a dry
-run without a scenario does); each later run replays a recorded prefix of answers and then takes
+run without a scenario does; an input polled by a loop comes ON at its 4th read, so the story
+ends); each later run replays a recorded prefix of answers and then takes
 the other value at one fork, depth first, until MAX_PATHS runs. A fork not followed because of
 that bound gets an info diagnostic (I070) at its span, never a silent skip; a WAIT with a
 TIMEOUT and no handler gets I072 (its timeout stops the program, E056, and is not run here).
@@ -20,6 +21,10 @@ from .interpret import Execution, Offline, execute
 from .source import Span
 
 MAX_PATHS = 64
+#: A read asked this often in one story (a WHILE polling an input) is answered ON after that:
+#: the checked story is "the input comes at the 4th look", not "it never comes" (which only a
+#: real input source can tell, E077 in a dry run with it).
+POLLS_BEFORE_ON = 3
 
 
 @dataclass(frozen=True)
@@ -43,17 +48,24 @@ class _Scripted(Offline):
     waits_without_handler: list = field(default_factory=list)
     handled: frozenset = frozenset()
     reads: int = 0  # WAITs without a fork count too: they ask the input source
+    polls: dict = field(default_factory=dict)  # span -> reads so far
+    polled: set = field(default_factory=set)  # reads answered ON after POLLS_BEFORE_ON
 
     def output(self, channel: int, on: bool, emitted: Sequence[ir.Instruction]) -> None:
         self.reads += 1
 
-    def _answer(self, kind: str, span: Span, default: object) -> object:
+    def _answer(self, kind: str, span: Span, default: object, fork: bool = True) -> object:
         k = len(self.asked)
         answer = self.script[k] if k < len(self.script) else default
-        self.asked.append((kind, span, answer))
+        self.asked.append((kind, span, answer) if fork else ("polled", span, answer))
         return answer
 
     def read(self, channel: int, span: Span, emitted: Sequence[ir.Instruction]) -> bool | None:
+        polls = self.polls.get(span, 0) + 1
+        self.polls[span] = polls
+        if polls > POLLS_BEFORE_ON:  # ON from now on; "still OFF" is the same loop again
+            self.polled.add(span)
+            return bool(self._answer("read", span, True, fork=False))
         return bool(self._answer("read", span, False))
 
     def wait(self, channel: int, on: bool, timeout: float | None, span: Span,
@@ -88,6 +100,7 @@ def explore(statements: Sequence[ast.Statement], files: tuple[str, ...], *, dof:
     runs: list[Execution] = []
     not_followed: dict[Span, None] = {}
     no_handler: dict[Span, None] = {}
+    polled: set[Span] = set()
     asked_any = False
     while pending:
         script = pending.pop()
@@ -102,8 +115,11 @@ def explore(statements: Sequence[ast.Statement], files: tuple[str, ...], *, dof:
         asked = oracle.asked
         asked_any = asked_any or bool(asked) or bool(oracle.waits_without_handler) or \
             oracle.reads > 0
+        polled.update(oracle.polled)
         for k in range(len(asked) - 1, len(script) - 1, -1):
             kind, span, answer = asked[k]
+            if kind == "polled":
+                continue
             other = (not answer) if kind == "read" else ("timeout" if answer == "met" else "met")
             pending.append(list(asked[:k]) + [(kind, span, other)])
     notes = [Diagnostic("I070", Severity.NOTE, "this input's other value is not checked: the "
@@ -113,4 +129,9 @@ def explore(statements: Sequence[ast.Statement], files: tuple[str, ...], *, dof:
                          "TIMEOUT, the program stops here (E056)", Label(span, "no ON TIMEOUT"),
                          help="add `ON TIMEOUT` ... `END` after this line to handle it")
               for span in no_handler]
+    notes += [Diagnostic("I073", Severity.NOTE, f"checked for this input coming ON within "
+                         f"{POLLS_BEFORE_ON + 1} reads; reading it OFF for longer repeats the "
+                         "same loop", Label(span, "polled"),
+                         help="to wait for an input, WAIT IN[n] ON [TIMEOUT t] says it directly")
+              for span in sorted(polled, key=lambda s: (s.file, s.start))]
     return Exploration(runs[0], tuple(runs[1:]), tuple(notes), asked_any)

@@ -31,25 +31,51 @@ class TimedOracle:
     inputs: Inputs
     robot: RobotModel
     files: tuple[str, ...]
-    _known: tuple[int, float] = (0, 0.0)  # (instructions planned, their duration)
+    #: What is planned so far: instructions, their duration, the joints and SPEED at the end.
+    _count: int = 0
+    _seconds: float = 0.0
+    _joints: tuple[float, ...] | None = None
+    _speed: float | None = None
     log: list = field(default_factory=list)  # (t, what) for reports and tests
 
     def now(self, emitted: Sequence[ir.Instruction]) -> float:
+        """Program time after `emitted`: the new instructions are planned as one piece from
+        where the last piece ended (so a polling loop costs one piece per read, not the whole
+        program again); HOME is planned as the joint move it is."""
+        from dataclasses import replace
+
         from runtime.motion.planner import build_plan
         from runtime.motion.targets import resolve_motion
 
-        count, seconds = self._known
-        if count == len(emitted):
-            return seconds
-        program = ir.Program(tuple(emitted), self.files)
-        resolution = resolve_motion(program, self.robot)
-        if any(d.is_error for d in resolution.diagnostics):
-            return seconds  # reported by the check of the whole trace afterwards
-        seconds = build_plan(program, resolution.steps, self.robot).duration
-        self._known = (len(emitted), seconds)
-        return seconds
+        if self._count == len(emitted):
+            return self._seconds
+        start = self._joints if self._joints is not None else tuple(self.robot.home)
+        robot = replace(self.robot, home=start)
+        piece: list[ir.Instruction] = []
+        if self._speed is not None:
+            piece.append(ir.SetSpeed(self._speed, emitted[self._count].origin))
+        speed = self._speed
+        for instruction in emitted[self._count:]:
+            if isinstance(instruction, ir.Home):
+                instruction = ir.MoveJ(ir.JointTarget(tuple(self.robot.home),
+                                                      instruction.origin.span),
+                                       instruction.origin, instruction.speed, instruction.zone)
+            elif isinstance(instruction, ir.SetSpeed):
+                speed = instruction.fraction
+            piece.append(instruction)
+        program = ir.Program(tuple(piece), self.files)
+        resolution = resolve_motion(program, robot)
+        if any(d.is_error for d in resolution.diagnostics) or not resolution.steps:
+            return self._seconds  # reported by the check of the whole trace afterwards
+        self._seconds += build_plan(program, resolution.steps, robot).duration
+        self._joints = tuple(resolution.steps[-1].end)
+        self._speed = speed
+        self._count = len(emitted)
+        return self._seconds
 
     def read(self, channel: int, span: Span, emitted: Sequence[ir.Instruction]) -> bool | None:
+        if isinstance(self.inputs, NoInputs):
+            return False  # no time needed: every input reads OFF
         t = self.now(emitted)
         value = self.inputs.value(channel, t)
         self.log.append((t, f"IN[{channel}] read {'ON' if value else 'OFF'}"))
@@ -57,10 +83,9 @@ class TimedOracle:
 
     def wait(self, channel: int, on: bool, timeout: float | None, span: Span,
              emitted: Sequence[ir.Instruction]) -> tuple[ir.WaitOutcome, float]:
-        t = self.now(emitted)
         if isinstance(self.inputs, NoInputs):
-            self.log.append((t, f"WAIT IN[{channel}] assumed"))
             return "assumed", 0.0
+        t = self.now(emitted)
         met = self.inputs.met_at(channel, on, t, timeout)
         if met is None:
             self.log.append((t, f"WAIT IN[{channel}] timed out"))
@@ -69,6 +94,8 @@ class TimedOracle:
         return "met", max(0.0, met - t)
 
     def output(self, channel: int, on: bool, emitted: Sequence[ir.Instruction]) -> None:
+        if isinstance(self.inputs, NoInputs):
+            return
         t = self.now(emitted)
         self.log.append((t, f"OUT[{channel}] {'ON' if on else 'OFF'}"))
         self.inputs.output_changed(channel, on, t)

@@ -109,10 +109,20 @@ def test_check_explores_both_values_of_an_input(robot):
 
 
 def test_unfollowed_forks_are_reported(robot):
+    text = "".join(f"IF IN[{k}] THEN\n  OPEN\nEND\n" for k in range(1, 8))  # 128 stories
+    checked = check_source(text, "t.robot", robot)
+    lines = [d.primary.span.line for d in checked.diagnostics if d.code == "I070"]
+    assert lines and set(lines) <= {1, 4, 7, 10, 13, 16, 19}  # at IF lines, each noted once
+    assert len(lines) == len(set(lines))
+    assert checked.plan is not None
+
+
+def test_a_polled_input_is_followed_a_few_reads_then_noted(robot):
     text = "FOR i = 1 TO 8\n  IF IN[1] THEN\n    OPEN\n  END\nEND\n"
     checked = check_source(text, "t.robot", robot)
-    assert any(d.code == "I070" and d.primary.span.line == 2 for d in checked.diagnostics)
-    assert checked.plan is not None
+    assert [(d.code, d.primary.span.line) for d in checked.diagnostics] == [("I073", 2)]
+    polling = check_source("WHILE NOT IN[2]\n  DELAY 0.1\nEND\nHOME\n", "t.robot", robot)
+    assert not polling.has_errors and polling.plan is not None
 
 
 def _cli(*args, cwd=None):
