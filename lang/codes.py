@@ -68,6 +68,7 @@ CODES: dict[str, str] = {
     "W070": "FOR runs zero times",
     # notes: what the checker could not follow, said instead of skipped
     "I070": "an input story not checked (more than the checker follows)",
+    "I071": "an IF branch that runs for none of the values checked",
     "I072": "a WAIT whose timeout would stop the program",
     "I073": "an input polled by a loop, checked for coming ON within a few reads",
     # the tool itself

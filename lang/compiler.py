@@ -210,11 +210,39 @@ def _compile(text: str, filename: str, loader: Loader, dof: int,
                 diagnostics.append(d)
     diagnostics.extend(exploration.notes)
     failed = any(run.program is None for run in runs)
+    if not failed:
+        diagnostics.extend(_branches_never_run(body, runs))
     program = None if failed else exploration.default.program
     paths = () if failed else tuple(run.program for run in exploration.others
                                     if run.program is not None)
     return CompileResult(program, in_source_order(diagnostics, sources), sources, paths,
                          exploration.default.tool, tuple(body), exploration.asked)
+
+
+def _branches_never_run(body, runs) -> list[Diagnostic]:
+    """I071 at each IF/ELSEIF/ELSE whose statements ran in no story: said, never skipped."""
+    from .diagnostics import Label, Severity
+
+    taken: set = set()
+    for run in runs:
+        taken |= run.branches_taken
+    out = []
+    stack = list(body)
+    while stack:
+        statement = stack.pop()
+        if isinstance(statement, ast.If):
+            headers = [b.header for b in statement.branches] + \
+                ([statement.else_span] if statement.else_span is not None else [])
+            for header in headers:
+                if header not in taken:
+                    out.append(Diagnostic(
+                        "I071", Severity.NOTE, "this branch runs for none of the values the "
+                        "checker met: its statements are checked for names and units, not for "
+                        "motion", Label(header, "never taken"),
+                        help="if it should run, check the condition and the values before it"))
+        for inner in ast.bodies(statement):
+            stack.extend(inner)
+    return out
 
 
 class _Includer:

@@ -429,3 +429,12 @@ def test_emit_ir_code_has_the_control_flow_and_folds_constants():
     assert args[1]["node"] == "binop" and args[1]["op"] == "*"  # i * 50 needs the loop
     assert args[2] == {"const": 50.0, "unit": "mm"}  # folded
     assert fold(parse(SourceFile.from_text("t", "VAR a = 1 / 0\n"))[0].body[0].value) is None
+
+
+def test_a_branch_no_story_takes_is_noted_not_skipped():
+    result = compile_text("VAR n = 3\nIF n > 5 THEN\n  HOME\nELSEIF n == 3 THEN\n  OPEN\n"
+                          "ELSE\n  CLOSE\nEND\n")
+    assert [(d.code, d.primary.span.line) for d in result.diagnostics] == [("I071", 2),
+                                                                        ("I071", 6)]
+    both = compile_text("IF IN[1] THEN\n  OPEN\nELSE\n  CLOSE\nEND\n")  # each story takes one
+    assert not both.diagnostics

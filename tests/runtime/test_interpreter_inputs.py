@@ -166,3 +166,24 @@ def test_compile_emits_code_and_instructions(tmp_path):
     document = json.loads(done.stdout)
     assert document["code"]["main"][0]["node"] == "for"
     assert [i["op"] for i in document["instructions"]] == ["grip", "grip"]
+
+
+def test_piecewise_times_equal_the_whole_plan(robot):
+    """Each output change is reported at the time the whole plan gives its instruction."""
+    class Recorder(AfterOutput):
+        def __init__(self):
+            super().__init__(0.0)
+            self.changes: list[float] = []
+
+        def output_changed(self, channel, on, t):
+            self.changes.append(t)
+
+    text = ("POS p = XYZPR(330, 20, 100, -90, 0)\nSPEED 30\nMOVEJ p\nSET OUT[1] ON\n"
+            "MOVES OFFS(p, 0, 40, 0) SPEED 50 mm/s\nDELAY 0.5\nCLOSE\nSET OUT[2] ON\nHOME\n"
+            "SET OUT[1] OFF\n")
+    recorder = Recorder()
+    _, ran = _run(text, robot, recorder)
+    plan = ran.plan
+    expected = [s.start_tick * plan.period for s in plan.segments
+                if isinstance(s.instruction, ir.SetOutput)]
+    assert recorder.changes == pytest.approx(expected, abs=1e-9)
