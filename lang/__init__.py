@@ -1,4 +1,7 @@
-"""robolang's language front end: text -> AST -> IR (lang.ir), with the language's diagnostics.
+"""robolang's language front end: text -> AST -> checked program -> executed trace (lang.ir),
+with the language's diagnostics. The program runs in lang.interpret (variables, loops,
+conditions, I/O) with inputs from an oracle; lang.explore runs it once per input story for the
+check; runtime.interpreter runs it against a real input source with program time.
 
 It imports nothing of the motion: the motion checks and the planner are runtime.motion.
 

@@ -424,10 +424,7 @@ class Interpreter(Expander):
                 return Num(-inner.value, inner.unit, expr.span)
             if inner is None or isinstance(inner, Unknown):
                 return inner
-        result = super().value(expr, scope)
-        if isinstance(result, Bool):
-            return result
-        return result
+        return super().value(expr, scope)
 
     def numbers(self, expr, scope: Scope):
         """Both operands of a binary operator as Nums, Unknown(), or None (reported)."""

@@ -635,7 +635,6 @@ class _Resolver:
 #: The expander, public for lang.interpret (which runs the new statements on top of it).
 Expander = _Resolver
 Scope = _Scope
-Num_ = Num
 
 
 # --- helpers -----------------------------------------------------------------------------------

@@ -50,8 +50,7 @@ class _Checker:
                         local.setdefault(inner.name, None)
                     elif isinstance(inner, ast.For):
                         local.setdefault(inner.var, None)
-                self.block(statement.body, local, loops=(), seen=set(statement.params and
-                                                                     [p.name for p in statement.params]))
+                self.block(statement.body, local, loops=())
                 continue
             if isinstance(statement, ast.SignalDef):
                 first = self.seen_signals.get(statement.name)
@@ -86,8 +85,8 @@ class _Checker:
                                       "name taken", help="give the variable another name"))
                 return
 
-    def block(self, body, scope: dict[str, str | None] | None, loops: tuple,
-              seen: set | None = None) -> None:
+    def block(self, body: Sequence[ast.Statement], scope: dict[str, str | None] | None,
+              loops: tuple) -> None:
         for statement in body:
             self.statement(statement, scope, loops)
 
