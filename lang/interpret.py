@@ -426,6 +426,64 @@ class Interpreter(Expander):
                 return inner
         return super().value(expr, scope)
 
+    # --- truth values where the expander expects numbers or positions ------------------------
+
+    def convert(self, value, span: Span, slot: str):
+        if isinstance(value, Bool):
+            from .resolver import _SLOTS
+
+            self.report(error("E071", f"expected {_SLOTS[slot][2]}, but this is a truth value",
+                              span, "a truth value"))
+            return None
+        return super().convert(value, span, slot)
+
+    def target_value(self, target: ast.Target, scope: Scope, command: str):
+        if len(target.values) != 1:
+            return super().target_value(target, scope, command)
+        from .resolver import _target_help
+
+        value = self.value(target.values[0], scope)
+        if isinstance(value, Num):  # as resolver.target_value says it
+            self.report(error("E013", f"{command} needs a position, not a single number",
+                              target.span, "a number", help=_target_help(command, self.dof)))
+            return None
+        if isinstance(value, Bool):
+            self.report(error("E071", f"{command} needs a position, not a truth value",
+                              target.span, "a truth value", help=_target_help(command, self.dof)))
+            return None
+        return value
+
+    def _apply(self, expr: ast.Apply, scope: Scope):
+        if expr.func.lower() == "offs" and len(expr.args) == 4:
+            base = self.value(expr.args[0], scope)
+            if isinstance(base, Bool):
+                self.report(error("E071", "OFFS needs a position first, not a truth value",
+                                  expr.args[0].span, "a truth value",
+                                  help="write OFFS(p, 0, 0, 50)"))
+                return None
+            return self._offs(expr, scope, base)
+        return super()._apply(expr, scope)
+
+    def _offs(self, expr: ast.Apply, scope: Scope, base):
+        """OFFS with its base already evaluated (resolver._apply's, without reading it twice)."""
+        shifts = [self.number(a, scope, "length") for a in expr.args[1:]]
+        if isinstance(base, Joints):
+            self.report(error("E013", "OFFS shifts a Cartesian position, not joint angles",
+                              expr.args[0].span, "joint angles",
+                              help="define the point with POS p = XYZPR(...)"))
+            return None
+        if isinstance(base, Num):
+            self.report(error("E013", "OFFS needs a position first, then dx, dy, dz",
+                              expr.args[0].span, "a number", help="write OFFS(p, 0, 0, 50)"))
+            return None
+        if isinstance(base, Unknown) or any(isinstance(x, Unknown) for x in shifts):
+            return Unknown()
+        if base is None or any(x is None for x in shifts):
+            return None
+        position = tuple(p + d for p, d in zip(base.target.position, shifts))
+        return Cart(replace(base.target, position=position, span=expr.span, name=None,
+                            defined=None))
+
     def numbers(self, expr, scope: Scope):
         """Both operands of a binary operator as Nums, Unknown(), or None (reported)."""
         left = self.value(expr.left, scope)
@@ -612,7 +670,11 @@ class Interpreter(Expander):
             if not all(math.isfinite(v) for v in (a, b, d)):
                 self.report(error("E003", "FOR bounds are not finite", s.header, "not finite"))
                 return
-            count = math.floor((b - a) / d + 1e-9) + 1
+            passes_f = (b - a) / d + 1e-9
+            if not math.isfinite(passes_f) or passes_f > self.max_instructions:
+                self.fail("E016", f"FOR runs more than {self.max_instructions:,} passes",
+                          s.header, "too many passes", help="lower the bounds or raise STEP")
+            count = math.floor(passes_f) + 1
             if count <= 0:
                 if not scope.check_only:
                     self.report(Diagnostic("W070", Severity.WARNING,

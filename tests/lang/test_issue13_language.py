@@ -223,9 +223,11 @@ def test_deep_expression_is_not_a_crash():
     assert _shape(cache.parse(source)[0]) == _shape(parse(source)[0])
 
 
-def test_a_big_loop_is_refused_as_too_many_steps():
-    result = compile_text("FOR i = 1 TO 2000000\n  OPEN\nEND\n")
-    assert result.diagnostics[0].code == "E016"
+@pytest.mark.parametrize("header", ["FOR i = 1 TO 2000000", "FOR i = 0 TO 1e300 STEP 1e-300",
+                                    "FOR i = 0 TO 1e9 STEP 1e-9", "FOR i = 1e308 TO -1e308 STEP -1"])
+def test_a_big_loop_is_refused_as_too_many_steps(header):
+    result = compile_text(header + "\n  OPEN\nEND\n")
+    assert [d.code for d in result.diagnostics] == ["E016"]
 
 
 # --- zones, frames, tool -----------------------------------------------------------------------
@@ -438,3 +440,31 @@ def test_a_branch_no_story_takes_is_noted_not_skipped():
                                                                         ("I071", 6)]
     both = compile_text("IF IN[1] THEN\n  OPEN\nELSE\n  CLOSE\nEND\n")  # each story takes one
     assert not both.diagnostics
+
+
+_ATOMS = st.sampled_from(["0", "1", "-1", "1e308", "1e-308", "2 mm", "3 m", "90 deg", "1 rad",
+                          "5 s", "20%", "10 mm/s", "n", "p", "j", "IN[1]", "OUT[2]", "(1 > 2)",
+                          "k"])
+_ANY_EXPR = st.recursive(_ATOMS, lambda inner: st.one_of(
+    st.tuples(inner, st.sampled_from(["+", "-", "*", "/", "==", "<>", "<", ">=", "AND", "OR"]),
+              inner).map(" ".join),
+    inner.map(lambda e: f"NOT {e}"), inner.map(lambda e: f"-({e})"),
+    st.tuples(st.sampled_from(["ABS", "MIN", "MAX", "SQRT", "SIN", "COS", "ATAN2", "ROUND",
+                               "OFFS", "XYZPR", "JOINTS"]),
+              st.lists(inner, max_size=5)).map(lambda t: f"{t[0]}({', '.join(t[1])})")),
+    max_leaves=8)
+_SLOTS = ["VAR x = {e}", "n = {e}", "IF {e} THEN\n  OPEN\nEND", "MOVEJ {e}", "MOVES {e} ZONE {e}",
+          "MOVEC {e} VIA {e}", "ZONE {e}", "FOR i = {e} TO {e}\nEND", "WHILE {e}\n  BREAK\nEND",
+          "SET OUT[{e}] ON", "WAIT IN[1] ON TIMEOUT {e}\nON TIMEOUT\nEND", "DELAY {e}",
+          "SPEED {e}", "REPEAT {e}\nEND", "MOVEJ p SPEED {e}", "CALL g({e})", "POS q = {e}"]
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from(_SLOTS), _ANY_EXPR, _ANY_EXPR), min_size=1,
+                max_size=3))
+def test_any_expression_in_any_slot_gives_diagnostics_not_a_crash(parts):
+    body = "\n".join(slot.replace("{e}", a, 1).replace("{e}", b) for slot, a, b in parts)
+    text = ("POS p = XYZPR(300, 0, 200, -90, 0)\nJPOS j = JOINTS(0, 90, -90, -90, 0)\nVAR n = 1\n"
+            "PROC g(k)\n  MOVEJ OFFS(p, 0, 0, k)\n  IF k THEN\n  END\nEND\n" + body + "\n")
+    result = compile_text(text)
+    assert not [d for d in result.diagnostics if d.code == "E999"], text
