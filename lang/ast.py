@@ -58,6 +58,7 @@ class BinOp:
     left: "Expr"
     right: "Expr"
     span: Span
+    op_span: Span  # the operator itself (`90 -90` reads as a subtraction: W071 says so)
 
 
 @dataclass(frozen=True, slots=True)

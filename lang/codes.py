@@ -66,6 +66,7 @@ CODES: dict[str, str] = {
     "W060": "zero-length move",
     "W061": "number without a unit where the unit is ambiguous (reserved)",
     "W070": "FOR runs zero times",
+    "W071": "a sign glued to a number after a space (`90 -90`): a missing comma?",
     # notes: what the checker could not follow, said instead of skipped
     "I070": "an input story not checked (more than the checker follows)",
     "I071": "an IF branch that runs for none of the values checked",

@@ -196,8 +196,8 @@ def _compile(text: str, filename: str, loader: Loader, dof: int,
     if body is None or any(d.is_error for d in diagnostics):
         return CompileResult(None, in_source_order(diagnostics, sources), sources)
     static = check_nesting(tuple(body), MAX_DEPTH) or check_types(body)  # types.py walks recursively
+    diagnostics.extend(static)
     if any(d.is_error for d in static):
-        diagnostics.extend(static)
         return CompileResult(None, in_source_order(diagnostics, sources), sources)
     exploration = explore(body, tuple(sources), dof=dof, max_tool_speed=max_tool_speed)
     runs = (exploration.default, *exploration.others)

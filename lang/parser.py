@@ -582,10 +582,16 @@ class _ToAst:
         return make(text, left, right, _spans(self.file, left.span, right.span))
 
     def add(self, children):
-        return self._binary(children, _BinOp)
+        left, op, right = children[0], children[1], children[-1]
+        file = self.file
+        return _BinOp(str(op), left, right, _spans(file, left.span, right.span),
+                      _token_span(file, op))
 
     def mul(self, children):
-        return self._binary(children, _BinOp)
+        left, op, right = children[0], children[1], children[-1]
+        file = self.file
+        return _BinOp(str(op), left, right, _spans(file, left.span, right.span),
+                      _token_span(file, op))
 
     def compare(self, children):
         return self._binary(children, _Compare)

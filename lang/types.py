@@ -13,7 +13,7 @@ from __future__ import annotations
 from typing import Any, Sequence
 
 from . import ast, structure, values
-from .diagnostics import Diagnostic, Label, error
+from .diagnostics import Diagnostic, Label, error, warning
 from .resolver import BUILTINS, MAX_DEPTH
 from .source import Span
 
@@ -250,6 +250,14 @@ class _Checker:
                                               f"{values.WORDS[inner]}", side.span,
                                       values.WORDS[inner]))
             return "bool"
+        if kind is ast.BinOp and expr.op in ("+", "-") and _glued_sign(expr):
+            self.report(warning(
+                "W071", f"`{_text(expr.left)} {expr.op}{_text(expr.right)}` is read as a "
+                        f"{'subtraction' if expr.op == '-' else 'sum'}: is a comma missing?",
+                expr.op_span, "space before, none after",
+                help=f"write `{expr.op} ` with a space after it to mean the "
+                     f"{'subtraction' if expr.op == '-' else 'sum'}, or a ',' before it for "
+                     "two values"))
         if kind is ast.BinOp or kind is ast.Compare:
             left = self.dim(expr.left, scope)
             right = self.dim(expr.right, scope)
@@ -308,6 +316,19 @@ def _too_deep(expr: Any) -> Span | None:
         elif kind is ast.Signal:
             stack.append((e.channel, depth + 1))
     return None
+
+
+def _glued_sign(expr: ast.BinOp) -> bool:
+    """`90 -90`: a space before the sign and none after it, as a negative number is written."""
+    return expr.op_span.start > expr.left.span.end and expr.op_span.end == expr.right.span.start
+
+
+def _text(expr: Any) -> str:
+    if isinstance(expr, ast.Number):
+        return expr.text + (f" {expr.unit}" if expr.unit else "")
+    if isinstance(expr, ast.Name):
+        return expr.name
+    return "..."
 
 
 def _words(dim: str) -> str:

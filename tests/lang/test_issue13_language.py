@@ -468,3 +468,10 @@ def test_any_expression_in_any_slot_gives_diagnostics_not_a_crash(parts):
             "PROC g(k)\n  MOVEJ OFFS(p, 0, 0, k)\n  IF k THEN\n  END\nEND\n" + body + "\n")
     result = compile_text(text)
     assert not [d for d in result.diagnostics if d.code == "E999"], text
+
+
+def test_a_missing_comma_before_a_negative_number_is_pointed_out():
+    result = compile_text("MOVEJ 0, 90 -90, -90, 0\n")
+    assert [(d.code, d.primary.span.column) for d in result.diagnostics] == \
+        [("E012", 7), ("W071", 13)]  # in source order
+    assert not compile_text("VAR a = 90 - 90\nVAR b = 90-90\nVAR c = -90\n").diagnostics
