@@ -20,7 +20,10 @@ from . import ast
 from .diagnostics import Diagnostic, Label, error
 from .ir import Program
 from .parser import MAX_SYNTAX_ERRORS, parse
-from .resolver import resolve
+from .explore import explore
+from .resolver import MAX_DEPTH
+from .structure import check_nesting
+from .types import check_types
 from .source import SourceFile, Span
 
 #: Reads an included file: returns its bytes (or text); raises OSError if it cannot.
@@ -36,6 +39,14 @@ class CompileResult:
     program: Program | None
     diagnostics: tuple[Diagnostic, ...]
     sources: dict[str, SourceFile] = field(default_factory=dict)  # every file read, for rendering
+    #: The traces of the other input stories the checker explored (lang/explore.py): `program`
+    #: is the default one (inputs OFF, WAITs met); these are checked for motion too.
+    paths: tuple[Program, ...] = ()
+    tool: float | None = None  # TOOL: the tool centre point's offset from the flange (m)
+    #: The program as the interpreter runs it (top-level statements, INCLUDEs spliced in): a
+    #: tree with control flow, which runtime.interpreter runs again against real inputs.
+    code: tuple[ast.Statement, ...] = ()
+    reads_inputs: bool = False  # whether any run asked an input question
 
     @property
     def has_errors(self) -> bool:
@@ -184,9 +195,54 @@ def _compile(text: str, filename: str, loader: Loader, dof: int,
     body = _Includer(loader, sources, diagnostics, parser).expand(main)
     if body is None or any(d.is_error for d in diagnostics):
         return CompileResult(None, in_source_order(diagnostics, sources), sources)
-    program, found = resolve(body, tuple(sources), dof=dof, max_tool_speed=max_tool_speed)
-    diagnostics.extend(found)
-    return CompileResult(program, in_source_order(diagnostics, sources), sources)
+    static = check_nesting(tuple(body), MAX_DEPTH) or check_types(body)  # types.py walks recursively
+    diagnostics.extend(static)
+    if any(d.is_error for d in static):
+        return CompileResult(None, in_source_order(diagnostics, sources), sources)
+    exploration = explore(body, tuple(sources), dof=dof, max_tool_speed=max_tool_speed)
+    runs = (exploration.default, *exploration.others)
+    seen: set = set()
+    for run in runs:
+        for d in run.diagnostics:
+            key = (d.code, d.primary.span, d.message)
+            if key not in seen:
+                seen.add(key)
+                diagnostics.append(d)
+    diagnostics.extend(exploration.notes)
+    failed = any(run.program is None for run in runs)
+    if not failed:
+        diagnostics.extend(_branches_never_run(body, runs))
+    program = None if failed else exploration.default.program
+    paths = () if failed else tuple(run.program for run in exploration.others
+                                    if run.program is not None)
+    return CompileResult(program, in_source_order(diagnostics, sources), sources, paths,
+                         exploration.default.tool, tuple(body), exploration.asked)
+
+
+def _branches_never_run(body, runs) -> list[Diagnostic]:
+    """I071 at each IF/ELSEIF/ELSE whose statements ran in no story: said, never skipped."""
+    from .diagnostics import Label, Severity
+
+    taken: set = set()
+    for run in runs:
+        taken |= run.branches_taken
+    out = []
+    stack = list(body)
+    while stack:
+        statement = stack.pop()
+        if isinstance(statement, ast.If):
+            headers = [b.header for b in statement.branches] + \
+                ([statement.else_span] if statement.else_span is not None else [])
+            for header in headers:
+                if header not in taken:
+                    out.append(Diagnostic(
+                        "I071", Severity.NOTE, "this branch runs for none of the values the "
+                        "checker met: its statements are checked for names and units, not for "
+                        "motion", Label(header, "never taken"),
+                        help="if it should run, check the condition and the values before it"))
+        for inner in ast.bodies(statement):
+            stack.extend(inner)
+    return out
 
 
 class _Includer:

@@ -8,8 +8,6 @@ form of an expanded program and the check that the front end and the IR agree.
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 from typing import Any
 
 from . import ir
@@ -44,10 +42,15 @@ def _instruction(i: ir.Instruction) -> dict:
         data = {"op": "delay", "seconds": i.seconds}
     elif isinstance(i, ir.Grip):
         data = {"op": "grip", "close": i.close}
+    elif isinstance(i, ir.SetOutput):
+        data = {"op": "set_output", "channel": i.channel, "on": i.on, "name": i.name}
+    elif isinstance(i, ir.WaitInput):
+        data = {"op": "wait_input", "channel": i.channel, "on": i.on, "timeout": i.timeout,
+                "name": i.name, "seconds": i.seconds, "outcome": i.outcome}
     else:
         raise TypeError(f"not an IR instruction: {i!r}")
     zone = getattr(i, "zone", 0.0)
-    if zone:  # only a fly-by zone is written: IR without zones reads as it did
+    if zone:  # FINE (0) is left out: the IR of programs without ZONE is as before
         data["zone"] = zone
     data["origin"] = {"span": i.origin.span.to_json(),
                       "chain": [{"kind": f.kind, "name": f.name, "span": f.span.to_json(),
@@ -85,25 +88,27 @@ def program_from_json(data: dict) -> ir.Program:
 
 
 def _read_instruction(d: dict) -> ir.Instruction:
-    instruction = _read_plain(d)
-    zone = float(d.get("zone", 0.0))
-    return replace(instruction, zone=zone) if zone and hasattr(instruction, "zone") else instruction
-
-
-def _read_plain(d: dict) -> ir.Instruction:
     origin = ir.Origin(_span(d["origin"]["span"]),
                        tuple(ir.Frame(f["kind"], f["name"], _span(f["span"]), f["iteration"])
                              for f in d["origin"]["chain"]))
     op = d["op"]
+    zone = float(d.get("zone", 0.0))
     if op == "movej":
-        return ir.MoveJ(_read_target(d["target"]), origin, _read_speed(d["speed"]))
+        return ir.MoveJ(_read_target(d["target"]), origin, _read_speed(d["speed"]), zone)
     if op == "moves":
-        return ir.MoveS(_read_target(d["target"]), origin, _read_speed(d["speed"]))
+        return ir.MoveS(_read_pose(d["target"]), origin, _read_speed(d["speed"]), zone)
     if op == "movec":
-        return ir.MoveC(_read_target(d["target"]), _read_target(d["via"]), origin,
-                        _read_speed(d["speed"]))
+        return ir.MoveC(_read_pose(d["target"]), _read_pose(d["via"]), origin,
+                        _read_speed(d["speed"]), zone)
     if op == "home":
-        return ir.Home(origin, _read_speed(d["speed"]))
+        return ir.Home(origin, _read_speed(d["speed"]), zone)
+    if op == "set_output":
+        return ir.SetOutput(int(d["channel"]), bool(d["on"]), origin, d.get("name"))
+    if op == "wait_input":
+        timeout = d.get("timeout")
+        return ir.WaitInput(int(d["channel"]), bool(d["on"]),
+                            None if timeout is None else float(timeout), origin, d.get("name"),
+                            float(d.get("seconds", 0.0)), d.get("outcome", "assumed"))
     if op == "speed":
         return ir.SetSpeed(float(d["fraction"]), origin)
     if op == "delay":
@@ -121,6 +126,13 @@ def _read_target(d: dict) -> ir.Target:
         else ir.PitchRoll(*map(float, o["pitch_roll"]))
     x, y, z = (float(v) for v in d["position"])
     return ir.PoseTarget((x, y, z), orientation, _span(d["span"]), d["name"])
+
+
+def _read_pose(d: dict) -> ir.PoseTarget:
+    target = _read_target(d)
+    if not isinstance(target, ir.PoseTarget):
+        raise ValueError("MOVES and MOVEC need a Cartesian target")
+    return target
 
 
 def _read_speed(d: dict | None) -> ir.Speed | None:
@@ -144,20 +156,22 @@ def program_to_source(program: ir.Program) -> str:
 
 
 def _line(i: ir.Instruction) -> str:
-    zone = getattr(i, "zone", 0.0)
-    return _plain_line(i) + (f" ZONE {_num(zone)} m" if zone else "")
-
-
-def _plain_line(i: ir.Instruction) -> str:
+    zone_m: float = getattr(i, "zone", 0.0)
+    zone = f" ZONE {_num(zone_m)} m" if zone_m else ""
     if isinstance(i, ir.MoveJ):
-        return f"MOVEJ {_source_target(i.target)}{_source_speed(i.speed)}"
+        return f"MOVEJ {_source_target(i.target)}{_source_speed(i.speed)}{zone}"
     if isinstance(i, ir.MoveS):
-        return f"MOVES {_source_target(i.target)}{_source_speed(i.speed)}"
+        return f"MOVES {_source_target(i.target)}{_source_speed(i.speed)}{zone}"
     if isinstance(i, ir.MoveC):
         return (f"MOVEC {_source_target(i.target)} VIA {_source_target(i.via)}"
-                f"{_source_speed(i.speed)}")
+                f"{_source_speed(i.speed)}{zone}")
     if isinstance(i, ir.Home):
-        return f"HOME{_source_speed(i.speed)}"
+        return f"HOME{_source_speed(i.speed)}{zone}"
+    if isinstance(i, ir.SetOutput):
+        return f"SET OUT[{i.channel}] {'ON' if i.on else 'OFF'}"
+    if isinstance(i, ir.WaitInput):
+        timeout = f" TIMEOUT {_num(i.timeout)} s" if i.timeout is not None else ""
+        return f"WAIT IN[{i.channel}] {'ON' if i.on else 'OFF'}{timeout}"
     if isinstance(i, ir.SetSpeed):
         return f"SPEED {_num(i.fraction * 100)}%"
     if isinstance(i, ir.Delay):

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import sys
 
-from .common import (EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, exit_code, include_option, robot_or_report,
+from .common import (EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, exit_code, include_option, io_option,
+                     robot_or_report, with_inputs,
                      use_color)
 
 
@@ -33,6 +34,7 @@ def register(subparsers) -> None:
     run.add_argument("--format", choices=("human", "json"), default="human",
                      help="how to print the report and diagnostics (default: human)")
     include_option(run)
+    io_option(run)
     run.set_defaults(func=run_handler)
 
     plot = subparsers.add_parser(
@@ -75,6 +77,18 @@ def run_handler(args) -> int:
         print(f"error: {problem}", file=sys.stderr)
         return EXIT_USAGE
     checked = _checked(args, robot)
+    if checked.plan is not None and hasattr(args, "io"):
+        ran = with_inputs(args, checked, robot)
+        if ran is None:
+            return EXIT_USAGE
+        if ran is not checked:  # what the run with inputs found beyond the check (printed)
+            from lang.render import render
+
+            shown = {(d.code, d.primary.span, d.message) for d in checked.diagnostics}
+            new = [d for d in ran.diagnostics if (d.code, d.primary.span, d.message) not in shown]
+            if new:
+                sys.stderr.write(render(new, ran.sources, color=use_color(sys.stderr), files=1))
+        checked = ran
     if checked.plan is None:
         return exit_code(checked.diagnostics, strict=False) or EXIT_PROBLEMS
     try:

@@ -337,7 +337,7 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
             residual = step.path.max_residual if motion is not None and step.path else 0.0
         elif isinstance(instruction, ir.Delay):
             motion = Hold(np.array(step.start), instruction.seconds)
-        elif isinstance(instruction, ir.WaitInput):  # held as long as this run's wait held
+        elif isinstance(instruction, ir.WaitInput):  # SetOutput takes no time
             motion = Hold(np.array(step.start), instruction.seconds)
         elif isinstance(instruction, ir.Grip):
             grip_end = 0.0 if instruction.close else robot.gripper.max_opening
