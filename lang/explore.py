@@ -17,10 +17,13 @@ from typing import Sequence
 
 from . import ast, ir
 from .diagnostics import Diagnostic, Label, Severity
-from .interpret import Execution, Offline, execute
+from .interpret import MAX_INSTRUCTIONS, Execution, Offline, execute
 from .source import Span
 
 MAX_PATHS = 64
+#: Instructions executed over all the stories after the first: past it, the stories left are
+#: said (I070) instead of run, so a long loop that reads an input cannot cost 64 full runs.
+MAX_EXPLORED_INSTRUCTIONS = 200_000
 #: A read asked this often in one story (a WHILE polling an input) is answered ON after that:
 #: the checked story is "the input comes at the 4th look", not "it never comes" (which only a
 #: real input source can tell, E077 in a dry run with it).
@@ -102,14 +105,25 @@ def explore(statements: Sequence[ast.Statement], files: tuple[str, ...], *, dof:
     no_handler: dict[Span, None] = {}
     polled: set[Span] = set()
     asked_any = False
+    spent = 0  # instructions executed by the stories after the first
     while pending:
         script = pending.pop()
-        if len(runs) >= max_paths:
+        if len(runs) >= max_paths or spent > MAX_EXPLORED_INSTRUCTIONS:
             not_followed.setdefault(script[-1][1])
             continue
         oracle = _Scripted(script=[answer for _, _, answer in script], handled=handled)
-        runs.append(execute(statements, files, dof=dof, max_tool_speed=max_tool_speed,
-                            oracle=oracle))
+        budget = MAX_INSTRUCTIONS if not runs else max(1, MAX_EXPLORED_INSTRUCTIONS - spent)
+        run = execute(statements, files, dof=dof, max_tool_speed=max_tool_speed, oracle=oracle,
+                      max_instructions=min(budget, MAX_INSTRUCTIONS))
+        if runs and budget < MAX_INSTRUCTIONS and any(d.code == "E016" for d in run.diagnostics):
+            spent = MAX_EXPLORED_INSTRUCTIONS + 1  # cut by the checker's budget, not too long
+            not_followed.setdefault(script[-1][1])
+            continue
+        runs.append(run)
+        if len(runs) == 1 and run.program is None:
+            break  # the program has errors as it is: its other stories would only repeat them
+        if len(runs) > 1 and run.program is not None:
+            spent += len(run.program.instructions)
         for span in oracle.waits_without_handler:
             no_handler.setdefault(span)
         asked = oracle.asked
@@ -123,7 +137,8 @@ def explore(statements: Sequence[ast.Statement], files: tuple[str, ...], *, dof:
             other = (not answer) if kind == "read" else ("timeout" if answer == "met" else "met")
             pending.append(list(asked[:k]) + [(kind, span, other)])
     notes = [Diagnostic("I070", Severity.NOTE, "this input's other value is not checked: the "
-                        f"checker follows at most {max_paths} input stories per program",
+                        f"checker follows at most {max_paths} input stories and "
+                        f"{MAX_EXPLORED_INSTRUCTIONS:,} instructions of them per program",
                         Label(span, "not explored further")) for span in not_followed]
     notes += [Diagnostic("I072", Severity.NOTE, "if the input does not come within the "
                          "TIMEOUT, the program stops here (E056)", Label(span, "no ON TIMEOUT"),
