@@ -68,7 +68,8 @@ def assert_plan_properties(plan):
         motion = base_motion(segment)
         if isinstance(motion, PathMotion):
             assert np.array_equal(data.q[last], motion.joints[-1])
-            assert np.abs(ARM.tip(data.q[last])[0] - motion.path.end).max() < 1e-12
+            arm = Arm.from_model(plan.robot)  # the program's tool (TOOL 160 mm in work_frame)
+            assert np.abs(arm.tip(data.q[last])[0] - motion.path.end).max() < 1e-12
         assert np.abs(data.qd[last]).max() < 1e-9
     return data
 
@@ -88,7 +89,7 @@ def test_moves_are_straight_and_movec_on_its_circle(path):
         motion = base_motion(segment)
         if not isinstance(motion, PathMotion) or segment.ticks == 0:
             continue
-        tips = ARM.tip(data.q[rows_of(data, segment)])
+        tips = Arm.from_model(plan.robot).tip(data.q[rows_of(data, segment)])
         if motion.path.arc is None:
             a, b = motion.path.start, motion.path.end
             direction = (b - a) / np.linalg.norm(b - a)
