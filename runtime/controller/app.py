@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import sched
 from . import trajectory as traj
 from .arm import make_arm
 from .checker import Checker, CheckRefused
@@ -51,6 +52,9 @@ class Options:
     frame_timeout: float = 10.0  # s an unfinished frame may take (slowloris)
     lifeline: bool | None = None  # a watchdog that kills our children if we are killed
     # (None: whenever scripts are checked in a worker process)
+    front_process: bool = True  # sockets and fan-out in their own process (False: a thread of
+    # this one, for tests that patch the front's code in place)
+    realtime: bool = True  # the loop's thread in SCHED_FIFO where permitted, at 1 × or slower
 
 
 class Controller:
@@ -64,7 +68,7 @@ class Controller:
         self.server = Server(self, options.host, options.port, options.heartbeat,
                              Limits(options.max_connections, options.max_buffered,
                                     options.frame_timeout, options.client_queue),
-                             options.token, options.read_token)
+                             options.token, options.read_token, options.front_process)
         try:
             self._log_lock = _lock_log(options.db)
         except BaseException:
@@ -83,6 +87,7 @@ class Controller:
                              options.link_loss, options.arm, homed=self.recovery.clean)
         self.checker = Checker(robot, inline=options.inline_check)
         self.started_wall = time.time()
+        self.loop_sched = "normal"  # what scheduling the loop's thread got (sched.py)
 
     @property
     def address(self) -> tuple[str, int]:
@@ -96,10 +101,13 @@ class Controller:
         for run_id in r.interrupted:
             self.stream.event("run_interrupted", run_id, reason="controller ended during the run")
         self.checker.ready()  # spawning and importing stalls the interpreter: before the loop
-        if self.lifeline is not None:
-            self.lifeline.watch()  # the checker worker and the resource tracker exist now
         self.runner.start()
-        self.server.start()
+        if self.options.realtime and self.options.time_scale <= 1.0:
+            # faster than real time is a simulation: no real-time class for it
+            self.loop_sched = sched.promote(self.runner._thread.native_id)
+        self.server.start()  # starts the front process
+        if self.lifeline is not None:
+            self.lifeline.watch()  # the checker worker, the resource tracker, the front exist now
         return self
 
     def close(self) -> None:
@@ -119,22 +127,11 @@ class Controller:
                 "period_s": self.runner.period}
 
     def status(self) -> dict:
-        snap = dict(self.runner.snapshot)
-        with self.server._lock:
-            clients = [{"conn": c.id, "peer": c.peer, "client": c.name,
-                        "subscribed": c.subscription is not None}
-                       for c in list(self.server.connections.values())[:100]]
-            connections = len(self.server.connections)
-            if snap.get("run"):  # the bound link by name, as `clients` names it (None: unbound)
-                conn_id = snap["run"]["bound_by"]
-                holder = self.server.connections.get(conn_id)
-                snap["run"] = {**snap["run"], "bound_by": None if conn_id is None else {
-                    "conn": conn_id, "peer": holder and holder.peer,
-                    "client": holder and holder.name}}
+        """This process's half of `status`; the front adds the connections (front.py)."""
         log = self.log
-        return {**snap, **self.describe(), "next_seq": self.stream.next_seq, "clients": clients,
-                "connections": connections, "subscribers": self.stream.subscribers,
-                "buffered_bytes": self.server.budget.used, "loop": self.runner.stats.summary(),
+        return {**self.runner.snapshot, **self.describe(), "next_seq": self.stream.next_seq,
+                "loop": {**self.runner.stats.summary(), "sched": self.loop_sched},
+                "fronts_started": self.server.fronts,
                 "log": {"backlog": log.backlog, "dropped": log.dropped, "rows": log.rows,
                         "batches": log.batches, "max_commit_ms": round(log.max_commit_s * 1e3, 3)}}
 

@@ -1,12 +1,12 @@
 """Sequence numbers and fan-out: every telemetry sample and event gets the next number, goes to
-the log and to a queue of published frames, in one short critical section.
+the log and to the front process, in one short critical section.
 
 One lock makes "seq order = log order = order on every wire". Publishing costs the same with
 no subscriber or a thousand: the control loop numbers, encodes and logs each frame once, then
-appends it to `_pending`; the server's I/O thread (`fan_out`) copies it to the subscribers,
-off the loop's thread. A subscriber whose buffer is full is cut off (it reconnects and
-catches up from the log). A ring of recent frames lets a subscriber that replayed the log join
-the live stream without a gap.
+hands it to the channel (`Outbox.frame`: one non-blocking write). The front process copies it
+to the subscribers (`Fanout`), so no watcher costs the loop's process anything. A subscriber
+whose buffer is full is cut off (it reconnects and catches up from the log). A ring of recent
+frames lets a subscriber that replayed the log join the live stream without a gap.
 """
 
 from __future__ import annotations
@@ -17,6 +17,8 @@ import time
 from collections import deque
 from dataclasses import dataclass
 from typing import Callable
+
+from .channel import Outbox, pack_frame
 
 RING = 8192  # recent frames kept for subscribers joining from the log
 
@@ -52,28 +54,25 @@ class Subscription:
 
 
 class Stream:
-    """Assigns sequence numbers and delivers to the log and (via `fan_out`) the subscribers."""
+    """Assigns sequence numbers and delivers to the log and to the front (`connect`)."""
 
     def __init__(self, log, first_seq: int) -> None:
         self._log = log
         self._lock = threading.Lock()
         self._next = first_seq
-        self._subs: list[Subscription] = []  # replaced, never mutated: fan_out reads it unlocked
-        self._ring: deque = deque(maxlen=RING)  # (seq, kind, frame)
-        self._pending: deque = deque()  # published, not yet fanned out
-        self.wake: Callable[[], None] = lambda: None  # set by the server: "frames are pending"
+        self._out: Outbox | None = None
 
     @property
     def next_seq(self) -> int:
         return self._next
 
-    @property
-    def has_pending(self) -> bool:
-        return bool(self._pending)
-
-    @property
-    def subscribers(self) -> int:
-        return len(self._subs)
+    def connect(self, outbox: Outbox | None, first: Callable[[int], bytes] | None = None) -> None:
+        """Send every frame from now on to `outbox` (None: to no front), after `first(next_seq)`
+        (the front's configuration, which tells it where the numbering stands)."""
+        with self._lock:
+            if outbox is not None and first is not None:
+                outbox.put(first(self._next))
+            self._out = outbox
 
     def telemetry(self, run_id, fields: dict) -> int:
         return self._emit("telemetry", run_id, None, fields)
@@ -92,19 +91,62 @@ class Stream:
                            **fields}
             body = json.dumps(message, separators=(",", ":"))
             self._log.record(kind, seq, run_id, type_, body)
-            item = (seq, kind, body.encode() + b"\n")
+            if self._out is not None:
+                self._out.frame(seq, pack_frame(seq, kind, body.encode() + b"\n"))
+        return seq
+
+
+class Fanout:
+    """The front's copy of the stream: the ring, the subscribers, the frames not yet fanned out.
+
+    Frames arrive from the channel in sequence order (`add`); the front's I/O thread copies
+    them to the subscribers in batches (`fan_out`); replays join with `attach`.
+    """
+
+    def __init__(self, next_seq: int) -> None:
+        self._lock = threading.Lock()
+        self._next = next_seq
+        self._subs: list[Subscription] = []  # replaced, never mutated: fan_out reads it unlocked
+        self._ring: deque = deque(maxlen=RING)  # (seq, kind, frame)
+        self._pending: deque = deque()  # received, not yet fanned out
+
+    @property
+    def next_seq(self) -> int:
+        return self._next
+
+    @property
+    def has_pending(self) -> bool:
+        return bool(self._pending)
+
+    @property
+    def subscribers(self) -> int:
+        return len(self._subs)
+
+    def add(self, seq: int, kind: str, frame: bytes) -> None:
+        with self._lock:
+            self._next = seq + 1
+            item = (seq, kind, frame)
             self._ring.append(item)
             if self._subs:
                 self._pending.append(item)
-        if self._subs:
-            self.wake()
-        return seq
 
-    def fan_out(self, pause: Callable[[], None] = lambda: None) -> int:
-        """Copy the pending frames to every subscriber (the I/O thread); how many frames.
+    def gap(self, first: int, last: int) -> list["Subscription"]:
+        """Frames `first`..`last` never reached this process: the live subscribers cannot have
+        them (returned, to be cut off: they resubscribe from the log), and the ring, which
+        must hold no hole, starts again after them."""
+        with self._lock:
+            self._next = max(self._next, last + 1)
+            self._ring.clear()
+            self._pending.clear()
+            cut, self._subs = self._subs, []
+        for sub in cut:
+            sub.dead = True
+        return cut
 
-        `pause` is called between subscribers (Server.yield_to_loop). A subscriber that takes
-        everything from here on gets the whole batch as one chunk
+    def fan_out(self) -> int:
+        """Copy the pending frames to every subscriber (the front's I/O thread); how many.
+
+        A subscriber that takes everything from here on gets the whole batch as one chunk
         (one queue entry, one write), so the cost grows with watchers, not watchers × frames.
         """
         batch = []
@@ -119,7 +161,6 @@ class Stream:
         first, last = batch[0][0], batch[-1][0]
         joined = None
         for sub in self._subs:
-            pause()  # between subscribers: let a due control-loop tick run first
             if sub.dead:
                 continue
             if sub.every == 1 and sub.telemetry and sub.cursor < first and sub.min_seq <= first:

@@ -82,6 +82,15 @@ def events(db: str, type_: str | None = None) -> list[dict]:
     return [e for e in found if type_ is None or e["event"] == type_]
 
 
+def front_status(controller) -> dict:
+    """`status` as a client sees it: the front process adds its connections, subscribers and
+    buffered bytes (they live in that process, not in the test's)."""
+    from runtime.controller.client import Client
+
+    with Client(*controller.address, timeout=30) as client:
+        return client.request("status", timeout=30)
+
+
 def harness_cmd(*args: str) -> list[str]:
     return [sys.executable, HARNESS, *args]
 

@@ -18,8 +18,8 @@ from runtime.controller.client import Client, LinkError, RequestFailed
 from runtime.controller.lifeline import descendants
 from runtime.controller.protocol import ProtocolError, encode, parse_request
 
-from ctl_helpers import (ROOT, SHORT, events, harness_cmd, raw_socket, read_frames,
-                         start_cli_controller, wait_status)
+from ctl_helpers import (ROOT, SHORT, events, front_status, harness_cmd, raw_socket,
+                         read_frames, start_cli_controller, wait_status)
 from fault_trials import (HOSTILE, Watchers, completed_runs_have_every_sample, disconnect_trial,
                           hostile_session, log_has_no_gaps)
 
@@ -127,7 +127,7 @@ def test_subscribe_beyond_the_end_delivers_nothing_earlier(make_controller):
 def test_a_replay_that_dies_tells_the_client(make_controller, monkeypatch):
     import runtime.controller.log as log
 
-    ctl = make_controller()
+    ctl = make_controller(front_process=False)  # the patch must reach the front's code
 
     def broken(self, *args, **kwargs):
         raise OverflowError("Python int too large to convert to SQLite INTEGER")
@@ -148,7 +148,7 @@ def test_a_replay_that_dies_tells_the_client(make_controller, monkeypatch):
 def test_the_replay_error_reaches_the_client_as_a_reply(make_controller, monkeypatch):
     import runtime.controller.log as log
 
-    ctl = make_controller()
+    ctl = make_controller(front_process=False)  # the patch must reach the front's code
     monkeypatch.setattr(log.LogReader, "frames", lambda self, *a, **k: 1 / 0)
     sock = raw_socket(ctl)
     try:
@@ -203,6 +203,7 @@ def test_kill_9_takes_the_children_and_restart_requires_home(tmp_path):
             with open(f"/proc/{pid}/cmdline", "rb") as handle:
                 names.append(handle.read().replace(b"\0", b" ").decode(errors="replace"))
         assert any("runtime.controller.checker" in n for n in names), names  # the checker's worker
+        assert any("runtime.controller.front" in n for n in names), names  # the sockets' process
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)
         deadline = time.monotonic() + 30
@@ -263,9 +264,9 @@ def test_many_watchers_all_see_the_run_and_it_keeps_every_sample(make_controller
     started: dict = {}
     try:
         deadline = time.monotonic() + 60
-        while ctl.stream.subscribers < 300 and time.monotonic() < deadline:
+        while front_status(ctl)["subscribers"] < 300 and time.monotonic() < deadline:
             watchers.pump(0.1, ping_every=1.0)
-        assert ctl.stream.subscribers == 300
+        assert front_status(ctl)["subscribers"] == 300
 
         def submit() -> None:  # on a thread: the watchers keep reading meanwhile
             with Client(*ctl.address, timeout=30) as client:
@@ -294,7 +295,9 @@ def test_connections_beyond_the_cap_are_refused(make_controller):
         frames = read_frames(extra, lambda f: "ok" in f)
         extra.close()
         assert frames and frames[0]["error"]["code"] == "too_many_connections"
-        assert ctl.server.rejected == 1
+        held[0].sendall(encode({"id": "s", "cmd": "status"}))  # a fourth link would be refused
+        status = read_frames(held[0], lambda f: f.get("id") == "s")[-1]
+        assert status["refused_connections"] == 1 and status["connections"] == 3
     finally:
         for sock in held:
             sock.close()
@@ -312,8 +315,8 @@ def test_slowloris_unfinished_frame_is_dropped(make_controller):
             except OSError:
                 closed = True
             time.sleep(0.1)
-            closed = closed or not any(c.peer.endswith(str(sock.getsockname()[1]))
-                                       for c in list(ctl.server.connections.values()))
+            closed = closed or not any(c["peer"].endswith(str(sock.getsockname()[1]))
+                                       for c in front_status(ctl)["clients"])
     finally:
         sock.close()
     assert closed
@@ -341,7 +344,7 @@ def test_unfinished_frames_are_capped_globally(make_controller):
                 break
             time.sleep(0.1)
         assert len(overloaded) >= 5  # 3 MiB holds three of the eight
-        assert ctl.server.budget.used <= 3 << 20
+        assert front_status(ctl)["buffered_bytes"] <= 3 << 20
     finally:
         for sock in socks:
             sock.close()
