@@ -1,7 +1,12 @@
 """Controller figures: loop lateness (with and without 1,000 watchers), the tick rate it keeps
 at 1-100 × real time, log throughput.
 
-    python benchmarks/bench_controller.py [--quick] [--watchers N]
+    python benchmarks/bench_controller.py [--quick] [--watchers N] [--pairs N] [--window S]
+                                          [--no-realtime] [--lateness-only]
+
+Lateness is compared in alternating pairs of runs at 1 × (none, N watchers, N, none, ...),
+each with the 1-minute load average it started at, and a verdict with the rule it applies
+(see `paired`). `--no-realtime` measures the fallback where SCHED_FIFO is not permitted.
 
 The loop runs in this process with the ideal arm (the arm's own cost is not measured), the
 checker in its worker process, and the interpreter switch interval the CLI sets (1 ms). Each
@@ -20,6 +25,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
@@ -47,6 +53,7 @@ def swarm(port: int, count: int, seconds: float) -> None:
         sel.register(s, selectors.EVENT_READ)
         socks.append(s)
     print(json.dumps({"subscribed": count}), flush=True)
+    sel.register(sys.stdin, selectors.EVENT_READ, "parent")  # a line (or its end): report, stop
     received = lost = 0
     end = time.monotonic() + seconds
     next_ping = time.monotonic()
@@ -58,7 +65,10 @@ def swarm(port: int, count: int, seconds: float) -> None:
                 except OSError:
                     pass
             next_ping = time.monotonic() + 0.9  # the heartbeat is 1 s
-        for key, _ in sel.select(0.05):
+        events = sel.select(0.05)
+        if any(key.data == "parent" for key, _ in events):
+            break
+        for key, _ in events:
             try:
                 data = key.fileobj.recv(1 << 20)
             except BlockingIOError:
@@ -69,9 +79,16 @@ def swarm(port: int, count: int, seconds: float) -> None:
                 sel.unregister(key.fileobj)
                 lost += 1
             received += data.count(b"\n")
-    print(json.dumps({"frames": received, "lost": lost}), flush=True)
+    print(json.dumps({"frames": received, "lost": lost, "open": count - lost}), flush=True)
     for s in socks:
         s.close()
+
+
+def _status(ctl) -> dict:
+    from runtime.controller.client import Client
+
+    with Client(*ctl.address, timeout=30) as client:
+        return client.request("status", timeout=30)
 
 
 def _submit_until(ctl, client, source: str, window: float) -> None:
@@ -85,43 +102,115 @@ def _submit_until(ctl, client, source: str, window: float) -> None:
             time.sleep(0.01)
 
 
-def measure(scale: float, watchers: int, source: str, robot, window: float) -> dict:
+def measure(scale: float, watchers: int, source: str, robot, window: float,
+            realtime: bool = True) -> dict:
     from runtime.controller.app import Controller, Options
     from runtime.controller.client import Client
 
+    load = round(os.getloadavg()[0], 2)
     with tempfile.TemporaryDirectory() as tmp:
         ctl = Controller(robot, Options(db=os.path.join(tmp, "b.db"), time_scale=scale,
-                                        arm="ideal", max_connections=watchers + 64)).start()
+                                        arm="ideal", max_connections=watchers + 64,
+                                        realtime=realtime)).start()
         gc.freeze()  # as the CLI does: startup objects are never scanned again
         proc = None
+        swarm_report: dict = {}
         try:
             if watchers:
                 proc = subprocess.Popen([sys.executable, __file__, "--swarm",
                                          str(ctl.address[1]), str(watchers),
-                                         str(window + 30)], stdout=subprocess.PIPE, text=True)
+                                         str(window + 60)], stdin=subprocess.PIPE,
+                                        stdout=subprocess.PIPE, text=True)
                 json.loads(proc.stdout.readline())
                 deadline = time.monotonic() + 30
-                while ctl.stream.subscribers < watchers and time.monotonic() < deadline:
-                    time.sleep(0.05)
+                while _status(ctl)["subscribers"] < watchers and time.monotonic() < deadline:
+                    time.sleep(0.2)
             with Client(*ctl.address) as client:
+                # this harness runs in the loop's process: its threads take the interpreter
+                # lock too, so they are scheduled as the controller's own are (sched.py)
+                for thread in (threading.main_thread(), client._reader, client._pinger):
+                    if thread is not None:
+                        ctl.scheduling.adopt(thread)
                 stats = ctl.runner.stats
                 stats.recent.clear()
                 stats.max_late = stats.max_work = 0.0
                 ticks0, wall0 = stats.ticks, time.perf_counter()
                 _submit_until(ctl, client, source, window)
-                wall = time.perf_counter() - wall0
+                ticks, wall = stats.ticks - ticks0, time.perf_counter() - wall0
+                summary = stats.summary()
                 status = client.request("status")
-            out = {"scale": scale, "watchers": watchers, "subscribed": ctl.stream.subscribers,
+            if proc is not None:
+                proc.stdin.write("report\n")
+                proc.stdin.flush()
+                swarm_report = json.loads(proc.stdout.readline())
+            out = {"scale": scale, "watchers": watchers, "subscribed": status["subscribers"],
+                   "load_1min": load, "sched": status["loop"]["sched"],
                    "target_hz": round(scale / ctl.runner.period),
-                   "achieved_hz": round((stats.ticks - ticks0) / wall), **stats.summary(),
+                   "achieved_hz": round(ticks / wall), **summary,
                    "log_dropped": ctl.log.dropped, "buffered_kib": status["buffered_bytes"] // 1024}
+            if swarm_report:  # frames each watcher took (samples and events, whole test)
+                out["frames_per_watcher"] = swarm_report["frames"] // max(1, watchers)
+                out["watchers_lost"] = swarm_report["lost"]
         finally:
             if proc is not None:
                 proc.kill()
                 proc.wait()
                 proc.stdout.close()
+                proc.stdin.close()
             ctl.close()
     return out
+
+
+SAME_FACTOR, SAME_SLACK_MS = 1.5, 0.1  # "where it is with none": ≤ 1.5 × it + 0.1 ms
+
+
+def same(with_watchers: float, without: float) -> bool:
+    return with_watchers <= SAME_FACTOR * without + SAME_SLACK_MS
+
+
+def paired(robot, source: str, watchers: int, pairs: int, window: float,
+           realtime: bool) -> dict:
+    """Alternating runs at 1 ×, none then N watchers, then N then none, ...: slow drifts in
+    the machine's load fall on both sides alike. Prints each run; returns the verdict."""
+    runs: dict[int, list[dict]] = {0: [], watchers: []}
+    for pair in range(pairs):
+        order = (0, watchers) if pair % 2 == 0 else (watchers, 0)
+        for count in order:
+            result = measure(1.0, count, source, robot, window, realtime)
+            runs[count].append(result)
+            print({"pair": pair + 1, **result}, flush=True)
+    cores = os.cpu_count() or 1
+    loads = [r["load_1min"] for rs in runs.values() for r in rs]
+    met = []
+    for quiet, busy in zip(runs[0], runs[watchers]):
+        met.append(same(busy["late_ms_p50"], quiet["late_ms_p50"])
+                   and same(busy["late_ms_p99"], quiet["late_ms_p99"]))
+    worst = {n: max(r["late_ms_max"] for r in rs) for n, rs in runs.items()}
+
+    def median(values: list[float]) -> float:
+        values = sorted(values)
+        return values[len(values) // 2]
+
+    verdict = {
+        "case": f"1 x, none vs {watchers} watchers, {pairs} alternating pairs of {window:g} s",
+        "sched": runs[0][0]["sched"],
+        "p50_ms_median": [median([r["late_ms_p50"] for r in runs[0]]),
+                          median([r["late_ms_p50"] for r in runs[watchers]])],
+        "p99_ms_median": [median([r["late_ms_p99"] for r in runs[0]]),
+                          median([r["late_ms_p99"] for r in runs[watchers]])],
+        "max_ms_worst": [worst[0], worst[watchers]],
+        "pairs_met": f"{sum(met)}/{pairs}",
+        "max_same": same(worst[watchers], worst[0]),
+        "load_1min": [min(loads), max(loads)], "cores": cores,
+        "conclusive": pairs >= 3 and max(loads) < cores,
+    }
+    # The rule: a pair meets the goal when p50 and p99 with watchers are at most 1.5 × the
+    # no-watcher figure + 0.1 ms; the goal is met when every pair does and the worst max with
+    # watchers is within the same bound of the worst without. Conclusive only with 3 pairs or
+    # more, each run started at a 1-minute load below the number of cores: above it, other
+    # work queues for the processors and decides the tail, whoever is measured.
+    verdict["goal_met"] = all(met) and verdict["max_same"]
+    return verdict
 
 
 def _log_throughput(rows: int) -> dict:
@@ -147,20 +236,37 @@ def _log_throughput(rows: int) -> dict:
             "dropped": log.dropped}
 
 
-def bare_sleep_loop(period: float = 0.01, ticks: int = 1500) -> dict:
+def bare_sleep_loop(period: float = 0.01, ticks: int = 1500, realtime: bool = True) -> dict:
     """The machine's own jitter: a loop that only sleeps to absolute deadlines, like the
-    controller's, with no work. Its lateness is the floor the controller cannot beat here."""
-    deadline = time.perf_counter()
-    late = []
-    for _ in range(ticks):
-        late.append(max(0.0, time.perf_counter() - deadline))
-        deadline += period
-        delay = deadline - time.perf_counter()
-        if delay > 0:
-            time.sleep(delay)
+    controller's, with no work, on a thread scheduled as the controller's loop is. Its
+    lateness is the floor the controller cannot beat here."""
+    import threading
+
+    from runtime.controller import sched
+
+    late: list[float] = []
+    got = {"sched": "normal"}
+
+    def loop() -> None:
+        if realtime:
+            got["sched"] = sched.Scheduling().promote(threading.get_native_id())
+        deadline = time.perf_counter()
+        for _ in range(ticks):
+            late.append(max(0.0, time.perf_counter() - deadline))
+            deadline += period
+            delay = deadline - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+
+    load = round(os.getloadavg()[0], 2)
+    thread = threading.Thread(target=loop)
+    thread.start()
+    thread.join()
     late.sort()
-    return {"case": "bare sleep loop, 100 Hz", "late_ms_p50": round(late[len(late) // 2] * 1e3, 3),
-            "late_ms_p99": round(late[int(0.99 * len(late))] * 1e3, 3), "late_ms_max": round(late[-1] * 1e3, 3)}
+    return {"case": "bare sleep loop, 100 Hz", "sched": got["sched"], "load_1min": load,
+            "late_ms_p50": round(late[len(late) // 2] * 1e3, 3),
+            "late_ms_p99": round(late[int(0.99 * len(late))] * 1e3, 3),
+            "late_ms_max": round(late[-1] * 1e3, 3)}
 
 
 def main() -> None:
@@ -168,7 +274,13 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--watchers", type=int, default=1000,
                         help="watchers for the lateness comparison (default %(default)s)")
-    parser.add_argument("--window", type=float, default=10.0, help="s of wall time per case")
+    parser.add_argument("--pairs", type=int, default=3,
+                        help="alternating no-watcher / watcher runs (default %(default)s)")
+    parser.add_argument("--window", type=float, default=8.0, help="s of wall time per run")
+    parser.add_argument("--no-realtime", action="store_true",
+                        help="leave the loop's thread in the normal scheduling class")
+    parser.add_argument("--lateness-only", action="store_true",
+                        help="only the paired lateness comparison")
     parser.add_argument("--swarm", nargs=3, metavar=("PORT", "N", "S"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.swarm:
@@ -180,12 +292,16 @@ def main() -> None:
     robot = load_robot(None)
     source = open(os.path.join(ROOT, "examples", "pick_and_place.robot")).read()  # 24.1 s
     window = 4.0 if args.quick else args.window
-    print(bare_sleep_loop(ticks=500 if args.quick else 1500), flush=True)
-    cases = [(1.0, 0), (1.0, args.watchers), (20.0, 0), (100.0, 0)]
-    if args.quick:
-        cases = [(1.0, 0), (1.0, min(args.watchers, 200)), (100.0, 0)]
-    for scale, watchers in cases:
-        print(measure(scale, watchers, source, robot, window), flush=True)
+    realtime = not args.no_realtime
+    print(bare_sleep_loop(ticks=500 if args.quick else 1500, realtime=realtime), flush=True)
+    watchers = min(args.watchers, 200) if args.quick else args.watchers
+    pairs = 1 if args.quick else args.pairs
+    print(paired(robot, source, watchers, pairs, window, realtime), flush=True)
+    print(bare_sleep_loop(ticks=500 if args.quick else 1500, realtime=realtime), flush=True)
+    if args.lateness_only:
+        return
+    for scale in (20.0, 100.0):
+        print(measure(scale, 0, source, robot, 4.0, realtime), flush=True)
     print(_log_throughput(50_000 if args.quick else 200_000), flush=True)
 
 

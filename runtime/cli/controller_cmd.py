@@ -197,6 +197,7 @@ def controller_handler(args) -> int:
     done = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: done.set())
     controller.start()
+    controller.scheduling.adopt(threading.main_thread())  # it takes the interpreter lock too
     import gc
     gc.freeze()  # the imported world is never scanned again: shorter collector pauses
     host, port = controller.address

@@ -87,7 +87,7 @@ class Controller:
                              options.link_loss, options.arm, homed=self.recovery.clean)
         self.checker = Checker(robot, inline=options.inline_check)
         self.started_wall = time.time()
-        self.loop_sched = "normal"  # what scheduling the loop's thread got (sched.py)
+        self.scheduling = sched.Scheduling()  # what the loop's thread asked for and got
 
     @property
     def address(self) -> tuple[str, int]:
@@ -104,8 +104,9 @@ class Controller:
         self.runner.start()
         if self.options.realtime and self.options.time_scale <= 1.0:
             # faster than real time is a simulation: no real-time class for it
-            self.loop_sched = sched.promote(self.runner._thread.native_id)
+            self.scheduling.promote(self.runner._thread.native_id)
         self.server.start()  # starts the front process
+        self.scheduling.helpers()
         if self.lifeline is not None:
             self.lifeline.watch()  # the checker worker, the resource tracker, the front exist now
         return self
@@ -130,7 +131,7 @@ class Controller:
         """This process's half of `status`; the front adds the connections (front.py)."""
         log = self.log
         return {**self.runner.snapshot, **self.describe(), "next_seq": self.stream.next_seq,
-                "loop": {**self.runner.stats.summary(), "sched": self.loop_sched},
+                "loop": {**self.runner.stats.summary(), "sched": self.scheduling.loop},
                 "fronts_started": self.server.fronts,
                 "log": {"backlog": log.backlog, "dropped": log.dropped, "rows": log.rows,
                         "batches": log.batches, "max_commit_ms": round(log.max_commit_s * 1e3, 3)}}

@@ -189,11 +189,17 @@ class Server:
             link.close()
 
     def _link(self) -> None:
-        """The link thread: read the channel, drain the outbox, notice a front that ended."""
+        """The link thread: read the channel, drain the outbox, notice a front that ended;
+        once a second, give threads started since their scheduling (sched.py)."""
+        scheduling = getattr(self.app, "scheduling", None)
+        next_look = 0.0
         while not self._closing.is_set():
             front = self.front
             if front is None:
                 return
+            if scheduling is not None and time.monotonic() >= next_look:
+                scheduling.helpers()
+                next_look = time.monotonic() + 1.0
             reason = self._pump(front)
             if reason is not None and not self._closing.is_set():
                 self._front_ended(front, reason)
