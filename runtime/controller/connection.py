@@ -13,9 +13,12 @@ import socket
 import threading
 import time
 from collections import deque
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 from .protocol import FrameReader
+
+if TYPE_CHECKING:
+    from .stream import Subscription
 
 DEAD_AFTER = 3.0  # heartbeats of silence before a client is considered lost
 OUT_MAX = 4096  # frames waiting for a client's socket
@@ -50,7 +53,7 @@ class Connection:
         self.sock, self.id, self.peer = sock, conn_id, peer
         self.name = ""
         self.role = "none"  # none, read, control: what the connection has authenticated as
-        self.subscription = None
+        self.subscription: Subscription | None = None
         self.reason: str | None = None
         self.closed_at = 0.0
         self.closed = threading.Event()  # no more output accepted; the I/O thread will close

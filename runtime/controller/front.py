@@ -232,6 +232,7 @@ class Front:
     def _gap(self, first: int, last: int) -> None:
         """The core could not carry frames first..last to us: every live subscriber misses them.
         Each is told (an error naming the range) and closed; it resubscribes from the log."""
+        self.fanout.fan_out()  # what came before the gap reaches them first
         cut = set(map(id, self.fanout.gap(first, last)))
         with self._lock:
             conns = [c for c in self.connections.values()
@@ -417,7 +418,7 @@ class Front:
                     run = reader.run(args["run_id"])
                     if run is None:
                         raise ProtocolError("not_found", f"no run {args['run_id']}")
-                    result = {"run": run}
+                    result: dict = {"run": run}
                 else:
                     result = {"runs": reader.runs(args["limit"], args["before"])}
             finally:

@@ -66,7 +66,7 @@ class FrontHandle:
     def __init__(self, sock: socket.socket, proc: subprocess.Popen | None,
                  thread: threading.Thread | None) -> None:
         self.sock, self.proc, self.thread = sock, proc, thread
-        self.outbox = ch.Outbox(sock.fileno())
+        self.outbox = ch.Outbox(sock.fileno(), ch.OUTBOX_MAX)
         self.inbox = ch.Inbox()
         self.started = time.monotonic()
 
