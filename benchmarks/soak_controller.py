@@ -1,8 +1,10 @@
 """A longer soak of the controller's fault handling than the test suite's: many randomized
-link losses per policy, hostile sessions, a SIGKILL and restart of a real controller process,
-and a crowd of watchers, with the loop's lateness through it all.
+link losses per policy, the front process killed mid-run under each policy, hostile sessions,
+a SIGKILL and restart of a real controller process, and a crowd of watchers, with the loop's
+lateness through it all.
 
     python benchmarks/soak_controller.py [--trials N] [--watchers N] [--kills N]
+                                         [--front-kills N]
 
 Prints one line per phase (trials, passes, the loop's lateness) and a summary. Exit 1 if any
 trial failed. The trials are the ones tests/controller/test_faults.py runs, in larger numbers.
@@ -90,6 +92,64 @@ def soak_hostile_and_watchers(robot, sessions: int, watchers: int) -> dict:
             "watchers_saw_the_end": seen, "watchers_dropped": lost, **late}
 
 
+def soak_front_kills(robot, policy: str, kills: int, seed: int) -> dict:
+    """The front process killed (SIGKILL) at a random moment of a bound run: the loop goes on,
+    the policy applies, a new front serves on the same port."""
+    from runtime.controller.app import Controller, Options
+    from runtime.controller.client import Client, LinkError
+
+    from ctl_helpers import SHORT, events, wait_status
+
+    expected = {"continue": "completed", "hold": "completed", "stop": "stopped"}[policy]
+    rng = random.Random(seed)
+    passes = 0
+    with tempfile.TemporaryDirectory() as tmp:
+        ctl = Controller(robot, Options(db=os.path.join(tmp, "f.db"), time_scale=10.0,
+                                        arm="ideal", link_loss=policy, heartbeat=1.0)).start()
+        try:
+            for _ in range(kills):
+                old = ctl.server.front_pid
+                client = Client(*ctl.address, timeout=30)
+                try:
+                    started = client.request("submit", source=SHORT, timeout=60)
+                    time.sleep(rng.uniform(0.0, 1.0))  # the run lasts 1.3 s at 10 ×
+                    os.kill(old, signal.SIGKILL)
+                finally:
+                    try:
+                        client.close()
+                    except (OSError, LinkError):
+                        pass
+                deadline = time.monotonic() + 30
+                while ctl.server.front_pid in (None, old) and time.monotonic() < deadline:
+                    time.sleep(0.02)
+                with Client(*ctl.address, timeout=30) as again:
+                    while time.monotonic() < deadline:
+                        state = again.request("status")["state"]
+                        if state == "paused" and policy == "hold":
+                            again.request("resume", bind=False)
+                        if state in ("idle", "stopped"):
+                            break
+                        time.sleep(0.05)
+                    row = wait_status(ctl.db_path, started["run_id"], timeout=60)
+                    if row["status"] == "stopped":  # home again for the next trial
+                        home = again.request("home", bind=False)
+                        wait_status(ctl.db_path, home["run_id"], timeout=60)
+                ctl.log.barrier(5.0)
+                applied = [e for e in events(ctl.db_path, "policy_applied")
+                           if e["run"] == started["run_id"]]
+                ended = events(ctl.db_path, "front_ended")[-1]
+                if applied:  # killed while the run was bound: the policy decides
+                    passes += applied[0]["reason"] == "front_ended" and row["status"] == expected
+                else:  # killed after the run had ended: it completed, before the kill
+                    passes += row["status"] == "completed" and ended["seq"] > row["last_seq"]
+            gaps = not log_has_no_gaps(ctl.db_path)
+            late = _late(ctl)
+        finally:
+            ctl.close()
+    return {"phase": f"front killed ({policy})", "scale": 10.0, "trials": kills,
+            "passes": passes if not gaps else 0, "log_gaps": gaps, **late}
+
+
 def soak_kills(kills: int) -> dict:
     """A real controller process (checker in its worker) killed mid-run, restarted, homed."""
     from runtime.controller.client import Client
@@ -160,6 +220,7 @@ def main() -> int:
     parser.add_argument("--sessions", type=int, default=20, help="hostile sessions")
     parser.add_argument("--watchers", type=int, default=500)
     parser.add_argument("--kills", type=int, default=5)
+    parser.add_argument("--front-kills", type=int, default=10, help="front kills per policy")
     parser.add_argument("--seed", type=int, default=11)
     args = parser.parse_args()
     sys.setswitchinterval(0.001)
@@ -170,6 +231,9 @@ def main() -> int:
              for i, p in enumerate(("continue", "hold", "stop"))]
     for line in lines:
         print(line, flush=True)
+    for i, policy in enumerate(("continue", "hold", "stop")):
+        lines.append(soak_front_kills(robot, policy, args.front_kills, args.seed + 10 + i))
+        print(lines[-1], flush=True)
     lines.append(soak_hostile_and_watchers(robot, args.sessions, args.watchers))
     print(lines[-1], flush=True)
     if sys.platform.startswith("linux"):

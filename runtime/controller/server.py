@@ -35,7 +35,8 @@ from .runner import CommandError
 
 WORKERS = 8  # threads serving requests (a submit holds one while its script is checked)
 LINK_POLL = 0.1  # s between looks at the front's process
-RESTART_GAP = 0.5  # s at least between two starts of a front (one that dies at once)
+RESTART_GAP = 0.5  # s at least between two starts of a front...
+RESTART_GAP_MAX = 10.0  # ...doubling while each dies within a few seconds, up to this
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 FRONT_CMD = ("import sys; sys.path.insert(0, sys.argv[1]); "
              "from runtime.controller.front import main; sys.exit(main(sys.argv[2:]))")
@@ -113,6 +114,7 @@ class Server:
         self._next_conn = 1
         self._closing = threading.Event()
         self._last_start = 0.0
+        self._restart_gap = RESTART_GAP
         self._workers = concurrent.futures.ThreadPoolExecutor(WORKERS, "controller-request")
         self._thread = threading.Thread(target=self._link, name="controller-link", daemon=True)
 
@@ -151,9 +153,9 @@ class Server:
             "first_conn": self._next_conn})
 
     def _spawn(self) -> None:
-        wait = self._last_start + RESTART_GAP - time.monotonic()
-        if wait > 0:
-            time.sleep(wait)
+        wait = self._last_start + self._restart_gap - time.monotonic()
+        if wait > 0 and self._closing.wait(wait):
+            return  # closing meanwhile: no new front
         self._last_start = time.monotonic()
         ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_STREAM)
         ours.setblocking(False)
@@ -248,6 +250,9 @@ class Server:
         with self._conns_lock:
             lost, self._conns = list(self._conns.values()), {}
         stream.event("front_ended", reason=reason, pid=front.pid, connections=len(lost))
+        lived = time.monotonic() - front.started  # a front that cannot start is not respawned
+        self._restart_gap = RESTART_GAP if lived > 5.0 else min(  # in a tight loop
+            self._restart_gap * 2, RESTART_GAP_MAX)
         for conn in lost:
             self._lost(conn.id, conn.peer, "front_ended", conn.name)
         if not self._closing.is_set():
