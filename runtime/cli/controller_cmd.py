@@ -66,6 +66,9 @@ def register(subparsers) -> None:
                           "only (default: those need no token)")
     ctl.add_argument("--max-connections", type=int, default=2048, metavar="N",
                      help="clients served at once (default %(default)s)")
+    ctl.add_argument("--no-realtime", action="store_true",
+                     help="leave the control loop in the normal scheduling class (by default, "
+                          "at time scale 1 or slower, it asks for SCHED_FIFO where permitted)")
     ctl.set_defaults(func=controller_handler)
 
     send = subparsers.add_parser("send", help="submit a script to the controller",
@@ -183,7 +186,7 @@ def controller_handler(args) -> int:
     _raise_file_limit(args.max_connections)
     options = Options(args.host, args.port, db, args.time_scale, args.link_loss, args.arm,
                       args.heartbeat, token=token, read_token=read_only,
-                      max_connections=args.max_connections)
+                      max_connections=args.max_connections, realtime=not args.no_realtime)
     sys.setswitchinterval(0.001)  # the loop gets the GIL back within 1 ms, not 5
     try:
         controller = Controller(robot, options)
