@@ -17,6 +17,7 @@ import json
 import os
 import struct
 import threading
+import time
 
 HEADER = struct.Struct("!BI")  # message type, payload length
 FRAME_HEAD = struct.Struct("!qB")  # seq, kind (0 telemetry, 1 event)
@@ -94,6 +95,7 @@ class Outbox:
         self._lock = threading.Lock()
         self._gap: tuple[int, int] | None = None  # frames not carried, not yet announced
         self.broken = False  # the other side is gone
+        self.gap_since: float | None = None  # monotonic time frames began to be dropped
         self.gaps = 0  # GAP messages sent
         self.dropped = 0  # frames not carried
 
@@ -108,8 +110,10 @@ class Outbox:
                 return
             if self._gap is not None and len(self._buf) <= self.limit // 2:
                 self._buf += pack(GAP, SEQ_PAIR.pack(*self._gap))
-                self._gap, self.gaps = None, self.gaps + 1
+                self._gap, self.gaps, self.gap_since = None, self.gaps + 1, None
             if self._gap is not None or len(self._buf) + len(message) > self.limit:
+                if self._gap is None:
+                    self.gap_since = time.monotonic()
                 self._gap = (self._gap[0] if self._gap else seq, seq)
                 self.dropped += 1
             else:
@@ -127,7 +131,7 @@ class Outbox:
         with self._lock:
             if self._gap is not None and len(self._buf) <= self.limit // 2:
                 self._buf += pack(GAP, SEQ_PAIR.pack(*self._gap))
-                self._gap, self.gaps = None, self.gaps + 1
+                self._gap, self.gaps, self.gap_since = None, self.gaps + 1, None
             self._write()
 
     def close(self) -> None:

@@ -35,6 +35,8 @@ from .runner import CommandError
 
 WORKERS = 8  # threads serving requests (a submit holds one while its script is checked)
 LINK_POLL = 0.1  # s between looks at the front's process
+STALLED_AFTER = 10.0  # s a front may leave frames undelivered (its channel full) before it
+# is taken for hung, killed and replaced
 RESTART_GAP = 0.5  # s at least between two starts of a front...
 RESTART_GAP_MAX = 10.0  # ...doubling while each dies within a few seconds, up to this
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -229,6 +231,9 @@ class Server:
                     self._from_front(front, kind, payload)
         if front.outbox.broken:
             return "its channel broke"
+        since = front.outbox.gap_since
+        if since is not None and time.monotonic() - since > STALLED_AFTER:
+            return f"it stopped reading its channel for {STALLED_AFTER:g} s"
         if front.exited():
             code = front.proc.returncode if front.proc is not None else None
             return f"it exited (status {code})" if code is not None else "it exited"

@@ -25,6 +25,8 @@ from ctl_helpers import ROOT, SHORT, events, front_status, raw_socket, wait_stat
 from fault_trials import completed_runs_have_every_sample, log_has_no_gaps
 from runtime.controller.protocol import encode
 
+PALLET = open(os.path.join(ROOT, "examples", "palletize.robot")).read()  # 90 s planned
+
 
 def _wait(predicate, timeout: float = 30.0, what: str = "") -> None:
     deadline = time.monotonic() + timeout
@@ -226,3 +228,30 @@ def test_a_killed_controller_takes_its_front_even_without_the_watchdog(tmp_path)
             proc.kill()
         proc.wait(timeout=10)
         proc.stdout.close()
+
+
+def test_a_hung_front_is_killed_and_replaced(make_controller, monkeypatch):
+    import runtime.controller.server as server
+
+    monkeypatch.setattr(ch, "OUTBOX_MAX", 32 * 1024)
+    monkeypatch.setattr(server, "STALLED_AFTER", 1.0)
+    ctl = make_controller(time_scale=20.0)
+    with Client(*ctl.address, timeout=30) as client:  # 90 s planned: 4.5 s of samples
+        started = client.request("submit", source=PALLET, bind=False, timeout=60)
+    hung = ctl.server.front_pid
+    os.kill(hung, signal.SIGSTOP)  # alive, never reading again
+    try:
+        _wait(lambda: ctl.server.front_pid not in (None, hung), what="a new front")
+    finally:
+        if not _gone(hung):
+            os.kill(hung, signal.SIGCONT)
+    _wait(lambda: _gone(hung), what="the hung front to be killed")
+    with Client(*ctl.address, timeout=30) as client:
+        assert client.request("status")["fronts_started"] == 2
+        client.request("stop")  # (if it is still running)
+    row = wait_status(ctl.db_path, started["run_id"])
+    assert row["status"] in ("stopped", "completed") and ctl.runner.died is None
+    ctl.log.barrier(5.0)
+    (ended,) = events(ctl.db_path, "front_ended")
+    assert "stopped reading" in ended["reason"] and ended["pid"] == hung
+    assert log_has_no_gaps(ctl.db_path)
