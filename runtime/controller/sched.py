@@ -69,6 +69,14 @@ class Scheduling:
                 self.loop = "normal"
         return self.loop
 
+    def this_thread(self) -> None:
+        """A controller thread about to take work (a request worker, perhaps new): promoted
+        now rather than at the next look."""
+        tid = threading.get_native_id()
+        if self.loop == "fifo" and tid not in self._promoted:
+            self._promoted.add(tid)
+            _realtime(tid, "SCHED_RR", HELPER_PRIORITY)
+
     def helpers(self) -> int:
         """Give the controller's other threads (new ones too) their real-time class; how
         many were promoted now. Only when the loop itself is real-time."""

@@ -300,12 +300,18 @@ class Server:
                 pass
 
     def _barrier(self, front: FrontHandle, payload: bytes) -> None:
+        scheduling = getattr(self.app, "scheduling", None)
+        if scheduling is not None:
+            scheduling.this_thread()
         self.app.log.barrier(timeout=1.0)
         front.outbox.put(ch.pack(ch.BARRIER, payload))
 
     # -- requests (worker threads) ----------------------------------------------------------
 
     def _serve(self, front: FrontHandle, conn: Peer, frame: bytes) -> None:
+        scheduling = getattr(self.app, "scheduling", None)
+        if scheduling is not None:
+            scheduling.this_thread()  # a new worker takes the interpreter lock too
         rid, flags = None, ch.REPLY_DONE
         try:
             request = parse_request(frame)

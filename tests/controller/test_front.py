@@ -255,3 +255,36 @@ def test_a_hung_front_is_killed_and_replaced(make_controller, monkeypatch):
     (ended,) = events(ctl.db_path, "front_ended")
     assert "stopped reading" in ended["reason"] and ended["pid"] == hung
     assert log_has_no_gaps(ctl.db_path)
+
+
+def _policy(tid: int) -> int:
+    return os.sched_getscheduler(tid) & ~getattr(os, "SCHED_RESET_ON_FORK", 0)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Linux thread ids")
+def test_at_real_time_the_loop_is_first_and_no_child_inherits_it(make_controller):
+    import threading
+
+    ctl = make_controller(time_scale=1.0)
+    loop = ctl.runner._thread.native_id
+    got = ctl.scheduling.loop
+    with Client(*ctl.address, timeout=30) as client:
+        assert client.request("status")["loop"]["sched"] == got
+    if got != "fifo":
+        pytest.skip(f"real-time classes are not permitted here (the loop got {got!r})")
+    assert _policy(loop) == os.SCHED_FIFO
+    helpers = [t for t in threading.enumerate() if t.name.startswith("controller-")
+               and t.name not in ("controller-loop", "controller-front")]
+    assert {t.name for t in helpers} >= {"controller-log", "controller-link"}
+    assert all(_policy(t.native_id) == os.SCHED_RR for t in helpers)
+    assert os.sched_getparam(loop).sched_priority > max(
+        os.sched_getparam(t.native_id).sched_priority for t in helpers)
+    front = ctl.server.front_pid
+    assert _policy(front) == os.SCHED_OTHER  # the front (and the checker) never inherit it
+    assert _policy(threading.get_native_id()) == os.SCHED_OTHER  # nor the test's own thread
+
+
+def test_faster_than_real_time_stays_in_the_normal_class(make_controller):
+    ctl = make_controller(time_scale=20.0)
+    assert ctl.scheduling.loop == "normal"
+    assert _policy(ctl.runner._thread.native_id) == os.SCHED_OTHER
