@@ -6,7 +6,7 @@ at 1-100 × real time, log throughput.
 
 Lateness is compared in alternating pairs of runs at 1 × (none, N watchers, N, none, ...),
 each with the 1-minute load average it started at, and a verdict with the rule it applies
-(see `paired`). `--no-realtime` measures the fallback where SCHED_FIFO is not permitted.
+(see `paired`: conclusive when 3 pairs or more agree and every run kept its pace). `--no-realtime` measures the fallback where SCHED_FIFO is not permitted.
 
 The loop runs in this process with the ideal arm (the arm's own cost is not measured), the
 checker in its worker process, and the interpreter switch interval the CLI sets (1 ms). Each
@@ -181,11 +181,10 @@ def paired(robot, source: str, watchers: int, pairs: int, window: float,
             print({"pair": pair + 1, **result}, flush=True)
     cores = os.cpu_count() or 1
     loads = [r["load_1min"] for rs in runs.values() for r in rs]
-    met = []
-    for quiet, busy in zip(runs[0], runs[watchers]):
-        met.append(same(busy["late_ms_p50"], quiet["late_ms_p50"])
-                   and same(busy["late_ms_p99"], quiet["late_ms_p99"]))
-    worst = {n: max(r["late_ms_max"] for r in rs) for n, rs in runs.items()}
+    met = [all(same(busy[k], quiet[k]) for k in ("late_ms_p50", "late_ms_p99", "late_ms_max"))
+           for quiet, busy in zip(runs[0], runs[watchers])]
+    kept_pace = all(r["achieved_hz"] == r["target_hz"] and r["resyncs"] == 0
+                    for rs in runs.values() for r in rs)
 
     def median(values: list[float]) -> float:
         values = sorted(values)
@@ -198,18 +197,21 @@ def paired(robot, source: str, watchers: int, pairs: int, window: float,
                           median([r["late_ms_p50"] for r in runs[watchers]])],
         "p99_ms_median": [median([r["late_ms_p99"] for r in runs[0]]),
                           median([r["late_ms_p99"] for r in runs[watchers]])],
-        "max_ms_worst": [worst[0], worst[watchers]],
-        "pairs_met": f"{sum(met)}/{pairs}",
-        "max_same": same(worst[watchers], worst[0]),
+        "max_ms_worst": [max(r["late_ms_max"] for r in runs[0]),
+                         max(r["late_ms_max"] for r in runs[watchers])],
+        "pairs_met": f"{sum(met)}/{pairs}", "kept_pace": kept_pace,
         "load_1min": [min(loads), max(loads)], "cores": cores,
-        "conclusive": pairs >= 3 and max(loads) < cores,
+        "quiet_machine": max(loads) < cores,
+        "conclusive": pairs >= 3 and kept_pace and (all(met) or not any(met)),
     }
-    # The rule: a pair meets the goal when p50 and p99 with watchers are at most 1.5 × the
-    # no-watcher figure + 0.1 ms; the goal is met when every pair does and the worst max with
-    # watchers is within the same bound of the worst without. Conclusive only with 3 pairs or
-    # more, each run started at a 1-minute load below the number of cores: above it, other
-    # work queues for the processors and decides the tail, whoever is measured.
-    verdict["goal_met"] = all(met) and verdict["max_same"]
+    # The rule. A pair meets the goal when p50, p99 and max with watchers are each at most
+    # 1.5 x the no-watcher figure of the same pair + 0.1 ms. The runs of a pair are adjacent
+    # and their order alternates, so a machine whose load drifts weighs on both sides alike.
+    # The measurement is conclusive when there are 3 pairs or more, every run kept the 100 Hz
+    # pace (no resync), and the pairs agree (all met, or none): when the other work on the
+    # machine is what decides, it decides at random and the pairs disagree. `quiet_machine`
+    # (load below the number of cores throughout) is said separately.
+    verdict["goal_met"] = verdict["conclusive"] and all(met)
     return verdict
 
 
