@@ -45,7 +45,7 @@ HOUSEKEEPING = 0.1  # s between heartbeat / deadline sweeps
 FLUSH_MIN = 0.005  # s: the I/O thread copies and writes at most this often per watcher...
 FLUSH_PER_WATCHER = 50e-6  # ...plus this per watcher (1,000 watchers: one pass per 55 ms)
 LOCAL = frozenset({"ping", "hello", "auth", "subscribe", "unsubscribe", "runs"})
-NICE = 10  # the front yields the processor to the loop's process
+NICE = 10  # how far the front lowers its priority when the loop has no real-time class
 BARRIER_WAIT = 2.0  # s a replay waits for the core to say the log holds what was published
 
 
@@ -592,22 +592,25 @@ def read_config(link: socket.socket, timeout: float = 30.0) -> dict:
     return json.loads(_recv_exact(link, length))
 
 
-def serve(listener: socket.socket, link: socket.socket) -> None:
-    """Run a front on these sockets until the controller closes it or goes away."""
-    front = Front(listener, link, read_config(link))
-    front.run()
+def serve(listener: socket.socket, link: socket.socket, process: bool = False) -> None:
+    """Run a front on these sockets until the controller closes it or goes away. As its own
+    process it takes the niceness the core asks for (a loop at 1 × that could not get a
+    real-time class: the front yields the processor to it; otherwise clients come first)."""
+    config = read_config(link)
+    if process and config.get("nice"):
+        try:
+            os.nice(int(config["nice"]))
+        except OSError:
+            pass
+    Front(listener, link, config).run()
 
 
 def main(argv: list[str]) -> int:
     """`python -c ... front LISTENER_FD LINK_FD`: the front as its own process."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the controller's to handle
-    try:
-        os.nice(NICE)
-    except OSError:
-        pass
     listener = socket.socket(fileno=int(argv[0]))
     link = socket.socket(fileno=int(argv[1]))
-    serve(listener, link)
+    serve(listener, link, process=True)
     return 0
 
 

@@ -11,8 +11,8 @@ they use little processor time. Children never inherit it (SCHED_RESET_ON_FORK):
 the checker's worker and anything they start run in the normal class.
 
 Where real-time classes are not permitted the loop's thread asks for a higher nice priority;
-where that is not permitted either it runs as it is (the front still lowers its own priority,
-front.NICE). Linux thread ids; elsewhere nothing changes.
+where that is not permitted either it runs as it is, and the front lowers its own priority
+(front.NICE, server.Server._front_nice). Linux thread ids; elsewhere nothing changes.
 """
 
 from __future__ import annotations

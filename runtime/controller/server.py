@@ -151,8 +151,19 @@ class Server:
             "heartbeat": self.heartbeat, "max_connections": limits.max_connections,
             "max_buffered": limits.max_buffered, "frame_timeout": limits.frame_timeout,
             "out_max": limits.out_max, "token": self.token, "read_token": self.read_token,
-            "describe": self.app.describe(), "db": self.app.db_path, "next_seq": next_seq,
-            "first_conn": self._next_conn})
+            "describe": self.app.describe(), "db": os.path.abspath(self.app.db_path),
+            "next_seq": next_seq, "first_conn": self._next_conn, "nice": self._front_nice()})
+
+    def _front_nice(self) -> int:
+        """Lower the front's priority only where it helps: a loop at 1 × in the normal class.
+        A real-time loop does not need it, and faster than real time is a simulation whose
+        loop would take the processor from the clients' heartbeats."""
+        from .front import NICE
+
+        scheduling = getattr(self.app, "scheduling", None)
+        real_time = getattr(self.app.options, "time_scale", 1.0) <= 1.0
+        fifo = scheduling is not None and scheduling.loop == "fifo"
+        return NICE if real_time and not fifo else 0
 
     def _spawn(self) -> None:
         wait = self._last_start + self._restart_gap - time.monotonic()

@@ -99,13 +99,22 @@ def test_a_message_split_across_reads_is_reassembled():
 # -- the front process ------------------------------------------------------------------------
 
 
-def test_the_front_is_its_own_process_at_a_lower_priority(make_controller):
+def test_the_front_is_its_own_process(make_controller):
     ctl = make_controller()
     pid = ctl.server.front_pid
     assert pid is not None and pid != os.getpid()
     status = front_status(ctl)
     assert status["front"]["pid"] == pid and status["fronts_started"] == 1
-    assert os.getpriority(os.PRIO_PROCESS, pid) > os.getpriority(os.PRIO_PROCESS, 0)
+    # faster than real time the clients' heartbeats matter as much as the loop: no nice
+    assert os.getpriority(os.PRIO_PROCESS, pid) == os.getpriority(os.PRIO_PROCESS, 0)
+
+
+def test_at_real_time_without_a_real_time_class_the_front_yields(make_controller):
+    ctl = make_controller(time_scale=1.0, realtime=False)
+    assert ctl.scheduling.loop == "normal"
+    pid = ctl.server.front_pid
+    _wait(lambda: os.getpriority(os.PRIO_PROCESS, pid) > os.getpriority(os.PRIO_PROCESS, 0),
+          what="the front to lower its priority")
 
 
 @pytest.mark.parametrize("policy", ["continue", "hold", "stop"])
@@ -281,6 +290,7 @@ def test_at_real_time_the_loop_is_first_and_no_child_inherits_it(make_controller
         os.sched_getparam(t.native_id).sched_priority for t in helpers)
     front = ctl.server.front_pid
     assert _policy(front) == os.SCHED_OTHER  # the front (and the checker) never inherit it
+    assert os.getpriority(os.PRIO_PROCESS, front) == os.getpriority(os.PRIO_PROCESS, 0)
     assert _policy(threading.get_native_id()) == os.SCHED_OTHER  # nor the test's own thread
 
 
