@@ -42,6 +42,7 @@ REPLY_STATUS = 2  # the body is the core's half of `status`: the front adds its 
 
 KINDS = ("telemetry", "event")
 OUTBOX_MAX = 4 << 20  # bytes the core holds for a front that is not reading
+COALESCE_BYTES = 64 << 10  # a coalescing outbox writes at least this often
 
 
 def pack(kind: int, payload: bytes) -> bytes:
@@ -89,8 +90,13 @@ class Outbox:
     becomes writable, so a backlog drains without the loop's help.
     """
 
-    def __init__(self, fd: int, limit: int = OUTBOX_MAX) -> None:
+    def __init__(self, fd: int, limit: int = OUTBOX_MAX, coalesce: float = 0.0) -> None:
         self.fd, self.limit = fd, limit
+        # s: frames closer together than this share a write (and the front one wake-up); the
+        # link thread writes what waits within its poll (faster than real time only: at 1 ×
+        # every frame is written at once)
+        self.coalesce = coalesce
+        self._last_write = 0.0
         self._buf = bytearray()
         self._lock = threading.Lock()
         self._gap: tuple[int, int] | None = None  # frames not carried, not yet announced
@@ -118,6 +124,9 @@ class Outbox:
                 self.dropped += 1
             else:
                 self._buf += message
+                if self.coalesce and len(self._buf) < COALESCE_BYTES and \
+                        time.monotonic() - self._last_write < self.coalesce:
+                    return
             self._write()
 
     def put(self, message: bytes) -> None:
@@ -142,6 +151,8 @@ class Outbox:
 
     def _write(self) -> None:
         buf = self._buf
+        if buf:
+            self._last_write = time.monotonic()
         while buf and not self.broken:
             try:
                 sent = os.write(self.fd, buf[:1 << 20])

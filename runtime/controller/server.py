@@ -34,7 +34,8 @@ from .protocol import (MAX_SOURCE, ProtocolError, Request, encode, error_reply,
 from .runner import CommandError
 
 WORKERS = 8  # threads serving requests (a submit holds one while its script is checked)
-LINK_POLL = 0.1  # s between looks at the front's process
+LINK_POLL = 0.02  # s between looks at the front (and writes of frames waiting to be sent)
+COALESCE = 0.002  # s: ticks closer than this (faster than real time) share channel writes
 STALLED_AFTER = 10.0  # s a front may leave frames undelivered (its channel full) before it
 # is taken for hung, killed and replaced
 RESTART_GAP = 0.5  # s at least between two starts of a front...
@@ -67,9 +68,9 @@ class FrontHandle:
     """One front: its process (or thread, in-process mode), our end of the channel, its outbox."""
 
     def __init__(self, sock: socket.socket, proc: subprocess.Popen | None,
-                 thread: threading.Thread | None) -> None:
+                 thread: threading.Thread | None, coalesce: float = 0.0) -> None:
         self.sock, self.proc, self.thread = sock, proc, thread
-        self.outbox = ch.Outbox(sock.fileno(), ch.OUTBOX_MAX)
+        self.outbox = ch.Outbox(sock.fileno(), ch.OUTBOX_MAX, coalesce)
         self.inbox = ch.Inbox()
         self.started = time.monotonic()
 
@@ -185,7 +186,9 @@ class Server:
             listener = socket.socket(fileno=os.dup(self.listener.fileno()))
             thread = threading.Thread(target=self._serve_inline, args=(serve, listener, theirs),
                                       name="controller-front", daemon=True)
-        front = FrontHandle(ours, proc, thread)
+        runner = self.app.runner
+        tick = runner.period / runner.time_scale  # s of wall time between ticks
+        front = FrontHandle(ours, proc, thread, COALESCE if tick < COALESCE else 0.0)
         self.app.stream.connect(front.outbox, self._config)
         self.front = front
         self.fronts += 1
