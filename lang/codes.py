@@ -41,7 +41,7 @@ CODES: dict[str, str] = {
     "E076": "FOR bounds not numbers, or STEP 0",
     "E077": "WHILE ran more passes than the guard allows",
     "E078": "FOR variable assigned inside its loop",
-    "E079": "signal of the wrong kind, channel not 1-64, or declared twice",
+    "E079": "signal of the wrong kind, channel not 1-16, or declared twice",
     "E080": "ON TIMEOUT not right after a WAIT ... TIMEOUT",
     "E081": "TOOL given twice, after a move, or out of range",
     "E082": "FRAME does not have 4 values",
@@ -76,6 +76,14 @@ CODES: dict[str, str] = {
     "I071": "an IF branch that runs for none of the values checked",
     "I072": "a WAIT whose timeout would stop the program",
     "I073": "an input polled by a loop, checked for coming ON within a few reads",
+    # I/O scenarios (runtime/io_scenario.py) and waits that never end
+    "E090": "I/O scenario cannot be read or is not valid TOML",
+    "E091": "I/O scenario: unknown key, missing key or wrong type",
+    "E092": "I/O scenario: value out of range (channel, time, order, signal)",
+    "E093": "I/O scenario: conflicting timelines or rules",
+    "E094": "a WAIT without TIMEOUT that the input source never satisfies",
+    "W090": "I/O scenario: a rule given twice",
+    "W091": "I/O scenario: a change that changes nothing",
     # the tool itself
     "E999": "internal error (a bug in robolang, not in the script)",
 }

@@ -28,7 +28,7 @@ from .resolver import (MAX_INSTRUCTIONS, Cart, Expander, Joints, Num, Scope, Unk
 from .source import Span
 
 MAX_WHILE_PASSES = 10_000  # one WHILE execution; more is E077 (the guard)
-MAX_CHANNEL = 64  # IN[1..64], OUT[1..64]
+MAX_CHANNEL = 16  # IN[1..16], OUT[1..16]: the SCORBOT controller's 16 inputs and 16 outputs
 
 
 @dataclass(frozen=True)
@@ -820,6 +820,11 @@ class Interpreter(Expander):
         outcome, held = self.oracle.wait(channel, s.on, timeout, s.span, self.out)
         out.append(ir.WaitInput(channel, s.on, timeout, ir.Origin(s.span, self.chain), name,
                                 held, outcome))
+        if outcome == "timeout" and timeout is None:  # a source that never gives the input
+            self.fail("E094", f"WAIT for {name or f'IN[{channel}]'} {'ON' if s.on else 'OFF'} "
+                              "never ends: the input source never gives that value",
+                      s.span, "waits forever", help="give it a TIMEOUT and an `ON TIMEOUT` "
+                                                    "... `END`, or fix the I/O scenario")
         if outcome == "timeout":
             if s.handler is None:
                 self.fail("E056", f"WAIT for {name or f'IN[{channel}]'} "

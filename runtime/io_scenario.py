@@ -31,7 +31,7 @@ CODES = {
     "E091": "I/O scenario: unknown key, missing key or wrong type",
     "E092": "I/O scenario: value out of range (channel, time, order, signal)",
     "E093": "I/O scenario: conflicting timelines or rules",
-    "E094": "a WAIT without TIMEOUT that the I/O scenario never satisfies (input_oracle)",
+    "E094": "a WAIT without TIMEOUT that the input source never satisfies",
     "W090": "I/O scenario: a rule given twice",
     "W091": "I/O scenario: a change that changes nothing",
 }

@@ -90,7 +90,7 @@ class ClientInputs:
     since the control loop holds the arm at it until the live input matches (or times out).
     Built from a copy of the state, so it can be pickled to the checker's worker process."""
 
-    needs_time = False  # what it answers does not depend on program time (input_oracle)
+    needs_time = False  # what it answers does not depend on program time (runtime.interpreter.run)
 
     def __init__(self, inputs: Mapping[int, bool]) -> None:
         self._inputs = dict(inputs)

@@ -9,9 +9,11 @@ from __future__ import annotations
 
 from typing import Protocol
 
+from lang.interpret import MAX_CHANNEL
+
 #: The digital channels a program, a scenario and the controller may use: IN[1]..IN[16] and
 #: OUT[1]..OUT[16], as the SCORBOT's Controller-B has them. One range, checked at every boundary.
-CHANNELS = range(1, 17)
+CHANNELS = range(1, MAX_CHANNEL + 1)  # the language's channels (lang.interpret)
 
 
 class Inputs(Protocol):

@@ -187,3 +187,15 @@ def test_piecewise_times_equal_the_whole_plan(robot):
     expected = [s.start_tick * plan.period for s in plan.segments
                 if isinstance(s.instruction, ir.SetOutput)]
     assert recorder.changes == pytest.approx(expected, abs=1e-9)
+
+
+def test_a_wait_without_timeout_that_the_source_never_satisfies_is_e094_at_the_wait():
+    # nothing sets OUT[1], so AfterOutput never gives IN[3]: the WAIT would hold the arm forever
+    text = "INPUT part = IN[3]\nMOVEJ 0, 90, -90, -90, 0\nWAIT part ON\nHOME\n"
+    robot = load_robot(None)
+    checked = check_source(text, "never.robot", robot)
+    assert checked.plan is not None  # without a source every WAIT is met at once
+    run = run_with_inputs(checked, robot, AfterOutput(0.5))
+    found = [d for d in run.diagnostics if d.code == "E094"]
+    assert len(found) == 1 and found[0].primary.span.line == 3
+    assert run.plan is None
