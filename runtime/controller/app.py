@@ -159,7 +159,7 @@ class Controller:
                 raise ProtocolError("bad_field", str(exc)) from None
         run_id = self._new_run(conn, "program", filename, source)
         try:
-            outcome = self.checker.check(source, filename)
+            outcome = self.checker.check(source, filename, dict(self.runner.inputs))
         except CheckRefused as exc:  # over its time or memory budget: the worker was killed
             self.log.update_run(run_id, status="refused", ended=time.time(), reason=str(exc))
             self.log.barrier(2.0)

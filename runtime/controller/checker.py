@@ -16,7 +16,7 @@ does: on end of input, or when it sees its parent gone.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Mapping
 
 import os
 import pickle
@@ -61,16 +61,23 @@ class CheckRefused(Exception):
         self.budget = budget  # "time" or "memory"
 
 
-def check(source: str, filename: str, robot: RobotModel) -> Outcome:
-    """The same checker as `robolang check`, and the trajectory the loop will run."""
+def check(source: str, filename: str, robot: RobotModel,
+          inputs: Mapping[int, bool] | None = None) -> Outcome:
+    """The same checker as `robolang check`, and the trajectory the loop will run. A program
+    that reads inputs is then run against `inputs` (the controller's, as clients set them), so
+    `IF IN[2]` takes the branch of the value at submission; its WAITs are decided live."""
     from lang.compiler import refuse_includes
     from lang.render import render
+    from runtime.interpreter.run import run_with_inputs
     from runtime.motion.check import check_source
 
+    from .io import ClientInputs
     from .trajectory import from_plan
 
     # A submitted script comes from a client: it may not make the controller read its files.
     checked = check_source(source, filename, robot, loader=refuse_includes)
+    if checked.plan is not None and not checked.has_errors and checked.result.reads_inputs:
+        checked = run_with_inputs(checked, robot, ClientInputs(inputs or {}))
     diagnostics = tuple(d.to_json() for d in checked.diagnostics)
     text = render(checked.diagnostics, checked.sources, format="human", color=False) \
         if checked.diagnostics else ""
@@ -131,9 +138,10 @@ class _Worker:
             _receive(self._stdout)  # "ready"
             self._ready = True
 
-    def check(self, source: str, filename: str, seconds: float, memory: int) -> Outcome:
+    def check(self, source: str, filename: str, seconds: float, memory: int,
+              inputs: Mapping[int, bool] | None = None) -> Outcome:
         self.ready(READY_SECONDS)
-        _send(self._stdin, (source, filename))
+        _send(self._stdin, (source, filename, dict(inputs or {})))
         self._wait(seconds, memory)
         reply = _receive(self._stdout)
         if isinstance(reply, BaseException):
@@ -195,15 +203,15 @@ class Checker:
     def worker_pid(self) -> int | None:
         return self._worker.process.pid if self._worker is not None else None
 
-    def check(self, source: str, filename: str) -> Outcome:
+    def check(self, source: str, filename: str, inputs: Mapping[int, bool] | None = None) -> Outcome:
         if self.inline:
-            return check(source, filename, self.robot)
+            return check(source, filename, self.robot, inputs)
         with self._lock:
             worker = self._worker
             if worker is None:  # closed (the controller is shutting down)
                 raise RuntimeError("the checker is closed")
             try:
-                return worker.check(source, filename, self.seconds, self.memory)
+                return worker.check(source, filename, self.seconds, self.memory, inputs)
             except CheckRefused:
                 self._worker = _Worker(self.robot)  # the old one is dead: a fresh one, warming
                 raise
@@ -253,11 +261,11 @@ def _serve() -> None:
     _send(stdout, "ready")
     while True:
         try:
-            source, filename = _receive(stdin)
+            source, filename, inputs = _receive(stdin)
         except EOFError:
             return
         try:
-            reply: Outcome | RuntimeError = check(source, filename, robot)
+            reply: Outcome | RuntimeError = check(source, filename, robot, inputs)
         except Exception as exc:  # noqa: BLE001 - the controller reports it
             reply = RuntimeError(f"{type(exc).__name__}: {exc}")
         _send(stdout, reply)

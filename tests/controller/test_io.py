@@ -49,7 +49,7 @@ def no_timeout(robot):
 
 def _controller(make_controller, trajectory, **options):
     ctl = make_controller(**options)
-    ctl.checker.check = lambda source, filename: Outcome(0, (), "", trajectory)
+    ctl.checker.check = lambda source, filename, inputs=None: Outcome(0, (), "", trajectory)
     return ctl
 
 
@@ -283,3 +283,16 @@ def test_cli_status_shows_the_io_when_any_is_on(make_controller, capsys):
         client.request("set_input", channel=7, on=True)
     assert main(["status", "--port", port]) == 0
     assert "inputs ON:  IN[7]; outputs ON: none; no WAIT holding the arm" in capsys.readouterr().out
+
+
+def test_the_controllers_check_reads_the_inputs_clients_have_set(robot):
+    # IF IN[2] takes the branch of the value at submission (runtime.controller.checker.check):
+    # the ON branch holds 3 s longer, and the trajectory the loop gets says which ran
+    from runtime.controller.checker import check
+
+    text = ("MOVEJ JOINTS(30, 90, -90, -60, 0)\nIF IN[2] THEN\n  DELAY 3\nELSE\n  DELAY 0\n"
+            "END\nHOME\n")
+    off = check(text, "branch.robot", robot, {})
+    on = check(text, "branch.robot", robot, {2: True})
+    assert off.errors == 0 and on.errors == 0
+    assert on.trajectory.duration == pytest.approx(off.trajectory.duration + 3.0, abs=0.02)
