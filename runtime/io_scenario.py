@@ -25,16 +25,9 @@ from lang.suggest import closest, did_you_mean
 from .interpreter.inputs import CHANNELS
 from .io_toml import Locator, Place
 
-#: This module's diagnostic codes (documented in docs/diagnostics.md and docs/io.md).
-CODES = {
-    "E090": "I/O scenario cannot be read or is not valid TOML",
-    "E091": "I/O scenario: unknown key, missing key or wrong type",
-    "E092": "I/O scenario: value out of range (channel, time, order, signal)",
-    "E093": "I/O scenario: conflicting timelines or rules",
-    "E094": "a WAIT without TIMEOUT that the input source never satisfies",
-    "W090": "I/O scenario: a rule given twice",
-    "W091": "I/O scenario: a change that changes nothing",
-}
+#: This module's diagnostic codes: documented in docs/diagnostics.md and docs/io.md, their one-line
+#: texts in lang/codes.py with every other code.
+CODES = ("E090", "E091", "E092", "E093", "E094", "W090", "W091")
 TOP_KEYS = ("description", "input", "rule")
 INPUT_KEYS = ("channel", "initial", "changes")
 RULE_KEYS = ("when", "then", "after")
