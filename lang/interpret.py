@@ -125,47 +125,12 @@ class Interpreter(Expander):
             elif isinstance(statement, ast.Tool):
                 self.define_tool(statement)
         try:
-            return self.expand_program(body)
+            return super().run(body)  # the expander's passes, into self.out
         except _Stop:
             return None
 
-    def expand_program(self, body: tuple[ast.Statement, ...]) -> list[ir.Instruction] | None:
-        """The expander's passes (resolver.run), into self.out."""
-        from . import structure
-        from .resolver import MAX_DEPTH, _TooDeep
-
-        nesting = structure.check_nesting(body, MAX_DEPTH)
-        if nesting:
-            self.diagnostics.extend(nesting)
-            return None
-        self.positions, self.procs, found = structure.collect_definitions(body)
-        self.diagnostics.extend(found)
-        self.define_positions()
-        self.recursive_calls, found = structure.find_recursion(self.procs)
-        self.diagnostics.extend(found)
-        defined = {n: d for n, d in self.positions.items() if self.values.get(n) is not None}
-        self.diagnostics.extend(structure.unused_warnings(body, defined, self.procs))
-        out = self.out
-        total, too_big = 0, False
-        for statement in body:
-            try:
-                size = self.measure((statement,), Scope({}), 0)
-            except _TooDeep as exc:
-                self.report(error("E016", f"procedure calls nested more than {MAX_DEPTH} deep",
-                                  exc.span, "too deep here"))
-                continue
-            if total + size > self.max_instructions:
-                if not too_big:
-                    self.report_too_large(statement, size)
-                too_big = True
-                continue
-            total += size
-            self.statement(statement, Scope({}), out)
-        for name, proc in self.procs.items():
-            if name not in self.called:
-                scope = Scope({p.name: Unknown() for p in proc.params}, proc, check_only=True)
-                self.expand(proc.body, scope, [])
-        return out
+    def trace(self) -> list[ir.Instruction]:
+        return self.out  # the oracle is handed what ran so far
 
     def statement(self, s: Any, scope: Scope, out: list) -> None:
         kind = s.__class__  # dispatch on the exact class: `s` is the matching node

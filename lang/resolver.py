@@ -162,7 +162,7 @@ class _Resolver:
         # A position whose definition is already an error gets no "never used" warning as well.
         defined = {n: d for n, d in self.positions.items() if self.values.get(n) is not None}
         self.diagnostics.extend(structure.unused_warnings(body, defined, self.procs))
-        out: list[ir.Instruction] = []
+        out = self.trace()
         total, too_big = 0, False
         for statement in body:
             try:
@@ -183,6 +183,11 @@ class _Resolver:
                 scope = _Scope({p.name: Unknown() for p in proc.params}, proc, check_only=True)
                 self.expand(proc.body, scope, [])
         return out
+
+    def trace(self) -> list[ir.Instruction]:
+        """The list the program's instructions go into (the interpreter keeps its own, which
+        the input oracle reads as the program runs)."""
+        return []
 
     def define_positions(self) -> None:
         for name, definition in self.positions.items():
