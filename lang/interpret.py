@@ -584,20 +584,27 @@ class Interpreter(Expander):
                               s.count.span, "not a positive whole number",
                               help="write e.g. REPEAT 3"))
             return
-        outer = self.chain
         for iteration in range(1, 2 if scope.check_only else int(count) + 1):
-            self.chain = outer + (ir.Frame("loop", "REPEAT", s.header, iteration),)
-            before = len(self.diagnostics)
-            try:
-                self.body(s.body, scope, out)
-            except _Continue:
-                pass
-            except _Break:
+            broke, found = self.loop_pass(s.body, scope, out,
+                                          ir.Frame("loop", "REPEAT", s.header, iteration))
+            if broke or found:  # REPEAT stops at any finding, as the expander did
                 break
-            finally:
-                self.chain = outer
-            if len(self.diagnostics) > before:
-                break
+
+    def loop_pass(self, body, scope: Scope, out: list, frame: ir.Frame) -> tuple[bool, list]:
+        """One pass of a loop's body with `frame` on the chain: whether BREAK ended the loop,
+        and what the pass reported."""
+        outer = self.chain
+        self.chain = outer + (frame,)
+        before = len(self.diagnostics)
+        try:
+            self.body(body, scope, out)
+        except _Continue:
+            pass
+        except _Break:
+            return True, self.diagnostics[before:]
+        finally:
+            self.chain = outer
+        return False, self.diagnostics[before:]
 
     def for_loop(self, s: ast.For, scope: Scope, out: list) -> None:
         start = self.value(s.start, scope)
@@ -651,29 +658,16 @@ class Interpreter(Expander):
                 self.fail("E016", f"FOR runs more than {self.max_instructions:,} passes",
                           s.header, "too many passes", help="lower the bounds or raise STEP")
             passes = (Num(a + k * d, unit, s.var_span) for k in range(count))
-        outer = self.chain
         for iteration, index in enumerate(passes, start=1):
             self.store(s.var, index, scope, declare=True)
             shown = "?" if isinstance(index, Unknown) else _fmt(index.value) + \
                 (f" {index.unit}" if index.unit else "")
-            self.chain = outer + (ir.Frame("loop", f"FOR {s.var} = {shown}", s.header,
-                                           iteration),)
-            before = len(self.diagnostics)
-            try:
-                self.body(s.body, scope, out)
-            except _Continue:
-                pass
-            except _Break:
-                break
-            finally:
-                self.chain = outer
-            if len(self.diagnostics) > before and any(d.is_error for d in self.diagnostics[before:]):
-                break
-            if scope.check_only:
+            broke, found = self.loop_pass(s.body, scope, out, ir.Frame(
+                "loop", f"FOR {s.var} = {shown}", s.header, iteration))
+            if broke or scope.check_only or any(d.is_error for d in found):
                 break
 
     def while_loop(self, s: ast.While, scope: Scope, out: list) -> None:
-        outer = self.chain
         iteration = 0
         reads = self.input_reads
         while True:
@@ -689,19 +683,10 @@ class Interpreter(Expander):
                                   "I/O scenario inputs read OFF",) if polls else ()),
                           help="wait for an input with WAIT IN[n] ON [TIMEOUT t]" if polls
                           else "change a variable of the condition in the loop")
-            self.chain = outer + (ir.Frame("loop", "WHILE", s.header, iteration),)
-            before = len(self.diagnostics)
-            try:
-                self.body(s.body, scope, out)
-            except _Continue:
-                pass
-            except _Break:
-                return
-            finally:
-                self.chain = outer
-            if isinstance(condition, Unknown) or scope.check_only:
-                return
-            if any(d.is_error for d in self.diagnostics[before:]):
+            broke, found = self.loop_pass(s.body, scope, out,
+                                          ir.Frame("loop", "WHILE", s.header, iteration))
+            if broke or isinstance(condition, Unknown) or scope.check_only or \
+                    any(d.is_error for d in found):
                 return
 
     def if_block(self, s: ast.If, scope: Scope, out: list) -> None:
