@@ -72,6 +72,11 @@ class _Stop(Exception):
     """A run-time error ended the run (already reported)."""
 
 
+class Suspend(Exception):
+    """Raised by an oracle that cannot answer yet (the controller plans a live run only so far
+    ahead): the run ends there, without an error, and its trace so far is the program."""
+
+
 class _Break(Exception):
     pass
 
@@ -98,9 +103,12 @@ class Frame:
 
 class Interpreter(Expander):
     def __init__(self, dof: int, max_instructions: int = MAX_INSTRUCTIONS,
-                 max_tool_speed: float | None = None, oracle: Oracle | None = None):
+                 max_tool_speed: float | None = None, oracle: Oracle | None = None,
+                 max_while_passes: int = MAX_WHILE_PASSES):
         super().__init__(dof, max_instructions, max_tool_speed)
         self.oracle: Oracle = oracle or Offline()
+        self.max_while_passes = max_while_passes
+        self.suspended = False  # the oracle suspended the run (Suspend): the trace is a prefix
         self.globals: dict[str, object] = {}
         self.declared_globals: set[str] = set()
         self.signals: dict[str, Signal] = {}
@@ -128,6 +136,9 @@ class Interpreter(Expander):
             return super().run(body)  # the expander's passes, into self.out
         except _Stop:
             return None
+        except Suspend:
+            self.suspended = True
+            return self.out
 
     def trace(self) -> list[ir.Instruction]:
         return self.out  # the oracle is handed what ran so far
@@ -675,9 +686,9 @@ class Interpreter(Expander):
             if condition is None or condition is False:
                 return
             iteration += 1
-            if iteration > MAX_WHILE_PASSES:
+            if iteration > self.max_while_passes:
                 polls = self.input_reads > reads
-                self.fail("E077", f"WHILE ran {MAX_WHILE_PASSES:,} passes without its condition "
+                self.fail("E077", f"WHILE ran {self.max_while_passes:,} passes without its condition "
                                   "becoming false", s.header, "runs on and on",
                           notes=(("its condition reads an input that never changed: with no "
                                   "I/O scenario inputs read OFF",) if polls else ()),
@@ -826,17 +837,19 @@ class Execution:
     diagnostics: tuple[Diagnostic, ...]
     tool: float | None = None
     branches_taken: frozenset[Span] = frozenset()
+    suspended: bool = False  # the oracle suspended the run: `program` is the trace so far
 
 
 def execute(statements: Sequence[ast.Statement], files: tuple[str, ...], *, dof: int = 5,
             max_instructions: int = MAX_INSTRUCTIONS, max_tool_speed: float | None = None,
-            oracle: Oracle | None = None) -> Execution:
+            oracle: Oracle | None = None,
+            max_while_passes: int = MAX_WHILE_PASSES) -> Execution:
     """Run the top-level statements (includes spliced in) with inputs from `oracle`."""
-    interpreter = Interpreter(dof, max_instructions, max_tool_speed, oracle)
+    interpreter = Interpreter(dof, max_instructions, max_tool_speed, oracle, max_while_passes)
     instructions = interpreter.run(tuple(statements))
     diagnostics = _dedupe(interpreter.diagnostics)
     taken = frozenset(interpreter.branches_taken)
     if instructions is None or any(d.is_error for d in diagnostics):
         return Execution(None, tuple(diagnostics), interpreter.tool, taken)
     return Execution(ir.Program(tuple(interpreter.out), files), tuple(diagnostics),
-                     interpreter.tool, taken)
+                     interpreter.tool, taken, interpreter.suspended)

@@ -24,6 +24,7 @@ from .checker import Checker, CheckRefused
 from .lifeline import Lifeline
 from .log import LogWriter, recover
 from .protocol import ProtocolError
+from .replan import LiveRun, Replanner
 from .runner import CommandError, Runner
 from .server import Limits, Server
 from .stream import Stream
@@ -84,8 +85,10 @@ class Controller:
         arm = make_arm(options.arm, robot)
         # after an unclean end the arm may have been cut off anywhere: home before a program
         self.runner = Runner(arm, robot, self.stream, self.log, options.time_scale,
-                             options.link_loss, options.arm, homed=self.recovery.clean)
+                             options.link_loss, options.arm, homed=self.recovery.clean,
+                             on_decision=self._decided)
         self.checker = Checker(robot, inline=options.inline_check)
+        self.replanner = Replanner(self.checker, self.runner.post_nowait)
         self.started_wall = time.time()
         self.scheduling = sched.Scheduling()  # what the loop's thread asked for and got
 
@@ -115,6 +118,7 @@ class Controller:
         """Clean shutdown: no new clients, a moving arm stopped under control, log flushed."""
         self.server.close()
         self.runner.shutdown()
+        self.replanner.close()
         self.checker.close()
         self.stream.event("controller_stopped")
         self.log.close(clean=True)
@@ -186,6 +190,9 @@ class Controller:
                                 run_id=run_id, diagnostics=diagnostics, text=text)
         if table is not None:
             trajectory = traj.relocate(trajectory, table.locate)
+        self.replanner.track(run_id, LiveRun(source, filename,
+                                             table.locate if table is not None else None,
+                                             table.diagnostics if table is not None else None))
         if home_first:
             here = np.array(self.runner.hold_q)
             if float(np.max(np.abs(here - np.array(self.robot.home)))) > 1e-6:
@@ -193,6 +200,11 @@ class Controller:
                                          trajectory)
         result = self._start(conn, run_id, "program", trajectory, bind, homes=home_first)
         return {**result, "warnings": diagnostics, "text": text}
+
+    def _decided(self, decision) -> None:
+        """The loop decided a question otherwise than planned: the rest is planned off its
+        thread (replan.py); set as the runner's callback before the replanner exists."""
+        self.replanner.request(decision)
 
     def home(self, conn, bind: bool) -> dict:
         run_id = self._new_run(conn, "home", None, None)

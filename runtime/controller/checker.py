@@ -32,6 +32,7 @@ from pathlib import Path
 
 if TYPE_CHECKING:
     from kinematics.robot import RobotModel
+    from runtime.motion.check import Checked
 
     from .trajectory import Trajectory
 
@@ -63,28 +64,71 @@ class CheckRefused(Exception):
 
 def check(source: str, filename: str, robot: RobotModel,
           inputs: Mapping[int, bool] | None = None) -> Outcome:
-    """The same checker as `robolang check`, and the trajectory the loop will run. A program
-    that reads inputs is then run against `inputs` (the controller's, as clients set them), so
-    `IF IN[2]` takes the branch of the value at submission; its WAITs are decided live."""
-    from lang.compiler import refuse_includes
+    """The same checker as `robolang check`, and the trajectory the loop will run (one check,
+    nothing kept for re-plans: see `Session`)."""
+    return Session(robot).check(source, filename, inputs)
+
+
+class Session:
+    """The checks of one process (the worker's, or the controller's own when inline), keeping
+    the last accepted program so a live decision plans its rest without checking it again."""
+
+    def __init__(self, robot: RobotModel) -> None:
+        self.robot = robot
+        self._last: tuple[tuple[str, str], Checked] | None = None
+
+    def check(self, source: str, filename: str,
+              inputs: Mapping[int, bool] | None = None) -> Outcome:
+        """A program that reads inputs is planned with the inputs clients have set, each read
+        and each WAIT decided again live when the run gets there (runtime.controller.live)."""
+        from lang.compiler import refuse_includes
+        from runtime.motion.check import check_source
+
+        from .live import plan_live
+        from .trajectory import from_plan
+
+        # A submitted script comes from a client: it may not make the controller read its files.
+        checked = check_source(source, filename, self.robot, loader=refuse_includes)
+        if checked.plan is None or checked.has_errors:
+            return _outcome(checked, None)
+        if not checked.result.reads_inputs:
+            return _outcome(checked, from_plan(checked.plan))
+        self._last = ((source, filename), checked)
+        live = plan_live(checked.result, self.robot, inputs or {})
+        return _outcome(live.checked, live.trajectory)
+
+    def rest(self, source: str, filename: str, replay: tuple, inputs: Mapping[int, bool],
+             start) -> Outcome:
+        """The rest of a live run from a decision (live.plan_live): errors if it cannot be
+        planned (a story the submission's check could not enumerate, say)."""
+        from runtime.motion.check import check_source
+
+        from .live import plan_live
+
+        key = (source, filename)
+        if self._last is not None and self._last[0] == key:
+            checked = self._last[1]
+        else:  # a fresh worker (the old one was replaced): the check again, then the rest
+            from lang.compiler import refuse_includes
+
+            checked = check_source(source, filename, self.robot, loader=refuse_includes)
+            if checked.has_errors or checked.plan is None:
+                return _outcome(checked, None)
+            self._last = (key, checked)
+        live = plan_live(checked.result, self.robot, inputs, replay, start)
+        return _outcome(live.checked, live.trajectory)
+
+
+def _outcome(checked: Checked, trajectory: Trajectory | None) -> Outcome:
     from lang.render import render
-    from runtime.interpreter.run import run_with_inputs
-    from runtime.motion.check import check_source
 
-    from .io import ClientInputs
-    from .trajectory import from_plan
-
-    # A submitted script comes from a client: it may not make the controller read its files.
-    checked = check_source(source, filename, robot, loader=refuse_includes)
-    if checked.plan is not None and not checked.has_errors and checked.result.reads_inputs:
-        checked = run_with_inputs(checked, robot, ClientInputs(inputs or {}))
     diagnostics = tuple(d.to_json() for d in checked.diagnostics)
     text = render(checked.diagnostics, checked.sources, format="human", color=False) \
         if checked.diagnostics else ""
     errors = sum(1 for d in checked.diagnostics if d.is_error)
-    if checked.has_errors or checked.plan is None:
+    if checked.has_errors or checked.plan is None or trajectory is None:
         return Outcome(max(errors, 1), diagnostics, text, None)
-    return Outcome(0, diagnostics, text, from_plan(checked.plan))
+    return Outcome(0, diagnostics, text, trajectory)
 
 
 # --- the pipe protocol: one pickle per message, length first ---------------------------------
@@ -138,10 +182,10 @@ class _Worker:
             _receive(self._stdout)  # "ready"
             self._ready = True
 
-    def check(self, source: str, filename: str, seconds: float, memory: int,
-              inputs: Mapping[int, bool] | None = None) -> Outcome:
+    def ask(self, request: tuple, seconds: float, memory: int) -> Outcome:
+        """One request to the worker: ("check", source, filename, inputs) or ("rest", ...)."""
         self.ready(READY_SECONDS)
-        _send(self._stdin, (source, filename, dict(inputs or {})))
+        _send(self._stdin, request)
         self._wait(seconds, memory)
         reply = _receive(self._stdout)
         if isinstance(reply, BaseException):
@@ -192,6 +236,7 @@ class Checker:
         self.memory = CHECK_MEMORY if memory is None else memory
         self._lock = threading.Lock()  # one check at a time, as the worker is one process
         self._worker: _Worker | None = None if inline else _Worker(robot)
+        self._session = Session(robot)  # inline: the checks on the caller's thread
 
     def ready(self, timeout: float = READY_SECONDS) -> None:
         """Wait for the worker to have imported the language (before the loop starts)."""
@@ -204,14 +249,22 @@ class Checker:
         return self._worker.process.pid if self._worker is not None else None
 
     def check(self, source: str, filename: str, inputs: Mapping[int, bool] | None = None) -> Outcome:
+        return self._ask(("check", source, filename, dict(inputs or {})))
+
+    def rest(self, source: str, filename: str, replay: tuple, inputs: Mapping[int, bool],
+             start) -> Outcome:
+        """The rest of a live run from a decision (Session.rest), within the same budget."""
+        return self._ask(("rest", source, filename, tuple(replay), dict(inputs), start))
+
+    def _ask(self, request: tuple) -> Outcome:
         if self.inline:
-            return check(source, filename, self.robot, inputs)
+            return _answer(self._session, request)
         with self._lock:
             worker = self._worker
             if worker is None:  # closed (the controller is shutting down)
                 raise RuntimeError("the checker is closed")
             try:
-                return worker.check(source, filename, self.seconds, self.memory, inputs)
+                return worker.ask(request, self.seconds, self.memory)
             except CheckRefused:
                 self._worker = _Worker(self.robot)  # the old one is dead: a fresh one, warming
                 raise
@@ -257,18 +310,28 @@ def _serve() -> None:
         return
     # Warm: one small check imports everything a check needs (the language, kinematics, the
     # planner, scipy), so a submit's budget pays for its script, not for imports.
+    session = Session(robot)
     check("HOME\n", "warm.robot", robot)
     _send(stdout, "ready")
     while True:
         try:
-            source, filename, inputs = _receive(stdin)
+            request = _receive(stdin)
         except EOFError:
             return
         try:
-            reply: Outcome | RuntimeError = check(source, filename, robot, inputs)
+            reply: Outcome | RuntimeError = _answer(session, request)
         except Exception as exc:  # noqa: BLE001 - the controller reports it
             reply = RuntimeError(f"{type(exc).__name__}: {exc}")
         _send(stdout, reply)
+
+
+def _answer(session: Session, request: tuple) -> Outcome:
+    kind, *args = request
+    if kind == "check":
+        return session.check(*args)
+    if kind == "rest":
+        return session.rest(*args)
+    raise ValueError(f"unknown request {kind!r}")
 
 
 if __name__ == "__main__":  # run as a module: pickles must name runtime.controller.checker

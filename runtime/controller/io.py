@@ -3,9 +3,11 @@
 Clients set inputs (`set_input`); programs set outputs (a trace's SetOutput) and wait for inputs
 (a trace's WaitInput). The state is owned by the control loop's thread like everything the loop
 touches, so no lock: other threads see it in the loop's snapshot. A trajectory carries its I/O
-as points on its tick grid (`OutputPoint`, `WaitPoint`), in program order; the loop applies an
-output when it reaches its tick and holds the arm at a wait until the input matches or the
-timeout passes, however long the plan thought the wait would take.
+as points on its tick grid (`OutputPoint`, `WaitPoint`, and for a live run its reads and
+horizon: `ReadPoint`, `HorizonPoint`, runtime.controller.live), in program order; the loop
+applies an output when it reaches its tick, holds the arm at a wait until the input matches or
+the timeout passes, however long the plan thought the wait would take, and has the rest
+re-planned where a question comes out otherwise than planned.
 """
 
 from __future__ import annotations
@@ -37,13 +39,47 @@ class WaitPoint:
     line: int | None = None
     file: str | None = None
     name: str | None = None
+    #: The wait's number among the run's input questions (runtime.controller.live), so an
+    #: outcome other than the plan's is decided live; None: a plan with no story to re-plan
+    question: int | None = None
+    instruction: int = 0  # the WaitInput's index in the planned trace
 
     @property
     def end_tick(self) -> int:
         return self.tick + self.planned_ticks
 
 
-IoPoint = Union[OutputPoint, WaitPoint]
+@dataclass(frozen=True)
+class ReadPoint:
+    """An input read (`IF IN[2]`, `WHILE NOT part`) where the run reaches it: the plan took
+    `value`; the loop compares the live input and has the rest re-planned when it differs."""
+
+    tick: int
+    channel: int
+    value: bool  # what the plan read
+    question: int
+    instruction: int  # the trace's index of the instruction after the read
+    at_rest: bool  # the arm stands still there, so the rest can be re-planned from it
+    line: int | None = None
+    file: str | None = None
+
+
+@dataclass(frozen=True)
+class HorizonPoint:
+    """Where a live plan stops: its oracle answered as many questions ahead as it may
+    (live.HORIZON). The loop has the program planned further from here; a plan that took no
+    time since its start (a loop polling an input) is re-planned only once an input changes."""
+
+    tick: int
+    question: int  # the next question's number
+    instruction: int  # the trace's length there
+    at_rest: bool
+    progress: bool  # whether the plan's piece up to here takes any time
+    line: int | None = None
+    file: str | None = None
+
+
+IoPoint = Union[OutputPoint, WaitPoint, ReadPoint, HorizonPoint]
 
 
 def io_points(plan) -> tuple[IoPoint, ...]:
@@ -70,7 +106,7 @@ def moved(point: IoPoint, offset: int = 0, locate=None) -> IoPoint:
     return replace(point, tick=point.tick + offset, file=file, line=line)
 
 
-def describe(point: IoPoint) -> str:
+def describe(point: OutputPoint | WaitPoint) -> str:
     """`WAIT IN[3] ON` / `SET valve (OUT[1]) ON` with its line, for events and reasons."""
     kind = "IN" if isinstance(point, WaitPoint) else "OUT"
     signal = f"{kind}[{point.channel}]" if not point.name else f"{point.name} ({kind}[{point.channel}])"
@@ -81,32 +117,3 @@ def describe(point: IoPoint) -> str:
 
 def channels_on(state: Mapping[int, bool]) -> list[int]:
     return sorted(c for c, on in state.items() if on)
-
-
-class ClientInputs:
-    """The controller's inputs as its clients set them, as an `Inputs` source for planning a
-    submitted program (runtime.interpreter.inputs): an input reads what a client last set
-    (`IF IN[2]` takes the branch of the value at submission); a WAIT is planned as met at once,
-    since the control loop holds the arm at it until the live input matches (or times out).
-    Built from a copy of the state, so it can be pickled to the checker's worker process."""
-
-    needs_time = False  # what it answers does not depend on program time (runtime.interpreter.run)
-
-    def __init__(self, inputs: Mapping[int, bool]) -> None:
-        self._inputs = dict(inputs)
-
-    @property
-    def description(self) -> str:
-        on = channels_on(self._inputs)
-        state = ", ".join(f"IN[{c}]" for c in on) + " ON" if on else "all OFF"
-        return (f"the controller's inputs as clients set them ({state}); each WAIT is decided "
-                "live, when the program reaches it")
-
-    def value(self, channel: int, t: float) -> bool:
-        return bool(self._inputs.get(channel, False))
-
-    def met_at(self, channel: int, on: bool, t: float, timeout: float | None) -> float | None:
-        return t
-
-    def output_changed(self, channel: int, on: bool, t: float) -> None:
-        return None

@@ -10,19 +10,20 @@ goes to `Stream`, which only appends to bounded queues. Deadlines are absolute
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Callable
 
 import concurrent.futures
 import queue
 import threading
 import time
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from . import scaling
-from .io import OutputPoint, WaitPoint, channels_on, describe
+from .io import HorizonPoint, OutputPoint, ReadPoint, WaitPoint, channels_on, describe
+from .live import Answer, Decision, Start
 from .trajectory import Trajectory
 
 if TYPE_CHECKING:
@@ -91,6 +92,19 @@ class Active:
     wait_count: int = 0
     wait_total: float = 0.0  # s
     wait_timeouts: int = 0
+    # live decisions (runtime.controller.live): the answers the run's questions had, in order,
+    # and the decision whose re-plan the arm is held for (at rest where it was decided)
+    answers: list = field(default_factory=list)
+    deciding: Decision | None = None
+    idle_until_input: bool = False  # a plan that took no time: re-plan once an input changes
+    decided_at: float = 0.0  # perf_counter time of the request
+    decisions: int = 0
+    halted: bool = False  # stopped at rest where the run could not go on: held there, not ramped
+    # a WAIT with a TIMEOUT has the rest after its other outcome planned while it holds the arm
+    # (`speculation`); the answer (`prepared`: a rest, or why there is none) is used at once
+    # if the wait does end that way
+    speculation: Decision | None = None
+    prepared: tuple | None = None  # (rest Trajectory or None, reason or None)
 
 
 class LoopStats:
@@ -114,13 +128,18 @@ class LoopStats:
 
 class Runner:
     def __init__(self, arm, robot: RobotModel, stream, log, time_scale: float = 1.0,
-                 policy: str = "continue", arm_kind: str = "ideal", homed: bool = True) -> None:
+                 policy: str = "continue", arm_kind: str = "ideal", homed: bool = True,
+                 on_decision: Callable[[Decision], None] | None = None) -> None:
         from kinematics import Arm
 
         if policy not in POLICIES:
             raise ValueError(f"link-loss policy must be one of {POLICIES}")
         self.arm, self.robot, self.stream, self.log = arm, robot, stream, log
+        # where a live decision goes to have the rest planned: called on the loop's thread, so it
+        # must not block (the controller queues it); None: an off-plan answer stops the run
+        self.on_decision = on_decision
         self.kinematics = Arm.from_model(robot)
+        self._tool_arms: dict[float, object] = {}  # tcp -> Arm, for runs with a TOOL
         self.period = float(arm.period)
         self.time_scale = float(time_scale)
         self.policy = policy
@@ -248,7 +267,7 @@ class Runner:
             return
         actual_q = np.asarray(measured.q, dtype=float)
         joint_error = float(np.max(np.abs(actual_q - q)))
-        tips = self.kinematics.tip(np.vstack((q, actual_q)))
+        tips = self._tips(active).tip(np.vstack((q, actual_q)))
         tip_error = float(np.linalg.norm(tips[0] - tips[1]))
         if active is not None:
             active.samples += 1
@@ -276,15 +295,29 @@ class Runner:
             self._after_sample(active)
         self._publish_snapshot(line, file)
 
+    def _tips(self, a: Active | None):
+        """The kinematics that measure the tip: at the run's tool centre point (its TOOL)."""
+        tcp = a.trajectory.tcp if a is not None else None
+        if tcp is None:
+            return self.kinematics
+        arm = self._tool_arms.get(tcp)
+        if arm is None:
+            from kinematics import Arm
+
+            arm = self._tool_arms[tcp] = Arm.from_model(self.robot.with_tool(tcp))
+        return arm
+
     def _setpoint(self, a: Active):
         """The next setpoint of the active run, advancing τ at rate r (held at a WAIT)."""
+        if a.deciding is not None or a.halted:
+            return self._held(a)
         if a.waiting is not None:
             if self._wait_over(a):
                 self._io_due(a)
             return self._held(a)
         if a.samples == 0:
             self._io_due(a)
-            if a.waiting is not None:
+            if a.waiting is not None or a.deciding is not None:
                 return self._held(a)
             point = a.trajectory.at_tick(0)
             return point.q, point.dq * a.rate, point.ddq, point.gripper, point.line, point.file
@@ -296,7 +329,7 @@ class Runner:
             a.tick += 1
             a.tau = a.tick * self.period
             self._io_due(a)
-            if a.waiting is not None:
+            if a.waiting is not None or a.deciding is not None:
                 return self._held(a)
             point = a.trajectory.at_tick(a.tick)
             return point.q, point.dq, point.ddq, point.gripper, point.line, point.file
@@ -311,7 +344,7 @@ class Runner:
         a.rate, a.rate_dot = rate, applied
         a.tau = min(a.tau + step, a.trajectory.duration, self._next_wait_tau(a))
         self._io_due(a)
-        if a.waiting is not None:
+        if a.waiting is not None or a.deciding is not None:
             return self._held(a)
         point = a.trajectory.at(a.tau)
         qdd = point.ddq * rate * rate + point.dq * applied
@@ -320,22 +353,28 @@ class Runner:
     # -- digital I/O (docs/io.md) ---------------------------------------------------------
 
     def _next_wait_tau(self, a: Active) -> float:
-        """Program time of the next WAIT not yet reached: τ stops there (at rest)."""
+        """Program time of the next WAIT (or question at rest) not yet reached: τ stops there."""
         for point in a.trajectory.io[a.io_next:]:
-            if isinstance(point, WaitPoint):
+            if isinstance(point, WaitPoint) or (
+                    isinstance(point, (ReadPoint, HorizonPoint)) and point.at_rest):
                 return point.tick * self.period
         return float("inf")
 
     def _io_due(self, a: Active) -> None:
         """Apply the I/O points the run has reached, in program order, up to a WAIT that holds."""
         io = a.trajectory.io
-        while a.waiting is None and a.io_next < len(io):
+        while a.waiting is None and a.deciding is None and a.io_next < len(io):
             here = a.tick if a.tick is not None else a.tau / self.period + 1e-9
             point = io[a.io_next]
             if point.tick > here:
                 return
             a.io_next += 1
-            if isinstance(point, OutputPoint):
+            if isinstance(point, ReadPoint):
+                self._read_due(a, point)
+            elif isinstance(point, HorizonPoint):
+                self._decide(a, point, Start(point.instruction, *self._rest_state(a, point.tick)),
+                             "the plan so far", idle=not point.progress)
+            elif isinstance(point, OutputPoint):
                 changed = self.outputs.get(point.channel, False) != point.on
                 self.outputs[point.channel] = point.on
                 self.stream.event("output_changed", a.run_id, t=round(self.actual.time, 6),
@@ -349,6 +388,8 @@ class Runner:
                                   input=self.inputs.get(point.channel, False))
                 if self.inputs.get(point.channel, False) == point.on:
                     self._end_wait(a, "met")
+                else:
+                    self._prepare(a, point)
 
     def _wait_over(self, a: Active) -> bool:
         """One more tick of the WAIT holding the arm; True once it has ended as planned."""
@@ -373,6 +414,17 @@ class Runner:
                           waited_s=round(a.waited * self.period, 6), planned=w.outcome,
                           file=w.file, line=w.line)
         expected = "timeout" if w.outcome == "timeout" else "met"
+        if w.question is not None:
+            a.answers.append(Answer("wait", w.channel, outcome))
+        speculation, prepared = a.speculation, a.prepared
+        a.speculation = a.prepared = None
+        if outcome != expected and w.question is not None and self.on_decision is not None:
+            a.waiting = None
+            what = f"{describe(w)} {'timed out' if outcome == 'timeout' else 'was met'}"
+            if speculation is not None and speculation.replay[-1].value == outcome:
+                return self._decide(a, w, speculation.start, what, ahead=(speculation, prepared))
+            self._decide(a, w, Start(w.instruction + 1, *self._rest_state(a, w.tick)), what)
+            return False
         if outcome != expected:
             a.end_reason = (f"{describe(w)} timed out after {a.waited * self.period:g} s"
                             if outcome == "timeout" else
@@ -388,6 +440,75 @@ class Runner:
         else:
             a.tau = w.end_tick * self.period
         return True
+
+    def _read_due(self, a: Active, point: ReadPoint) -> None:
+        """An input read where the run reached it: the live value, and a decision if the plan
+        read the other one."""
+        live = self.inputs.get(point.channel, False)
+        a.answers.append(Answer("read", point.channel, live))
+        if live == point.value:
+            return
+        what = f"IN[{point.channel}] read {'ON' if live else 'OFF'} at line {point.line}"
+        if not point.at_rest:  # braked along the plan: there is nothing else to follow
+            a.end_reason = (f"{what}, not as planned, where the arm flies by (a ZONE): the rest "
+                            "of a program is re-planned only where the arm is at rest (FINE)")
+            a.intent, a.target, a.at_rest_reported = "stop", 0.0, False
+            self.state = "stopped"
+            return
+        self._decide(a, point, Start(point.instruction, *self._rest_state(a, point.tick)), what)
+
+    def _rest_state(self, a: Active, tick: int) -> tuple[tuple[float, ...], float]:
+        point = a.trajectory.at_tick(tick)
+        return tuple(float(v) for v in point.q), float(point.gripper)
+
+    def _decide(self, a: Active, point, start: Start, what: str, idle: bool = False,
+                ahead: tuple | None = None) -> bool:
+        """Hold the arm at rest at `point` and have the rest of the program planned from there
+        with the answers the run has had (runtime.controller.live); `ahead`: the speculation
+        already asked for this outcome and its answer if it came. True if the run goes on now."""
+        if self.on_decision is None:
+            self._halt(a, f"{what}: the program goes on past its plan, and nothing re-plans it")
+            return False
+        if ahead is not None:
+            decision, prepared = ahead
+            decision = replace(decision, what=what)
+        else:
+            a.decisions += 1
+            decision = Decision(a.run_id, a.decisions, tuple(a.answers), start, point.tick,
+                                a.io_next - 1, dict(self.inputs), what)
+        a.deciding, a.idle_until_input = decision, idle
+        a.decided_at = time.perf_counter()
+        self.stream.event("decision", a.run_id, t=round(self.actual.time, 6), what=what,
+                          serial=decision.serial, line=point.line, file=point.file,
+                          waits_for_input=idle, planned_ahead=ahead is not None)
+        if ahead is not None:
+            if prepared is None:
+                return False  # asked while the wait held: its answer comes as a `continue`
+            rest, reason = prepared
+            return self._take_rest(a, decision, rest, reason)
+        if not idle:
+            self.on_decision(decision)
+        return False
+
+    def _prepare(self, a: Active, w: WaitPoint) -> None:
+        """While a WAIT with a TIMEOUT holds the arm, have the rest after its other outcome
+        planned, so that outcome goes on without holding the arm again."""
+        if w.question is None or w.timeout is None or self.on_decision is None:
+            return
+        other = "met" if w.outcome == "timeout" else "timeout"
+        a.decisions += 1
+        a.speculation = Decision(a.run_id, a.decisions,
+                                 tuple(a.answers) + (Answer("wait", w.channel, other),),
+                                 Start(w.instruction + 1, *self._rest_state(a, w.tick)), w.tick,
+                                 a.io_next - 1, dict(self.inputs), f"{describe(w)} ({other})")
+        a.prepared = None
+        self.on_decision(a.speculation)
+
+    def _halt(self, a: Active, reason: str) -> None:
+        """Stop the run where the arm is held at rest (it ends as `stopped`, with `reason`)."""
+        a.halted, a.end_reason = True, reason
+        a.intent, a.target, a.at_rest_reported = "stop", 0.0, False
+        self.state = "stopped"
 
     def _wait_telemetry(self, a: Active | None) -> dict:
         """A sample taken while a WAIT holds says so: {"wait": {channel, on, s held}}."""
@@ -437,7 +558,8 @@ class Runner:
             return
         done = a.tau >= a.trajectory.duration - 1e-12 if a.tick is None else \
             a.tick >= a.trajectory.ticks
-        done = done and a.waiting is None and a.io_next >= len(a.trajectory.io)
+        done = done and a.waiting is None and a.deciding is None and \
+            a.io_next >= len(a.trajectory.io)
         if done:
             self._finish(a, "completed")
         elif a.rate == 0.0 and a.target == 0.0 and not a.at_rest_reported:
@@ -607,11 +729,56 @@ class Runner:
         a = self.active
         self.stream.event("input_changed", a.run_id if a else None, t=round(self.actual.time, 6),
                           channel=channel, on=on, changed=changed, conn=c.conn)
+        if changed and a is not None and a.deciding is not None and a.idle_until_input \
+                and self.on_decision is not None:
+            a.idle_until_input = False  # an input changed: the rest may come out otherwise now
+            a.deciding = replace(a.deciding, inputs=dict(self.inputs))
+            a.decided_at = time.perf_counter()
+            self.on_decision(a.deciding)
         waiting = a.waiting if a is not None else None
         return {"channel": channel, "on": on, "changed": changed,
                 "inputs_on": channels_on(self.inputs),
                 "waiting": None if waiting is None else {"channel": waiting.channel,
                                                          "on": waiting.on, "line": waiting.line}}
+
+    def _cmd_continue(self, c: Command) -> dict:
+        """The re-planner's answer to a decision: `rest` (a trajectory from the decision on)
+        or `reason` (why there is none: the run stops where it is held)."""
+        a, decision = self.active, c.args["decision"]
+        rest, reason = c.args.get("rest"), c.args.get("reason")
+        if a is not None and a.speculation is not None and a.run_id == decision.run_id \
+                and a.speculation.serial == decision.serial:
+            a.prepared = (rest, reason)  # the wait still holds: kept for its other outcome
+            self.stream.event("rest_prepared", a.run_id, t=round(self.actual.time, 6),
+                              serial=decision.serial, what=decision.what, planned=rest is not None)
+            return {"applied": False, "prepared": True}
+        if a is None or a.run_id != decision.run_id or a.deciding is None \
+                or a.deciding.serial != decision.serial:
+            return {"applied": False}  # the run ended (stopped) while it was planned
+        return {"applied": self._take_rest(a, a.deciding, rest, reason)}
+
+    def _take_rest(self, a: Active, decision: Decision, rest: Trajectory | None,
+                   reason: str | None) -> bool:
+        """Splice the rest in where the arm is held, or stop the run there with `reason`."""
+        latency = time.perf_counter() - a.decided_at
+        a.deciding = None
+        if rest is None:
+            self.stream.event("replan_failed", a.run_id, t=round(self.actual.time, 6),
+                              serial=decision.serial, reason=reason)
+            self._halt(a, f"{decision.what}: the rest could not be planned: {reason}")
+            return False
+        from .live import splice
+
+        a.trajectory = splice(a.trajectory, decision.tick, decision.keep, rest)
+        a.io_next = decision.keep
+        if a.tick is not None:
+            a.tick = decision.tick
+        a.tau = decision.tick * self.period
+        self.stream.event("replanned", a.run_id, t=round(self.actual.time, 6),
+                          serial=decision.serial, latency_s=round(latency, 6),
+                          rest_s=round(rest.duration, 6),
+                          planned_s=round(a.trajectory.duration, 6))
+        return True
 
     def _need_active(self) -> Active:
         if self.active is None:

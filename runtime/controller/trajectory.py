@@ -14,6 +14,7 @@ from typing import Sequence
 import numpy as np
 
 from kinematics.robot import RobotModel
+from lang import ir
 from runtime.motion.motions import Motion, fit_to_ticks
 from runtime.motion.planner import Plan, joint_motion
 
@@ -52,6 +53,9 @@ class Trajectory:
     start_line: int | None
     start_file: str | None = None
     io: tuple[IoPoint, ...] = ()  # SET and WAIT points in program order (runtime.controller.io)
+    #: The tool centre point the plan was made for (the last DH d, m: a program's TOOL), so the
+    #: tip error is measured where the program put the tool; None: the robot file's own
+    tcp: float | None = None
 
     @property
     def ticks(self) -> int:
@@ -127,15 +131,21 @@ def _file(instruction) -> str | None:
     return origin.span.file if origin is not None else None
 
 
-def from_plan(plan: Plan) -> Trajectory:
-    """A checked program's plan: one piece per segment that takes time."""
-    pieces = tuple(Piece(s.start_tick, s.ticks, s.motion, s.gripper_start, s.gripper_end,
-                         _line(s.instruction), _file(s.instruction), s.fine)
-                   for s in plan.segments if s.ticks > 0 and s.motion is not None)
+def from_plan(plan: Plan, gripper: float | None = None) -> Trajectory:
+    """A checked program's plan: one piece per segment that takes time. `gripper`: the opening
+    where a plan of a program's rest starts (a plan starts open), up to its first OPEN/CLOSE."""
+    opening = float(plan.robot.gripper.max_opening) if gripper is None else gripper
+    pieces = []
+    for s in plan.segments:
+        start, end = (s.gripper_start, s.gripper_end) if gripper is None else (gripper, gripper)
+        if gripper is not None and isinstance(s.instruction, ir.Grip):
+            end, gripper = s.gripper_end, None  # from here on the plan's openings are right
+        if s.ticks > 0 and s.motion is not None:
+            pieces.append(Piece(s.start_tick, s.ticks, s.motion, start, end, _line(s.instruction),
+                                _file(s.instruction), s.fine))
     first = plan.segments[0].instruction if plan.segments else None
-    return Trajectory(pieces, plan.period, tuple(plan.robot.home),
-                      float(plan.robot.gripper.max_opening), _line(first), _file(first),
-                      io_points(plan))
+    return Trajectory(tuple(pieces), plan.period, tuple(plan.robot.home), opening, _line(first),
+                      _file(first), io_points(plan), float(plan.robot.joints[-1].dh.d))
 
 
 def relocate(trajectory: Trajectory, locate) -> Trajectory:
@@ -148,7 +158,7 @@ def relocate(trajectory: Trajectory, locate) -> Trajectory:
                          where(p.line)[1], where(p.line)[0], p.fine) for p in trajectory.pieces)
     file, line = where(trajectory.start_line)
     return Trajectory(pieces, trajectory.period, trajectory.start_q, trajectory.start_gripper,
-                      line, file, tuple(later(p, 0, locate) for p in trajectory.io))
+                      line, file, tuple(later(p, 0, locate) for p in trajectory.io), trajectory.tcp)
 
 
 def home_move(robot: RobotModel, start: Sequence[float] | np.ndarray, gripper: float,
@@ -169,4 +179,4 @@ def concat(first: Trajectory, second: Trajectory) -> Trajectory:
                         p.line, p.file, p.fine) for p in second.pieces)
     return Trajectory(first.pieces + moved, first.period, first.start_q, first.start_gripper,
                       first.start_line, first.start_file,
-                      first.io + tuple(later(p, offset) for p in second.io))
+                      first.io + tuple(later(p, offset) for p in second.io), second.tcp)

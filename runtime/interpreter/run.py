@@ -10,11 +10,11 @@ that never ask are not run again: their plan is the checked one.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
 from lang import ir
 from lang.compiler import CompileResult, in_source_order
-from lang.interpret import execute
+from lang.interpret import MAX_WHILE_PASSES, Execution, Oracle, execute
 from lang.source import Span
 
 from .inputs import Inputs, NoInputs
@@ -105,19 +105,35 @@ def run_with_inputs(checked: Checked, robot: RobotModel, inputs: Inputs) -> Chec
     """The checked program run against `inputs`: its trace, motion-checked and planned.
 
     `checked` must have passed (a plan); a program that asks no input question keeps it."""
-    from runtime.motion.check import check_compiled
-
     result = checked.result
     if not result.reads_inputs or not result.code or result.program is None:
         return checked
     timing = robot.with_tool(result.tool) if result.tool is not None else robot
     oracle = TimedOracle(inputs, timing, result.program.files)
+    return run_traced(result, robot, oracle)[0]
+
+
+def run_traced(result: CompileResult, robot: RobotModel, oracle: Oracle, *,
+               max_while_passes: int = MAX_WHILE_PASSES,
+               piece: Callable[[ir.Program], tuple[ir.Program, RobotModel]] | None = None,
+               ) -> tuple[Checked, Execution]:
+    """Run the checked program's code once with `oracle` answering, then motion-check and plan
+    the trace (or the part `piece` cuts from it, with the robot it starts from: the
+    controller plans a live run's rest from where the arm stands). The check's language
+    warnings are kept, the run's own findings added once."""
+    from runtime.motion.check import check_compiled
+
+    assert result.program is not None
     run = execute(result.code, result.program.files, dof=robot.dof,
-                  max_tool_speed=robot.max_cartesian_speed, oracle=oracle)
+                  max_tool_speed=robot.max_cartesian_speed, oracle=oracle,
+                  max_while_passes=max_while_passes)
     language = tuple(d for d in result.diagnostics if d.code.startswith(("W0", "I0"))
                      and not d.code.startswith(("W03", "W04", "W06")))
     seen = {(d.code, d.primary.span, d.message) for d in language}
     extra = tuple(d for d in run.diagnostics if (d.code, d.primary.span, d.message) not in seen)
-    traced = CompileResult(run.program, in_source_order(language + extra, result.sources),
+    program = run.program
+    if program is not None and piece is not None:
+        program, robot = piece(program)
+    traced = CompileResult(program, in_source_order(language + extra, result.sources),
                            result.sources, (), result.tool, result.code, True)
-    return check_compiled(traced, robot)
+    return check_compiled(traced, robot), run

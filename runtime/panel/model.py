@@ -206,6 +206,8 @@ class PanelModel:
             run.policy = event.get("policy")
             run.holder = event["bound_by"] if "bound_by" in event else (
                 run.submitted_conn if event.get("bound") else None)
+        elif kind == "replanned":  # a live decision changed the rest (docs/io.md)
+            run.planned_s = event.get("planned_s", run.planned_s)
         elif kind == "run_resumed":
             run.status = "running"
             if "bound_by" in event:

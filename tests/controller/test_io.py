@@ -18,7 +18,7 @@ from runtime.cli.main import main
 from runtime.controller import trajectory as traj
 from runtime.controller.checker import Outcome
 from runtime.controller.client import Client, RequestFailed
-from runtime.controller.io import ClientInputs, WaitPoint
+from runtime.controller.io import WaitPoint
 from runtime.controller.protocol import ProtocolError, parse_request
 
 from ctl_helpers import events, wait_status
@@ -239,15 +239,14 @@ def test_cli_io_set_bad_signals(argv, message, capsys):
     assert message in err and "Traceback" not in err
 
 
-def test_client_inputs_plan_waits_as_met_and_read_the_set_values():
-    inputs = ClientInputs({3: True, 4: False})
-    assert inputs.value(3, 0.0) is True and inputs.value(4, 9.0) is False
-    assert inputs.value(5, 0.0) is False
-    assert inputs.met_at(4, True, 2.0, 1.0) == 2.0  # decided live by the control loop
-    assert "IN[3] ON" in inputs.description
-    import pickle
+def test_the_controllers_oracle_plans_waits_as_met_and_reads_the_set_values():
+    from runtime.controller.live import LiveOracle
 
-    assert pickle.loads(pickle.dumps(inputs)).value(3, 0.0) is True  # to the checker's worker
+    oracle = LiveOracle((), {3: True, 4: False})
+    assert oracle.read(3, None, []) is True and oracle.read(4, None, []) is False
+    assert oracle.read(5, None, []) is False
+    assert oracle.wait(4, True, 1.0, None, []) == ("met", 0.0)  # decided live by the loop
+    assert "IN[3] ON" in oracle.description
 
 
 def test_a_wait_first_and_a_set_last(make_controller, robot):
