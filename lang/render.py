@@ -92,7 +92,7 @@ def render_human(d: Diagnostic, sources: Mapping[str, SourceFile], *, color: boo
     if d.notes or d.help or d.chain:
         out.append(f"{pad} {paint('gutter', '|')}")
     for frame in reversed(d.chain):
-        out.append(f"{pad} {paint('gutter', '=')} {paint('bold', 'note')}: {_frame_text(frame)}")
+        out.append(f"{pad} {paint('gutter', '=')} {paint('bold', 'note')}: {frame_text(frame)}")
     for note in d.notes:
         out.append(f"{pad} {paint('gutter', '=')} {paint('bold', 'note')}: {note}")
     if d.help:
@@ -100,7 +100,8 @@ def render_human(d: Diagnostic, sources: Mapping[str, SourceFile], *, color: boo
     return "\n".join(out)
 
 
-def _frame_text(frame) -> str:
+def frame_text(frame) -> str:
+    """One step of a diagnostic's chain: `in pass i = 2 of FOR at cell.robot:4:1`."""
     where = f"{frame.span.file}:{frame.span.line}:{frame.span.column}"
     if frame.kind == "loop" and frame.name.startswith("FOR "):  # "FOR i = 2": the index's value
         return f"in pass {frame.name[4:]} of FOR at {where}"

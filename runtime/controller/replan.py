@@ -85,7 +85,12 @@ class Replanner:
 
 
 def _first_error(run: LiveRun, diagnostics: tuple) -> str:
-    """`E056 at cell.robot:9: WAIT for IN[3] ON timed out after 2 s` (as the operator wrote it)."""
+    """`E056 at cell.robot:9: WAIT for IN[3] ON timed out after 2 s (in pass i = 2 of FOR at
+    cell.robot:4:1)`: the first error as the operator wrote it, with its call and loop chain."""
+    from lang import ir
+    from lang.render import frame_text
+    from lang.source import Span
+
     found = list(diagnostics)
     if run.diagnostics is not None and found:
         found, _ = run.diagnostics(found, run.source)
@@ -93,5 +98,8 @@ def _first_error(run: LiveRun, diagnostics: tuple) -> str:
         if d.get("severity") == "error":
             span = d.get("span") or {}
             where = f" at {span.get('file')}:{span.get('line')}" if span else ""
-            return f"{d.get('code')}{where}: {d.get('message')}"
+            chain = [frame_text(ir.Frame(f["kind"], f["name"], Span(**f["span"]), f["iteration"]))
+                     for f in reversed(d.get("chain") or [])]
+            steps = f" ({'; '.join(chain)})" if chain else ""
+            return f"{d.get('code')}{where}: {d.get('message')}{steps}"
     return "its check found errors"

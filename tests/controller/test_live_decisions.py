@@ -293,3 +293,20 @@ def test_a_wait_met_as_planned_drops_the_prepared_rest(make_controller):
         done = wait_status(ctl.db_path, reply["run_id"])
         assert client.request("status")["io"]["outputs_on"] == [6]  # not the timeout's OUT[5]
     assert done["status"] == "completed"
+
+
+def test_a_run_time_error_of_the_rest_names_its_loop_pass(make_controller):
+    """As compile-time findings do: "in pass i = 2 of FOR at file:line:col". Pass 1 waits for
+    IN[3], which is ON; pass 2 for IN[4], which is not."""
+    ctl = make_controller()
+    text = ("FOR i = 1 TO 3\n  MOVEJ JOINTS(10 * i, 90, -90, -60, 0)\n"
+            "  WAIT IN[2 + i] ON TIMEOUT 0.5 s\nEND\n")
+    with Client(*ctl.address) as client:
+        client.request("set_input", channel=3, on=True)
+        reply = client.request("submit", source=text, filename="t.robot", bind=False)
+        done = wait_status(ctl.db_path, reply["run_id"], timeout=20.0)
+        status = client.request("status")
+    assert done["status"] == "stopped"
+    assert done["reason"].endswith("E056 at t.robot:3: WAIT for IN[4] ON timed out after 0.5 s "
+                                   "(in pass i = 2 of FOR at t.robot:1:1)")
+    assert np.allclose(status["q"], np.radians([20, 90, -90, -60, 0]), atol=1e-6)
