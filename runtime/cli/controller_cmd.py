@@ -363,6 +363,16 @@ def _follow(client, run_id: int, texts: dict, main: str) -> int:
                   f"samples)" + (f": {event['reason']}" if event.get("reason") else ""))
             print(tracking_line(event), flush=True)
             return EXIT_OK if kind == "run_completed" else EXIT_PROBLEMS
+        elif kind == "wait_ended":
+            print(f"  WAIT IN[{event.get('channel')}] {'ON' if event.get('on') else 'OFF'}: "
+                  f"{event.get('outcome')} after {event.get('waited_s', 0):.2f} s", flush=True)
+        elif kind == "decision":  # docs/io.md: a question came out otherwise than planned
+            ahead = " (the rest was planned while it waited)" if event.get("planned_ahead") else ""
+            idle = "; waiting for an input to change" if event.get("waits_for_input") else ""
+            print(f"  decided live: {event.get('what')}{ahead}{idle}", flush=True)
+        elif kind == "replanned":
+            print(f"  rest re-planned: {event.get('rest_s', 0):.2f} s of it (the arm held "
+                  f"{event.get('latency_s', 0) * 1e3:.0f} ms)", flush=True)
         elif kind in ("run_pausing", "run_paused", "run_resumed", "run_stopping",
                       "policy_applied"):
             detail = event.get("reason") or event.get("policy") or ""

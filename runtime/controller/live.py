@@ -256,3 +256,5 @@ class Decision:
     keep: int  # the running trajectory's I/O points before the decision
     inputs: dict  # the inputs when it was decided (the rest's plan reads them)
     what: str  # for events: "IN[2] read ON at line 4", "WAIT IN[3] ON timed out", ...
+    line: int | None = None  # where the arm is held for it (telemetry's line)
+    file: str | None = None

@@ -312,9 +312,13 @@ class Runner:
         if a.deciding is not None or a.halted:
             return self._held(a)
         if a.waiting is not None:
+            wait = a.waiting
             if self._wait_over(a):
                 self._io_due(a)
-            return self._held(a)
+            q, qd, qdd, grip, line, file = self._held(a)
+            if a.waiting is None and a.deciding is None:  # it ended on this tick: still its line
+                line, file = wait.line, wait.file
+            return q, qd, qdd, grip, line, file
         if a.samples == 0:
             self._io_due(a)
             if a.waiting is not None or a.deciding is not None:
@@ -475,7 +479,7 @@ class Runner:
         else:
             a.decisions += 1
             decision = Decision(a.run_id, a.decisions, tuple(a.answers), start, point.tick,
-                                a.io_next - 1, dict(self.inputs), what)
+                                a.io_next - 1, dict(self.inputs), what, point.line, point.file)
         a.deciding, a.idle_until_input = decision, idle
         a.decided_at = time.perf_counter()
         self.stream.event("decision", a.run_id, t=round(self.actual.time, 6), what=what,
@@ -500,7 +504,8 @@ class Runner:
         a.speculation = Decision(a.run_id, a.decisions,
                                  tuple(a.answers) + (Answer("wait", w.channel, other),),
                                  Start(w.instruction + 1, *self._rest_state(a, w.tick)), w.tick,
-                                 a.io_next - 1, dict(self.inputs), f"{describe(w)} ({other})")
+                                 a.io_next - 1, dict(self.inputs), f"{describe(w)} ({other})",
+                                 w.line, w.file)
         a.prepared = None
         self.on_decision(a.speculation)
 
@@ -526,6 +531,8 @@ class Runner:
         line, file = point.line, point.file
         if a.waiting is not None:
             line, file = a.waiting.line, a.waiting.file
+        elif a.deciding is not None:
+            line, file = a.deciding.line, a.deciding.file
         return point.q, zero, zero.copy(), point.gripper, line, file
 
 
