@@ -879,7 +879,8 @@ class _ToAst:
     def on_timeout(self, children):
         keyword = children[0]
         file = self.file
-        return _OnTimeout(tuple(_exprs(children[2:-1])), _tokens(file, keyword, children[1]),
+        return _OnTimeout(attach_handlers(tuple(_exprs(children[2:-1]))),
+                          _tokens(file, keyword, children[1]),
                           _tokens(file, keyword, children[-1]))
 
     def poison(self, children):

@@ -292,6 +292,17 @@ def _run(text, reads=(), waits=()):
     return execute(body, ("t.robot",), oracle=_oracle(list(reads), list(waits)))
 
 
+@pytest.mark.parametrize("prefix", ["", "  DELAY 0.1\n"])
+def test_a_wait_with_its_handler_nested_in_an_on_timeout_block(prefix):
+    """ON TIMEOUT folds onto its WAIT inside an ON TIMEOUT body too (it was E080 there)."""
+    text = ("WAIT IN[3] ON TIMEOUT 1 s\nON TIMEOUT\n" + prefix +
+            "  WAIT IN[1] ON TIMEOUT 1 s\n  ON TIMEOUT\n    DELAY 0.5\n  END\nEND\nHOME\n")
+    assert _errors(text) == []
+    run = _run(text, waits=[("timeout", 1.0), ("timeout", 1.0)])
+    assert [type(i).__name__ for i in run.program.instructions][-2:] == ["Delay", "Home"]
+    assert run.program.instructions[-2].seconds == 0.5  # the inner handler ran
+
+
 def test_timeout_without_handler_is_e056_at_the_wait():
     run = _run("WAIT IN[3] ON TIMEOUT 2 s\nHOME\n", waits=[("timeout", 2.0)])
     assert run.program is None
@@ -331,15 +342,18 @@ def new_programs(draw) -> str:
                                           " ZONE 1 SPEED 50 mm/s", " IN t"])).map(
             lambda t: f"MOVES OFFS(p, 0, {t[0]}, 0){t[1]}"),
         st.sampled_from(["n = n + 1", "SET valve ON", "SET OUT[2] OFF", "ZONE 10 mm",
-                         "ZONE FINE", "WAIT part ON TIMEOUT 2 s", "HOME ZONE 3"]),
-    )
+                         "ZONE FINE", "WAIT part ON TIMEOUT 2 s", "HOME ZONE 3",
+                         # a handler with a handled WAIT inside it (one statement of 7 lines)
+                         "WAIT IN[1] ON TIMEOUT 1 s\nON TIMEOUT\n  SET valve OFF\n"
+                         "  WAIT part OFF TIMEOUT 1 s\n  ON TIMEOUT\n    n = n + 1\n  END\nEND"]),
+    ).map(lambda s: s.split("\n"))
     body = draw(st.lists(statement, min_size=1, max_size=4))
     kind = draw(st.sampled_from(["for", "if", "while"]))
     lines.append("FOR i = 0 TO 2")
     lines.append("  FOR j = 0 TO 1 STEP 1")
     if kind == "if":
         lines.append(f"    IF {draw(_COND)} THEN")
-        lines += ["      " + s for s in body]
+        lines += ["      " + s for block in body for s in block]
         lines.append(f"    ELSEIF {draw(_COND)} THEN")
         lines.append("      CONTINUE")
         lines.append("    ELSE")
@@ -347,11 +361,11 @@ def new_programs(draw) -> str:
         lines.append("    END")
     elif kind == "while":
         lines.append("    WHILE n < 2")
-        lines += ["      " + s for s in body]
+        lines += ["      " + s for block in body for s in block]
         lines.append("      n = n + 1")
         lines.append("    END")
     else:
-        lines += ["    " + s for s in body]
+        lines += ["    " + s for block in body for s in block]
     lines += ["  END", "END"]
     text = "\n".join(lines) + "\n"
     if draw(st.booleans()):  # messy spacing and case: what the formatter must undo
