@@ -692,7 +692,8 @@ class Interpreter(Expander):
                                   "becoming false", s.header, "runs on and on",
                           notes=(("its condition reads an input that never changed: with no "
                                   "I/O scenario inputs read OFF",) if polls else ()),
-                          help="wait for an input with WAIT IN[n] ON [TIMEOUT t]" if polls
+                          help="give the dry run an I/O scenario in which the input comes "
+                               "(`--io`), or wait for it with WAIT IN[n] ON [TIMEOUT t]" if polls
                           else "change a variable of the condition in the loop")
             broke, found = self.loop_pass(s.body, scope, out,
                                           ir.Frame("loop", "WHILE", s.header, iteration))
