@@ -306,3 +306,15 @@ def test_io_strip_follows_events_and_status():
     assert m.delta({})["io"]["inputs_on"] == [5]  # the controller's word wins
     m.set_status({"state": "idle"})  # an older controller without `io`: the strip stays
     assert m.delta({})["io"]["inputs_on"] == [5]
+
+
+def test_a_live_re_plan_updates_the_runs_planned_length():
+    """The controller re-planned the rest after a live decision (docs/io.md): the panel's
+    progress is measured against the new plan, not the submission's."""
+    m = model()
+    started(m, planned=6.3)
+    m.on_event({"event": "decision", "seq": 5, "run": 7, "what": "WAIT IN[3] ON timed out"})
+    m.on_event({"event": "replanned", "seq": 6, "run": 7, "serial": 1, "latency_s": 0.01,
+                "rest_s": 4.8, "planned_s": 7.98})
+    assert m.run.planned_s == 7.98
+    assert "what=WAIT IN[3] ON timed out" in m.events[-2]["text"]
