@@ -2,18 +2,39 @@
 at 1-100 × real time, log throughput.
 
     python benchmarks/bench_controller.py [--quick] [--watchers N] [--pairs N] [--window S]
-                                          [--no-realtime] [--lateness-only]
-
-Lateness is compared in alternating pairs of runs at 1 × (none, N watchers, N, none, ...),
-each with the 1-minute load average it started at, and a verdict with the rule it applies
-(see `paired`: conclusive when 3 pairs or more agree and every run kept its pace). `--no-realtime` measures the fallback where SCHED_FIFO is not permitted.
+                                          [--no-realtime] [--no-affinity] [--lateness-only]
 
 The loop runs in this process with the ideal arm (the arm's own cost is not measured), the
 checker in its worker process, and the interpreter switch interval the CLI sets (1 ms). Each
 case runs programs back to back for a fixed window of wall time (a fast run at 100 × ends in
 a fraction of a second: one run alone is too short to measure). Watchers are raw subscribers
 in a separate process (`--swarm`), each taking every sample and pinging every heartbeat, so
-their own reading costs this process nothing.
+their own reading costs this process nothing. `--no-realtime` measures the fallback where
+SCHED_FIFO is not permitted; `--no-affinity` leaves every thread free to run on any core.
+
+The rule ("1,000 watchers with the loop's lateness where it is with none"), fixed before any
+figure it judges was seen, not to be tuned after:
+
+* Runs at 1 × come in interleaved pairs, none / N watchers, then N / none, ... (the order
+  alternates, so a steady drift in the machine's load falls on both sides alike); at least
+  MIN_PAIRS = 5 pairs. Each run is a fresh controller, `--window` s of programs.
+* Per pair, the differences d99 = p99(N) - p99(none) and dmax = max(N) - max(none) of the
+  loop's wake-up lateness. p99 and max, not p50: a loop that waits on clients shows in its
+  tail; the median is set by the sleep's own wake-up cost (printed, not judged).
+* Met when the median over pairs of d99 is at most max(0.05 ms, 25 % of the median p99
+  without watchers) and the median of dmax at most max(0.10 ms, 25 % of the median max
+  without watchers); else not met. Why these: 0.05 ms is 0.5 % of the 10 ms period, about one
+  context switch and cache refill on this kind of virtual machine, far below what changes the
+  setpoints the arm follows; the max is a single sample per run, set by the rarest event on a
+  shared host, so its floor is doubled (0.10 ms, 1 % of the period). 25 % keeps the rule
+  meaningful on a machine whose own figures are larger. The median over pairs (not the mean,
+  not every pair) lets up to two of five pairs be disturbed by someone else's burst of work
+  without deciding the verdict, and a paired difference cancels the load shared by a pair.
+* Invalid (neither met nor not met) when there are fewer than 5 pairs, a run did not keep its
+  100 Hz pace (fewer ticks, or a resync), or a run had watchers missing or lost.
+
+The load average (1 min) is printed at the start and the end, and with each run: the
+machine is shared, and figures mean little without it.
 """
 
 from __future__ import annotations
@@ -103,7 +124,7 @@ def _submit_until(ctl, client, source: str, window: float) -> None:
 
 
 def measure(scale: float, watchers: int, source: str, robot, window: float,
-            realtime: bool = True) -> dict:
+            realtime: bool = True, affinity: bool = True) -> dict:
     from runtime.controller.app import Controller, Options
     from runtime.controller.client import Client
 
@@ -161,62 +182,82 @@ def measure(scale: float, watchers: int, source: str, robot, window: float,
     return out
 
 
-SAME_FACTOR, SAME_SLACK_MS = 1.5, 0.1  # "where it is with none": ≤ 1.5 × it + a slack...
+# The verdict rule (module docstring, "The rule"): fixed before any figure was seen.
+MIN_PAIRS = 5
+P99_TOL_MS, P99_TOL_SHARE = 0.05, 0.25  # p99: 0.05 ms or 25 % of the no-watcher p99
+MAX_TOL_MS, MAX_TOL_SHARE = 0.10, 0.25  # max: 0.10 ms or 25 % of the no-watcher max
 
 
-def same(with_watchers: float, without: float, floor: float = 0.0) -> bool:
-    """...of 0.1 ms, or the machine's own figure (the bare sleep loop's) if that is more: a
-    difference a loop doing nothing shows too says nothing about the watchers."""
-    return with_watchers <= SAME_FACTOR * without + max(SAME_SLACK_MS, floor)
+def median(values: list[float]) -> float:
+    """The middle value (the mean of the two middle ones for an even count)."""
+    values = sorted(values)
+    n = len(values)
+    return values[n // 2] if n % 2 else (values[n // 2 - 1] + values[n // 2]) / 2
+
+
+def verdict(quiet: list[dict], busy: list[dict], watchers: int) -> dict:
+    """The rule of the module docstring applied to paired runs (quiet[i] and busy[i] are
+    pair i's runs without and with watchers). Pure: tests/controller/test_lat_bench.py."""
+    pairs = len(quiet)
+    d99 = [b["late_ms_p99"] - q["late_ms_p99"] for q, b in zip(quiet, busy)]
+    dmax = [b["late_ms_max"] - q["late_ms_max"] for q, b in zip(quiet, busy)]
+    base99 = median([q["late_ms_p99"] for q in quiet]) if quiet else 0.0
+    basemax = median([q["late_ms_max"] for q in quiet]) if quiet else 0.0
+    tol99 = max(P99_TOL_MS, P99_TOL_SHARE * base99)
+    tolmax = max(MAX_TOL_MS, MAX_TOL_SHARE * basemax)
+    problems = []
+    if pairs < MIN_PAIRS:
+        problems.append(f"{pairs} pairs, fewer than {MIN_PAIRS}")
+    for r in quiet + busy:
+        if r["achieved_hz"] != r["target_hz"] or r["resyncs"]:
+            problems.append(f"a run with {r['watchers']} watchers did not keep its pace "
+                            f"({r['achieved_hz']} of {r['target_hz']} Hz, "
+                            f"{r['resyncs']} resyncs)")
+    for r in busy:
+        if r["subscribed"] < watchers or r.get("watchers_lost", 0):
+            problems.append(f"a run had {r['subscribed']} of {watchers} watchers subscribed, "
+                            f"{r.get('watchers_lost', 0)} lost")
+    m99, mmax = (median(d99), median(dmax)) if pairs else (0.0, 0.0)
+    met = m99 <= tol99 and mmax <= tolmax
+    return {"pairs": pairs,
+            "p99_diff_ms": [round(d, 3) for d in d99],
+            "max_diff_ms": [round(d, 3) for d in dmax],
+            "p99_diff_median_ms": round(m99, 3), "p99_tolerance_ms": round(tol99, 3),
+            "max_diff_median_ms": round(mmax, 3), "max_tolerance_ms": round(tolmax, 3),
+            "pairs_p99_within": sum(d <= tol99 for d in d99),
+            "pairs_max_within": sum(d <= tolmax for d in dmax),
+            "problems": problems,
+            "verdict": "invalid" if problems else ("met" if met else "not met")}
 
 
 def paired(robot, source: str, watchers: int, pairs: int, window: float,
-           realtime: bool, floor: dict) -> dict:
-    """Alternating runs at 1 ×, none then N watchers, then N then none, ...: slow drifts in
-    the machine's load fall on both sides alike. Prints each run; returns the verdict."""
-    runs: dict[int, list[dict]] = {0: [], watchers: []}
+           realtime: bool, affinity: bool = True) -> dict:
+    """Interleaved runs at 1 x: none then N watchers, then N then none, ... (the order
+    alternates so a drift in the machine's load falls on both sides alike). Prints each run
+    and each pair's differences; returns the verdict (`verdict`)."""
+    quiet: list[dict] = []
+    busy: list[dict] = []
     for pair in range(pairs):
         order = (0, watchers) if pair % 2 == 0 else (watchers, 0)
         for count in order:
-            result = measure(1.0, count, source, robot, window, realtime)
-            runs[count].append(result)
+            result = measure(1.0, count, source, robot, window, realtime, affinity)
+            (busy if count else quiet).append(result)
             print({"pair": pair + 1, **result}, flush=True)
-    cores = os.cpu_count() or 1
-    loads = [r["load_1min"] for rs in runs.values() for r in rs]
-    met = [all(same(busy[k], quiet[k], floor[k])
-               for k in ("late_ms_p50", "late_ms_p99", "late_ms_max"))
-           for quiet, busy in zip(runs[0], runs[watchers])]
-    kept_pace = all(r["achieved_hz"] == r["target_hz"] and r["resyncs"] == 0
-                    for rs in runs.values() for r in rs)
-
-    def median(values: list[float]) -> float:
-        values = sorted(values)
-        return values[len(values) // 2]
-
-    verdict = {
-        "case": f"1 x, none vs {watchers} watchers, {pairs} alternating pairs of {window:g} s",
-        "sched": runs[0][0]["sched"],
-        "p50_ms_median": [median([r["late_ms_p50"] for r in runs[0]]),
-                          median([r["late_ms_p50"] for r in runs[watchers]])],
-        "p99_ms_median": [median([r["late_ms_p99"] for r in runs[0]]),
-                          median([r["late_ms_p99"] for r in runs[watchers]])],
-        "max_ms_worst": [max(r["late_ms_max"] for r in runs[0]),
-                         max(r["late_ms_max"] for r in runs[watchers])],
-        "pairs_met": f"{sum(met)}/{pairs}", "kept_pace": kept_pace,
-        "load_1min": [min(loads), max(loads)], "cores": cores,
-        "quiet_machine": max(loads) < cores,
-        "conclusive": pairs >= 3 and kept_pace and (all(met) or not any(met)),
-    }
-    # The rule. A pair meets the goal when p50, p99 and max with watchers are each at most
-    # 1.5 x the no-watcher figure of the same pair + 0.1 ms or the bare sleep loop's figure
-    # measured just before, whichever is more (`same`). The runs of a pair are adjacent
-    # and their order alternates, so a machine whose load drifts weighs on both sides alike.
-    # The measurement is conclusive when there are 3 pairs or more, every run kept the 100 Hz
-    # pace (no resync), and the pairs agree (all met, or none): when the other work on the
-    # machine is what decides, it decides at random and the pairs disagree. `quiet_machine`
-    # (load below the number of cores throughout) is said separately.
-    verdict["goal_met"] = verdict["conclusive"] and all(met)
-    return verdict
+        q, b = quiet[-1], busy[-1]
+        print({"pair": pair + 1, "p99_ms": [q["late_ms_p99"], b["late_ms_p99"]],
+               "max_ms": [q["late_ms_max"], b["late_ms_max"]],
+               "p99_diff_ms": round(b["late_ms_p99"] - q["late_ms_p99"], 3),
+               "max_diff_ms": round(b["late_ms_max"] - q["late_ms_max"], 3)}, flush=True)
+    loads = [r["load_1min"] for r in quiet + busy]
+    return {"case": f"1 x, none vs {watchers} watchers, {pairs} interleaved pairs of "
+                    f"{window:g} s", "sched": quiet[0]["sched"],
+            "affinity": quiet[0].get("affinity"),
+            "p99_ms_median": [median([r["late_ms_p99"] for r in quiet]),
+                              median([r["late_ms_p99"] for r in busy])],
+            "max_ms_median": [median([r["late_ms_max"] for r in quiet]),
+                              median([r["late_ms_max"] for r in busy])],
+            "load_1min_runs": [min(loads), max(loads)], "cores": os.cpu_count() or 1,
+            **verdict(quiet, busy, watchers)}
 
 
 def _log_throughput(rows: int) -> dict:
@@ -277,14 +318,18 @@ def bare_sleep_loop(period: float = 0.01, ticks: int = 1500, realtime: bool = Tr
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--quick", action="store_true",
+                        help="one short pair with 200 watchers (a smoke test: its verdict is "
+                             "invalid, fewer than 5 pairs)")
     parser.add_argument("--watchers", type=int, default=1000,
                         help="watchers for the lateness comparison (default %(default)s)")
-    parser.add_argument("--pairs", type=int, default=3,
-                        help="alternating no-watcher / watcher runs (default %(default)s)")
-    parser.add_argument("--window", type=float, default=8.0, help="s of wall time per run")
+    parser.add_argument("--pairs", type=int, default=MIN_PAIRS,
+                        help="interleaved no-watcher / watcher pairs (default %(default)s)")
+    parser.add_argument("--window", type=float, default=6.0, help="s of wall time per run")
     parser.add_argument("--no-realtime", action="store_true",
                         help="leave the loop's thread in the normal scheduling class")
+    parser.add_argument("--no-affinity", action="store_true",
+                        help="do not give the loop's thread a core of its own")
     parser.add_argument("--lateness-only", action="store_true",
                         help="only the paired lateness comparison")
     parser.add_argument("--swarm", nargs=3, metavar=("PORT", "N", "S"), help=argparse.SUPPRESS)
@@ -297,19 +342,23 @@ def main() -> None:
 
     robot = load_robot(None)
     source = open(os.path.join(ROOT, "examples", "pick_and_place.robot")).read()  # 24.1 s
-    window = 4.0 if args.quick else args.window
-    realtime = not args.no_realtime
-    floor = bare_sleep_loop(ticks=500 if args.quick else 1500, realtime=realtime)
-    print(floor, flush=True)
+    window = 3.0 if args.quick else args.window
+    realtime, affinity = not args.no_realtime, not args.no_affinity
+    started = time.perf_counter()
+    print({"load_average_start": [round(v, 2) for v in os.getloadavg()],
+           "cores": os.cpu_count()}, flush=True)
+    ticks = 300 if args.quick else 500
+    print(bare_sleep_loop(ticks=ticks, realtime=realtime), flush=True)
     watchers = min(args.watchers, 200) if args.quick else args.watchers
     pairs = 1 if args.quick else args.pairs
-    print(paired(robot, source, watchers, pairs, window, realtime, floor), flush=True)
-    print(bare_sleep_loop(ticks=500 if args.quick else 1500, realtime=realtime), flush=True)
-    if args.lateness_only:
-        return
-    for scale in (20.0, 100.0):
-        print(measure(scale, 0, source, robot, 4.0, realtime), flush=True)
-    print(_log_throughput(50_000 if args.quick else 200_000), flush=True)
+    print(paired(robot, source, watchers, pairs, window, realtime, affinity), flush=True)
+    print(bare_sleep_loop(ticks=ticks, realtime=realtime), flush=True)
+    if not args.lateness_only:
+        for scale in (20.0, 100.0):
+            print(measure(scale, 0, source, robot, 4.0, realtime, affinity), flush=True)
+        print(_log_throughput(50_000 if args.quick else 200_000), flush=True)
+    print({"load_average_end": [round(v, 2) for v in os.getloadavg()],
+           "wall_s": round(time.perf_counter() - started, 1)}, flush=True)
 
 
 if __name__ == "__main__":
