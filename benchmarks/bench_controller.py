@@ -2,7 +2,8 @@
 at 1-100 × real time, log throughput.
 
     python benchmarks/bench_controller.py [--quick] [--watchers N] [--pairs N] [--window S]
-                                          [--no-realtime] [--no-affinity] [--lateness-only]
+                                          [--no-realtime] [--no-affinity] [--clients-anywhere]
+                                          [--lateness-only]
 
 The loop runs in this process with the ideal arm (the arm's own cost is not measured), the
 checker in its worker process, and the interpreter switch interval the CLI sets (1 ms). Each
@@ -11,6 +12,10 @@ a fraction of a second: one run alone is too short to measure). Watchers are raw
 in a separate process (`--swarm`), each taking every sample and pinging every heartbeat, so
 their own reading costs this process nothing. `--no-realtime` measures the fallback where
 SCHED_FIFO is not permitted; `--no-affinity` leaves every thread free to run on any core.
+With a core reserved for the loop, the watchers' process keeps to the other cores (where
+the front is), as clients on other machines would; `--clients-anywhere` lets it run on the
+loop's core too (the kernel may then run their system calls there: see runtime/controller/
+sched.py).
 
 The rule ("1,000 watchers with the loop's lateness where it is with none"), fixed before any
 figure it judges was seen, not to be tuned after:
@@ -124,7 +129,7 @@ def _submit_until(ctl, client, source: str, window: float) -> None:
 
 
 def measure(scale: float, watchers: int, source: str, robot, window: float,
-            realtime: bool = True, affinity: bool = True) -> dict:
+            realtime: bool = True, affinity: bool = True, clients_anywhere: bool = False) -> dict:
     from runtime.controller.app import Controller, Options
     from runtime.controller.client import Client
 
@@ -132,7 +137,7 @@ def measure(scale: float, watchers: int, source: str, robot, window: float,
     with tempfile.TemporaryDirectory() as tmp:
         ctl = Controller(robot, Options(db=os.path.join(tmp, "b.db"), time_scale=scale,
                                         arm="ideal", max_connections=watchers + 64,
-                                        realtime=realtime)).start()
+                                        realtime=realtime, affinity=affinity)).start()
         gc.freeze()  # as the CLI does: startup objects are never scanned again
         proc = None
         swarm_report: dict = {}
@@ -142,6 +147,8 @@ def measure(scale: float, watchers: int, source: str, robot, window: float,
                                          str(ctl.address[1]), str(watchers),
                                          str(window + 60)], stdin=subprocess.PIPE,
                                         stdout=subprocess.PIPE, text=True)
+                if ctl.scheduling.others and not clients_anywhere:
+                    os.sched_setaffinity(proc.pid, ctl.scheduling.others)
                 json.loads(proc.stdout.readline())
                 deadline = time.monotonic() + 30
                 while _status(ctl)["subscribers"] < watchers and time.monotonic() < deadline:
@@ -166,6 +173,7 @@ def measure(scale: float, watchers: int, source: str, robot, window: float,
                 swarm_report = json.loads(proc.stdout.readline())
             out = {"scale": scale, "watchers": watchers, "subscribed": status["subscribers"],
                    "load_1min": load, "sched": status["loop"]["sched"],
+                   "core": status["loop"]["core"],
                    "target_hz": round(scale / ctl.runner.period),
                    "achieved_hz": round(ticks / wall), **summary,
                    "log_dropped": ctl.log.dropped, "buffered_kib": status["buffered_bytes"] // 1024}
@@ -231,7 +239,7 @@ def verdict(quiet: list[dict], busy: list[dict], watchers: int) -> dict:
 
 
 def paired(robot, source: str, watchers: int, pairs: int, window: float,
-           realtime: bool, affinity: bool = True) -> dict:
+           realtime: bool, affinity: bool = True, clients_anywhere: bool = False) -> dict:
     """Interleaved runs at 1 x: none then N watchers, then N then none, ... (the order
     alternates so a drift in the machine's load falls on both sides alike). Prints each run
     and each pair's differences; returns the verdict (`verdict`)."""
@@ -240,7 +248,8 @@ def paired(robot, source: str, watchers: int, pairs: int, window: float,
     for pair in range(pairs):
         order = (0, watchers) if pair % 2 == 0 else (watchers, 0)
         for count in order:
-            result = measure(1.0, count, source, robot, window, realtime, affinity)
+            result = measure(1.0, count, source, robot, window, realtime, affinity,
+                             clients_anywhere)
             (busy if count else quiet).append(result)
             print({"pair": pair + 1, **result}, flush=True)
         q, b = quiet[-1], busy[-1]
@@ -251,7 +260,7 @@ def paired(robot, source: str, watchers: int, pairs: int, window: float,
     loads = [r["load_1min"] for r in quiet + busy]
     return {"case": f"1 x, none vs {watchers} watchers, {pairs} interleaved pairs of "
                     f"{window:g} s", "sched": quiet[0]["sched"],
-            "affinity": quiet[0].get("affinity"),
+            "core": quiet[0].get("core"),
             "p99_ms_median": [median([r["late_ms_p99"] for r in quiet]),
                               median([r["late_ms_p99"] for r in busy])],
             "max_ms_median": [median([r["late_ms_max"] for r in quiet]),
@@ -283,7 +292,8 @@ def _log_throughput(rows: int) -> dict:
             "dropped": log.dropped}
 
 
-def bare_sleep_loop(period: float = 0.01, ticks: int = 1500, realtime: bool = True) -> dict:
+def bare_sleep_loop(period: float = 0.01, ticks: int = 1500, realtime: bool = True,
+                    affinity: bool = True) -> dict:
     """The machine's own jitter: a loop that only sleeps to absolute deadlines, like the
     controller's, with no work, on a thread scheduled as the controller's loop is. Its
     lateness is the floor the controller cannot beat here."""
@@ -292,11 +302,14 @@ def bare_sleep_loop(period: float = 0.01, ticks: int = 1500, realtime: bool = Tr
     from runtime.controller import sched
 
     late: list[float] = []
-    got = {"sched": "normal"}
+    got: dict = {"sched": "normal"}
 
     def loop() -> None:
+        scheduling = sched.Scheduling()
         if realtime:
-            got["sched"] = sched.Scheduling().promote(threading.get_native_id())
+            got["sched"] = scheduling.promote(threading.get_native_id())
+        if affinity and scheduling.reserve(threading.get_native_id()):
+            got["core"] = scheduling.core
         deadline = time.perf_counter()
         for _ in range(ticks):
             late.append(max(0.0, time.perf_counter() - deadline))
@@ -310,7 +323,7 @@ def bare_sleep_loop(period: float = 0.01, ticks: int = 1500, realtime: bool = Tr
     thread.start()
     thread.join()
     late.sort()
-    return {"case": "bare sleep loop, 100 Hz", "sched": got["sched"], "load_1min": load,
+    return {"case": "bare sleep loop, 100 Hz", **got, "load_1min": load,
             "late_ms_p50": round(late[len(late) // 2] * 1e3, 3),
             "late_ms_p99": round(late[int(0.99 * len(late))] * 1e3, 3),
             "late_ms_max": round(late[-1] * 1e3, 3)}
@@ -330,6 +343,9 @@ def main() -> None:
                         help="leave the loop's thread in the normal scheduling class")
     parser.add_argument("--no-affinity", action="store_true",
                         help="do not give the loop's thread a core of its own")
+    parser.add_argument("--clients-anywhere", action="store_true",
+                        help="let the watchers' process run on the loop's core too (by default "
+                             "it keeps to the front's cores, as clients on other machines do)")
     parser.add_argument("--lateness-only", action="store_true",
                         help="only the paired lateness comparison")
     parser.add_argument("--swarm", nargs=3, metavar=("PORT", "N", "S"), help=argparse.SUPPRESS)
@@ -348,11 +364,12 @@ def main() -> None:
     print({"load_average_start": [round(v, 2) for v in os.getloadavg()],
            "cores": os.cpu_count()}, flush=True)
     ticks = 300 if args.quick else 500
-    print(bare_sleep_loop(ticks=ticks, realtime=realtime), flush=True)
+    print(bare_sleep_loop(ticks=ticks, realtime=realtime, affinity=affinity), flush=True)
     watchers = min(args.watchers, 200) if args.quick else args.watchers
     pairs = 1 if args.quick else args.pairs
-    print(paired(robot, source, watchers, pairs, window, realtime, affinity), flush=True)
-    print(bare_sleep_loop(ticks=ticks, realtime=realtime), flush=True)
+    print(paired(robot, source, watchers, pairs, window, realtime, affinity,
+                 args.clients_anywhere), flush=True)
+    print(bare_sleep_loop(ticks=ticks, realtime=realtime, affinity=affinity), flush=True)
     if not args.lateness_only:
         for scale in (20.0, 100.0):
             print(measure(scale, 0, source, robot, 4.0, realtime, affinity), flush=True)

@@ -55,6 +55,8 @@ class Options:
     front_process: bool = True  # sockets and fan-out in their own process (False: a thread of
     # this one, for tests that patch the front's code in place)
     realtime: bool = True  # the loop's thread in SCHED_FIFO where permitted, at 1 × or slower
+    affinity: bool = True  # at 1 × or slower with 2+ cores: a core for the loop's thread alone,
+    # the front and our other threads on the others (sched.py says why)
 
 
 class Controller:
@@ -102,9 +104,12 @@ class Controller:
             self.stream.event("run_interrupted", run_id, reason="controller ended during the run")
         self.checker.ready()  # spawning and importing stalls the interpreter: before the loop
         self.runner.start()
-        if self.options.realtime and self.options.time_scale <= 1.0:
-            # faster than real time is a simulation: no real-time class for it
-            self.scheduling.promote(self.runner._thread.native_id)
+        if self.options.time_scale <= 1.0:
+            # faster than real time is a simulation: no real-time class or core for it
+            if self.options.realtime:
+                self.scheduling.promote(self.runner._thread.native_id)
+            if self.options.affinity:  # before the front starts: it is told the other cores
+                self.scheduling.reserve(self.runner._thread.native_id)
         self.server.start()  # starts the front process
         self.scheduling.helpers()
         if self.lifeline is not None:
@@ -121,6 +126,7 @@ class Controller:
         self._log_lock.close()
         if self.lifeline is not None:
             self.lifeline.close()
+        self.scheduling.release()
 
     def describe(self) -> dict:
         return {"controller": VERSION, "robot": self.robot.name, "arm": self.options.arm,
@@ -131,7 +137,8 @@ class Controller:
         """This process's half of `status`; the front adds the connections (front.py)."""
         log = self.log
         return {**self.runner.snapshot, **self.describe(), "next_seq": self.stream.next_seq,
-                "loop": {**self.runner.stats.summary(), "sched": self.scheduling.loop},
+                "loop": {**self.runner.stats.summary(), "sched": self.scheduling.loop,
+                         "core": self.scheduling.core},
                 "fronts_started": self.server.fronts,
                 "log": {"backlog": log.backlog, "dropped": log.dropped, "rows": log.rows,
                         "batches": log.batches, "max_commit_ms": round(log.max_commit_s * 1e3, 3)}}

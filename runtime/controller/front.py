@@ -595,14 +595,28 @@ def read_config(link: socket.socket, timeout: float = 30.0) -> dict:
 def serve(listener: socket.socket, link: socket.socket, process: bool = False) -> None:
     """Run a front on these sockets until the controller closes it or goes away. As its own
     process it takes the niceness the core asks for (a loop at 1 × that could not get a
-    real-time class: the front yields the processor to it; otherwise clients come first)."""
+    real-time class: the front yields the processor to it; otherwise clients come first)
+    and keeps to the cores it is given (all but the loop's: sched.py), before it starts a
+    thread, so that its threads keep to them too."""
     config = read_config(link)
-    if process and config.get("nice"):
+    if process:
+        settle(config)
+    Front(listener, link, config).run()
+
+
+def settle(config: dict) -> None:
+    """This process's niceness and cores, as the configuration asks (where permitted)."""
+    if config.get("nice"):
         try:
             os.nice(int(config["nice"]))
         except OSError:
             pass
-    Front(listener, link, config).run()
+    cpus = config.get("cpus")
+    if cpus and hasattr(os, "sched_setaffinity"):
+        try:
+            os.sched_setaffinity(0, set(cpus))
+        except (OSError, ValueError):
+            pass
 
 
 def main(argv: list[str]) -> int:

@@ -153,7 +153,15 @@ class Server:
             "max_buffered": limits.max_buffered, "frame_timeout": limits.frame_timeout,
             "out_max": limits.out_max, "token": self.token, "read_token": self.read_token,
             "describe": self.app.describe(), "db": os.path.abspath(self.app.db_path),
-            "next_seq": next_seq, "first_conn": self._next_conn, "nice": self._front_nice()})
+            "next_seq": next_seq, "first_conn": self._next_conn, "nice": self._front_nice(),
+            "cpus": self._front_cpus()})
+
+    def _front_cpus(self) -> list[int] | None:
+        """The cores the front may use: all but the loop's, when the loop has one (sched.py);
+        None: wherever the kernel puts it."""
+        scheduling = getattr(self.app, "scheduling", None)
+        others = getattr(scheduling, "others", None)
+        return sorted(others) if others else None
 
     def _front_nice(self) -> int:
         """Lower the front's priority only where it helps: a loop at 1 × in the normal class.
