@@ -3,7 +3,7 @@ at 1-100 × real time, log throughput.
 
     python benchmarks/bench_controller.py [--quick] [--watchers N] [--pairs N] [--window S]
                                           [--no-realtime] [--no-affinity] [--clients-anywhere]
-                                          [--lateness-only]
+                                          [--wake-early MS] [--lateness-only]
 
 The loop runs in this process with the ideal arm (the arm's own cost is not measured), the
 checker in its worker process, and the interpreter switch interval the CLI sets (1 ms). Each
@@ -15,7 +15,8 @@ SCHED_FIFO is not permitted; `--no-affinity` leaves every thread free to run on 
 With a core reserved for the loop, the watchers' process keeps to the other cores (where
 the front is), as clients on other machines would; `--clients-anywhere` lets it run on the
 loop's core too (the kernel may then run their system calls there: see runtime/controller/
-sched.py).
+sched.py). `--wake-early MS` measures a change proposed for runner.py (not made there):
+the loop woken MS ms before each deadline, spinning to it (sched.sleep_until).
 
 The rule ("1,000 watchers with the loop's lateness where it is with none"), fixed before any
 figure it judges was seen, not to be tuned after:
@@ -110,6 +111,32 @@ def swarm(port: int, count: int, seconds: float) -> None:
         s.close()
 
 
+def _loop_waking_early(runner, early: float) -> None:
+    """runtime/controller/runner.py's Runner._loop with one change proposed for it: the sleep
+    to the next deadline is sched.sleep_until (wake `early` s before it, spin to it). Only for
+    `--wake-early`; the controller itself runs Runner._loop as it is."""
+    from runtime.controller import runner as loop_module
+    from runtime.controller.sched import sleep_until
+
+    period_wall = runner.period / runner.time_scale
+    deadline = time.perf_counter()
+    while not runner._stopping.is_set():
+        now = time.perf_counter()
+        late = now - deadline
+        if late > loop_module.RESYNC:
+            runner.stats.resyncs += 1
+            deadline = now
+            late = 0.0
+        runner.stats.recent.append(max(late, 0.0))
+        runner.stats.max_late = max(runner.stats.max_late, late)
+        runner._tick()
+        runner.stats.ticks += 1
+        runner.stats.max_work = max(runner.stats.max_work, time.perf_counter() - now)
+        deadline += period_wall
+        runner.next_deadline = deadline
+        sleep_until(deadline, early)
+
+
 def _status(ctl) -> dict:
     from runtime.controller.client import Client
 
@@ -129,7 +156,8 @@ def _submit_until(ctl, client, source: str, window: float) -> None:
 
 
 def measure(scale: float, watchers: int, source: str, robot, window: float,
-            realtime: bool = True, affinity: bool = True, clients_anywhere: bool = False) -> dict:
+            realtime: bool = True, affinity: bool = True, clients_anywhere: bool = False,
+            wake_early: float = 0.0) -> dict:
     from runtime.controller.app import Controller, Options
     from runtime.controller.client import Client
 
@@ -137,7 +165,10 @@ def measure(scale: float, watchers: int, source: str, robot, window: float,
     with tempfile.TemporaryDirectory() as tmp:
         ctl = Controller(robot, Options(db=os.path.join(tmp, "b.db"), time_scale=scale,
                                         arm="ideal", max_connections=watchers + 64,
-                                        realtime=realtime, affinity=affinity)).start()
+                                        realtime=realtime, affinity=affinity))
+        if wake_early:
+            ctl.runner._loop = lambda: _loop_waking_early(ctl.runner, wake_early)
+        ctl.start()
         gc.freeze()  # as the CLI does: startup objects are never scanned again
         proc = None
         swarm_report: dict = {}
@@ -173,7 +204,7 @@ def measure(scale: float, watchers: int, source: str, robot, window: float,
                 swarm_report = json.loads(proc.stdout.readline())
             out = {"scale": scale, "watchers": watchers, "subscribed": status["subscribers"],
                    "load_1min": load, "sched": status["loop"]["sched"],
-                   "core": status["loop"]["core"],
+                   "core": status["loop"]["core"], "wake_early_ms": wake_early * 1e3,
                    "target_hz": round(scale / ctl.runner.period),
                    "achieved_hz": round(ticks / wall), **summary,
                    "log_dropped": ctl.log.dropped, "buffered_kib": status["buffered_bytes"] // 1024}
@@ -239,7 +270,8 @@ def verdict(quiet: list[dict], busy: list[dict], watchers: int) -> dict:
 
 
 def paired(robot, source: str, watchers: int, pairs: int, window: float,
-           realtime: bool, affinity: bool = True, clients_anywhere: bool = False) -> dict:
+           realtime: bool, affinity: bool = True, clients_anywhere: bool = False,
+           wake_early: float = 0.0) -> dict:
     """Interleaved runs at 1 x: none then N watchers, then N then none, ... (the order
     alternates so a drift in the machine's load falls on both sides alike). Prints each run
     and each pair's differences; returns the verdict (`verdict`)."""
@@ -249,7 +281,7 @@ def paired(robot, source: str, watchers: int, pairs: int, window: float,
         order = (0, watchers) if pair % 2 == 0 else (watchers, 0)
         for count in order:
             result = measure(1.0, count, source, robot, window, realtime, affinity,
-                             clients_anywhere)
+                             clients_anywhere, wake_early)
             (busy if count else quiet).append(result)
             print({"pair": pair + 1, **result}, flush=True)
         q, b = quiet[-1], busy[-1]
@@ -260,7 +292,7 @@ def paired(robot, source: str, watchers: int, pairs: int, window: float,
     loads = [r["load_1min"] for r in quiet + busy]
     return {"case": f"1 x, none vs {watchers} watchers, {pairs} interleaved pairs of "
                     f"{window:g} s", "sched": quiet[0]["sched"],
-            "core": quiet[0].get("core"),
+            "core": quiet[0].get("core"), "wake_early_ms": wake_early * 1e3,
             "p99_ms_median": [median([r["late_ms_p99"] for r in quiet]),
                               median([r["late_ms_p99"] for r in busy])],
             "max_ms_median": [median([r["late_ms_max"] for r in quiet]),
@@ -293,7 +325,7 @@ def _log_throughput(rows: int) -> dict:
 
 
 def bare_sleep_loop(period: float = 0.01, ticks: int = 1500, realtime: bool = True,
-                    affinity: bool = True) -> dict:
+                    affinity: bool = True, wake_early: float = 0.0) -> dict:
     """The machine's own jitter: a loop that only sleeps to absolute deadlines, like the
     controller's, with no work, on a thread scheduled as the controller's loop is. Its
     lateness is the floor the controller cannot beat here."""
@@ -314,16 +346,15 @@ def bare_sleep_loop(period: float = 0.01, ticks: int = 1500, realtime: bool = Tr
         for _ in range(ticks):
             late.append(max(0.0, time.perf_counter() - deadline))
             deadline += period
-            delay = deadline - time.perf_counter()
-            if delay > 0:
-                time.sleep(delay)
+            sched.sleep_until(deadline, wake_early)
 
     load = round(os.getloadavg()[0], 2)
     thread = threading.Thread(target=loop)
     thread.start()
     thread.join()
     late.sort()
-    return {"case": "bare sleep loop, 100 Hz", **got, "load_1min": load,
+    return {"case": "bare sleep loop, 100 Hz", **got, "wake_early_ms": wake_early * 1e3,
+            "load_1min": load,
             "late_ms_p50": round(late[len(late) // 2] * 1e3, 3),
             "late_ms_p99": round(late[int(0.99 * len(late))] * 1e3, 3),
             "late_ms_max": round(late[-1] * 1e3, 3)}
@@ -346,6 +377,10 @@ def main() -> None:
     parser.add_argument("--clients-anywhere", action="store_true",
                         help="let the watchers' process run on the loop's core too (by default "
                              "it keeps to the front's cores, as clients on other machines do)")
+    parser.add_argument("--wake-early", type=float, default=0.0, metavar="MS",
+                        help="measure the loop as it would be with the change proposed for "
+                             "runner.py: wake MS ms before each deadline and spin to it "
+                             "(sched.sleep_until; 0.5 is sched.WAKE_EARLY)")
     parser.add_argument("--lateness-only", action="store_true",
                         help="only the paired lateness comparison")
     parser.add_argument("--swarm", nargs=3, metavar=("PORT", "N", "S"), help=argparse.SUPPRESS)
@@ -360,17 +395,20 @@ def main() -> None:
     source = open(os.path.join(ROOT, "examples", "pick_and_place.robot")).read()  # 24.1 s
     window = 3.0 if args.quick else args.window
     realtime, affinity = not args.no_realtime, not args.no_affinity
+    wake_early = args.wake_early / 1e3
     started = time.perf_counter()
     print({"load_average_start": [round(v, 2) for v in os.getloadavg()],
            "cores": os.cpu_count()}, flush=True)
     ticks = 300 if args.quick else 500
-    print(bare_sleep_loop(ticks=ticks, realtime=realtime, affinity=affinity), flush=True)
+    print(bare_sleep_loop(ticks=ticks, realtime=realtime, affinity=affinity,
+                          wake_early=wake_early), flush=True)
     watchers = min(args.watchers, 200) if args.quick else args.watchers
     pairs = 1 if args.quick else args.pairs
     print(paired(robot, source, watchers, pairs, window, realtime, affinity,
-                 args.clients_anywhere), flush=True)
-    print(bare_sleep_loop(ticks=ticks, realtime=realtime, affinity=affinity), flush=True)
-    if not args.lateness_only:
+                 args.clients_anywhere, wake_early), flush=True)
+    print(bare_sleep_loop(ticks=ticks, realtime=realtime, affinity=affinity,
+                          wake_early=wake_early), flush=True)
+    if not args.lateness_only:  # faster than real time: never --wake-early (it would spin)
         for scale in (20.0, 100.0):
             print(measure(scale, 0, source, robot, 4.0, realtime, affinity), flush=True)
         print(_log_throughput(50_000 if args.quick else 200_000), flush=True)

@@ -30,7 +30,8 @@ from __future__ import annotations
 
 import os
 import threading
-from collections.abc import Iterable
+import time
+from collections.abc import Callable, Iterable
 
 LOOP_PRIORITY = 10  # low among real-time priorities: kernel threads that matter stay above
 HELPER_PRIORITY = 1  # the process's other threads: above every ordinary task, below the loop
@@ -48,6 +49,29 @@ def _realtime(thread_id: int, policy_name: str, priority: int) -> bool:
         return True
     except OSError:
         return False
+
+
+WAKE_EARLY = 0.5e-3  # s before a deadline that `sleep_until` stops sleeping and spins
+
+
+def sleep_until(deadline: float, early: float = WAKE_EARLY,
+                clock: Callable[[], float] = time.perf_counter,
+                sleep: Callable[[float], None] = time.sleep) -> None:
+    """Sleep until `early` s before `deadline` (a `clock` time), then spin to it.
+
+    Why spin: without kernel preemption (PREEMPT_NONE) a woken real-time thread waits for the
+    system call running on its core to end (measured: up to 0.35 ms under load), and a
+    virtual machine's timer fires up to 0.25 ms late. Woken early, the thread is already on
+    its core, in user mode, when the deadline comes, and nothing of the normal class can
+    take it from it. The price is `early` / period of one core (5 % at 100 Hz), so callers
+    pass early=0 faster than real time. The spin holds the interpreter lock: early must stay
+    well below the switch interval (1 ms), which other threads wait before they ask for it.
+    """
+    delay = deadline - clock() - early
+    if delay > 0:
+        sleep(delay)
+    while clock() < deadline:
+        pass
 
 
 def device_interrupts(text: str, cpus: Iterable[int]) -> dict[int, int]:
