@@ -360,7 +360,7 @@ def bare_sleep_loop(period: float = 0.01, ticks: int = 1500, realtime: bool = Tr
             "late_ms_max": round(late[-1] * 1e3, 3)}
 
 
-def main() -> None:
+def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true",
                         help="one short pair with 200 watchers (a smoke test: its verdict is "
@@ -384,7 +384,11 @@ def main() -> None:
     parser.add_argument("--lateness-only", action="store_true",
                         help="only the paired lateness comparison")
     parser.add_argument("--swarm", nargs=3, metavar=("PORT", "N", "S"), help=argparse.SUPPRESS)
-    args = parser.parse_args()
+    return parser
+
+
+def main() -> None:
+    args = make_parser().parse_args()
     if args.swarm:
         swarm(int(args.swarm[0]), int(args.swarm[1]), float(args.swarm[2]))
         return
