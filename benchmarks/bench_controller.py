@@ -3,7 +3,7 @@ at 1-100 × real time, log throughput.
 
     python benchmarks/bench_controller.py [--quick] [--watchers N] [--pairs N] [--window S]
                                           [--no-realtime] [--no-affinity] [--clients-anywhere]
-                                          [--wake-early MS] [--lateness-only]
+                                          [--wake-early MS] [--lateness-only] [--trace]
 
 The loop runs in this process with the ideal arm (the arm's own cost is not measured), the
 checker in its worker process, and the interpreter switch interval the CLI sets (1 ms). Each
@@ -16,7 +16,9 @@ With a core reserved for the loop, the watchers' process keeps to the other core
 the front is), as clients on other machines would; `--clients-anywhere` lets it run on the
 loop's core too (the kernel may then run their system calls there: see runtime/controller/
 sched.py). `--wake-early MS` measures a change proposed for runner.py (not made there):
-the loop woken MS ms before each deadline, spinning to it (sched.sleep_until).
+the loop woken MS ms before each deadline, spinning to it (sched.sleep_until). `--trace`
+(Linux, perf, root) traces one run without watchers and one with and prints where each
+tick's lateness went: timer, waiting for the core (and who had it), the interpreter.
 
 The rule ("1,000 watchers with the loop's lateness where it is with none"), fixed before any
 figure it judges was seen, not to be tuned after:
@@ -54,6 +56,7 @@ import sys
 import tempfile
 import threading
 import time
+from collections import deque
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 sys.path.insert(0, ROOT)
@@ -157,7 +160,7 @@ def _submit_until(ctl, client, source: str, window: float) -> None:
 
 def measure(scale: float, watchers: int, source: str, robot, window: float,
             realtime: bool = True, affinity: bool = True, clients_anywhere: bool = False,
-            wake_early: float = 0.0) -> dict:
+            wake_early: float = 0.0, probe: "WakeTrace | None" = None) -> dict:
     from runtime.controller.app import Controller, Options
     from runtime.controller.client import Client
 
@@ -193,9 +196,13 @@ def measure(scale: float, watchers: int, source: str, robot, window: float,
                 stats = ctl.runner.stats
                 stats.recent.clear()
                 stats.max_late = stats.max_work = 0.0
+                if probe is not None:
+                    probe.start(ctl, proc.pid if proc is not None else None, window)
                 ticks0, wall0 = stats.ticks, time.perf_counter()
                 _submit_until(ctl, client, source, window)
                 ticks, wall = stats.ticks - ticks0, time.perf_counter() - wall0
+                if probe is not None:
+                    probe.stop()
                 summary = stats.summary()
                 status = client.request("status")
             if proc is not None:
@@ -301,6 +308,123 @@ def paired(robot, source: str, watchers: int, pairs: int, window: float,
             **verdict(quiet, busy, watchers)}
 
 
+class _Recorded(deque):
+    """The loop's lateness samples, each with the perf_counter time it was taken at."""
+
+    def __init__(self) -> None:
+        super().__init__(maxlen=4096)
+        self.times: list[tuple[float, float]] = []
+
+    def append(self, late: float) -> None:
+        self.times.append((time.perf_counter(), late))
+        super().append(late)
+
+
+class WakeTrace:
+    """`--trace`: where each tick's lateness went, from perf's scheduler tracepoints (Linux,
+    perf, root): from the deadline to the kernel waking the loop's thread (the timer), from
+    then to the thread being on its processor (what ran there meanwhile: the kernel lets a
+    task finish its system call first, without kernel preemption), and from then to the loop
+    reading the clock (the interpreter, its lock)."""
+
+    EVENTS = ("sched:sched_switch", "sched:sched_waking")
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+        self.result: dict = {}
+
+    def start(self, ctl, swarm_pid: int | None, window: float) -> None:
+        self.ctl, self.swarm = ctl, swarm_pid
+        self.loop, self.front = ctl.runner._thread.native_id, ctl.server.front_pid
+        self.recorded = _Recorded()
+        ctl.runner.stats.recent = self.recorded
+        events = [arg for name in self.EVENTS for arg in ("-e", name)]
+        self.perf = subprocess.Popen(["perf", "record", "-q", "-k", "CLOCK_MONOTONIC", "-a",
+                                      "-o", self.path, *events, "--", "sleep", f"{window:g}"],
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+
+    def stop(self) -> None:
+        _, err = self.perf.communicate()
+        if self.perf.returncode:
+            self.result = {"trace": f"perf failed: {err.decode(errors='replace').strip()[:200]}"}
+            return
+        script = subprocess.run(["perf", "script", "-i", self.path, "-F",
+                                 "comm,tid,cpu,time,event,trace"], capture_output=True, text=True)
+        self.result = self.analyse(script.stdout)
+
+    def _who(self, pid: int, comm: str) -> str:
+        if pid == 0:
+            return "idle"
+        if pid == self.front:
+            return "front"
+        if pid == self.swarm:
+            return "watchers"
+        if os.path.exists(f"/proc/{os.getpid()}/task/{pid}"):
+            return "controller process"
+        return f"other ({comm})"
+
+    def analyse(self, text: str) -> dict:
+        import bisect
+        import re
+        from collections import Counter
+
+        line_re = re.compile(r"\s*(.+?)\s+(\d+)\s+\[(\d+)\]\s+([\d.]+):\s+(\S+):\s*(.*)")
+        loop = f"pid={self.loop} "
+        wakings: list[float] = []
+        switches: list[tuple[float, str]] = []
+        for line in text.splitlines():
+            m = line_re.match(line)
+            if m is None:
+                continue
+            at, name, fields = float(m[4]), m[5], m[6]
+            if name == "sched:sched_waking" and loop in fields:
+                wakings.append(at)
+            elif name == "sched:sched_switch" and f"next_{loop}" in fields:
+                prev = re.search(r"prev_comm=(.*?) prev_pid=(\d+)", fields)
+                switches.append((at, self._who(int(prev[2]), prev[1]) if prev else "?"))
+        wakings.sort()
+        switches.sort()
+        switch_times = [t for t, _ in switches]
+        rows = []
+        for now, late in self.recorded.times:
+            deadline = now - late
+            i = bisect.bisect_right(wakings, now) - 1
+            j = bisect.bisect_right(switch_times, now) - 1
+            if i < 0 or j < 0 or wakings[i] < deadline - 0.002:
+                continue  # it did not sleep before this tick (or the trace missed it)
+            rows.append((late, wakings[i] - deadline, switch_times[j] - wakings[i],
+                         now - switch_times[j], switches[j][1]))
+        if not rows:
+            return {"trace": "no tick matched a wake-up in the trace"}
+
+        def ms(values: list[float]) -> list[float]:
+            values = sorted(values)
+            return [round(values[min(len(values) - 1, int(f * len(values)))] * 1e3, 3)
+                    for f in (0.5, 0.99, 1.0)]
+
+        tail = sorted(rows)[-max(1, len(rows) // 20):]
+        return {"ticks_traced": len(rows),
+                "late_ms_p50_p99_max": ms([r[0] for r in rows]),
+                "deadline_to_waking_ms": ms([r[1] for r in rows]),
+                "waking_to_on_core_ms": ms([r[2] for r in rows]),
+                "on_core_to_tick_ms": ms([r[3] for r in rows]),
+                "ran_before_the_loop": dict(Counter(r[4] for r in rows).most_common(4)),
+                "ran_before_the_latest_5pc": dict(Counter(r[4] for r in tail).most_common(4))}
+
+
+def trace(robot, source: str, watchers: int, window: float, realtime: bool, affinity: bool,
+          clients_anywhere: bool, wake_early: float) -> None:
+    """One run without watchers and one with, each traced (WakeTrace); prints both."""
+    with tempfile.TemporaryDirectory() as tmp:
+        for count in (0, watchers):
+            probe = WakeTrace(os.path.join(tmp, f"perf{count}.data"))
+            result = measure(1.0, count, source, robot, window, realtime, affinity,
+                             clients_anywhere, wake_early, probe)
+            print({"watchers": count, "load_1min": result["load_1min"],
+                   "sched": result["sched"], "core": result["core"], **probe.result},
+                  flush=True)
+
+
 def _log_throughput(rows: int) -> dict:
     from runtime.controller.log import LogWriter, recover
 
@@ -381,6 +505,9 @@ def make_parser() -> argparse.ArgumentParser:
                         help="measure the loop as it would be with the change proposed for "
                              "runner.py: wake MS ms before each deadline and spin to it "
                              "(sched.sleep_until; 0.5 is sched.WAKE_EARLY)")
+    parser.add_argument("--trace", action="store_true",
+                        help="instead: one run without watchers and one with, each traced with "
+                             "perf's scheduler events (Linux, root): where the lateness goes")
     parser.add_argument("--lateness-only", action="store_true",
                         help="only the paired lateness comparison")
     parser.add_argument("--swarm", nargs=3, metavar=("PORT", "N", "S"), help=argparse.SUPPRESS)
@@ -403,6 +530,10 @@ def main() -> None:
     started = time.perf_counter()
     print({"load_average_start": [round(v, 2) for v in os.getloadavg()],
            "cores": os.cpu_count()}, flush=True)
+    if args.trace:
+        trace(robot, source, args.watchers, window, realtime, affinity, args.clients_anywhere,
+              wake_early)
+        return
     ticks = 300 if args.quick else 500
     print(bare_sleep_loop(ticks=ticks, realtime=realtime, affinity=affinity,
                           wake_early=wake_early), flush=True)

@@ -19,8 +19,9 @@ next, not when: a kernel built without preemption of kernel code (PREEMPT_NONE, 
 virtual machines) lets a thread that woke up wait until the task on its core leaves the
 kernel. With 1,000 watchers the front spends much of its time there (socket writes, the
 loopback's receive processing, epoll over a thousand sockets), and the loop, woken on the
-same core, waited up to 0.35 ms for a system call to end (measured with perf's sched
-tracepoints). So the loop's thread gets one core (the one taking the fewest device
+same core, waited for its system calls to end: p99 0.30 ms, max 0.39 ms from waking to
+running, against 0.04 / 0.05 ms without watchers (`benchmarks/bench_controller.py --trace
+--no-affinity`; with its own core 0.03 ms at p99). So the loop's thread gets one core (the one taking the fewest device
 interrupts), and the front and the process's other threads get the others. Clients, and any
 other process, still may run on the loop's core: only an isolated core (isolcpus, a cpuset)
 keeps them away, which is the machine's configuration, not the controller's.
@@ -60,8 +61,8 @@ def sleep_until(deadline: float, early: float = WAKE_EARLY,
     """Sleep until `early` s before `deadline` (a `clock` time), then spin to it.
 
     Why spin: without kernel preemption (PREEMPT_NONE) a woken real-time thread waits for the
-    system call running on its core to end (measured: up to 0.35 ms under load), and a
-    virtual machine's timer fires up to 0.25 ms late. Woken early, the thread is already on
+    system call running on its core to end, and a virtual machine's timer fires late, each by
+    up to a few tenths of a millisecond under load (`bench_controller.py --trace`). Woken early, the thread is already on
     its core, in user mode, when the deadline comes, and nothing of the normal class can
     take it from it. The price is `early` / period of one core (5 % at 100 Hz), so callers
     pass early=0 faster than real time. The spin holds the interpreter lock: early must stay
