@@ -15,8 +15,9 @@ SCHED_FIFO is not permitted; `--no-affinity` leaves every thread free to run on 
 With a core reserved for the loop, the watchers' process keeps to the other cores (where
 the front is), as clients on other machines would; `--clients-anywhere` lets it run on the
 loop's core too (the kernel may then run their system calls there: see runtime/controller/
-sched.py). `--wake-early MS` measures a change proposed for runner.py (not made there):
-the loop woken MS ms before each deadline, spinning to it (sched.sleep_until). `--trace`
+sched.py). `--wake-early MS` sets how long before each deadline the loop wakes and spins
+(sched.sleep_until; the controller's own is sched.WAKE_EARLY, 0.5 ms at 1 ×; 0 sleeps to the
+deadline, as the loop did before). `--trace`
 (Linux, perf, root) traces one run without watchers and one with and prints where each
 tick's lateness went: timer, waiting for the core (and who had it), the interpreter.
 
@@ -114,32 +115,6 @@ def swarm(port: int, count: int, seconds: float) -> None:
         s.close()
 
 
-def _loop_waking_early(runner, early: float) -> None:
-    """runtime/controller/runner.py's Runner._loop with one change proposed for it: the sleep
-    to the next deadline is sched.sleep_until (wake `early` s before it, spin to it). Only for
-    `--wake-early`; the controller itself runs Runner._loop as it is."""
-    from runtime.controller import runner as loop_module
-    from runtime.controller.sched import sleep_until
-
-    period_wall = runner.period / runner.time_scale
-    deadline = time.perf_counter()
-    while not runner._stopping.is_set():
-        now = time.perf_counter()
-        late = now - deadline
-        if late > loop_module.RESYNC:
-            runner.stats.resyncs += 1
-            deadline = now
-            late = 0.0
-        runner.stats.recent.append(max(late, 0.0))
-        runner.stats.max_late = max(runner.stats.max_late, late)
-        runner._tick()
-        runner.stats.ticks += 1
-        runner.stats.max_work = max(runner.stats.max_work, time.perf_counter() - now)
-        deadline += period_wall
-        runner.next_deadline = deadline
-        sleep_until(deadline, early)
-
-
 def _status(ctl) -> dict:
     from runtime.controller.client import Client
 
@@ -169,8 +144,7 @@ def measure(scale: float, watchers: int, source: str, robot, window: float,
         ctl = Controller(robot, Options(db=os.path.join(tmp, "b.db"), time_scale=scale,
                                         arm="ideal", max_connections=watchers + 64,
                                         realtime=realtime, affinity=affinity))
-        if wake_early:
-            ctl.runner._loop = lambda: _loop_waking_early(ctl.runner, wake_early)
+        ctl.runner.wake_early = wake_early if scale <= 1.0 else 0.0
         ctl.start()
         gc.freeze()  # as the CLI does: startup objects are never scanned again
         proc = None
@@ -501,10 +475,10 @@ def make_parser() -> argparse.ArgumentParser:
     parser.add_argument("--clients-anywhere", action="store_true",
                         help="let the watchers' process run on the loop's core too (by default "
                              "it keeps to the front's cores, as clients on other machines do)")
-    parser.add_argument("--wake-early", type=float, default=0.0, metavar="MS",
-                        help="measure the loop as it would be with the change proposed for "
-                             "runner.py: wake MS ms before each deadline and spin to it "
-                             "(sched.sleep_until; 0.5 is sched.WAKE_EARLY)")
+    parser.add_argument("--wake-early", type=float, default=None, metavar="MS",
+                        help="wake the loop MS ms before each deadline and spin to it "
+                             "(sched.sleep_until; default: the controller's, sched.WAKE_EARLY "
+                             "= 0.5 ms at 1 x; 0: sleep to the deadline)")
     parser.add_argument("--trace", action="store_true",
                         help="instead: one run without watchers and one with, each traced with "
                              "perf's scheduler events (Linux, root): where the lateness goes")
@@ -526,7 +500,9 @@ def main() -> None:
     source = open(os.path.join(ROOT, "examples", "pick_and_place.robot")).read()  # 24.1 s
     window = 3.0 if args.quick else args.window
     realtime, affinity = not args.no_realtime, not args.no_affinity
-    wake_early = args.wake_early / 1e3
+    from runtime.controller import sched as controller_sched
+
+    wake_early = controller_sched.WAKE_EARLY if args.wake_early is None else args.wake_early / 1e3
     started = time.perf_counter()
     print({"load_average_start": [round(v, 2) for v in os.getloadavg()],
            "cores": os.cpu_count()}, flush=True)
@@ -543,7 +519,7 @@ def main() -> None:
                  args.clients_anywhere, wake_early), flush=True)
     print(bare_sleep_loop(ticks=ticks, realtime=realtime, affinity=affinity,
                           wake_early=wake_early), flush=True)
-    if not args.lateness_only:  # faster than real time: never --wake-early (it would spin)
+    if not args.lateness_only:  # faster than real time the loop never spins (measure())
         for scale in (20.0, 100.0):
             print(measure(scale, 0, source, robot, 4.0, realtime, affinity), flush=True)
         print(_log_throughput(50_000 if args.quick else 200_000), flush=True)

@@ -69,6 +69,10 @@ def register(subparsers) -> None:
     ctl.add_argument("--no-realtime", action="store_true",
                      help="leave the control loop in the normal scheduling class (by default, "
                           "at time scale 1 or slower, it asks for SCHED_FIFO where permitted)")
+    ctl.add_argument("--no-affinity", action="store_true",
+                     help="let the control loop's thread run on any core (by default, at 1 x or "
+                          "slower on 2 or more cores, it keeps one core and the rest of the "
+                          "controller the others)")
     ctl.set_defaults(func=controller_handler)
 
     send = subparsers.add_parser("send", help="submit a script to the controller",
@@ -196,7 +200,8 @@ def controller_handler(args) -> int:
     _raise_file_limit(args.max_connections)
     options = Options(args.host, args.port, db, args.time_scale, args.link_loss, args.arm,
                       args.heartbeat, token=token, read_token=read_only,
-                      max_connections=args.max_connections, realtime=not args.no_realtime)
+                      max_connections=args.max_connections, realtime=not args.no_realtime,
+                      affinity=not args.no_affinity)
     sys.setswitchinterval(0.001)  # the loop gets the GIL back within 1 ms, not 5
     try:
         controller = Controller(robot, options)

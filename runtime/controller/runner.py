@@ -21,7 +21,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from . import scaling
+from . import scaling, sched
 from .io import HorizonPoint, OutputPoint, ReadPoint, WaitPoint, channels_on, describe
 from .live import Answer, Decision, Start
 from .trajectory import Trajectory
@@ -160,6 +160,10 @@ class Runner:
         self.outputs: dict[int, bool] = {}  # digital outputs as programs set them
         self.actual = arm.reset(tuple(self.hold_q), self.hold_gripper)
         self.idle_every = max(1, round(IDLE_WALL_PERIOD * self.time_scale / self.period))
+        # at real time the thread wakes this long before each deadline and spins to it, so the
+        # kernel's wake-up and the core's system calls do not make it late (sched.sleep_until);
+        # faster than real time (a simulation) it sleeps to the deadline
+        self.wake_early = sched.WAKE_EARLY if self.time_scale <= 1.0 else 0.0
         self.tick = 0
         self.next_deadline = float("inf")  # perf_counter time of the next tick (for yielding)
         self.snapshot: dict = {}
@@ -226,6 +230,7 @@ class Runner:
 
     def _loop(self) -> None:
         period_wall = self.period / self.time_scale
+        early = self.wake_early
         deadline = time.perf_counter()
         while not self._stopping.is_set():
             now = time.perf_counter()
@@ -241,9 +246,7 @@ class Runner:
             self.stats.max_work = max(self.stats.max_work, time.perf_counter() - now)
             deadline += period_wall
             self.next_deadline = deadline
-            delay = deadline - time.perf_counter()
-            if delay > 0:
-                time.sleep(delay)
+            sched.sleep_until(deadline, early)
 
     def _tick(self) -> None:
         self._drain_commands()

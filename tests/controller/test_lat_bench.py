@@ -89,7 +89,7 @@ def test_the_options_that_choose_what_is_measured():
     args = bench.make_parser().parse_args([])
     assert (args.pairs, args.watchers, args.no_realtime, args.no_affinity,
             args.clients_anywhere, args.wake_early) == (bench.MIN_PAIRS, 1000, False, False,
-                                                        False, 0.0)
+                                                        False, None)
     args = bench.make_parser().parse_args(["--no-realtime", "--no-affinity", "--clients-anywhere",
                                            "--wake-early", "0.5", "--pairs", "7"])
     assert (args.no_realtime, args.no_affinity, args.clients_anywhere, args.wake_early,
