@@ -68,7 +68,34 @@ def _lark() -> Lark:
     Only its tables and lexer are shared: the AST is built by callbacks bound to one
     `_Context` per file name (`_callbacks`), so no parse changes anything another sees."""
     grammar = resources.files(__package__).joinpath("grammar.lark").read_text(encoding="utf-8")
-    return Lark(grammar, parser="lalr", maybe_placeholders=True, transformer=_ToAst(_Context("", True)))
+    return Lark(grammar, parser="lalr", maybe_placeholders=True, transformer=_ToAst(_Context("", True)),
+                cache=_table_cache(grammar))
+
+
+def _table_cache(grammar: str) -> str | bool:
+    """Where Lark keeps the analysed grammar between processes (building the LALR tables is
+    most of a short check's time; loading them is a tenth of it), or False for no cache.
+
+    A file per grammar, Lark and Python version, in the user's own cache folder (created
+    private: Lark reads it with pickle, so it must not be in a folder others can write). Lark
+    checks the grammar's hash stored in the file and rebuilds (and rewrites) it when it does
+    not match or cannot be read, so a stale, half-written or corrupt file costs one rebuild."""
+    import hashlib
+    import os
+    import sys
+
+    from lark import __version__ as lark_version
+
+    home = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    folder = os.path.join(home, "robolang")
+    key = hashlib.sha256(f"{grammar}\0{lark_version}\0{sys.version_info[:2]}".encode()).hexdigest()[:16]
+    try:
+        os.makedirs(folder, mode=0o700, exist_ok=True)
+        if os.stat(folder).st_uid != os.getuid():
+            return False  # not ours: never unpickle what someone else may have written
+    except (OSError, AttributeError):  # read-only home, no getuid (Windows): build each time
+        return False
+    return os.path.join(folder, f"grammar-{key}.lark")
 
 
 @functools.lru_cache(maxsize=64)

@@ -52,10 +52,29 @@ def _format_option(parser: argparse.ArgumentParser) -> None:
                         help="how to print diagnostics (default: human)")
 
 
+def collect_young_only() -> None:
+    """Set this process's cyclic garbage collector for one batch check, which allocates millions
+    of small objects (AST, IR, steps, diagnostics) that all live until it ends and make no
+    cycles worth collecting: a full collection rescans them all, again and again as they grow
+    (a sixth of a 10,000-line check). What is loaded so far is frozen (never scanned again) and
+    only young objects are collected, rarely, so short-lived cycles are still reclaimed.
+
+    For one-shot commands only: a long-running process (the editor server) keeps the default."""
+    import gc
+
+    gc.freeze()
+    gc.set_threshold(YOUNG_THRESHOLD, 20, 1000)  # a full collection after 1000 middle ones: never
+
+
+#: Allocations between two young collections (Python's default is 700).
+YOUNG_THRESHOLD = 50_000
+
+
 def check_handler(args) -> int:
     from lang.render import render, summary_line
     from runtime.motion.check import check_file
 
+    collect_young_only()
     robot = robot_or_report(args)
     if robot is None:
         return EXIT_USAGE
@@ -83,6 +102,7 @@ def compile_handler(args) -> int:
     from lang.render import render
     from runtime.motion.check import check_file
 
+    collect_young_only()
     robot = robot_or_report(args)
     if robot is None:
         return EXIT_USAGE
