@@ -11,7 +11,7 @@ from __future__ import annotations
 import functools
 import unicodedata
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, Callable
 from importlib import resources
 
 from lark import Lark, Token
@@ -19,6 +19,7 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedTok
 
 from . import ast
 from .diagnostics import Diagnostic, Label, error
+from .lalr import Conf, State, list_callbacks
 from .source import SourceFile, Span, fast_constructor, make_span
 from .suggest import closest, did_you_mean
 
@@ -66,7 +67,7 @@ def _lark() -> Lark:
     """The parser, built on first use (not at import) and then shared by the whole process.
 
     Only its tables and lexer are shared: the AST is built by callbacks bound to one
-    `_Context` per file name (`_callbacks`), so no parse changes anything another sees."""
+    `_Context` per file name (`_conf`), so no parse changes anything another sees."""
     grammar = resources.files(__package__).joinpath("grammar.lark").read_text(encoding="utf-8")
     return Lark(grammar, parser="lalr", maybe_placeholders=True, transformer=_ToAst(_Context("", True)),
                 cache=_table_cache(grammar))
@@ -99,54 +100,44 @@ def _table_cache(grammar: str) -> str | bool:
 
 
 @functools.lru_cache(maxsize=64)
-def _callbacks(file: str, plus: bool) -> dict:
-    """Lark's rule callbacks, rebound to an immutable `_ToAst(_Context(file, plus))`.
+def _conf(file: str, plus: bool) -> Conf:
+    """The compiled parse steps with callbacks bound to an immutable `_ToAst(_Context(file,
+    plus))` (see lang/lalr.py), cached: the editor re-parses one file name over and over.
 
-    Lark wraps a method in a child filter (for inlined rules) or calls it directly; the wrappers
-    are copied with the new method, so the result is what Lark would build for that transformer,
-    at a fraction of the cost (cached: the editor re-parses one file name over and over)."""
-    import copy
-
+    Only the shared parser's tables are used, never its own callbacks (which are bound to the
+    prototype transformer); nothing here changes anything another parse sees."""
     lark = _lark()
-    proto_callbacks = lark.parser.parser.parser.callbacks
     builder = _ToAst(_Context(file, plus))
-    out = {}
-    for rule, callback in proto_callbacks.items():
-        target = getattr(callback, "node_builder", callback)
-        owner = getattr(target, "__self__", None)
-        if owner is None or owner.__class__ is not _ToAst:
-            out[rule] = callback
-            continue
-        rebound = getattr(builder, target.__name__)
-        if target is callback:
-            out[rule] = rebound
-        else:
-            wrapper = copy.copy(callback)
-            wrapper.node_builder = rebound
-            out[rule] = wrapper
-    return out
+
+    def rebind(method):
+        return getattr(builder, method.__name__) if method.__self__.__class__ is _ToAst else method
+
+    tables = lark.parser.parser.parser.parse_table
+    return Conf(tables, list_callbacks(lark.parser.parser.parser.callbacks, rebind), "start")
 
 
 def parse(source: SourceFile) -> tuple[ast.Module | None, list[Diagnostic]]:
     """Parse one file. Returns the module (None if there were syntax errors) and diagnostics.
 
     Safe to call from several threads at once: nothing shared is changed by a parse."""
-    return _parse(_lark(), source, _callbacks(source.name, "+" in source.text))
+    return _parse(_lark(), source, _conf(source.name, "+" in source.text))
 
 
-def _parse(lark: Lark, source: SourceFile, callbacks: dict
+def _parse(lark: Lark, source: SourceFile, conf: Conf, state: Callable[..., Any] = State
            ) -> tuple[ast.Module | None, list[Diagnostic]]:
+    """`parse` with the given configuration; `state(conf, lexer)` makes the parser state
+    (tests pass Lark's own, with Lark's callbacks, as the reference for lang.lalr's)."""
     from lark.parsers.lalr_parser import _Parser
 
     text = source.text
     work = text.replace(POISON, "?").replace(POISON_BLOCK, "?") + "\n"
     diagnostics: list[Diagnostic] = []
     frontend = lark.parser
-    tables = frontend.parser.parser.parse_table
+    driver = _Parser(conf.parse_table, conf.callbacks)  # its loop, fed through lalr.State
     while True:
         try:
             lexer: Any = frontend._make_lexer_thread(work)  # a LexerThread for text input
-            module = _Parser(tables, callbacks).parse(lexer, "start")
+            module = driver.parse_from_state(state(conf, lexer))
         except UnexpectedInput as exc:
             diagnostics.append(_syntax_diagnostic(exc, source, work))
             if len(diagnostics) >= MAX_SYNTAX_ERRORS:

@@ -140,20 +140,39 @@ def test_one_parser_per_process_with_embedded_transformer():
     assert not lark.options.propagate_positions
 
 
+def _builders(conf) -> dict:
+    """The _ToAst objects the compiled steps' callbacks call (bound directly or in a closure)."""
+    from lang.lalr import Reduction
+
+    found = {}
+    for row in conf.steps.values():
+        for step in row.values():
+            if not isinstance(step, Reduction) or step.callback is None:
+                continue
+            cells = [c.cell_contents for c in getattr(step.callback, "__closure__", None) or ()]
+            for f in [step.callback] + cells:
+                owner = getattr(f, "__self__", None)
+                if owner.__class__ is parser._ToAst:
+                    found[id(owner)] = owner
+    return found
+
+
 def test_each_parse_builds_its_tree_with_its_own_immutable_callbacks():
     """Issue 12: no transformer is shared and mutated under a lock. The callbacks of a parse
     are bound to a frozen context for its file name; the shared parser's own are never used."""
     import dataclasses as dc
 
-    a = parser._callbacks("a.robot", True)
-    b = parser._callbacks("b.robot", True)
-    assert a is not b
-    bound = [getattr(c, "node_builder", c) for c in a.values()]
-    owners = {id(m.__self__) for m in bound if getattr(m, "__self__", None).__class__ is parser._ToAst}
+    a = parser._conf("a.robot", True)
+    b = parser._conf("b.robot", True)
+    assert a is not b and a.steps is not b.steps
+    owners = _builders(a)
     assert len(owners) == 1  # one builder object for the whole parse
-    builder = next(m.__self__ for m in bound if getattr(m, "__self__", None).__class__ is parser._ToAst)
+    builder = next(iter(owners.values()))
     assert builder.file == "a.robot"
     assert not hasattr(builder, "lock")
+    prototype = parser._lark().parser.parser.parser.callbacks
+    assert all(id(getattr(c, "node_builder", c).__self__) not in owners for c in prototype.values()
+               if hasattr(getattr(c, "node_builder", c), "__self__"))
     with pytest.raises(dc.FrozenInstanceError):
         parser._Context("x", True).file = "y"  # type: ignore[misc]
     module, _ = parser.parse(SourceFile.from_text("b.robot", "MOVEJ 1, 2, 3, 4, 5\n"))
