@@ -1,16 +1,19 @@
 """Checker speed on a generated 10,000-line script, and `robolang check` from a cold start.
 
-Run: python benchmarks/bench_check.py [--lines N]
+Run: python benchmarks/bench_check.py [--lines N] [--phases]
 Goals (issue 3): parsing at no less than 0.9 times bare Lark LALR on the same text; the full
 check including reachability of every target under 1 s; `robolang check` on a small script
 under 0.5 s wall from a cold start. Best of several repeats (the machine is shared and noisy).
 Then issue 11's hostile cases, one fresh process each (`--case NAME` runs one): time of one full
 check (parser built on first use included) and the process's peak resident memory.
+`--phases` instead prints where one `robolang check` of the generated program spends its CPU time
+(issue 17: what stands between it and 1.5 s), phase by phase.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import random
 import subprocess
 import sys
@@ -113,9 +116,13 @@ def main() -> None:
     parser.add_argument("--lines", type=int, default=10_000)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--case", choices=sorted(HOSTILE), help="run one hostile case only")
+    parser.add_argument("--phases", action="store_true", help="CPU time per phase of one check")
     args = parser.parse_args()
     if args.case:
         hostile_case(args.case)
+        return
+    if args.phases:  # before anything else is imported: the imports are a phase
+        phase_times(args.lines)
         return
 
     from importlib import resources
@@ -198,8 +205,74 @@ HOSTILE = {"chain": "18,000-procedure call chain, full check (recursion check, E
            "blank": "4 MiB of blank lines, full check"}
 
 
+#: (module, function, phase): the functions `phases` times, inclusive CPU time; indented
+#: phases are parts of the phase above them.
+PHASES = (("runtime.motion.check", "compile_file", "language (read, parse, resolve, run, types)"),
+          ("lang.parser", "_lark", "  parser tables (cached)"),
+          ("lang.parser", "_parse", "  parse (Lark LALR + AST)"),
+          ("lang.compiler", "explore", "  interpreter + input stories (lang.explore)"),
+          ("runtime.motion.targets", "resolve_motion", "motion walk (runtime.motion.targets)"),
+          ("runtime.motion.targets", "_Walker.solve", "  target IK (kinematics Arm.solve)"),
+          ("runtime.motion.targets", "follow", "  path IK (runtime.motion.follow.follow)"),
+          ("runtime.motion.targets", "finish_pending", "  path jump test + residual (follow.finish_pending)"),
+          ("runtime.motion.planner", "build_plan", "plan (runtime.motion.planner)"),
+          ("runtime.motion.planner", "plan_path_timings", "  path time scaling (path_timing)"),
+          ("runtime.motion.planner", "path_derivatives", "  path derivatives (gradients)"),
+          ("runtime.motion.planner", "joint_motion", "  MOVEJ profiles (profiles.plan_joint_move)"))
+
+
+def phase_times(lines: int) -> None:
+    """One `robolang check` of generate(lines) in this process, as the CLI runs it (its collector
+    settings), with each function of PHASES wrapped to add up its CPU time."""
+    import functools
+    import importlib
+    import tempfile
+
+    start = time.process_time()
+    from kinematics import default_robot
+    from lang.render import render, summary_line
+    from runtime.cli.check_cmd import collect_young_only
+    from runtime.motion import check, planner, targets  # noqa: F401  (imported as the CLI would)
+
+    imports = time.process_time() - start
+    collect_young_only()
+    spent = {label: 0.0 for _, _, label in PHASES}
+    for module_name, name, label in PHASES:
+        owner: object = importlib.import_module(module_name)
+        *path, attr = name.split(".")
+        for part in path:
+            owner = getattr(owner, part)
+        original = getattr(owner, attr)
+
+        def timed(*a, _f=original, _label=label, **k):
+            t = time.process_time()
+            try:
+                return _f(*a, **k)
+            finally:
+                spent[_label] += time.process_time() - t
+        setattr(owner, attr, functools.wraps(original)(timed))
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "gen.robot"
+        path.write_text(generate(lines), encoding="utf-8")
+        t = time.process_time()
+        result = check.check_file(str(path), default_robot())
+        checked = time.process_time() - t
+        t = time.process_time()
+        render(result.diagnostics, result.sources, format="human") + summary_line(result.diagnostics, 1)
+        rendered = time.process_time() - t
+    total = imports + checked + rendered
+    print(f"`robolang check` of generate({lines:,}), CPU time per phase (inclusive; this process, "
+          f"load {os.getloadavg()[0]:.2f}):")
+    print(f"  {'imports':52s} {imports * 1000:7.0f} ms {imports / total:5.0%}")
+    for _, _, label in PHASES:
+        print(f"  {label:52s} {spent[label] * 1000:7.0f} ms {spent[label] / total:5.0%}")
+    print(f"  {'render diagnostics':52s} {rendered * 1000:7.0f} ms {rendered / total:5.0%}")
+    print(f"  {'total (without interpreter start)':52s} {total * 1000:7.0f} ms")
+
+
 def hostile_case(case: str) -> None:
     import resource
+
 
     from kinematics import default_robot
     from runtime.motion.check import check_source as full_check

@@ -165,10 +165,24 @@ class _PathWork:
     problem: PathTimingProblem
 
 
-def _path_scale(followed: FollowedPath) -> float | None:
-    """The path parameter's length scale, or None for a zero-length move (nothing to time)."""
-    scale = max(followed.path.length, ROTATION_LENGTH * followed.path.angle)
+def _path_scale(followed: FollowedPath, angle: float) -> float | None:
+    """The path parameter's length scale, or None for a zero-length move (nothing to time);
+    `angle` is the path's turn, `followed.path.angle` (see `_path_angles`)."""
+    scale = max(followed.path.length, ROTATION_LENGTH * angle)
     return None if scale < ZERO_PATH else scale
+
+
+def _path_angles(paths: Sequence[FollowedPath]) -> list[float]:
+    """`path.angle` of every path (the turn from its start frame to its end frame) in one
+    numpy step: `rotation_angles` sums the same products in the same order for one matrix
+    pair or many, so these are the same floats."""
+    from kinematics.orientation import rotation_angles
+
+    if not paths:
+        return []
+    starts = np.array([f.path.start_rotation for f in paths])
+    ends = np.array([f.path.end_rotation for f in paths])
+    return rotation_angles(starts, ends).tolist()
 
 
 def _path_work(robot: RobotModel, followed: FollowedPath, tool_speed: float, scale: float,
@@ -210,11 +224,9 @@ def _time_paths(steps: Sequence[Step], robot: RobotModel, solver: Solver,
     same = {i: first.setdefault((id(step.path), _requested_speed(step, robot)), i)
             for i, step in enumerate(steps)
             if isinstance(step.instruction, (ir.MoveS, ir.MoveC)) and i not in skip}
-    scales: dict[int, float | None] = {}
-    for i in set(same.values()):
-        followed = steps[i].path
-        assert followed is not None  # a checked MOVES/MOVEC has its path
-        scales[i] = _path_scale(followed)
+    firsts = list(set(same.values()))
+    angles = _path_angles([_path(steps[i]) for i in firsts])
+    scales = {i: _path_scale(_path(steps[i]), angle) for i, angle in zip(firsts, angles)}
     timed = [(i, scale) for i, scale in scales.items() if scale is not None]
     grids = [_path(steps[i]).u * scale for i, scale in timed]
     dq, d2q = path_derivatives([_path(steps[i]).joints for i, _ in timed], grids)
