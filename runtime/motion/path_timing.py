@@ -583,12 +583,13 @@ def _passes_batch(stages: list[_Stages]) -> list[tuple[np.ndarray, np.ndarray, n
     grows = [goff[:k + 1] + p for p, k in enumerate(K.tolist())]
     code = ordered[0].code
     inf = math.inf
+    # packed row r holds row source[r] of the paths' rows concatenated: a gather per field
+    # (several times faster than scattering the concatenation to `rows`; the same values)
+    source = np.empty(int(off[-1]), dtype=np.intp)
+    source[rows] = np.arange(rows.size)
 
     def packed(field: str) -> np.ndarray:
-        parts = [getattr(st, field) for st in ordered]
-        out = np.empty((int(off[-1]),) + parts[0].shape[1:], dtype=parts[0].dtype)
-        out[rows] = np.concatenate(parts)
-        return out
+        return np.take(np.concatenate([getattr(st, field) for st in ordered]), source, axis=0)
 
     A, B, G, H = packed("dyn_A"), packed("dyn_B"), packed("fw_G"), packed("fw_H")
     xs, xs_code, ds = packed("xs"), packed("xs_code"), packed("ds")
