@@ -434,14 +434,9 @@ def _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap) -> _Stages:
     sgn = np.where(al < 0.0, -1.0, 1.0)
     al, be = al * sgn, be * sgn  # now al >= 0: upper row (al, be, ga), lower row (-al, -be, ga)
 
-    # Lower rows additionally include x_{i+1} >= 0:  -2Δ u - x <= 0  (al = 2Δ, be = 1, ga = 0).
-    lo_al = np.concatenate([al, two_ds], axis=1)
-    lo_be = np.concatenate([be, np.ones((K, 1))], axis=1)
-    lo_ga = np.concatenate([ga, np.zeros((K, 1))], axis=1)
-
     # Static x bound: every (lower j, upper l) pair gives c x <= d with
     # c = al_j be_l - al_l be_j,  d = ga_j al_l + ga_l al_j  (d >= 0 because (0, 0) is feasible).
-    pair_min, jl = _tightest_pairs(al, be, ga, lo_al, lo_be, lo_ga)
+    pair_min, jl = _pair_bounds(al, be, ga, two_ds, xv)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         # Lines with α = 0 are plain x bounds: |β| x <= γ.
         direct = np.where((al == 0.0) & (be != 0.0), ga / np.abs(be), np.inf)
@@ -477,6 +472,36 @@ def _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap) -> _Stages:
 
 # Stage rows per block of the pairwise bound: its (rows, m + 1, m) temporaries stay in cache.
 PAIR_BLOCK = 1024
+# Relative slack on the floor of the pairwise bounds (`_pair_bounds`): far above their rounding
+# (a few units in the last place), far below anything that changes which bound binds.
+PAIR_FLOOR_SLACK = 1e-9
+
+
+def _pair_bounds(al, be, ga, two_ds, xv) -> tuple[np.ndarray, np.ndarray]:
+    """`_tightest_pairs` where it can matter: for the stages whose velocity ceiling `xv` it may
+    undercut (elsewhere inf and 0, which lose to `xv` as the true values do).
+
+    No pair bound lies below the floor min_j γ_j / |β_j|: with α >= 0 and γ >= 0,
+    c = α_j β_l - α_l β_j <= α_j |β_l| + α_l |β_j|, and d = γ_j α_l + γ_l α_j is at least the floor
+    times that (each γ is at least the floor times its |β|); the x_{i+1} >= 0 row's pairs have
+    c = 2Δ β_l - α_l <= 2Δ |β_l| and d = 2Δ γ_l. Along a path the velocity ceiling binds almost
+    everywhere (in a 10,000-line program's 230,000 stages a pair bound is below it at 29, its floor
+    at 195), so the O(m²) pairs are computed for a few stages only; their rounding is within
+    `PAIR_FLOOR_SLACK` of the floor, so no stage where a pair binds is left out."""
+    K = al.shape[0]
+    with np.errstate(divide="ignore", over="ignore"):
+        floor = np.min(np.where(be != 0.0, ga / np.abs(be), np.inf), axis=1)
+    rows = np.flatnonzero(floor * (1.0 - PAIR_FLOOR_SLACK) < xv)
+    pair_min = np.full(K, np.inf)
+    jl = np.zeros(K, dtype=np.intp)
+    if rows.size:
+        a, b, g, t = al[rows], be[rows], ga[rows], two_ds[rows]
+        # lower rows are the upper ones plus x_{i+1} >= 0:  -2Δ u - x <= 0  (α = 2Δ, β = 1, γ = 0)
+        lo_al = np.concatenate([a, t], axis=1)
+        lo_be = np.concatenate([b, np.ones((rows.size, 1))], axis=1)
+        lo_ga = np.concatenate([g, np.zeros((rows.size, 1))], axis=1)
+        pair_min[rows], jl[rows] = _tightest_pairs(a, b, g, lo_al, lo_be, lo_ga)
+    return pair_min, jl
 
 
 def _tightest_pairs(al, be, ga, lo_al, lo_be, lo_ga) -> tuple[np.ndarray, np.ndarray]:

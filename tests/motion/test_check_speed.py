@@ -44,3 +44,42 @@ def test_batched_path_angles_are_each_paths_own_angle(pairs):
 
 def test_no_paths_no_angles():
     assert _path_angles([]) == []
+
+
+def _stage_lines(seed: int, rows: int, m: int, curvature: float):
+    """Stage constraint lines as `_stage_rows` makes them: α >= 0 (some exactly 0), β of both
+    signs (some 0, large where the path curves hard), γ > 0, and 2Δ."""
+    rng = np.random.default_rng(seed)
+    al = np.abs(rng.normal(size=(rows, m))) * 10.0 ** rng.uniform(-3, 1, size=(rows, 1))
+    al[rng.random((rows, m)) < 0.1] = 0.0
+    be = rng.normal(size=(rows, m)) * curvature * 10.0 ** rng.uniform(-2, 2, size=(rows, 1))
+    be[rng.random((rows, m)) < 0.1] = 0.0
+    ga = np.abs(rng.normal(size=(rows, m))) + 0.05
+    ga[:, m // 2:2 * (m // 2)] = ga[:, :m // 2]  # the same limit at both ends of a stage, as in the planner
+    two_ds = np.full((rows, 1), 2.0 * 10.0 ** rng.uniform(-4, -2))
+    xv = 10.0 ** rng.uniform(-3, 2, size=rows)
+    return al, be, ga, two_ds, xv
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 300), st.sampled_from([4, 10, 11]),
+       st.sampled_from([1e-3, 1.0, 1e3]))
+def test_pair_bounds_left_out_only_where_they_cannot_bind(seed, rows, m, curvature):
+    """`_pair_bounds` computes the pairs only where their floor is below the velocity ceiling:
+    wherever a pair bound is below the ceiling it gives the same value and pair as all pairs;
+    elsewhere it gives inf, and the true bound is not below the ceiling either."""
+    from runtime.motion.path_timing import _pair_bounds, _tightest_pairs
+
+    al, be, ga, two_ds, xv = _stage_lines(seed, rows, m, curvature)
+    full, full_jl = _tightest_pairs(al, be, ga, np.concatenate([al, two_ds], axis=1),
+                                    np.concatenate([be, np.ones((rows, 1))], axis=1),
+                                    np.concatenate([ga, np.zeros((rows, 1))], axis=1))
+    pruned, pruned_jl = _pair_bounds(al, be, ga, two_ds, xv)
+    binds = full < xv
+    assert np.array_equal(pruned[binds], full[binds]) and np.array_equal(pruned_jl[binds], full_jl[binds])
+    computed = np.isfinite(pruned)
+    assert np.array_equal(pruned[computed], full[computed])
+    assert np.all(~(full[~computed] < xv[~computed]))
+    with np.errstate(divide="ignore"):  # the floor itself is never undercut
+        floor = np.min(np.where(be != 0.0, ga / np.abs(be), np.inf), axis=1)
+    assert np.all(~(full < floor * (1.0 - 1e-12)))
