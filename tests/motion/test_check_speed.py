@@ -10,8 +10,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
+import runtime.motion.path_timing as pt
 from kinematics import cartesian_path
 from runtime.motion.planner import _path_angles
+from test_path_timing_batch import assert_same, random_problem
 
 ROTATIONS = st.integers(0, 2**32 - 1).map(lambda seed: Rotation.random(random_state=seed).as_matrix())
 
@@ -68,13 +70,11 @@ def test_pair_bounds_left_out_only_where_they_cannot_bind(seed, rows, m, curvatu
     """`_pair_bounds` computes the pairs only where their floor is below the velocity ceiling:
     wherever a pair bound is below the ceiling it gives the same value and pair as all pairs;
     elsewhere it gives inf, and the true bound is not below the ceiling either."""
-    from runtime.motion.path_timing import _pair_bounds, _tightest_pairs
-
     al, be, ga, two_ds, xv = _stage_lines(seed, rows, m, curvature)
-    full, full_jl = _tightest_pairs(al, be, ga, np.concatenate([al, two_ds], axis=1),
+    full, full_jl = pt._tightest_pairs(al, be, ga, np.concatenate([al, two_ds], axis=1),
                                     np.concatenate([be, np.ones((rows, 1))], axis=1),
                                     np.concatenate([ga, np.zeros((rows, 1))], axis=1))
-    pruned, pruned_jl = _pair_bounds(al, be, ga, two_ds, xv)
+    pruned, pruned_jl = pt._pair_bounds(al, be, ga, two_ds, xv)
     binds = full < xv
     assert np.array_equal(pruned[binds], full[binds]) and np.array_equal(pruned_jl[binds], full_jl[binds])
     computed = np.isfinite(pruned)
@@ -83,3 +83,28 @@ def test_pair_bounds_left_out_only_where_they_cannot_bind(seed, rows, m, curvatu
     with np.errstate(divide="ignore"):  # the floor itself is never undercut
         floor = np.min(np.where(be != 0.0, ga / np.abs(be), np.inf), axis=1)
     assert np.all(~(full < floor * (1.0 - 1e-12)))
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.integers(1, 150), min_size=1, max_size=10), st.integers(0, 2**31),
+       st.sampled_from([0.05, 0.3, 1e6]), st.sampled_from([None, 0.5]))
+def test_timings_with_pruned_pairs_equal_timings_with_all_pairs(lengths, seed, cap, ap):
+    """Whole time scalings (refinement included) are the same floats whether the pairwise
+    bounds are pruned by their floor or computed for every stage."""
+    rng = np.random.default_rng(seed)
+    problems = [random_problem(rng, K, cap, ap) for K in lengths]
+    pruned = pt.plan_path_timings(problems)
+
+    def all_pairs(al, be, ga, two_ds, xv):
+        rows = al.shape[0]
+        return pt._tightest_pairs(al, be, ga, np.concatenate([al, two_ds], axis=1),
+                                  np.concatenate([be, np.ones((rows, 1))], axis=1),
+                                  np.concatenate([ga, np.zeros((rows, 1))], axis=1))
+    original = pt._pair_bounds
+    pt._pair_bounds = all_pairs
+    try:
+        full = pt.plan_path_timings(problems)
+    finally:
+        pt._pair_bounds = original
+    for a, b in zip(pruned, full):
+        assert_same(a, b)
