@@ -105,7 +105,7 @@ def _check_array(name: str, arr, shape: tuple[int, ...]) -> np.ndarray:
     a = np.asarray(arr, dtype=float)
     if a.shape != shape:
         raise ValueError(f"{name} has shape {a.shape}, expected {shape}")
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():  # the method: the same test without np.all's wrapper
         idx = tuple(int(i) for i in np.argwhere(~np.isfinite(a))[0])
         raise ValueError(f"{name}{list(idx)} is {a[idx]}; every value must be finite")
     return a
@@ -319,11 +319,11 @@ def _prepare(problem: PathTimingProblem):
         if not (math.isfinite(ap) and ap > 0.0):
             raise ValueError(f"max_path_accel is {ap}; it must be finite and positive (or None)")
 
-    ds = np.diff(s)
-    if s.size == 1 or np.all(ds == 0.0):  # zero-length path: nothing to time
+    ds = s[1:] - s[:-1]  # np.diff's own subtraction
+    if s.size == 1 or (ds == 0.0).all():  # zero-length path: nothing to time
         z = np.zeros(s.size)
         return PathTiming(s, z, np.zeros(s.size - 1), z.copy(), np.zeros(s.size, dtype=int), n)
-    if np.any(ds <= 0.0):
+    if (ds <= 0.0).any():
         i = int(np.flatnonzero(ds <= 0.0)[0])
         raise ValueError(f"s must be strictly increasing; s[{i + 1}] = {s[i + 1]} <= s[{i}] = {s[i]}")
     if s.size == 2:
@@ -341,7 +341,7 @@ def _finish(prepared, passes) -> PathTiming:
     x, u, codes = passes
     sd = np.sqrt(x)
     denom = sd[:-1] + sd[1:]
-    if np.any(denom <= 0.0):
+    if (denom <= 0.0).any():
         i = int(np.flatnonzero(denom <= 0.0)[0])
         raise ValueError(
             f"the limits allow no motion on segment {i} (s = {s[i]} .. {s[i + 1]}); "
