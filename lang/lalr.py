@@ -1,12 +1,12 @@
-"""A leaner driver for Lark's LALR tables: the same parse, a third fewer calls per token.
+"""A leaner driver for Lark's LALR tables: the same parse, about a third faster.
 
 Lark's `ParserState.feed_token` asserts on every action (`Rule != int`, a Python-level
 `__eq__`), hashes the rule of every reduction with a Python-level `__hash__`, and builds a
 `Tree` for every inlined `_rule` (the nine-level expression precedence chain is nine of them per
 value) that the parent's child filter then takes apart again. Here the tables are compiled once
 into plain dicts whose reductions carry their size, goal and callback; an inlined rule's value is
-the list of its children, which the parent splices in, so a unit rule such as `_expr: _or` costs
-no call at all. The callbacks keep the semantics of Lark's child filters (kept children in
+the list of its children, which the parent splices in, so a unit rule costs no Python call
+(`_atom: number` none at all, `_or: _and` a C-level `itemgetter`). The callbacks keep the semantics of Lark's child filters (kept children in
 order, inlined ones spliced, `None` placeholders for missing `[...]`), so every callback of
 ours sees the children Lark would give it (tests/lang/test_lalr.py compares whole ASTs).
 
