@@ -182,7 +182,8 @@ def _path_angles(paths: Sequence[FollowedPath]) -> list[float]:
         return []
     starts = np.array([f.path.start_rotation for f in paths])
     ends = np.array([f.path.end_rotation for f in paths])
-    return rotation_angles(starts, ends).tolist()
+    angles: list[float] = rotation_angles(starts, ends).tolist()
+    return angles
 
 
 def _path_work(robot: RobotModel, followed: FollowedPath, tool_speed: float, scale: float,
