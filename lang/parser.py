@@ -92,8 +92,9 @@ def _table_cache(grammar: str) -> str | bool:
     key = hashlib.sha256(f"{grammar}\0{lark_version}\0{sys.version_info[:2]}".encode()).hexdigest()[:16]
     try:
         os.makedirs(folder, mode=0o700, exist_ok=True)
-        if os.stat(folder).st_uid != os.getuid():
-            return False  # not ours: never unpickle what someone else may have written
+        status = os.stat(folder)
+        if status.st_uid != os.getuid() or status.st_mode & 0o022:
+            return False  # not ours alone: never unpickle what someone else may have written
     except (OSError, AttributeError):  # read-only home, no getuid (Windows): build each time
         return False
     return os.path.join(folder, f"grammar-{key}.lark")

@@ -56,7 +56,7 @@ def collect_young_only() -> None:
     """Set this process's cyclic garbage collector for one batch check, which allocates millions
     of small objects (AST, IR, steps, diagnostics) that all live until it ends and make no
     cycles worth collecting: a full collection rescans them all, again and again as they grow
-    (a sixth of a 10,000-line check). What is loaded so far is frozen (never scanned again) and
+    (an eighth to a sixth of a 10,000-line check's CPU time). What is loaded so far is frozen (never scanned again) and
     only young objects are collected, rarely, so short-lived cycles are still reclaimed.
 
     For one-shot commands only: a long-running process (the editor server) keeps the default."""

@@ -23,6 +23,13 @@ def test_the_cache_is_a_file_in_a_private_folder_of_the_users_cache(tmp_path, mo
     assert parser._table_cache(GRAMMAR + "\n// changed") != where  # one file per grammar
 
 
+def test_no_cache_in_a_folder_others_may_write(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    (tmp_path / "robolang").mkdir(mode=0o700)
+    os.chmod(tmp_path / "robolang", 0o777)
+    assert parser._table_cache(GRAMMAR) is False
+
+
 def test_no_cache_where_the_folder_cannot_be_made(tmp_path, monkeypatch):
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
