@@ -15,8 +15,10 @@ from typing import Any
 
 from kinematics.arc import Arc
 from kinematics.cartesian_path import PLAN_RESOLUTION, Resolution
+from kinematics.failure import FailureKind  # this and elbow_and_axis: used per move, imported once
 from kinematics.orientation import Orientation
 from kinematics.robot import RobotModel
+from kinematics.singularity import elbow_and_axis
 
 from lang import ir
 from lang.diagnostics import Diagnostic, Label, Severity
@@ -143,8 +145,6 @@ class _Walker:
         return ResolvedTarget(tuple(joints)) if ok else None
 
     def _solve_pose(self, target: ir.PoseTarget, origin: ir.Origin) -> ResolvedTarget | None:
-        from kinematics import FailureKind
-
         o = target.orientation
         if isinstance(o, ir.RPY):
             pose = self.arm.solve_rpy(target.position, o.roll, o.pitch, o.yaw, self.joints,
@@ -231,8 +231,6 @@ class _Walker:
         self.known = True
 
     def _warn_singular(self, joints: tuple[float, ...], span: Span, origin: ir.Origin) -> None:
-        from kinematics.singularity import elbow_and_axis
-
         elbow, axis = elbow_and_axis(self.robot.geometry, joints)
         if elbow < NEAR_SINGULAR_ELBOW:
             self.report("W032", Severity.WARNING,
