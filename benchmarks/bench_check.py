@@ -208,7 +208,7 @@ HOSTILE = {"chain": "18,000-procedure call chain, full check (recursion check, E
 #: (module, function, phase): the functions `phases` times, inclusive CPU time; indented
 #: phases are parts of the phase above them.
 PHASES = (("runtime.motion.check", "compile_file", "language (read, parse, resolve, run, types)"),
-          ("lang.parser", "_lark", "  parser tables (cached)"),
+          ("lang.parser", "_lark", "  parser tables (built, or loaded from the cache)"),
           ("lang.parser", "_parse", "  parse (Lark LALR + AST)"),
           ("lang.compiler", "explore", "  interpreter + input stories (lang.explore)"),
           ("runtime.motion.targets", "resolve_motion", "motion walk (runtime.motion.targets)"),
@@ -231,11 +231,14 @@ def phase_times(lines: int) -> None:
     start = time.process_time()
     from kinematics import default_robot
     from lang.render import render, summary_line
-    from runtime.cli.check_cmd import collect_young_only
     from runtime.motion import check, planner, targets  # noqa: F401  (imported as the CLI would)
 
     imports = time.process_time() - start
-    collect_young_only()
+    try:  # (this also runs in a checkout from before issue 17's collector setting, copied there)
+        from runtime.cli.check_cmd import collect_young_only
+        collect_young_only()
+    except ImportError:
+        print("(this tree's CLI keeps Python's default garbage collector)")
     spent = {label: 0.0 for _, _, label in PHASES}
     for module_name, name, label in PHASES:
         owner: object = importlib.import_module(module_name)
@@ -263,7 +266,7 @@ def phase_times(lines: int) -> None:
     total = imports + checked + rendered
     print(f"`robolang check` of generate({lines:,}), CPU time per phase (inclusive; this process, "
           f"load {os.getloadavg()[0]:.2f}):")
-    print(f"  {'imports':52s} {imports * 1000:7.0f} ms {imports / total:5.0%}")
+    print(f"  {"imports":52s} {imports * 1000:7.0f} ms {imports / total:5.0%}")
     for _, _, label in PHASES:
         print(f"  {label:52s} {spent[label] * 1000:7.0f} ms {spent[label] / total:5.0%}")
     print(f"  {'render diagnostics':52s} {rendered * 1000:7.0f} ms {rendered / total:5.0%}")
