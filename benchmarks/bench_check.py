@@ -266,7 +266,7 @@ def phase_times(lines: int) -> None:
     total = imports + checked + rendered
     print(f"`robolang check` of generate({lines:,}), CPU time per phase (inclusive; this process, "
           f"load {os.getloadavg()[0]:.2f}):")
-    print(f"  {"imports":52s} {imports * 1000:7.0f} ms {imports / total:5.0%}")
+    print(f"  {'imports':52s} {imports * 1000:7.0f} ms {imports / total:5.0%}")
     for _, _, label in PHASES:
         print(f"  {label:52s} {spent[label] * 1000:7.0f} ms {spent[label] / total:5.0%}")
     print(f"  {'render diagnostics':52s} {rendered * 1000:7.0f} ms {rendered / total:5.0%}")
