@@ -105,7 +105,7 @@ def _check_array(name: str, arr, shape: tuple[int, ...]) -> np.ndarray:
     a = np.asarray(arr, dtype=float)
     if a.shape != shape:
         raise ValueError(f"{name} has shape {a.shape}, expected {shape}")
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():  # the method: the same test without np.all's wrapper
         idx = tuple(int(i) for i in np.argwhere(~np.isfinite(a))[0])
         raise ValueError(f"{name}{list(idx)} is {a[idx]}; every value must be finite")
     return a
@@ -319,11 +319,11 @@ def _prepare(problem: PathTimingProblem):
         if not (math.isfinite(ap) and ap > 0.0):
             raise ValueError(f"max_path_accel is {ap}; it must be finite and positive (or None)")
 
-    ds = np.diff(s)
-    if s.size == 1 or np.all(ds == 0.0):  # zero-length path: nothing to time
+    ds = s[1:] - s[:-1]  # np.diff's own subtraction
+    if s.size == 1 or (ds == 0.0).all():  # zero-length path: nothing to time
         z = np.zeros(s.size)
         return PathTiming(s, z, np.zeros(s.size - 1), z.copy(), np.zeros(s.size, dtype=int), n)
-    if np.any(ds <= 0.0):
+    if (ds <= 0.0).any():
         i = int(np.flatnonzero(ds <= 0.0)[0])
         raise ValueError(f"s must be strictly increasing; s[{i + 1}] = {s[i + 1]} <= s[{i}] = {s[i]}")
     if s.size == 2:
@@ -341,7 +341,7 @@ def _finish(prepared, passes) -> PathTiming:
     x, u, codes = passes
     sd = np.sqrt(x)
     denom = sd[:-1] + sd[1:]
-    if np.any(denom <= 0.0):
+    if (denom <= 0.0).any():
         i = int(np.flatnonzero(denom <= 0.0)[0])
         raise ValueError(
             f"the limits allow no motion on segment {i} (s = {s[i]} .. {s[i + 1]}); "
@@ -434,14 +434,9 @@ def _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap) -> _Stages:
     sgn = np.where(al < 0.0, -1.0, 1.0)
     al, be = al * sgn, be * sgn  # now al >= 0: upper row (al, be, ga), lower row (-al, -be, ga)
 
-    # Lower rows additionally include x_{i+1} >= 0:  -2Δ u - x <= 0  (al = 2Δ, be = 1, ga = 0).
-    lo_al = np.concatenate([al, two_ds], axis=1)
-    lo_be = np.concatenate([be, np.ones((K, 1))], axis=1)
-    lo_ga = np.concatenate([ga, np.zeros((K, 1))], axis=1)
-
     # Static x bound: every (lower j, upper l) pair gives c x <= d with
     # c = al_j be_l - al_l be_j,  d = ga_j al_l + ga_l al_j  (d >= 0 because (0, 0) is feasible).
-    pair_min, jl = _tightest_pairs(al, be, ga, lo_al, lo_be, lo_ga)
+    pair_min, jl = _pair_bounds(al, be, ga, two_ds, xv)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         # Lines with α = 0 are plain x bounds: |β| x <= γ.
         direct = np.where((al == 0.0) & (be != 0.0), ga / np.abs(be), np.inf)
@@ -477,6 +472,36 @@ def _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap) -> _Stages:
 
 # Stage rows per block of the pairwise bound: its (rows, m + 1, m) temporaries stay in cache.
 PAIR_BLOCK = 1024
+# Relative slack on the floor of the pairwise bounds (`_pair_bounds`): far above their rounding
+# (a few units in the last place), far below anything that changes which bound binds.
+PAIR_FLOOR_SLACK = 1e-9
+
+
+def _pair_bounds(al, be, ga, two_ds, xv) -> tuple[np.ndarray, np.ndarray]:
+    """`_tightest_pairs` where it can matter: for the stages whose velocity ceiling `xv` it may
+    undercut (elsewhere inf and 0, which lose to `xv` as the true values do).
+
+    No pair bound lies below the floor min_j γ_j / |β_j|: with α >= 0 and γ >= 0,
+    c = α_j β_l - α_l β_j <= α_j |β_l| + α_l |β_j|, and d = γ_j α_l + γ_l α_j is at least the floor
+    times that (each γ is at least the floor times its |β|); the x_{i+1} >= 0 row's pairs have
+    c = 2Δ β_l - α_l <= 2Δ |β_l| and d = 2Δ γ_l. Along a path the velocity ceiling binds almost
+    everywhere (in a 10,000-line program's 230,000 stages a pair bound is below it at 29, its floor
+    at 195), so the O(m²) pairs are computed for a few stages only; their rounding is within
+    `PAIR_FLOOR_SLACK` of the floor, so no stage where a pair binds is left out."""
+    K = al.shape[0]
+    with np.errstate(divide="ignore", over="ignore"):
+        floor = np.min(np.where(be != 0.0, ga / np.abs(be), np.inf), axis=1)
+    rows = np.flatnonzero(floor * (1.0 - PAIR_FLOOR_SLACK) < xv)
+    pair_min = np.full(K, np.inf)
+    jl = np.zeros(K, dtype=np.intp)
+    if rows.size:
+        a, b, g, t = al[rows], be[rows], ga[rows], two_ds[rows]
+        # lower rows are the upper ones plus x_{i+1} >= 0:  -2Δ u - x <= 0  (α = 2Δ, β = 1, γ = 0)
+        lo_al = np.concatenate([a, t], axis=1)
+        lo_be = np.concatenate([b, np.ones((rows.size, 1))], axis=1)
+        lo_ga = np.concatenate([g, np.zeros((rows.size, 1))], axis=1)
+        pair_min[rows], jl[rows] = _tightest_pairs(a, b, g, lo_al, lo_be, lo_ga)
+    return pair_min, jl
 
 
 def _tightest_pairs(al, be, ga, lo_al, lo_be, lo_ga) -> tuple[np.ndarray, np.ndarray]:
@@ -583,12 +608,13 @@ def _passes_batch(stages: list[_Stages]) -> list[tuple[np.ndarray, np.ndarray, n
     grows = [goff[:k + 1] + p for p, k in enumerate(K.tolist())]
     code = ordered[0].code
     inf = math.inf
+    # packed row r holds row source[r] of the paths' rows concatenated: a gather per field
+    # (several times faster than scattering the concatenation to `rows`; the same values)
+    source = np.empty(int(off[-1]), dtype=np.intp)
+    source[rows] = np.arange(rows.size)
 
     def packed(field: str) -> np.ndarray:
-        parts = [getattr(st, field) for st in ordered]
-        out = np.empty((int(off[-1]),) + parts[0].shape[1:], dtype=parts[0].dtype)
-        out[rows] = np.concatenate(parts)
-        return out
+        return np.take(np.concatenate([getattr(st, field) for st in ordered]), source, axis=0)
 
     A, B, G, H = packed("dyn_A"), packed("dyn_B"), packed("fw_G"), packed("fw_H")
     xs, xs_code, ds = packed("xs"), packed("xs_code"), packed("ds")
