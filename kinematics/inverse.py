@@ -81,6 +81,9 @@ class IKBatch:
 
 def elbow_cosine(c3: np.ndarray) -> np.ndarray:
     """cos q3 clipped to [-1, 1], NaN as 1, and snapped onto +-1 within ELBOW_SNAP, in place."""
+    inside = 1.0 - ELBOW_SNAP
+    if c3.size and -inside <= c3.min() and c3.max() <= inside:  # the usual case: nothing to do
+        return c3  # (a NaN fails the test)
     np.minimum(np.maximum(c3, -1.0, out=c3), 1.0, out=c3)  # cheaper than np.clip on short rows
     nan = np.isnan(c3)
     if nan.any():
@@ -142,26 +145,41 @@ def branch_raw(solver: Solver, positions, pitch, roll, branch: int, seed_base) -
     """Raw joints (5, N) of one branch only, and its reach excess (N,): `candidates` for one
     column, for sampling a path whose branch is already known (a quarter of the work)."""
     s = solver
+    with np.errstate(over="ignore", invalid="ignore"):
+        raw, dist = branch_rows(solver, positions[:, 0], positions[:, 1], positions[:, 2], pitch, roll,
+                                branch, seed_base)
+    excess = np.maximum(dist - (s.a2 + s.a3), abs(s.a2 - s.a3) - dist)
+    return raw, excess
+
+
+def branch_rows(solver: Solver, x: np.ndarray, y: np.ndarray, z: np.ndarray, pitch: np.ndarray,
+                roll: np.ndarray, branch: int, seed_base: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """`branch_raw` on the coordinates as separate rows (N,) each: raw joints (5, N) and the
+    wrist centre's distance from the shoulder (N,), without the reach excess. Finite input
+    cannot overflow (a sampled path calls it without `np.errstate`, which costs more than a
+    ufunc on a move's samples); `branch_raw` wraps it for any input. `seed_base` None: the
+    caller knows no tip is within AXIS_EPS of the base axis (so none needs the seed's angle)."""
+    s = solver
     back, down = divmod(branch, 2)
-    x, y, z = positions[:, 0], positions[:, 1], positions[:, 2]
+    raw = np.empty((5, x.shape[0]))  # each row written in place by the ufunc that computes it
     rho = np.hypot(x, y)
-    base = np.where(rho < AXIS_EPS, seed_base, np.arctan2(y, x))
+    base = np.arctan2(y, x) if seed_base is None else np.where(rho < AXIS_EPS, seed_base, np.arctan2(y, x))
+    np.add(base, math.pi * back, out=raw[0])
     cp, sp = np.cos(pitch), np.sin(pitch)
     zw = z - s.d1 - s.d5 * sp
     xw = (-rho - s.a1 + s.d5 * cp) if back else (rho - s.a1 - s.d5 * cp)
     dist = np.hypot(xw, zw)
-    excess = np.maximum(dist - (s.a2 + s.a3), abs(s.a2 - s.a3) - dist)
-    with np.errstate(over="ignore", invalid="ignore"):
-        c3 = elbow_cosine((dist * dist - (s.a2 * s.a2 + s.a3 * s.a3)) / (2.0 * s.a2 * s.a3))
-    q3 = np.arccos(c3) * (1.0 if down else -1.0)
-    q2 = np.arctan2(zw, xw) - np.arctan2(s.a3 * np.sin(q3), s.a2 + s.a3 * c3)
-    raw = np.empty((5, positions.shape[0]))
-    raw[0] = base + math.pi * back
-    raw[1] = q2
-    raw[2] = q3
-    raw[3] = (math.pi - pitch if back else pitch) - q2 - q3
-    raw[4] = roll + math.pi * back
-    return raw, excess
+    c3 = elbow_cosine((dist * dist - (s.a2 * s.a2 + s.a3 * s.a3)) / (2.0 * s.a2 * s.a3))
+    q3 = raw[2]
+    if down:
+        np.arccos(c3, out=q3)
+    else:  # elbow up: the negative angle (x * -1.0, exactly -x)
+        np.multiply(np.arccos(c3), -1.0, out=q3)
+    q2 = raw[1]
+    np.subtract(np.arctan2(zw, xw), np.arctan2(s.a3 * np.sin(q3), s.a2 + s.a3 * c3), out=q2)
+    np.subtract((math.pi - pitch if back else pitch) - q2, q3, out=raw[3])
+    np.add(roll, math.pi * back, out=raw[4])
+    return raw, dist
 
 
 def _wrap_joint(solver: Solver, j: int, v: np.ndarray, seed_j: np.ndarray) -> np.ndarray:

@@ -20,9 +20,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from kinematics.cartesian_path import CartesianPath
 from kinematics.inverse import Solver
-# At import, not on first use: a controller's loop must not pay for an import mid-run.
-from kinematics.path_ik import solve_on_branch
 
+from .path_sampling import PathSampler
 from .path_timing import PathTiming
 from .profiles import JointMove
 
@@ -134,27 +133,30 @@ class PathMotion:
         w = np.divide(s - self.s[left], width, out=np.zeros_like(s), where=width > 0)
         return left, np.minimum(np.maximum(w, 0.0), 1.0)
 
+    @functools.cached_property
+    def sampler(self) -> PathSampler:
+        """This motion's evaluation with its time-independent work done (built on first use)."""
+        return PathSampler.of(self)
+
     def at(self, t: ArrayLike) -> Sample:
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        s, sd, sdd = self.timing.at(t)
-        s = np.minimum(np.maximum(s, 0.0), self.scale)
-        u = s / self.scale if self.scale > 0 else np.ones_like(s)
+        """Joints, rates and accelerations at times t: `timing.at(t)`, then per time the grid
+        interval and the position w in it (`_weights`), the interval's row of `_table`
+        interpolated (the seeds and path derivatives linearly, pitch and roll by their cubics),
+        the IK of the path point on `branch` (`kinematics.path_ik.solve_on_branch`), the first
+        and last samples the grid's ends exactly; qd = dq/ds ṡ, qdd = d²q/ds² ṡ² + dq/ds s̈.
+        `path_sampling.PathSampler` evaluates exactly this with the per-motion work done once."""
+        t = np.asarray(t, dtype=float)
+        if t.ndim != 1:
+            t = np.atleast_1d(t)
+            if t.ndim != 1:
+                raise ValueError("t must be a finite scalar or 1-D array")
         if self.s.size < 2:
+            self.timing.at(t)  # the same validation of t
             q = np.broadcast_to(self.joints[-1], (t.size, 5)).copy()
             return q, np.zeros_like(q), np.zeros_like(q)
-        left, w = self._weights(s)
-        row = self._table[left]  # one gather for every column
-        w = w[:, None]
-        values = row[:, :15] + row[:, 15:30] * w
-        seeds, d1, d2 = values[:, 0:5], values[:, 5:10], values[:, 10:15]
-        angles = ((row[:, 36:38] * w + row[:, 34:36]) * w + row[:, 32:34]) * w + row[:, 30:32]
-        q, _ = solve_on_branch(self.solver, self.path.positions(u), angles[:, 0], angles[:, 1],
-                               self.branch, seeds)
-        q[u >= 1.0] = self.joints[-1]
-        q[u <= 0.0] = self.joints[0]
-        qd = d1 * sd[:, None]
-        qdd = d2 * (sd * sd)[:, None] + d1 * sdd[:, None]
-        return q, qd, qdd
+        if t.size == 0:
+            return np.empty((0, 5)), np.empty((0, 5)), np.empty((0, 5))
+        return self.sampler.at(t)
 
     def peak_rates(self) -> np.ndarray:
         """Largest |joint velocity| (5,) at the timing's grid points (which refine this grid)."""

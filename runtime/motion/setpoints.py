@@ -12,8 +12,8 @@ from typing import TYPE_CHECKING, Iterator
 
 import numpy as np
 
-from .motions import Sample, at_ticks
-from .path_batch import batchable, sample_paths
+from .motions import Motion, PathMotion, Sample, Stretched, at_ticks
+from .path_sampling import PathSampler, sample_many
 
 if TYPE_CHECKING:
     from .planner import Plan, Segment
@@ -51,8 +51,8 @@ def _start_block(plan: Plan) -> SetpointBlock:
 def iter_blocks(plan: Plan, block_ticks: int = BLOCK_TICKS) -> Iterator[SetpointBlock]:
     """The setpoints in time order, a block at a time (a segment's ticks, or `block_ticks` of a
     longer one). Short segments are taken a window of about `block_ticks` setpoints at a time,
-    and the MOVES/MOVEC motions of a window sampled together (`path_batch`: the same values,
-    without paying numpy's per-call cost once per short move)."""
+    and the MOVES/MOVEC motions of a window sampled together (`path_sampling.sample_many`: the
+    same values, without paying numpy's per-call cost once per short move)."""
     yield _start_block(plan)
     window: list[Segment] = []
     size = 0
@@ -88,22 +88,38 @@ def _long_segment(plan: Plan, segment: Segment, block_ticks: int) -> Iterator[Se
 
 
 def _window(plan: Plan, segments: list[Segment]) -> Iterator[SetpointBlock]:
-    """Blocks of short segments, one each; their path motions sampled in one batch."""
+    """Blocks of short segments, one each; their path motions sampled in batches (one per
+    solver and branch)."""
     locals_ = [np.arange(1, segment.ticks + 1, dtype=np.int64) for segment in segments]
-    paths = {}
+    groups: dict[tuple[int, int], list[tuple[int, PathSampler, float | None, float]]] = {}
     for k, segment in enumerate(segments):
         assert segment.motion is not None
-        found = batchable(segment.motion)
+        found = _batchable(segment.motion)
         if found is not None:
-            paths[k] = found
-    if len({id(m.solver) for m, _ in paths.values()}) > 1:  # one solver per batch (one robot)
-        paths = {}
-    batched = dict(zip(paths, sample_paths([(m, f, locals_[k].astype(np.int64) * plan.period)
-                                            for k, (m, f) in paths.items()])))
+            groups.setdefault((id(found[0].solver), found[0].branch), []).append((k, *found))
+    batched: dict[int, Sample] = {}
+    for members in groups.values():
+        sampled = sample_many([(sampler, factor, duration, locals_[k] * plan.period)
+                               for k, sampler, factor, duration in members])
+        if sampled is not None:
+            batched.update(zip((k for k, _, _, _ in members), sampled))
     for k, segment in enumerate(segments):
         assert segment.motion is not None
         sample = batched[k] if k in batched else at_ticks(segment.motion, locals_[k], plan.period)
         yield _block(plan, segment, locals_[k], sample)
+
+
+def _batchable(motion: Motion) -> tuple[PathSampler, float | None, float] | None:
+    """(sampler, stretch factor or None, the path motion's duration) when `sample_many` takes
+    this motion; degenerate paths and anything else go through their own `at`."""
+    factor = None
+    if isinstance(motion, Stretched):
+        factor, motion = motion.factor, motion.motion
+    if isinstance(motion, PathMotion) and motion.s.size >= 2:
+        sampler = motion.sampler
+        if sampler.batchable:
+            return sampler, factor, motion.duration
+    return None
 
 
 def collect(plan: Plan) -> SetpointBlock:

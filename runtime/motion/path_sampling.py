@@ -1,0 +1,237 @@
+"""`PathMotion.at` with everything that does not depend on time prepared once per motion, for
+one motion (`PathSampler.at`) or for the path motions of a window of setpoints (`sample_many`).
+
+Sampling a MOVES of a second and a half (150 setpoints) is some seventy numpy calls, so the
+calls, not the arithmetic, set the rate. Each call here is the elementwise operation
+`PathTiming.at`, `PathMotion` and `kinematics.inverse.branch_raw` perform, in their order, so
+every value is the same float (tests/motion/test_path_sampling.py holds them equal, bit for bit,
+to a copy of the step-by-step evaluation); what changed is the number of calls:
+
+- the time scaling is one table with a column per segment plus one before the start and one
+  after the end, whose coefficients give the rest states exactly, so one search and one gather
+  replace the segment clamp, the time clamp and the two masks of `PathTiming.at`;
+- the grid interval's 40 values (its left end and width, joints, rates and the Hermite cubics
+  of pitch and roll) are gathered in one call, component-major ((columns, samples) arrays:
+  numpy's loops then run along the samples, not along inner axes of 2 to 15 values);
+- clamps that cannot act on a given motion (s outside [0, scale], w outside [0, 1]) and the
+  base-axis test of a line that stays away from the axis are decided once, when built.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from kinematics.cartesian_path import CartesianPath
+from kinematics.inverse import TWO_PI, Solver, branch_rows
+
+from .path_timing import PathTiming
+
+if TYPE_CHECKING:
+    from .motions import PathMotion
+
+Array = NDArray[np.float64]
+Sample = tuple[Array, Array, Array]
+
+# A line whose tip stays this far (m) from the base axis never meets `AXIS_EPS` (1e-12 m), even
+# with the positions' rounding: its base angle needs no seed.
+AXIS_CLEARANCE = 1e-6
+_FIRST_AFTER_ZERO = 5e-324  # the smallest positive float: t <= 0 searches below it
+TIMING_ROWS = 8
+GRID_ROWS = 40
+
+
+def timing_table(timing: PathTiming) -> tuple[Array, Array] | None:
+    """`PathTiming.at` as one search and one gather: (bounds (K+1,), rows (8, K+2)). Column i+1
+    of `rows` is segment i: t_i, s_i, s_i+1, ṡ_i, s̈_i / 2, s̈_i, min and max of ṡ_i, ṡ_i+1;
+    column 0 is the state before the start and column K+1 the state after the end (every
+    coefficient zero, s fixed). None where the layout cannot give `PathTiming.at`'s values (no
+    motion, or a time scaling that does not start at t = 0 with a first segment of some length)."""
+    times, s, s_dot, s_ddot = timing.times, timing.s, timing.s_dot, timing.s_ddot
+    k = s_ddot.size
+    if k == 0 or not timing.duration > 0.0 or times[0] != 0.0 or not times[1] > 0.0:
+        return None
+    rows = np.zeros((TIMING_ROWS, k + 2))
+    rows[0, 1:-1] = times[:k]
+    rows[1, 1:-1], rows[2, 1:-1] = s[:k], s[1:k + 1]
+    rows[3, 1:-1] = s_dot[:k]
+    rows[4, 1:-1], rows[5, 1:-1] = 0.5 * s_ddot, s_ddot
+    rows[6, 1:-1] = np.minimum(s_dot[:k], s_dot[1:k + 1])
+    rows[7, 1:-1] = np.maximum(s_dot[:k], s_dot[1:k + 1])
+    rows[1:3, 0], rows[1:3, -1] = s[0], s[-1]
+    return np.concatenate(([_FIRST_AFTER_ZERO], times[1:k], [timing.duration])), rows
+
+
+def _timing_values(row: Array, t: Array) -> tuple[Array, Array, Array]:
+    """(s, ṡ, s̈) from the gathered timing columns at finite times t. Inside segment i, t - t_i
+    lies in [0, t_i+1 - t_i] already (rounding is monotonic), so `PathTiming.at`'s clamp of it
+    is the identity; before and after, the zero coefficients give s_first or s_last, 0, 0."""
+    tau = t - row[0]
+    s = np.minimum(np.maximum(row[1] + tau * (row[3] + row[4] * tau), row[1]), row[2])
+    sd = np.minimum(np.maximum(row[3] + row[5] * tau, row[6]), row[7])
+    return s, sd, row[5]
+
+
+@dataclass(frozen=True, eq=False)
+class PathSampler:
+    """What `PathMotion.at` reads, laid out for the fewest numpy calls (see the module)."""
+
+    timing: PathTiming
+    bounds: Array | None  # timing_table's; None: `timing.at` itself
+    rows: Array | None
+    grid_bounds: Array  # PathMotion.s[1:-1]: its search is the clamped grid interval
+    grid: Array  # (40, G-1) per interval: s_left, width, then PathMotion._table's 38 columns
+    widths_positive: bool
+    clamp_s: bool  # s can leave [0, scale]
+    clamp_w: bool  # s can leave the grid, so w can leave [0, 1]
+    scale: float
+    path: CartesianPath
+    line: tuple[float, float, float, float, float, float]  # start x y z, end - start x y z
+    axis_free: bool  # a line that stays AXIS_CLEARANCE away from the base axis
+    solver: Solver
+    branch: int
+    first: Array  # (5,) joints at u = 0
+    last: Array  # (5,) joints at u = 1
+
+    @classmethod
+    def of(cls, motion: PathMotion) -> PathSampler:
+        timing, s, path = motion.timing, motion.s, motion.path
+        table = timing_table(timing)
+        if table is not None:
+            low, high = float(timing.s.min()), float(timing.s.max())
+        elif timing.s_ddot.size == 0 or timing.duration <= 0.0:
+            low = high = float(timing.s[-1])
+        else:  # PathTiming.at's own evaluation: no bounds assumed
+            low, high = -math.inf, math.inf
+        clamp_s = not (low >= 0.0 and high <= motion.scale)
+        if clamp_s:
+            low, high = min(max(low, 0.0), motion.scale), min(max(high, 0.0), motion.scale)
+        widths = np.diff(s)
+        grid = np.ascontiguousarray(np.column_stack((s[:-1], widths, motion._table[:-1])).T)
+        start = np.asarray(path.start, dtype=float)
+        delta = np.asarray(path.end - path.start, dtype=float)
+        line = (float(start[0]), float(start[1]), float(start[2]), float(delta[0]), float(delta[1]), float(delta[2]))
+        return cls(timing, None if table is None else table[0], None if table is None else table[1],
+                   np.ascontiguousarray(s[1:-1]), grid, bool((widths > 0).all()), clamp_s,
+                   not (low >= s[0] and high <= s[-1]), motion.scale, path, line,
+                   path.arc is None and _axis_distance(start[:2], delta[:2]) > AXIS_CLEARANCE,
+                   motion.solver, motion.branch, motion.joints[0], motion.joints[-1])
+
+    @property
+    def batchable(self) -> bool:
+        """`sample_many` takes it: a timing table and a positive scale."""
+        return self.rows is not None and self.scale > 0
+
+    def at(self, t: Array) -> Sample:
+        """q, qd, qdd (N, 5) at times t (N,), N > 0, as `PathMotion.at`."""
+        if self.rows is None or self.bounds is None or not math.isfinite(t.sum()):  # a sum overflows
+            s, sd, sdd = self.timing.at(t)  # only past 1e308: its own validation and evaluation
+        else:
+            s, sd, sdd = _timing_values(self.rows.take(self.bounds.searchsorted(t, "right"), axis=1), t)
+        if self.clamp_s:
+            s = np.minimum(np.maximum(s, 0.0), self.scale)
+        u = s / self.scale if self.scale > 0 else np.ones_like(s)
+        row = self.grid.take(self.grid_bounds.searchsorted(s, "right"), axis=1)  # (40, N)
+        seeds, d1, d2, pitch, roll = _grid_values(row, s, self.widths_positive, self.clamp_w)
+        at_end = u >= 1.0
+        if self.path.arc is None:  # CartesianPath.positions of a line
+            sx, sy, sz, dx, dy, dz = self.line
+            x, y, z = sx + u * dx, sy + u * dy, sz + u * dz
+            if at_end.any():
+                x[at_end], y[at_end], z[at_end] = self.path.end
+        else:
+            x, y, z = self.path.positions(u).T
+        q, qd, qdd = _joints(self.solver, self.branch, x, y, z, pitch, roll, seeds, None if self.axis_free else seeds[0],
+                             d1, d2, sd, sdd)
+        q[at_end] = self.last
+        q[u <= 0.0] = self.first
+        return q, qd, qdd
+
+
+def _grid_values(row: Array, s: Array, widths_positive: bool, clamp_w: bool
+                 ) -> tuple[Array, Array, Array, Array, Array]:
+    """Seeds, dq/ds, d²q/ds² (5, N) each, pitch and roll (N,) from the gathered grid columns:
+    `PathMotion._weights`, then its row interpolated (linearly, and the angles' cubics)."""
+    if widths_positive:
+        w = (s - row[0]) / row[1]
+    else:
+        w = np.divide(s - row[0], row[1], out=np.zeros_like(s), where=row[1] > 0)
+    if clamp_w:
+        w = np.minimum(np.maximum(w, 0.0), 1.0)
+    values = row[2:17] + row[17:32] * w
+    pitch = ((row[38] * w + row[36]) * w + row[34]) * w + row[32]
+    roll = ((row[39] * w + row[37]) * w + row[35]) * w + row[33]
+    return values[0:5], values[5:10], values[10:15], pitch, roll
+
+
+def _joints(solver: Solver, branch: int, x: Array, y: Array, z: Array, pitch: Array, roll: Array,
+            seeds: Array, seed_base: Array | None, d1: Array, d2: Array, sd: Array, sdd: Array) -> Sample:
+    """`solve_on_branch` (each joint on the winding nearest its seed) and the rates, written
+    (N, 5) in C order."""
+    raw, _ = branch_rows(solver, x, y, z, pitch, roll, branch, seed_base)
+    n = x.size
+    q, qd, qdd = np.empty((n, 5)), np.empty((n, 5)), np.empty((n, 5))
+    np.add(raw, TWO_PI * np.rint((seeds - raw) / TWO_PI), out=q.T)  # np.round(x) is np.rint(x)
+    np.multiply(d1, sd, out=qd.T)
+    np.add(d2 * (sd * sd), d1 * sdd, out=qdd.T)
+    return q, qd, qdd
+
+
+def sample_many(items: Sequence[tuple[PathSampler, float | None, float, Array]]) -> list[Sample] | None:
+    """Each (sampler, factor, duration, t) at its times t, as `Stretched(motion, factor).at(t)`
+    (`motion.at(t)` when factor is None; duration is the motion's), every value the same, for
+    samplers that are `batchable` and share one solver and branch. None when a time is not finite
+    (each motion then validates its own)."""
+    counts = [t.size for _, _, _, t in items]
+    bounds = np.cumsum([0] + counts)
+    n = int(bounds[-1])
+    first = items[0][0]
+    # Stretched.at: the motion's own time (t * 1.0 and min(t, inf) are t itself)
+    per_row = np.repeat(np.array([(1.0 if f is None else f, math.inf if f is None else d, p.scale, *p.line)
+                                  for p, f, d, _ in items]).T, counts, axis=1)
+    t_all = np.concatenate([t for _, _, _, t in items])
+    if not math.isfinite(t_all.sum()):
+        return None
+    t_all = np.minimum(t_all * per_row[0], per_row[1])
+    timing, grid = np.empty((TIMING_ROWS, n)), np.empty((GRID_ROWS, n))
+    for (p, _, _, _), a, b in zip(items, bounds[:-1], bounds[1:]):
+        assert p.rows is not None and p.bounds is not None
+        timing[:, a:b] = p.rows.take(p.bounds.searchsorted(t_all[a:b], "right"), axis=1)
+    s, sd, sdd = _timing_values(timing, t_all)
+    if any(p.clamp_s for p, _, _, _ in items):  # the identity where it cannot act
+        s = np.minimum(np.maximum(s, 0.0), per_row[2])
+    for (p, _, _, _), a, b in zip(items, bounds[:-1], bounds[1:]):
+        grid[:, a:b] = p.grid.take(p.grid_bounds.searchsorted(s[a:b], "right"), axis=1)
+    u = s / per_row[2]
+    seeds, d1, d2, pitch, roll = _grid_values(grid, s, all(p.widths_positive for p, _, _, _ in items),
+                                              any(p.clamp_w for p, _, _, _ in items))
+    at_end = u >= 1.0
+    x, y, z = per_row[3] + u * per_row[6], per_row[4] + u * per_row[7], per_row[5] + u * per_row[8]
+    seg = np.repeat(np.arange(len(items)), counts)
+    if at_end.any():
+        ends = np.array([p.path.end for p, _, _, _ in items])[seg[at_end]]
+        x[at_end], y[at_end], z[at_end] = ends.T
+    for (p, _, _, _), a, b in zip(items, bounds[:-1], bounds[1:]):
+        if p.path.arc is not None:
+            x[a:b], y[a:b], z[a:b] = p.path.positions(u[a:b]).T
+    axis_free = all(p.axis_free for p, _, _, _ in items)
+    q, qd, qdd = _joints(first.solver, first.branch, x, y, z, pitch, roll, seeds, None if axis_free else seeds[0],
+                         d1, d2, sd, sdd)
+    q[at_end] = np.array([p.last for p, _, _, _ in items])[seg[at_end]]
+    start = u <= 0.0
+    q[start] = np.array([p.first for p, _, _, _ in items])[seg[start]]
+    if any(f is not None for _, f, _, _ in items):  # Stretched.at: rates scaled by the stretch
+        qd *= per_row[0][:, None]
+        qdd *= (np.array([1.0 if f is None else f * f for _, f, _, _ in items]))[seg][:, None]
+    return [(q[a:b], qd[a:b], qdd[a:b]) for a, b in zip(bounds[:-1], bounds[1:])]
+
+
+def _axis_distance(start: Array, delta: Array) -> float:
+    """Least distance (m) of start + u delta, u in [0, 1], from the origin (2-D)."""
+    squared = float(delta @ delta)
+    u = 0.0 if squared == 0.0 else min(max(-float(start @ delta) / squared, 0.0), 1.0)
+    return float(np.hypot(*(start + u * delta)))
