@@ -128,8 +128,8 @@ class PathSampler:
 
     def at(self, t: Array) -> Sample:
         """q, qd, qdd (N, 5) at times t (N,), N > 0, as `PathMotion.at`."""
-        if self.rows is None or self.bounds is None or not math.isfinite(t.sum()):  # a sum overflows
-            s, sd, sdd = self.timing.at(t)  # only past 1e308: its own validation and evaluation
+        if self.rows is None or self.bounds is None or not np.isfinite(t).all():
+            s, sd, sdd = self.timing.at(t)  # its own validation and evaluation
         else:
             s, sd, sdd = _timing_values(self.rows.take(self.bounds.searchsorted(t, "right"), axis=1), t)
         if self.clamp_s:
@@ -145,8 +145,8 @@ class PathSampler:
                 x[at_end], y[at_end], z[at_end] = self.path.end
         else:
             x, y, z = self.path.positions(u).T
-        q, qd, qdd = _joints(self.solver, self.branch, x, y, z, pitch, roll, seeds, None if self.axis_free else seeds[0],
-                             d1, d2, sd, sdd)
+        q, qd, qdd = _joints(self.solver, self.branch, x, y, z, pitch, roll, seeds,
+                             None if self.axis_free else seeds[0], d1, d2, sd, sdd)
         q[at_end] = self.last
         q[u <= 0.0] = self.first
         return q, qd, qdd
@@ -181,7 +181,7 @@ def _joints(solver: Solver, branch: int, x: Array, y: Array, z: Array, pitch: Ar
     return q, qd, qdd
 
 
-def sample_many(items: Sequence[tuple[PathSampler, float | None, float, Array]]) -> list[Sample] | None:
+def sample_many(items: Sequence[tuple[PathSampler, float | None, float, np.ndarray]]) -> list[Sample] | None:
     """Each (sampler, factor, duration, t) at its times t, as `Stretched(motion, factor).at(t)`
     (`motion.at(t)` when factor is None; duration is the motion's), every value the same, for
     samplers that are `batchable` and share one solver and branch. None when a time is not finite
@@ -194,7 +194,7 @@ def sample_many(items: Sequence[tuple[PathSampler, float | None, float, Array]])
     per_row = np.repeat(np.array([(1.0 if f is None else f, math.inf if f is None else d, p.scale, *p.line)
                                   for p, f, d, _ in items]).T, counts, axis=1)
     t_all = np.concatenate([t for _, _, _, t in items])
-    if not math.isfinite(t_all.sum()):
+    if not np.isfinite(t_all).all():
         return None
     t_all = np.minimum(t_all * per_row[0], per_row[1])
     timing, grid = np.empty((TIMING_ROWS, n)), np.empty((GRID_ROWS, n))
