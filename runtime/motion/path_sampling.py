@@ -43,6 +43,10 @@ AXIS_CLEARANCE = 1e-6
 _FIRST_AFTER_ZERO = 5e-324  # the smallest positive float: t <= 0 searches below it
 TIMING_ROWS = 8
 GRID_ROWS = 40
+# Times evaluated per set of numpy calls: their temporaries (about 1 kB a time) then stay under
+# the size at which the allocator hands memory back to the system after each call, so a long
+# move does not page-fault its way through every call (2 M/s above 1,000 times, 5 M/s at 512).
+CHUNK = 512
 
 
 def timing_table(timing: PathTiming) -> tuple[Array, Array] | None:
@@ -127,7 +131,15 @@ class PathSampler:
         return self.rows is not None and self.scale > 0
 
     def at(self, t: Array) -> Sample:
-        """q, qd, qdd (N, 5) at times t (N,), N > 0, as `PathMotion.at`."""
+        """q, qd, qdd (N, 5) at times t (N,), N > 0, as `PathMotion.at`; CHUNK times at a time."""
+        n = t.size
+        q, qd, qdd = np.empty((n, 5)), np.empty((n, 5)), np.empty((n, 5))
+        for a in range(0, n, CHUNK):
+            b = min(a + CHUNK, n)
+            self._into(t[a:b], q[a:b], qd[a:b], qdd[a:b])
+        return q, qd, qdd
+
+    def _into(self, t: Array, q: Array, qd: Array, qdd: Array) -> None:
         if self.rows is None or self.bounds is None or not np.isfinite(t).all():
             s, sd, sdd = self.timing.at(t)  # its own validation and evaluation
         else:
@@ -145,11 +157,10 @@ class PathSampler:
                 x[at_end], y[at_end], z[at_end] = self.path.end
         else:
             x, y, z = self.path.positions(u).T
-        q, qd, qdd = _joints(self.solver, self.branch, x, y, z, pitch, roll, seeds,
-                             None if self.axis_free else seeds[0], d1, d2, sd, sdd)
+        _joints(self.solver, self.branch, x, y, z, pitch, roll, seeds, None if self.axis_free else seeds[0],
+                d1, d2, sd, sdd, q, qd, qdd)
         q[at_end] = self.last
         q[u <= 0.0] = self.first
-        return q, qd, qdd
 
 
 def _grid_values(row: Array, s: Array, widths_positive: bool, clamp_w: bool
@@ -162,23 +173,29 @@ def _grid_values(row: Array, s: Array, widths_positive: bool, clamp_w: bool
         w = np.divide(s - row[0], row[1], out=np.zeros_like(s), where=row[1] > 0)
     if clamp_w:
         w = np.minimum(np.maximum(w, 0.0), 1.0)
-    values = row[2:17] + row[17:32] * w
+    values = row[17:32]  # the interpolated values overwrite the changes in `row` (ours)
+    values *= w
+    values += row[2:17]  # row + change * w, added the other way round: the same sum
     pitch = ((row[38] * w + row[36]) * w + row[34]) * w + row[32]
     roll = ((row[39] * w + row[37]) * w + row[35]) * w + row[33]
     return values[0:5], values[5:10], values[10:15], pitch, roll
 
 
 def _joints(solver: Solver, branch: int, x: Array, y: Array, z: Array, pitch: Array, roll: Array,
-            seeds: Array, seed_base: Array | None, d1: Array, d2: Array, sd: Array, sdd: Array) -> Sample:
+            seeds: Array, seed_base: Array | None, d1: Array, d2: Array, sd: Array, sdd: Array,
+            q: Array, qd: Array, qdd: Array) -> None:
     """`solve_on_branch` (each joint on the winding nearest its seed) and the rates, written
-    (N, 5) in C order."""
+    into q, qd, qdd (N, 5)."""
     raw, _ = branch_rows(solver, x, y, z, pitch, roll, branch, seed_base)
-    n = x.size
-    q, qd, qdd = np.empty((n, 5)), np.empty((n, 5)), np.empty((n, 5))
-    np.add(raw, TWO_PI * np.rint((seeds - raw) / TWO_PI), out=q.T)  # np.round(x) is np.rint(x)
+    turns = np.subtract(seeds, raw)  # raw + 2 pi round((seeds - raw) / 2 pi), in one buffer
+    turns /= TWO_PI
+    np.rint(turns, out=turns)  # np.round(x) is np.rint(x)
+    turns *= TWO_PI
+    np.add(raw, turns, out=q.T)
     np.multiply(d1, sd, out=qd.T)
-    np.add(d2 * (sd * sd), d1 * sdd, out=qdd.T)
-    return q, qd, qdd
+    np.multiply(d2, sd * sd, out=qdd.T)
+    d1 *= sdd  # d1 is spent: d2 ṡ² + d1 s̈
+    qdd.T[...] += d1
 
 
 def sample_many(items: Sequence[tuple[PathSampler, float | None, float, np.ndarray]]) -> list[Sample] | None:
@@ -219,8 +236,9 @@ def sample_many(items: Sequence[tuple[PathSampler, float | None, float, np.ndarr
         if p.path.arc is not None:
             x[a:b], y[a:b], z[a:b] = p.path.positions(u[a:b]).T
     axis_free = all(p.axis_free for p, _, _, _ in items)
-    q, qd, qdd = _joints(first.solver, first.branch, x, y, z, pitch, roll, seeds, None if axis_free else seeds[0],
-                         d1, d2, sd, sdd)
+    q, qd, qdd = np.empty((n, 5)), np.empty((n, 5)), np.empty((n, 5))
+    _joints(first.solver, first.branch, x, y, z, pitch, roll, seeds, None if axis_free else seeds[0],
+            d1, d2, sd, sdd, q, qd, qdd)
     q[at_end] = np.array([p.last for p, _, _, _ in items])[seg[at_end]]
     start = u <= 0.0
     q[start] = np.array([p.first for p, _, _, _ in items])[seg[start]]

@@ -94,8 +94,8 @@ def _window(plan: Plan, segments: list[Segment]) -> Iterator[SetpointBlock]:
     groups: dict[tuple[int, int], list[tuple[int, PathSampler, float | None, float]]] = {}
     for k, segment in enumerate(segments):
         assert segment.motion is not None
-        found = _batchable(segment.motion)
-        if found is not None:
+        found = _batchable(segment.motion) if segment.ticks <= BATCH_TICKS else None
+        if found is not None:  # (a longer one is sampled alone, in chunks)
             groups.setdefault((id(found[0].solver), found[0].branch), []).append((k, *found))
     batched: dict[int, Sample] = {}
     for members in groups.values():
