@@ -72,12 +72,20 @@ def iter_blocks(plan: Plan, block_ticks: int = BLOCK_TICKS) -> Iterator[Setpoint
     yield from _window(plan, window)
 
 
-def _block(plan: Plan, segment: Segment, local: np.ndarray, sample: Sample) -> SetpointBlock:
+def _block(plan: Plan, segment: Segment, local: np.ndarray, sample: Sample,
+           tick: np.ndarray | None = None, time: np.ndarray | None = None) -> SetpointBlock:
+    """The segment's setpoints at its ticks `local` (1..ticks); `tick` and `time`, when given,
+    are start_tick + local and tick * period, already computed for a whole window."""
     q, qd, qdd = sample
-    fraction = local / segment.ticks
-    gripper = segment.gripper_start + (segment.gripper_end - segment.gripper_start) * fraction
-    tick = segment.start_tick + local
-    return SetpointBlock(tick, tick * plan.period, q, qd, qdd, gripper, np.full(local.size, segment.index))
+    if segment.gripper_end == segment.gripper_start:  # start + 0 * fraction
+        gripper = np.full(local.size, segment.gripper_start + 0.0)
+    else:
+        fraction = local / segment.ticks
+        gripper = segment.gripper_start + (segment.gripper_end - segment.gripper_start) * fraction
+    if tick is None or time is None:
+        tick = segment.start_tick + local
+        time = tick * plan.period
+    return SetpointBlock(tick, time, q, qd, qdd, gripper, np.full(local.size, segment.index))
 
 
 def _long_segment(plan: Plan, segment: Segment, block_ticks: int) -> Iterator[SetpointBlock]:
@@ -103,10 +111,22 @@ def _window(plan: Plan, segments: list[Segment]) -> Iterator[SetpointBlock]:
                                for k, sampler, factor, duration in members])
         if sampled is not None:
             batched.update(zip((k for k, _, _, _ in members), sampled))
+    # the window's ticks in one range when its segments follow each other (they do: segments
+    # without ticks contribute none), each block a slice of it
+    first = segments[0].start_tick if segments else 0
+    contiguous = all(a.start_tick + a.ticks == b.start_tick for a, b in zip(segments, segments[1:]))
+    ticks = np.arange(first + 1, first + 1 + sum(s.ticks for s in segments), dtype=np.int64) if contiguous else None
+    times = None if ticks is None else ticks * plan.period
+    offset = 0
     for k, segment in enumerate(segments):
         assert segment.motion is not None
         sample = batched[k] if k in batched else at_ticks(segment.motion, locals_[k], plan.period)
-        yield _block(plan, segment, locals_[k], sample)
+        if ticks is None or times is None:
+            yield _block(plan, segment, locals_[k], sample)
+        else:
+            end = offset + segment.ticks
+            yield _block(plan, segment, locals_[k], sample, ticks[offset:end], times[offset:end])
+            offset = end
 
 
 def _batchable(motion: Motion) -> tuple[PathSampler, float | None, float] | None:
