@@ -214,7 +214,9 @@ def parse_rows(repeats: int) -> None:
 def setpoint_rows(repeats: int) -> None:
     """MOVES setpoints per second (goal >= 3 M/s): the 60 random MOVES of bench_trajectory.py,
     sampled as the setpoint stream does (`iter_blocks`, the path motions of a window batched),
-    and motion by motion (`at` per move, the old way). No peer: CPU time, best of the repeats."""
+    and motion by motion (`at` per move). No peer: CPU time of one pass (about 5 ms), the two
+    interleaved, best and median of at least 30 passes (one pass is short enough for another
+    process's burst to cover it)."""
     from bench_trajectory import program
 
     from kinematics import default_robot
@@ -230,10 +232,17 @@ def setpoint_rows(repeats: int) -> None:
         for segment in segments:
             segment.motion.at(np.arange(1, segment.ticks + 1) * plan.period)
 
-    stream = min(cpu(lambda: sum(len(b) for b in iter_blocks(plan))) for _ in range(repeats))
-    alone = min(cpu(each) for _ in range(repeats))
-    print(f"MOVES setpoints, {len(segments)} moves: stream (iter_blocks) {total / stream / 1e6:.2f} M/s, "
-          f"motion by motion {count / alone / 1e6:.2f} M/s  (no peer; goal >= 3 M/s)")
+    def stream():
+        return sum(len(b) for b in iter_blocks(plan))
+
+    each(), stream()  # the motions' tables are built on first use, as in a dry run
+    streams, alones = [], []
+    for _ in range(max(repeats, 30)):
+        streams.append(total / cpu(stream) / 1e6)
+        alones.append(count / cpu(each) / 1e6)
+    print(f"MOVES setpoints, {len(segments)} moves: stream (iter_blocks) {max(streams):.2f} M/s "
+          f"(median {statistics.median(streams):.2f}), motion by motion {max(alones):.2f} M/s "
+          f"(median {statistics.median(alones):.2f})  (no peer; goal >= 3 M/s; load {os.getloadavg()[0]:.1f})")
 
 
 def export_rows(repeats: int) -> None:

@@ -16,6 +16,7 @@ Documented behaviour at the edges:
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -55,6 +56,32 @@ class Solver:
         g = model.geometry
         return cls(g.d1, g.a1, g.a2, g.a3, g.d5, model.lower, model.upper,
                    tuple(u - l >= TWO_PI for l, u in zip(model.lower, model.upper)))
+
+    @functools.cached_property
+    def arrays(self) -> "SolverArrays":
+        """The constants `branch_rows` uses, as 0-d arrays (built on first use)."""
+        return SolverArrays.of(self)
+
+
+@dataclass(frozen=True, eq=False)
+class SolverArrays:
+    """A solver's constants as 0-d float64 arrays: a ufunc takes one of those without converting
+    a Python float on every call (a fifth of the cost of an operation on a move's samples), and
+    computes the same values."""
+
+    d1: np.ndarray
+    a1: np.ndarray
+    a2: np.ndarray
+    a3: np.ndarray
+    d5: np.ndarray
+    squares: np.ndarray  # a2² + a3²
+    product: np.ndarray  # 2 a2 a3
+    turn: tuple[np.ndarray, np.ndarray]  # pi * back for back = 0, 1
+
+    @classmethod
+    def of(cls, s: Solver) -> "SolverArrays":
+        return cls(*(np.array(v) for v in (s.d1, s.a1, s.a2, s.a3, s.d5, s.a2 * s.a2 + s.a3 * s.a3,
+                                           2.0 * s.a2 * s.a3)), (np.array(0.0), np.array(math.pi)))
 
 
 @dataclass(frozen=True)
@@ -159,26 +186,26 @@ def branch_rows(solver: Solver, x: np.ndarray, y: np.ndarray, z: np.ndarray, pit
     cannot overflow (a sampled path calls it without `np.errstate`, which costs more than a
     ufunc on a move's samples); `branch_raw` wraps it for any input. `seed_base` None: the
     caller knows no tip is within AXIS_EPS of the base axis (so none needs the seed's angle)."""
-    s = solver
+    c = solver.arrays
     back, down = divmod(branch, 2)
     raw = np.empty((5, x.shape[0]))  # each row written in place by the ufunc that computes it
     rho = np.hypot(x, y)
     base = np.arctan2(y, x) if seed_base is None else np.where(rho < AXIS_EPS, seed_base, np.arctan2(y, x))
-    np.add(base, math.pi * back, out=raw[0])
+    np.add(base, c.turn[back], out=raw[0])  # + pi * back
     cp, sp = np.cos(pitch), np.sin(pitch)
-    zw = z - s.d1 - s.d5 * sp
-    xw = (-rho - s.a1 + s.d5 * cp) if back else (rho - s.a1 - s.d5 * cp)
+    zw = z - c.d1 - c.d5 * sp
+    xw = (-rho - c.a1 + c.d5 * cp) if back else (rho - c.a1 - c.d5 * cp)
     dist = np.hypot(xw, zw)
-    c3 = elbow_cosine((dist * dist - (s.a2 * s.a2 + s.a3 * s.a3)) / (2.0 * s.a2 * s.a3))
+    c3 = elbow_cosine((dist * dist - c.squares) / c.product)
     q3 = raw[2]
     if down:
         np.arccos(c3, out=q3)
     else:  # elbow up: the negative angle (x * -1.0, exactly -x)
-        np.multiply(np.arccos(c3), -1.0, out=q3)
+        np.negative(np.arccos(c3), out=q3)
     q2 = raw[1]
-    np.subtract(np.arctan2(zw, xw), np.arctan2(s.a3 * np.sin(q3), s.a2 + s.a3 * c3), out=q2)
-    np.subtract((math.pi - pitch if back else pitch) - q2, q3, out=raw[3])
-    np.add(roll, math.pi * back, out=raw[4])
+    np.subtract(np.arctan2(zw, xw), np.arctan2(c.a3 * np.sin(q3), c.a2 + c.a3 * c3), out=q2)
+    np.subtract((c.turn[1] - pitch if back else pitch) - q2, q3, out=raw[3])
+    np.add(roll, c.turn[back], out=raw[4])
     return raw, dist
 
 

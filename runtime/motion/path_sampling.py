@@ -41,6 +41,7 @@ Sample = tuple[Array, Array, Array]
 # with the positions' rounding: its base angle needs no seed.
 AXIS_CLEARANCE = 1e-6
 _FIRST_AFTER_ZERO = 5e-324  # the smallest positive float: t <= 0 searches below it
+_TWO_PI = np.array(TWO_PI)  # 0-d: see kinematics.inverse.SolverArrays
 TIMING_ROWS = 8
 GRID_ROWS = 40
 # Times evaluated per set of numpy calls: their temporaries (about 1 kB a time) then stay under
@@ -94,7 +95,8 @@ class PathSampler:
     clamp_w: bool  # s can leave the grid, so w can leave [0, 1]
     scale: float
     path: CartesianPath
-    line: tuple[float, float, float, float, float, float]  # start x y z, end - start x y z
+    line: tuple[Array, ...]  # start x y z, end - start x y z, as 0-d arrays (see SolverArrays)
+    constants: tuple[float, ...]  # scale, then the line's six values, as floats (sample_many's rows)
     axis_free: bool  # a line that stays AXIS_CLEARANCE away from the base axis
     solver: Solver
     branch: int
@@ -118,10 +120,11 @@ class PathSampler:
         grid = np.ascontiguousarray(np.column_stack((s[:-1], widths, motion._table[:-1])).T)
         start = np.asarray(path.start, dtype=float)
         delta = np.asarray(path.end - path.start, dtype=float)
-        line = (float(start[0]), float(start[1]), float(start[2]), float(delta[0]), float(delta[1]), float(delta[2]))
+        line = tuple(np.array(v) for v in (*start, *delta))
         return cls(timing, None if table is None else table[0], None if table is None else table[1],
                    np.ascontiguousarray(s[1:-1]), grid, bool((widths > 0).all()), clamp_s,
                    not (low >= s[0] and high <= s[-1]), motion.scale, path, line,
+                   (float(motion.scale), *(float(v) for v in (*start, *delta))),
                    path.arc is None and _axis_distance(start[:2], delta[:2]) > AXIS_CLEARANCE,
                    motion.solver, motion.branch, motion.joints[0], motion.joints[-1])
 
@@ -131,15 +134,20 @@ class PathSampler:
         return self.rows is not None and self.scale > 0
 
     def at(self, t: Array) -> Sample:
-        """q, qd, qdd (N, 5) at times t (N,), N > 0, as `PathMotion.at`; CHUNK times at a time."""
+        """q, qd, qdd (N, 5) at times t (N,), N > 0, as `PathMotion.at`; CHUNK times at a time.
+        The arrays are transposed views of (5, N) ones: numpy writes rows of samples fastest."""
         n = t.size
-        q, qd, qdd = np.empty((n, 5)), np.empty((n, 5)), np.empty((n, 5))
-        for a in range(0, n, CHUNK):
-            b = min(a + CHUNK, n)
-            self._into(t[a:b], q[a:b], qd[a:b], qdd[a:b])
-        return q, qd, qdd
+        q, qd, qdd = np.empty((5, n)), np.empty((5, n)), np.empty((5, n))
+        if n <= CHUNK:
+            self._into(t, q, qd, qdd)
+        else:
+            for a in range(0, n, CHUNK):
+                b = min(a + CHUNK, n)
+                self._into(t[a:b], q[:, a:b], qd[:, a:b], qdd[:, a:b])
+        return q.T, qd.T, qdd.T
 
     def _into(self, t: Array, q: Array, qd: Array, qdd: Array) -> None:
+        """The samples at t (N,) written into q, qd, qdd (5, N)."""
         if self.rows is None or self.bounds is None or not np.isfinite(t).all():
             s, sd, sdd = self.timing.at(t)  # its own validation and evaluation
         else:
@@ -150,17 +158,21 @@ class PathSampler:
         row = self.grid.take(self.grid_bounds.searchsorted(s, "right"), axis=1)  # (40, N)
         seeds, d1, d2, pitch, roll = _grid_values(row, s, self.widths_positive, self.clamp_w)
         at_end = u >= 1.0
+        ends = bool(at_end.any())
         if self.path.arc is None:  # CartesianPath.positions of a line
             sx, sy, sz, dx, dy, dz = self.line
             x, y, z = sx + u * dx, sy + u * dy, sz + u * dz
-            if at_end.any():
+            if ends:
                 x[at_end], y[at_end], z[at_end] = self.path.end
         else:
             x, y, z = self.path.positions(u).T
         _joints(self.solver, self.branch, x, y, z, pitch, roll, seeds, None if self.axis_free else seeds[0],
                 d1, d2, sd, sdd, q, qd, qdd)
-        q[at_end] = self.last
-        q[u <= 0.0] = self.first
+        if ends:
+            q[:, at_end] = self.last[:, None]
+        at_start = u <= 0.0
+        if at_start.any():
+            q[:, at_start] = self.first[:, None]
 
 
 def _grid_values(row: Array, s: Array, widths_positive: bool, clamp_w: bool
@@ -173,9 +185,12 @@ def _grid_values(row: Array, s: Array, widths_positive: bool, clamp_w: bool
         w = np.divide(s - row[0], row[1], out=np.zeros_like(s), where=row[1] > 0)
     if clamp_w:
         w = np.minimum(np.maximum(w, 0.0), 1.0)
-    values = row[17:32]  # the interpolated values overwrite the changes in `row` (ours)
-    values *= w
-    values += row[2:17]  # row + change * w, added the other way round: the same sum
+    if s.size <= CHUNK:
+        values = row[2:17] + row[17:32] * w
+    else:  # in place: no second (15, N) temporary
+        values = row[17:32]
+        values *= w
+        values += row[2:17]  # row + change * w, added the other way round: the same sum
     pitch = ((row[38] * w + row[36]) * w + row[34]) * w + row[32]
     roll = ((row[39] * w + row[37]) * w + row[35]) * w + row[33]
     return values[0:5], values[5:10], values[10:15], pitch, roll
@@ -185,30 +200,30 @@ def _joints(solver: Solver, branch: int, x: Array, y: Array, z: Array, pitch: Ar
             seeds: Array, seed_base: Array | None, d1: Array, d2: Array, sd: Array, sdd: Array,
             q: Array, qd: Array, qdd: Array) -> None:
     """`solve_on_branch` (each joint on the winding nearest its seed) and the rates, written
-    into q, qd, qdd (N, 5)."""
+    into q, qd, qdd (5, N)."""
     raw, _ = branch_rows(solver, x, y, z, pitch, roll, branch, seed_base)
     turns = np.subtract(seeds, raw)  # raw + 2 pi round((seeds - raw) / 2 pi), in one buffer
-    turns /= TWO_PI
+    turns /= _TWO_PI
     np.rint(turns, out=turns)  # np.round(x) is np.rint(x)
-    turns *= TWO_PI
-    np.add(raw, turns, out=q.T)
-    np.multiply(d1, sd, out=qd.T)
-    np.multiply(d2, sd * sd, out=qdd.T)
+    turns *= _TWO_PI
+    np.add(raw, turns, out=q)
+    np.multiply(d1, sd, out=qd)
+    np.multiply(d2, sd * sd, out=qdd)
     d1 *= sdd  # d1 is spent: d2 ṡ² + d1 s̈
-    qdd.T[...] += d1
+    qdd += d1
 
 
 def sample_many(items: Sequence[tuple[PathSampler, float | None, float, np.ndarray]]) -> list[Sample] | None:
     """Each (sampler, factor, duration, t) at its times t, as `Stretched(motion, factor).at(t)`
     (`motion.at(t)` when factor is None; duration is the motion's), every value the same, for
     samplers that are `batchable` and share one solver and branch. None when a time is not finite
-    (each motion then validates its own)."""
+    (each motion then validates its own). The arrays are views of the batch's (5, N) ones."""
     counts = [t.size for _, _, _, t in items]
     bounds = np.cumsum([0] + counts)
     n = int(bounds[-1])
     first = items[0][0]
     # Stretched.at: the motion's own time (t * 1.0 and min(t, inf) are t itself)
-    per_row = np.repeat(np.array([(1.0 if f is None else f, math.inf if f is None else d, p.scale, *p.line)
+    per_row = np.repeat(np.array([(1.0 if f is None else f, math.inf if f is None else d, *p.constants)
                                   for p, f, d, _ in items]).T, counts, axis=1)
     t_all = np.concatenate([t for _, _, _, t in items])
     if not np.isfinite(t_all).all():
@@ -236,16 +251,16 @@ def sample_many(items: Sequence[tuple[PathSampler, float | None, float, np.ndarr
         if p.path.arc is not None:
             x[a:b], y[a:b], z[a:b] = p.path.positions(u[a:b]).T
     axis_free = all(p.axis_free for p, _, _, _ in items)
-    q, qd, qdd = np.empty((n, 5)), np.empty((n, 5)), np.empty((n, 5))
+    q, qd, qdd = np.empty((5, n)), np.empty((5, n)), np.empty((5, n))
     _joints(first.solver, first.branch, x, y, z, pitch, roll, seeds, None if axis_free else seeds[0],
             d1, d2, sd, sdd, q, qd, qdd)
-    q[at_end] = np.array([p.last for p, _, _, _ in items])[seg[at_end]]
+    q[:, at_end] = np.array([p.last for p, _, _, _ in items])[seg[at_end]].T
     start = u <= 0.0
-    q[start] = np.array([p.first for p, _, _, _ in items])[seg[start]]
+    q[:, start] = np.array([p.first for p, _, _, _ in items])[seg[start]].T
     if any(f is not None for _, f, _, _ in items):  # Stretched.at: rates scaled by the stretch
-        qd *= per_row[0][:, None]
-        qdd *= (np.array([1.0 if f is None else f * f for _, f, _, _ in items]))[seg][:, None]
-    return [(q[a:b], qd[a:b], qdd[a:b]) for a, b in zip(bounds[:-1], bounds[1:])]
+        qd *= per_row[0]
+        qdd *= np.array([1.0 if f is None else f * f for _, f, _, _ in items])[seg]
+    return [(q[:, a:b].T, qd[:, a:b].T, qdd[:, a:b].T) for a, b in zip(bounds[:-1], bounds[1:])]
 
 
 def _axis_distance(start: Array, delta: Array) -> float:

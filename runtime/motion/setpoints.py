@@ -19,7 +19,9 @@ if TYPE_CHECKING:
     from .planner import Plan, Segment
 
 BLOCK_TICKS = 20_000  # samples per block: bounds memory for long segments
-BATCH_TICKS = 2_048  # setpoints of short segments sampled together (their arrays stay in cache)
+BATCH_TICKS = 1_024  # setpoints of short segments sampled together: their temporaries (about 1 kB a
+# setpoint) stay under the size at which the allocator gives memory back after every window and
+# page-faults it in again (2,048 took 400 faults a pass of 9,703 setpoints and ran slower)
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,8 +99,12 @@ def _long_segment(plan: Plan, segment: Segment, block_ticks: int) -> Iterator[Se
 
 def _window(plan: Plan, segments: list[Segment]) -> Iterator[SetpointBlock]:
     """Blocks of short segments, one each; their path motions sampled in batches (one per
-    solver and branch)."""
-    locals_ = [np.arange(1, segment.ticks + 1, dtype=np.int64) for segment in segments]
+    solver and branch). Every segment's local ticks 1..n and their times n * period are the
+    first n of one range (at_ticks' values, computed once for the window)."""
+    if not segments:
+        return
+    local = np.arange(1, max(s.ticks for s in segments) + 1, dtype=np.int64)
+    local_time = local * plan.period
     groups: dict[tuple[int, int], list[tuple[int, PathSampler, float | None, float]]] = {}
     for k, segment in enumerate(segments):
         assert segment.motion is not None
@@ -107,26 +113,26 @@ def _window(plan: Plan, segments: list[Segment]) -> Iterator[SetpointBlock]:
             groups.setdefault((id(found[0].solver), found[0].branch), []).append((k, *found))
     batched: dict[int, Sample] = {}
     for members in groups.values():
-        sampled = sample_many([(sampler, factor, duration, locals_[k] * plan.period)
+        sampled = sample_many([(sampler, factor, duration, local_time[:segments[k].ticks])
                                for k, sampler, factor, duration in members])
         if sampled is not None:
             batched.update(zip((k for k, _, _, _ in members), sampled))
     # the window's ticks in one range when its segments follow each other (they do: segments
     # without ticks contribute none), each block a slice of it
-    first = segments[0].start_tick if segments else 0
+    first = segments[0].start_tick
     contiguous = all(a.start_tick + a.ticks == b.start_tick for a, b in zip(segments, segments[1:]))
     ticks = np.arange(first + 1, first + 1 + sum(s.ticks for s in segments), dtype=np.int64) if contiguous else None
     times = None if ticks is None else ticks * plan.period
     offset = 0
     for k, segment in enumerate(segments):
         assert segment.motion is not None
-        sample = batched[k] if k in batched else at_ticks(segment.motion, locals_[k], plan.period)
+        n = segment.ticks
+        sample = batched[k] if k in batched else segment.motion.at(local_time[:n])
         if ticks is None or times is None:
-            yield _block(plan, segment, locals_[k], sample)
+            yield _block(plan, segment, local[:n], sample)
         else:
-            end = offset + segment.ticks
-            yield _block(plan, segment, locals_[k], sample, ticks[offset:end], times[offset:end])
-            offset = end
+            yield _block(plan, segment, local[:n], sample, ticks[offset:offset + n], times[offset:offset + n])
+            offset += n
 
 
 def _batchable(motion: Motion) -> tuple[PathSampler, float | None, float] | None:

@@ -266,7 +266,7 @@ def test_window_batch_equals_each_motion_alone(plans):
             assert got is not None
             for sample, (_, t, motion) in zip(got, members):
                 assert_same_sample(sample, reference_motion_at(motion, t))
-                assert sample[0].flags.c_contiguous or sample[0].shape[0] <= 1
+                assert sample[0].shape == (t.size, 5)
     nan_item = [(*found, np.array([0.1, math.nan])) for found, _, _ in items[:1]]
     assert sample_many(nan_item) is None  # each motion then reports its own bad time
 
