@@ -80,8 +80,9 @@ class SolverArrays:
 
     @classmethod
     def of(cls, s: Solver) -> "SolverArrays":
-        return cls(*(np.array(v) for v in (s.d1, s.a1, s.a2, s.a3, s.d5, s.a2 * s.a2 + s.a3 * s.a3,
-                                           2.0 * s.a2 * s.a3)), (np.array(0.0), np.array(math.pi)))
+        return cls(np.array(s.d1), np.array(s.a1), np.array(s.a2), np.array(s.a3), np.array(s.d5),
+                   np.array(s.a2 * s.a2 + s.a3 * s.a3), np.array(2.0 * s.a2 * s.a3),
+                   (np.array(0.0), np.array(math.pi)))
 
 
 @dataclass(frozen=True)
