@@ -80,14 +80,17 @@ def _block(plan: Plan, segment: Segment, local: np.ndarray, sample: Sample,
     are start_tick + local and tick * period, already computed for a whole window."""
     q, qd, qdd = sample
     if segment.gripper_end == segment.gripper_start:  # start + 0 * fraction
-        gripper = np.full(local.size, segment.gripper_start + 0.0)
+        gripper = np.empty(local.size)
+        gripper.fill(segment.gripper_start + 0.0)
     else:
         fraction = local / segment.ticks
         gripper = segment.gripper_start + (segment.gripper_end - segment.gripper_start) * fraction
     if tick is None or time is None:
         tick = segment.start_tick + local
         time = tick * plan.period
-    return SetpointBlock(tick, time, q, qd, qdd, gripper, np.full(local.size, segment.index))
+    instruction = np.empty(local.size, dtype=np.int64)  # np.full's values, without its Python layer
+    instruction.fill(segment.index)
+    return SetpointBlock(tick, time, q, qd, qdd, gripper, instruction)
 
 
 def _long_segment(plan: Plan, segment: Segment, block_ticks: int) -> Iterator[SetpointBlock]:
