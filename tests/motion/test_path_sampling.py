@@ -352,3 +352,33 @@ def test_axis_clearance_is_only_claimed_far_from_the_axis(plans):
             if sampler.axis_free:
                 tips = inner.path.positions(np.linspace(0.0, 1.0, 401))
                 assert np.hypot(tips[:, 0], tips[:, 1]).min() > 1e-6
+
+
+SEGMENT = st.tuples(st.one_of(st.floats(0.0, 2.0), st.just(0.0)), st.floats(0.0, 0.05), st.floats(0.0, 3.0),
+                    st.floats(-40.0, 40.0))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(SEGMENT, min_size=1, max_size=8), st.floats(0.0, 3.0), st.sampled_from([0.0, 0.0, 0.0, 0.1]),
+       st.lists(st.floats(-0.5, 1.5), max_size=30))
+def test_timing_table_equals_path_timing_at_on_any_time_scaling(segments, last_speed, start_time, fractions):
+    """Synthetic time scalings (zero-length segments, any s̈ sign, a first segment of no duration,
+    a start after t = 0): the table gives `PathTiming.at` bit for bit, or declines (None)."""
+    from runtime.motion.path_sampling import _timing_values
+    from runtime.motion.path_timing import PathTiming
+
+    durations, ds, speeds, accels = (np.array(v, dtype=float) for v in zip(*segments))
+    times = np.concatenate(([start_time], start_time + np.cumsum(durations)))
+    s = np.concatenate(([0.0], np.cumsum(ds)))
+    timing = PathTiming(s, np.concatenate((speeds, [last_speed])), accels, times,
+                        np.zeros(times.size, dtype=int), 5)
+    table = timing_table(timing)
+    if table is None:
+        assert timing.duration <= 0.0 or times[0] != 0.0 or not times[1] > 0.0
+        return
+    bounds, rows = table
+    t = np.concatenate((times, np.nextafter(times, -np.inf), np.nextafter(times, np.inf), [-0.0, -1.0, 5e-324],
+                        np.array(fractions) * timing.duration))
+    for got, want in zip(_timing_values(rows.take(bounds.searchsorted(t, "right"), axis=1), t), timing.at(t)):
+        assert same_bits(got, want)
+
