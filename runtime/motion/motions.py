@@ -108,10 +108,15 @@ class PathMotion:
 
     @functools.cached_property
     def _table(self) -> np.ndarray:
+        """`interval_table()`, kept (runtime.motion.path_batch reads it)."""
+        return self.interval_table()
+
+    def interval_table(self) -> np.ndarray:
         """Per grid interval (K-1 rows; the last sample repeated so an index K-1 is valid), all
         gathered at once: joints (the IK's seeds), dq/ds, d2q/ds2 at its left end (15) and their
         change across it (15), then pitch and roll as cubics in the interval's w in [0, 1]
-        (cubic Hermite with slopes from the grid), coefficients of w^0..w^3 (8)."""
+        (cubic Hermite with slopes from the grid), coefficients of w^0..w^3 (8). Not kept:
+        `sampler` holds its own copy, laid out for sampling."""
         grid = np.column_stack((self.joints, self.dq_ds, self.d2q_ds2))
         width = np.diff(self.s)[:, None]
         angles = np.column_stack((self.pitch, self.roll))

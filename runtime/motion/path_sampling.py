@@ -117,7 +117,7 @@ class PathSampler:
         if clamp_s:
             low, high = min(max(low, 0.0), motion.scale), min(max(high, 0.0), motion.scale)
         widths = np.diff(s)
-        grid = np.ascontiguousarray(np.column_stack((s[:-1], widths, motion._table[:-1])).T)
+        grid = np.ascontiguousarray(np.column_stack((s[:-1], widths, motion.interval_table()[:-1])).T)
         start = np.asarray(path.start, dtype=float)
         delta = np.asarray(path.end - path.start, dtype=float)
         line = tuple(np.array(v) for v in (*start, *delta))
