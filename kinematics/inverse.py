@@ -109,9 +109,6 @@ class IKBatch:
 
 def elbow_cosine(c3: np.ndarray) -> np.ndarray:
     """cos q3 clipped to [-1, 1], NaN as 1, and snapped onto +-1 within ELBOW_SNAP, in place."""
-    inside = 1.0 - ELBOW_SNAP
-    if c3.size and -inside <= c3.min() and c3.max() <= inside:  # the usual case: nothing to do
-        return c3  # (a NaN fails the test)
     np.minimum(np.maximum(c3, -1.0, out=c3), 1.0, out=c3)  # cheaper than np.clip on short rows
     nan = np.isnan(c3)
     if nan.any():
@@ -120,6 +117,16 @@ def elbow_cosine(c3: np.ndarray) -> np.ndarray:
     if near.any():
         c3[near] = np.sign(c3[near])
     return c3
+
+
+def elbow_cosine_reached(c3: np.ndarray) -> np.ndarray:
+    """`elbow_cosine` for the one branch a path was checked on, where every sample is reached and
+    the elbow rarely straight: two reductions say when clipping and snapping change nothing
+    (`candidates` keeps the plain version: there the other branches are often out of reach)."""
+    inside = 1.0 - ELBOW_SNAP
+    if c3.size and -inside <= c3.min() and c3.max() <= inside:  # a NaN fails the test
+        return c3
+    return elbow_cosine(c3)
 
 
 def candidates(solver: Solver, positions, pitch, roll, seed_base) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -197,7 +204,7 @@ def branch_rows(solver: Solver, x: np.ndarray, y: np.ndarray, z: np.ndarray, pit
     zw = z - c.d1 - c.d5 * sp
     xw = (-rho - c.a1 + c.d5 * cp) if back else (rho - c.a1 - c.d5 * cp)
     dist = np.hypot(xw, zw)
-    c3 = elbow_cosine((dist * dist - c.squares) / c.product)
+    c3 = elbow_cosine_reached((dist * dist - c.squares) / c.product)
     q3 = raw[2]
     if down:
         np.arccos(c3, out=q3)

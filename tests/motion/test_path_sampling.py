@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 from kinematics import default_robot
 from kinematics.inverse import (AXIS_EPS, ELBOW_SNAP, REACH_EPS, TWO_PI, Solver, branch_raw, branch_rows,
-                                elbow_cosine)
+                                elbow_cosine, elbow_cosine_reached)
 from runtime.motion.check import check_source
 from runtime.motion.motions import PathMotion, Stretched, at_ticks
 from runtime.motion.path_sampling import _axis_distance, sample_many, timing_table
@@ -298,6 +298,7 @@ def path_segments_of(segment) -> bool:
 def test_elbow_cosine_equals_the_clip_and_snap(values):
     c3 = np.array(values, dtype=float)
     assert same_bits(elbow_cosine(c3.copy()), reference_elbow_cosine(c3.copy()))
+    assert same_bits(elbow_cosine_reached(c3.copy()), reference_elbow_cosine(c3.copy()))
 
 
 POSE = st.tuples(st.floats(-0.8, 0.8), st.floats(-0.8, 0.8), st.floats(-0.4, 1.0), st.floats(-4.0, 4.0),
