@@ -383,3 +383,28 @@ def test_timing_table_equals_path_timing_at_on_any_time_scaling(segments, last_s
     for got, want in zip(_timing_values(rows.take(bounds.searchsorted(t, "right"), axis=1), t), timing.at(t)):
         assert same_bits(got, want)
 
+
+
+def test_window_batch_mixes_stretched_and_unstretched_motions(plans):
+    """factor None rows (t * 1.0, min(t, inf): t itself) beside stretched ones, arcs among lines."""
+    plan = plans["arc and fast line"]
+    items, want = [], []
+    for k, (segment, motion, inner) in enumerate(path_segments(plan)):
+        t = np.arange(0, segment.ticks + 3) * plan.period
+        sampler = inner.sampler
+        if k % 2 == 0:  # the path motion itself, not stretched
+            items.append((sampler, None, inner.duration, t))
+            want.append(reference_at(inner, t))
+        else:
+            assert isinstance(motion, Stretched)
+            items.append((sampler, motion.factor, inner.duration, t))
+            want.append(reference_motion_at(motion, t))
+    assert any(p.path.arc is not None for p, _, _, _ in items) and len(items) >= 3
+    by_branch: dict[int, list[int]] = {}
+    for k, (p, _, _, _) in enumerate(items):
+        by_branch.setdefault(p.branch, []).append(k)
+    for members in by_branch.values():
+        got = sample_many([items[k] for k in members])
+        assert got is not None
+        for k, sample in zip(members, got):
+            assert_same_sample(sample, want[k])
