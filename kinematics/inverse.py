@@ -16,6 +16,7 @@ Documented behaviour at the edges:
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -56,6 +57,33 @@ class Solver:
         return cls(g.d1, g.a1, g.a2, g.a3, g.d5, model.lower, model.upper,
                    tuple(u - l >= TWO_PI for l, u in zip(model.lower, model.upper)))
 
+    @functools.cached_property
+    def arrays(self) -> "SolverArrays":
+        """The constants `branch_rows` uses, as 0-d arrays (built on first use)."""
+        return SolverArrays.of(self)
+
+
+@dataclass(frozen=True, eq=False)
+class SolverArrays:
+    """A solver's constants as 0-d float64 arrays: a ufunc takes one of those without converting
+    a Python float on every call (a fifth of the cost of an operation on a move's samples), and
+    computes the same values."""
+
+    d1: np.ndarray
+    a1: np.ndarray
+    a2: np.ndarray
+    a3: np.ndarray
+    d5: np.ndarray
+    squares: np.ndarray  # a2² + a3²
+    product: np.ndarray  # 2 a2 a3
+    turn: tuple[np.ndarray, np.ndarray]  # pi * back for back = 0, 1
+
+    @classmethod
+    def of(cls, s: Solver) -> "SolverArrays":
+        return cls(np.array(s.d1), np.array(s.a1), np.array(s.a2), np.array(s.a3), np.array(s.d5),
+                   np.array(s.a2 * s.a2 + s.a3 * s.a3), np.array(2.0 * s.a2 * s.a3),
+                   (np.array(0.0), np.array(math.pi)))
+
 
 @dataclass(frozen=True)
 class IKBatch:
@@ -89,6 +117,16 @@ def elbow_cosine(c3: np.ndarray) -> np.ndarray:
     if near.any():
         c3[near] = np.sign(c3[near])
     return c3
+
+
+def elbow_cosine_reached(c3: np.ndarray) -> np.ndarray:
+    """`elbow_cosine` for the one branch a path was checked on, where every sample is reached and
+    the elbow rarely straight: two reductions say when clipping and snapping change nothing
+    (`candidates` keeps the plain version: there the other branches are often out of reach)."""
+    inside = 1.0 - ELBOW_SNAP
+    if c3.size and -inside <= c3.min() and c3.max() <= inside:  # a NaN fails the test
+        return c3
+    return elbow_cosine(c3)
 
 
 def candidates(solver: Solver, positions, pitch, roll, seed_base) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -142,26 +180,41 @@ def branch_raw(solver: Solver, positions, pitch, roll, branch: int, seed_base) -
     """Raw joints (5, N) of one branch only, and its reach excess (N,): `candidates` for one
     column, for sampling a path whose branch is already known (a quarter of the work)."""
     s = solver
-    back, down = divmod(branch, 2)
-    x, y, z = positions[:, 0], positions[:, 1], positions[:, 2]
-    rho = np.hypot(x, y)
-    base = np.where(rho < AXIS_EPS, seed_base, np.arctan2(y, x))
-    cp, sp = np.cos(pitch), np.sin(pitch)
-    zw = z - s.d1 - s.d5 * sp
-    xw = (-rho - s.a1 + s.d5 * cp) if back else (rho - s.a1 - s.d5 * cp)
-    dist = np.hypot(xw, zw)
-    excess = np.maximum(dist - (s.a2 + s.a3), abs(s.a2 - s.a3) - dist)
     with np.errstate(over="ignore", invalid="ignore"):
-        c3 = elbow_cosine((dist * dist - (s.a2 * s.a2 + s.a3 * s.a3)) / (2.0 * s.a2 * s.a3))
-    q3 = np.arccos(c3) * (1.0 if down else -1.0)
-    q2 = np.arctan2(zw, xw) - np.arctan2(s.a3 * np.sin(q3), s.a2 + s.a3 * c3)
-    raw = np.empty((5, positions.shape[0]))
-    raw[0] = base + math.pi * back
-    raw[1] = q2
-    raw[2] = q3
-    raw[3] = (math.pi - pitch if back else pitch) - q2 - q3
-    raw[4] = roll + math.pi * back
+        raw, dist = branch_rows(solver, positions[:, 0], positions[:, 1], positions[:, 2], pitch, roll,
+                                branch, seed_base)
+    excess = np.maximum(dist - (s.a2 + s.a3), abs(s.a2 - s.a3) - dist)
     return raw, excess
+
+
+def branch_rows(solver: Solver, x: np.ndarray, y: np.ndarray, z: np.ndarray, pitch: np.ndarray,
+                roll: np.ndarray, branch: int, seed_base: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """`branch_raw` on the coordinates as separate rows (N,) each: raw joints (5, N) and the
+    wrist centre's distance from the shoulder (N,), without the reach excess. Finite input
+    cannot overflow (a sampled path calls it without `np.errstate`, which costs more than a
+    ufunc on a move's samples); `branch_raw` wraps it for any input. `seed_base` None: the
+    caller knows no tip is within AXIS_EPS of the base axis (so none needs the seed's angle)."""
+    c = solver.arrays
+    back, down = divmod(branch, 2)
+    raw = np.empty((5, x.shape[0]))  # each row written in place by the ufunc that computes it
+    rho = np.hypot(x, y)
+    base = np.arctan2(y, x) if seed_base is None else np.where(rho < AXIS_EPS, seed_base, np.arctan2(y, x))
+    np.add(base, c.turn[back], out=raw[0])  # + pi * back
+    cp, sp = np.cos(pitch), np.sin(pitch)
+    zw = z - c.d1 - c.d5 * sp
+    xw = (-rho - c.a1 + c.d5 * cp) if back else (rho - c.a1 - c.d5 * cp)
+    dist = np.hypot(xw, zw)
+    c3 = elbow_cosine_reached((dist * dist - c.squares) / c.product)
+    q3 = raw[2]
+    if down:
+        np.arccos(c3, out=q3)
+    else:  # elbow up: the negative angle (x * -1.0, exactly -x)
+        np.negative(np.arccos(c3), out=q3)
+    q2 = raw[1]
+    np.subtract(np.arctan2(zw, xw), np.arctan2(c.a3 * np.sin(q3), c.a2 + c.a3 * c3), out=q2)
+    np.subtract((c.turn[1] - pitch if back else pitch) - q2, q3, out=raw[3])
+    np.add(roll, c.turn[back], out=raw[4])
+    return raw, dist
 
 
 def _wrap_joint(solver: Solver, j: int, v: np.ndarray, seed_j: np.ndarray) -> np.ndarray:

@@ -12,14 +12,16 @@ from typing import TYPE_CHECKING, Iterator
 
 import numpy as np
 
-from .motions import Sample, at_ticks
-from .path_batch import batchable, sample_paths
+from .motions import Motion, PathMotion, Sample, Stretched, at_ticks
+from .path_sampling import PathSampler, sample_many
 
 if TYPE_CHECKING:
     from .planner import Plan, Segment
 
 BLOCK_TICKS = 20_000  # samples per block: bounds memory for long segments
-BATCH_TICKS = 2_048  # setpoints of short segments sampled together (their arrays stay in cache)
+BATCH_TICKS = 1_024  # setpoints of short segments sampled together: their temporaries (about 1 kB a
+# setpoint) stay under the size at which the allocator gives memory back after every window and
+# page-faults it in again (2,048 took 400 faults a pass of 9,703 setpoints and ran slower)
 
 
 @dataclass(frozen=True, eq=False)
@@ -51,8 +53,8 @@ def _start_block(plan: Plan) -> SetpointBlock:
 def iter_blocks(plan: Plan, block_ticks: int = BLOCK_TICKS) -> Iterator[SetpointBlock]:
     """The setpoints in time order, a block at a time (a segment's ticks, or `block_ticks` of a
     longer one). Short segments are taken a window of about `block_ticks` setpoints at a time,
-    and the MOVES/MOVEC motions of a window sampled together (`path_batch`: the same values,
-    without paying numpy's per-call cost once per short move)."""
+    and the MOVES/MOVEC motions of a window sampled together (`path_sampling.sample_many`: the
+    same values, without paying numpy's per-call cost once per short move)."""
     yield _start_block(plan)
     window: list[Segment] = []
     size = 0
@@ -72,12 +74,23 @@ def iter_blocks(plan: Plan, block_ticks: int = BLOCK_TICKS) -> Iterator[Setpoint
     yield from _window(plan, window)
 
 
-def _block(plan: Plan, segment: Segment, local: np.ndarray, sample: Sample) -> SetpointBlock:
+def _block(plan: Plan, segment: Segment, local: np.ndarray, sample: Sample,
+           tick: np.ndarray | None = None, time: np.ndarray | None = None) -> SetpointBlock:
+    """The segment's setpoints at its ticks `local` (1..ticks); `tick` and `time`, when given,
+    are start_tick + local and tick * period, already computed for a whole window."""
     q, qd, qdd = sample
-    fraction = local / segment.ticks
-    gripper = segment.gripper_start + (segment.gripper_end - segment.gripper_start) * fraction
-    tick = segment.start_tick + local
-    return SetpointBlock(tick, tick * plan.period, q, qd, qdd, gripper, np.full(local.size, segment.index))
+    if segment.gripper_end == segment.gripper_start:  # start + 0 * fraction
+        gripper = np.empty(local.size)
+        gripper.fill(segment.gripper_start + 0.0)
+    else:
+        fraction = local / segment.ticks
+        gripper = segment.gripper_start + (segment.gripper_end - segment.gripper_start) * fraction
+    if tick is None or time is None:
+        tick = segment.start_tick + local
+        time = tick * plan.period
+    instruction = np.empty(local.size, dtype=np.int64)  # np.full's values, without its Python layer
+    instruction.fill(segment.index)
+    return SetpointBlock(tick, time, q, qd, qdd, gripper, instruction)
 
 
 def _long_segment(plan: Plan, segment: Segment, block_ticks: int) -> Iterator[SetpointBlock]:
@@ -88,22 +101,54 @@ def _long_segment(plan: Plan, segment: Segment, block_ticks: int) -> Iterator[Se
 
 
 def _window(plan: Plan, segments: list[Segment]) -> Iterator[SetpointBlock]:
-    """Blocks of short segments, one each; their path motions sampled in one batch."""
-    locals_ = [np.arange(1, segment.ticks + 1, dtype=np.int64) for segment in segments]
-    paths = {}
+    """Blocks of short segments, one each; their path motions sampled in batches (one per
+    solver and branch). Every segment's local ticks 1..n and their times n * period are the
+    first n of one range (at_ticks' values, computed once for the window)."""
+    if not segments:
+        return
+    local = np.arange(1, max(s.ticks for s in segments) + 1, dtype=np.int64)
+    local_time = local * plan.period
+    groups: dict[tuple[int, int], list[tuple[int, PathSampler, float | None, float]]] = {}
     for k, segment in enumerate(segments):
         assert segment.motion is not None
-        found = batchable(segment.motion)
-        if found is not None:
-            paths[k] = found
-    if len({id(m.solver) for m, _ in paths.values()}) > 1:  # one solver per batch (one robot)
-        paths = {}
-    batched = dict(zip(paths, sample_paths([(m, f, locals_[k].astype(np.int64) * plan.period)
-                                            for k, (m, f) in paths.items()])))
+        found = _batchable(segment.motion) if segment.ticks <= BATCH_TICKS else None
+        if found is not None:  # (a longer one is sampled alone, in chunks)
+            groups.setdefault((id(found[0].solver), found[0].branch), []).append((k, *found))
+    batched: dict[int, Sample] = {}
+    for members in groups.values():
+        sampled = sample_many([(sampler, factor, duration, local_time[:segments[k].ticks])
+                               for k, sampler, factor, duration in members])
+        if sampled is not None:
+            batched.update(zip((k for k, _, _, _ in members), sampled))
+    # the window's ticks in one range when its segments follow each other (they do: segments
+    # without ticks contribute none), each block a slice of it
+    first = segments[0].start_tick
+    contiguous = all(a.start_tick + a.ticks == b.start_tick for a, b in zip(segments, segments[1:]))
+    ticks = np.arange(first + 1, first + 1 + sum(s.ticks for s in segments), dtype=np.int64) if contiguous else None
+    times = None if ticks is None else ticks * plan.period
+    offset = 0
     for k, segment in enumerate(segments):
         assert segment.motion is not None
-        sample = batched[k] if k in batched else at_ticks(segment.motion, locals_[k], plan.period)
-        yield _block(plan, segment, locals_[k], sample)
+        n = segment.ticks
+        sample = batched[k] if k in batched else segment.motion.at(local_time[:n])
+        if ticks is None or times is None:
+            yield _block(plan, segment, local[:n], sample)
+        else:
+            yield _block(plan, segment, local[:n], sample, ticks[offset:offset + n], times[offset:offset + n])
+            offset += n
+
+
+def _batchable(motion: Motion) -> tuple[PathSampler, float | None, float] | None:
+    """(sampler, stretch factor or None, the path motion's duration) when `sample_many` takes
+    this motion; degenerate paths and anything else go through their own `at`."""
+    factor = None
+    if isinstance(motion, Stretched):
+        factor, motion = motion.factor, motion.motion
+    if isinstance(motion, PathMotion) and motion.s.size >= 2:
+        sampler = motion.sampler
+        if sampler.batchable:
+            return sampler, factor, motion.duration
+    return None
 
 
 def collect(plan: Plan) -> SetpointBlock:
