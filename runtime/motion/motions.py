@@ -106,11 +106,6 @@ class PathMotion:
     def duration(self) -> float:
         return self.timing.duration
 
-    @functools.cached_property
-    def _table(self) -> np.ndarray:
-        """`interval_table()`, kept (runtime.motion.path_batch reads it)."""
-        return self.interval_table()
-
     def interval_table(self) -> np.ndarray:
         """Per grid interval (K-1 rows; the last sample repeated so an index K-1 is valid), all
         gathered at once: joints (the IK's seeds), dq/ds, d2q/ds2 at its left end (15) and their

@@ -89,7 +89,7 @@ class PathSampler:
     bounds: Array | None  # timing_table's; None: `timing.at` itself
     rows: Array | None
     grid_bounds: Array  # PathMotion.s[1:-1]: its search is the clamped grid interval
-    grid: Array  # (40, G-1) per interval: s_left, width, then PathMotion._table's 38 columns
+    grid: Array  # (40, G-1) per interval: s_left, width, then PathMotion.interval_table()'s 38 columns
     widths_positive: bool
     clamp_s: bool  # s can leave [0, scale]
     clamp_w: bool  # s can leave the grid, so w can leave [0, 1]
