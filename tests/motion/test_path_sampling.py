@@ -74,7 +74,7 @@ def reference_at(m: PathMotion, t):
     width = m.s[right] - m.s[left]
     w = np.divide(s - m.s[left], width, out=np.zeros_like(s), where=width > 0)
     w = np.minimum(np.maximum(w, 0.0), 1.0)
-    row = m._table[left]
+    row = m.interval_table()[left]
     w = w[:, None]
     values = row[:, :15] + row[:, 15:30] * w
     seeds, d1, d2 = values[:, 0:5], values[:, 5:10], values[:, 10:15]
