@@ -23,6 +23,8 @@ import math
 from math import floor
 from typing import Sequence
 
+from .control_loop import JointGains
+
 
 class PidBank:
     """PIDs for n joints. Gains are `kinematics.robot.PidGains`; `limits` the output bound (V)."""
@@ -67,6 +69,19 @@ class PidBank:
     @property
     def integral(self) -> tuple[float, ...]:
         return tuple(self._integral)
+
+    @property
+    def inv_period(self) -> float:
+        return self._inv_t
+
+    def joint_gains(self) -> tuple[JointGains, ...]:
+        """Each joint's coefficients as `update` uses them (for runtime.sim.control_loop)."""
+        return tuple(JointGains(*joint) for joint in self._joints)
+
+    def state_lists(self) -> tuple[list[float], list[float], list[float], list[bool]]:
+        """The live state (integral, filtered derivative, last reading, saturated), per joint:
+        the generated control loop reads and writes these lists, so `update` and it take turns."""
+        return self._integral, self._deriv, self._prev, self.saturated
 
     def update(self, reference: Sequence[float], measured: Sequence[float],
                feedforward: Sequence[float] | None = None) -> list[float]:

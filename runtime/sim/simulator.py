@@ -28,6 +28,7 @@ import numpy as np
 
 from runtime.arm_state import ArmState
 
+from .control_loop import compile_loop, gains_row
 from .feedforward import Feedforward
 from .mjcf import load_model, simulated_joints
 from .pid import PidBank
@@ -99,6 +100,15 @@ class ArmSimulator:
         # the PID reads the encoders itself (see PidBank): `_follow` hands it the true angles
         self._pid = PidBank([t.pid for t in tables], [m.voltage for m in motors], period,
                             anti_windup=options.anti_windup, encoder_counts=self._counts)
+        self._with_ff = options.feedforward
+        gains = self._pid.joint_gains()
+        self._loop = compile_loop(gains, options.anti_windup, feedforward=options.feedforward)
+        self._loop_gains = gains_row(gains)
+        if not (self.model.nq == self.model.nv == self.model.nu == self._n):
+            raise ValueError("the MuJoCo model must have one hinge and one motor per joint")
+        # views of MjData's own memory, made once: the loop packs the voltages into ctrl and
+        # copies the joint speeds out as bytes
+        self._ctrl, self._qvel = memoryview(self.data.ctrl), memoryview(self.data.qvel)
         self._gain = [m.joint_torque_per_volt for m in motors]
         self._emf = [m.joint_emf_damping for m in motors]
         g = robot.gripper
@@ -180,25 +190,19 @@ class ArmSimulator:
 
     def _follow(self, q_refs: list, ffs: list | None) -> "_Trace":
         """The unchecked loop, one controller period per reference (ffs: feedforward volts per
-        period, or None). The hot path of `simulate`: plain floats and bound locals, nothing but
-        the PID (which reads the encoders) and MuJoCo per period; the recorded encoder readings,
-        torques and gripper are computed after the loop, in numpy."""
-        pid = self._pid.update
-        mj_step = self._mujoco.mj_step
-        model, d, nstep = self.model, self.data, self._substeps
-        ctrl, qpos, qvel = d.ctrl, d.qpos, d.qvel
-        q = self._q
-        out_q, out_qd, out_volts = [], [], []  # flat: one array conversion
-        for k in range(len(q_refs)):
-            volts = pid(q_refs[k], q, None if ffs is None else ffs[k])
-            ctrl[:] = volts
-            mj_step(model, d, nstep=nstep)
-            q = qpos.tolist()
-            out_q += q
-            out_qd += qvel.tolist()
-            out_volts += volts
+        period, or None): the generated loop of `control_loop` (PID on the encoder readings,
+        voltages into MuJoCo, `mj_step`); the recorded encoder readings, torques and gripper
+        are computed after it, in numpy."""
+        if (ffs is None) == self._with_ff:
+            raise ValueError("feedforward volts are given exactly when the simulator has feedforward")
+        d = self.data
+        out_q, out_qd, out_volts, q = self._loop(
+            self._loop_gains, self._pid.inv_period, q_refs, ffs, self._q, *self._pid.state_lists(),
+            self._ctrl, self._mujoco.mj_step, self.model, d, self._substeps, d.qpos, self._qvel)
         n = self._n
-        true_q, qd, held = (np.array(x).reshape(-1, n) for x in (out_q, out_qd, out_volts))
+        true_q = np.array(out_q, dtype=float).reshape(-1, n)
+        qd = np.frombuffer(out_qd, dtype=np.float64).reshape(-1, n)
+        held = np.array(out_volts, dtype=float).reshape(-1, n)
         measured = self._measure(true_q)
         if len(q_refs):
             self._measured, self._q, self._volts = measured[-1].tolist(), q, held[-1].tolist()
