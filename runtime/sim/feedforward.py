@@ -53,21 +53,27 @@ class Feedforward:
         """Inverse dynamics of each reference row at mid-period, without friction (N·m).
 
         The mid-period states are computed for the whole block in numpy (the same operations,
-        element by element, as on floats); only `mj_inverse` runs per row."""
+        element by element, as on floats); only `mj_inverse` runs per row, each row's state
+        copied into MjData as bytes (no array views a row) and the forces out the same way."""
         q, qd, qdd = (np.asarray(x, dtype=float).reshape(-1, len(self._kd)) for x in (q, qd, qdd))
         h, h2 = self._half, self._eighth_t2
         pos = q + qd * h + qdd * h2
         vel = qd + qdd * h
-        out = np.empty_like(q)
+        acc = np.ascontiguousarray(qdd)
         d, model, inverse = self._data, self._model, self._mujoco.mj_inverse
-        qpos, qvel, qacc, force = d.qpos, d.qvel, d.qacc, d.qfrc_inverse
-        for k in range(len(q)):
-            qpos[:] = pos[k]
-            qvel[:] = vel[k]
-            qacc[:] = qdd[k]
+        qpos, qvel, qacc = (memoryview(x).cast("B") for x in (d.qpos, d.qvel, d.qacc))
+        force = memoryview(d.qfrc_inverse)
+        pos_b, vel_b, acc_b = (memoryview(x).cast("B") for x in (pos, vel, acc))
+        size = qpos.nbytes
+        out = bytearray()
+        for start in range(0, pos_b.nbytes, size):
+            end = start + size
+            qpos[:] = pos_b[start:end]
+            qvel[:] = vel_b[start:end]
+            qacc[:] = acc_b[start:end]
             inverse(model, d)
-            out[k] = force
-        return out
+            out += force
+        return np.frombuffer(out, dtype=np.float64).reshape(q.shape)
 
     def volts_block(self, q, qd, qdd) -> list[list[float]]:
         """The feedforward voltage of each reference row (rows of q, q̇, q̈ in rad, rad/s, rad/s²)."""

@@ -109,6 +109,7 @@ class ArmSimulator:
         # views of MjData's own memory, made once: the loop packs the voltages into ctrl and
         # copies the joint speeds out as bytes
         self._ctrl, self._qvel = memoryview(self.data.ctrl), memoryview(self.data.qvel)
+        self._state_size = mujoco.mj_stateSize(self.model, mujoco.mjtState.mjSTATE_INTEGRATION)
         self._gain = [m.joint_torque_per_volt for m in motors]
         self._emf = [m.joint_emf_damping for m in motors]
         g = robot.gripper
@@ -117,7 +118,6 @@ class ArmSimulator:
         self._grip_alpha = 1.0 - math.exp(-period / GRIPPER_TIME_CONSTANT)
         self._tick = 0
         self._q = [0.0] * self._n
-        self._measured = [0.0] * self._n
         self._gripper = g.max_opening
         self._volts = [0.0] * self._n
 
@@ -166,13 +166,13 @@ class ArmSimulator:
         self._mujoco.mj_forward(m, d)
         self._tick = 0
         self._q = d.qpos.tolist()
-        self._measured = self._measure(self._q).tolist()
-        self._pid.reset(self._measured)
+        measured = self._measured
+        self._pid.reset(measured)
         if self._ff is not None:
             self._ff.reset()
         self._gripper = min(max(gripper, 0.0), self.robot.gripper.max_opening)
         self._volts = [0.0] * self._n
-        return ArmState(0.0, tuple(self._measured), (0.0,) * self._n, (0.0,) * self._n, self._gripper)
+        return ArmState(0.0, tuple(measured), (0.0,) * self._n, (0.0,) * self._n, self._gripper)
 
     def step(self, q_ref, qd_ref, qdd_ref, gripper_ref: float) -> ArmState:
         """Advance one controller period towards the setpoint; the state at the period's end."""
@@ -182,17 +182,22 @@ class ArmSimulator:
         gripper_ref = self._check("gripper_ref", [gripper_ref], 1)[0]
         ff = self._ff.volts(q_ref, qd_ref, qdd_ref) if self._ff is not None else None
         q0 = self._q
-        trace = self._follow([q_ref], None if ff is None else [ff])
+        trace = self._run([q_ref], None if ff is None else [ff])
         self._gripper = self._gripper_follow([gripper_ref], self._gripper)[0]
-        torque = self._torques(q0, trace.q, trace.volts)[0].tolist()
+        torque = self._torques(np.asarray(q0)[None, :], trace.q, trace.volts)[0].tolist()
         return ArmState(self._tick * self._period, tuple(self._measured), tuple(trace.qd[0].tolist()),
                         tuple(torque), self._gripper)
 
-    def _follow(self, q_refs: list, ffs: list | None) -> "_Trace":
+    @property
+    def _measured(self) -> list[float]:
+        """The encoder readings of the arm now (rad)."""
+        return self._measure([self._q])[0].tolist()
+
+    def _run(self, q_refs: list, ffs: list | None) -> "_Trace":
         """The unchecked loop, one controller period per reference (ffs: feedforward volts per
         period, or None): the generated loop of `control_loop` (PID on the encoder readings,
-        voltages into MuJoCo, `mj_step`); the recorded encoder readings, torques and gripper
-        are computed after it, in numpy."""
+        voltages into MuJoCo, `mj_step`). What it records are the true joints, speeds and held
+        voltages; encoder readings and torques follow from them in numpy (`_measure`, `_torques`)."""
         if (ffs is None) == self._with_ff:
             raise ValueError("feedforward volts are given exactly when the simulator has feedforward")
         d = self.data
@@ -200,21 +205,35 @@ class ArmSimulator:
             self._loop_gains, self._pid.inv_period, q_refs, ffs, self._q, *self._pid.state_lists(),
             self._ctrl, self._mujoco.mj_step, self.model, d, self._substeps, d.qpos, self._qvel)
         n = self._n
-        true_q = np.array(out_q, dtype=float).reshape(-1, n)
-        qd = np.frombuffer(out_qd, dtype=np.float64).reshape(-1, n)
-        held = np.array(out_volts, dtype=float).reshape(-1, n)
-        measured = self._measure(true_q)
-        if len(q_refs):
-            self._measured, self._q, self._volts = measured[-1].tolist(), q, held[-1].tolist()
+        trace = _Trace(np.array(out_q, dtype=float).reshape(-1, n),
+                       np.frombuffer(out_qd, dtype=np.float64).reshape(-1, n),
+                       np.array(out_volts, dtype=float).reshape(-1, n))
+        if q_refs:
+            self._q, self._volts = q, out_volts[-n:]
             self._tick += len(q_refs)
-        return _Trace(measured, true_q, qd, held)
+        return trace
 
-    def _torques(self, q0, q, volts) -> np.ndarray:
+    def _save(self) -> "_Saved":
+        """Everything the next periods depend on, to go back to (`_restore`)."""
+        m, d, mujoco = self.model, self.data, self._mujoco
+        physics = np.empty(self._state_size)
+        mujoco.mj_getState(m, d, physics, mujoco.mjtState.mjSTATE_INTEGRATION)
+        pid = tuple(list(x) for x in self._pid.state_lists())
+        return _Saved(physics, pid, self._q, self._volts, self._tick)
+
+    def _restore(self, saved: "_Saved") -> None:
+        mujoco = self._mujoco
+        mujoco.mj_setState(self.model, self.data, saved.physics, mujoco.mjtState.mjSTATE_INTEGRATION)
+        for live, kept in zip(self._pid.state_lists(), saved.pid):
+            live[:] = kept
+        self._q, self._volts, self._tick = saved.q, saved.volts, saved.tick
+
+    def _torques(self, before: np.ndarray, after: np.ndarray, volts: np.ndarray) -> np.ndarray:
         """Mean motor torque at each joint over each period (N·m), from the held voltage and the
-        back-EMF of the mean speed over the period; rows as `q` (true joints after each period)."""
-        dq = np.diff(q, axis=0, prepend=np.asarray(q0, dtype=float)[None, :])
+        back-EMF of the mean speed over the period: rows of true joints at each period's start
+        (`before`) and end (`after`) and the voltage held in between."""
         inv_t = 1.0 / self._period
-        return np.asarray(self._gain) * volts - np.asarray(self._emf) * dq * inv_t
+        return np.asarray(self._gain) * volts - np.asarray(self._emf) * (after - before) * inv_t
 
     def _gripper_follow(self, refs: list[float], g: float) -> list[float]:
         """The finger opening after each period: first-order follow of its setpoint, rate-limited
@@ -237,12 +256,24 @@ class ArmSimulator:
 
 @dataclass(frozen=True)
 class _Trace:
-    """What `_follow` recorded, one row per period, (periods, joints) arrays."""
+    """What `_run` recorded, one row per period, (periods, joints) arrays."""
 
-    measured: np.ndarray
-    q: np.ndarray  # true joints
+    q: np.ndarray  # true joints at the period's end
     qd: np.ndarray
     volts: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Saved:
+    """The simulator at one instant: MuJoCo's integration state (positions, speeds, controls,
+    the solver's warm start, time: what makes the next steps the same floats), the PID's state
+    and the last readings."""
+
+    physics: np.ndarray
+    pid: tuple[list, ...]
+    q: list[float]
+    volts: list[float]
+    tick: int
 
 
 def _finite_block(block) -> None:
@@ -260,6 +291,45 @@ def _fine_ends(plan) -> dict[int, tuple[int, int]]:
             if seg.fine}
 
 
+class _Rows:
+    """The run's arrays, allocated once for the longest run (every FINE wait to its timeout).
+    The loop records the true joints and held voltages; the encoder readings and torques of all
+    rows are computed from them at the end (`finish`), in two numpy passes instead of one a block."""
+
+    NAMES = ("time", "q_ref", "qd_ref", "q", "qd", "torque", "gripper_ref", "gripper", "instruction")
+
+    def __init__(self, size: int, dof: int):
+        self.time, self.gripper_ref, self.gripper = np.empty(size), np.empty(size), np.empty(size)
+        self.q_ref, self.qd_ref, self.qdd_ref = (np.empty((size, dof)) for _ in range(3))
+        self.true_q, self.qd, self.volts = (np.empty((size, dof)) for _ in range(3))
+        self.instruction = np.empty(size, dtype=np.int64)
+
+    def record(self, rows, trace: _Trace) -> None:
+        self.true_q[rows], self.qd[rows], self.volts[rows] = trace.q, trace.qd, trace.volts
+
+    def finish(self, used: int, sim: ArmSimulator) -> dict[str, np.ndarray]:
+        """The arrays of a run of `used` rows: row 0 the arm at rest, each later row the state
+        after the period that ends there."""
+        true = self.true_q[:used]
+        torque = np.empty_like(true)
+        torque[0] = 0.0
+        torque[1:] = sim._torques(true[:-1], true[1:], self.volts[1:used])
+        arrays = {"q": sim._measure(true), "torque": torque}
+        for name in self.NAMES:
+            if name not in arrays:
+                arrays[name] = getattr(self, name)[:used]
+        return arrays
+
+
+def _block_rows(block, shift: int):
+    """The rows of a block of setpoints: a slice (a block's ticks are consecutive), else the
+    ticks themselves (numpy indexes with either)."""
+    first, count = int(block.tick[0]), len(block)
+    if int(block.tick[-1]) - first == count - 1:
+        return slice(first + shift, first + shift + count)
+    return block.tick + shift
+
+
 def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),
              progress: Callable[[int, int], None] | None = None, *, program=None) -> RunResult:
     """Run the plan's setpoints through the simulated arm; every array has the plan's N samples
@@ -268,78 +338,53 @@ def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),
     Setpoint k is the reference of the period from row k to row k + 1; row 0 is the arm at rest
     at the first setpoint. `program` (the checked IR) names the files in its order, the main
     script first; without it they are numbered as the plan meets them."""
-    from kinematics import tip_positions
     from runtime.run_result import from_arrays
     from runtime.motion.setpoints import iter_blocks, sample_count
 
     sim = ArmSimulator(robot, options)
     n = sample_count(plan)
-    dof = robot.dof
     fine = _fine_ends(plan) if options.in_position else {}
-    band, timeout = robot.in_position.band, robot.in_position.timeout
-    most = max(1, math.ceil(timeout / plan.period - 1e-9))
-    rows_max = n + len(fine) * most
-    time = np.empty(rows_max)
-    q_ref, qd_ref, qdd_ref = np.empty((rows_max, dof)), np.empty((rows_max, dof)), np.empty((rows_max, dof))
-    q, qd, torque = np.empty((rows_max, dof)), np.empty((rows_max, dof)), np.empty((rows_max, dof))
-    gripper_ref, gripper = np.empty(rows_max), np.empty(rows_max)
-    instruction = np.empty(rows_max, dtype=np.int64)
+    most = max(1, math.ceil(robot.in_position.timeout / plan.period - 1e-9))
+    out = _Rows(n + len(fine) * most, robot.dof)
     # the last setpoint so far: q_ref, its feedforward volts (None without feedforward), gripper_ref
     carry: tuple[list[float], list[float] | None, float] | None = None
     done = 0
     shift = 0  # rows of in-position waits so far: plan tick k is row k + shift
     waits: list[FineWait] = []
     for block in iter_blocks(plan):
-        _finite_block(block)
-        rows = block.tick + shift
-        if not len(rows):
+        if not len(block):
             continue
-        time[rows] = rows * plan.period
-        q_ref[rows], qd_ref[rows], qdd_ref[rows] = block.q, block.qd, block.qdd
-        gripper_ref[rows] = block.gripper
-        instruction[rows] = block.instruction
+        _finite_block(block)
+        rows = _block_rows(block, shift)
+        out.time[rows] = (block.tick + shift) * plan.period
+        out.q_ref[rows], out.qd_ref[rows], out.qdd_ref[rows] = block.q, block.qd, block.qdd
+        out.gripper_ref[rows] = block.gripper
+        out.instruction[rows] = block.instruction
         bq, bg = block.q.tolist(), block.gripper.tolist()
         bff = sim._ff.volts_block(block.q, block.qd, block.qdd) if sim._ff is not None else None
+        first = int(block.tick[0]) + shift
         if carry is None:  # row 0: the arm at rest at the first setpoint
             state = sim.reset(bq[0], bg[0])
-            k0 = int(rows[0])
-            q[k0], qd[k0], torque[k0], gripper[k0] = state.q, state.qd, state.torque, state.gripper
-            targets, refs_q, refs_g = rows[1:], bq[:-1], bg[:-1]
+            out.true_q[first], out.qd[first], out.gripper[first] = sim._q, state.qd, state.gripper
+            targets = slice(first + 1, first + len(block)) if isinstance(rows, slice) else rows[1:]
+            refs_q, refs_g = bq[:-1], bg[:-1]
             refs_ff = None if bff is None else bff[:-1]
         else:  # row k follows the period whose reference is setpoint k - 1
             targets, refs_q, refs_g = rows, [carry[0]] + bq[:-1], [carry[2]] + bg[:-1]
             refs_ff = None if bff is None or carry[1] is None else [carry[1]] + bff[:-1]
         carry = (bq[-1], None if bff is None else bff[-1], bg[-1])
-        if len(targets):
-            q0 = sim._q
-            trace = sim._follow(refs_q, refs_ff)
-            q[targets], qd[targets] = trace.measured, trace.qd
-            torque[targets] = sim._torques(q0, trace.q, trace.volts)
+        if refs_q:
+            out.record(targets, sim._run(refs_q, refs_ff))
             grips = sim._gripper_follow(refs_g, sim._gripper)
-            gripper[targets] = grips
+            out.gripper[targets] = grips
             sim._gripper = grips[-1]
         end = int(block.tick[-1])
         if end in fine:
             index, line = fine[end]
-            row = int(rows[-1])
-            held, error = 0, 0.0
-            goal = tip_positions(robot.geometry, np.asarray(carry[0])[None, :])[0]
-            while True:
-                error = float(np.linalg.norm(tip_positions(robot.geometry, q[row + held][None, :])[0] - goal))
-                if error <= band or held >= most:
-                    break
-                k = row + held + 1
-                q0 = sim._q
-                trace = sim._follow([carry[0]], None if carry[1] is None else [carry[1]])
-                q[k], qd[k] = trace.measured[0], trace.qd[0]
-                torque[k] = sim._torques(q0, trace.q, trace.volts)[0]
-                gripper[k] = sim._gripper = sim._gripper_follow([carry[2]], sim._gripper)[0]
-                time[k] = k * plan.period
-                q_ref[k], qd_ref[k], qdd_ref[k] = carry[0], 0.0, 0.0
-                gripper_ref[k], instruction[k] = carry[2], index
-                held += 1
+            row = end + shift
+            held, error = _hold(sim, out, row, carry, index, robot, most, plan.period)
             waits.append(FineWait(line, index, end, row, held, held * plan.period,
-                                  error <= band, error))
+                                  error <= robot.in_position.band, error))
             shift += held
         before, done = done, done + len(block)
         if progress is not None:
@@ -347,8 +392,50 @@ def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),
                 progress(mark, n)
     if progress is not None:
         progress(n, n)
-    used = n + shift
-    arrays = dict(time=time[:used], q_ref=q_ref[:used], qd_ref=qd_ref[:used], q=q[:used],
-                  qd=qd[:used], torque=torque[:used], gripper_ref=gripper_ref[:used],
-                  gripper=gripper[:used], instruction=instruction[:used])
-    return from_arrays(plan, robot, program, arrays, tuple(waits))
+    return from_arrays(plan, robot, program, out.finish(n + shift, sim), tuple(waits))
+
+
+HOLD_CHUNK = (4, 8)  # periods of a FINE wait simulated at a time: the first chunk, the largest
+
+
+def _hold(sim: ArmSimulator, out: _Rows, row: int, carry, index: int, robot: RobotModel,
+          most: int, period: float) -> tuple[int, float]:
+    """A FINE stop's in-position wait after `row`: hold the target until the tool tip is within
+    the robot's band of it (checked at every period's end) or `most` periods have passed; the
+    wait's rows follow `row`. Returns (periods held, tip error when the wait ended).
+
+    Periods are simulated a chunk at a time and their tip errors computed together; when the tip
+    arrives inside a chunk, the simulator goes back to the chunk's start (`_save`/`_restore`,
+    MuJoCo's whole integration state: the replay is the same floats) and runs up to there."""
+    from kinematics import tip_positions
+
+    target, ff, grip = carry
+    band, geometry = robot.in_position.band, robot.geometry
+    goal = tip_positions(geometry, np.asarray(target)[None, :])[0]
+    error = float(np.linalg.norm(tip_positions(geometry, sim._measure([sim._q]))[0] - goal))
+    held, chunk = 0, HOLD_CHUNK[0]
+    while error > band and held < most:
+        size = min(chunk, most - held)
+        saved = sim._save()
+        trace = sim._run([target] * size, None if ff is None else [ff] * size)
+        errors = []
+        for tip in tip_positions(geometry, sim._measure(trace.q)) - goal:
+            errors.append(math.sqrt(tip.dot(tip)))  # the length as np.linalg.norm takes it
+            if errors[-1] <= band:
+                break
+        if len(errors) < size:  # in position before the chunk's end: run up to there only
+            size = len(errors)
+            sim._restore(saved)
+            trace = sim._run([target] * size, None if ff is None else [ff] * size)
+        rows = slice(row + held + 1, row + held + 1 + size)
+        out.record(rows, trace)
+        grips = sim._gripper_follow([grip] * size, sim._gripper)
+        out.gripper[rows] = grips
+        sim._gripper = grips[-1]
+        out.time[rows] = np.arange(rows.start, rows.stop) * period
+        out.q_ref[rows], out.qd_ref[rows], out.qdd_ref[rows] = target, 0.0, 0.0
+        out.gripper_ref[rows], out.instruction[rows] = grip, index
+        held += size
+        error = errors[-1]
+        chunk = min(2 * chunk, HOLD_CHUNK[1])
+    return held, error
