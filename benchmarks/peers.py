@@ -84,7 +84,9 @@ def missing(name: str) -> bool:
 
 def simulation_rows(repeats: int) -> None:
     """`simulate` (setpoints, PID, encoders, feedforward) against bare `mj_step` of the same
-    model driven by the same voltages (recovered from the run's torques), same periods."""
+    model driven by the same voltages (recovered from the run's torques), same periods. The bare
+    side does the least a Python controller must: set ctrl from an array row, step (the lookups
+    hoisted out of the loop)."""
     import mujoco
 
     from kinematics import default_robot
@@ -103,27 +105,29 @@ def simulation_rows(repeats: int) -> None:
 
         def bare():
             sim.reset(run.q_ref[0])
-            m, d = sim.model, sim.data
+            m, d, ctrl, step, nstep = sim.model, sim.data, sim.data.ctrl, mujoco.mj_step, sim._substeps
             for v in volts:
-                d.ctrl[:] = v
-                mujoco.mj_step(m, d, nstep=sim._substeps)
+                ctrl[:] = v
+                step(m, d, nstep)
 
         label = "PID+FF" if ff else "PID"
         goal = f"(speed fraction; goal >= {0.8 if ff else 0.9})"
         t_ours, t_peer, ratios = paired(lambda: simulate(plan, robot, options), bare, repeats)
         row(f"simulate {label} vs bare mj_step", f"{t_ours * 1e3:.0f} ms", f"{t_peer * 1e3:.0f} ms",
             [1.0 / r for r in ratios], goal)
-        if not hasattr(sim, "_follow"):  # a tree from before issue 17 (run for the "before" figures)
-            continue
         # the control loop alone: the same periods without compiling the model and without
-        # generating the setpoints (feedforward volts computed beforehand, as simulate does per block)
+        # generating the setpoints (feedforward volts computed beforehand, as simulate does per
+        # block); `_follow` in a tree from before issue 17 (run for the "before" figures)
+        control = getattr(sim, "_run", None) or getattr(sim, "_follow", None)
+        if control is None:
+            continue
         sp = collect(plan)
         refs = sp.q.tolist()[:-1]
         ffs = sim._ff.volts_block(sp.q, sp.qd, sp.qdd)[:-1] if ff else None
 
         def loop():
             sim.reset(sp.q[0], sp.gripper[0])
-            sim._follow(refs, ffs)
+            control(refs, ffs)
 
         t_ours, t_peer, ratios = paired(loop, bare, repeats)
         row(f"  control loop only, {label}", f"{t_ours * 1e3:.0f} ms", f"{t_peer * 1e3:.0f} ms",

@@ -55,11 +55,12 @@ def gains_row(joints: Sequence[JointGains]) -> tuple[float, ...]:
 
 def source(quantized: Sequence[bool], anti_windup: bool, feedforward: bool) -> str:
     """The text of `run(gains, inv_t, refs, ffs, q, integral, deriv, prev, saturated, ctrl, step,
-    model, data, nstep, qpos, qvel)` for one joint per entry of `quantized` (True: the joint
-    reads an encoder). One period per reference (and feedforward row, with `feedforward`), from
-    the true joint angles `q` (a list); the PID state lists are read at the start and written
-    back at the end. Returns (true joints after each period: flat list, joint speeds: bytes of
-    float64, held voltages: flat list, last true joints)."""
+    model, data, nstep, qpos, qpos_bytes, qvel_bytes)` for one joint per entry of `quantized`
+    (True: the joint reads an encoder). One period per reference (and feedforward row, with
+    `feedforward`), from the true joint angles `q` (a list); the PID state lists are read at the
+    start and written back at the end. `ctrl`, `qpos_bytes` and `qvel_bytes` are memoryviews of
+    MjData's arrays. Returns (true joints after each period, joint speeds, held voltages: bytes
+    of float64 each, the last true joints as a list)."""
     n = len(quantized)
     if n < 1:
         raise ValueError("the control loop needs at least one joint")
@@ -71,13 +72,13 @@ def source(quantized: Sequence[bool], anti_windup: bool, feedforward: bool) -> s
     us = names("u")
     body = [
         "def run(gains, it, refs, ffs, q, integral, deriv, prev, saturated, ctrl, step, model, data,",
-        "        nstep, qpos, qvel):",
+        "        nstep, qpos, qpos_bytes, qvel_bytes):",
         f"    {gains}, = gains",
         f"    {names('i')} = integral",
         f"    {names('d')} = deriv",
         f"    {names('p')} = prev",
         f"    {names('s')} = saturated",
-        "    out_q, out_qd, out_u = [], bytearray(), []",
+        "    out_q, out_qd, out_u = bytearray(), bytearray(), bytearray()",
         "    tolist = qpos.tolist",
         "    for r, f in zip(refs, ffs):" if feedforward else "    for r in refs:",
         f"        {names('r')} = r",
@@ -125,11 +126,11 @@ def source(quantized: Sequence[bool], anti_windup: bool, feedforward: bool) -> s
         body += ["        " + line for line in lines]
     body += [
         f"        pack(ctrl, 0, {us})",
+        "        out_u += ctrl",
         "        step(model, data, nstep)",
         "        q = tolist()",
-        "        out_q += q",
-        "        out_qd += qvel",
-        f"        out_u += ({us})",
+        "        out_q += qpos_bytes",
+        "        out_qd += qvel_bytes",
         f"    integral[:] = ({names('i')})",
         f"    deriv[:] = ({names('d')})",
         f"    prev[:] = ({names('p')})",

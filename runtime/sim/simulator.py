@@ -107,8 +107,9 @@ class ArmSimulator:
         if not (self.model.nq == self.model.nv == self.model.nu == self._n):
             raise ValueError("the MuJoCo model must have one hinge and one motor per joint")
         # views of MjData's own memory, made once: the loop packs the voltages into ctrl and
-        # copies the joint speeds out as bytes
-        self._ctrl, self._qvel = memoryview(self.data.ctrl), memoryview(self.data.qvel)
+        # records them, the joints and their speeds as bytes
+        self._ctrl, self._qpos, self._qvel = (memoryview(x) for x in (self.data.ctrl, self.data.qpos,
+                                                                       self.data.qvel))
         self._state_size = mujoco.mj_stateSize(self.model, mujoco.mjtState.mjSTATE_INTEGRATION)
         self._gain = [m.joint_torque_per_volt for m in motors]
         self._emf = [m.joint_emf_damping for m in motors]
@@ -203,13 +204,11 @@ class ArmSimulator:
         d = self.data
         out_q, out_qd, out_volts, q = self._loop(
             self._loop_gains, self._pid.inv_period, q_refs, ffs, self._q, *self._pid.state_lists(),
-            self._ctrl, self._mujoco.mj_step, self.model, d, self._substeps, d.qpos, self._qvel)
+            self._ctrl, self._mujoco.mj_step, self.model, d, self._substeps, d.qpos, self._qpos, self._qvel)
         n = self._n
-        trace = _Trace(np.array(out_q, dtype=float).reshape(-1, n),
-                       np.frombuffer(out_qd, dtype=np.float64).reshape(-1, n),
-                       np.array(out_volts, dtype=float).reshape(-1, n))
+        trace = _Trace(*(np.frombuffer(b, dtype=np.float64).reshape(-1, n) for b in (out_q, out_qd, out_volts)))
         if q_refs:
-            self._q, self._volts = q, out_volts[-n:]
+            self._q, self._volts = q, trace.volts[-1].tolist()
             self._tick += len(q_refs)
         return trace
 
