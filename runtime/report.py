@@ -4,6 +4,10 @@ Per joint the largest and RMS error; the tool tip's largest Cartesian deviation 
 kinematics of actual vs planned joints) and the source line where it happened; at every stop
 point (the end of each move) the error left and how long the arm took to settle; pass or fail
 against a tolerance, by default the paper's 32.5 mm gripper radius.
+
+The tool tip is the tool centre point the plan was made for: the program's `TOOL`, if it sets
+one (`measured_tool`), else the robot file's. A longer tool turns the same orientation error
+into a larger tip error, and the tolerance applies there.
 """
 
 from __future__ import annotations
@@ -50,6 +54,9 @@ class TrackingReport:
     stops: tuple[StopPoint, ...]
     tolerance: float  # m
     duration: float  # s
+    #: m, the program's TOOL (tool centre point from the wrist pitch axis) the tip errors are
+    #: measured at; None: the robot file's tool
+    tool: float | None = None
 
     @property
     def passed(self) -> bool:
@@ -86,7 +93,18 @@ class RunSetup:
                 "period_s": self.period, **({"in_position_wait_s": self.waits} if self.waits else {})}
 
 
+def measured_tool(robot: RobotModel, plan) -> RobotModel:
+    """`robot` with the tool centre point the plan was made for (a program's `TOOL` line puts it
+    in the plan's robot): the arm whose tool tip the errors are measured at. Only the tool
+    changes; the simulated masses stay those of `robot`."""
+    length = getattr(getattr(plan, "robot", None), "tool_length", None)
+    if length is None or length == robot.tool_length:
+        return robot
+    return robot.with_tool(length)
+
+
 def tip_errors(record, geometry) -> np.ndarray:
+    """Distance between the planned and the actual tool tip of every row (m)."""
     from kinematics import tip_positions
 
     return np.linalg.norm(tip_positions(geometry, record.q) - tip_positions(geometry, record.q_ref), axis=1)
@@ -111,7 +129,8 @@ def tracking_report(record, plan, robot: RobotModel, tolerance: float = DEFAULT_
     errors = record.q - record.q_ref
     joints = tuple(JointError(name, float(np.abs(errors[:, k]).max()), float(np.sqrt(np.mean(errors[:, k] ** 2))))
                    for k, name in enumerate(record.joint_names))
-    tip = tip_errors(record, robot.geometry)
+    tool = measured_tool(robot, plan)
+    tip = tip_errors(record, tool.geometry)
     worst = int(np.argmax(tip))
     stops = []
     waits = {w.plan_tick: w for w in getattr(record, "waits", ())}
@@ -131,7 +150,8 @@ def tracking_report(record, plan, robot: RobotModel, tolerance: float = DEFAULT_
                                None if wait is None else wait.in_position))
     return TrackingReport(joints, float(tip[worst]), float(record.time[worst]), int(record.line[worst]),
                           float(np.sqrt(np.mean(tip ** 2))), tuple(stops), tolerance,
-                          float(record.time[-1]) if record.time.size else 0.0)
+                          float(record.time[-1]) if record.time.size else 0.0,
+                          None if tool is robot else tool.tool_length)
 
 
 def render_report(report: TrackingReport, setup: RunSetup | None = None) -> str:
@@ -139,7 +159,8 @@ def render_report(report: TrackingReport, setup: RunSetup | None = None) -> str:
     lines.append(f"{'joint':<12} {'max error deg':>14} {'RMS deg':>9}")
     for j in report.joints:
         lines.append(f"{j.name:<12} {math.degrees(j.max_error):>14.3f} {math.degrees(j.rms_error):>9.3f}")
-    lines.append(f"tool tip: max deviation {report.max_tip_error * 1000:.2f} mm at {report.max_tip_time:.2f} s "
+    where = "tool tip" if report.tool is None else f"tool tip (TOOL {report.tool * 1000:g} mm)"
+    lines.append(f"{where}: max deviation {report.max_tip_error * 1000:.2f} mm at {report.max_tip_time:.2f} s "
                  f"(line {report.worst_line}), RMS {report.rms_tip_error * 1000:.2f} mm")
     waited = any(stop.wait is not None for stop in report.stops)
     if report.stops:
@@ -170,6 +191,7 @@ def report_json(report: TrackingReport) -> dict:
         "max_tip_error_mm": report.max_tip_error * 1000, "max_tip_time_s": report.max_tip_time,
         "worst_line": report.worst_line, "rms_tip_error_mm": report.rms_tip_error * 1000,
         "duration_s": report.duration, "settle_band_mm": SETTLE_BAND * 1000,
+        **({} if report.tool is None else {"tool_mm": report.tool * 1000}),
         "joints": [{"name": j.name, "max_error_deg": math.degrees(j.max_error),
                     "rms_error_deg": math.degrees(j.rms_error)} for j in report.joints],
         "stops": [{"line": s.line, "time_s": s.time, "error_mm": s.error * 1000,

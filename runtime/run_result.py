@@ -89,13 +89,18 @@ class RunResult:
     def plot(self, folder: str | Path, robot: RobotModel | None = None,
              tolerance: float | None = None) -> list[Path]:
         """Write the figures (PNG and SVG) to `folder`; returns the files written. `robot`:
-        the arm for forward kinematics, by default the one the run was on (else the built-in)."""
+        the arm for forward kinematics, by default the one the run was on (else the built-in),
+        with the program's TOOL when the result still knows its plan."""
         from .plots import plot_run
 
         if robot is None:
             from kinematics import default_robot
 
             robot = self.robot or default_robot()
+        if self.plan is not None:  # the tool tip is the program's TOOL, as in the report
+            from .report import measured_tool
+
+            robot = measured_tool(robot, self.plan)
         return plot_run(self, robot, folder, tolerance)
 
     def save(self, path: str | Path) -> None:

@@ -337,10 +337,12 @@ def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),
     Setpoint k is the reference of the period from row k to row k + 1; row 0 is the arm at rest
     at the first setpoint. `program` (the checked IR) names the files in its order, the main
     script first; without it they are numbered as the plan meets them."""
-    from runtime.run_result import from_arrays
     from runtime.motion.setpoints import iter_blocks, sample_count
+    from runtime.report import measured_tool
+    from runtime.run_result import from_arrays
 
     sim = ArmSimulator(robot, options)
+    tool = measured_tool(robot, plan)  # FINE waits measure the tip at the program's TOOL
     n = sample_count(plan)
     fine = _fine_ends(plan) if options.in_position else {}
     most = max(1, math.ceil(robot.in_position.timeout / plan.period - 1e-9))
@@ -381,7 +383,7 @@ def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),
         if end in fine:
             index, line = fine[end]
             row = end + shift
-            held, error = _hold(sim, out, row, carry, index, robot, most, plan.period)
+            held, error = _hold(sim, out, row, carry, index, tool, most, plan.period)
             waits.append(FineWait(line, index, end, row, held, held * plan.period,
                                   error <= robot.in_position.band, error))
             shift += held
@@ -399,9 +401,10 @@ HOLD_CHUNK = (4, 8)  # periods of a FINE wait simulated at a time: the first chu
 
 def _hold(sim: ArmSimulator, out: _Rows, row: int, carry, index: int, robot: RobotModel,
           most: int, period: float) -> tuple[int, float]:
-    """A FINE stop's in-position wait after `row`: hold the target until the tool tip is within
-    the robot's band of it (checked at every period's end) or `most` periods have passed; the
-    wait's rows follow `row`. Returns (periods held, tip error when the wait ended).
+    """A FINE stop's in-position wait after `row`: hold the target until the tool tip (of
+    `robot`'s tool: the program's TOOL) is within the robot's band of it (checked at every
+    period's end) or `most` periods have passed; the wait's rows follow `row`. Returns (periods
+    held, tip error when the wait ended).
 
     Periods are simulated a chunk at a time and their tip errors computed together; when the tip
     arrives inside a chunk, the simulator goes back to the chunk's start (`_save`/`_restore`,
