@@ -236,18 +236,22 @@ class ArmSimulator:
 
     def _gripper_follow(self, refs: list[float], g: float) -> list[float]:
         """The finger opening after each period: first-order follow of its setpoint, rate-limited
-        by the gripper's open/close time (independent of the arm, so computed apart)."""
-        if refs and min(refs) == max(refs) == g:  # at its setpoint already: every move is 0
-            return [g] * len(refs)
+        by the gripper's open/close time (independent of the arm, so computed apart). Under a
+        constant setpoint the follow stops changing g after a while (the step rounds to nothing,
+        often an ulp short of the setpoint): from there on every period is that g."""
         alpha = self._grip_alpha
         step_open, step_close = self._open_rate * self._period, self._close_rate * self._period
-        out = []
+        constant = bool(refs) and min(refs) == max(refs)
+        out: list[float] = []
         for ref in refs:
             move = (ref - g) * alpha
             if move > step_open:
                 move = step_open
             elif move < -step_close:
                 move = -step_close
+            if constant and g + move == g:
+                out += [g] * (len(refs) - len(out))
+                break
             g = g + move
             out.append(g)
         return out
@@ -276,6 +280,10 @@ class _Saved:
 
 
 def _finite_block(block) -> None:
+    """ValueError naming the first setpoint that is not finite. (A sum of finite numbers is
+    finite unless it overflows: one sum per array clears a block, the search runs otherwise.)"""
+    if all(math.isfinite(float(getattr(block, name).sum())) for name in ("q", "qd", "qdd", "gripper")):
+        return
     for name in ("q", "qd", "qdd", "gripper"):
         values = getattr(block, name)
         if not np.isfinite(values).all():
