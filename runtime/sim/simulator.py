@@ -372,16 +372,23 @@ def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),
         bq, bg = block.q.tolist(), block.gripper.tolist()
         bff = sim._ff.volts_block(block.q, block.qd, block.qdd) if sim._ff is not None else None
         first = int(block.tick[0]) + shift
+        last = (bq[-1], None if bff is None else bff[-1], bg[-1])
+        # the references of the block's periods: the setpoints shifted by one (the lists are
+        # shifted in place: no copy of a block's rows)
         if carry is None:  # row 0: the arm at rest at the first setpoint
             state = sim.reset(bq[0], bg[0])
             out.true_q[first], out.qd[first], out.gripper[first] = sim._q, state.qd, state.gripper
             targets = slice(first + 1, first + len(block)) if isinstance(rows, slice) else rows[1:]
-            refs_q, refs_g = bq[:-1], bg[:-1]
-            refs_ff = None if bff is None else bff[:-1]
         else:  # row k follows the period whose reference is setpoint k - 1
-            targets, refs_q, refs_g = rows, [carry[0]] + bq[:-1], [carry[2]] + bg[:-1]
-            refs_ff = None if bff is None or carry[1] is None else [carry[1]] + bff[:-1]
-        carry = (bq[-1], None if bff is None else bff[-1], bg[-1])
+            targets = rows
+            for refs, previous in ((bq, carry[0]), (bg, carry[2]), (bff, carry[1])):
+                if refs is not None:
+                    refs.insert(0, previous)
+        for refs in (bq, bg, bff):
+            if refs is not None:
+                refs.pop()
+        refs_q, refs_g, refs_ff = bq, bg, bff
+        carry = last
         if refs_q:
             out.record(targets, sim._run(refs_q, refs_ff))
             grips = sim._gripper_follow(refs_g, sim._gripper)
