@@ -21,7 +21,7 @@ import functools
 import math
 import struct
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 
 @dataclass(frozen=True)
@@ -142,7 +142,8 @@ def source(quantized: Sequence[bool], anti_windup: bool, feedforward: bool) -> s
 
 @functools.lru_cache(maxsize=16)
 def _compiled(quantized: tuple[bool, ...], anti_windup: bool, feedforward: bool) -> Callable:
-    namespace = {"floor": math.floor, "pack": struct.Struct(f"{len(quantized)}d").pack_into}
+    pack = struct.Struct(f"{len(quantized)}d").pack_into
+    namespace: dict[str, Any] = {"floor": math.floor, "pack": pack}
     exec(compile(source(quantized, anti_windup, feedforward), "<robolang control loop>", "exec"),
          namespace)
     return namespace["run"]

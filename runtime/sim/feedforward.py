@@ -59,11 +59,11 @@ class Feedforward:
         h, h2 = self._half, self._eighth_t2
         pos = q + qd * h + qdd * h2
         vel = qd + qdd * h
-        acc = np.ascontiguousarray(qdd)
+        acc = np.ascontiguousarray(qdd, dtype=float)
         d, model, inverse = self._data, self._model, self._mujoco.mj_inverse
         qpos, qvel, qacc = (memoryview(x).cast("B") for x in (d.qpos, d.qvel, d.qacc))
         force = memoryview(d.qfrc_inverse)
-        pos_b, vel_b, acc_b = (memoryview(x).cast("B") for x in (pos, vel, acc))
+        pos_b, vel_b, acc_b = (x.data.cast("B") for x in (pos, vel, acc))  # C-contiguous rows
         size = qpos.nbytes
         out = bytearray()
         for start in range(0, pos_b.nbytes, size):

@@ -15,6 +15,10 @@ I(z) = ki·T·z/(z − 1)·E(z) and D(z) = (1 − a)/T·(z − 1)/(z − a)·Y(z
 
 Plain Python lists: for five joints this is several times faster than numpy, whose per-call
 overhead dominates arrays this small (benchmarks/bench_sim.py measures both).
+
+`PidBank.update` is the PID one sample at a time, as written above. The simulator runs the same
+arithmetic written out per arm by runtime.sim.control_loop (state and gains in local variables
+for a block of periods); tests/sim/test_control_loop.py holds the two equal float for float.
 """
 
 from __future__ import annotations

@@ -206,7 +206,8 @@ class ArmSimulator:
             self._loop_gains, self._pid.inv_period, q_refs, ffs, self._q, *self._pid.state_lists(),
             self._ctrl, self._mujoco.mj_step, self.model, d, self._substeps, d.qpos, self._qpos, self._qvel)
         n = self._n
-        trace = _Trace(*(np.frombuffer(b, dtype=np.float64).reshape(-1, n) for b in (out_q, out_qd, out_volts)))
+        trace = _Trace(*(np.frombuffer(recorded, dtype=np.float64).reshape(-1, n)
+                         for recorded in (out_q, out_qd, out_volts)))
         if q_refs:
             self._q, self._volts = q, trace.volts[-1].tolist()
             self._tick += len(q_refs)
@@ -223,7 +224,8 @@ class ArmSimulator:
     def _restore(self, saved: "_Saved") -> None:
         mujoco = self._mujoco
         mujoco.mj_setState(self.model, self.data, saved.physics, mujoco.mjtState.mjSTATE_INTEGRATION)
-        for live, kept in zip(self._pid.state_lists(), saved.pid):
+        lists: tuple[list, ...] = self._pid.state_lists()
+        for live, kept in zip(lists, saved.pid):
             live[:] = kept
         self._q, self._volts, self._tick = saved.q, saved.volts, saved.tick
 
@@ -381,12 +383,14 @@ def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),
             targets = slice(first + 1, first + len(block)) if isinstance(rows, slice) else rows[1:]
         else:  # row k follows the period whose reference is setpoint k - 1
             targets = rows
-            for refs, previous in ((bq, carry[0]), (bg, carry[2]), (bff, carry[1])):
-                if refs is not None:
-                    refs.insert(0, previous)
-        for refs in (bq, bg, bff):
-            if refs is not None:
-                refs.pop()
+            bq.insert(0, carry[0])
+            bg.insert(0, carry[2])
+            if bff is not None and carry[1] is not None:
+                bff.insert(0, carry[1])
+        bq.pop()
+        bg.pop()
+        if bff is not None:
+            bff.pop()
         refs_q, refs_g, refs_ff = bq, bg, bff
         carry = last
         if refs_q:
