@@ -86,5 +86,17 @@ class Feedforward:
         return volts.tolist()
 
     def volts(self, q, qd, qdd) -> list[float]:
-        """The feedforward voltage for one reference (V per joint)."""
-        return self.volts_block(q, qd, qdd)[0]
+        """The feedforward voltage for one reference (V per joint): `volts_block` of one row, in
+        plain floats (the same operations in the same order, so the same volts; the controller
+        asks once a period, where numpy's per-call cost is most of the work)."""
+        h, h2 = self._half, self._eighth_t2
+        q, qd, qdd = ([float(x) for x in values] for values in (q, qd, qdd))
+        d = self._data
+        d.qpos[:] = [a + b * h + c * h2 for a, b, c in zip(q, qd, qdd)]
+        v = [b + c * h for b, c in zip(qd, qdd)]
+        d.qvel[:] = v
+        d.qacc[:] = qdd
+        self._mujoco.mj_inverse(self._model, d)
+        return [(tau + f * max(-1.0, min(1.0, s / FRICTION_SPEED)) + emf * s) * inv + kd * b
+                for tau, f, s, emf, inv, kd, b in zip(d.qfrc_inverse.tolist(), self._friction, v, self._emf,
+                                                      self._inv_gain, self._kd, qd)]

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import copy
 import math
+import struct
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable
 
@@ -111,6 +112,8 @@ class ArmSimulator:
         self._ctrl, self._qpos, self._qvel = (memoryview(x) for x in (self.data.ctrl, self.data.qpos,
                                                                        self.data.qvel))
         self._state_size = mujoco.mj_stateSize(self.model, mujoco.mjtState.mjSTATE_INTEGRATION)
+        self._row = f"{self._n}d"  # one row of the loop's records, for struct
+        self._row_size = struct.calcsize(self._row)
         self._gain = [m.joint_torque_per_volt for m in motors]
         self._emf = [m.joint_emf_damping for m in motors]
         g = robot.gripper
@@ -183,35 +186,43 @@ class ArmSimulator:
         gripper_ref = self._check("gripper_ref", [gripper_ref], 1)[0]
         ff = self._ff.volts(q_ref, qd_ref, qdd_ref) if self._ff is not None else None
         q0 = self._q
-        trace = self._run([q_ref], None if ff is None else [ff])
+        _, speeds, _, q = self._loop_once([q_ref], None if ff is None else [ff])
         self._gripper = self._gripper_follow([gripper_ref], self._gripper)[0]
-        torque = self._torques(np.asarray(q0)[None, :], trace.q, trace.volts)[0].tolist()
-        return ArmState(self._tick * self._period, tuple(self._measured), tuple(trace.qd[0].tolist()),
-                        tuple(torque), self._gripper)
+        # `_torques` of one row, in plain floats (the same operations, so the same floats)
+        inv_t = 1.0 / self._period
+        torque = tuple(gain * v - emf * (after - before) * inv_t
+                       for gain, v, emf, after, before in zip(self._gain, self._volts, self._emf, q, q0))
+        return ArmState(self._tick * self._period, tuple(self._measured), struct.unpack(self._row, speeds),
+                        torque, self._gripper)
 
     @property
     def _measured(self) -> list[float]:
-        """The encoder readings of the arm now (rad)."""
-        return self._measure([self._q])[0].tolist()
+        """The encoder readings of the arm now (rad): `_measure` of one row, in plain floats."""
+        if self._counts is None:
+            return list(self._q)
+        return [math.floor(x * c + 0.5) / c for x, c in zip(self._q, self._counts)]
 
-    def _run(self, q_refs: list, ffs: list | None) -> "_Trace":
-        """The unchecked loop, one controller period per reference (ffs: feedforward volts per
-        period, or None): the generated loop of `control_loop` (PID on the encoder readings,
-        voltages into MuJoCo, `mj_step`). What it records are the true joints, speeds and held
-        voltages; encoder readings and torques follow from them in numpy (`_measure`, `_torques`)."""
+    def _loop_once(self, q_refs: list, ffs: list | None) -> tuple[bytearray, bytearray, bytearray, list]:
+        """The generated loop over these references; the simulator's state follows it. Returns
+        what it recorded (bytes of float64 rows: true joints, speeds, voltages) and the joints."""
         if (ffs is None) == self._with_ff:
             raise ValueError("feedforward volts are given exactly when the simulator has feedforward")
         d = self.data
         out_q, out_qd, out_volts, q = self._loop(
             self._loop_gains, self._pid.inv_period, q_refs, ffs, self._q, *self._pid.state_lists(),
             self._ctrl, self._mujoco.mj_step, self.model, d, self._substeps, d.qpos, self._qpos, self._qvel)
-        n = self._n
-        trace = _Trace(*(np.frombuffer(recorded, dtype=np.float64).reshape(-1, n)
-                         for recorded in (out_q, out_qd, out_volts)))
         if q_refs:
-            self._q, self._volts = q, trace.volts[-1].tolist()
+            self._q, self._volts = q, list(struct.unpack_from(self._row, out_volts, len(out_volts) - self._row_size))
             self._tick += len(q_refs)
-        return trace
+        return out_q, out_qd, out_volts, q
+
+    def _run(self, q_refs: list, ffs: list | None) -> "_Trace":
+        """The unchecked loop, one controller period per reference (ffs: feedforward volts per
+        period, or None): the generated loop of `control_loop` (PID on the encoder readings,
+        voltages into MuJoCo, `mj_step`). What it records are the true joints, speeds and held
+        voltages; encoder readings and torques follow from them in numpy (`_measure`, `_torques`)."""
+        recorded = self._loop_once(q_refs, ffs)[:3]
+        return _Trace(*(np.frombuffer(rows, dtype=np.float64).reshape(-1, self._n) for rows in recorded))
 
     def _save(self) -> "_Saved":
         """Everything the next periods depend on, to go back to (`_restore`)."""

@@ -146,10 +146,11 @@ def _stepped(plan, robot, options):
     band = robot.in_position.band
     most = max(1, math.ceil(robot.in_position.timeout / plan.period - 1e-9))
     first = sim.reset(sp.q[0], sp.gripper[0])
-    q, torque, waits = [first.q], [first.torque], []
+    q, qd, torque, waits = [first.q], [first.qd], [first.torque], []
     for k in range(len(sp.q) - 1):
         state = sim.step(sp.q[k], sp.qd[k], sp.qdd[k], sp.gripper[k])
         q.append(state.q)
+        qd.append(state.qd)
         torque.append(state.torque)
         if k + 1 in fine and options.in_position:
             goal = tip_positions(robot.geometry, sp.q[k + 1][None, :])[0]
@@ -158,10 +159,11 @@ def _stepped(plan, robot, options):
                     and held < most:
                 state = sim.step(sp.q[k + 1], np.zeros(5), np.zeros(5), sp.gripper[k + 1])
                 q.append(state.q)
+                qd.append(state.qd)
                 torque.append(state.torque)
                 held += 1
             waits.append(held)
-    return np.array(q), np.array(torque), waits
+    return np.array(q), np.array(qd), np.array(torque), waits
 
 
 @pytest.mark.parametrize("feedforward, band, timeout", [(False, 0.0005, 2.0), (True, 0.00002, 2.0),
@@ -171,8 +173,23 @@ def test_simulate_equals_stepping_one_period_at_a_time(feedforward, band, timeou
     plan = check_source(PROGRAM, "t.robot", robot).plan
     options = SimOptions(feedforward=feedforward, in_position=True)
     run = simulate(plan, robot, options)
-    q, torque, waits = _stepped(plan, robot, options)
+    q, qd, torque, waits = _stepped(plan, robot, options)
     assert [w.ticks for w in run.waits] == waits and sum(waits) > 8  # waits longer than a chunk
     assert any(w.in_position for w in run.waits) == (timeout > 1)  # the short timeout ends them
     assert np.array_equal(run.q, q)
+    assert np.array_equal(run.qd, qd)
     assert np.array_equal(run.torque, torque)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_one_rows_feedforward_in_floats_is_the_blocks(seed):
+    """`Feedforward.volts` (plain floats, for `step`) gives `volts_block`'s volts exactly, at
+    rest, slow (inside the friction fade) and fast."""
+    robot = default_robot()
+    sim = ArmSimulator(robot, SimOptions(feedforward=True))
+    rng = np.random.default_rng(seed)
+    q = np.array(robot.home) + rng.uniform(-0.5, 0.5, (40, 5))
+    qd = rng.uniform(-1.0, 1.0, (40, 5)) * rng.choice([0.0, 1e-4, 1.0], (40, 1))
+    qdd = rng.uniform(-3.0, 3.0, (40, 5))
+    block = sim._ff.volts_block(q, qd, qdd)
+    assert [sim._ff.volts(q[k], qd[k], qdd[k]) for k in range(40)] == block
