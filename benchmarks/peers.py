@@ -83,8 +83,9 @@ def missing(name: str) -> bool:
 
 
 def simulation_rows(repeats: int) -> None:
-    """`simulate` (setpoints, PID, encoders, feedforward) against bare `mj_step` of the same
-    model driven by the same voltages (recovered from the run's torques), same periods. The bare
+    """`simulate` (setpoints, PID, encoders, feedforward; and with the in-position waits at FINE
+    stops, as `robolang run` runs it) against bare `mj_step` of the same model driven by the
+    same voltages (recovered from the run's torques), same periods. The bare
     side does the least a Python controller must: set ctrl from an array row, step (the lookups
     hoisted out of the loop)."""
     import mujoco
@@ -96,8 +97,9 @@ def simulation_rows(repeats: int) -> None:
 
     robot = default_robot()
     plan = check_file(str(ROOT / "examples" / "pick_and_place.robot"), robot).plan
-    for ff in (False, True):
-        options = SimOptions(feedforward=ff)
+    # (feedforward, in-position waits at FINE stops: what `robolang run` does by default)
+    for ff, waits in ((False, False), (True, False), (False, True)):
+        options = SimOptions(feedforward=ff, in_position=waits)
         run = simulate(plan, robot, options)
         sim = ArmSimulator(robot, options)
         gain, emf = np.array(sim._gain), np.array(sim._emf)
@@ -110,11 +112,13 @@ def simulation_rows(repeats: int) -> None:
                 ctrl[:] = v
                 step(m, d, nstep)
 
-        label = "PID+FF" if ff else "PID"
+        label = ("PID+FF" if ff else "PID") + (", FINE waits" if waits else "")
         goal = f"(speed fraction; goal >= {0.8 if ff else 0.9})"
         t_ours, t_peer, ratios = paired(lambda: simulate(plan, robot, options), bare, repeats)
         row(f"simulate {label} vs bare mj_step", f"{t_ours * 1e3:.0f} ms", f"{t_peer * 1e3:.0f} ms",
             [1.0 / r for r in ratios], goal)
+        if waits:  # the waits' periods have no setpoints to drive the loop alone with
+            continue
         # the control loop alone: the same periods without compiling the model and without
         # generating the setpoints (feedforward volts computed beforehand, as simulate does per
         # block); `_follow` in a tree from before issue 17 (run for the "before" figures)
