@@ -53,21 +53,27 @@ class Feedforward:
         """Inverse dynamics of each reference row at mid-period, without friction (N·m).
 
         The mid-period states are computed for the whole block in numpy (the same operations,
-        element by element, as on floats); only `mj_inverse` runs per row."""
+        element by element, as on floats); only `mj_inverse` runs per row, each row's state
+        copied into MjData as bytes (no array views a row) and the forces out the same way."""
         q, qd, qdd = (np.asarray(x, dtype=float).reshape(-1, len(self._kd)) for x in (q, qd, qdd))
         h, h2 = self._half, self._eighth_t2
         pos = q + qd * h + qdd * h2
         vel = qd + qdd * h
-        out = np.empty_like(q)
+        acc = np.ascontiguousarray(qdd, dtype=float)
         d, model, inverse = self._data, self._model, self._mujoco.mj_inverse
-        qpos, qvel, qacc, force = d.qpos, d.qvel, d.qacc, d.qfrc_inverse
-        for k in range(len(q)):
-            qpos[:] = pos[k]
-            qvel[:] = vel[k]
-            qacc[:] = qdd[k]
+        qpos, qvel, qacc = (memoryview(x).cast("B") for x in (d.qpos, d.qvel, d.qacc))
+        force = memoryview(d.qfrc_inverse)
+        pos_b, vel_b, acc_b = (x.data.cast("B") for x in (pos, vel, acc))  # C-contiguous rows
+        size = qpos.nbytes
+        out = bytearray()
+        for start in range(0, pos_b.nbytes, size):
+            end = start + size
+            qpos[:] = pos_b[start:end]
+            qvel[:] = vel_b[start:end]
+            qacc[:] = acc_b[start:end]
             inverse(model, d)
-            out[k] = force
-        return out
+            out += force
+        return np.frombuffer(out, dtype=np.float64).reshape(q.shape)
 
     def volts_block(self, q, qd, qdd) -> list[list[float]]:
         """The feedforward voltage of each reference row (rows of q, q̇, q̈ in rad, rad/s, rad/s²)."""
@@ -80,5 +86,17 @@ class Feedforward:
         return volts.tolist()
 
     def volts(self, q, qd, qdd) -> list[float]:
-        """The feedforward voltage for one reference (V per joint)."""
-        return self.volts_block(q, qd, qdd)[0]
+        """The feedforward voltage for one reference (V per joint): `volts_block` of one row, in
+        plain floats (the same operations in the same order, so the same volts; the controller
+        asks once a period, where numpy's per-call cost is most of the work)."""
+        h, h2 = self._half, self._eighth_t2
+        q, qd, qdd = ([float(x) for x in values] for values in (q, qd, qdd))
+        d = self._data
+        d.qpos[:] = [a + b * h + c * h2 for a, b, c in zip(q, qd, qdd)]
+        v = [b + c * h for b, c in zip(qd, qdd)]
+        d.qvel[:] = v
+        d.qacc[:] = qdd
+        self._mujoco.mj_inverse(self._model, d)
+        return [(tau + f * max(-1.0, min(1.0, s / FRICTION_SPEED)) + emf * s) * inv + kd * b
+                for tau, f, s, emf, inv, kd, b in zip(d.qfrc_inverse.tolist(), self._friction, v, self._emf,
+                                                      self._inv_gain, self._kd, qd)]

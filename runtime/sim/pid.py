@@ -15,6 +15,10 @@ I(z) = ki·T·z/(z − 1)·E(z) and D(z) = (1 − a)/T·(z − 1)/(z − a)·Y(z
 
 Plain Python lists: for five joints this is several times faster than numpy, whose per-call
 overhead dominates arrays this small (benchmarks/bench_sim.py measures both).
+
+`PidBank.update` is the PID one sample at a time, as written above. The simulator runs the same
+arithmetic written out per arm by runtime.sim.control_loop (state and gains in local variables
+for a block of periods); tests/sim/test_control_loop.py holds the two equal float for float.
 """
 
 from __future__ import annotations
@@ -22,6 +26,8 @@ from __future__ import annotations
 import math
 from math import floor
 from typing import Sequence
+
+from .control_loop import JointGains
 
 
 class PidBank:
@@ -67,6 +73,19 @@ class PidBank:
     @property
     def integral(self) -> tuple[float, ...]:
         return tuple(self._integral)
+
+    @property
+    def inv_period(self) -> float:
+        return self._inv_t
+
+    def joint_gains(self) -> tuple[JointGains, ...]:
+        """Each joint's coefficients as `update` uses them (for runtime.sim.control_loop)."""
+        return tuple(JointGains(*joint) for joint in self._joints)
+
+    def state_lists(self) -> tuple[list[float], list[float], list[float], list[bool]]:
+        """The live state (integral, filtered derivative, last reading, saturated), per joint:
+        the generated control loop reads and writes these lists, so `update` and it take turns."""
+        return self._integral, self._deriv, self._prev, self.saturated
 
     def update(self, reference: Sequence[float], measured: Sequence[float],
                feedforward: Sequence[float] | None = None) -> list[float]:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import copy
 import math
+import struct
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable
 
@@ -28,6 +29,7 @@ import numpy as np
 
 from runtime.arm_state import ArmState
 
+from .control_loop import compile_loop, gains_row
 from .feedforward import Feedforward
 from .mjcf import load_model, simulated_joints
 from .pid import PidBank
@@ -99,6 +101,19 @@ class ArmSimulator:
         # the PID reads the encoders itself (see PidBank): `_follow` hands it the true angles
         self._pid = PidBank([t.pid for t in tables], [m.voltage for m in motors], period,
                             anti_windup=options.anti_windup, encoder_counts=self._counts)
+        self._with_ff = options.feedforward
+        gains = self._pid.joint_gains()
+        self._loop = compile_loop(gains, options.anti_windup, feedforward=options.feedforward)
+        self._loop_gains = gains_row(gains)
+        if not (self.model.nq == self.model.nv == self.model.nu == self._n):
+            raise ValueError("the MuJoCo model must have one hinge and one motor per joint")
+        # views of MjData's own memory, made once: the loop packs the voltages into ctrl and
+        # records them, the joints and their speeds as bytes
+        self._ctrl, self._qpos, self._qvel = (memoryview(x) for x in (self.data.ctrl, self.data.qpos,
+                                                                       self.data.qvel))
+        self._state_size = mujoco.mj_stateSize(self.model, mujoco.mjtState.mjSTATE_INTEGRATION)
+        self._row = f"{self._n}d"  # one row of the loop's records, for struct
+        self._row_size = struct.calcsize(self._row)
         self._gain = [m.joint_torque_per_volt for m in motors]
         self._emf = [m.joint_emf_damping for m in motors]
         g = robot.gripper
@@ -107,7 +122,6 @@ class ArmSimulator:
         self._grip_alpha = 1.0 - math.exp(-period / GRIPPER_TIME_CONSTANT)
         self._tick = 0
         self._q = [0.0] * self._n
-        self._measured = [0.0] * self._n
         self._gripper = g.max_opening
         self._volts = [0.0] * self._n
 
@@ -156,13 +170,13 @@ class ArmSimulator:
         self._mujoco.mj_forward(m, d)
         self._tick = 0
         self._q = d.qpos.tolist()
-        self._measured = self._measure(self._q).tolist()
-        self._pid.reset(self._measured)
+        measured = self._measured
+        self._pid.reset(measured)
         if self._ff is not None:
             self._ff.reset()
         self._gripper = min(max(gripper, 0.0), self.robot.gripper.max_opening)
         self._volts = [0.0] * self._n
-        return ArmState(0.0, tuple(self._measured), (0.0,) * self._n, (0.0,) * self._n, self._gripper)
+        return ArmState(0.0, tuple(measured), (0.0,) * self._n, (0.0,) * self._n, self._gripper)
 
     def step(self, q_ref, qd_ref, qdd_ref, gripper_ref: float) -> ArmState:
         """Advance one controller period towards the setpoint; the state at the period's end."""
@@ -172,60 +186,85 @@ class ArmSimulator:
         gripper_ref = self._check("gripper_ref", [gripper_ref], 1)[0]
         ff = self._ff.volts(q_ref, qd_ref, qdd_ref) if self._ff is not None else None
         q0 = self._q
-        trace = self._follow([q_ref], None if ff is None else [ff])
+        _, speeds, _, q = self._loop_once([q_ref], None if ff is None else [ff])
         self._gripper = self._gripper_follow([gripper_ref], self._gripper)[0]
-        torque = self._torques(q0, trace.q, trace.volts)[0].tolist()
-        return ArmState(self._tick * self._period, tuple(self._measured), tuple(trace.qd[0].tolist()),
-                        tuple(torque), self._gripper)
-
-    def _follow(self, q_refs: list, ffs: list | None) -> "_Trace":
-        """The unchecked loop, one controller period per reference (ffs: feedforward volts per
-        period, or None). The hot path of `simulate`: plain floats and bound locals, nothing but
-        the PID (which reads the encoders) and MuJoCo per period; the recorded encoder readings,
-        torques and gripper are computed after the loop, in numpy."""
-        pid = self._pid.update
-        mj_step = self._mujoco.mj_step
-        model, d, nstep = self.model, self.data, self._substeps
-        ctrl, qpos, qvel = d.ctrl, d.qpos, d.qvel
-        q = self._q
-        out_q, out_qd, out_volts = [], [], []  # flat: one array conversion
-        for k in range(len(q_refs)):
-            volts = pid(q_refs[k], q, None if ffs is None else ffs[k])
-            ctrl[:] = volts
-            mj_step(model, d, nstep=nstep)
-            q = qpos.tolist()
-            out_q += q
-            out_qd += qvel.tolist()
-            out_volts += volts
-        n = self._n
-        true_q, qd, held = (np.array(x).reshape(-1, n) for x in (out_q, out_qd, out_volts))
-        measured = self._measure(true_q)
-        if len(q_refs):
-            self._measured, self._q, self._volts = measured[-1].tolist(), q, held[-1].tolist()
-            self._tick += len(q_refs)
-        return _Trace(measured, true_q, qd, held)
-
-    def _torques(self, q0, q, volts) -> np.ndarray:
-        """Mean motor torque at each joint over each period (N·m), from the held voltage and the
-        back-EMF of the mean speed over the period; rows as `q` (true joints after each period)."""
-        dq = np.diff(q, axis=0, prepend=np.asarray(q0, dtype=float)[None, :])
+        # `_torques` of one row, in plain floats (the same operations, so the same floats)
         inv_t = 1.0 / self._period
-        return np.asarray(self._gain) * volts - np.asarray(self._emf) * dq * inv_t
+        torque = tuple(gain * v - emf * (after - before) * inv_t
+                       for gain, v, emf, after, before in zip(self._gain, self._volts, self._emf, q, q0))
+        return ArmState(self._tick * self._period, tuple(self._measured), struct.unpack(self._row, speeds),
+                        torque, self._gripper)
+
+    @property
+    def _measured(self) -> list[float]:
+        """The encoder readings of the arm now (rad): `_measure` of one row, in plain floats."""
+        if self._counts is None:
+            return list(self._q)
+        return [math.floor(x * c + 0.5) / c for x, c in zip(self._q, self._counts)]
+
+    def _loop_once(self, q_refs: list, ffs: list | None) -> tuple[bytearray, bytearray, bytearray, list]:
+        """The generated loop over these references; the simulator's state follows it. Returns
+        what it recorded (bytes of float64 rows: true joints, speeds, voltages) and the joints."""
+        if (ffs is None) == self._with_ff:
+            raise ValueError("feedforward volts are given exactly when the simulator has feedforward")
+        d = self.data
+        out_q, out_qd, out_volts, q = self._loop(
+            self._loop_gains, self._pid.inv_period, q_refs, ffs, self._q, *self._pid.state_lists(),
+            self._ctrl, self._mujoco.mj_step, self.model, d, self._substeps, d.qpos, self._qpos, self._qvel)
+        if q_refs:
+            self._q, self._volts = q, list(struct.unpack_from(self._row, out_volts, len(out_volts) - self._row_size))
+            self._tick += len(q_refs)
+        return out_q, out_qd, out_volts, q
+
+    def _run(self, q_refs: list, ffs: list | None) -> "_Trace":
+        """The unchecked loop, one controller period per reference (ffs: feedforward volts per
+        period, or None): the generated loop of `control_loop` (PID on the encoder readings,
+        voltages into MuJoCo, `mj_step`). What it records are the true joints, speeds and held
+        voltages; encoder readings and torques follow from them in numpy (`_measure`, `_torques`)."""
+        recorded = self._loop_once(q_refs, ffs)[:3]
+        return _Trace(*(np.frombuffer(rows, dtype=np.float64).reshape(-1, self._n) for rows in recorded))
+
+    def _save(self) -> "_Saved":
+        """Everything the next periods depend on, to go back to (`_restore`)."""
+        m, d, mujoco = self.model, self.data, self._mujoco
+        physics = np.empty(self._state_size)
+        mujoco.mj_getState(m, d, physics, mujoco.mjtState.mjSTATE_INTEGRATION)
+        pid = tuple(list(x) for x in self._pid.state_lists())
+        return _Saved(physics, pid, self._q, self._volts, self._tick)
+
+    def _restore(self, saved: "_Saved") -> None:
+        mujoco = self._mujoco
+        mujoco.mj_setState(self.model, self.data, saved.physics, mujoco.mjtState.mjSTATE_INTEGRATION)
+        lists: tuple[list, ...] = self._pid.state_lists()
+        for live, kept in zip(lists, saved.pid):
+            live[:] = kept
+        self._q, self._volts, self._tick = saved.q, saved.volts, saved.tick
+
+    def _torques(self, before: np.ndarray, after: np.ndarray, volts: np.ndarray) -> np.ndarray:
+        """Mean motor torque at each joint over each period (N·m), from the held voltage and the
+        back-EMF of the mean speed over the period: rows of true joints at each period's start
+        (`before`) and end (`after`) and the voltage held in between."""
+        inv_t = 1.0 / self._period
+        return np.asarray(self._gain) * volts - np.asarray(self._emf) * (after - before) * inv_t
 
     def _gripper_follow(self, refs: list[float], g: float) -> list[float]:
         """The finger opening after each period: first-order follow of its setpoint, rate-limited
-        by the gripper's open/close time (independent of the arm, so computed apart)."""
-        if refs and min(refs) == max(refs) == g:  # at its setpoint already: every move is 0
-            return [g] * len(refs)
+        by the gripper's open/close time (independent of the arm, so computed apart). Under a
+        constant setpoint the follow stops changing g after a while (the step rounds to nothing,
+        often an ulp short of the setpoint): from there on every period is that g."""
         alpha = self._grip_alpha
         step_open, step_close = self._open_rate * self._period, self._close_rate * self._period
-        out = []
+        constant = bool(refs) and min(refs) == max(refs)
+        out: list[float] = []
         for ref in refs:
             move = (ref - g) * alpha
             if move > step_open:
                 move = step_open
             elif move < -step_close:
                 move = -step_close
+            if constant and g + move == g:
+                out += [g] * (len(refs) - len(out))
+                break
             g = g + move
             out.append(g)
         return out
@@ -233,15 +272,31 @@ class ArmSimulator:
 
 @dataclass(frozen=True)
 class _Trace:
-    """What `_follow` recorded, one row per period, (periods, joints) arrays."""
+    """What `_run` recorded, one row per period, (periods, joints) arrays."""
 
-    measured: np.ndarray
-    q: np.ndarray  # true joints
+    q: np.ndarray  # true joints at the period's end
     qd: np.ndarray
     volts: np.ndarray
 
 
+@dataclass(frozen=True)
+class _Saved:
+    """The simulator at one instant: MuJoCo's integration state (positions, speeds, controls,
+    the solver's warm start, time: what makes the next steps the same floats), the PID's state
+    and the last readings."""
+
+    physics: np.ndarray
+    pid: tuple[list, ...]
+    q: list[float]
+    volts: list[float]
+    tick: int
+
+
 def _finite_block(block) -> None:
+    """ValueError naming the first setpoint that is not finite. (A sum of finite numbers is
+    finite unless it overflows: one sum per array clears a block, the search runs otherwise.)"""
+    if all(math.isfinite(float(getattr(block, name).sum())) for name in ("q", "qd", "qdd", "gripper")):
+        return
     for name in ("q", "qd", "qdd", "gripper"):
         values = getattr(block, name)
         if not np.isfinite(values).all():
@@ -256,6 +311,45 @@ def _fine_ends(plan) -> dict[int, tuple[int, int]]:
             if seg.fine}
 
 
+class _Rows:
+    """The run's arrays, allocated once for the longest run (every FINE wait to its timeout).
+    The loop records the true joints and held voltages; the encoder readings and torques of all
+    rows are computed from them at the end (`finish`), in two numpy passes instead of one a block."""
+
+    NAMES = ("time", "q_ref", "qd_ref", "q", "qd", "torque", "gripper_ref", "gripper", "instruction")
+
+    def __init__(self, size: int, dof: int):
+        self.time, self.gripper_ref, self.gripper = np.empty(size), np.empty(size), np.empty(size)
+        self.q_ref, self.qd_ref, self.qdd_ref = (np.empty((size, dof)) for _ in range(3))
+        self.true_q, self.qd, self.volts = (np.empty((size, dof)) for _ in range(3))
+        self.instruction = np.empty(size, dtype=np.int64)
+
+    def record(self, rows, trace: _Trace) -> None:
+        self.true_q[rows], self.qd[rows], self.volts[rows] = trace.q, trace.qd, trace.volts
+
+    def finish(self, used: int, sim: ArmSimulator) -> dict[str, np.ndarray]:
+        """The arrays of a run of `used` rows: row 0 the arm at rest, each later row the state
+        after the period that ends there."""
+        true = self.true_q[:used]
+        torque = np.empty_like(true)
+        torque[0] = 0.0
+        torque[1:] = sim._torques(true[:-1], true[1:], self.volts[1:used])
+        arrays = {"q": sim._measure(true), "torque": torque}
+        for name in self.NAMES:
+            if name not in arrays:
+                arrays[name] = getattr(self, name)[:used]
+        return arrays
+
+
+def _block_rows(block, shift: int):
+    """The rows of a block of setpoints: a slice (a block's ticks are consecutive), else the
+    ticks themselves (numpy indexes with either)."""
+    first, count = int(block.tick[0]), len(block)
+    if int(block.tick[-1]) - first == count - 1:
+        return slice(first + shift, first + shift + count)
+    return block.tick + shift
+
+
 def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),
              progress: Callable[[int, int], None] | None = None, *, program=None) -> RunResult:
     """Run the plan's setpoints through the simulated arm; every array has the plan's N samples
@@ -264,78 +358,64 @@ def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),
     Setpoint k is the reference of the period from row k to row k + 1; row 0 is the arm at rest
     at the first setpoint. `program` (the checked IR) names the files in its order, the main
     script first; without it they are numbered as the plan meets them."""
-    from kinematics import tip_positions
-    from runtime.run_result import from_arrays
     from runtime.motion.setpoints import iter_blocks, sample_count
+    from runtime.report import measured_tool
+    from runtime.run_result import from_arrays
 
     sim = ArmSimulator(robot, options)
+    tool = measured_tool(robot, plan)  # FINE waits measure the tip at the program's TOOL
     n = sample_count(plan)
-    dof = robot.dof
     fine = _fine_ends(plan) if options.in_position else {}
-    band, timeout = robot.in_position.band, robot.in_position.timeout
-    most = max(1, math.ceil(timeout / plan.period - 1e-9))
-    rows_max = n + len(fine) * most
-    time = np.empty(rows_max)
-    q_ref, qd_ref, qdd_ref = np.empty((rows_max, dof)), np.empty((rows_max, dof)), np.empty((rows_max, dof))
-    q, qd, torque = np.empty((rows_max, dof)), np.empty((rows_max, dof)), np.empty((rows_max, dof))
-    gripper_ref, gripper = np.empty(rows_max), np.empty(rows_max)
-    instruction = np.empty(rows_max, dtype=np.int64)
+    most = max(1, math.ceil(robot.in_position.timeout / plan.period - 1e-9))
+    out = _Rows(n + len(fine) * most, robot.dof)
     # the last setpoint so far: q_ref, its feedforward volts (None without feedforward), gripper_ref
     carry: tuple[list[float], list[float] | None, float] | None = None
     done = 0
     shift = 0  # rows of in-position waits so far: plan tick k is row k + shift
     waits: list[FineWait] = []
     for block in iter_blocks(plan):
-        _finite_block(block)
-        rows = block.tick + shift
-        if not len(rows):
+        if not len(block):
             continue
-        time[rows] = rows * plan.period
-        q_ref[rows], qd_ref[rows], qdd_ref[rows] = block.q, block.qd, block.qdd
-        gripper_ref[rows] = block.gripper
-        instruction[rows] = block.instruction
+        _finite_block(block)
+        rows = _block_rows(block, shift)
+        out.time[rows] = (block.tick + shift) * plan.period
+        out.q_ref[rows], out.qd_ref[rows], out.qdd_ref[rows] = block.q, block.qd, block.qdd
+        out.gripper_ref[rows] = block.gripper
+        out.instruction[rows] = block.instruction
         bq, bg = block.q.tolist(), block.gripper.tolist()
         bff = sim._ff.volts_block(block.q, block.qd, block.qdd) if sim._ff is not None else None
+        first = int(block.tick[0]) + shift
+        last = (bq[-1], None if bff is None else bff[-1], bg[-1])
+        # the references of the block's periods: the setpoints shifted by one (the lists are
+        # shifted in place: no copy of a block's rows)
         if carry is None:  # row 0: the arm at rest at the first setpoint
             state = sim.reset(bq[0], bg[0])
-            k0 = int(rows[0])
-            q[k0], qd[k0], torque[k0], gripper[k0] = state.q, state.qd, state.torque, state.gripper
-            targets, refs_q, refs_g = rows[1:], bq[:-1], bg[:-1]
-            refs_ff = None if bff is None else bff[:-1]
+            out.true_q[first], out.qd[first], out.gripper[first] = sim._q, state.qd, state.gripper
+            targets = slice(first + 1, first + len(block)) if isinstance(rows, slice) else rows[1:]
         else:  # row k follows the period whose reference is setpoint k - 1
-            targets, refs_q, refs_g = rows, [carry[0]] + bq[:-1], [carry[2]] + bg[:-1]
-            refs_ff = None if bff is None or carry[1] is None else [carry[1]] + bff[:-1]
-        carry = (bq[-1], None if bff is None else bff[-1], bg[-1])
-        if len(targets):
-            q0 = sim._q
-            trace = sim._follow(refs_q, refs_ff)
-            q[targets], qd[targets] = trace.measured, trace.qd
-            torque[targets] = sim._torques(q0, trace.q, trace.volts)
+            targets = rows
+            bq.insert(0, carry[0])
+            bg.insert(0, carry[2])
+            if bff is not None and carry[1] is not None:
+                bff.insert(0, carry[1])
+        bq.pop()
+        bg.pop()
+        if bff is not None:
+            bff.pop()
+        refs_q, refs_g, refs_ff = bq, bg, bff
+        carry = last
+        if refs_q:
+            out.record(targets, sim._run(refs_q, refs_ff))
             grips = sim._gripper_follow(refs_g, sim._gripper)
-            gripper[targets] = grips
+            out.gripper[targets] = grips
             sim._gripper = grips[-1]
         end = int(block.tick[-1])
         if end in fine:
             index, line = fine[end]
-            row = int(rows[-1])
-            held, error = 0, 0.0
-            goal = tip_positions(robot.geometry, np.asarray(carry[0])[None, :])[0]
-            while True:
-                error = float(np.linalg.norm(tip_positions(robot.geometry, q[row + held][None, :])[0] - goal))
-                if error <= band or held >= most:
-                    break
-                k = row + held + 1
-                q0 = sim._q
-                trace = sim._follow([carry[0]], None if carry[1] is None else [carry[1]])
-                q[k], qd[k] = trace.measured[0], trace.qd[0]
-                torque[k] = sim._torques(q0, trace.q, trace.volts)[0]
-                gripper[k] = sim._gripper = sim._gripper_follow([carry[2]], sim._gripper)[0]
-                time[k] = k * plan.period
-                q_ref[k], qd_ref[k], qdd_ref[k] = carry[0], 0.0, 0.0
-                gripper_ref[k], instruction[k] = carry[2], index
-                held += 1
+            row = end + shift
+            held, error = _hold(sim, out, row, carry, index, tool, most, plan.period)
             waits.append(FineWait(line, index, end, row, held, held * plan.period,
-                                  error <= band, error))
+                                  error <= robot.in_position.band, error))
             shift += held
         before, done = done, done + len(block)
         if progress is not None:
@@ -343,8 +423,51 @@ def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),
                 progress(mark, n)
     if progress is not None:
         progress(n, n)
-    used = n + shift
-    arrays = dict(time=time[:used], q_ref=q_ref[:used], qd_ref=qd_ref[:used], q=q[:used],
-                  qd=qd[:used], torque=torque[:used], gripper_ref=gripper_ref[:used],
-                  gripper=gripper[:used], instruction=instruction[:used])
-    return from_arrays(plan, robot, program, arrays, tuple(waits))
+    return from_arrays(plan, robot, program, out.finish(n + shift, sim), tuple(waits))
+
+
+HOLD_CHUNK = (4, 8)  # periods of a FINE wait simulated at a time: the first chunk, the largest
+
+
+def _hold(sim: ArmSimulator, out: _Rows, row: int, carry, index: int, robot: RobotModel,
+          most: int, period: float) -> tuple[int, float]:
+    """A FINE stop's in-position wait after `row`: hold the target until the tool tip (of
+    `robot`'s tool: the program's TOOL) is within the robot's band of it (checked at every
+    period's end) or `most` periods have passed; the wait's rows follow `row`. Returns (periods
+    held, tip error when the wait ended).
+
+    Periods are simulated a chunk at a time and their tip errors computed together; when the tip
+    arrives inside a chunk, the simulator goes back to the chunk's start (`_save`/`_restore`,
+    MuJoCo's whole integration state: the replay is the same floats) and runs up to there."""
+    from kinematics import tip_positions
+
+    target, ff, grip = carry
+    band, geometry = robot.in_position.band, robot.geometry
+    goal = tip_positions(geometry, np.asarray(target)[None, :])[0]
+    error = float(np.linalg.norm(tip_positions(geometry, sim._measure([sim._q]))[0] - goal))
+    held, chunk = 0, HOLD_CHUNK[0]
+    while error > band and held < most:
+        size = min(chunk, most - held)
+        saved = sim._save()
+        trace = sim._run([target] * size, None if ff is None else [ff] * size)
+        errors = []
+        for tip in tip_positions(geometry, sim._measure(trace.q)) - goal:
+            errors.append(math.sqrt(tip.dot(tip)))  # the length as np.linalg.norm takes it
+            if errors[-1] <= band:
+                break
+        if len(errors) < size:  # in position before the chunk's end: run up to there only
+            size = len(errors)
+            sim._restore(saved)
+            trace = sim._run([target] * size, None if ff is None else [ff] * size)
+        rows = slice(row + held + 1, row + held + 1 + size)
+        out.record(rows, trace)
+        grips = sim._gripper_follow([grip] * size, sim._gripper)
+        out.gripper[rows] = grips
+        sim._gripper = grips[-1]
+        out.time[rows] = np.arange(rows.start, rows.stop) * period
+        out.q_ref[rows], out.qd_ref[rows], out.qdd_ref[rows] = target, 0.0, 0.0
+        out.gripper_ref[rows], out.instruction[rows] = grip, index
+        held += size
+        error = errors[-1]
+        chunk = min(2 * chunk, HOLD_CHUNK[1])
+    return held, error
