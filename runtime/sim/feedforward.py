@@ -57,8 +57,10 @@ class Feedforward:
         copied into MjData as bytes (no array views a row) and the forces out the same way."""
         q, qd, qdd = (np.asarray(x, dtype=float).reshape(-1, len(self._kd)) for x in (q, qd, qdd))
         h, h2 = self._half, self._eighth_t2
-        pos = q + qd * h + qdd * h2
-        vel = qd + qdd * h
+        # C order for the row bytes below: numpy keeps its inputs' layout, and the setpoint
+        # stream hands transposed views (runtime.motion.path_sampling)
+        pos = np.ascontiguousarray(q + qd * h + qdd * h2)
+        vel = np.ascontiguousarray(qd + qdd * h)
         acc = np.ascontiguousarray(qdd, dtype=float)
         d, model, inverse = self._data, self._model, self._mujoco.mj_inverse
         qpos, qvel, qacc = (memoryview(x).cast("B") for x in (d.qpos, d.qvel, d.qacc))
