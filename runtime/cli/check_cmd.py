@@ -8,8 +8,9 @@ module level so that `robolang --help` stays fast; the language is loaded by the
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Iterator
 
 from .common import (EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, exit_code, include_option, robot_or_report,
                      use_color)
@@ -52,18 +53,25 @@ def _format_option(parser: argparse.ArgumentParser) -> None:
                         help="how to print diagnostics (default: human)")
 
 
-def collect_young_only() -> None:
-    """Set this process's cyclic garbage collector for one batch check, which allocates millions
+@contextlib.contextmanager
+def collect_young_only() -> Iterator[None]:
+    """This process's cyclic garbage collector set for one batch check, which allocates millions
     of small objects (AST, IR, steps, diagnostics) that all live until it ends and make no
     cycles worth collecting: a full collection rescans them all, again and again as they grow
-    (an eighth to a sixth of a 10,000-line check's CPU time). What is loaded so far is frozen (never scanned again) and
-    only young objects are collected, rarely, so short-lived cycles are still reclaimed.
-
-    For one-shot commands only: a long-running process (the editor server) keeps the default."""
+    (an eighth to a sixth of a 10,000-line check's CPU time). What is loaded so far is frozen
+    (never scanned again) and only young objects are collected, rarely, so short-lived cycles
+    are still reclaimed. Restored on leaving: the CLI's handlers also run inside other
+    processes (the tests, scripts calling runtime.cli.main), whose cycles must be collected."""
     import gc
 
+    thresholds = gc.get_threshold()
     gc.freeze()
     gc.set_threshold(YOUNG_THRESHOLD, 20, 1000)  # a full collection after 1000 middle ones: never
+    try:
+        yield
+    finally:
+        gc.set_threshold(*thresholds)
+        gc.unfreeze()
 
 
 #: Allocations between two young collections (Python's default is 700).
@@ -71,10 +79,14 @@ YOUNG_THRESHOLD = 50_000
 
 
 def check_handler(args) -> int:
+    with collect_young_only():
+        return _check(args)
+
+
+def _check(args) -> int:
     from lang.render import render, summary_line
     from runtime.motion.check import check_file
 
-    collect_young_only()
     robot = robot_or_report(args)
     if robot is None:
         return EXIT_USAGE
@@ -96,13 +108,17 @@ def check_handler(args) -> int:
 
 
 def compile_handler(args) -> int:
+    with collect_young_only():
+        return _compile(args)
+
+
+def _compile(args) -> int:
     import json
 
     from lang.ir_json import program_to_json, program_to_source
     from lang.render import render
     from runtime.motion.check import check_file
 
-    collect_young_only()
     robot = robot_or_report(args)
     if robot is None:
         return EXIT_USAGE
