@@ -107,3 +107,13 @@ def start_cli_controller(db: str, *extra: str):
         proc.wait(timeout=10)
         raise AssertionError(f"controller did not start: {line!r} {proc.stderr.read()}")
     return proc, int(match.group(1))
+
+
+def next_of(client, kind: str, timeout: float = 10.0) -> dict:
+    """The next event of `kind` on a subscribed client (AssertionError after `timeout` s)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        event = client.next_event(timeout=0.5)
+        if event and event.get("event") == kind:
+            return event
+    raise AssertionError(f"no {kind} event within {timeout} s")

@@ -21,7 +21,7 @@ from runtime.controller.client import Client, RequestFailed
 from runtime.controller.io import WaitPoint
 from runtime.controller.protocol import ProtocolError, parse_request
 
-from ctl_helpers import events, wait_status
+from ctl_helpers import events, next_of, wait_status
 
 PROGRAM = """\
 MOVEJ JOINTS(30, 90, -90, -60, 0)
@@ -53,13 +53,6 @@ def _controller(make_controller, trajectory, **options):
     return ctl
 
 
-def _next(client, kind: str, timeout: float = 10.0) -> dict:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        event = client.next_event(timeout=0.5)
-        if event and event.get("event") == kind:
-            return event
-    raise AssertionError(f"no {kind} event within {timeout} s")
 
 
 def test_the_trajectory_carries_its_io_points(io_trajectory):
@@ -77,8 +70,8 @@ def test_a_wait_holds_the_arm_until_a_client_sets_the_input(make_controller, no_
     with Client(*ctl.address) as client:
         client.request("subscribe", telemetry=False)
         run = client.request("submit", source="x", filename="io.robot", bind=False)["run_id"]
-        assert _next(client, "output_changed")["on"] is True
-        started = _next(client, "wait_started")
+        assert next_of(client, "output_changed")["on"] is True
+        started = next_of(client, "wait_started")
         assert (started["channel"], started["on"], started["line"], started["timeout_s"]) == \
             (3, True, 3, None)
         first = client.request("status")
@@ -94,7 +87,7 @@ def test_a_wait_holds_the_arm_until_a_client_sets_the_input(make_controller, no_
         assert status["run"]["id"] == run and status["state"] == "running"
         reply = client.request("set_input", channel=3, on=True)
         assert reply["changed"] is True and reply["inputs_on"] == [3]
-        ended = _next(client, "wait_ended")
+        ended = next_of(client, "wait_ended")
         assert ended["outcome"] == "met" and ended["waited_s"] > PLANNED_HOLD
         done = wait_status(ctl.db_path, run)
         assert done["status"] == "completed"
@@ -144,18 +137,18 @@ def test_pause_and_stop_during_a_wait(make_controller, no_timeout):
     with Client(*ctl.address) as client:
         client.request("subscribe", telemetry=False)
         run = client.request("submit", source="x", filename="io.robot", bind=False)["run_id"]
-        _next(client, "wait_started")
+        next_of(client, "wait_started")
         client.request("pause")
-        assert _next(client, "run_paused")["at_rest"] is True
+        assert next_of(client, "run_paused")["at_rest"] is True
         client.request("set_input", channel=3, on=True)
         time.sleep(0.1)
         assert client.request("status")["io"]["waiting"] is not None  # paused: it holds
         client.request("resume", bind=False)
-        assert _next(client, "wait_ended")["outcome"] == "met"
+        assert next_of(client, "wait_ended")["outcome"] == "met"
         assert wait_status(ctl.db_path, run)["status"] == "completed"
         client.request("set_input", channel=3, on=False)
         run = client.request("submit", source="x", filename="io.robot", bind=False)["run_id"]
-        _next(client, "wait_started")
+        next_of(client, "wait_started")
         client.request("stop")
         done = wait_status(ctl.db_path, run)
     assert done["status"] == "stopped"
@@ -221,7 +214,7 @@ def test_cli_io_set_and_show(make_controller, no_timeout, capsys):
     with Client(*ctl.address) as client:
         client.request("subscribe", telemetry=False)
         client.request("submit", source="x", filename="io.robot", bind=False)
-        _next(client, "wait_started")
+        next_of(client, "wait_started")
         assert main(["io", "show", "--port", port]) == 0
         assert "waiting for IN[3] ON at line 3" in capsys.readouterr().out
         client.request("stop")
@@ -258,7 +251,7 @@ def test_a_wait_first_and_a_set_last(make_controller, robot):
     with Client(*ctl.address) as client:
         client.request("subscribe", telemetry=False)
         run = client.request("submit", source="x", filename="io.robot", bind=False)["run_id"]
-        _next(client, "wait_started")
+        next_of(client, "wait_started")
         status = client.request("status")
         assert status["io"]["waiting"]["line"] == 1 and status["run"]["tau"] == 0.0
         client.request("set_input", channel=1, on=True)

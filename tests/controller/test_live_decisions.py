@@ -19,7 +19,7 @@ from runtime.controller.io import HorizonPoint, ReadPoint, WaitPoint
 from runtime.controller.live import Answer, LiveOracle, Start, plan_live, splice
 from runtime.motion.check import check_source
 
-from ctl_helpers import events, wait_status
+from ctl_helpers import events, next_of, wait_status
 
 BRANCH = """\
 SPEED 50
@@ -39,13 +39,6 @@ HOME
 """
 
 
-def _next(client, kind: str, timeout: float = 10.0) -> dict:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        event = client.next_event(timeout=0.5)
-        if event and event.get("event") == kind:
-            return event
-    raise AssertionError(f"no {kind} event within {timeout} s")
 
 
 def _checked(text: str, robot):
@@ -140,9 +133,9 @@ def test_a_wait_that_times_out_runs_its_on_timeout_branch(make_controller):
     with Client(*ctl.address) as client:
         client.request("subscribe", telemetry=False)
         reply = client.request("submit", source=text, filename="t.robot", bind=False)
-        decision = _next(client, "decision")
+        decision = next_of(client, "decision")
         assert decision["what"] == "WAIT IN[3] ON at line 2 timed out" and decision["line"] == 2
-        replanned = _next(client, "replanned")
+        replanned = next_of(client, "replanned")
         done = wait_status(ctl.db_path, reply["run_id"])
         status = client.request("status")
     assert done["status"] == "completed", done
@@ -159,10 +152,10 @@ def test_an_input_read_when_the_run_gets_there_takes_the_live_branch(make_contro
         client.request("subscribe", telemetry=False)
         reply = client.request("submit", source=text, filename="t.robot", bind=False)
         assert reply["planned_s"] < 0.5  # planned with IN[2] OFF: no move
-        _next(client, "wait_started")
+        next_of(client, "wait_started")
         client.request("set_input", channel=2, on=True)  # after submission, before the IF
         client.request("set_input", channel=1, on=True)
-        decision = _next(client, "decision")
+        decision = next_of(client, "decision")
         assert decision["what"] == "IN[2] read ON at line 2"
         done = wait_status(ctl.db_path, reply["run_id"])
         status = client.request("status")
@@ -207,7 +200,7 @@ def test_a_polling_loop_without_delay_waits_for_an_input_change(make_controller)
         client.request("subscribe", telemetry=False)
         reply = client.request("submit", source="WHILE NOT IN[1]\nEND\nSET OUT[1] ON\n",
                                filename="t.robot", bind=False)
-        assert _next(client, "decision")["waits_for_input"] is True
+        assert next_of(client, "decision")["waits_for_input"] is True
         time.sleep(0.3)
         client.request("set_input", channel=4, on=True)  # another input: planned again, same
         time.sleep(0.3)
@@ -251,7 +244,7 @@ def test_stopping_while_the_rest_is_planned_stops_there(make_controller):
         client.request("subscribe", telemetry=False)
         reply = client.request("submit", source="WHILE NOT IN[1]\nEND\nHOME\n",
                                filename="t.robot", bind=False)
-        _next(client, "decision")  # held, waiting for an input change
+        next_of(client, "decision")  # held, waiting for an input change
         client.request("stop")
         done = wait_status(ctl.db_path, reply["run_id"])
     assert done["status"] == "stopped"
@@ -272,10 +265,10 @@ def test_a_waits_timeout_branch_is_planned_while_it_holds_so_the_arm_goes_on_at_
     with Client(*ctl.address) as client:
         client.request("subscribe", telemetry=False)
         reply = client.request("submit", source=text, filename="t.robot", bind=False)
-        prepared = _next(client, "rest_prepared")  # 1.5 s of wall time before the timeout
+        prepared = next_of(client, "rest_prepared")  # 1.5 s of wall time before the timeout
         assert prepared["planned"] is True and prepared["what"] == "WAIT IN[3] ON at line 2 (timeout)"
-        decision = _next(client, "decision")
-        replanned = _next(client, "replanned")
+        decision = next_of(client, "decision")
+        replanned = next_of(client, "replanned")
         done = wait_status(ctl.db_path, reply["run_id"])
     assert decision["planned_ahead"] is True and decision["what"].endswith("timed out")
     assert replanned["t"] == decision["t"]  # on the same tick: the arm was not held for it
@@ -288,7 +281,7 @@ def test_a_wait_met_as_planned_drops_the_prepared_rest(make_controller):
     with Client(*ctl.address) as client:
         client.request("subscribe", telemetry=False)
         reply = client.request("submit", source=text, filename="t.robot", bind=False)
-        _next(client, "rest_prepared")
+        next_of(client, "rest_prepared")
         client.request("set_input", channel=3, on=True)
         done = wait_status(ctl.db_path, reply["run_id"])
         assert client.request("status")["io"]["outputs_on"] == [6]  # not the timeout's OUT[5]
