@@ -36,8 +36,9 @@ from lang import ir
 from lang.interpret import Suspend
 from lang.resolver import MAX_INSTRUCTIONS
 from lang.source import Span
+from runtime.interpreter.run import home_as_joint_move, run_traced
 
-from .io import HorizonPoint, IoPoint, OutputPoint, ReadPoint, WaitPoint, channels_on
+from .io import HorizonPoint, IoPoint, OutputPoint, ReadPoint, WaitPoint
 from .trajectory import Trajectory, from_plan
 
 if TYPE_CHECKING:
@@ -117,13 +118,6 @@ class LiveOracle:
     def output(self, channel: int, on: bool, emitted: Sequence[ir.Instruction]) -> None:
         return None
 
-    @property
-    def description(self) -> str:
-        on = channels_on(self.inputs)
-        state = ", ".join(f"IN[{c}]" for c in on) + " ON" if on else "all OFF"
-        return (f"the controller's inputs as clients set them ({state}), each read again and "
-                "each WAIT decided live when the program reaches it")
-
 
 @dataclass(frozen=True)
 class Start:
@@ -145,8 +139,6 @@ def plan_live(result: CompileResult, robot: RobotModel, inputs: Mapping[int, boo
               horizon: int = HORIZON) -> LivePlan:
     """The program's story as far as `horizon` questions ahead, planned from `start` (None:
     the whole program from home, as at submission). `result` is the checked program."""
-    from runtime.interpreter.run import run_traced
-
     oracle = LiveOracle(replay, inputs, horizon)
     first = 0 if start is None else start.instruction
 
@@ -178,8 +170,7 @@ def _rest(program: ir.Program, robot: RobotModel, start: Start) -> tuple[ir.Prog
     rest: list[ir.Instruction] = []
     for instruction in trace[start.instruction:]:
         if isinstance(instruction, ir.Home):
-            instruction = ir.MoveJ(ir.JointTarget(tuple(robot.home), instruction.origin.span),
-                                   instruction.origin, instruction.speed, instruction.zone)
+            instruction = home_as_joint_move(instruction, robot.home)
         rest.append(instruction)
     origin = rest[0].origin if rest else ir.Origin(Span(program.files[0], 0, 0, 1, 1, 1, 1))
     return (ir.Program((ir.SetSpeed(speed, origin), *rest), program.files),

@@ -23,7 +23,7 @@ import numpy as np
 
 from . import scaling, sched
 from .io import HorizonPoint, OutputPoint, ReadPoint, WaitPoint, channels_on, describe
-from .live import Answer, Decision, Start
+from .live import Answer, Decision, Start, splice
 from .trajectory import Trajectory
 
 if TYPE_CHECKING:
@@ -105,6 +105,11 @@ class Active:
     # if the wait does end that way
     speculation: Decision | None = None
     prepared: tuple | None = None  # (rest Trajectory or None, reason or None)
+
+    @property
+    def held_at_point(self) -> bool:
+        """Held at rest at an I/O point: a WAIT holding, or a decision's rest being planned."""
+        return self.waiting is not None or self.deciding is not None
 
 
 class LoopStats:
@@ -319,12 +324,12 @@ class Runner:
             if self._wait_over(a):
                 self._io_due(a)
             q, qd, qdd, grip, line, file = self._held(a)
-            if a.waiting is None and a.deciding is None:  # it ended on this tick: still its line
+            if not a.held_at_point:  # it ended on this tick: still its line
                 line, file = wait.line, wait.file
             return q, qd, qdd, grip, line, file
         if a.samples == 0:
             self._io_due(a)
-            if a.waiting is not None or a.deciding is not None:
+            if a.held_at_point:
                 return self._held(a)
             point = a.trajectory.at_tick(0)
             return point.q, point.dq * a.rate, point.ddq, point.gripper, point.line, point.file
@@ -336,7 +341,7 @@ class Runner:
             a.tick += 1
             a.tau = a.tick * self.period
             self._io_due(a)
-            if a.waiting is not None or a.deciding is not None:
+            if a.held_at_point:
                 return self._held(a)
             point = a.trajectory.at_tick(a.tick)
             return point.q, point.dq, point.ddq, point.gripper, point.line, point.file
@@ -351,7 +356,7 @@ class Runner:
         a.rate, a.rate_dot = rate, applied
         a.tau = min(a.tau + step, a.trajectory.duration, self._next_wait_tau(a))
         self._io_due(a)
-        if a.waiting is not None or a.deciding is not None:
+        if a.held_at_point:
             return self._held(a)
         point = a.trajectory.at(a.tau)
         qdd = point.ddq * rate * rate + point.dq * applied
@@ -370,7 +375,7 @@ class Runner:
     def _io_due(self, a: Active) -> None:
         """Apply the I/O points the run has reached, in program order, up to a WAIT that holds."""
         io = a.trajectory.io
-        while a.waiting is None and a.deciding is None and a.io_next < len(io):
+        while not a.held_at_point and a.io_next < len(io):
             here = a.tick if a.tick is not None else a.tau / self.period + 1e-9
             point = io[a.io_next]
             if point.tick > here:
@@ -432,13 +437,11 @@ class Runner:
                 return self._decide(a, w, speculation.start, what, ahead=(speculation, prepared))
             self._decide(a, w, Start(w.instruction + 1, *self._rest_state(a, w.tick)), what)
             return False
-        if outcome != expected:
-            a.end_reason = (f"{describe(w)} timed out after {a.waited * self.period:g} s"
-                            if outcome == "timeout" else
-                            f"{describe(w)} was met after {a.waited * self.period:g} s, but the "
-                            "program was planned with it timing out")
-            a.intent, a.target, a.at_rest_reported = "stop", 0.0, False
-            self.state = "stopped"
+        if outcome != expected:  # a plan with no story to re-plan: stop here (held: a.waiting)
+            self._halt(a, f"{describe(w)} timed out after {a.waited * self.period:g} s"
+                          if outcome == "timeout" else
+                          f"{describe(w)} was met after {a.waited * self.period:g} s, but the "
+                          "program was planned with it timing out", hold=False)
             return False
         a.waiting = None
         if a.tick is not None:
@@ -457,10 +460,9 @@ class Runner:
             return
         what = f"IN[{point.channel}] read {'ON' if live else 'OFF'} at line {point.line}"
         if not point.at_rest:  # braked along the plan: there is nothing else to follow
-            a.end_reason = (f"{what}, not as planned, where the arm flies by (a ZONE): the rest "
-                            "of a program is re-planned only where the arm is at rest (FINE)")
-            a.intent, a.target, a.at_rest_reported = "stop", 0.0, False
-            self.state = "stopped"
+            self._halt(a, f"{what}, not as planned, where the arm flies by (a ZONE): the rest "
+                          "of a program is re-planned only where the arm is at rest (FINE)",
+                       hold=False)
             return
         self._decide(a, point, Start(point.instruction, *self._rest_state(a, point.tick)), what)
 
@@ -512,9 +514,10 @@ class Runner:
         a.prepared = None
         self.on_decision(a.speculation)
 
-    def _halt(self, a: Active, reason: str) -> None:
-        """Stop the run where the arm is held at rest (it ends as `stopped`, with `reason`)."""
-        a.halted, a.end_reason = True, reason
+    def _halt(self, a: Active, reason: str, hold: bool = True) -> None:
+        """Stop the run with `reason` (it ends as `stopped`): held at rest where it is, or with
+        `hold=False` ramped down along its plan (or held by the WAIT that stays set)."""
+        a.halted, a.end_reason = hold, reason
         a.intent, a.target, a.at_rest_reported = "stop", 0.0, False
         self.state = "stopped"
 
@@ -568,8 +571,7 @@ class Runner:
             return
         done = a.tau >= a.trajectory.duration - 1e-12 if a.tick is None else \
             a.tick >= a.trajectory.ticks
-        done = done and a.waiting is None and a.deciding is None and \
-            a.io_next >= len(a.trajectory.io)
+        done = done and not a.held_at_point and a.io_next >= len(a.trajectory.io)
         if done:
             self._finish(a, "completed")
         elif a.rate == 0.0 and a.target == 0.0 and not a.at_rest_reported:
@@ -777,8 +779,6 @@ class Runner:
                               serial=decision.serial, reason=reason)
             self._halt(a, f"{decision.what}: the rest could not be planned: {reason}")
             return False
-        from .live import splice
-
         a.trajectory = splice(a.trajectory, decision.tick, decision.keep, rest)
         a.io_next = decision.keep
         if a.tick is not None:

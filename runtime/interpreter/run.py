@@ -57,9 +57,7 @@ class TimedOracle:
         speed = self._speed
         for instruction in emitted[self._count:]:
             if isinstance(instruction, ir.Home):
-                instruction = ir.MoveJ(ir.JointTarget(tuple(self.robot.home),
-                                                      instruction.origin.span),
-                                       instruction.origin, instruction.speed, instruction.zone)
+                instruction = home_as_joint_move(instruction, self.robot.home)
             elif isinstance(instruction, ir.SetSpeed):
                 speed = instruction.fraction
             piece.append(instruction)
@@ -99,6 +97,13 @@ class TimedOracle:
         t = self.now(emitted)
         self.log.append((t, f"OUT[{channel}] {'ON' if on else 'OFF'}"))
         self.inputs.output_changed(channel, on, t)
+
+
+def home_as_joint_move(home: ir.Home, joints: Sequence[float]) -> ir.MoveJ:
+    """HOME as the joint move it is, for planning a piece of a trace from a start other than
+    home (the piece's robot has its start as `home`)."""
+    return ir.MoveJ(ir.JointTarget(tuple(joints), home.origin.span), home.origin, home.speed,
+                    home.zone)
 
 
 def run_with_inputs(checked: Checked, robot: RobotModel, inputs: Inputs) -> Checked:

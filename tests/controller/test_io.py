@@ -232,16 +232,6 @@ def test_cli_io_set_bad_signals(argv, message, capsys):
     assert message in err and "Traceback" not in err
 
 
-def test_the_controllers_oracle_plans_waits_as_met_and_reads_the_set_values():
-    from runtime.controller.live import LiveOracle
-
-    oracle = LiveOracle((), {3: True, 4: False})
-    assert oracle.read(3, None, []) is True and oracle.read(4, None, []) is False
-    assert oracle.read(5, None, []) is False
-    assert oracle.wait(4, True, 1.0, None, []) == ("met", 0.0)  # decided live by the loop
-    assert "IN[3] ON" in oracle.description
-
-
 def test_a_wait_first_and_a_set_last(make_controller, robot):
     plan = io_checked("WAIT IN[1] ON\nMOVEJ JOINTS(10, 100, -90, -80, 0)\nHOME\nSET OUT[16] ON\n",
                       robot, [(0.0, "assumed")]).plan

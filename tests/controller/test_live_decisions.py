@@ -98,7 +98,6 @@ def test_the_oracle_replays_then_reads_the_inputs_then_suspends():
     with pytest.raises(Suspend):
         oracle.read(2, span, [])
     assert [a.instruction for a in oracle.asked] == [0, 2, 0]
-    assert "IN[3] ON" in oracle.description
 
 
 def test_a_replay_that_asks_another_question_is_a_bug_reported_as_such():
