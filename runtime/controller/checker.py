@@ -81,19 +81,14 @@ class Session:
               inputs: Mapping[int, bool] | None = None) -> Outcome:
         """A program that reads inputs is planned with the inputs clients have set, each read
         and each WAIT decided again live when the run gets there (runtime.controller.live)."""
-        from lang.compiler import refuse_includes
-        from runtime.motion.check import check_source
-
         from .live import plan_live
         from .trajectory import from_plan
 
-        # A submitted script comes from a client: it may not make the controller read its files.
-        checked = check_source(source, filename, self.robot, loader=refuse_includes)
+        checked = self._checked(source, filename)
         if checked.plan is None or checked.has_errors:
             return _outcome(checked, None)
         if not checked.result.reads_inputs:
             return _outcome(checked, from_plan(checked.plan))
-        self._last = ((source, filename), checked)
         live = plan_live(checked.result, self.robot, inputs or {})
         return _outcome(live.checked, live.trajectory)
 
@@ -101,22 +96,27 @@ class Session:
              start) -> Outcome:
         """The rest of a live run from a decision (live.plan_live): errors if it cannot be
         planned (a story the submission's check could not enumerate, say)."""
-        from runtime.motion.check import check_source
-
         from .live import plan_live
+
+        checked = self._checked(source, filename)  # checked again only by a fresh worker
+        if checked.plan is None or checked.has_errors:
+            return _outcome(checked, None)
+        live = plan_live(checked.result, self.robot, inputs, replay, start)
+        return _outcome(live.checked, live.trajectory)
+
+    def _checked(self, source: str, filename: str) -> Checked:
+        """The script checked (as `robolang check` does), the last one that reads inputs kept."""
+        from lang.compiler import refuse_includes
+        from runtime.motion.check import check_source
 
         key = (source, filename)
         if self._last is not None and self._last[0] == key:
-            checked = self._last[1]
-        else:  # a fresh worker (the old one was replaced): the check again, then the rest
-            from lang.compiler import refuse_includes
-
-            checked = check_source(source, filename, self.robot, loader=refuse_includes)
-            if checked.has_errors or checked.plan is None:
-                return _outcome(checked, None)
+            return self._last[1]
+        # A submitted script comes from a client: it may not make the controller read its files.
+        checked = check_source(source, filename, self.robot, loader=refuse_includes)
+        if checked.plan is not None and not checked.has_errors and checked.result.reads_inputs:
             self._last = (key, checked)
-        live = plan_live(checked.result, self.robot, inputs, replay, start)
-        return _outcome(live.checked, live.trajectory)
+        return checked
 
 
 def _outcome(checked: Checked, trajectory: Trajectory | None) -> Outcome:
