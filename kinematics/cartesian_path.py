@@ -40,13 +40,14 @@ class CartesianPath:
     end_rotation: np.ndarray  # (3, 3)
     arc: Arc | None = None  # None: a straight line
 
-    @property
+    @functools.cached_property
     def length(self) -> float:
         if self.arc is not None:
             return self.arc.length
-        return float(np.linalg.norm(self.end - self.start))
+        dx, dy, dz = (float(e) - float(s) for s, e in zip(self.start, self.end))
+        return math.sqrt(dx * dx + dy * dy + dz * dz)  # the floats of `line_lengths`
 
-    @property
+    @functools.cached_property
     def angle(self) -> float:
         """Total reorientation (rad) between the start and end frames."""
         return float(rotation_angles(self.start_rotation[None], self.end_rotation[None])[0])
@@ -64,21 +65,8 @@ class CartesianPath:
     @functools.cached_property
     def _slerp_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """R0, R0 K, R0 K² and the angle of the turn R0ᵀ R1 = exp(angle K) (K: unit axis)."""
-        r0 = self.start_rotation
-        rel = r0.T @ self.end_rotation
-        angle = self.angle
-        if angle == 0.0:
-            return r0, np.zeros((3, 3)), np.zeros((3, 3)), 0.0
-        if angle < 3.0:  # the axis from the skew part, well conditioned away from a half turn
-            axis = np.array([rel[2, 1] - rel[1, 2], rel[0, 2] - rel[2, 0], rel[1, 0] - rel[0, 1]])
-        else:
-            axis = Orientation.from_matrix(rel).as_rotvec()
-        norm = np.linalg.norm(axis)
-        if not norm > 0.0:  # a turn (1e-65 rad, say) below what the skew part can show: none
-            return r0, np.zeros((3, 3)), np.zeros((3, 3)), 0.0
-        kx, ky, kz = axis / norm
-        k = np.array([[0.0, -kz, ky], [kz, 0.0, -kx], [-ky, kx, 0.0]])
-        return r0, r0 @ k, r0 @ k @ k, angle
+        r0k, r0k2, angle = slerp_terms(self.start_rotation[None], self.end_rotation[None])
+        return self.start_rotation, r0k[0], r0k2[0], float(angle[0])
 
     def rotations(self, u) -> np.ndarray:
         """SLERP between the start and end frames, (N, 3, 3): R0 exp(u log(R0ᵀ R1)), scipy's
@@ -94,9 +82,8 @@ class CartesianPath:
         """Sample parameters u (K,), 0 and 1 included, spaced by length and angle."""
         steps = max(self.length / resolution.length, self.angle / resolution.angle)
         if steps == 0.0:
-            return np.array([0.0, 1.0])
-        count = int(min(max(math.ceil(steps), resolution.min_samples), resolution.max_samples))
-        return np.linspace(0.0, 1.0, count + 1)
+            return unit_grid(1)
+        return unit_grid(int(min(max(math.ceil(steps), resolution.min_samples), resolution.max_samples)))
 
 
 def line(start, end, start_rotation, end_rotation) -> CartesianPath:
@@ -108,3 +95,134 @@ def circular(arc: Arc, start_rotation, end_rotation) -> CartesianPath:
     return CartesianPath(np.asarray(arc.start, dtype=float), np.asarray(arc.end, dtype=float),
                          np.asarray(start_rotation, dtype=float), np.asarray(end_rotation, dtype=float),
                          arc)
+
+
+@functools.lru_cache(maxsize=4096)
+def unit_grid(intervals: int) -> np.ndarray:
+    """`intervals` + 1 equally spaced parameters from 0 to 1, read-only: a program's thousands of
+    paths share a few hundred grids, built once each."""
+    u = np.linspace(0.0, 1.0, intervals + 1)
+    u.flags.writeable = False
+    return u
+
+
+def sample_counts(lengths: np.ndarray, angles: np.ndarray, resolution: Resolution = PLAN_RESOLUTION) -> np.ndarray:
+    """Intervals (P,) of the grids `CartesianPath.grid` gives paths of these lengths and turns."""
+    steps = np.maximum(lengths / resolution.length, angles / resolution.angle)
+    counts = np.minimum(np.maximum(np.ceil(steps), resolution.min_samples), resolution.max_samples)
+    return np.where(steps == 0.0, 1, counts).astype(np.int64)
+
+
+def line_lengths(starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """Lengths (P,) of straight lines from starts to ends (P, 3): the floats of `CartesianPath.length`."""
+    d = ends - starts
+    return np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
+
+
+def slerp_terms(r0: np.ndarray, r1: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """R0 K, R0 K² and the angle (P,) of each turn R0ᵀ R1 = exp(angle K), K the skew matrix of
+    the unit axis, for frames r0, r1 (P, 3, 3): SLERP in closed form (Rodrigues),
+    R(u) = R0 + sin(u angle) R0 K + (1 - cos(u angle)) R0 K². Products summed in a fixed
+    order, so one path and many at once give the same floats. No turn: K = 0."""
+    angle = rotation_angles(r0, r1)
+
+    def rel(i: int, k: int) -> np.ndarray:  # (R0ᵀ R1)_ik
+        return r0[:, 0, i] * r1[:, 0, k] + r0[:, 1, i] * r1[:, 1, k] + r0[:, 2, i] * r1[:, 2, k]
+
+    axis = np.stack((rel(2, 1) - rel(1, 2), rel(0, 2) - rel(2, 0), rel(1, 0) - rel(0, 1)), axis=-1)
+    near_half_turn = np.flatnonzero(angle >= 3.0)  # the skew part vanishes there: scipy's log
+    if near_half_turn.size:
+        relative = np.einsum("pji,pjk->pik", r0[near_half_turn], r1[near_half_turn])
+        axis[near_half_turn] = Orientation.from_matrix(relative).as_rotvec()
+    norm = np.sqrt(axis[:, 0] * axis[:, 0] + axis[:, 1] * axis[:, 1] + axis[:, 2] * axis[:, 2])
+    # a turn (1e-65 rad, say) below what the skew part can show is none
+    none = (angle == 0.0) | ~(norm > 0.0)
+    k = axis / np.where(none, 1.0, norm)[:, None]
+    k[none] = 0.0
+    angle = np.where(none, 0.0, angle)
+    skew = np.zeros((r0.shape[0], 3, 3))
+    skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
+    skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
+
+    def times_skew(m: np.ndarray) -> np.ndarray:  # m K, summed j = 0, 1, 2 in order
+        return (m[:, :, 0, None] * skew[:, None, 0, :] + m[:, :, 1, None] * skew[:, None, 1, :]
+                + m[:, :, 2, None] * skew[:, None, 2, :])
+
+    r0k = times_skew(r0)
+    return r0k, times_skew(r0k), angle
+
+
+def slerp_rotations(r0: np.ndarray, r0k: np.ndarray, r0k2: np.ndarray, angle: np.ndarray,
+                    u: np.ndarray) -> np.ndarray:
+    """SLERP frames (N, 3, 3) at parameters u (N,) from per-sample terms of `slerp_terms`
+    (r0, r0k, r0k2 (N, 3, 3), angle (N,)): `CartesianPath.rotations` for many paths at once."""
+    turn = np.clip(u, 0.0, 1.0) * angle
+    out = r0 + np.sin(turn)[:, None, None] * r0k + (1.0 - np.cos(turn))[:, None, None] * r0k2
+    still = angle == 0.0
+    if still.any():  # exactly the start frame (adding zeros would turn -0.0 into 0.0)
+        out[still] = r0[still]
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class PathSamples:
+    """The grids of P paths sampled at once, concatenated: path p has samples
+    offsets[p]:offsets[p+1] and the midpoints between them at offsets[p] - p:offsets[p+1] - p - 1."""
+
+    offsets: np.ndarray  # (P+1,)
+    owner: np.ndarray  # (N,) the path of each sample
+    u: np.ndarray  # (N,)
+    positions: np.ndarray  # (N, 3)
+    rotations: np.ndarray  # (N, 3, 3) the SLERP frames
+    midpoints: np.ndarray  # (N - P, 3) the path's points halfway between neighbouring samples
+
+
+def _ends(paths: list[CartesianPath]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Start and end points (P, 3) and frames (P, 3, 3) of paths, stacked."""
+    return (np.array([p.start for p in paths], dtype=float).reshape(-1, 3),
+            np.array([p.end for p in paths], dtype=float).reshape(-1, 3),
+            np.array([p.start_rotation for p in paths], dtype=float).reshape(-1, 3, 3),
+            np.array([p.end_rotation for p in paths], dtype=float).reshape(-1, 3, 3))
+
+
+def path_extents(paths: list[CartesianPath]) -> tuple[np.ndarray, np.ndarray]:
+    """`length` and `angle` (P,) of many paths in a few numpy steps, the same floats as each
+    path's own (which are cached on the paths, so neither is computed twice)."""
+    starts, ends, r0, r1 = _ends(paths)
+    lengths = line_lengths(starts, ends)
+    for k, p in enumerate(paths):
+        if p.arc is not None:
+            lengths[k] = p.length
+    angles = rotation_angles(r0, r1)
+    for p, length, angle in zip(paths, lengths.tolist(), angles.tolist()):
+        vars(p).setdefault("length", length)  # as the cached properties compute them, bit for bit
+        vars(p).setdefault("angle", angle)
+    return lengths, angles
+
+
+def sample_paths(paths: list[CartesianPath], resolution: Resolution = PLAN_RESOLUTION) -> PathSamples:
+    """`grid`, `positions`, `rotations` and the midpoints of many paths in one set of numpy
+    steps: the same floats as each path alone gives (the same elementwise formulas), without
+    numpy's per-call cost per path. The paths' `length` and `angle` are cached on them."""
+    starts, ends, r0, r1 = _ends(paths)
+    arcs = [k for k, p in enumerate(paths) if p.arc is not None]
+    counts = sample_counts(*path_extents(paths), resolution)
+    u = np.concatenate([unit_grid(c) for c in counts.tolist()])
+    offsets = np.concatenate(([0], np.cumsum(counts + 1)))
+    owner = np.repeat(np.arange(len(paths)), counts + 1)
+    step = ends - starts
+    positions = starts[owner] + u[:, None] * step[owner]
+    at_end = u >= 1.0
+    positions[at_end] = ends[owner[at_end]]
+    inner = np.ones(u.size, dtype=bool)
+    inner[offsets[1:] - 1] = False
+    pair = np.flatnonzero(inner)
+    middle = 0.5 * (u[pair] + u[pair + 1])
+    midpoints = starts[owner[pair]] + middle[:, None] * step[owner[pair]]
+    for k in arcs:
+        a, b = int(offsets[k]), int(offsets[k + 1])
+        positions[a:b] = paths[k].positions(u[a:b])
+        midpoints[a - k:b - k - 1] = paths[k].positions(middle[a - k:b - k - 1])
+    r0k, r0k2, turn = slerp_terms(r0, r1)
+    rotations = slerp_rotations(r0[owner], r0k[owner], r0k2[owner], turn[owner], u)
+    return PathSamples(offsets, owner, u, positions, rotations, midpoints)

@@ -101,23 +101,33 @@ def _first_jump(geometry: ArmGeometry, track: np.ndarray, midpoints: np.ndarray,
 
 def first_jumps(geometry: ArmGeometry, tracks: list[np.ndarray], midpoints: list[np.ndarray],
                 on_axis: list[np.ndarray]) -> list[tuple[int | None, float, float]]:
-    """`_first_jump` of many paths (tracks (5, K), midpoints (K-1, 3), on_axis (K,) each) in one
-    set of numpy steps over all their segments: the same elementwise arithmetic, so the same
-    values; a program's thousands of short paths pay numpy's per-call cost once."""
+    """`_first_jump` of many paths (tracks (5, K), midpoints (K-1, 3), on_axis (K,) each)."""
     counts = [t.shape[1] for t in tracks]
-    out: list[tuple[int | None, float, float]] = [(None, 0.0, 0.0)] * len(tracks)
     if not tracks or max(counts) < 2:
-        return out
-    track = np.concatenate(tracks, axis=1)
-    starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
-    # segment j joins samples j and j + 1 of one path
-    pair = np.concatenate([s + np.arange(k - 1) for s, k in zip(starts.tolist(), counts) if k >= 2])
-    axis = np.concatenate(on_axis)
-    base_step = np.abs(track[0, pair + 1] - track[0, pair])
-    turns_on_axis = (axis[pair] | axis[pair + 1]) & (base_step > JUMP_ANGLE)
-    middle = 0.5 * (track[:, pair] + track[:, pair + 1])
+        return [(None, 0.0, 0.0)] * len(tracks)
+    offsets = np.concatenate(([0], np.cumsum(counts)))
     mids = np.concatenate([m for m, k in zip(midpoints, counts) if k >= 2])
-    deviation = np.linalg.norm(tip_positions(geometry, middle.T) - mids, axis=1)
+    return path_jumps(geometry, np.concatenate(tracks, axis=1), offsets, mids, np.concatenate(on_axis))
+
+
+def path_jumps(geometry: ArmGeometry, track: np.ndarray, offsets: np.ndarray, midpoints: np.ndarray,
+               on_axis: np.ndarray) -> list[tuple[int | None, float, float]]:
+    """`_first_jump` of many paths concatenated (path p: samples offsets[p]:offsets[p+1] of
+    track (5, N) and on_axis (N,), and its segments' midpoints in order in midpoints) in one set
+    of numpy steps over all their segments: the same elementwise arithmetic, so the same values;
+    a program's thousands of short paths pay numpy's per-call cost once."""
+    counts = np.diff(offsets)
+    out: list[tuple[int | None, float, float]] = [(None, 0.0, 0.0)] * counts.size
+    # segment j joins samples j and j + 1 of one path
+    inner = np.ones(track.shape[1], dtype=bool)
+    inner[offsets[1:] - 1] = False
+    pair = np.flatnonzero(inner)
+    if not pair.size:
+        return out
+    base_step = np.abs(track[0, pair + 1] - track[0, pair])
+    turns_on_axis = (on_axis[pair] | on_axis[pair + 1]) & (base_step > JUMP_ANGLE)
+    middle = 0.5 * (track[:, pair] + track[:, pair + 1])
+    deviation = np.linalg.norm(tip_positions(geometry, middle.T) - midpoints, axis=1)
     # the samples' and the midpoints' frames in one call, the three angles in another
     both = np.concatenate((track, middle), axis=1)
     frames = Orientation.from_acl(both[1] + both[2] + both[3], both[4], both[0]).as_matrix()
@@ -127,19 +137,76 @@ def first_jumps(geometry: ArmGeometry, tracks: list[np.ndarray], midpoints: list
                              np.concatenate((mid_frames, ends[pair + 1], ends[pair + 1])))
     to_start, to_end, direct = angles[:m], angles[m:2 * m], angles[2 * m:]
     detour = to_start + to_end - direct
-    jumps = (deviation > JUMP_TOLERANCE) | (detour > JUMP_ANGLE) | turns_on_axis
-    if not jumps.any():
+    jumps = np.flatnonzero((deviation > JUMP_TOLERANCE) | (detour > JUMP_ANGLE) | turns_on_axis)
+    if not jumps.size:
         return out
-    first = 0
-    for p, k in enumerate(counts):
-        if k < 2:
-            continue
-        found = np.flatnonzero(jumps[first:first + k - 1])
-        if found.size:
-            i = first + int(found[0])
-            out[p] = (int(found[0]), float(deviation[i]), float(max(to_start[i], to_end[i], base_step[i])))
-        first += k - 1
+    segment_starts = offsets[:-1] - np.arange(counts.size)  # path p's first segment
+    owners = np.searchsorted(segment_starts, jumps, side="right") - 1
+    for i, p in zip(jumps.tolist(), owners.tolist()):
+        if out[p][0] is None and counts[p] >= 2:
+            out[p] = (i - int(segment_starts[p]), float(deviation[i]),
+                      float(max(to_start[i], to_end[i], base_step[i])))
     return out
+
+
+def unwrap_paths(values: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """`unwrap` of each path's samples along the last axis (path p: offsets[p]:offsets[p+1]):
+    the same floats as unwrapping each path alone."""
+    out = values.copy()
+    n = values.shape[-1]
+    if n < 2:
+        return out
+    turns = -np.round(np.diff(values, axis=-1) * (1.0 / TWO_PI))
+    turns[..., offsets[1:-1] - 1] = 0.0  # from one path's last sample to the next one's first
+    turned = np.abs(turns).reshape(-1, n - 1).max(axis=0) > 0.0  # (N-1,) steps with a turn
+    if not turned.any():
+        return out
+    owner = np.repeat(np.arange(offsets.size - 1), np.diff(offsets))
+    has_turns = np.zeros(offsets.size - 1, dtype=bool)
+    has_turns[owner[1:][turned]] = True
+    total = np.cumsum(turns, axis=-1)  # whole turns, exact in floating point
+    before = np.concatenate((np.zeros(values.shape[:-1] + (1,)), total), axis=-1)[..., offsets[:-1]]
+    receiving = owner[1:]  # step j adds to sample j + 1; a path's first sample gets nothing, as alone
+    add = has_turns[receiving]
+    add[offsets[1:-1] - 1] = False
+    np.add(out[..., 1:], TWO_PI * (total - before[..., receiving]), out=out[..., 1:], where=add)
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class PathsSolution:
+    """Many paths solved at once, for the common case: the one branch that reproduces the start
+    reaches every sample within the limits. Paths where that does not hold (`clean` False) are
+    for `solve_path` alone, which says what fails and tries every branch as it should."""
+
+    track: np.ndarray  # (5, N) unclipped joints on each path's branch, continuous along it
+    branch: np.ndarray  # (P,) the branch nearest each path's start joints
+    clean: np.ndarray  # (P,) bool: exactly that branch reproduces the start, and reaches everything
+
+
+def solve_paths(solver: Solver, geometry: ArmGeometry, offsets: np.ndarray, positions, pitch, roll,
+                starts: np.ndarray, axis_base: np.ndarray) -> PathsSolution:
+    """`solve_path` for P paths concatenated (path p: samples offsets[p]:offsets[p+1] of
+    positions (N, 3), pitch, roll and axis_base (N,)) from start joints (P, 5): the same floats
+    where a path is clean."""
+    owner = np.repeat(np.arange(offsets.size - 1), np.diff(offsets))
+    raw, excess, _ = candidates(solver, positions, pitch, roll, axis_base)
+    tracks = unwrap_paths(np.transpose(raw, (1, 0, 2)), offsets)  # (4, 5, N)
+    first = offsets[:-1]
+    at = starts.T[None]  # (1, 5, P)
+    tracks += (TWO_PI * np.round((at - tracks[:, :, first]) / TWO_PI))[:, :, owner]
+    error = np.abs(tracks[:, :, first] - at).max(axis=1)  # (4, P)
+    single = (error < START_MATCH).sum(axis=0) == 1
+    branch = error.argmin(axis=0)
+    cols = np.arange(owner.size)
+    chosen = branch[owner]
+    track = tracks[chosen, :, cols].T  # (5, N)
+    reach_tol = REACH_EPS * (geometry.a2 + geometry.a3)
+    violation = np.maximum(track - np.array(solver.upper)[:, None], np.array(solver.lower)[:, None] - track)
+    bad = (excess[chosen >> 1, cols] > reach_tol) | (violation.max(axis=0) > LIMIT_EPS)
+    failing = np.zeros(first.size, dtype=bool)
+    failing[owner[bad]] = True
+    return PathsSolution(track, branch, single & ~failing)
 
 
 def solve_path(solver: Solver, geometry: ArmGeometry, positions, pitch, roll, midpoints,

@@ -67,24 +67,25 @@ class Finding:
     fix: Fix = ()
 
 
-@dataclass(frozen=True, eq=False)
-class Pending:
-    """What is left of a path's check after `follow(defer=True)`: the jump test and the
-    orientation residual, run for many paths at once by `finish_pending`."""
-
-    track: np.ndarray  # (5, K) the branch's joints along the path, unclipped
-    midpoints: np.ndarray  # (K-1, 3)
-    on_axis: np.ndarray  # (K,) bool
-    rotations: np.ndarray  # (K, 3, 3) the SLERP frames
-    positions: np.ndarray  # (K, 3)
-
-
 @dataclass(frozen=True)
 class Followed:
     path: FollowedPath | None  # None when the path cannot be followed (an error in `findings`)
     findings: tuple[Finding, ...] = ()
-    # with `defer`: the checks still to run; `path.max_residual` is NaN until `finish_pending`
-    pending: Pending | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class PathRequest:
+    """A MOVES or MOVEC to follow from the joints `start`, ending in the frame of `end_joints`
+    (the solved target; without them, the frame of the end's ACL pitch and roll)."""
+
+    start: tuple[float, ...]
+    move: ir.MoveS | ir.MoveC
+    arc: Arc | None
+    end_pitch: float
+    end_roll: float
+    end_joints: tuple[float, ...] | None = None
+    # the path whose last joints `start` stands for until it is followed (None: `start` is exact)
+    after: "PathRequest | None" = None
 
 
 def end_rotation(target: ir.PoseTarget, pitch: float, roll: float) -> np.ndarray:
@@ -93,57 +94,104 @@ def end_rotation(target: ir.PoseTarget, pitch: float, roll: float) -> np.ndarray
     return Orientation.from_acl(pitch, roll, math.atan2(y, x)).as_matrix()
 
 
-def _frame(joints: tuple[float, ...]) -> np.ndarray:
-    """The tool frame of one joint vector: forward kinematics' rotation, without the rest."""
-    from kinematics import Orientation
-
-    frame: np.ndarray = Orientation.from_acl(joints[1] + joints[2] + joints[3], joints[4], joints[0]).as_matrix()
-    return frame
-
-
-def _solve(arm: Arm, robot: RobotModel, joints: tuple[float, ...], target_position: Any,
-           finish: np.ndarray, arc: Arc | None, resolution: Resolution, defer: bool = False
-           ) -> tuple[CartesianPath, np.ndarray, np.ndarray, np.ndarray, OrientationProjection,
-                      np.ndarray, PathSolution]:
-    """Sample and solve a line (or `arc`) from `joints` to a target frame; no reporting."""
-    from kinematics import cartesian_path, project, solve_path, tip_positions
-
-    position, rotation = tip_positions(robot.geometry, joints)[0], _frame(joints)
-    if arc is None:
-        path = cartesian_path.line(position, target_position, rotation, finish)
-    else:
-        path = cartesian_path.circular(arc, rotation, finish)
-    u = path.grid(resolution)
-    positions = path.positions(u)
-    rotations = path.rotations(u)
-    projection = project(positions, rotations, joints[0])
-    midpoints = path.positions(0.5 * (u[:-1] + u[1:]))
-    solution = solve_path(arm.solver, robot.geometry, positions, projection.pitch, projection.roll,
-                          midpoints, joints, projection.azimuth, defer_jumps=defer)
-    return path, u, positions, midpoints, projection, rotations, solution
+def _frames(joints: np.ndarray) -> np.ndarray:
+    """The tool frames (N, 3, 3) of joint vectors (N, 5): forward kinematics' rotations alone."""
+    frames: np.ndarray = Orientation.from_acl(joints[:, 1] + joints[:, 2] + joints[:, 3], joints[:, 4],
+                                              joints[:, 0]).as_matrix()
+    return frames
 
 
 def follow(walker: PathStart, move: ir.MoveS | ir.MoveC, arc: Arc | None, end_pitch: float, end_roll: float,
-           resolution: Resolution, end_joints: tuple[float, ...] | None = None,
-           defer: bool = False) -> Followed:
+           resolution: Resolution, end_joints: tuple[float, ...] | None = None) -> Followed:
     """Solve the path of `move` from the start's joints; what fails comes back as findings.
 
     The path ends in the frame of `end_joints` (the solved target), which on the base axis is
-    the only place the base angle is known; without them, the frame of pitch and roll.
-    `defer`: where the start fixes the branch and every sample is reachable, leave the jump test
-    and the orientation residual in `Followed.pending` for `finish_pending` (the end joints and
-    samples are final either way)."""
-    from kinematics import Orientation, rotation_angles
-    from kinematics.inverse import AXIS_EPS
-    from kinematics.path_ik import unwrap
+    the only place the base angle is known; without them, the frame of pitch and roll."""
+    request = PathRequest(walker.joints, move, arc, end_pitch, end_roll, end_joints)
+    return follow_many(walker.arm, walker.robot, [request], resolution)[0]
 
-    if end_joints is None:
-        finish = end_rotation(move.target, end_pitch, end_roll)
-    else:
-        finish = _frame(end_joints)
-    path, u, positions, midpoints, projection, rotations, solution = _solve(
-        walker.arm, walker.robot, walker.joints, move.target.position, finish, arc, resolution, defer)
+
+def follow_many(arm: Arm, robot: RobotModel, requests: list[PathRequest], resolution: Resolution) -> list[Followed]:
+    """`follow` of many paths, in chunks of about FOLLOW_SAMPLES samples solved in one set of
+    numpy steps each: the same floats as one path at a time (each path alone is a chunk of
+    one). A path the batch does not settle (no single branch from its start reaches every
+    sample, or the joints jump) is solved alone by `kinematics.solve_path`, which says why."""
+    from kinematics import cartesian_path, tip_positions
+
+    if not requests:
+        return []
+    starts = np.array([r.start for r in requests], dtype=float)
+    tips, start_frames = tip_positions(robot.geometry, starts), _frames(starts)
+    solved = [k for k, r in enumerate(requests) if r.end_joints is not None]
+    finish = np.empty((len(requests), 3, 3))
+    if solved:
+        finish[solved] = _frames(np.array([requests[k].end_joints for k in solved], dtype=float))
+    for k, r in enumerate(requests):
+        if r.end_joints is None:
+            finish[k] = end_rotation(r.move.target, r.end_pitch, r.end_roll)
+    paths = [cartesian_path.line(tips[k], r.move.target.position, start_frames[k], finish[k]) if r.arc is None
+             else cartesian_path.circular(r.arc, start_frames[k], finish[k]) for k, r in enumerate(requests)]
+    sizes = cartesian_path.sample_counts(*cartesian_path.path_extents(paths), resolution) + 1
+    out: list[Followed] = []
+    first = 0
+    while first < len(requests):  # chunks of about FOLLOW_SAMPLES samples: bounded memory
+        last, total = first + 1, int(sizes[first])
+        while last < len(requests) and total + sizes[last] <= FOLLOW_SAMPLES:
+            total += int(sizes[last])
+            last += 1
+        out += _follow_chunk(arm, robot, requests[first:last], paths[first:last], starts[first:last], resolution)
+        first = last
+    return out
+
+
+FOLLOW_SAMPLES = 50_000  # path samples solved in one batch
+
+
+def _follow_chunk(arm: Arm, robot: RobotModel, requests: list[PathRequest], paths: list[CartesianPath],
+                  starts: np.ndarray, resolution: Resolution) -> list[Followed]:
+    from kinematics import project, rotation_angles
+    from kinematics.cartesian_path import sample_paths
+    from kinematics.inverse import AXIS_EPS
+    from kinematics.path_ik import path_jumps, solve_path, solve_paths, unwrap_paths
+
+    samples = sample_paths(paths, resolution)
+    offsets, positions = samples.offsets, samples.positions
+    projection = project(positions, samples.rotations, starts[samples.owner, 0])
+    solution = solve_paths(arm.solver, robot.geometry, offsets, positions, projection.pitch, projection.roll,
+                           starts, projection.azimuth)
+    # measured on the joints returned, not taken from the projection
+    joints = np.clip(solution.track.T, robot.lower, robot.upper)
+    on_axis = np.hypot(positions[:, 0], positions[:, 1]) < AXIS_EPS  # as solve_path tests it
+    jumps = path_jumps(robot.geometry, solution.track, offsets, samples.midpoints, on_axis)
+    turned = rotation_angles(_frames(joints), samples.rotations)
+    pitch, roll = unwrap_paths(projection.pitch, offsets), unwrap_paths(projection.roll, offsets)
+    out = []
+    for k, (r, path) in enumerate(zip(requests, paths)):
+        a, b = int(offsets[k]), int(offsets[k + 1])
+        if solution.clean[k] and jumps[k][0] is None:
+            followed = FollowedPath(path, samples.u[a:b], joints[a:b], pitch[a:b], roll[a:b],
+                                    int(solution.branch[k]), math.nan)
+            out.append(_measured(followed, turned[a:b], positions[a:b]))
+            continue
+        # alone, as `kinematics.solve_path` explains it (every branch that starts here is tried)
+        alone = solve_path(arm.solver, robot.geometry, positions[a:b], projection.pitch[a:b],
+                           projection.roll[a:b], samples.midpoints[a - k:b - k - 1], r.start,
+                           projection.azimuth[a:b])
+        out.append(_outcome(PathStart(arm, robot, r.start), r, path, samples.u[a:b], positions[a:b],
+                            samples.midpoints[a - k:b - k - 1], samples.rotations[a:b], pitch[a:b], roll[a:b],
+                            alone, resolution))
+    return out
+
+
+def _outcome(walker: PathStart, request: PathRequest, path: CartesianPath, u: np.ndarray, positions: np.ndarray,
+             midpoints: np.ndarray, rotations: np.ndarray, pitch: np.ndarray, roll: np.ndarray,
+             solution: PathSolution, resolution: Resolution) -> Followed:
+    """A path solved alone: what fails as a finding at the move, else the followed path."""
+    from kinematics import rotation_angles
+
+    move = request.move
     length = path.length
+    finish = path.end_rotation
     if solution.failure is not None:
         i = solution.failure_index
         assert i is not None  # a failure has a sample
@@ -153,7 +201,7 @@ def follow(walker: PathStart, move: ir.MoveS | ir.MoveC, arc: Arc | None, end_pi
             f"a point {where} is unreachable: {solution.failure.describe(walker.robot)}",
             notes=(f"the arm stays on the branch it starts on "
                    f"({_branch_name(solution.branch)}) for the whole move",),
-            **_detour(walker, move, end_pitch, end_roll, finish, resolution,
+            **_detour(walker, move, request.end_pitch, request.end_roll, finish, resolution,
                       (("path_fraction", round(float(u[i]), 4)),
                        ("position_mm", [round(float(v) * 1000, 1) for v in positions[i]])))),))
     if solution.jump_index is not None:
@@ -166,19 +214,11 @@ def follow(walker: PathStart, move: ir.MoveS | ir.MoveC, arc: Arc | None, end_pi
             f"and turn the tool {math.degrees(solution.jump_angle):.0f} deg away from it)",
             notes=("this happens where the path passes through or near a singularity, "
                    "e.g. the tip crossing the base axis",),
-            **_detour(walker, move, end_pitch, end_roll, finish, resolution,
+            **_detour(walker, move, request.end_pitch, request.end_roll, finish, resolution,
                       (("path_fraction", round(float(0.5 * (u[i] + u[i + 1])), 4)),))),))
-    # measured on the joints returned, not taken from the projection
     joints = np.clip(solution.joints, walker.robot.lower, walker.robot.upper)
-    followed = FollowedPath(path, u, joints, unwrap(projection.pitch), unwrap(projection.roll),
-                            solution.branch, math.nan)
-    if not solution.jumps_checked:
-        on_axis = np.hypot(positions[:, 0], positions[:, 1]) < AXIS_EPS  # as solve_path tests it
-        return Followed(followed, (), Pending(solution.joints.T, midpoints, on_axis, rotations, positions))
-    # the joints' tool frames (forward kinematics' rotations, without the positions)
-    turned = rotation_angles(Orientation.from_acl(joints[:, 1] + joints[:, 2] + joints[:, 3], joints[:, 4],
-                                                     joints[:, 0]).as_matrix(), rotations)
-    return _measured(followed, turned, positions)
+    followed = FollowedPath(path, u, joints, pitch, roll, solution.branch, math.nan)
+    return _measured(followed, rotation_angles(_frames(joints), rotations), positions)
 
 
 def _measured(followed: FollowedPath, turned: np.ndarray, positions: np.ndarray) -> Followed:
@@ -197,38 +237,6 @@ def _measured(followed: FollowedPath, turned: np.ndarray, positions: np.ndarray)
     return Followed(dataclasses.replace(followed, max_residual=residual), findings)
 
 
-def finish_pending(robot: RobotModel, paths: list[tuple[FollowedPath, Pending]]) -> list[Followed] | None:
-    """The deferred checks of many followed paths at once: each path with its residual and its
-    W034, as `follow` without `defer` gives; None if any path jumps (the caller then checks the
-    program again without deferring, so what it reports is exactly what `follow` reports)."""
-    from kinematics import Orientation, rotation_angles
-    from kinematics.path_ik import first_jumps
-
-    out: list[Followed] = []
-    start = 0
-    while start < len(paths):  # chunks of about FINISH_SAMPLES samples: their arrays stay in cache
-        end, size = start, 0
-        while end < len(paths) and (end == start or size + paths[end][0].u.size <= FINISH_SAMPLES):
-            size += paths[end][0].u.size
-            end += 1
-        chunk = paths[start:end]
-        start = end
-        jumps = first_jumps(robot.geometry, [p.track for _, p in chunk], [p.midpoints for _, p in chunk],
-                            [p.on_axis for _, p in chunk])
-        if any(index is not None for index, _, _ in jumps):
-            return None
-        joints = np.concatenate([f.joints for f, _ in chunk])
-        turned = rotation_angles(Orientation.from_acl(joints[:, 1] + joints[:, 2] + joints[:, 3], joints[:, 4],
-                                                         joints[:, 0]).as_matrix(),
-                                  np.concatenate([p.rotations for _, p in chunk]))
-        bounds = np.cumsum([0] + [f.joints.shape[0] for f, _ in chunk]).tolist()
-        out += [_measured(f, turned[a:b], p.positions) for (f, p), a, b in zip(chunk, bounds[:-1], bounds[1:])]
-    return out
-
-
-FINISH_SAMPLES = 2048  # path samples per batch of deferred checks
-
-
 def _where(u: float | np.floating[Any], length: float, point: np.ndarray) -> str:
     coords = ", ".join(f"{float(v) * 1000:.1f}" for v in point)
     return f"{u * 100:.0f}% along the path ({u * length * 1000:.1f} mm, at ({coords}) mm)"
@@ -238,6 +246,19 @@ def _branch_name(branch: int) -> str:
     from kinematics import BRANCH_NAMES
 
     return BRANCH_NAMES[branch]
+
+
+def _line_alone(arm: Arm, robot: RobotModel, joints: tuple[float, ...], target_position: Any,
+                finish: np.ndarray, resolution: Resolution) -> PathSolution:
+    """The joints along a straight line from `joints` to a target frame, as `follow` solves it."""
+    from kinematics import cartesian_path, project, solve_path, tip_positions
+
+    start = np.array([joints], dtype=float)
+    path = cartesian_path.line(tip_positions(robot.geometry, start)[0], target_position, _frames(start)[0], finish)
+    samples = cartesian_path.sample_paths([path], resolution)
+    projection = project(samples.positions, samples.rotations, joints[0])
+    return solve_path(arm.solver, robot.geometry, samples.positions, projection.pitch, projection.roll,
+                      samples.midpoints, joints, projection.azimuth)
 
 
 DETOUR_OFFSETS = (0.03, 0.06, 0.1, 0.15)  # m: how far from the straight line a detour may go
@@ -267,11 +288,10 @@ def _detour(walker: PathStart, move: ir.MoveS | ir.MoveC, pitch: float, roll: fl
                 continue
             frame = end_rotation(ir.PoseTarget(tuple(point), move.target.orientation, move.target.span),
                                  pitch, roll)
-            first = _solve(walker.arm, walker.robot, walker.joints, point, frame, None, resolution)[-1]
+            first = _line_alone(walker.arm, walker.robot, walker.joints, point, frame, resolution)
             if not first.ok:
                 continue
-            second = _solve(walker.arm, walker.robot, tuple(first.joints[-1]), end, finish, None,
-                            resolution)[-1]
+            second = _line_alone(walker.arm, walker.robot, tuple(first.joints[-1]), end, finish, resolution)
             if second.ok:
                 mm = ", ".join(f"{round(v * 1000, 1) + 0.0:.1f}" for v in point)
                 return {"help": f"go through an intermediate position first, e.g. add "

@@ -24,7 +24,7 @@ from lang import ir
 from lang.diagnostics import Diagnostic, Label, Severity
 from lang.source import Span
 
-from .follow import FollowedPath, PathStart, Pending, finish_pending, follow
+from .follow import Followed, FollowedPath, PathRequest, PathStart, follow, follow_many
 
 # Orientation requests further than this from what 5 DOF reach are errors; closer ones are
 # projected silently (a hand-typed yaw of atan2(y, x) rounded to 0.1 deg must pass).
@@ -92,13 +92,20 @@ class _Walker:
         # After a move fails the arm's position is unknown: checks that compare with the
         # current position (zero-length moves, arcs from here) wait for the next known state.
         self.known = True
-        # Paths whose jump test and residual are left for one batch at the end (`defer`): each
-        # with where its W034 would have gone in `diagnostics`, and the move it belongs to.
-        self.defer = True
-        self.pending: list[tuple[FollowedPath, Pending, int, ir.MoveS | ir.MoveC]] = []
-        self.pending_samples = 0
-        # each finished path by the id of the placeholder the steps hold (kept alive with it)
-        self.finished: dict[int, tuple[FollowedPath, FollowedPath]] = {}
+        # Batching: a MOVES is not followed when walked; its path is left for one batch after
+        # the walk (`requests`, each with where its W034 would have gone in `diagnostics`), and
+        # the walk goes on from its solved target, which the path's last joints equal to a
+        # rounding error: `source` is then the path whose exact end the joints stand for. What
+        # the walk decides on such joints (`assumed`) is decided again on the exact ones after
+        # the batch. Not batching: each path is followed in turn, or taken from `followed`
+        # (outcomes of a batch, by move, exact start joints and solved target).
+        self.batch = True
+        self.source: PathRequest | None = None
+        self.requests: list[tuple[PathRequest, int]] = []
+        self.outcomes: dict[int, Followed] = {}  # by id of the request
+        self.assumed: list[_Assumed] = []
+        self.speculation_failed = False  # a decision on standing-in joints that cannot be checked again
+        self.followed: dict[tuple[int, tuple[float, ...], tuple[float, ...] | None], Followed] = {}
 
     # -- reporting -------------------------------------------------------------------------
 
@@ -119,7 +126,26 @@ class _Walker:
         """Joints for a target from the current state, or None after reporting why not."""
         if isinstance(target, ir.JointTarget):
             return self._check_joint_target(target, origin)
+        if self.source is not None:  # seeded with joints standing for a path's end
+            _, solution, pitch, roll = self._pose_ik(target, self.joints)
+            if solution.ok:
+                resolved = ResolvedTarget(solution.joints, pitch, roll)
+                self.assumed.append(_Assumed(self.joints, self.source, self.joints, None, target=target,
+                                             resolved=resolved))
+                return resolved
+            if not self.settle():  # a target that fails is reported from the exact joints
+                self.speculation_failed = True
+                return None
         return self._solve_pose(target, origin)
+
+    def _pose_ik(self, target: ir.PoseTarget, seed: tuple[float, ...]) -> tuple[Any, Any, float, float]:
+        """The IK of a Cartesian target from `seed`: (the RPY pose or None, solution, pitch, roll)."""
+        o = target.orientation
+        if isinstance(o, ir.RPY):
+            pose = self.arm.solve_rpy(target.position, o.roll, o.pitch, o.yaw, seed,
+                                      self.options.orientation_tolerance)
+            return pose, pose.solution, pose.pitch, pose.roll
+        return None, self.arm.solve(target.position, o.pitch, o.roll, seed), o.pitch, o.roll
 
     def _check_joint_target(self, target: ir.JointTarget, origin: ir.Origin) -> ResolvedTarget | None:
         from kinematics.failure import excess_degrees
@@ -145,11 +171,8 @@ class _Walker:
         return ResolvedTarget(tuple(joints)) if ok else None
 
     def _solve_pose(self, target: ir.PoseTarget, origin: ir.Origin) -> ResolvedTarget | None:
-        o = target.orientation
-        if isinstance(o, ir.RPY):
-            pose = self.arm.solve_rpy(target.position, o.roll, o.pitch, o.yaw, self.joints,
-                                      self.options.orientation_tolerance)
-            solution, pitch, roll = pose.solution, pose.pitch, pose.roll
+        pose, solution, pitch, roll = self._pose_ik(target, self.joints)
+        if pose is not None:
             if not pose.ok and solution.failure is not None \
                     and solution.failure.kind is FailureKind.ORIENTATION:
                 nearest = Orientation.from_acl(pitch, roll, math.atan2(target.position[1],
@@ -167,9 +190,6 @@ class _Walker:
                                  ("pitch_deg", round(math.degrees(rpy_pitch), 3)),
                                  ("yaw_deg", round(math.degrees(yaw), 3))))
                 return None
-        else:
-            pitch, roll = o.pitch, o.roll
-            solution = self.arm.solve(target.position, pitch, roll, self.joints)
         if solution.ok:
             return ResolvedTarget(solution.joints, pitch, roll)
         failure = solution.failure
@@ -221,26 +241,95 @@ class _Walker:
         self.known = False
 
     def move_to(self, resolved: ResolvedTarget, target_span: Span, origin: ir.Origin,
-                warn_zero: bool = True) -> None:
-        if warn_zero and self.known and max(abs(a - b) for a, b in zip(resolved.joints, self.joints)) < ZERO_MOVE:
+                warn_zero: bool = True, end_source: PathRequest | None = None) -> None:
+        """Go to `resolved`: to the end of the path `end_source` (batching), whose exact joints
+        the solved target stands for until the batch."""
+        if self.source is not None or end_source is not None:
+            self.assumed.append(_Assumed(self.joints, self.source, resolved.joints, end_source,
+                                         warn_zero=warn_zero, known=self.known))
+        if warn_zero and self.known and _zero_move(self.joints, resolved.joints):
             self.report("W060", Severity.WARNING, "zero-length move: the arm is already there",
                         target_span, "same as the current position", origin,
                         help="remove this move, or check that the right position is used")
-        self._warn_singular(resolved.joints, target_span, origin)
+        singular = self.singular(resolved.joints)
+        if singular is not None:
+            self.report("W032", Severity.WARNING, singular[0], target_span, singular[1], origin,
+                        notes=singular[2])
         self.joints = resolved.joints
         self.known = True
+        self.source = end_source
 
-    def _warn_singular(self, joints: tuple[float, ...], span: Span, origin: ir.Origin) -> None:
+    def singular(self, joints: tuple[float, ...]) -> tuple[str, str, tuple[str, ...]] | None:
+        """W032's message, label and notes for a target at `joints`, if near a singularity."""
         elbow, axis = elbow_and_axis(self.robot.geometry, joints)
         if elbow < NEAR_SINGULAR_ELBOW:
-            self.report("W032", Severity.WARNING,
-                        "target near a singularity: the elbow is almost fully stretched or folded",
-                        span, f"elbow at {_deg(joints[2])} deg", origin,
-                        notes=("near a singularity small tool motions need large joint motions",))
-        elif axis < NEAR_SINGULAR_AXIS:
-            self.report("W032", Severity.WARNING,
-                        f"target near a singularity: the tip is {_mm(axis)} mm from the base axis",
-                        span, "on the base axis the base angle is undetermined", origin)
+            return ("target near a singularity: the elbow is almost fully stretched or folded",
+                    f"elbow at {_deg(joints[2])} deg",
+                    ("near a singularity small tool motions need large joint motions",))
+        if axis < NEAR_SINGULAR_AXIS:
+            return (f"target near a singularity: the tip is {_mm(axis)} mm from the base axis",
+                    "on the base axis the base angle is undetermined", ())
+        return None
+
+    # -- batching ------------------------------------------------------------------------------
+
+    def exact(self, joints: tuple[float, ...], source: PathRequest | None) -> tuple[float, ...] | None:
+        """The exact joints that `joints` stand for: the end of `source`'s path, once followed
+        (None if it cannot be followed)."""
+        if source is None:
+            return joints
+        outcome = self.outcomes[id(source)]
+        return None if outcome.path is None else tuple(outcome.path.joints[-1].tolist())
+
+    def settle(self) -> bool:
+        """Follow now the paths whose end the joints stand for (a MOVEC's arc starts at the
+        exact tip); False if one cannot be followed."""
+        chain = []
+        request = self.source
+        while request is not None and id(request) not in self.outcomes:
+            chain.append(request)
+            request = request.after
+        for request in reversed(chain):
+            if not self._follow_batch([request]):
+                return False
+        exact = self.exact(self.joints, self.source)
+        if exact is None:
+            return False
+        self.joints, self.source = exact, None
+        return True
+
+    def _follow_batch(self, requests: list[PathRequest]) -> bool:
+        """Follow paths whose start paths are followed; False if a start path cannot be."""
+        starts = []
+        for r in requests:
+            start = self.exact(r.start, r.after)
+            if start is None:
+                return False
+            starts.append(start)
+        exact = [dataclasses.replace(r, start=start, after=None) for r, start in zip(requests, starts)]
+        outcomes = follow_many(self.arm, self.robot, exact, self.options.resolution)
+        for request, start, outcome in zip(requests, starts, outcomes):
+            self.outcomes[id(request)] = outcome
+            self.followed[(id(request.move), start, request.end_joints)] = outcome
+        return True
+
+    def holds(self, assumed: "_Assumed") -> bool:
+        """Whether a decision taken on joints standing for a path's end is the same on the exact ones."""
+        start, end = self.exact(assumed.start, assumed.start_source), self.exact(assumed.end, assumed.end_source)
+        if start is None or end is None:
+            return False
+        if assumed.target is not None:  # a target solved from the start
+            if start == assumed.start:
+                return True
+            _, solution, pitch, roll = self._pose_ik(assumed.target, start)
+            resolved = assumed.resolved
+            return (solution.ok and resolved is not None
+                    and (solution.joints, pitch, roll) == (resolved.joints, resolved.pitch, resolved.roll))
+        if (start, end) == (assumed.start, assumed.end):
+            return True
+        zero = assumed.warn_zero and assumed.known
+        return (zero and _zero_move(start, end)) == (zero and _zero_move(assumed.start, assumed.end)) \
+            and self.singular(end) == self.singular(assumed.end)
 
     def tip(self) -> tuple[float, ...]:
         pose = self.arm.forward(self.joints)
@@ -287,6 +376,25 @@ class _Walker:
         return arc
 
 
+def _zero_move(start: tuple[float, ...], end: tuple[float, ...]) -> bool:
+    return max(abs(a - b) for a, b in zip(end, start)) < ZERO_MOVE
+
+
+@dataclass(frozen=True, eq=False)
+class _Assumed:
+    """A decision the walk took on joints that stand for the end of a path not yet followed:
+    a target solved from them (`target`, with what it gave), or a move's warnings."""
+
+    start: tuple[float, ...]
+    start_source: PathRequest | None
+    end: tuple[float, ...]
+    end_source: PathRequest | None
+    warn_zero: bool = False
+    known: bool = True
+    target: ir.PoseTarget | None = None
+    resolved: ResolvedTarget | None = None
+
+
 def _defined_at(target: ir.PoseTarget) -> tuple[Label, ...]:
     """A label at the POS line that gave a named position its coordinates."""
     if target.defined is None or target.name is None or target.defined == target.span:
@@ -298,34 +406,41 @@ def resolve_motion(program: ir.Program, robot: RobotModel, options: CheckOptions
     """Walk the program as the controller will: joints before and after every instruction,
     paths for MOVES and MOVEC, and every problem found on the way, in program order.
 
-    The paths' jump tests and orientation residuals, which change nothing of the walk unless a
-    path jumps, run for all paths in one batch after it; if one does jump the walk is done
-    again checking each path in turn (a jump is an error: such a program is not planned)."""
-    resolution = _resolve(program, robot, options or CheckOptions(), defer=True)
+    The paths are followed in batches after the walk (`follow_many`, one per depth of a chain
+    of paths, each starting where the one before ends), the walk going on from each path's
+    solved target meanwhile; what it decided on those joints is decided again on the exact
+    ones. Where that differs, or a path cannot be followed (an error), the walk is done again
+    following each path in turn, taking the batch's outcome wherever a path starts from the
+    same joints: the result is the same either way."""
+    options = options or CheckOptions()
+    walker = _Walker(robot, options)
+    resolution = _resolve(program, walker)
     if resolution is None:
-        resolution = _resolve(program, robot, options or CheckOptions(), defer=False)
-    assert resolution is not None  # without deferring there is nothing to fall back from
+        again = _Walker(robot, options)
+        again.batch, again.followed = False, walker.followed
+        resolution = _resolve(program, again)
+    assert resolution is not None  # without batching there is nothing to fall back from
     return resolution
 
 
-def _resolve(program: ir.Program, robot: RobotModel, options: CheckOptions,
-             defer: bool) -> MotionResolution | None:
-    walker = _Walker(robot, options)
-    walker.defer = defer
+def _resolve(program: ir.Program, walker: _Walker) -> MotionResolution | None:
+    robot = walker.robot
     steps = []
+    sources: list[tuple[PathRequest | None, PathRequest | None]] = []  # batching: what start, end stand for
     speed = robot.default_speed_percent / 100.0
     # A move checked from the same joint state as before gives the same path and the same
     # diagnostics (which the walker reports once per span anyway): every pass of a REPEAT after
     # the first starts where the one before did, so each pass is solved once, not 20,000 times.
-    seen: dict[tuple[Any, ...], tuple[FollowedPath | None, bool, tuple[float, ...], bool]] = {}
+    seen: dict[tuple[Any, ...], tuple[Any, bool, tuple[float, ...], bool, PathRequest | None]] = {}
     for instruction in program.instructions:
-        start = walker.joints
-        path = None
+        start, start_source = walker.joints, walker.source
+        path: Any = None  # FollowedPath, or while batching its PathRequest
         ok = True
         key = _replay_key(instruction, walker)
         if key is not None and key in seen:
-            path, ok, walker.joints, walker.known = seen[key]
+            path, ok, walker.joints, walker.known, walker.source = seen[key]
             steps.append(Step(instruction, start, walker.joints, speed, path, ok))
+            sources.append((start_source, walker.source))
             continue
         if isinstance(instruction, ir.SetSpeed):
             speed = instruction.fraction
@@ -340,39 +455,49 @@ def _resolve(program: ir.Program, robot: RobotModel, options: CheckOptions,
         elif isinstance(instruction, (ir.MoveS, ir.MoveC)):
             path = _follow_move(walker, instruction)
             ok = path is not None or not walker.options.paths
+        if walker.speculation_failed:
+            return None
         if not ok:
             walker.lost()
         if key is not None:
-            seen[key] = (path, ok, walker.joints, walker.known)
+            seen[key] = (path, ok, walker.joints, walker.known, walker.source)
         steps.append(Step(instruction, start, walker.joints, speed, path, ok))
-        if walker.pending_samples > PENDING_SAMPLES and not _finish_pending(walker):
+        sources.append((start_source, walker.source))
+    if walker.requests:
+        followed = _follow_requested(walker)
+        if followed is None:
             return None
-    if walker.pending and not _finish_pending(walker):
-        return None
-    if walker.finished:
-        for k, step in enumerate(steps):
-            if step.path is not None and id(step.path) in walker.finished:
-                steps[k] = dataclasses.replace(step, path=walker.finished[id(step.path)][1])
+        for k, (step, (start_source, end_source)) in enumerate(zip(steps, sources)):
+            if start_source is not None or end_source is not None or isinstance(step.path, PathRequest):
+                exact_start, exact_end = walker.exact(step.start, start_source), walker.exact(step.end, end_source)
+                assert exact_start is not None and exact_end is not None  # every path was followed
+                steps[k] = dataclasses.replace(step, start=exact_start, end=exact_end,
+                                               path=followed.get(id(step.path), step.path))
     return MotionResolution(tuple(steps), tuple(walker.diagnostics))
 
 
-# path samples whose deferred checks may wait at a time: bounds the memory they hold
-PENDING_SAMPLES = 50_000
-
-
-def _finish_pending(walker: _Walker) -> bool:
-    """Run the deferred path checks; keep each path with its residual for the steps, and put its
-    W034 where checking the path in turn would have reported it. False if a path jumps (or a
-    W034 would repeat a report made since): the walk must be done without deferring."""
-    finished = finish_pending(walker.robot, [(path, pending) for path, pending, _, _ in walker.pending])
-    if finished is None:
-        return False
+def _follow_requested(walker: _Walker) -> dict[int, FollowedPath] | None:
+    """Follow the paths the walk left, in batches by their depth in chains of paths; check what
+    the walk decided on the joints their ends stood for; put each W034 where following the path
+    in turn would have reported it. None if a path cannot be followed, a decision differs, or a
+    W034 would repeat a report made since: the walk must be done following each in turn."""
+    waiting = [request for request, _ in walker.requests if id(request) not in walker.outcomes]
+    while waiting:
+        ready = [r for r in waiting if r.after is None or id(r.after) in walker.outcomes]
+        if not walker._follow_batch(ready):
+            return None
+        waiting = [r for r in waiting if id(r) not in walker.outcomes]
+    if any(walker.outcomes[id(r)].path is None for r, _ in walker.requests):
+        return None
+    if not all(walker.holds(assumed) for assumed in walker.assumed):
+        return None
     inserts = []
-    for (_, _, at, move), outcome in zip(walker.pending, finished):
-        for found in outcome.findings:
+    for request, at in walker.requests:
+        move = request.move
+        for found in walker.outcomes[id(request)].findings:
             key = (found.code, move.target.span, found.message)
             if key in walker._seen:  # reported since the path was followed: order would differ
-                return False
+                return None
             walker._seen.add(key)  # as `report` does: later reports of the same text are silent
             secondary = (Label(move.origin.span, "in this command"),) if move.origin.span != move.target.span else ()
             inserts.append((at, Diagnostic(found.code, found.severity, found.message,
@@ -380,22 +505,20 @@ def _finish_pending(walker: _Walker) -> bool:
                                            found.notes, found.help, found.fix, move.origin.chain)))
     for at, diagnostic in reversed(inserts):  # stable: equal positions keep their order
         walker.diagnostics.insert(at, diagnostic)
-    for (path, _, _, _), outcome in zip(walker.pending, finished):
-        assert outcome.path is not None  # a path without a jump is followed
-        walker.finished[id(path)] = (path, outcome.path)
-    walker.pending, walker.pending_samples = [], 0
-    return True
+    return {id(request): path for request, _ in walker.requests
+            if (path := walker.outcomes[id(request)].path) is not None}
 
 
 def _replay_key(instruction: ir.Instruction, walker: _Walker) -> tuple[Any, ...] | None:
     """What a move's check depends on: the move as written (not which loop pass or call led to
     it) and the walker's state. None for instructions that are cheap to check again."""
     kind = instruction.__class__
+    source = None if walker.source is None else id(walker.source)  # (alive in walker.requests)
     if isinstance(instruction, (ir.MoveS, ir.MoveJ)):
-        return kind, instruction.target, instruction.origin.span, walker.joints, walker.known
+        return kind, instruction.target, instruction.origin.span, walker.joints, walker.known, source
     if isinstance(instruction, ir.MoveC):
         return (kind, instruction.target, instruction.via, instruction.origin.span,
-                walker.joints, walker.known)
+                walker.joints, walker.known, source)
     return None
 
 
@@ -408,6 +531,9 @@ def _follow_move(walker: _Walker, move: ir.MoveS | ir.MoveC) -> FollowedPath | N
         if not walker.known:
             walker.solve(move.target, move.origin)
             return None
+        if walker.source is not None and not walker.settle():  # the arc starts at the exact tip
+            walker.speculation_failed = True
+            return None
         arc = walker.check_arc(move)
         if arc is None:
             return None
@@ -418,11 +544,17 @@ def _follow_move(walker: _Walker, move: ir.MoveS | ir.MoveC) -> FollowedPath | N
         walker.move_to(resolved, move.target.span, move.origin, warn_zero=isinstance(move, ir.MoveS))
         return None
     assert resolved.pitch is not None and resolved.roll is not None  # a Cartesian target's
-    outcome = follow(PathStart(walker.arm, walker.robot, walker.joints), move, arc, resolved.pitch,
-                     resolved.roll, walker.options.resolution, resolved.joints, defer=walker.defer)
-    if outcome.pending is not None and outcome.path is not None:
-        walker.pending.append((outcome.path, outcome.pending, len(walker.diagnostics), move))
-        walker.pending_samples += outcome.path.u.size
+    warn_zero = isinstance(move, ir.MoveS)
+    if walker.batch:
+        request = PathRequest(walker.joints, move, arc, resolved.pitch, resolved.roll, resolved.joints,
+                              after=walker.source)
+        walker.requests.append((request, len(walker.diagnostics)))
+        walker.move_to(resolved, move.target.span, move.origin, warn_zero=warn_zero, end_source=request)
+        return request  # type: ignore[return-value]  # the placeholder of its path, until the batch
+    outcome = walker.followed.get((id(move), walker.joints, resolved.joints))
+    if outcome is None:
+        outcome = follow(PathStart(walker.arm, walker.robot, walker.joints), move, arc, resolved.pitch,
+                         resolved.roll, walker.options.resolution, resolved.joints)
     for found in outcome.findings:
         walker.report(found.code, found.severity, found.message, move.target.span,
                       "target of this path", move.origin, notes=found.notes, help=found.help,
@@ -431,7 +563,7 @@ def _follow_move(walker: _Walker, move: ir.MoveS | ir.MoveC) -> FollowedPath | N
     if followed is None:
         return None
     end = ResolvedTarget(tuple(float(v) for v in followed.joints[-1]), resolved.pitch, resolved.roll)
-    walker.move_to(end, move.target.span, move.origin, warn_zero=isinstance(move, ir.MoveS))
+    walker.move_to(end, move.target.span, move.origin, warn_zero=warn_zero)
     return followed
 
 
