@@ -111,65 +111,80 @@ def first_jumps(geometry: ArmGeometry, tracks: list[np.ndarray], midpoints: list
 
 
 def path_jumps(geometry: ArmGeometry, track: np.ndarray, offsets: np.ndarray, midpoints: np.ndarray,
-               on_axis: np.ndarray) -> list[tuple[int | None, float, float]]:
+               on_axis: np.ndarray, frames: np.ndarray | None = None) -> list[tuple[int | None, float, float]]:
     """`_first_jump` of many paths concatenated (path p: samples offsets[p]:offsets[p+1] of
     track (5, N) and on_axis (N,), and its segments' midpoints in order in midpoints) in one set
     of numpy steps over all their segments: the same elementwise arithmetic, so the same values;
-    a program's thousands of short paths pay numpy's per-call cost once."""
+    a program's thousands of short paths pay numpy's per-call cost once. `frames` (N, 3, 3):
+    the tool frames of `track`, if the caller has them."""
     counts = np.diff(offsets)
     out: list[tuple[int | None, float, float]] = [(None, 0.0, 0.0)] * counts.size
-    # segment j joins samples j and j + 1 of one path
-    inner = np.ones(track.shape[1], dtype=bool)
-    inner[offsets[1:] - 1] = False
-    pair = np.flatnonzero(inner)
-    if not pair.size:
+    n = track.shape[1]
+    if n < 2:
         return out
-    base_step = np.abs(track[0, pair + 1] - track[0, pair])
-    turns_on_axis = (on_axis[pair] | on_axis[pair + 1]) & (base_step > JUMP_ANGLE)
-    middle = 0.5 * (track[:, pair] + track[:, pair + 1])
-    deviation = np.linalg.norm(tip_positions(geometry, middle.T) - midpoints, axis=1)
-    # the samples' and the midpoints' frames in one call, the three angles in another
-    both = np.concatenate((track, middle), axis=1)
-    frames = Orientation.from_acl(both[1] + both[2] + both[3], both[4], both[0]).as_matrix()
-    n, m = track.shape[1], pair.size
-    ends, mid_frames = frames[:n], frames[n:]
-    angles = rotation_angles(np.concatenate((ends[pair], mid_frames, ends[pair])),
-                             np.concatenate((mid_frames, ends[pair + 1], ends[pair + 1])))
-    to_start, to_end, direct = angles[:m], angles[m:2 * m], angles[2 * m:]
-    detour = to_start + to_end - direct
-    jumps = np.flatnonzero((deviation > JUMP_TOLERANCE) | (detour > JUMP_ANGLE) | turns_on_axis)
+    # step j joins samples j and j + 1, of one path (`inner`) or of two (ignored); every step is
+    # measured (on views, no gathers) and the inner ones read out at the end
+    inner = np.ones(n - 1, dtype=bool)
+    inner[offsets[1:-1] - 1] = False
+    if not inner.any():
+        return out
+    base_step = np.abs(track[0, 1:] - track[0, :-1])
+    turns_on_axis = (on_axis[:-1] | on_axis[1:]) & (base_step > JUMP_ANGLE)
+    middle = 0.5 * (track[:, :-1] + track[:, 1:])
+    deviation = np.zeros(n - 1)
+    deviation[inner] = np.linalg.norm(tip_positions(geometry, middle.T)[inner] - midpoints, axis=1)
+    if frames is None:
+        frames = track_frames(track)
+    mid_frames = track_frames(middle)
+    to_start = rotation_angles(frames[:-1], mid_frames)
+    to_end = rotation_angles(mid_frames, frames[1:])
+    detour = to_start + to_end - rotation_angles(frames[:-1], frames[1:])
+    jumps = np.flatnonzero(inner & ((deviation > JUMP_TOLERANCE) | (detour > JUMP_ANGLE) | turns_on_axis))
     if not jumps.size:
         return out
-    segment_starts = offsets[:-1] - np.arange(counts.size)  # path p's first segment
-    owners = np.searchsorted(segment_starts, jumps, side="right") - 1
-    for i, p in zip(jumps.tolist(), owners.tolist()):
-        if out[p][0] is None and counts[p] >= 2:
-            out[p] = (i - int(segment_starts[p]), float(deviation[i]),
-                      float(max(to_start[i], to_end[i], base_step[i])))
+    owners = np.searchsorted(offsets, jumps, side="right") - 1
+    for j, p in zip(jumps.tolist(), owners.tolist()):
+        if out[p][0] is None:
+            out[p] = (j - int(offsets[p]), float(deviation[j]), float(max(to_start[j], to_end[j], base_step[j])))
     return out
 
 
-def unwrap_paths(values: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+def track_frames(track: np.ndarray) -> np.ndarray:
+    """The tool frames (N, 3, 3) of joints (5, N): forward kinematics' rotations alone."""
+    frames: np.ndarray = Orientation.from_acl(track[1] + track[2] + track[3], track[4], track[0]).as_matrix()
+    return frames
+
+
+def unwrap_paths(values: np.ndarray, offsets: np.ndarray, turning: np.ndarray | None = None) -> np.ndarray:
     """`unwrap` of each path's samples along the last axis (path p: offsets[p]:offsets[p+1]):
-    the same floats as unwrapping each path alone."""
+    the same floats as unwrapping each path alone. `turning` (P,): whether `unwrap` of the path
+    alone would see a turn, when `values` are some of the rows it unwraps (default: these rows)."""
     out = values.copy()
     n = values.shape[-1]
     if n < 2:
         return out
     turns = -np.round(np.diff(values, axis=-1) * (1.0 / TWO_PI))
-    turns[..., offsets[1:-1] - 1] = 0.0  # from one path's last sample to the next one's first
-    turned = np.abs(turns).reshape(-1, n - 1).max(axis=0) > 0.0  # (N-1,) steps with a turn
-    if not turned.any():
+    cuts = offsets[1:-1] - 1  # from one path's last sample to the next one's first
+    turns[..., cuts] = 0.0
+    if turning is None:
+        turning = _turning(turns != 0.0, offsets)
+    if not turning.any():
         return out
     owner = np.repeat(np.arange(offsets.size - 1), np.diff(offsets))
-    has_turns = np.zeros(offsets.size - 1, dtype=bool)
-    has_turns[owner[1:][turned]] = True
     total = np.cumsum(turns, axis=-1)  # whole turns, exact in floating point
     before = np.concatenate((np.zeros(values.shape[:-1] + (1,)), total), axis=-1)[..., offsets[:-1]]
     receiving = owner[1:]  # step j adds to sample j + 1; a path's first sample gets nothing, as alone
-    add = has_turns[receiving]
-    add[offsets[1:-1] - 1] = False
+    add = turning[receiving]
+    add[cuts] = False
     np.add(out[..., 1:], TWO_PI * (total - before[..., receiving]), out=out[..., 1:], where=add)
+    return out
+
+
+def _turning(turned: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """(P,) whether any row of `turned` (..., N-1), a step's turn test, is set in a path's steps."""
+    steps = turned.reshape(-1, turned.shape[-1]).any(axis=0)
+    out = np.zeros(offsets.size - 1, dtype=bool)
+    out[np.repeat(np.arange(offsets.size - 1), np.diff(offsets))[1:][steps]] = True
     return out
 
 
@@ -190,17 +205,23 @@ def solve_paths(solver: Solver, geometry: ArmGeometry, offsets: np.ndarray, posi
     positions (N, 3), pitch, roll and axis_base (N,)) from start joints (P, 5): the same floats
     where a path is clean."""
     owner = np.repeat(np.arange(offsets.size - 1), np.diff(offsets))
-    raw, excess, _ = candidates(solver, positions, pitch, roll, axis_base)
-    tracks = unwrap_paths(np.transpose(raw, (1, 0, 2)), offsets)  # (4, 5, N)
+    raw, excess, _ = candidates(solver, positions, pitch, roll, axis_base)  # (5, 4, N)
     first = offsets[:-1]
-    at = starts.T[None]  # (1, 5, P)
-    tracks += (TWO_PI * np.round((at - tracks[:, :, first]) / TWO_PI))[:, :, owner]
-    error = np.abs(tracks[:, :, first] - at).max(axis=1)  # (4, P)
+    at = starts.T[:, None, :]  # (5, 1, P)
+    head = raw[:, :, first]  # unwrapping leaves a path's first sample as it is
+    shift = TWO_PI * np.round((at - head) / TWO_PI)  # (5, 4, P)
+    error = np.abs(head + shift - at).max(axis=0)  # (4, P)
     single = (error < START_MATCH).sum(axis=0) == 1
     branch = error.argmin(axis=0)
     cols = np.arange(owner.size)
     chosen = branch[owner]
-    track = tracks[chosen, :, cols].T  # (5, N)
+    # `_tracks` unwraps all four branches and keeps one: only the chosen one is unwrapped here,
+    # with the test for a turn (which decides whether a path's samples are added to) on all
+    steps = np.diff(raw, axis=-1)
+    steps[..., offsets[1:-1] - 1] = 0.0
+    turning = _turning(~(np.abs(steps) * (1.0 / TWO_PI) <= 0.5), offsets)  # round() != 0, NaN too
+    track = unwrap_paths(raw[:, chosen, cols], offsets, turning)  # (5, N)
+    track += shift[:, branch, np.arange(first.size)][:, owner]
     reach_tol = REACH_EPS * (geometry.a2 + geometry.a3)
     violation = np.maximum(track - np.array(solver.upper)[:, None], np.array(solver.lower)[:, None] - track)
     bad = (excess[chosen >> 1, cols] > reach_tol) | (violation.max(axis=0) > LIMIT_EPS)

@@ -180,7 +180,7 @@ class RobotModel:
                     out.append(f"joints[{i}].{table}")
         return tuple(out)
 
-    @property
+    @functools.cached_property  # asked per target and sample: built once
     def geometry(self) -> "ArmGeometry":
         return ArmGeometry.from_model(self)
 

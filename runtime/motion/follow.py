@@ -144,7 +144,7 @@ def follow_many(arm: Arm, robot: RobotModel, requests: list[PathRequest], resolu
     return out
 
 
-FOLLOW_SAMPLES = 50_000  # path samples solved in one batch
+FOLLOW_SAMPLES = 4096  # path samples solved in one batch: its arrays stay in the cache
 
 
 def _follow_chunk(arm: Arm, robot: RobotModel, requests: list[PathRequest], paths: list[CartesianPath],
@@ -152,7 +152,7 @@ def _follow_chunk(arm: Arm, robot: RobotModel, requests: list[PathRequest], path
     from kinematics import project, rotation_angles
     from kinematics.cartesian_path import sample_paths
     from kinematics.inverse import AXIS_EPS
-    from kinematics.path_ik import path_jumps, solve_path, solve_paths, unwrap_paths
+    from kinematics.path_ik import path_jumps, solve_path, solve_paths, track_frames, unwrap_paths
 
     samples = sample_paths(paths, resolution)
     offsets, positions = samples.offsets, samples.positions
@@ -162,8 +162,11 @@ def _follow_chunk(arm: Arm, robot: RobotModel, requests: list[PathRequest], path
     # measured on the joints returned, not taken from the projection
     joints = np.clip(solution.track.T, robot.lower, robot.upper)
     on_axis = np.hypot(positions[:, 0], positions[:, 1]) < AXIS_EPS  # as solve_path tests it
-    jumps = path_jumps(robot.geometry, solution.track, offsets, samples.midpoints, on_axis)
-    turned = rotation_angles(_frames(joints), samples.rotations)
+    frames = track_frames(solution.track)
+    jumps = path_jumps(robot.geometry, solution.track, offsets, samples.midpoints, on_axis, frames)
+    if not np.array_equal(joints, solution.track.T):  # clamped onto a limit somewhere
+        frames = _frames(joints)
+    turned = rotation_angles(frames, samples.rotations)
     pitch, roll = unwrap_paths(projection.pitch, offsets), unwrap_paths(projection.roll, offsets)
     out = []
     for k, (r, path) in enumerate(zip(requests, paths)):

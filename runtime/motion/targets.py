@@ -471,8 +471,8 @@ def _resolve(program: ir.Program, walker: _Walker) -> MotionResolution | None:
             if start_source is not None or end_source is not None or isinstance(step.path, PathRequest):
                 exact_start, exact_end = walker.exact(step.start, start_source), walker.exact(step.end, end_source)
                 assert exact_start is not None and exact_end is not None  # every path was followed
-                steps[k] = dataclasses.replace(step, start=exact_start, end=exact_end,
-                                               path=followed.get(id(step.path), step.path))
+                steps[k] = Step(step.instruction, exact_start, exact_end, step.speed,
+                                followed.get(id(step.path), step.path), step.ok)
     return MotionResolution(tuple(steps), tuple(walker.diagnostics))
 
 
