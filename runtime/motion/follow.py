@@ -167,14 +167,15 @@ def _follow_chunk(arm: Arm, robot: RobotModel, requests: list[PathRequest], path
     if not np.array_equal(joints, solution.track.T):  # clamped onto a limit somewhere
         frames = _frames(joints)
     turned = rotation_angles(frames, samples.rotations)
+    residuals = np.maximum.reduceat(turned, offsets[:-1]).tolist()  # every path has 2+ samples
     pitch, roll = unwrap_paths(projection.pitch, offsets), unwrap_paths(projection.roll, offsets)
     out = []
     for k, (r, path) in enumerate(zip(requests, paths)):
         a, b = int(offsets[k]), int(offsets[k + 1])
         if solution.clean[k] and jumps[k][0] is None:
             followed = FollowedPath(path, samples.u[a:b], joints[a:b], pitch[a:b], roll[a:b],
-                                    int(solution.branch[k]), math.nan)
-            out.append(_measured(followed, turned[a:b], positions[a:b]))
+                                    int(solution.branch[k]), residuals[k])
+            out.append(Followed(followed, _orientation_warning(followed, turned[a:b], positions[a:b])))
             continue
         # alone, as `kinematics.solve_path` explains it (every branch that starts here is tried)
         alone = solve_path(arm.solver, robot.geometry, positions[a:b], projection.pitch[a:b],
@@ -226,18 +227,22 @@ def _outcome(walker: PathStart, request: PathRequest, path: CartesianPath, u: np
 
 def _measured(followed: FollowedPath, turned: np.ndarray, positions: np.ndarray) -> Followed:
     """The path with its orientation residual (`turned`: per sample, rad), and W034 if large."""
-    residual = float(turned.max()) if turned.size else 0.0
-    findings: tuple[Finding, ...] = ()
-    if residual > PATH_ORIENTATION_WARNING:
-        i = int(np.argmax(turned))
-        findings = (Finding(
-            "W034", Severity.WARNING,
-            f"the SLERP orientation along this path is not reachable with 5 DOF; it is "
-            f"projected, up to {math.degrees(residual):.1f} deg away "
-            f"{_where(followed.u[i], followed.path.length, positions[i])}",
-            notes=("a 5-DOF arm keeps its tool axis in the vertical plane through the base "
-                   "axis and the tip, which turns along this path",)),)
-    return Followed(dataclasses.replace(followed, max_residual=residual), findings)
+    followed = dataclasses.replace(followed, max_residual=float(turned.max()) if turned.size else 0.0)
+    return Followed(followed, _orientation_warning(followed, turned, positions))
+
+
+def _orientation_warning(followed: FollowedPath, turned: np.ndarray, positions: np.ndarray) -> tuple[Finding, ...]:
+    """W034 if the path's residual (its largest `turned`) is large."""
+    if not followed.max_residual > PATH_ORIENTATION_WARNING:
+        return ()
+    i = int(np.argmax(turned))
+    return (Finding(
+        "W034", Severity.WARNING,
+        f"the SLERP orientation along this path is not reachable with 5 DOF; it is "
+        f"projected, up to {math.degrees(followed.max_residual):.1f} deg away "
+        f"{_where(followed.u[i], followed.path.length, positions[i])}",
+        notes=("a 5-DOF arm keeps its tool axis in the vertical plane through the base "
+               "axis and the tip, which turns along this path",)),)
 
 
 def _where(u: float | np.floating[Any], length: float, point: np.ndarray) -> str:
