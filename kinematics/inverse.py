@@ -58,6 +58,13 @@ class Solver:
                    tuple(u - l >= TWO_PI for l, u in zip(model.lower, model.upper)))
 
     @functools.cached_property
+    def fit_table(self) -> tuple[tuple[float, float, bool, float, float, float], ...]:
+        """Per joint (lower, upper, full turn, centre, upper + LIMIT_EPS, lower - LIMIT_EPS): what
+        `inverse_scalar` wraps and tests every candidate against, computed once."""
+        return tuple((lo, hi, full, 0.5 * (lo + hi), hi + LIMIT_EPS, lo - LIMIT_EPS)
+                     for lo, hi, full in zip(self.lower, self.upper, self.full_turn))
+
+    @functools.cached_property
     def arrays(self) -> "SolverArrays":
         """The constants `branch_rows` uses, as 0-d arrays (built on first use)."""
         return SolverArrays.of(self)

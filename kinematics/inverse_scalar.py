@@ -27,22 +27,21 @@ class IKSolution:
 def _fit(solver: Solver, raw: tuple[float, ...], seed) -> list[float] | None:
     """Wrap a candidate into the joint limits (clamping within LIMIT_EPS); None if it does not fit."""
     out = []
-    for v, lo, hi, full, q in zip(raw, solver.lower, solver.upper, solver.full_turn, seed):
+    for v, (lo, hi, full, centre, above, below), q in zip(raw, solver.fit_table, seed):
         if full:
             w = q + math.remainder(v - q, TWO_PI)
-            if w > hi + LIMIT_EPS:
+            if w > above:
                 w -= TWO_PI
-            elif w < lo - LIMIT_EPS:
+            elif w < below:
                 w += TWO_PI
         else:
-            centre = 0.5 * (lo + hi)
             w = centre + math.remainder(v - centre, TWO_PI)
         if w > hi:
-            if w > hi + LIMIT_EPS:
+            if w > above:
                 return None
             w = hi
         elif w < lo:
-            if w < lo - LIMIT_EPS:
+            if w < below:
                 return None
             w = lo
         out.append(w)
