@@ -143,3 +143,36 @@ def test_any_program_batched_equals_following_each_path_in_turn(statements):
     one_by_one = _resolve(program, in_turn)
     assert one_by_one is not None
     assert_same(resolve_motion(program, robot), one_by_one)
+
+
+# -- the cases the batch settles early, or hands back to the walk in turn ----------------------
+
+CHAINS = {
+    # a zero-length MOVES inside a chain of paths (W060 decided on the stand-in joints)
+    "zero_length_in_chain": ("MOVEJ XYZPR(320, 0, 200, -90, 0)\nMOVES XYZPR(320, 50, 200, -90, 0)\n"
+                             "MOVES XYZPR(320, 50, 200, -90, 0)\nMOVES XYZPR(300, 0, 250, -90, 30)\n", True),
+    # a MOVEC after two MOVES: its arc starts at the exact tip, so the chain is followed first
+    "movec_after_moves": ("MOVES XYZPR(300, -50, 200, -90, 0)\nMOVES XYZPR(340, 0, 200, -90, 0)\n"
+                          "MOVEC XYZPR(300, 50, 200, -90, 0) VIA XYZPR(330, 30, 200, -90, 0)\n"
+                          "MOVES XYZPR(300, 0, 250, -90, 0)\n", True),
+    # an unreachable target after a MOVES: reported from the exact joints (the chain settled)
+    "unreachable_after_moves": ("MOVES XYZPR(300, 0, 200, -90, 0)\nMOVEJ XYZPR(900, 0, 200, -90, 0)\n"
+                                "MOVES XYZPR(320, 40, 220, -90, 0)\n", True),
+    # a path that cannot be followed mid-chain (E021 here): the walk is done again in turn
+    "jump_mid_chain": ("MOVES XYZPR(320, 0, 200, -90, 0)\n" + (BAD / "path_branch_jump.robot").read_text()
+                       + "MOVES XYZPR(300, 40, 220, -90, 0)\nMOVEJ XYZPR(300, 0, 200, -90, 0)\n"
+                       "MOVES XYZPR(320, 40, 220, -90, 0)\n", False),
+}
+
+
+@pytest.mark.parametrize("name", sorted(CHAINS))
+def test_chains_of_paths_equal_following_each_path_in_turn(name):
+    text, batched = CHAINS[name]
+    result, one_by_one, optimistic = both(text)
+    assert (optimistic is not None) is batched
+    assert_same(result, one_by_one)
+    assert [d.code for d in result.diagnostics] == EXPECTED[name]
+
+
+EXPECTED = {"zero_length_in_chain": ["W060"], "movec_after_moves": [], "unreachable_after_moves": ["E020"],
+            "jump_mid_chain": ["E021"]}
