@@ -111,42 +111,76 @@ def first_jumps(geometry: ArmGeometry, tracks: list[np.ndarray], midpoints: list
 
 
 def path_jumps(geometry: ArmGeometry, track: np.ndarray, offsets: np.ndarray, midpoints: np.ndarray,
-               on_axis: np.ndarray, frames: np.ndarray | None = None) -> list[tuple[int | None, float, float]]:
+               on_axis: np.ndarray, frames: np.ndarray | None = None,
+               positions: np.ndarray | None = None) -> list[tuple[int | None, float, float]]:
     """`_first_jump` of many paths concatenated (path p: samples offsets[p]:offsets[p+1] of
     track (5, N) and on_axis (N,), and its segments' midpoints in order in midpoints) in one set
     of numpy steps over all their segments: the same elementwise arithmetic, so the same values;
     a program's thousands of short paths pay numpy's per-call cost once. `frames` (N, 3, 3):
-    the tool frames of `track`, if the caller has them."""
+    the tool frames of `track`, if the caller has them. With the path's `positions` (N, 3),
+    the segments too short to jump (`quiet_segments`) are not measured."""
     counts = np.diff(offsets)
     out: list[tuple[int | None, float, float]] = [(None, 0.0, 0.0)] * counts.size
     n = track.shape[1]
     if n < 2:
         return out
-    # step j joins samples j and j + 1, of one path (`inner`) or of two (ignored); every step is
-    # measured (on views, no gathers) and the inner ones read out at the end
+    # step j joins samples j and j + 1, of one path or of two (ignored)
     inner = np.ones(n - 1, dtype=bool)
     inner[offsets[1:-1] - 1] = False
-    if not inner.any():
+    if positions is not None:
+        inner &= ~quiet_segments(geometry, track, positions, midpoints, inner)
+    pair = np.flatnonzero(inner)
+    if not pair.size:
         return out
-    base_step = np.abs(track[0, 1:] - track[0, :-1])
-    turns_on_axis = (on_axis[:-1] | on_axis[1:]) & (base_step > JUMP_ANGLE)
-    middle = 0.5 * (track[:, :-1] + track[:, 1:])
-    deviation = np.zeros(n - 1)
-    deviation[inner] = np.linalg.norm(tip_positions(geometry, middle.T)[inner] - midpoints, axis=1)
+    base_step = np.abs(track[0, pair + 1] - track[0, pair])
+    turns_on_axis = (on_axis[pair] | on_axis[pair + 1]) & (base_step > JUMP_ANGLE)
+    middle = 0.5 * (track[:, pair] + track[:, pair + 1])
+    deviation = np.linalg.norm(tip_positions(geometry, middle.T) - midpoints[_midpoint_rows(offsets, pair)], axis=1)
     if frames is None:
         frames = track_frames(track)
     mid_frames = track_frames(middle)
-    to_start = rotation_angles(frames[:-1], mid_frames)
-    to_end = rotation_angles(mid_frames, frames[1:])
-    detour = to_start + to_end - rotation_angles(frames[:-1], frames[1:])
-    jumps = np.flatnonzero(inner & ((deviation > JUMP_TOLERANCE) | (detour > JUMP_ANGLE) | turns_on_axis))
+    to_start = rotation_angles(frames[pair], mid_frames)
+    to_end = rotation_angles(mid_frames, frames[pair + 1])
+    detour = to_start + to_end - rotation_angles(frames[pair], frames[pair + 1])
+    jumps = np.flatnonzero((deviation > JUMP_TOLERANCE) | (detour > JUMP_ANGLE) | turns_on_axis)
     if not jumps.size:
         return out
-    owners = np.searchsorted(offsets, jumps, side="right") - 1
-    for j, p in zip(jumps.tolist(), owners.tolist()):
+    owners = np.searchsorted(offsets, pair[jumps], side="right") - 1
+    for i, p in zip(jumps.tolist(), owners.tolist()):
         if out[p][0] is None:
-            out[p] = (j - int(offsets[p]), float(deviation[j]), float(max(to_start[j], to_end[j], base_step[j])))
+            out[p] = (int(pair[i]) - int(offsets[p]), float(deviation[i]),
+                      float(max(to_start[i], to_end[i], base_step[i])))
     return out
+
+
+def _midpoint_rows(offsets: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    """The rows in the paths' midpoints (N - P, 3) of steps j (within a path: j, j + 1)."""
+    return steps - (np.searchsorted(offsets, steps, side="right") - 1)
+
+
+# A segment whose joints move this little (sum over the joints, rad) cannot jump: its joint-space
+# midpoint stays within SHORT_SEGMENT_BEND R s² of the chord's midpoint (R: the arm's reach from
+# the base axis, s: that sum; the tip's second derivative along the segment is at most 5.75 R s²,
+# and a midpoint errs by an eighth of it), and its frame within about s²/8 of the geodesic
+# between the ends' frames (the body angular velocity, at most s, changes by at most s² along
+# the segment), so the detour is at most about s²/4: at s = QUIET_STEP 0.16 mm at the reach of
+# 0.6 m and 6e-5 rad, against 1 mm and 0.017 rad. Held on random segments by
+# tests/kinematics/test_path_jumps_bound.py.
+QUIET_STEP = 0.015  # rad: also below JUMP_ANGLE, so a base turn on the axis is no jump either
+SHORT_SEGMENT_BEND = 0.72
+
+
+def quiet_segments(geometry: ArmGeometry, track: np.ndarray, positions: np.ndarray, midpoints: np.ndarray,
+                   inner: np.ndarray) -> np.ndarray:
+    """(N-1,) steps that provably pass the jump test (see QUIET_STEP), without measuring them:
+    the test's decision, not its numbers (a jump is measured in full)."""
+    step = np.abs(track[:, 1:] - track[:, :-1]).sum(axis=0)
+    reach = geometry.a1 + geometry.a2 + geometry.a3 + abs(geometry.d5)
+    chord = 0.5 * (positions[:-1] + positions[1:])
+    sagitta = np.full(step.size, np.inf)  # the path's midpoint off the chord's (an arc's bulge)
+    sagitta[inner] = np.linalg.norm(chord[inner] - midpoints, axis=1)
+    bound = SHORT_SEGMENT_BEND * reach * step * step + sagitta
+    return (step <= QUIET_STEP) & (bound <= 0.5 * JUMP_TOLERANCE)
 
 
 def track_frames(track: np.ndarray) -> np.ndarray:

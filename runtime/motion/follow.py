@@ -163,7 +163,7 @@ def _follow_chunk(arm: Arm, robot: RobotModel, requests: list[PathRequest], path
     joints = np.clip(solution.track.T, robot.lower, robot.upper)
     on_axis = np.hypot(positions[:, 0], positions[:, 1]) < AXIS_EPS  # as solve_path tests it
     frames = track_frames(solution.track)
-    jumps = path_jumps(robot.geometry, solution.track, offsets, samples.midpoints, on_axis, frames)
+    jumps = path_jumps(robot.geometry, solution.track, offsets, samples.midpoints, on_axis, frames, positions)
     if not np.array_equal(joints, solution.track.T):  # clamped onto a limit somewhere
         frames = _frames(joints)
     turned = rotation_angles(frames, samples.rotations)
