@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 from kinematics.arc import Arc
 from kinematics.cartesian_path import PLAN_RESOLUTION, Resolution
@@ -380,10 +380,10 @@ def _zero_move(start: tuple[float, ...], end: tuple[float, ...]) -> bool:
     return max(abs(a - b) for a, b in zip(end, start)) < ZERO_MOVE
 
 
-@dataclass(frozen=True, eq=False)
-class _Assumed:
+class _Assumed(NamedTuple):
     """A decision the walk took on joints that stand for the end of a path not yet followed:
-    a target solved from them (`target`, with what it gave), or a move's warnings."""
+    a target solved from them (`target`, with what it gave), or a move's warnings. (A named
+    tuple: the walk makes one per move after a path, and a tuple is the cheapest record.)"""
 
     start: tuple[float, ...]
     start_source: PathRequest | None
