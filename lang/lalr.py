@@ -1,51 +1,379 @@
-"""A leaner driver for Lark's LALR tables: the same parse, about a third faster.
+"""Our LALR driver over Lark's tables, fused with our lexer (lang/lexer.py): the same parse,
+with no Lark at run time.
 
-Lark's `ParserState.feed_token` asserts on every action (`Rule != int`, a Python-level
-`__eq__`), hashes the rule of every reduction with a Python-level `__hash__`, and builds a
-`Tree` for every inlined `_rule` (the nine-level expression precedence chain is nine of them per
-value) that the parent's child filter then takes apart again. Here the tables are compiled once
-into plain dicts whose reductions carry their size, goal and callback; an inlined rule's value is
-the list of its children, which the parent splices in, so a unit rule costs no Python call
-(`_atom: number` none at all, `_or: _and` a C-level `itemgetter`). The callbacks keep the semantics of Lark's child filters (kept children in
-order, inlined ones spliced, `None` placeholders for missing `[...]`), so every callback of
-ours sees the children Lark would give it (tests/lang/test_lalr.py compares whole ASTs).
+Lark analyses the grammar once; its parse table, the shape of every rule's callback and its
+contextual lexer are read into `Tables`, plain data (dicts, tuples, strings) pickled in the
+user's cache folder, keyed by the grammar, Lark's and Python's versions and this format
+(`load_tables`). A warm check loads that file and never imports Lark; a missing, stale, corrupt
+or unreadable file is rebuilt (with Lark) and rewritten, silently.
 
-Error handling stays Lark's: the state is a `ParserState`, so `UnexpectedToken` carries it and
-its `interactive_parser.accepts()` works (it feeds copies of this state).
+`run` is one loop that lexes a token in the parser's current state (the contextual lexer: each
+state scans for its own terminals), then shifts it after the reductions it causes. Reductions
+carry their size, goal and callback; an inlined rule's value is the list of its children, which
+the parent splices in, so a unit rule costs no Python call (`_atom: number` none at all, `_or:
+_and` not even a list: the value stays where it is). The callbacks keep the semantics of Lark's
+child filters (kept children in order, inlined ones spliced, `None` placeholders for missing
+`[...]`), so every callback of ours sees the children Lark would give it
+(tests/lang/test_lalr.py compares whole ASTs and errors with Lark's own parser).
+
+Errors are raised as lang.lexer's UnexpectedText / UnexpectedTerminal with the state stack, and
+`accepts` says which terminals that stack would take (Lark's `interactive_parser.accepts()`).
+The Lark-backed driver (`State`, `Conf`: Lark's ParserState fed through compiled steps) stays
+for the tests that hold this one to Lark's; importing it imports Lark.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import hashlib
+import os
+import pickle
+import sys
 from functools import partial
 from operator import itemgetter
-from typing import Any, Callable
+from typing import Any, Callable, NamedTuple
 
-from lark.exceptions import UnexpectedToken
-from lark.parse_tree_builder import ChildFilterLALR, ChildFilterLALR_NoPlaceholders
-from lark.parsers.lalr_analysis import Shift
-from lark.parsers.lalr_parser_state import ParseConf, ParserState
-from lark.tree import Tree
+from .lexer import Lexer, LexerSpec, Token, UnexpectedTerminal, lexer_spec
 
 Callback = Callable[[list], Any]
 
+#: Bump when what `build_tables` stores, or how it is read, changes.
+TABLES_FORMAT = 1
 
-@dataclass(frozen=True, eq=False)
-class Reduction:
+
+class Reduction(NamedTuple):
     """Reduce by one rule: pop `size` values, push `callback(values)` (the values themselves
-    when `callback` is None: an inlined rule's children list), go to the `goal` state."""
+    when `callback` is None: an inlined rule's children list), go to the `goal` state. `unit`:
+    a one-child rule whose value is its child's, unchanged (only the state changes)."""
 
     size: int
     goal: str  # the rule's nonterminal, a plain str (Lark's may be a Token: a slow `__eq__`)
     callback: Callback | None
+    unit: bool = False
 
 
 #: state -> symbol -> the next state (a shift, an int) or a Reduction
 Steps = dict[Any, dict[str, "int | Reduction"]]
 
 
+class RuleSpec(NamedTuple):
+    """One rule's callback as data: Lark's child filter (`include`: (index, splice, Nones
+    before) per kept child, or None for no filter) around a builder (the name of a method of
+    the AST builder, or None for an inlined rule: the children list is the value)."""
+
+    size: int
+    goal: str
+    builder: str | None
+    include: tuple[tuple[int, bool, int], ...] | None
+    append_none: int
+
+
+class Tables(NamedTuple):
+    """Everything the parser needs from Lark, as plain data."""
+
+    key: str
+    start_state: Any
+    end_state: Any
+    actions: dict[Any, dict[str, int]]  # a shift to state a >= 0, or a reduction by rules[~a]
+    rules: list[RuleSpec]
+    lexer: LexerSpec
+
+
+# --- tables from Lark, and their cache ---------------------------------------------------------
+
+
+def build_tables(lark: Any, key: str) -> Tables:
+    """Read a Lark LALR parser (built with an embedded transformer) into Tables."""
+    from lark.parsers.lalr_analysis import Shift
+
+    parser = lark.parser.parser.parser
+    table = parser.parse_table
+    rule_index: dict[int, int] = {}
+    rules: list[RuleSpec] = []
+    actions: dict[Any, dict[str, int]] = {}
+    for state, row in table.states.items():
+        out: dict[str, int] = {}
+        for symbol, (action, arg) in row.items():
+            if action is Shift:
+                out[str(symbol)] = arg
+                continue
+            index = rule_index.get(id(arg))
+            if index is None:
+                index = rule_index[id(arg)] = len(rules)
+                rules.append(rule_spec(arg, parser.callbacks[arg]))
+            out[str(symbol)] = ~index
+        actions[state] = out
+    return Tables(key, table.start_states["start"], table.end_states["start"], actions, rules,
+                  lexer_spec(lark.parser.lexer))
+
+
+def rule_spec(rule: Any, callback: Callback) -> RuleSpec:
+    """The RuleSpec of one of Lark's rule callbacks; ValueError for a builder that is neither
+    a method of the transformer nor Lark's Tree for an inlined rule."""
+    from lark.parse_tree_builder import ChildFilterLALR, ChildFilterLALR_NoPlaceholders
+    from lark.tree import Tree
+
+    goal = str(rule.origin.name)
+    include: tuple | None = None
+    append_none = 0
+    builder = callback
+    if isinstance(callback, ChildFilterLALR):
+        include = tuple((i, bool(e), n) for i, e, n in callback.to_include)
+        append_none = callback.append_none
+        builder = callback.node_builder
+    elif isinstance(callback, ChildFilterLALR_NoPlaceholders):
+        include = tuple((i, bool(e), 0) for i, e in callback.to_include)
+        builder = callback.node_builder
+    if goal.startswith("_") and isinstance(builder, partial) and builder.func is Tree:
+        name = None
+    elif getattr(builder, "__self__", None) is not None:
+        name = builder.__name__
+    else:
+        raise ValueError(f"rule {goal}: no AST builder method for it")
+    return RuleSpec(len(rule.expansion), goal, name, include, append_none)
+
+
+def tables_key(grammar: str) -> str:
+    """The cache key: grammar text, Lark's version, Python's version, this file's format."""
+    text = f"{grammar}\0{lark_version()}\0{sys.version_info[:2]}\0{TABLES_FORMAT}"
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def lark_version() -> str:
+    """Lark's version, read from its package without importing it (an import costs a cold
+    check ~30 ms), or from the import where the file does not say."""
+    import importlib.util
+    import re
+
+    try:
+        spec = importlib.util.find_spec("lark")
+        origin = spec.origin if spec is not None else None
+        if origin:
+            with open(origin, encoding="utf-8") as file:
+                found = re.search(r"""^__version__\s*(?::\s*str\s*)?=\s*['"]([^'"]+)['"]""",
+                                  file.read(), re.MULTILINE)
+            if found:
+                return found.group(1)
+    except (OSError, ImportError, ValueError):
+        pass
+    import lark
+    return str(lark.__version__)
+
+
+def load_tables(grammar: str, folder: str | None, build: Callable[[], Any]) -> Tables:
+    """The tables for `grammar`: from `folder`'s cache file when it is there and sound, else
+    built from `build()` (a Lark parser) and written there (atomically: a concurrent reader
+    sees the old file or the new one). Any problem with the file costs a rebuild, never an
+    error; `folder` None: no cache."""
+    key = tables_key(grammar)
+    path = None if folder is None else os.path.join(folder, f"tables-{key}.pickle")
+    if path is not None:
+        try:
+            with open(path, "rb") as file:
+                tables = pickle.load(file)
+            if _sound(tables, key):
+                return tables
+        except Exception:  # noqa: BLE001 - missing, truncated, foreign: rebuild it
+            pass
+    tables = build_tables(build(), key)
+    if path is not None:
+        _write(path, tables)
+    return tables
+
+
+def _sound(tables: Any, key: str) -> bool:
+    return (isinstance(tables, Tables) and tables.key == key and isinstance(tables.actions, dict)
+            and isinstance(tables.lexer, LexerSpec) and tables.start_state in tables.actions
+            and all(isinstance(r, RuleSpec) for r in tables.rules))
+
+
+def _write(path: str, tables: Tables) -> None:
+    temporary = f"{path}.{os.getpid()}.tmp"
+    try:
+        with open(temporary, "wb") as file:
+            pickle.dump(tables, file, protocol=pickle.HIGHEST_PROTOCOL)
+        os.replace(temporary, path)
+    except OSError:  # a read-only cache: rebuild next time
+        try:
+            os.unlink(temporary)
+        except OSError:
+            pass
+
+
+# --- the parser --------------------------------------------------------------------------------
+
+
+class Parser:
+    """Compiled steps with callbacks bound to one builder, and the lexer, for `run`."""
+
+    __slots__ = ("steps", "start_state", "end_state", "lexer")
+
+    def __init__(self, tables: Tables, bind: Callable[[str], Callback], lexer: Lexer):
+        callbacks = [spec_callback(spec, bind) for spec in tables.rules]
+        reductions = [Reduction(spec.size, spec.goal, callback, _is_unit(spec))
+                      for spec, callback in zip(tables.rules, callbacks)]
+        self.steps: Steps = {state: {symbol: arg if arg >= 0 else reductions[~arg]
+                                     for symbol, arg in row.items()}
+                             for state, row in tables.actions.items()}
+        self.start_state = tables.start_state
+        self.end_state = tables.end_state
+        self.lexer = lexer
+
+
+def _is_unit(spec: RuleSpec) -> bool:
+    return spec.size == 1 and spec.builder is None and spec.include == ((0, True, 0),) \
+        and not spec.append_none
+
+
+def spec_callback(spec: RuleSpec, bind: Callable[[str], Callback]) -> Callback | None:
+    """The callback of a RuleSpec, its builder method found by `bind(name)`."""
+    builder = None if spec.builder is None else bind(spec.builder)
+    if spec.include is None:
+        return builder
+    return _filter(list(spec.include), spec.append_none, spec.size, builder)
+
+
+def run(text: str, parser: Parser, record: list | None = None) -> Any:
+    """Lex and parse `text`: the start rule's value, or UnexpectedText / UnexpectedTerminal.
+    `record`, if given, gets every token the parser is fed (the tests' view of the lexer)."""
+    steps = parser.steps
+    lexer = parser.lexer
+    dispatch = lexer.dispatch
+    ignore = lexer.ignore
+    newline_types = lexer.newline_types
+    new = str.__new__
+    state = parser.start_state
+    state_stack = [state]
+    value_stack: list = []
+    push_state = state_stack.append
+    push_value = value_stack.append
+    pos = 0
+    line = 1
+    line_start = 0  # offset of the current line's first character
+    length = len(text)
+    token = None
+    while pos < length:
+        char = text[pos]
+        match = dispatch[state].get(char)
+        if match is None:
+            match = lexer.matcher(state, char)
+        found = match(text, pos)
+        if found is None:
+            raise lexer.error(text, pos, line, line_start, state_stack)
+        kind = found.lastgroup
+        stop = found.end()
+        if kind in ignore:
+            if kind in newline_types:
+                value = found.group()
+                newlines = value.count("\n")
+                if newlines:
+                    line += newlines
+                    line_start = pos + value.rindex("\n") + 1
+            pos = stop
+            continue
+        token = new(Token, found.group())
+        token.type = kind
+        token.start_pos = pos
+        token.line = line
+        token.column = pos - line_start + 1
+        if kind in newline_types:
+            newlines = token.count("\n")
+            if newlines:
+                line += newlines
+                line_start = pos + token.rindex("\n") + 1
+        token.end_line = line
+        token.end_column = stop - line_start + 1
+        token.end_pos = stop
+        if record is not None:
+            record.append(token)
+        step = steps[state].get(kind)
+        while step.__class__ is not int:
+            if step is None:
+                raise _unexpected(token, steps, state_stack)
+            size, goal, callback, unit = step  # type: ignore[misc]
+            if unit:
+                state_stack[-1] = steps[state_stack[-2]][goal]  # type: ignore[assignment]
+            else:
+                if size:
+                    values = value_stack[-size:]
+                    del state_stack[-size:]
+                    del value_stack[-size:]
+                else:
+                    values = []
+                push_state(steps[state_stack[-1]][goal])  # type: ignore[arg-type]
+                push_value(values if callback is None else callback(values))
+            step = steps[state_stack[-1]].get(kind)
+        push_state(step)
+        push_value(token)
+        state = step
+        pos = stop
+    if token is None:
+        end = Token("$END", "", 0, 1, 1)
+    else:  # Lark's: the last token's position
+        end = Token("$END", "", token.start_pos, token.line, token.column, token.end_line,
+                    token.end_column, token.end_pos)
+    end_state = parser.end_state
+    while True:
+        step = steps[state_stack[-1]].get("$END")
+        if step is None:
+            raise _unexpected(end, steps, state_stack)
+        if step.__class__ is int:
+            raise AssertionError("a shift on $END")  # as Lark's parser (never, in an LALR table)
+        size, goal, callback, _ = step  # type: ignore[misc]
+        if size:
+            values = value_stack[-size:]
+            del state_stack[-size:]
+            del value_stack[-size:]
+        else:
+            values = []
+        if callback is not None:
+            values = callback(values)
+        push_state(steps[state_stack[-1]][goal])  # type: ignore[arg-type]
+        push_value(values)
+        if state_stack[-1] == end_state:
+            return values
+
+
+def _unexpected(token: Token, steps: Steps, state_stack: list) -> UnexpectedTerminal:
+    expected = frozenset(s for s in steps[state_stack[-1]] if s.isupper())
+    return UnexpectedTerminal(token, expected, state_stack)
+
+
+def accepts(steps: Steps, stack: list, end_state: Any) -> set[str] | None:
+    """The terminals the parser would take with state stack `stack` (Lark's
+    `interactive_parser.accepts()`: each of the state's terminals fed to a copy); None where
+    Lark's would fail."""
+    out = set()
+    for terminal in steps[stack[-1]]:
+        if not terminal.isupper():
+            continue
+        is_end = terminal == "$END"
+        states = list(stack)
+        while True:
+            step = steps[states[-1]].get(terminal)
+            if step is None:
+                break
+            if step.__class__ is int:
+                if is_end:
+                    return None  # Lark's parser asserts here: its accepts() raises
+                out.add(terminal)
+                break
+            size = step.size  # type: ignore[union-attr]
+            if size:
+                del states[-size:]
+            states.append(steps[states[-1]][step.goal])  # type: ignore[union-attr, arg-type]
+            if is_end and states[-1] == end_state:
+                out.add(terminal)
+                break
+    return out
+
+
+# --- callbacks from Lark's, for the Lark-backed driver ---------------------------------------
+
+
 def compile_steps(parse_table: Any, callbacks: dict[Any, Callback | None]) -> Steps:
     """Lark's parse table with each reduction's rule replaced by its `Reduction`."""
+    from lark.parsers.lalr_analysis import Shift
+
     reductions: dict[int, Reduction] = {}
     steps: Steps = {}
     for state, actions in parse_table.states.items():
@@ -70,6 +398,8 @@ def list_callbacks(lark_callbacks: dict[Any, Callback], rebind: Callable[[Callba
     `rebind(method)` gives the builder to call instead of one of Lark's node builders that is a
     bound method (the transformer's); a `Tree` builder for an inlined rule becomes None (the
     filtered children list is the value)."""
+    from lark.parse_tree_builder import ChildFilterLALR, ChildFilterLALR_NoPlaceholders
+
     out: dict[Any, Callback | None] = {}
     for rule, callback in lark_callbacks.items():
         inlined = str(rule.origin.name).startswith("_")
@@ -89,6 +419,8 @@ def list_callbacks(lark_callbacks: dict[Any, Callback], rebind: Callable[[Callba
 
 def _builder(node_builder: Callback, inlined: bool, rebind: Callable[[Callback], Callback]
              ) -> Callback | None:
+    from lark.tree import Tree
+
     if inlined and isinstance(node_builder, partial) and node_builder.func is Tree:
         return None
     if getattr(node_builder, "__self__", None) is not None:
@@ -129,50 +461,68 @@ def _filter(include: list[tuple[int, bool, int]], append_none: int, size: int,
     return filtered
 
 
-class State(ParserState):
-    """Lark's parser state, fed through compiled `Steps` (in `conf.steps`)."""
+def _lark_driver() -> dict[str, type]:
+    """`State` and `Conf`: Lark's parser state and configuration fed through compiled steps."""
+    from lark.exceptions import UnexpectedToken
+    from lark.parsers.lalr_parser_state import ParseConf, ParserState
 
-    __slots__ = ()
+    class State(ParserState):
+        """Lark's parser state, fed through compiled `Steps` (in `conf.steps`)."""
 
-    def feed_token(self, token: Any, is_end: bool = False) -> Any:
-        state_stack = self.state_stack
-        value_stack = self.value_stack
-        conf = self.parse_conf
-        steps = conf.steps  # type: ignore[attr-defined]
-        end_state = conf.end_state
-        build = bool(conf.callbacks)  # Lark's `accepts()` feeds copies with no callbacks
-        while True:
-            state = state_stack[-1]
-            try:
-                step = steps[state][token.type]
-            except KeyError:
-                expected = {s for s in steps[state] if s.isupper()}
-                raise UnexpectedToken(token, expected, state=self, interactive_parser=None)
-            if step.__class__ is int:  # shift once and return
-                state_stack.append(step)
-                value_stack.append(token)
-                return None
-            size = step.size
-            if size:
-                values = value_stack[-size:]
-                del state_stack[-size:]
-                del value_stack[-size:]
-            else:
-                values = []
-            callback = step.callback
-            state_stack.append(steps[state_stack[-1]][step.goal])
-            value_stack.append(callback(values) if build and callback is not None else values)
-            if is_end and state_stack[-1] == end_state:
-                return value_stack[-1]
+        __slots__ = ()
+
+        def feed_token(self, token: Any, is_end: bool = False) -> Any:
+            state_stack = self.state_stack
+            value_stack = self.value_stack
+            conf = self.parse_conf
+            steps = conf.steps  # type: ignore[attr-defined]
+            end_state = conf.end_state
+            build = bool(conf.callbacks)  # Lark's `accepts()` feeds copies with no callbacks
+            while True:
+                state = state_stack[-1]
+                try:
+                    step = steps[state][token.type]
+                except KeyError:
+                    expected = {s for s in steps[state] if s.isupper()}
+                    raise UnexpectedToken(token, expected, state=self, interactive_parser=None)
+                if step.__class__ is int:  # shift once and return
+                    state_stack.append(step)
+                    value_stack.append(token)
+                    return None
+                size = step.size
+                if size:
+                    values = value_stack[-size:]
+                    del state_stack[-size:]
+                    del value_stack[-size:]
+                else:
+                    values = []
+                callback = step.callback
+                state_stack.append(steps[state_stack[-1]][step.goal])
+                value_stack.append(callback(values) if build and callback is not None else values)
+                if is_end and state_stack[-1] == end_state:
+                    return value_stack[-1]
+
+    class Conf(ParseConf):
+        """Lark's parse configuration plus the compiled steps `State` feeds through (the
+        callbacks from `list_callbacks`)."""
+
+        __slots__ = ("steps",)
+
+        def __init__(self, parse_table: Any, callbacks: dict[Any, Callback | None], start: str):
+            # `callbacks` stays on the configuration as in Lark's (`accepts()` empties a copy's)
+            super().__init__(parse_table, callbacks, start)  # type: ignore[arg-type]
+            self.steps = compile_steps(parse_table, callbacks)
+
+    return {"State": State, "Conf": Conf}
 
 
-class Conf(ParseConf):
-    """Lark's parse configuration plus the compiled steps `State` feeds through (the callbacks
-    from `list_callbacks`)."""
+_LARK_DRIVER: dict[str, type] = {}
 
-    __slots__ = ("steps",)
 
-    def __init__(self, parse_table: Any, callbacks: dict[Any, Callback | None], start: str):
-        # `callbacks` stays on the configuration as in Lark's (`accepts()` empties a copy's)
-        super().__init__(parse_table, callbacks, start)  # type: ignore[arg-type]
-        self.steps = compile_steps(parse_table, callbacks)
+def __getattr__(name: str) -> Any:
+    """`State` and `Conf` on first use (they import Lark)."""
+    if name in ("State", "Conf"):
+        if not _LARK_DRIVER:
+            _LARK_DRIVER.update(_lark_driver())
+        return _LARK_DRIVER[name]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

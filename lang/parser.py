@@ -1,25 +1,29 @@
 """Text to syntax tree, with syntax errors as diagnostics that say what was expected in words.
 
-The Lark LALR parser is built once per process (`_lark`), with the AST built during the parse
-by an embedded transformer (no parse tree). On a syntax error the broken line is
-replaced by a POISON marker of the same length and the text is parsed again, so one run reports
-every independent syntax error (one per line) without follow-on errors, and offsets never move.
+Lark analyses the grammar (lang/grammar.lark); its tables are kept as plain data in the user's
+cache (`_tables`, lang/lalr.py) and our lexer and LALR driver (lang/lexer.py, lang/lalr.py) run
+them, building the AST during the parse through the callbacks of `_ToAst` (no parse tree). A
+warm check does not import Lark. On a syntax error the broken line is replaced by a POISON
+marker of the same length and the text is parsed again, so one run reports every independent
+syntax error (one per line) without follow-on errors, and offsets never move.
+
+`_parse` is the same parse run by Lark's own lexer and parser loop: the reference the tests hold
+ours to.
 """
 
 from __future__ import annotations
 
 import functools
+import os
 import unicodedata
 from dataclasses import dataclass, replace
 from typing import Any, Callable
 from importlib import resources
 
-from lark import Lark, Token
-from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
-
 from . import ast
 from .diagnostics import Diagnostic, Label, error
-from .lalr import Conf, State, list_callbacks
+from .lalr import Parser, Tables, accepts, list_callbacks, load_tables, run
+from .lexer import Lexer, Token, UnexpectedTerminal, UnexpectedText
 from .source import SourceFile, Span, fast_constructor, make_span
 from .suggest import closest, did_you_mean
 
@@ -63,117 +67,195 @@ _BLOCK_WORDS = ("REPEAT", "PROC", "FOR", "WHILE", "IF", "ON")
 
 
 @functools.cache
-def _lark() -> Lark:
-    """The parser, built on first use (not at import) and then shared by the whole process.
+def _lark() -> Any:
+    """Lark's parser for the grammar, with `_ToAst` embedded: what the tables are read from,
+    and the tests' reference. Built on first use; Lark keeps its analysis in the user's cache
+    too (`_table_cache`), so a rebuild of our tables rarely re-analyses the grammar."""
+    from lark import Lark
 
-    Only its tables and lexer are shared: the AST is built by callbacks bound to one
-    `_Context` per file name (`_conf`), so no parse changes anything another sees."""
-    grammar = resources.files(__package__).joinpath("grammar.lark").read_text(encoding="utf-8")
+    grammar = _grammar()
     return Lark(grammar, parser="lalr", maybe_placeholders=True, transformer=_ToAst(_Context("", True)),
                 cache=_table_cache(grammar))
 
 
-def _table_cache(grammar: str) -> str | bool:
-    """Where Lark keeps the analysed grammar between processes (building the LALR tables is
-    most of a short check's time; loading them is a tenth of it), or False for no cache.
+def _grammar() -> str:
+    return resources.files(__package__).joinpath("grammar.lark").read_text(encoding="utf-8")
 
-    A file per grammar, Lark and Python version, in the user's own cache folder (created
-    private: Lark reads it with pickle, so it must not be in a folder others can write). Lark
-    checks the grammar's hash stored in the file and rebuilds (and rewrites) it when it does
-    not match or cannot be read, so a stale, half-written or corrupt file costs one rebuild."""
-    import hashlib
-    import os
-    import sys
 
-    from lark import __version__ as lark_version
+@functools.cache
+def _tables() -> Tables:
+    """The parse and lexer tables, loaded from the user's cache (built with Lark when the cache
+    file is missing, stale or unreadable); shared by the whole process, never changed."""
+    return load_tables(_grammar(), _cache_folder(), _lark)
 
+
+@functools.cache
+def _lexer() -> Lexer:
+    """The lexer over `_tables()`; it compiles its scanners as characters are first met (the
+    same for every parse: filling them in from two threads at once is harmless)."""
+    return Lexer(_tables().lexer)
+
+
+def _cache_folder() -> str | None:
+    """The user's own cache folder for robolang, created private, or None for no cache: the
+    tables are read with pickle, so they must not come from a folder others can write."""
     home = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     folder = os.path.join(home, "robolang")
-    key = hashlib.sha256(f"{grammar}\0{lark_version}\0{sys.version_info[:2]}".encode()).hexdigest()[:16]
     try:
         os.makedirs(folder, mode=0o700, exist_ok=True)
         status = os.stat(folder)
         if status.st_uid != os.getuid() or status.st_mode & 0o022:
-            return False  # not ours alone: never unpickle what someone else may have written
+            return None  # not ours alone: never unpickle what someone else may have written
     except (OSError, AttributeError):  # read-only home, no getuid (Windows): build each time
+        return None
+    return folder
+
+
+def _table_cache(grammar: str) -> str | bool:
+    """Where Lark keeps the analysed grammar between processes, or False for no cache.
+
+    A file per grammar, Lark and Python version, in the private cache folder. Lark checks the
+    grammar's hash stored in the file and rebuilds (and rewrites) it when it does not match or
+    cannot be read, so a stale, half-written or corrupt file costs one rebuild."""
+    import hashlib
+    import sys
+
+    from .lalr import lark_version
+
+    folder = _cache_folder()
+    if folder is None:
         return False
+    key = hashlib.sha256(f"{grammar}\0{lark_version()}\0{sys.version_info[:2]}".encode()).hexdigest()[:16]
     return os.path.join(folder, f"grammar-{key}.lark")
 
 
 @functools.lru_cache(maxsize=64)
-def _conf(file: str, plus: bool) -> Conf:
+def _conf(file: str, plus: bool) -> Parser:
     """The compiled parse steps with callbacks bound to an immutable `_ToAst(_Context(file,
-    plus))` (see lang/lalr.py), cached: the editor re-parses one file name over and over.
-
-    Only the shared parser's tables are used, never its own callbacks (which are bound to the
-    prototype transformer); nothing here changes anything another parse sees."""
-    lark = _lark()
+    plus))` (see lang/lalr.py), cached: the editor re-parses one file name over and over."""
     builder = _ToAst(_Context(file, plus))
-
-    def rebind(method):
-        return getattr(builder, method.__name__) if method.__self__.__class__ is _ToAst else method
-
-    tables = lark.parser.parser.parser.parse_table
-    return Conf(tables, list_callbacks(lark.parser.parser.parser.callbacks, rebind), "start")
+    return Parser(_tables(), functools.partial(getattr, builder), _lexer())
 
 
 def parse(source: SourceFile) -> tuple[ast.Module | None, list[Diagnostic]]:
     """Parse one file. Returns the module (None if there were syntax errors) and diagnostics.
 
     Safe to call from several threads at once: nothing shared is changed by a parse."""
-    return _parse(_lark(), source, _conf(source.name, "+" in source.text))
+    return _parse_text(source, _conf(source.name, "+" in source.text))
 
 
-def _parse(lark: Lark, source: SourceFile, conf: Conf, state: Callable[..., Any] = State
+def _parse_text(source: SourceFile, parser: Parser) -> tuple[ast.Module | None, list[Diagnostic]]:
+    """`parse` with the given compiled parser (our lexer and driver)."""
+    def attempt(work: str) -> Any:
+        try:
+            return run(work, parser)
+        except UnexpectedTerminal as exc:
+            found = accepts(parser.steps, exc.stack, parser.end_state)
+            return _Problem(exc.token, exc.token.start_pos, frozenset(found or exc.expected))
+        except UnexpectedText as exc:
+            found = accepts(parser.steps, exc.stack, parser.end_state)
+            return _Problem(None, exc.pos, frozenset(found or exc.allowed))
+    return _recover(source, attempt)
+
+
+def _parse(lark: Any, source: SourceFile, conf: Any, state: Callable[..., Any] | None = None
            ) -> tuple[ast.Module | None, list[Diagnostic]]:
-    """`parse` with the given configuration; `state(conf, lexer)` makes the parser state
-    (tests pass Lark's own, with Lark's callbacks, as the reference for lang.lalr's)."""
+    """`parse` run by Lark's lexer and parser loop with Lark configuration `conf` (a
+    lang.lalr.Conf, or Lark's own ParseConf); `state(conf, lexer)` makes the parser state
+    (lang.lalr.State by default; tests pass Lark's own, with Lark's callbacks, as the
+    reference for lang.lalr's)."""
+    from lark.exceptions import UnexpectedInput
     from lark.parsers.lalr_parser import _Parser
 
+    from .lalr import State
+
+    make_state = State if state is None else state
+    frontend = lark.parser
+    driver = _Parser(conf.parse_table, conf.callbacks)  # its loop, fed through the state
+
+    def attempt(work: str) -> Any:
+        try:
+            lexer: Any = frontend._make_lexer_thread(work)  # a LexerThread for text input
+            return driver.parse_from_state(make_state(conf, lexer))
+        except UnexpectedInput as exc:
+            return _problem_of_lark(exc)
+    return _recover(source, attempt)
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """A syntax error, from our parser or Lark's: the unexpected token (None where no terminal
+    matches: a bad character), where (None: unknown, the end), and what the parser would take
+    there instead."""
+
+    token: Any
+    pos: int | None
+    accepted: frozenset[str]
+
+
+def _problem_of_lark(exc: Any) -> _Problem:
+    from lark.exceptions import UnexpectedToken
+
+    try:
+        accepted = set(exc.interactive_parser.accepts())
+    except Exception:  # noqa: BLE001 - only a better message is lost
+        accepted = set()
+    accepted = accepted or set(getattr(exc, "expected", None) or getattr(exc, "allowed", None) or ())
+    if isinstance(exc, UnexpectedToken):
+        return _Problem(exc.token, getattr(exc.token, "start_pos", None), frozenset(accepted))
+    return _Problem(None, getattr(exc, "pos_in_stream", None), frozenset(accepted))
+
+
+def _recover(source: SourceFile, attempt: Callable[[str], Any]
+             ) -> tuple[ast.Module | None, list[Diagnostic]]:
+    """Parse with `attempt(text)` (the module, or a _Problem), poisoning each broken line and
+    trying again, up to MAX_SYNTAX_ERRORS."""
     text = source.text
     work = text.replace(POISON, "?").replace(POISON_BLOCK, "?") + "\n"
     diagnostics: list[Diagnostic] = []
-    frontend = lark.parser
-    driver = _Parser(conf.parse_table, conf.callbacks)  # its loop, fed through lalr.State
     while True:
-        try:
-            lexer: Any = frontend._make_lexer_thread(work)  # a LexerThread for text input
-            module = driver.parse_from_state(state(conf, lexer))
-        except UnexpectedInput as exc:
-            diagnostics.append(_syntax_diagnostic(exc, source, work))
-            if len(diagnostics) >= MAX_SYNTAX_ERRORS:
-                last = diagnostics.pop()
-                diagnostics.append(_with_note(last, f"stopped after {MAX_SYNTAX_ERRORS} syntax "
-                                                    "errors; fix these and run again"))
+        module = attempt(work)
+        if module.__class__ is not _Problem:
+            if diagnostics:
                 return None, diagnostics
-            poisoned = _poison(work, exc)
-            if poisoned is None or poisoned == work:
-                return None, diagnostics
-            work = poisoned
-            continue
-        if diagnostics:
+            return module, []
+        problem: _Problem = module
+        diagnostics.append(_syntax_diagnostic(problem, source, work))
+        if len(diagnostics) >= MAX_SYNTAX_ERRORS:
+            last = diagnostics.pop()
+            diagnostics.append(_with_note(last, f"stopped after {MAX_SYNTAX_ERRORS} syntax "
+                                                "errors; fix these and run again"))
             return None, diagnostics
-        return module, []
+        poisoned = _poison(work, problem)
+        if poisoned is None or poisoned == work:
+            return None, diagnostics
+        work = poisoned
+
+
+def __getattr__(name: str) -> Any:
+    """The Lark-backed driver's classes (lang.lalr.Conf, State), for the tests: they import
+    Lark, so only on use."""
+    if name in ("Conf", "State"):
+        from . import lalr
+        return getattr(lalr, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 # --- error recovery ---------------------------------------------------------------------------
 
 
-def _error_pos(exc: UnexpectedInput, work: str) -> int:
-    if isinstance(exc, UnexpectedToken):
-        pos = getattr(exc.token, "start_pos", None)
-        if exc.token.type == "$END" or pos is None:
-            return len(work)
-        return pos
-    pos = getattr(exc, "pos_in_stream", None)
-    return len(work) if pos is None else pos
+def _error_pos(problem: _Problem, work: str) -> int:
+    token = problem.token
+    if token is not None and token.type == "$END" or problem.pos is None:
+        return len(work)
+    return problem.pos
 
 
-def _poison(work: str, exc: UnexpectedInput) -> str | None:
+def _poison(work: str, problem: _Problem) -> str | None:
     """Replace the line holding the error by a same-length marker the grammar accepts."""
-    if isinstance(exc, UnexpectedToken) and exc.token.type == "$END":
+    if problem.token is not None and problem.token.type == "$END":
         return None  # an unclosed block at the end: nothing later to recover for
-    pos = min(_error_pos(exc, work), len(work) - 1)
+    pos = min(_error_pos(problem, work), len(work) - 1)
     start = work.rfind("\n", 0, pos) + 1
     end = work.find("\n", pos)
     end = len(work) if end < 0 else end
@@ -201,13 +283,12 @@ def _is_poison(stripped: str) -> bool:
 # --- messages -----------------------------------------------------------------------------------
 
 
-def _syntax_diagnostic(exc: UnexpectedInput, source: SourceFile, work: str) -> Diagnostic:
-    pos = min(_error_pos(exc, work), len(source.text))
-    if isinstance(exc, UnexpectedCharacters):
-        return _bad_character(exc, source, pos)
-    assert isinstance(exc, UnexpectedToken)
-    token = exc.token
-    expected = {t for t in _acceptable(exc) if t not in ("POISON", "POISON_BLOCK")}
+def _syntax_diagnostic(problem: _Problem, source: SourceFile, work: str) -> Diagnostic:
+    pos = min(_error_pos(problem, work), len(source.text))
+    if problem.token is None:
+        return _bad_character(problem, source, pos)
+    token = problem.token
+    expected = {t for t in problem.accepted if t not in ("POISON", "POISON_BLOCK")}
     end = pos if token.type in ("_NL", "$END") else min(pos + len(str(token)), len(source.text))
     span = source.span(pos, end)
     found = _describe_token(token)
@@ -328,16 +409,7 @@ def _glued_help(glued: tuple[str, str]) -> str:
     return f"did you mean `{keyword} {rest}`? a keyword ends at a space"
 
 
-def _acceptable(exc: UnexpectedInput) -> set[str]:
-    """Tokens the parser would really accept here (LALR's raw `expected` over-approximates)."""
-    try:
-        accepted = set(exc.interactive_parser.accepts())
-    except Exception:  # noqa: BLE001 - only a better message is lost
-        accepted = set()
-    return accepted or set(getattr(exc, "expected", None) or getattr(exc, "allowed", None) or ())
-
-
-def _bad_character(exc: UnexpectedCharacters, source: SourceFile, pos: int) -> Diagnostic:
+def _bad_character(problem: _Problem, source: SourceFile, pos: int) -> Diagnostic:
     span = source.span(pos, pos + 1)
     ch = source.text[pos] if pos < len(source.text) else ""
     if ch and unicodedata.category(ch) == "Nd":
@@ -350,7 +422,7 @@ def _bad_character(exc: UnexpectedCharacters, source: SourceFile, pos: int) -> D
         return error("E001", "non-breaking or special space character", span,
                      "replace with a plain space")
     shown = ch if ch.isprintable() else f"U+{ord(ch):04X}" if ch else "end of file"
-    allowed = _without_operators({t for t in _acceptable(exc) if not t.startswith("POISON")})
+    allowed = _without_operators({t for t in problem.accepted if not t.startswith("POISON")})
     want = _expected_words(allowed) if allowed else None
     return error("E001", f"unexpected character '{shown}'" + (f"; expected {want}" if want else ""),
                  span, "not allowed here")
@@ -497,7 +569,7 @@ def _spans(file: str, first: Span, last: Span) -> Span:
 
 def _values(children) -> tuple:
     """The expressions among `children`, without the PLUS tokens of unary pluses."""
-    return tuple(c for c in children if c.__class__ is not Token)
+    return tuple(c for c in children if not isinstance(c, str))
 
 
 @dataclass(frozen=True)
@@ -534,7 +606,7 @@ _Branch = fast_constructor(ast.Branch)
 
 def _exprs(children) -> list:
     """The AST nodes among `children` (no tokens)."""
-    return [c for c in children if c.__class__ is not Token]
+    return [c for c in children if not isinstance(c, str)]
 
 
 def attach_handlers(statements: tuple) -> tuple:
@@ -637,7 +709,7 @@ class _ToAst:
 
     def target(self, children):
         first, last = children[0], children[-1]
-        if first.__class__ is Token:  # a unary plus: the target starts at the '+'
+        if isinstance(first, str):  # a unary plus: the target starts at the '+'
             return _Target(_values(children), _from_token(self.file, first, last.span))
         if len(children) == 1:
             return _Target((first,), first.span)
@@ -738,7 +810,7 @@ class _ToAst:
     def repeat(self, children):
         keyword = children[0]
         first = 1
-        while children[first].__class__ is Token:  # skip unary pluses
+        while isinstance(children[first], str):  # skip unary pluses
             first += 1
         count = children[first]
         file = self.file
@@ -811,7 +883,7 @@ class _ToAst:
     def for_loop(self, children):
         keyword, var = children[0], children[1]
         file = self.file
-        inner = [c for c in children[2:-1] if c.__class__ is not Token]
+        inner = [c for c in children[2:-1] if not isinstance(c, str)]
         parts = [c for c in inner if c.__class__ in _EXPRESSIONS]  # start, stop[, step]
         body = [c for c in inner if c.__class__ not in _EXPRESSIONS]
         step = parts[2] if len(parts) > 2 else None
@@ -831,7 +903,7 @@ class _ToAst:
     def elseif_clause(self, children):
         rest = _exprs(children[1:])
         condition = rest[0]
-        then = next(c for c in children if c.__class__ is Token and c.type == "THEN")
+        then = next(c for c in children if isinstance(c, str) and c.type == "THEN")
         return _Clause(condition, attach_handlers(tuple(rest[1:])),
                        _tokens(self.file, children[0], then))
 
@@ -844,7 +916,7 @@ class _ToAst:
         file = self.file
         rest = _exprs(children[1:-1])
         condition = rest[0]
-        then = next(c for c in children if c.__class__ is Token and c.type == "THEN")
+        then = next(c for c in children if isinstance(c, str) and c.type == "THEN")
         header = _tokens(file, keyword, then)
         body = []
         clauses = []
@@ -886,7 +958,7 @@ class _ToAst:
         keyword = children[0]
         file = self.file
         state_index = next(i for i, c in enumerate(children)
-                           if c.__class__ is Token and c.type in ("ON", "OFF"))
+                           if isinstance(c, str) and c.type in ("ON", "OFF"))
         signal = _exprs(children[1:state_index])[0]
         state = children[state_index]
         timeout_exprs = _exprs(children[state_index + 1:])
