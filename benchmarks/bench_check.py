@@ -208,8 +208,8 @@ HOSTILE = {"chain": "18,000-procedure call chain, full check (recursion check, E
 #: (module, function, phase): the functions `phases` times, inclusive CPU time; indented
 #: phases are parts of the phase above them.
 PHASES = (("runtime.motion.check", "compile_file", "language (read, parse, resolve, run, types)"),
-          ("lang.parser", "_lark", "  parser tables (built, or loaded from the cache)"),
-          ("lang.parser", "_parse", "  parse (Lark LALR + AST)"),
+          ("lang.parser", "_tables", "  parser tables (built, or loaded from the cache)"),
+          ("lang.parser", "_parse_text", "  parse (lexer + LALR + AST)"),
           ("lang.compiler", "explore", "  interpreter + input stories (lang.explore)"),
           ("runtime.motion.targets", "resolve_motion", "motion walk (runtime.motion.targets)"),
           ("runtime.motion.targets", "_Walker.solve", "  target IK (kinematics Arm.solve)"),

@@ -205,7 +205,7 @@ def _write(path: str, tables: Tables) -> None:
 class Parser:
     """Compiled steps with callbacks bound to one builder, and the lexer, for `run`."""
 
-    __slots__ = ("steps", "start_state", "end_state", "lexer")
+    __slots__ = ("steps", "start_state", "end_state", "lexer", "chains")
 
     def __init__(self, tables: Tables, bind: Callable[[str], Callback], lexer: Lexer):
         callbacks = [spec_callback(spec, bind) for spec in tables.rules]
@@ -217,6 +217,21 @@ class Parser:
         self.start_state = tables.start_state
         self.end_state = tables.end_state
         self.lexer = lexer
+        #: (state below, goal of a unit reduction, lookahead) -> the state after it and every
+        #: unit reduction that follows it (only the top state changes), filled in by `run`
+        self.chains: dict[tuple[Any, str, str], Any] = {}
+
+
+def unit_chain(steps: Steps, below: Any, goal: str, lookahead: str) -> Any:
+    """The top state after a unit reduction to `goal` over state `below`, and the unit
+    reductions that lookahead `lookahead` causes after it (`_expr: _or`, `_or: _and`, ...:
+    a value climbs the precedence levels)."""
+    top = steps[below][goal]
+    step = steps[top].get(lookahead)
+    while step.__class__ is Reduction and step.unit:  # type: ignore[union-attr]
+        top = steps[below][step.goal]  # type: ignore[union-attr]
+        step = steps[top].get(lookahead)
+    return top
 
 
 def _is_unit(spec: RuleSpec) -> bool:
@@ -236,6 +251,7 @@ def run(text: str, parser: Parser, record: list | None = None) -> Any:
     """Lex and parse `text`: the start rule's value, or UnexpectedText / UnexpectedTerminal.
     `record`, if given, gets every token the parser is fed (the tests' view of the lexer)."""
     steps = parser.steps
+    chains = parser.chains
     lexer = parser.lexer
     dispatch = lexer.dispatch
     ignore = lexer.ignore
@@ -291,7 +307,11 @@ def run(text: str, parser: Parser, record: list | None = None) -> Any:
                 raise _unexpected(token, steps, state_stack)
             size, goal, callback, unit = step  # type: ignore[misc]
             if unit:
-                state_stack[-1] = steps[state_stack[-2]][goal]  # type: ignore[assignment]
+                below = state_stack[-2]
+                top = chains.get((below, goal, kind))
+                if top is None:
+                    top = chains[below, goal, kind] = unit_chain(steps, below, goal, kind)
+                state_stack[-1] = top
             else:
                 if size:
                     values = value_stack[-size:]
