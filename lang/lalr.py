@@ -32,12 +32,12 @@ from functools import partial
 from operator import itemgetter
 from typing import Any, Callable, NamedTuple
 
-from .lexer import Lexer, LexerSpec, Token, UnexpectedTerminal, lexer_spec
+from .lexer import Lexer, LexerSpec, Token, UnexpectedTerminal, lexer_spec, make_token
 
 Callback = Callable[[list], Any]
 
 #: Bump when what `build_tables` stores, or how it is read, changes.
-TABLES_FORMAT = 1
+TABLES_FORMAT = 2
 
 
 class Reduction(NamedTuple):
@@ -76,6 +76,7 @@ class Tables(NamedTuple):
     actions: dict[Any, dict[str, int]]  # a shift to state a >= 0, or a reduction by rules[~a]
     rules: list[RuleSpec]
     lexer: LexerSpec
+    dropped: frozenset[str]  # terminals no rule keeps (`_NL`, quoted punctuation): no Token made
 
 
 # --- tables from Lark, and their cache ---------------------------------------------------------
@@ -89,6 +90,7 @@ def build_tables(lark: Any, key: str) -> Tables:
     table = parser.parse_table
     rule_index: dict[int, int] = {}
     rules: list[RuleSpec] = []
+    kept: set[str] = set()
     actions: dict[Any, dict[str, int]] = {}
     for state, row in table.states.items():
         out: dict[str, int] = {}
@@ -99,11 +101,15 @@ def build_tables(lark: Any, key: str) -> Tables:
             index = rule_index.get(id(arg))
             if index is None:
                 index = rule_index[id(arg)] = len(rules)
-                rules.append(rule_spec(arg, parser.callbacks[arg]))
+                spec = rule_spec(arg, parser.callbacks[arg])
+                rules.append(spec)
+                positions = range(spec.size) if spec.include is None else [i for i, _, _ in spec.include]
+                kept.update(str(arg.expansion[i].name) for i in positions)
             out[str(symbol)] = ~index
         actions[state] = out
+    lexer = lexer_spec(lark.parser.lexer)
     return Tables(key, table.start_states["start"], table.end_states["start"], actions, rules,
-                  lexer_spec(lark.parser.lexer))
+                  lexer, frozenset(lexer.expressions) - kept - lexer.ignore)
 
 
 def rule_spec(rule: Any, callback: Callback) -> RuleSpec:
@@ -183,6 +189,7 @@ def load_tables(grammar: str, folder: str | None, build: Callable[[], Any]) -> T
 def _sound(tables: Any, key: str) -> bool:
     return (isinstance(tables, Tables) and tables.key == key and isinstance(tables.actions, dict)
             and isinstance(tables.lexer, LexerSpec) and tables.start_state in tables.actions
+            and isinstance(tables.dropped, frozenset)
             and all(isinstance(r, RuleSpec) for r in tables.rules))
 
 
@@ -205,7 +212,7 @@ def _write(path: str, tables: Tables) -> None:
 class Parser:
     """Compiled steps with callbacks bound to one builder, and the lexer, for `run`."""
 
-    __slots__ = ("steps", "start_state", "end_state", "lexer", "chains")
+    __slots__ = ("steps", "start_state", "end_state", "lexer", "chains", "dropped")
 
     def __init__(self, tables: Tables, bind: Callable[[str], Callback], lexer: Lexer):
         callbacks = [spec_callback(spec, bind) for spec in tables.rules]
@@ -217,6 +224,7 @@ class Parser:
         self.start_state = tables.start_state
         self.end_state = tables.end_state
         self.lexer = lexer
+        self.dropped = tables.dropped
         #: (state below, goal of a unit reduction, lookahead) -> the state after it and every
         #: unit reduction that follows it (only the top state changes), filled in by `run`
         self.chains: dict[tuple[Any, str, str], Any] = {}
@@ -267,6 +275,9 @@ def run(text: str, parser: Parser, record: list | None = None) -> Any:
     line_start = 0  # offset of the current line's first character
     length = len(text)
     token = None
+    dropped = parser.dropped if record is None else frozenset()
+    dropped_kind = None
+    dropped_at = dropped_stop = dropped_line = dropped_start = 0
     while pos < length:
         char = text[pos]
         match = dispatch[state].get(char)
@@ -286,24 +297,41 @@ def run(text: str, parser: Parser, record: list | None = None) -> Any:
                     line_start = pos + value.rindex("\n") + 1
             pos = stop
             continue
-        token = new(Token, found.group())
-        token.type = kind
-        token.start_pos = pos
-        token.line = line
-        token.column = pos - line_start + 1
-        if kind in newline_types:
-            newlines = token.count("\n")
-            if newlines:
-                line += newlines
-                line_start = pos + token.rindex("\n") + 1
-        token.end_line = line
-        token.end_column = stop - line_start + 1
-        token.end_pos = stop
-        if record is not None:
-            record.append(token)
+        if kind in dropped:  # a value no callback sees: no Token (made only for an error)
+            token = None
+            dropped_at = pos
+            dropped_stop = stop
+            dropped_line = line
+            dropped_start = line_start
+            dropped_kind = kind
+            if kind in newline_types:
+                value = found.group()
+                newlines = value.count("\n")
+                if newlines:
+                    line += newlines
+                    line_start = pos + value.rindex("\n") + 1
+        else:
+            token = new(Token, found.group())
+            token.type = kind
+            token.start_pos = pos
+            token.line = line
+            token.column = pos - line_start + 1
+            if kind in newline_types:
+                newlines = token.count("\n")
+                if newlines:
+                    line += newlines
+                    line_start = pos + token.rindex("\n") + 1
+            token.end_line = line
+            token.end_column = stop - line_start + 1
+            token.end_pos = stop
+            if record is not None:
+                record.append(token)
         step = steps[state].get(kind)
         while step.__class__ is not int:
             if step is None:
+                if token is None:
+                    token = make_token(text, dropped_kind, dropped_at, stop, dropped_line,
+                                       dropped_start, newline_types)
                 raise _unexpected(token, steps, state_stack)
             size, goal, callback, unit = step  # type: ignore[misc]
             if unit:
@@ -326,6 +354,9 @@ def run(text: str, parser: Parser, record: list | None = None) -> Any:
         push_value(token)
         state = step
         pos = stop
+    if token is None and dropped_kind is not None:  # the last token was a dropped one
+        token = make_token(text, dropped_kind, dropped_at, dropped_stop, dropped_line,
+                           dropped_start, newline_types)
     if token is None:
         end = Token("$END", "", 0, 1, 1)
     else:  # Lark's: the last token's position
@@ -459,9 +490,13 @@ def _filter(include: list[tuple[int, bool, int]], append_none: int, size: int,
         kept = [i for i, _, _ in include]
         if kept == list(range(size)):  # every child, as it is: the values list itself
             return builder
+        if not kept:  # `_NL+`: nothing
+            return (lambda children: []) if builder is None else lambda children: builder([])
         if builder is None:
             return lambda children: [children[i] for i in kept]
         return lambda children: builder([children[i] for i in kept])
+    if not append_none and all(expand and not add for _, expand, add in include):
+        return _spliced([i for i, _, _ in include], builder)
 
     def filtered(children: list) -> Any:
         out: list = []
@@ -479,6 +514,36 @@ def _filter(include: list[tuple[int, bool, int]], append_none: int, size: int,
             out += [None] * append_none
         return out if builder is None else builder(out)
     return filtered
+
+
+def _spliced(indices: list[int], builder: Callback | None) -> Callback:
+    """`filtered` for children that are all inlined (lists): spliced one after the other, the
+    first one's list reused (left recursion: `__start_star_1`, `("," _expr)*`)."""
+    if len(indices) == 1:
+        pass_on = itemgetter(indices[0])
+        return pass_on if builder is None else lambda children: builder(children[indices[0]])
+    first, rest = indices[0], indices[1:]
+    if len(indices) == 2:
+        second = indices[1]
+
+        def spliced_two(children: list) -> Any:
+            out = children[first]
+            if out:
+                out += children[second]
+            else:
+                out = children[second]
+            return out if builder is None else builder(out)
+        return spliced_two
+
+    def spliced(children: list) -> Any:
+        out = children[first]
+        for i in rest:
+            if out:
+                out += children[i]
+            else:
+                out = children[i]
+        return out if builder is None else builder(out)
+    return spliced
 
 
 def _lark_driver() -> dict[str, type]:

@@ -280,14 +280,19 @@ class Lexer:
         m = self._matcher(self._root, text[pos]) (text, pos)
         if m is None:
             return UnexpectedText(pos, line, pos - line_start + 1, allowed, stack)
-        kind = m.lastgroup
-        value = m.group()
-        end_line, end_start = line, line_start
-        if kind in self.newline_types:
-            count = value.count("\n")
-            if count:
-                end_line += count
-                end_start = pos + value.rindex("\n") + 1
-        token = Token(kind, value, pos, line, pos - line_start + 1, end_line,
-                      pos + len(value) - end_start + 1, pos + len(value))
-        return UnexpectedTerminal(token, allowed, stack)
+        return UnexpectedTerminal(make_token(text, m.lastgroup, pos, m.end(), line, line_start,
+                                             self.newline_types), allowed, stack)
+
+
+def make_token(text: str, kind: str, pos: int, stop: int, line: int, line_start: int,
+               newline_types: frozenset[str]) -> Token:
+    """The token of terminal `kind` over text[pos:stop], on line `line` that starts at offset
+    `line_start`, its end counted as Lark counts it."""
+    value = text[pos:stop]
+    end_line, end_start = line, line_start
+    if kind in newline_types:
+        count = value.count("\n")
+        if count:
+            end_line += count
+            end_start = pos + value.rindex("\n") + 1
+    return Token(kind, value, pos, line, pos - line_start + 1, end_line, stop - end_start + 1, stop)

@@ -647,15 +647,18 @@ class _ToAst:
     # expressions
     def number(self, children):
         token = children[0]
-        if len(children) == 1:
-            return _Number(str(token), None, _token_span(self.file, token))
+        if len(children) == 1:  # (the span made here: the most frequent node of all)
+            return _Number(str(token), None, make_span(
+                self.file, token.start_pos, token.end_pos, token.line, token.column,
+                token.end_line, token.end_column))
         unit_token = children[1]
         unit = str(unit_token).lower()
         return _Number(str(token), _UNITS.get(unit, unit), _tokens(self.file, token, unit_token))
 
     def name(self, children):
         token = children[0]
-        return _Name(str(token), _token_span(self.file, token))
+        return _Name(str(token), make_span(self.file, token.start_pos, token.end_pos, token.line,
+                                           token.column, token.end_line, token.end_column))
 
     def neg(self, children):
         operand = children[-1]
