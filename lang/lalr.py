@@ -340,6 +340,10 @@ def run(text: str, parser: Parser, record: list | None = None) -> Any:
                 if top is None:
                     top = chains[below, goal, kind] = unit_chain(steps, below, goal, kind)
                 state_stack[-1] = top
+            elif size == 1:  # (the most frequent: a value, a statement): in place
+                state_stack[-1] = steps[state_stack[-2]][goal]  # type: ignore[assignment]
+                values = [value_stack[-1]]
+                value_stack[-1] = values if callback is None else callback(values)
             else:
                 if size:
                     values = value_stack[-size:]
