@@ -212,7 +212,7 @@ def _write(path: str, tables: Tables) -> None:
 class Parser:
     """Compiled steps with callbacks bound to one builder, and the lexer, for `run`."""
 
-    __slots__ = ("steps", "start_state", "end_state", "lexer", "chains", "dropped")
+    __slots__ = ("steps", "rows", "start_state", "end_state", "lexer", "chains", "dropped")
 
     def __init__(self, tables: Tables, bind: Callable[[str], Callback], lexer: Lexer):
         callbacks = [spec_callback(spec, bind) for spec in tables.rules]
@@ -224,10 +224,19 @@ class Parser:
         self.start_state = tables.start_state
         self.end_state = tables.end_state
         self.lexer = lexer
+        #: `steps` as a list when the states are 0..n-1 (Lark's are): faster to index
+        self.rows: Any = as_list(self.steps)
         self.dropped = tables.dropped
         #: (state below, goal of a unit reduction, lookahead) -> the state after it and every
         #: unit reduction that follows it (only the top state changes), filled in by `run`
         self.chains: dict[tuple[Any, str, str], Any] = {}
+
+
+def as_list(by_state: dict) -> Any:
+    """`by_state` as a list indexed by state where its keys are 0..n-1, else itself."""
+    if set(by_state) != set(range(len(by_state))):
+        return by_state
+    return [by_state[i] for i in range(len(by_state))]
 
 
 def unit_chain(steps: Steps, below: Any, goal: str, lookahead: str) -> Any:
@@ -258,10 +267,10 @@ def spec_callback(spec: RuleSpec, bind: Callable[[str], Callback]) -> Callback |
 def run(text: str, parser: Parser, record: list | None = None) -> Any:
     """Lex and parse `text`: the start rule's value, or UnexpectedText / UnexpectedTerminal.
     `record`, if given, gets every token the parser is fed (the tests' view of the lexer)."""
-    steps = parser.steps
+    steps = parser.rows
     chains = parser.chains
     lexer = parser.lexer
-    dispatch = lexer.dispatch
+    dispatch = lexer.rows
     ignore = lexer.ignore
     newline_types = lexer.newline_types
     new = str.__new__

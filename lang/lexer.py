@@ -248,6 +248,10 @@ class Lexer:
         #: parser state -> first character -> the compiled alternation's `match`
         self.dispatch: dict[Any, dict[str, Match]] = {
             state: self._by_lexer[index] for state, index in spec.state_lexer.items()}
+        #: `dispatch` as a list indexed by state where the states are 0..n-1 (Lark's are)
+        self.rows: Any = self.dispatch
+        if set(self.dispatch) == set(range(len(self.dispatch))):
+            self.rows = [self.dispatch[i] for i in range(len(self.dispatch))]
         self._compiled: dict[tuple[str, ...], Match] = {}
         self._root = spec.lexers.index(spec.root)
         self.allowed = [frozenset(names) - spec.ignore or frozenset({"<END-OF-FILE>"})
