@@ -166,7 +166,8 @@ def lark_version() -> str:
 
 
 def load_tables(grammar: str, folder: str | None, build: Callable[[], Any]) -> Tables:
-    """The tables for `grammar`: from `folder`'s cache file when it is there and sound, else
+    """The tables for `grammar`: from `folder`'s cache file when it is there, intact (its
+    checksum) and of this key and shape, else
     built from `build()` (a Lark parser) and written there (atomically: a concurrent reader
     sees the old file or the new one). Any problem with the file costs a rebuild, never an
     error; `folder` None: no cache."""
@@ -175,10 +176,13 @@ def load_tables(grammar: str, folder: str | None, build: Callable[[], Any]) -> T
     if path is not None:
         try:
             with open(path, "rb") as file:
-                tables = pickle.load(file)
-            if _sound(tables, key):
-                return tables
-        except Exception:  # noqa: BLE001 - missing, truncated, foreign: rebuild it
+                content = file.read()
+            head, digest, payload = content.split(b"\n", 2)
+            if head == _MAGIC and digest == hashlib.sha256(payload).hexdigest().encode():
+                tables = pickle.loads(payload)
+                if _sound(tables, key):
+                    return tables
+        except Exception:  # noqa: BLE001 - missing, truncated, corrupt, foreign: rebuild it
             pass
     tables = build_tables(build(), key)
     if path is not None:
@@ -193,11 +197,17 @@ def _sound(tables: Any, key: str) -> bool:
             and all(isinstance(r, RuleSpec) for r in tables.rules))
 
 
+#: A cache file: this line, the SHA-256 of the rest (a flipped bit costs a rebuild, not a
+#: wrong table), then the pickled Tables.
+_MAGIC = b"robolang parser tables"
+
+
 def _write(path: str, tables: Tables) -> None:
     temporary = f"{path}.{os.getpid()}.tmp"
+    payload = pickle.dumps(tables, protocol=pickle.HIGHEST_PROTOCOL)
     try:
         with open(temporary, "wb") as file:
-            pickle.dump(tables, file, protocol=pickle.HIGHEST_PROTOCOL)
+            file.write(_MAGIC + b"\n" + hashlib.sha256(payload).hexdigest().encode() + b"\n" + payload)
         os.replace(temporary, path)
     except OSError:  # a read-only cache: rebuild next time
         try:
