@@ -295,7 +295,7 @@ def run(text: str, parser: Parser, record: list | None = None) -> Any:
     length = len(text)
     token = None
     dropped = parser.dropped if record is None else frozenset()
-    dropped_kind = None
+    dropped_kind: str | None = None
     dropped_at = dropped_stop = dropped_line = dropped_start = 0
     while pos < length:
         char = text[pos]
@@ -348,9 +348,9 @@ def run(text: str, parser: Parser, record: list | None = None) -> Any:
         step = steps[state].get(kind)
         while step.__class__ is not int:
             if step is None:
-                if token is None:
-                    token = make_token(text, dropped_kind, dropped_at, stop, dropped_line,
-                                       dropped_start, newline_types)
+                if token is None:  # (a dropped one: this one)
+                    token = make_token(text, kind, pos, stop, dropped_line, dropped_start,
+                                       newline_types)
                 raise _unexpected(token, steps, state_stack)
             size, goal, callback, unit = step  # type: ignore[misc]
             if unit:
