@@ -29,21 +29,40 @@ def fast_constructor(cls):
     """A positional constructor for a frozen, slotted dataclass `cls` (no defaults, no
     __post_init__).
 
-    The generated __init__ of a frozen dataclass calls object.__setattr__ once per field; this
-    sets the slots through their descriptors instead, about twice as fast, which matters for the
-    parser: it makes a Span and a node for every piece of a program. The result is an ordinary
-    instance of `cls`: same fields, equality, hash and repr.
+    The generated __init__ of a frozen dataclass calls object.__setattr__ once per field. Here
+    the fields are stored into a plain twin of `cls` (the same slots, in the same order, so the
+    same memory layout) and the object then becomes a `cls` (`__class__` assignment, which
+    Python allows between such layouts): a third of the time, which matters for the parser: it
+    makes a Span and a node for every piece of a program. Where the layouts differ (a base
+    class with slots of its own) the slots are set through their descriptors instead. Either
+    way the result is an ordinary instance of `cls`: same fields, equality, hash and repr.
     """
     if "__slots__" not in cls.__dict__:
         raise TypeError(f"{cls.__name__} needs @dataclass(slots=True)")
     names = [f.name for f in fields(cls)]
+    args = ", ".join(names)
+    if cls.__bases__ == (object,) and tuple(cls.__dict__["__slots__"]) == tuple(names):
+        twin = type(f"{cls.__name__}Draft", (), {"__slots__": tuple(names)})
+        namespace = {"twin": twin, "cls": cls}
+        stores = "".join(f"    o.{name} = {name}\n" for name in names)
+        code = f"def make({args}):\n    o = twin()\n{stores}    o.__class__ = cls\n    return o\n"
+        exec(code, namespace)  # noqa: S102 - built from the field names, as dataclasses does
+        make = namespace["make"]
+        try:
+            if type(make(*names)) is cls:
+                return _named(make, cls, names)
+        except TypeError:  # "object layout differs": the descriptors below
+            pass
     namespace = {"new": object.__new__, "cls": cls}
     for name in names:
         namespace["set_" + name] = cls.__dict__[name].__set__
     stores = "".join(f"    set_{name}(o, {name})\n" for name in names)
-    code = f"def make({', '.join(names)}):\n    o = new(cls)\n{stores}    return o\n"
+    code = f"def make({args}):\n    o = new(cls)\n{stores}    return o\n"
     exec(code, namespace)  # noqa: S102 - built from the field names, as dataclasses does
-    make = namespace["make"]
+    return _named(namespace["make"], cls, names)
+
+
+def _named(make, cls, names):
     make.__qualname__ = f"{cls.__qualname__}.make"
     make.__doc__ = f"{cls.__name__}({', '.join(names)}), without the frozen __init__."
     return make

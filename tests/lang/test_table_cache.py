@@ -154,3 +154,29 @@ def test_a_warm_parse_does_not_import_lark_and_a_broken_cache_is_rebuilt(tmp_pat
     broken = _run(CHECK, tmp_path)
     assert broken.returncode == 0 and broken.stderr == "", broken.stderr
     assert broken.stdout.split() == ["True"]
+
+
+def test_fast_constructors_make_real_instances_by_either_path():
+    """lang.source.fast_constructor: through a twin class (the slots in the same order) or,
+    for a class whose layout differs (a slotted base), through the slots' descriptors."""
+    import dataclasses
+
+    from lang import ast
+    from lang.source import Span, fast_constructor
+
+    @dataclasses.dataclass(frozen=True, slots=True)
+    class Base:
+        a: int
+
+    @dataclasses.dataclass(frozen=True, slots=True)
+    class Derived(Base):
+        b: str
+
+    for cls, values in ((Span, ("f", 1, 2, 3, 4, 5, 6)), (ast.Name, ("x", None)),
+                        (Derived, (1, "two"))):
+        made = fast_constructor(cls)(*values)
+        normal = cls(*values)
+        assert type(made) is cls and made == normal and hash(made) == hash(normal)
+        assert repr(made) == repr(normal) and dataclasses.astuple(made) == values
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(made, dataclasses.fields(cls)[0].name, 0)
