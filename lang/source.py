@@ -55,7 +55,7 @@ def fast_constructor(cls):
             pass
     namespace = {"new": object.__new__, "cls": cls}
     for name in names:
-        namespace["set_" + name] = cls.__dict__[name].__set__
+        namespace["set_" + name] = getattr(cls, name).__set__  # (a slot of cls or a base)
     stores = "".join(f"    set_{name}(o, {name})\n" for name in names)
     code = f"def make({args}):\n    o = new(cls)\n{stores}    return o\n"
     exec(code, namespace)  # noqa: S102 - built from the field names, as dataclasses does
