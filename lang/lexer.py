@@ -264,7 +264,8 @@ class Lexer:
 
     def _matcher(self, index: int, char: str) -> Match:
         names = self.spec.lexers[index]
-        if char < "\x80":
+        ascii = char < "\x80"
+        if ascii:
             first = self.spec.first
             names = tuple(n for n in names if first[n] is None or char in first[n])  # type: ignore[operator]
         match = self._compiled.get(names)
@@ -274,7 +275,8 @@ class Lexer:
             else:
                 match = _no_match
             self._compiled[names] = match
-        self._by_lexer[index][char] = match
+        if ascii:  # (not every other character: a long-lived process would keep them all)
+            self._by_lexer[index][char] = match
         return match
 
     def error(self, text: str, pos: int, line: int, line_start: int, stack: list) -> Exception:
