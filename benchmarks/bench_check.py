@@ -236,8 +236,10 @@ def phase_times(lines: int) -> None:
     imports = time.process_time() - start
     try:  # (this also runs in a checkout from before issue 17's collector setting, copied there)
         from runtime.cli.check_cmd import collect_young_only
-        collect_young_only()
+        collector = collect_young_only()  # a context manager: entered around the check below
     except ImportError:
+        import contextlib
+        collector = contextlib.nullcontext()
         print("(this tree's CLI keeps Python's default garbage collector)")
     spent = {label: 0.0 for _, _, label in PHASES}
     for module_name, name, label in PHASES:
@@ -254,7 +256,7 @@ def phase_times(lines: int) -> None:
             finally:
                 spent[_label] += time.process_time() - t
         setattr(owner, attr, functools.wraps(original)(timed))
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as tmp, collector:
         path = Path(tmp) / "gen.robot"
         path.write_text(generate(lines), encoding="utf-8")
         t = time.process_time()
