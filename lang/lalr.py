@@ -82,8 +82,21 @@ class Tables(NamedTuple):
 # --- tables from Lark, and their cache ---------------------------------------------------------
 
 
+class TablesUnavailable(ValueError):
+    """This Lark's parser cannot be read into Tables (its internals are not what `build_tables`
+    knows, or the grammar needs a lexer feature lang/lexer.py does not have)."""
+
+
 def build_tables(lark: Any, key: str) -> Tables:
-    """Read a Lark LALR parser (built with an embedded transformer) into Tables."""
+    """Read a Lark LALR parser (built with an embedded transformer) into Tables; raises
+    TablesUnavailable when it cannot."""
+    try:
+        return _build_tables(lark, key)
+    except (AttributeError, KeyError, TypeError, ValueError) as exc:
+        raise TablesUnavailable(f"Lark's tables cannot be read: {exc}") from exc
+
+
+def _build_tables(lark: Any, key: str) -> Tables:
     from lark.parsers.lalr_analysis import Shift
 
     parser = lark.parser.parser.parser

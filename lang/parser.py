@@ -22,7 +22,7 @@ from importlib import resources
 
 from . import ast
 from .diagnostics import Diagnostic, Label, error
-from .lalr import Parser, Tables, accepts, list_callbacks, load_tables, run
+from .lalr import Parser, Tables, TablesUnavailable, accepts, list_callbacks, load_tables, run
 from .lexer import Lexer, Token, UnexpectedTerminal, UnexpectedText
 from .source import SourceFile, Span, fast_constructor, make_span
 from .suggest import closest, did_you_mean
@@ -83,17 +83,23 @@ def _grammar() -> str:
 
 
 @functools.cache
-def _tables() -> Tables:
+def _tables() -> Tables | None:
     """The parse and lexer tables, loaded from the user's cache (built with Lark when the cache
-    file is missing, stale or unreadable); shared by the whole process, never changed."""
-    return load_tables(_grammar(), _cache_folder(), _lark)
+    file is missing, stale or unreadable); shared by the whole process, never changed. None
+    where this Lark's parser cannot be read into them: then Lark parses (`_lark_conf`)."""
+    try:
+        return load_tables(_grammar(), _cache_folder(), _lark)
+    except TablesUnavailable:
+        return None
 
 
 @functools.cache
 def _lexer() -> Lexer:
     """The lexer over `_tables()`; it compiles its scanners as characters are first met (the
     same for every parse: filling them in from two threads at once is harmless)."""
-    return Lexer(_tables().lexer)
+    tables = _tables()
+    assert tables is not None
+    return Lexer(tables.lexer)
 
 
 def _cache_folder() -> str | None:
@@ -130,18 +136,42 @@ def _table_cache(grammar: str) -> str | bool:
 
 
 @functools.lru_cache(maxsize=64)
-def _conf(file: str, plus: bool) -> Parser:
+def _conf(file: str, plus: bool) -> Parser | None:
     """The compiled parse steps with callbacks bound to an immutable `_ToAst(_Context(file,
-    plus))` (see lang/lalr.py), cached: the editor re-parses one file name over and over."""
+    plus))` (see lang/lalr.py), cached: the editor re-parses one file name over and over.
+    None without tables (`_tables`)."""
+    tables = _tables()
+    if tables is None:
+        return None
     builder = _ToAst(_Context(file, plus))
-    return Parser(_tables(), functools.partial(getattr, builder), _lexer())
+    return Parser(tables, functools.partial(getattr, builder), _lexer())
+
+
+@functools.lru_cache(maxsize=64)
+def _lark_conf(file: str, plus: bool) -> Any:
+    """`_conf` for Lark's own lexer and parser loop (lang.lalr.Conf), where our tables cannot
+    be had: the same parse, slower."""
+    from .lalr import Conf
+
+    lark = _lark()
+    builder = _ToAst(_Context(file, plus))
+
+    def rebind(method):
+        return getattr(builder, method.__name__) if method.__self__.__class__ is _ToAst else method
+
+    tables = lark.parser.parser.parser.parse_table
+    return Conf(tables, list_callbacks(lark.parser.parser.parser.callbacks, rebind), "start")
 
 
 def parse(source: SourceFile) -> tuple[ast.Module | None, list[Diagnostic]]:
     """Parse one file. Returns the module (None if there were syntax errors) and diagnostics.
 
     Safe to call from several threads at once: nothing shared is changed by a parse."""
-    return _parse_text(source, _conf(source.name, "+" in source.text))
+    plus = "+" in source.text
+    parser = _conf(source.name, plus)
+    if parser is None:
+        return _parse(_lark(), source, _lark_conf(source.name, plus))
+    return _parse_text(source, parser)
 
 
 def _parse_text(source: SourceFile, parser: Parser) -> tuple[ast.Module | None, list[Diagnostic]]:

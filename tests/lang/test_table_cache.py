@@ -180,3 +180,21 @@ def test_fast_constructors_make_real_instances_by_either_path():
         assert repr(made) == repr(normal) and dataclasses.astuple(made) == values
         with pytest.raises(dataclasses.FrozenInstanceError):
             setattr(made, dataclasses.fields(cls)[0].name, 0)
+
+
+def test_without_readable_tables_lark_parses_the_same(monkeypatch):
+    """A Lark whose internals lang/lalr.py cannot read: TablesUnavailable, no tables, and parse
+    falls back on Lark's own lexer and loop, with the same results."""
+    texts = (TEXT, (ROOT / "examples" / "palletize.robot").read_text(), "MOVEJ @\nREPEAT 2\n")
+    expected = [repr(parser.parse(SourceFile.from_text("t.robot", t))) for t in texts]
+
+    def unreadable(contextual_lexer):
+        raise ValueError("not this Lark")
+
+    monkeypatch.setattr(lalr, "lexer_spec", unreadable)
+    with pytest.raises(lalr.TablesUnavailable):
+        lalr.load_tables(GRAMMAR, None, parser._lark)
+    monkeypatch.setattr(parser, "_cache_folder", lambda: None)
+    assert parser._tables.__wrapped__() is None  # (the process's own stay cached)
+    monkeypatch.setattr(parser, "_conf", lambda file, plus: None)  # as without tables
+    assert [repr(parser.parse(SourceFile.from_text("t.robot", t))) for t in texts] == expected
