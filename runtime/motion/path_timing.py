@@ -140,21 +140,23 @@ def plan_path_timings(problems, refine: bool = True) -> list[PathTiming]:
     The stage constraints are row-wise, so all paths' rows are built in one go; the backward and
     forward passes, sequential along each path, run for many paths side by side (numpy over
     paths instead of Python over one path's stages; in chunks of at most `BATCH_ROWS` stages, so
-    memory stays bounded). For a program's many short MOVES and MOVECs this is several times
-    faster than timing them one by one.
+    memory stays bounded), and so do the checks of the input, the times and the search for
+    segments to refine (`_time_chunk`). A program has thousands of short MOVES and MOVECs: this
+    takes a few numpy steps per chunk where one path at a time took some hundred per path.
     """
-    prepared = [_prepare(problem) for problem in problems]
-    out = _time_prepared(prepared)
+    prepared = _prepare_many(problems)
+    out, lossy = _time_prepared(prepared, refine)
     for _ in range(REFINE_ROUNDS if refine else 0):
-        open_ = [k for k in range(len(out)) if not isinstance(prepared[k], PathTiming)]
-        split = dict(zip(open_, _lossy_segments_many([prepared[k] for k in open_], [out[k] for k in open_])))
-        todo = [k for k, segments in split.items() if segments.size]
+        todo = [k for k, segments in lossy.items() if segments.size]
         if not todo:
             break
         for k in todo:
-            prepared[k] = _refine(prepared[k], split[k])
-        for k, timing in zip(todo, _time_prepared([prepared[k] for k in todo])):
-            out[k] = timing
+            prepared[k] = _refine(prepared[k], lossy[k])
+        timings, again = _time_prepared([prepared[k] for k in todo], True)
+        lossy = {}
+        for j, k in enumerate(todo):
+            out[k] = timings[j]
+            lossy[k] = again[j]
     return out
 
 
@@ -188,55 +190,6 @@ def _lossy_segments(prepared, timing: PathTiming) -> np.ndarray:
     return np.flatnonzero(candidate & (loss > REFINE_LOSS * timing.duration))
 
 
-def _lossy_segments_many(prepared: list, timings: list[PathTiming]) -> list[np.ndarray]:
-    """`_lossy_segments` of many paths, in groups of about STAGE_ROWS grid points (bounded
-    temporaries), each group in one set of numpy steps."""
-    out: list[np.ndarray] = []
-    start = 0
-    while start < len(prepared):
-        end, size = start, 0
-        while end < len(prepared) and (end == start or size + timings[end].s_dot.size <= STAGE_ROWS):
-            size += timings[end].s_dot.size
-            end += 1
-        out += _lossy_group(prepared[start:end], timings[start:end])
-        start = end
-    return out
-
-
-def _lossy_group(prepared: list, timings: list[PathTiming]) -> list[np.ndarray]:
-    """`_lossy_segments` of a group of paths in one set of numpy steps over all their grid
-    points and segments (the same elementwise arithmetic, so the same segments)."""
-    if len({p[4].size for p in prepared}) > 1 or len(prepared) < 2:
-        return [_lossy_segments(p, t) for p, t in zip(prepared, timings)]
-    points = [t.s_dot.size for t in timings]  # K + 1 per path
-    segs = [t.s_ddot.size for t in timings]
-    a = np.concatenate([p[2] for p in prepared])
-    vmax = np.repeat(np.array([p[4] for p in prepared]), points, axis=0)
-    cap = np.repeat(np.array([p[6] for p in prepared]), points)
-    x = np.concatenate([t.s_dot for t in timings]) ** 2
-    with np.errstate(divide="ignore", over="ignore"):
-        ceiling = np.minimum(np.min(np.where(a != 0.0, (vmax / np.abs(a)) ** 2, np.inf), axis=1), cap * cap)
-    at_ceiling = x >= ceiling * (1.0 - 1e-6)
-    starts = np.concatenate(([0], np.cumsum(points)[:-1]))
-    left = np.concatenate([g + np.arange(k) for g, k in zip(starts.tolist(), segs)])  # grid point i of segment i
-    u = np.concatenate([t.s_ddot for t in timings])
-    inner = np.ones(u.size, dtype=bool)  # segment i has a next segment in its path
-    inner[np.cumsum(segs) - 1] = False
-    flips = np.zeros(u.size, dtype=bool)
-    flips[:-1] = (u[:-1] * u[1:] < 0.0) & inner[:-1]
-    turning = flips.copy()
-    turning[1:] |= flips[:-1]
-    candidate = (at_ceiling[left] != at_ceiling[left + 1]) | turning
-    fastest = np.sqrt(np.maximum(x[left], x[left + 1]))
-    times = np.concatenate([t.times for t in timings])
-    ds = np.concatenate([p[1] for p in prepared])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        loss = (times[left + 1] - times[left]) - ds / fastest
-    lossy = candidate & (loss > np.repeat(np.array([REFINE_LOSS * t.duration for t in timings]), segs))
-    bounds = np.concatenate(([0], np.cumsum(segs)))
-    return [np.flatnonzero(lossy[b0:b1]) for b0, b1 in zip(bounds[:-1].tolist(), bounds[1:].tolist())]
-
-
 def _refine(prepared, segments: np.ndarray):
     """`prepared` with each listed segment split into REFINE_SPLIT equal parts."""
     s, ds, a, b, vmax, amax, cap, ap = prepared
@@ -252,19 +205,20 @@ def _refine(prepared, segments: np.ndarray):
     return new_s, np.diff(new_s), new_a, new_b, vmax, amax, cap, ap
 
 
-def _time_prepared(prepared) -> list[PathTiming]:
-    """Time prepared paths (zero-length ones are already PathTimings), batched by shape.
+def _time_prepared(prepared: list, lossy: bool) -> tuple[list, dict[int, np.ndarray]]:
+    """Time prepared paths (zero-length ones are already PathTimings), batched by shape; with
+    `lossy`, also each timed path's segments to refine (`_lossy_segments`), by index.
 
     Within a shape the paths go longest first in chunks of at most `BATCH_ROWS` stages in all
     (a longer path is a chunk of its own): the stage rows of one chunk only are alive at a time,
     so peak memory follows the longest chunk, not the program's longest path times its path count.
     """
-    todo = [k for k, p in enumerate(prepared) if not isinstance(p, PathTiming)]
     out = list(prepared)
+    segments: dict[int, np.ndarray] = {}
     groups: dict[tuple, list[int]] = {}
-    for k in todo:  # paths with the same joint count and constraint set share arrays
-        _, ds, a, b, vmax, amax, cap, ap = prepared[k]
-        groups.setdefault((vmax.size, ap is None), []).append(k)
+    for k, p in enumerate(prepared):  # paths with the same joint count and constraint set share arrays
+        if not isinstance(p, PathTiming):
+            groups.setdefault((p[4].size, p[7] is None), []).append(k)
     for members in groups.values():
         members.sort(key=lambda k: -prepared[k][1].size)
         start = 0
@@ -275,21 +229,74 @@ def _time_prepared(prepared) -> list[PathTiming]:
                 end += 1
             chunk = members[start:end]
             start = end
-            if len(chunk) == 1:
+            if len(chunk) == 1:  # a long path alone: Python floats along its stages (`_passes`)
                 k = chunk[0]
                 out[k] = _finish(prepared[k], _passes(_stage_constraints(*prepared[k][1:])))
+                if lossy:
+                    segments[k] = _lossy_segments(prepared[k], out[k])
                 continue
-            stages = []
-            first = 0
-            while first < len(chunk):  # constraint rows built a cache-sized group of paths at a time
-                last, size = first, 0
-                while last < len(chunk) and (last == first or size + prepared[chunk[last]][1].size <= STAGE_ROWS):
-                    size += prepared[chunk[last]][1].size
-                    last += 1
-                stages += _stages_of_chunk([prepared[k] for k in chunk[first:last]])
-                first = last
-            for k, result in zip(chunk, _passes_batch(stages)):
-                out[k] = _finish(prepared[k], result)
+            timings, found = _time_chunk([prepared[k] for k in chunk], lossy)
+            for j, k in enumerate(chunk):
+                out[k] = timings[j]
+                if found is not None:
+                    segments[k] = found[j]
+    return out, segments
+
+
+_F64 = np.dtype(np.float64)
+
+
+def _usual(problem: PathTimingProblem) -> bool:
+    """Whether `_prepare_many` may check this problem with others: float64 arrays of the shapes
+    the docstring of PathTimingProblem gives, three or more grid points, float limits."""
+    s, v, am = problem.s, problem.max_velocity, problem.max_acceleration
+    if not (type(s) is np.ndarray and type(v) is np.ndarray and type(am) is np.ndarray
+            and s.ndim == 1 and s.size > 2 and v.ndim == 1 and am.shape == v.shape
+            and s.dtype is _F64 and v.dtype is _F64 and am.dtype is _F64
+            and isinstance(problem.max_path_speed, float)
+            and (problem.max_path_accel is None or isinstance(problem.max_path_accel, float))):
+        return False
+    shape = (s.size, v.size)
+    return all(type(m) is np.ndarray and m.shape == shape and m.dtype is _F64
+               for m in (problem.q, problem.dq_ds, problem.d2q_ds2))
+
+
+def _prepare_many(problems) -> list:
+    """`_prepare` of every problem. The usual ones (`_usual`) are checked together, a joint count
+    at a time: one set of numpy steps over their arrays concatenated (finite values, a strictly
+    increasing grid, positive limits), instead of some twenty small numpy calls each. Any other
+    problem, or one that fails a check, goes through `_prepare` itself, in order, so the first
+    bad problem raises what it raises alone (and zero-length paths are finished there)."""
+    out: list = [None] * len(problems)
+    groups: dict[int, list[int]] = {}
+    for k, p in enumerate(problems):
+        if _usual(p):
+            cap, ap = p.max_path_speed, p.max_path_accel
+            if 0.0 < cap < math.inf and (ap is None or 0.0 < ap < math.inf):
+                groups.setdefault(p.max_velocity.size, []).append(k)
+    for members in groups.values():
+        chosen = [problems[k] for k in members]
+        counts = np.array([p.s.size for p in chosen])
+        starts = np.cumsum(counts) - counts
+        s = np.concatenate([p.s for p in chosen])
+        good = np.isfinite(s)
+        for name in ("q", "dq_ds", "d2q_ds2"):
+            good &= np.isfinite(np.concatenate([getattr(p, name) for p in chosen])).all(axis=1)
+        ds = s[1:] - s[:-1]  # across a boundary between paths: not a step of either
+        rising = np.append(ds > 0.0, True)
+        rising[starts[1:] - 1] = True
+        ok = np.logical_and.reduceat(good & rising, starts)
+        for name in ("max_velocity", "max_acceleration"):
+            limits = np.array([getattr(p, name) for p in chosen])
+            ok &= (np.isfinite(limits) & (limits > 0.0)).all(axis=1)
+        for k, p, start, count, fine in zip(members, chosen, starts.tolist(), counts.tolist(), ok.tolist()):
+            if fine:
+                out[k] = (p.s, ds[start:start + count - 1], p.dq_ds, p.d2q_ds2, p.max_velocity,
+                          p.max_acceleration, float(p.max_path_speed),
+                          None if p.max_path_accel is None else float(p.max_path_accel))
+    for k, p in enumerate(problems):
+        if out[k] is None:
+            out[k] = _prepare(p)
     return out
 
 
@@ -371,33 +378,6 @@ def _stage_constraints(ds, a, b, vmax, amax, cap, ap) -> _Stages:
     K, n = ds.size, vmax.size
     return _stage_rows(ds, a[:-1], a[1:], b[:-1], b[1:], vmax, np.broadcast_to(amax, (K, n)), cap,
                        None if ap is None else np.full((K, 1), ap))
-
-
-def _stages_of_chunk(chunk: list) -> list[_Stages]:
-    """`_stage_constraints` of many prepared paths (same joint count and constraint set) in one
-    set of row-wise numpy steps over all their stages: the same values, row for row, without
-    the per-path overhead of some forty small numpy calls (a program has thousands of paths)."""
-    if len(chunk) == 1:
-        return [_stage_constraints(*chunk[0][1:])]
-    counts = [p[1].size for p in chunk]
-    ds = np.concatenate([p[1] for p in chunk])
-    a_lo = np.concatenate([p[2][:-1] for p in chunk])
-    a_hi = np.concatenate([p[2][1:] for p in chunk])
-    b_lo = np.concatenate([p[3][:-1] for p in chunk])
-    b_hi = np.concatenate([p[3][1:] for p in chunk])
-    vmax = np.repeat(np.array([p[4] for p in chunk]), counts, axis=0)
-    amax = np.repeat(np.array([p[5] for p in chunk]), counts, axis=0)
-    cap = np.repeat(np.array([p[6] for p in chunk]), counts)[:, None]
-    ap = None if chunk[0][7] is None else np.repeat(np.array([p[7] for p in chunk]), counts)[:, None]
-    rows = _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap)
-    out, start = [], 0
-    for k in counts:
-        end = start + k
-        out.append(_Stages(rows.ds[start:end], rows.xs[start:end], rows.xs_code[start:end], rows.code,
-                           rows.dyn_A[start:end], rows.dyn_B[start:end], rows.fw_G[start:end],
-                           rows.fw_H[start:end]))
-        start = end
-    return out
 
 
 def _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap) -> _Stages:
@@ -531,7 +511,7 @@ def _passes(st: _Stages):
     """Backward controllable sets, then the greedy forward pass, for one path.
 
     Sequential over stages: plain Python floats on lists are faster here than numpy ops on rows
-    of ~2n+1 entries. `_passes_batch` is the same arithmetic over many paths at once (the tests
+    of ~2n+1 entries. `_time_chunk` is the same arithmetic over many paths at once (the tests
     hold the two equal). Returns x (K+1,), u (K,), codes (K+1,).
     """
     ds, K = st.ds, st.ds.size
@@ -585,86 +565,152 @@ def _passes(st: _Stages):
     return x_arr, u, np.asarray(codes, dtype=int)
 
 
-def _passes_batch(stages: list[_Stages]) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """`_passes` for many paths side by side: stage i of every path in one numpy step.
+_NO_SEGMENTS = np.zeros(0, dtype=np.intp)
 
-    Paths are sorted longest first, so at stage i the paths still running are a leading slice
-    [:n_i] (no work on paths that have ended). The rows are packed stage-major without padding:
-    stage i of the running paths is the contiguous block [off[i], off[i] + n_i), so memory is the
-    paths' own stage count, whatever the spread of their lengths. A path's grid points beyond its
-    end are not stored; its last one keeps x = 0, the rest state its backward pass starts from.
+
+def _time_chunk(chunk: list, lossy: bool) -> tuple[list[PathTiming], list[np.ndarray] | None]:
+    """`_finish(p, _passes(_stage_constraints(...)))` for many prepared paths (one joint count and
+    constraint set, longest first) side by side, and with `lossy` each one's `_lossy_segments`:
+    the same arithmetic, elementwise and row-wise, so the same floats (the tests hold them equal).
+
+    Two layouts of the same rows: path-major (each path's grid points, or stages, in a run; what
+    the results are sliced from) and stage-major, packed without padding: stage i of the paths
+    longer than i is the contiguous block [off[i], off[i] + n_i), grid point i the block at
+    goff[i], so each step of the passes along the paths is one numpy step over all of them.
+    The constraint rows are built straight into the packed layout, STAGE_ROWS at a time.
     """
-    order = sorted(range(len(stages)), key=lambda p: -stages[p].ds.size)
-    ordered = [stages[p] for p in order]
-    P = len(ordered)
-    K = np.array([st.ds.size for st in ordered])
+    P = len(chunk)
+    n = chunk[0][4].size
+    K = np.array([p[1].size for p in chunk])  # stages of each path, non-increasing
+    S = int(K.sum())
     Kmax = int(K[0])
+    path = np.arange(P)
+    sstart = np.cumsum(K) - K  # path-major: stage i of path p is row sstart[p] + i
+    gstart = sstart + path  # grid point i of path p is row gstart[p] + i
+    sp = np.repeat(path, K)  # path of each stage row
+    si = np.arange(S) - sstart[sp]  # index of each stage in its path
+    lo = gstart[sp] + si  # grid row of each stage's first point
+    gp = np.repeat(path, K + 1)
+    gi = np.arange(S + P) - gstart[gp]
     running = np.searchsorted(-K, -np.arange(Kmax), side="left")  # running[i] = #paths with K > i
-    off = np.concatenate(([0], np.cumsum(running)))  # stage i of path p is row off[i] + p
-    # grid point i of path p (i <= K_p) is row goff[i] + p; gcount[i] = #paths with K >= i
-    gcount = np.concatenate(([P], running))
-    goff = np.concatenate(([0], np.cumsum(gcount)))
-    rows = np.concatenate([off[:k] + p for p, k in enumerate(K.tolist())])
-    grows = [goff[:k + 1] + p for p, k in enumerate(K.tolist())]
-    code = ordered[0].code
+    off = np.concatenate(([0], np.cumsum(running)))  # packed: stage i of path p is row off[i] + p
+    goff = np.concatenate(([0], np.cumsum(np.concatenate(([P], running)))))  # point i: goff[i] + p
+    packed_point = goff[gi] + gp  # path-major grid row -> packed grid row
+    source = np.empty(S, dtype=np.intp)  # packed stage row -> path-major stage row
+    source[off[si] + sp] = np.arange(S)
     inf = math.inf
-    # packed row r holds row source[r] of the paths' rows concatenated: a gather per field
-    # (several times faster than scattering the concatenation to `rows`; the same values)
-    source = np.empty(int(off[-1]), dtype=np.intp)
-    source[rows] = np.arange(rows.size)
 
-    def packed(field: str) -> np.ndarray:
-        return np.take(np.concatenate([getattr(st, field) for st in ordered]), source, axis=0)
+    ds = np.concatenate([p[1] for p in chunk])
+    a = np.concatenate([p[2] for p in chunk])
+    b = np.concatenate([p[3] for p in chunk])
+    vmax = np.array([p[4] for p in chunk])
+    amax = np.array([p[5] for p in chunk])
+    cap = np.array([p[6] for p in chunk])
+    ap = None if chunk[0][7] is None else np.array([p[7] for p in chunk])
 
-    A, B, G, H = packed("dyn_A"), packed("dyn_B"), packed("fw_G"), packed("fw_H")
-    xs, xs_code, ds = packed("xs"), packed("xs_code"), packed("ds")
+    blocks = []
+    for r0 in range(0, S, STAGE_ROWS):
+        rows = source[r0:r0 + STAGE_ROWS]
+        first, owner = lo[rows], sp[rows]
+        blocks.append(_stage_rows(ds[rows], a[first], a[first + 1], b[first], b[first + 1], vmax[owner],
+                                  amax[owner], cap[owner][:, None],
+                                  None if ap is None else ap[owner][:, None]))
+    code = blocks[0].code
+    A, B, G, H, xs, xs_code, dsp = (
+        getattr(blocks[0], f) if len(blocks) == 1 else np.concatenate([getattr(st, f) for st in blocks])
+        for f in ("dyn_A", "dyn_B", "fw_G", "fw_H", "xs", "xs_code", "ds"))
+    del blocks
 
-    G_rows = int(goff[-1])
-    hi = np.zeros(G_rows)
-    hi_code = np.zeros(G_rows, dtype=int)
-    dyn_code = np.zeros(int(off[-1]), dtype=int)
+    points = int(goff[-1])
+    hi = np.zeros(points)
+    hi_code = np.zeros(points, dtype=int)
+    dyn_code = np.zeros(S, dtype=int)
     h = np.zeros(P)
-    for i in range(Kmax - 1, -1, -1):
-        n = int(running[i])
-        r0, r1 = int(off[i]), int(off[i]) + n
-        cand = A[r0:r1] + B[r0:r1] * h[:n, None]
+    for i in range(Kmax - 1, -1, -1):  # backward: the largest controllable x at every grid point
+        m = int(running[i])
+        r0, r1 = int(off[i]), int(off[i]) + m
+        cand = A[r0:r1] + B[r0:r1] * h[:m, None]
         j = cand.argmin(axis=1)
         best = cand.min(axis=1)
         cj = code[j]
         dyn_code[r0:r1] = np.where(best != inf, cj, 0)
         tighter = best < xs[r0:r1]
         g0 = int(goff[i])
-        hi_code[g0:g0 + n] = np.where(tighter, cj, xs_code[r0:r1])
-        h[:n] = np.maximum(np.minimum(best, xs[r0:r1]), 0.0)  # = best where tighter, else xs
-        hi[g0:g0 + n] = h[:n]
+        hi_code[g0:g0 + m] = np.where(tighter, cj, xs_code[r0:r1])
+        h[:m] = np.maximum(np.minimum(best, xs[r0:r1]), 0.0)  # = best where tighter, else xs
+        hi[g0:g0 + m] = h[:m]
 
-    x = np.zeros(G_rows)
-    codes = np.zeros(G_rows, dtype=int)
+    x = np.zeros(points)
+    codes = np.zeros(points, dtype=int)
     xi = np.zeros(P)
-    for i in range(Kmax):
-        n = int(running[i])
-        r0, r1 = int(off[i]), int(off[i]) + n
-        g1 = int(goff[i + 1])  # grid point i + 1 of the running paths: rows [g1, g1 + n)
-        cand = G[r0:r1] - H[r0:r1] * xi[:n, None]
+    for i in range(Kmax):  # forward: from rest, the largest u that keeps x_{i+1} controllable
+        m = int(running[i])
+        r0, r1 = int(off[i]), int(off[i]) + m
+        g1 = int(goff[i + 1])  # grid point i + 1 of the running paths: rows [g1, g1 + m)
+        cand = G[r0:r1] - H[r0:r1] * xi[:m, None]
         j = cand.argmin(axis=1)
         u_static = cand.min(axis=1)
-        dsi2 = 2.0 * ds[r0:r1]
-        h = hi[g1:g1 + n]
-        step = xi[:n] + dsi2 * u_static
-        brake = h - xi[:n] <= dsi2 * u_static
+        dsi2 = 2.0 * dsp[r0:r1]
+        h = hi[g1:g1 + m]
+        step = xi[:m] + dsi2 * u_static
+        brake = h - xi[:m] <= dsi2 * u_static
         xn = np.where(brake, h, step)
-        codes[g1:g1 + n] = np.where(brake, hi_code[g1:g1 + n], code[j])
-        xi[:n] = np.minimum(np.maximum(xn, 0.0), h)  # h >= 0, so this is the clamp of `_passes`
-        x[g1:g1 + n] = xi[:n]
+        codes[g1:g1 + m] = np.where(brake, hi_code[g1:g1 + m], code[j])
+        xi[:m] = np.minimum(np.maximum(xn, 0.0), h)  # h >= 0, so this is the clamp of `_passes`
+        x[g1:g1 + m] = xi[:m]
 
-    out: list = [None] * P
-    for p, st in enumerate(ordered):
-        k = int(K[p])
-        xp = x[grows[p]]
-        xp[k] = 0.0
-        cp = codes[grows[p]]
-        cp[0] = cp[1]
-        cp[k] = dyn_code[off[k - 1] + p] if st.dyn_A[k - 1].min() < inf else cp[k - 1]
-        u = (xp[1:] - xp[:-1]) / (2.0 * st.ds)
-        out[order[p]] = (xp, u, cp)
-    return out
+    # Back to path-major, with `_passes`' fix-ups at both ends of every path.
+    last = gstart + K  # each path's last grid point
+    last_stage = off[K - 1] + path  # its last stage, packed
+    x = x[packed_point]
+    x[last] = 0.0
+    codes = codes[packed_point]
+    codes[gstart] = codes[gstart + 1]  # leaving rest: labelled by what limits the first segment
+    codes[last] = np.where(A[last_stage].min(axis=1) < inf, dyn_code[last_stage], codes[last - 1])
+    u = (x[lo + 1] - x[lo]) / (2.0 * ds)
+    sd = np.sqrt(x)
+    denom = sd[lo] + sd[lo + 1]
+    if (denom <= 0.0).any():  # the message of the first such path, as `_finish` words it
+        for p in range(P):
+            _finish(chunk[p], (x[gstart[p]:last[p] + 1], u[sstart[p]:sstart[p] + K[p]],
+                               codes[gstart[p]:last[p] + 1]))
+    dt = (2.0 * ds / denom)[source]  # packed
+    t = np.zeros(points)
+    for i in range(Kmax):  # the times as np.cumsum adds them, one stage of every path at a time
+        m = int(running[i])
+        g0, g1, r0 = int(goff[i]), int(goff[i + 1]), int(off[i])
+        np.add(t[g0:g0 + m], dt[r0:r0 + m], out=t[g1:g1 + m])
+    times = t[packed_point]
+
+    g_list, s_list, k_list = gstart.tolist(), sstart.tolist(), K.tolist()
+    timings = []
+    for p, prepared in enumerate(chunk):
+        g0, s0, k = g_list[p], s_list[p], k_list[p]
+        timings.append(PathTiming(prepared[0], sd[g0:g0 + k + 1], u[s0:s0 + k], times[g0:g0 + k + 1],
+                                  codes[g0:g0 + k + 1], n))
+    if not lossy:
+        return timings, None
+
+    # `_lossy_segments` of every path at once (see there)
+    x = sd ** 2
+    with np.errstate(divide="ignore", over="ignore"):
+        ceiling = np.minimum(np.min(np.where(a != 0.0, (vmax[gp] / np.abs(a)) ** 2, np.inf), axis=1),
+                             (cap * cap)[gp])
+    at_ceiling = x >= ceiling * (1.0 - 1e-6)
+    flips = np.zeros(S, dtype=bool)
+    flips[:-1] = u[:-1] * u[1:] < 0.0
+    flips[sstart + K - 1] = False  # a path's last segment has no next one
+    turning = flips.copy()
+    turning[1:] |= flips[:-1]
+    candidate = (at_ceiling[lo] != at_ceiling[lo + 1]) | turning
+    fastest = np.sqrt(np.maximum(x[lo], x[lo + 1]))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        loss = (times[lo + 1] - times[lo]) - ds / fastest
+    hit = np.flatnonzero(candidate & (loss > (REFINE_LOSS * times[last])[sp]))
+    found = [_NO_SEGMENTS] * P
+    if hit.size:
+        owners = sp[hit]
+        bounds = np.flatnonzero(np.diff(owners)) + 1
+        for group in np.split(hit, bounds):
+            found[int(sp[group[0]])] = si[group]
+    return timings, found
