@@ -371,83 +371,112 @@ class _Stages:
     dyn_B: np.ndarray
     fw_G: np.ndarray  # (K, m_up) forward pass: u <= G - H * x
     fw_H: np.ndarray
+    xv: np.ndarray  # (K,) the velocity ceiling alone at each stage's start (`_lossy_segments`)
+
+    @staticmethod
+    def empty(K: int, n: int, path_accel: bool) -> _Stages:
+        """Room for K stages' rows of n joints (and a path acceleration cap, if any)."""
+        m = 2 * n + path_accel
+        code = np.concatenate([-(np.arange(n) + 1)] * 2 + ([np.array([n + 1])] if path_accel else []))
+        return _Stages(np.empty(K), np.empty(K), np.empty(K, dtype=np.intp), code, np.empty((K, m)),
+                       np.empty((K, m)), np.empty((K, m)), np.empty((K, m)), np.empty(K))
 
 
 def _stage_constraints(ds, a, b, vmax, amax, cap, ap) -> _Stages:
     """The linear constraints of every stage of one path in (u, x) (see the module docstring)."""
     K, n = ds.size, vmax.size
-    return _stage_rows(ds, a[:-1], a[1:], b[:-1], b[1:], vmax, np.broadcast_to(amax, (K, n)), cap,
-                       None if ap is None else np.full((K, 1), ap))
+    return _stage_rows(ds, a[:-1], a[1:], b[:-1], b[1:], vmax, amax, cap,
+                       None if ap is None else np.full((K, 1), ap), _Stages.empty(K, n, ap is not None))
 
 
-def _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap) -> _Stages:
-    """The constraint rows of stages given row-wise: ds (K,), dq/ds and d²q/ds² at each stage's
-    start (`a_lo`, `b_lo`) and end (`a_hi`, `b_hi`), (K, n); the limits per row or shared:
-    vmax (n,) or (K, n), amax (K, n), cap a scalar or (K, 1), ap None or (K, 1)."""
+def _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap, out: _Stages, at: int = 0) -> _Stages:
+    """The constraint rows of stages given row-wise, written into `out` from row `at` on (and
+    `out` returned): ds (K,), dq/ds and d²q/ds² at each stage's start (`a_lo`, `b_lo`) and end
+    (`a_hi`, `b_hi`), (K, n); the limits per row or shared: vmax, amax (n,) or (K, n), cap a
+    scalar or (K, 1), ap None or (K, 1). In-place ufuncs (`where=` for the guarded divisions)
+    compute exactly the values of the plain expressions in the comments, with fewer passes."""
     K = ds.size
     n = a_lo.shape[1]
+    rows = slice(at, at + K)
+    out.ds[rows] = ds
     two_ds = 2.0 * ds[:, None]
+    inf = np.inf
 
     # Velocity ceiling at every stage's start point: x <= min(cap², (v_k / |dq_k/ds|)²).
+    xv_joint = np.full((K, n), inf)  # where(a_lo != 0, (vmax / |a_lo|) ** 2, inf)
     with np.errstate(divide="ignore", over="ignore"):
-        xv_joint = np.where(a_lo != 0.0, (vmax / np.abs(a_lo)) ** 2, np.inf)
-    kv = np.argmin(xv_joint, axis=1)
-    xv_j = xv_joint[np.arange(K), kv]
+        np.divide(vmax, np.abs(a_lo), out=xv_joint, where=a_lo != 0.0)
+        np.square(xv_joint, out=xv_joint)
+    kv = xv_joint.argmin(axis=1)
+    xv_j = _row_values(xv_joint, kv)
     cap2 = cap * cap
     if np.ndim(cap2):
         cap2 = cap2[:, 0]
-    xv = np.minimum(xv_j, cap2)
-    xv_code = np.where(xv_j < cap2, kv + 1, LIMIT_PATH_SPEED)
+    xs, xs_code = out.xs[rows], out.xs_code[rows]
+    np.minimum(xv_j, cap2, out=xs)
+    out.xv[rows] = xs
+    xs_code[:] = np.where(xv_j < cap2, kv + 1, LIMIT_PATH_SPEED)
 
-    # Constraint lines per stage i: -γ <= α u + β x <= γ, normalised to α >= 0.
-    alpha = [a_lo, a_hi + two_ds * b_hi]  # at s_i, and at s_{i+1} with x_{i+1} = x + 2Δu
-    beta = [b_lo, b_hi]
-    gamma = [amax] * 2
-    line_code = [-(np.arange(n) + 1)] * 2
+    # Constraint lines per stage i: -γ <= α u + β x <= γ, normalised to α >= 0. Columns: the
+    # joints at s_i, at s_{i+1} (with x_{i+1} = x + 2Δu: α = a_hi + 2Δ b_hi), the path cap.
+    m_up = out.dyn_A.shape[1]
+    al, be, ga = np.empty((K, m_up)), np.empty((K, m_up)), np.empty((K, m_up))
+    al[:, :n] = a_lo
+    np.multiply(two_ds, b_hi, out=al[:, n:2 * n])
+    np.add(a_hi, al[:, n:2 * n], out=al[:, n:2 * n])
+    be[:, :n], be[:, n:2 * n] = b_lo, b_hi
+    ga[:, :n] = ga[:, n:2 * n] = amax
     if ap is not None:
-        alpha.append(np.ones((K, 1)))
-        beta.append(np.zeros((K, 1)))
-        gamma.append(ap)
-        line_code.append(np.array([n + 1]))
-    al, be, ga = (np.concatenate(m, axis=1) for m in (alpha, beta, gamma))
-    code = np.concatenate(line_code)
+        al[:, 2 * n], be[:, 2 * n], ga[:, 2 * n] = 1.0, 0.0, ap[:, 0]
+    code = out.code
     sgn = np.where(al < 0.0, -1.0, 1.0)
-    al, be = al * sgn, be * sgn  # now al >= 0: upper row (al, be, ga), lower row (-al, -be, ga)
+    np.multiply(al, sgn, out=al)
+    np.multiply(be, sgn, out=be)  # now al >= 0: upper row (al, be, ga), lower row (-al, -be, ga)
 
     # Static x bound: every (lower j, upper l) pair gives c x <= d with
     # c = al_j be_l - al_l be_j,  d = ga_j al_l + ga_l al_j  (d >= 0 because (0, 0) is feasible).
-    pair_min, jl = _pair_bounds(al, be, ga, two_ds, xv)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        # Lines with α = 0 are plain x bounds: |β| x <= γ.
-        direct = np.where((al == 0.0) & (be != 0.0), ga / np.abs(be), np.inf)
-    m_up = al.shape[1]
-    j_idx, l_idx = np.divmod(jl, m_up)
-    # Label a pair by its lower row's constraint, or the upper's when the lower is x_{i+1} >= 0.
-    pair_code = np.where(j_idx == m_up, code[l_idx], code[np.minimum(j_idx, m_up - 1)])
-    kd = np.argmin(direct, axis=1)
-    direct_min = direct[np.arange(K), kd]
-    xs = xv
-    xs_code = xv_code
-    for cand, cc in ((pair_min, pair_code), (direct_min, code[kd])):
-        better = cand < xs
-        xs[better] = cand[better]
-        xs_code[better] = cc[better]
+    pair_min, jl = _pair_bounds(al, be, ga, two_ds, xs)
+    better = pair_min < xs
+    if better.any():
+        # Label a pair by its lower row's constraint, or the upper's when the lower is x_{i+1} >= 0.
+        j_idx, l_idx = np.divmod(jl[better], m_up)
+        xs[better] = pair_min[better]
+        xs_code[better] = np.where(j_idx == m_up, code[l_idx], code[np.minimum(j_idx, m_up - 1)])
+    flat = (al == 0.0) & (be != 0.0)
+    if flat.any():  # lines with α = 0 are plain x bounds: |β| x <= γ
+        direct = np.full((K, m_up), inf)
+        np.divide(ga, np.abs(be), out=direct, where=flat)
+        kd = direct.argmin(axis=1)
+        direct_min = _row_values(direct, kd)
+        better = direct_min < xs
+        if better.any():
+            xs[better] = direct_min[better]
+            xs_code[better] = code[kd[better]]
 
     # Dynamic part (x_{i+1} <= hi_{i+1}) against each lower row j:
-    # x <= (2Δ ga_j + hi al_j) / (al_j - 2Δ be_j)  when the denominator is positive.
+    # x <= (2Δ ga_j + hi al_j) / (al_j - 2Δ be_j)  when the denominator is positive:
+    # dyn_A = where(den > 0, 2Δ ga / den, inf), dyn_B = where(den > 0, al / den, 0).
+    # Forward pass: u <= (ga_l - be_l x) / al_l for every upper row with al_l > 0:
+    # fw_G = where(al > 0, ga / al, inf), fw_H = where(al > 0, be / al, 0).
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        den = al - two_ds * be
-        ok = den > 0.0
-        safe = np.where(ok, den, 1.0)
-        dyn_A = np.where(ok, two_ds * ga / safe, np.inf)
-        dyn_B = np.where(ok, al / safe, 0.0)
-        # Forward pass: u <= (ga_l - be_l x) / al_l for every upper row with al_l > 0.
-        up_ok = al > 0.0
-        safe_al = np.where(up_ok, al, 1.0)
-        fw_G = np.where(up_ok, ga / safe_al, np.inf)
-        fw_H = np.where(up_ok, be / safe_al, 0.0)
+        den = np.multiply(two_ds, be)
+        np.subtract(al, den, out=den)
+        off_den = ~(den > 0.0)
+        off_al = ~(al > 0.0)
+        for field, num, by, masked, fill in (("dyn_A", np.multiply(two_ds, ga), den, off_den, inf),
+                                              ("dyn_B", al, den, off_den, 0.0), ("fw_G", ga, al, off_al, inf),
+                                              ("fw_H", be, al, off_al, 0.0)):
+            target = getattr(out, field)[rows]
+            np.divide(num, by, out=target)
+            target[masked] = fill
+    return out
 
-    return _Stages(ds, xs, xs_code, code, dyn_A, dyn_B, fw_G, fw_H)
+
+def _row_values(table: np.ndarray, column: np.ndarray) -> np.ndarray:
+    """table[k, column[k]] for every row k: with `column` its argmin, the row minima (numpy's
+    min along a short last axis is several times slower than argmin and this gather)."""
+    rows, width = table.shape
+    return np.take(table, np.arange(0, rows * width, width) + column)
 
 
 # Stage rows per block of the pairwise bound: its (rows, m + 1, m) temporaries stay in cache.
@@ -469,8 +498,10 @@ def _pair_bounds(al, be, ga, two_ds, xv) -> tuple[np.ndarray, np.ndarray]:
     at 195), so the O(m²) pairs are computed for a few stages only; their rounding is within
     `PAIR_FLOOR_SLACK` of the floor, so no stage where a pair binds is left out."""
     K = al.shape[0]
+    floor = np.full(be.shape, np.inf)  # min over j of where(be != 0, ga / |be|, inf)
     with np.errstate(divide="ignore", over="ignore"):
-        floor = np.min(np.where(be != 0.0, ga / np.abs(be), np.inf), axis=1)
+        np.divide(ga, np.abs(be), out=floor, where=be != 0.0)
+    floor = _row_values(floor, floor.argmin(axis=1))
     rows = np.flatnonzero(floor * (1.0 - PAIR_FLOOR_SLACK) < xv)
     pair_min = np.full(K, np.inf)
     jl = np.zeros(K, dtype=np.intp)
@@ -577,7 +608,8 @@ def _time_chunk(chunk: list, lossy: bool) -> tuple[list[PathTiming], list[np.nda
     the results are sliced from) and stage-major, packed without padding: stage i of the paths
     longer than i is the contiguous block [off[i], off[i] + n_i), grid point i the block at
     goff[i], so each step of the passes along the paths is one numpy step over all of them.
-    The constraint rows are built straight into the packed layout, STAGE_ROWS at a time.
+    The constraint rows are built straight into the packed layout, STAGE_ROWS at a time; the
+    passes carry only what the next stage needs (the labels are picked after them, at once).
     """
     P = len(chunk)
     n = chunk[0][4].size
@@ -588,16 +620,19 @@ def _time_chunk(chunk: list, lossy: bool) -> tuple[list[PathTiming], list[np.nda
     sstart = np.cumsum(K) - K  # path-major: stage i of path p is row sstart[p] + i
     gstart = sstart + path  # grid point i of path p is row gstart[p] + i
     sp = np.repeat(path, K)  # path of each stage row
-    si = np.arange(S) - sstart[sp]  # index of each stage in its path
-    lo = gstart[sp] + si  # grid row of each stage's first point
+    si = np.arange(S) - np.take(sstart, sp)  # index of each stage in its path
+    lo = np.take(gstart, sp) + si  # grid row of each stage's first point
     gp = np.repeat(path, K + 1)
-    gi = np.arange(S + P) - gstart[gp]
     running = np.searchsorted(-K, -np.arange(Kmax), side="left")  # running[i] = #paths with K > i
     off = np.concatenate(([0], np.cumsum(running)))  # packed: stage i of path p is row off[i] + p
     goff = np.concatenate(([0], np.cumsum(np.concatenate(([P], running)))))  # point i: goff[i] + p
-    packed_point = goff[gi] + gp  # path-major grid row -> packed grid row
-    source = np.empty(S, dtype=np.intp)  # packed stage row -> path-major stage row
-    source[off[si] + sp] = np.arange(S)
+    packed_point = np.take(goff, np.arange(S + P) - np.take(gstart, gp)) + gp  # path-major grid row -> packed
+    dest = np.take(off, si) + sp  # path-major stage row -> packed
+    source = np.empty(S, dtype=np.intp)  # packed stage row -> path-major
+    source[dest] = np.arange(S)
+    stage_of_row = np.repeat(np.arange(Kmax), running)  # packed stage row -> its stage i
+    at_point = np.arange(S) + np.take(goff[:Kmax] - off[:Kmax], stage_of_row)  # packed row (i, p) -> point (i, p)
+    at_next = np.arange(S) + np.take(goff[1:Kmax + 1] - off[:Kmax], stage_of_row)  # -> point (i + 1, p)
     inf = math.inf
 
     ds = np.concatenate([p[1] for p in chunk])
@@ -607,80 +642,91 @@ def _time_chunk(chunk: list, lossy: bool) -> tuple[list[PathTiming], list[np.nda
     amax = np.array([p[5] for p in chunk])
     cap = np.array([p[6] for p in chunk])
     ap = None if chunk[0][7] is None else np.array([p[7] for p in chunk])
+    shared = bool((vmax == vmax[0]).all() and (amax == amax[0]).all())  # (the planner's case)
 
-    blocks = []
+    st = _Stages.empty(S, n, ap is not None)
     for r0 in range(0, S, STAGE_ROWS):
         rows = source[r0:r0 + STAGE_ROWS]
-        first, owner = lo[rows], sp[rows]
-        blocks.append(_stage_rows(ds[rows], a[first], a[first + 1], b[first], b[first + 1], vmax[owner],
-                                  amax[owner], cap[owner][:, None],
-                                  None if ap is None else ap[owner][:, None]))
-    code = blocks[0].code
-    A, B, G, H, xs, xs_code, dsp = (
-        getattr(blocks[0], f) if len(blocks) == 1 else np.concatenate([getattr(st, f) for st in blocks])
-        for f in ("dyn_A", "dyn_B", "fw_G", "fw_H", "xs", "xs_code", "ds"))
-    del blocks
+        first, owner = np.take(lo, rows), np.take(sp, rows)
+        after = first + 1
+        _stage_rows(np.take(ds, rows), np.take(a, first, axis=0), np.take(a, after, axis=0),
+                    np.take(b, first, axis=0), np.take(b, after, axis=0),
+                    vmax[0] if shared else np.take(vmax, owner, axis=0),
+                    amax[0] if shared else np.take(amax, owner, axis=0), np.take(cap, owner)[:, None],
+                    None if ap is None else np.take(ap, owner)[:, None], st, r0)
+    A, B, G, H, xs, code = st.dyn_A, st.dyn_B, st.fw_G, st.fw_H, st.xs, st.code
+    scratch = np.empty((P, A.shape[1]))
+    base = np.arange(0, scratch.size, A.shape[1])  # where each row of `scratch` starts, flat
+    flat = np.empty(P, dtype=np.intp)
+    bounds = [(int(m), int(r0), int(g0), int(g1)) for m, r0, g0, g1 in zip(running, off, goff, goff[1:])]
 
     points = int(goff[-1])
-    hi = np.zeros(points)
+    hi = np.zeros(points)  # at each path's last point: 0, the rest state the backward pass starts from
+    best = np.empty(S)
+    j_back = np.empty(S, dtype=np.intp)
+    for m, r0, g0, g1 in reversed(bounds):  # backward: the largest controllable x at every grid point
+        r1 = r0 + m
+        cand = scratch[:m]  # A + B * h
+        np.multiply(B[r0:r1], hi[g1:g1 + m, None], out=cand)
+        np.add(A[r0:r1], cand, out=cand)
+        j = cand.argmin(axis=1, out=j_back[r0:r1])
+        np.add(j, base[:m], out=flat[:m])
+        np.take(scratch, flat[:m], out=best[r0:r1])  # the row minima (`_row_values`)
+        h = hi[g0:g0 + m]
+        np.minimum(best[r0:r1], xs[r0:r1], out=h)  # = best where tighter, else xs
+        np.maximum(h, 0.0, out=h)
+    labels = np.take(code, j_back)
     hi_code = np.zeros(points, dtype=int)
-    dyn_code = np.zeros(S, dtype=int)
-    h = np.zeros(P)
-    for i in range(Kmax - 1, -1, -1):  # backward: the largest controllable x at every grid point
-        m = int(running[i])
-        r0, r1 = int(off[i]), int(off[i]) + m
-        cand = A[r0:r1] + B[r0:r1] * h[:m, None]
-        j = cand.argmin(axis=1)
-        best = cand.min(axis=1)
-        cj = code[j]
-        dyn_code[r0:r1] = np.where(best != inf, cj, 0)
-        tighter = best < xs[r0:r1]
-        g0 = int(goff[i])
-        hi_code[g0:g0 + m] = np.where(tighter, cj, xs_code[r0:r1])
-        h[:m] = np.maximum(np.minimum(best, xs[r0:r1]), 0.0)  # = best where tighter, else xs
-        hi[g0:g0 + m] = h[:m]
+    hi_code[at_point] = np.where(best < xs, labels, st.xs_code)
 
     x = np.zeros(points)
+    brake = np.empty(S, dtype=bool)
+    j_fore = np.empty(S, dtype=np.intp)
+    dsi2 = 2.0 * st.ds
+    u_room = np.empty(P)
+    gap = np.empty(P)
+    for m, r0, g0, g1 in bounds:  # forward: from rest, the largest u that keeps x_{i+1} controllable
+        r1 = r0 + m
+        xi, xn, h = x[g0:g0 + m], x[g1:g1 + m], hi[g1:g1 + m]
+        cand = scratch[:m]  # G - H * x_i
+        np.multiply(H[r0:r1], xi[:, None], out=cand)
+        np.subtract(G[r0:r1], cand, out=cand)
+        j = cand.argmin(axis=1, out=j_fore[r0:r1])
+        np.add(j, base[:m], out=flat[:m])
+        step = u_room[:m]
+        np.take(scratch, flat[:m], out=step)  # u_static, the row minima
+        np.multiply(dsi2[r0:r1], step, out=step)  # 2Δ u_static
+        np.subtract(h, xi, out=gap[:m])
+        np.less_equal(gap[:m], step, out=brake[r0:r1])  # the controllable set binds: brake (or follow it)
+        np.add(xi, step, out=xn)
+        np.copyto(xn, h, where=brake[r0:r1])
+        np.maximum(xn, 0.0, out=xn)
+        np.minimum(xn, h, out=xn)  # h >= 0, so this is the clamp of `_passes`
     codes = np.zeros(points, dtype=int)
-    xi = np.zeros(P)
-    for i in range(Kmax):  # forward: from rest, the largest u that keeps x_{i+1} controllable
-        m = int(running[i])
-        r0, r1 = int(off[i]), int(off[i]) + m
-        g1 = int(goff[i + 1])  # grid point i + 1 of the running paths: rows [g1, g1 + m)
-        cand = G[r0:r1] - H[r0:r1] * xi[:m, None]
-        j = cand.argmin(axis=1)
-        u_static = cand.min(axis=1)
-        dsi2 = 2.0 * dsp[r0:r1]
-        h = hi[g1:g1 + m]
-        step = xi[:m] + dsi2 * u_static
-        brake = h - xi[:m] <= dsi2 * u_static
-        xn = np.where(brake, h, step)
-        codes[g1:g1 + m] = np.where(brake, hi_code[g1:g1 + m], code[j])
-        xi[:m] = np.minimum(np.maximum(xn, 0.0), h)  # h >= 0, so this is the clamp of `_passes`
-        x[g1:g1 + m] = xi[:m]
+    codes[at_next] = np.where(brake, np.take(hi_code, at_next), np.take(code, j_fore))
 
     # Back to path-major, with `_passes`' fix-ups at both ends of every path.
     last = gstart + K  # each path's last grid point
-    last_stage = off[K - 1] + path  # its last stage, packed
-    x = x[packed_point]
+    last_stage = np.take(off, K - 1) + path  # its last stage, packed
+    x = np.take(x, packed_point)
     x[last] = 0.0
-    codes = codes[packed_point]
-    codes[gstart] = codes[gstart + 1]  # leaving rest: labelled by what limits the first segment
-    codes[last] = np.where(A[last_stage].min(axis=1) < inf, dyn_code[last_stage], codes[last - 1])
-    u = (x[lo + 1] - x[lo]) / (2.0 * ds)
+    codes = np.take(codes, packed_point)
+    codes[gstart] = np.take(codes, gstart + 1)  # leaving rest: labelled by what limits the first segment
+    ending = np.where(np.take(best, last_stage) != inf, np.take(labels, last_stage), 0)
+    codes[last] = np.where(np.take(A, last_stage, axis=0).min(axis=1) < inf, ending, np.take(codes, last - 1))
+    x_lo, x_hi = np.take(x, lo), np.take(x, lo + 1)
+    u = (x_hi - x_lo) / (2.0 * ds)
     sd = np.sqrt(x)
-    denom = sd[lo] + sd[lo + 1]
+    denom = np.take(sd, lo) + np.take(sd, lo + 1)
     if (denom <= 0.0).any():  # the message of the first such path, as `_finish` words it
         for p in range(P):
             _finish(chunk[p], (x[gstart[p]:last[p] + 1], u[sstart[p]:sstart[p] + K[p]],
                                codes[gstart[p]:last[p] + 1]))
-    dt = (2.0 * ds / denom)[source]  # packed
+    dt = np.take(2.0 * ds / denom, source)  # packed
     t = np.zeros(points)
-    for i in range(Kmax):  # the times as np.cumsum adds them, one stage of every path at a time
-        m = int(running[i])
-        g0, g1, r0 = int(goff[i]), int(goff[i + 1]), int(off[i])
+    for m, r0, g0, g1 in bounds:  # the times as np.cumsum adds them, one stage of every path at a time
         np.add(t[g0:g0 + m], dt[r0:r0 + m], out=t[g1:g1 + m])
-    times = t[packed_point]
+    times = np.take(t, packed_point)
 
     g_list, s_list, k_list = gstart.tolist(), sstart.tolist(), K.tolist()
     timings = []
@@ -691,26 +737,29 @@ def _time_chunk(chunk: list, lossy: bool) -> tuple[list[PathTiming], list[np.nda
     if not lossy:
         return timings, None
 
-    # `_lossy_segments` of every path at once (see there)
+    # `_lossy_segments` of every path at once (see there): the ceiling at a stage's first point
+    # is its velocity ceiling `xv`; at each path's last point it is worked out here.
     x = sd ** 2
+    ceiling = np.empty(S + P)
+    ceiling[lo] = np.take(st.xv, dest)
+    a_end = np.take(a, last, axis=0)
     with np.errstate(divide="ignore", over="ignore"):
-        ceiling = np.minimum(np.min(np.where(a != 0.0, (vmax[gp] / np.abs(a)) ** 2, np.inf), axis=1),
-                             (cap * cap)[gp])
+        ceiling[last] = np.minimum(np.min(np.where(a_end != 0.0, (vmax / np.abs(a_end)) ** 2, np.inf), axis=1),
+                                   cap * cap)
     at_ceiling = x >= ceiling * (1.0 - 1e-6)
     flips = np.zeros(S, dtype=bool)
     flips[:-1] = u[:-1] * u[1:] < 0.0
     flips[sstart + K - 1] = False  # a path's last segment has no next one
     turning = flips.copy()
     turning[1:] |= flips[:-1]
-    candidate = (at_ceiling[lo] != at_ceiling[lo + 1]) | turning
-    fastest = np.sqrt(np.maximum(x[lo], x[lo + 1]))
+    candidate = (np.take(at_ceiling, lo) != np.take(at_ceiling, lo + 1)) | turning
+    fastest = np.sqrt(np.maximum(np.take(x, lo), np.take(x, lo + 1)))
     with np.errstate(divide="ignore", invalid="ignore"):
-        loss = (times[lo + 1] - times[lo]) - ds / fastest
-    hit = np.flatnonzero(candidate & (loss > (REFINE_LOSS * times[last])[sp]))
+        loss = (np.take(times, lo + 1) - np.take(times, lo)) - ds / fastest
+    hit = np.flatnonzero(candidate & (loss > np.take(REFINE_LOSS * np.take(times, last), sp)))
     found = [_NO_SEGMENTS] * P
     if hit.size:
-        owners = sp[hit]
-        bounds = np.flatnonzero(np.diff(owners)) + 1
-        for group in np.split(hit, bounds):
-            found[int(sp[group[0]])] = si[group]
+        owners = np.take(sp, hit)
+        for group in np.split(hit, np.flatnonzero(np.diff(owners)) + 1):
+            found[int(sp[group[0]])] = np.take(si, group)
     return timings, found
