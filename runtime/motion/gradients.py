@@ -18,10 +18,17 @@ import numpy as np
 def path_derivatives(joints: Sequence[np.ndarray], grids: Sequence[np.ndarray]
                      ) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """dq/ds and d²q/ds² along each path (joints (K, n) on grid s (K,)): `np.gradient` twice,
-    second order; zeros for a path of two samples (a line needs no curvature)."""
-    curved = [k for k, s in enumerate(grids) if s.size > 2]
-    dq = [np.zeros_like(q) for q in joints]
-    d2q = [np.zeros_like(q) for q in joints]
+    second order; zeros for a path of two samples (a line needs no curvature). A group's paths
+    are stacked once: both differentiations run on the stack, and each path's results are views
+    of it (slices, not a numpy split)."""
+    dq: list[np.ndarray] = [None] * len(joints)  # type: ignore[list-item]
+    d2q: list[np.ndarray] = [None] * len(joints)  # type: ignore[list-item]
+    curved = []
+    for k, s in enumerate(grids):
+        if s.size > 2:
+            curved.append(k)
+        else:
+            dq[k], d2q[k] = np.zeros_like(joints[k]), np.zeros_like(joints[k])
     start = 0
     while start < len(curved):  # groups of about GROUP_SAMPLES: bounded temporaries
         end, size = start, 0
@@ -30,10 +37,13 @@ def path_derivatives(joints: Sequence[np.ndarray], grids: Sequence[np.ndarray]
             end += 1
         group = curved[start:end]
         start = end
-        first = gradients([joints[k] for k in group], [grids[k] for k in group])
-        second = gradients(first, [grids[k] for k in group])
-        for k, d1, d2 in zip(group, first, second):
-            dq[k], d2q[k] = d1, d2
+        counts = np.array([grids[k].size for k in group])
+        s = np.concatenate([grids[k] for k in group])
+        first = _stacked(np.concatenate([joints[k] for k in group]), s, counts)
+        second = _stacked(first, s, counts)
+        bounds = np.concatenate(([0], np.cumsum(counts))).tolist()
+        for k, b0, b1 in zip(group, bounds, bounds[1:]):
+            dq[k], d2q[k] = first[b0:b1], second[b0:b1]
     return dq, d2q
 
 
@@ -45,10 +55,14 @@ def gradients(values: Sequence[np.ndarray], grids: Sequence[np.ndarray]) -> list
     if not values:
         return []
     counts = np.array([s.size for s in grids])
+    out = _stacked(np.concatenate(values), np.concatenate(grids), counts)
+    return np.split(out, np.cumsum(counts)[:-1])
+
+
+def _stacked(f: np.ndarray, s: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """`gradients` of paths stacked: values f (sum K, n) on grids s (sum K,), K = counts."""
     if counts.min() < 3:
         raise ValueError("each path needs at least 3 samples for second-order differences")
-    f = np.concatenate(values)
-    s = np.concatenate(grids)
     starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
     ends = starts + counts - 1
     dx = np.diff(s)  # across a boundary between paths: unused
@@ -69,7 +83,7 @@ def gradients(values: Sequence[np.ndarray], grids: Sequence[np.ndarray]) -> list
             step = np.repeat(first_dx, counts)[rows][:, None]
             out[rows] = (f[rows + 1] - f[rows - 1]) / (2. * step)
         _edges(out, f, dx, starts, ends, uniform)
-    return np.split(out, starts[1:])
+    return out
 
 
 def _edges(out: np.ndarray, f: np.ndarray, dx: np.ndarray, starts: np.ndarray, ends: np.ndarray,

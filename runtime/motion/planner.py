@@ -29,7 +29,7 @@ from .gradients import path_derivatives
 from .motions import (ROTATION_LENGTH, Array, Hold, JointMotion, Motion, PathMotion, at_ticks,
                       fit_to_ticks)
 from .path_timing import PathTiming, PathTimingProblem, describe_limit, plan_path_timings
-from .profiles import JointMoveProblem, Synchronization, plan_joint_move
+from .profiles import JointMoveProblem, Synchronization, plan_joint_move, plan_joint_moves
 from .targets import Step
 
 LIMIT_MARGIN = 0.995  # plan to 99.5 % of every limit; samples between grid points stay inside
@@ -153,6 +153,22 @@ def joint_motion(robot: RobotModel, start: Sequence[float], end: Sequence[float]
     return JointMotion(plan_joint_move(problem))
 
 
+def _joint_motions(robot: RobotModel, steps: Sequence[Step], indices: list[int],
+                   options: PlanOptions) -> dict[int, JointMotion]:
+    """`joint_motion` of the MOVEJ and HOME steps at `indices`, all planned in one batch
+    (`profiles.plan_joint_moves`: the same moves, with numpy over the moves)."""
+    if not indices:
+        return {}
+    fractions = np.array([_speed_fraction(steps[i], steps[i].instruction.speed)  # type: ignore[attr-defined]
+                          for i in indices])
+    # v * fraction * LIMIT_MARGIN per joint, as `joint_motion` multiplies
+    vmax = np.array(robot.max_speeds) * fractions[:, None] * LIMIT_MARGIN
+    amax = np.array([a * LIMIT_MARGIN for a in robot.max_accels])
+    moves = plan_joint_moves([steps[i].start for i in indices], [steps[i].end for i in indices],
+                             vmax, amax, options.synchronization)
+    return {i: JointMotion(move) for i, move in zip(indices, moves)}
+
+
 @dataclass(frozen=True, eq=False)
 class _PathWork:
     """A MOVES/MOVEC path's timing problem, kept until all paths are timed together."""
@@ -165,10 +181,10 @@ class _PathWork:
     problem: PathTimingProblem
 
 
-def _path_scale(followed: FollowedPath, angle: float) -> float | None:
+def _path_scale(length: float, angle: float) -> float | None:
     """The path parameter's length scale, or None for a zero-length move (nothing to time);
-    `angle` is the path's turn, `followed.path.angle` (see `_path_angles`)."""
-    scale = max(followed.path.length, ROTATION_LENGTH * angle)
+    `length` and `angle` are the path's `length` and turn, `angle` (see `_path_angles`)."""
+    scale = max(length, ROTATION_LENGTH * angle)
     return None if scale < ZERO_PATH else scale
 
 
@@ -186,17 +202,15 @@ def _path_angles(paths: Sequence[FollowedPath]) -> list[float]:
     return angles
 
 
-def _path_work(robot: RobotModel, followed: FollowedPath, tool_speed: float, scale: float,
-               s: np.ndarray, dq: np.ndarray, d2q: np.ndarray) -> _PathWork:
-    """The path's timing problem, from its grid s and dq/ds, d²q/ds² along it."""
-    length = followed.path.length
-    joints = followed.joints
+def _path_work(followed: FollowedPath, length: float, tool_speed: float, scale: float,
+               s: np.ndarray, dq: np.ndarray, d2q: np.ndarray, max_velocity: np.ndarray,
+               max_acceleration: np.ndarray) -> _PathWork:
+    """The path's timing problem, from its grid s and dq/ds, d²q/ds² along it; `length` is
+    `followed.path.length`, the limits the robot's joint limits times LIMIT_MARGIN."""
     cap = tool_speed * scale / length if length > 0 else 1e6
-    problem = PathTimingProblem(
-        s=s, q=joints, dq_ds=dq, d2q_ds2=d2q,
-        max_velocity=np.array(robot.max_speeds) * LIMIT_MARGIN,
-        max_acceleration=np.array(robot.max_accels) * LIMIT_MARGIN,
-        max_path_speed=cap)
+    problem = PathTimingProblem(s=s, q=followed.joints, dq_ds=dq, d2q_ds2=d2q,
+                                max_velocity=max_velocity, max_acceleration=max_acceleration,
+                                max_path_speed=cap)
     return _PathWork(followed, scale, s, dq, d2q, problem)
 
 
@@ -216,54 +230,60 @@ def _requested_speed(step: Step, robot: RobotModel) -> float:
     return _speed_fraction(step, override) * robot.max_cartesian_speed
 
 
-def _time_paths(steps: Sequence[Step], robot: RobotModel, solver: Solver,
-                skip: frozenset[int] = frozenset()) -> dict[int, PathMotion | None]:
-    """Every MOVES/MOVEC path of the program timed in one batch (step index -> motion), but
-    those in `skip` (moves joined by blends, timed with their chain)."""
+@dataclass(frozen=True, eq=False)
+class _TimedPath:
+    """A timed MOVES/MOVEC path and what its segments and W033 need of it, found once however
+    many steps (loop passes) run it."""
+
+    motion: PathMotion
+    length: float  # m, `motion.path.length`
+    reached: float  # m/s, the tool tip's top linear speed along the path
+    code: int  # limit code where the path speed is highest (its first such grid point)
+    where: float  # percent of the path there (on the timing's, refined, grid): W033's label
+
+
+def _time_paths(steps: Sequence[Step], robot: RobotModel, solver: Solver, speeds: dict[int, float],
+                skip: frozenset[int] = frozenset()) -> dict[int, _TimedPath | None]:
+    """Every MOVES/MOVEC path of the program timed in one batch (step index -> timed path, None
+    for a zero-length move), but those in `skip` (moves joined by blends, timed with their
+    chain); `speeds` are the steps' requested tool speeds."""
     # A path checked once for many loop passes (runtime.motion.targets replays it) is timed once too.
     first: dict[tuple[int, float], int] = {}
-    same = {i: first.setdefault((id(step.path), _requested_speed(step, robot)), i)
-            for i, step in enumerate(steps)
-            if isinstance(step.instruction, (ir.MoveS, ir.MoveC)) and i not in skip}
+    same = {i: first.setdefault((id(steps[i].path), speed), i) for i, speed in speeds.items()
+            if i not in skip}
     firsts = list(set(same.values()))
-    angles = _path_angles([_path(steps[i]) for i in firsts])
-    scales = {i: _path_scale(_path(steps[i]), angle) for i, angle in zip(firsts, angles)}
+    followed = {i: _path(steps[i]) for i in firsts}
+    lengths = {i: followed[i].path.length for i in firsts}
+    angles = _path_angles([followed[i] for i in firsts])
+    scales = {i: _path_scale(lengths[i], angle) for i, angle in zip(firsts, angles)}
     timed = [(i, scale) for i, scale in scales.items() if scale is not None]
-    grids = [_path(steps[i]).u * scale for i, scale in timed]
-    dq, d2q = path_derivatives([_path(steps[i]).joints for i, _ in timed], grids)
-    work: dict[int, _PathWork | None] = {i: None for i in scales}
-    for k, (i, scale) in enumerate(timed):
-        work[i] = _path_work(robot, _path(steps[i]), _requested_speed(steps[i], robot), scale,
-                             grids[k], dq[k], d2q[k])
-    pending = [(i, w) for i, w in work.items() if w is not None]
-    timings = plan_path_timings([w.problem for _, w in pending])
-    motions: dict[int, PathMotion | None] = {i: None for i in work}
-    for (i, w), timing in zip(pending, timings):
-        motions[i] = _path_motion(w, timing, solver)
-    return {i: motions[j] for i, j in same.items()}
+    grids = [followed[i].u * scale for i, scale in timed]
+    dq, d2q = path_derivatives([followed[i].joints for i, _ in timed], grids)
+    vmax = np.array(robot.max_speeds) * LIMIT_MARGIN
+    amax = np.array(robot.max_accels) * LIMIT_MARGIN
+    work = [_path_work(followed[i], lengths[i], speeds[i], scale, grids[k], dq[k], d2q[k], vmax, amax)
+            for k, (i, scale) in enumerate(timed)]
+    timings = plan_path_timings([w.problem for w in work])
+    out: dict[int, _TimedPath | None] = {i: None for i in scales}
+    if timings:
+        # the top path speed of every timing and its first grid point, in a few numpy steps
+        sizes = np.array([t.s_dot.size for t in timings])
+        starts = np.cumsum(sizes) - sizes
+        s_dot = np.concatenate([t.s_dot for t in timings])
+        top = np.maximum.reduceat(s_dot, starts)
+        at_top = np.where(s_dot == np.repeat(top, sizes), np.arange(s_dot.size), s_dot.size)
+        peaks = (np.minimum.reduceat(at_top, starts) - starts).tolist()
+        for (i, scale), w, timing, top_speed, peak in zip(timed, work, timings, top.tolist(), peaks):
+            motion = _path_motion(w, timing, solver)
+            reached = top_speed * lengths[i] / scale
+            where = float(timing.s[peak] / scale * 100)
+            out[i] = _TimedPath(motion, lengths[i], reached, int(timing.limiting[peak]), where)
+    return {i: out[j] for i, j in same.items()}
 
 
 def _path(step: Step) -> FollowedPath:
     assert step.path is not None  # a checked MOVES/MOVEC has its path
     return step.path
-
-
-def _top_tool_speed(motion: PathMotion) -> float:
-    """The tool tip's highest linear speed along a timed path, m/s."""
-    return float(np.max(motion.timing.s_dot)) * motion.path.length / motion.scale if motion.scale > 0 else 0.0
-
-
-def _slowed(segment: Segment, motion: PathMotion, robot: RobotModel) -> Diagnostic | None:
-    """W033 when a joint velocity limit, not the request, capped the path's top speed."""
-    if segment.requested_speed is None or motion.path.length < ZERO_PATH:
-        return None  # no length: a pure reorientation has no tool speed to fall short of
-    reached = segment.reached_speed
-    if reached is None or reached >= SLOWED * segment.requested_speed:
-        return None
-    peak = int(np.argmax(motion.timing.s_dot))
-    code = int(motion.timing.limiting[peak])
-    where = float(motion.timing.s[peak] / motion.scale * 100)  # the timing's (refined) grid
-    return _w033(segment, code, where, robot)
 
 
 def _w033(segment: Segment, code: int, where: float, robot: RobotModel) -> Diagnostic | None:
@@ -309,7 +329,7 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
     gripper = robot.gripper.max_opening  # programs start with the gripper open
     tick = 0
     segments: list[Segment] = []
-    slowed_at: dict[Span, list[Diagnostic]] = {}  # span -> W033s: a line run many times is reported once
+    slowed_at: dict[Span, list] = {}  # span -> [its first W033, count]: a line run many times is reported once
     if not all(step.ok for step in steps):
         raise ValueError("a step failed its check; plan only checked programs")
     speeds = {i: _requested_speed(step, robot) for i, step in enumerate(steps)
@@ -320,7 +340,10 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
     members = {i: (chain, k) for chain in chained.chains for k, i in enumerate(chain.steps)}
     cuts = {id(chain): _chain_ticks(chain, period) for chain in chained.chains}
     blends: list[Blend] = []
-    paths = _time_paths(steps, robot, solver, skip=frozenset(members))
+    paths = _time_paths(steps, robot, solver, speeds, skip=frozenset(members))
+    joints = _joint_motions(robot, steps, [i for i, step in enumerate(steps) if i not in members
+                                           and isinstance(step.instruction, (ir.MoveJ, ir.Home))], options)
+    fitted: dict[int, tuple[Motion, int]] = {}  # id(path motion) -> on ticks, for each step that runs it
     for index, step in enumerate(steps):
         instruction = step.instruction
         if index in members:
@@ -330,7 +353,7 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
                                    period)
             slowed = _slowed_in_chain(made[0], chain, k, robot)
             if slowed is not None:
-                slowed_at.setdefault(slowed.primary.span, []).append(slowed)
+                _count_w033(slowed_at, slowed.primary.span, lambda: slowed)
             segments.extend(made)
             blends.extend(m.blend for m in made if m.blend is not None)
             tick = made[-1].end_tick
@@ -341,13 +364,16 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
         residual = 0.0
         grip_end = gripper
         motion: Motion | None = None
+        timed: _TimedPath | None = None
         if isinstance(instruction, (ir.MoveJ, ir.Home)):
-            fraction = _speed_fraction(step, instruction.speed)
-            motion = joint_motion(robot, step.start, step.end, fraction, options)
+            motion = joints[index]
         elif isinstance(instruction, (ir.MoveS, ir.MoveC)):
-            requested = _requested_speed(step, robot)
-            motion = paths[index]
-            residual = step.path.max_residual if motion is not None and step.path else 0.0
+            requested = speeds[index]
+            timed = paths[index]
+            if timed is not None:
+                motion = timed.motion
+                reached = timed.reached
+                residual = step.path.max_residual if step.path else 0.0
         elif isinstance(instruction, ir.Delay):
             motion = Hold(np.array(step.start), instruction.seconds)
         elif isinstance(instruction, ir.WaitInput):  # SetOutput takes no time
@@ -357,17 +383,21 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
             seconds = robot.gripper.close_time if instruction.close else robot.gripper.open_time
             motion = Hold(np.array(step.start), seconds)
         ticks = 0
-        base = motion
-        if motion is not None:
+        if timed is not None:
+            key = id(timed)
+            if key not in fitted:
+                fitted[key] = fit_to_ticks(timed.motion, period)
+            motion, ticks = fitted[key]
+        elif motion is not None:
             motion, ticks = fit_to_ticks(motion, period)
-        if isinstance(base, PathMotion):
-            reached = _top_tool_speed(base)
-        segment = Segment(index, instruction, tick, ticks, motion if ticks else None, gripper,
-                          grip_end, requested, reached, residual)
-        if isinstance(base, PathMotion):
-            slowed = _slowed(segment, base, robot)
-            if slowed is not None:
-                slowed_at.setdefault(slowed.primary.span, []).append(slowed)
+        segment = _segment(index, instruction, tick, ticks, motion if ticks else None, gripper,
+                           grip_end, requested, reached, residual)
+        if timed is not None and requested is not None and timed.length >= ZERO_PATH \
+                and reached is not None and reached < SLOWED * requested \
+                and 0 < timed.code <= robot.dof:  # W033: a joint velocity limit, not the request, capped it
+            assert isinstance(instruction, (ir.MoveS, ir.MoveC))
+            _count_w033(slowed_at, instruction.target.span,
+                        lambda: _w033(segment, timed.code, timed.where, robot))
         segments.append(segment)
         tick += ticks
         gripper = grip_end
@@ -375,6 +405,31 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
             return Plan(robot, tuple(segments), period, (_too_long(instruction, tick * period),))
     return Plan(robot, tuple(segments), period,
                 tuple(_once_per_line(slowed_at)) + chained.diagnostics, tuple(blends))
+
+
+def _segment(index: int, instruction: ir.Instruction, start_tick: int, ticks: int, motion: Motion | None,
+             gripper_start: float, gripper_end: float, requested_speed: float | None,
+             reached_speed: float | None, max_residual: float) -> Segment:
+    """`Segment(...)` of a segment that is no blend and ends at rest, without the frozen
+    dataclass's thirteen `object.__setattr__` calls (a plan has a segment per instruction run)."""
+    segment = object.__new__(Segment)
+    segment.__dict__.update(index=index, instruction=instruction, start_tick=start_tick, ticks=ticks,
+                            motion=motion, gripper_start=gripper_start, gripper_end=gripper_end,
+                            requested_speed=requested_speed, reached_speed=reached_speed,
+                            max_residual=max_residual, blend=None, ends_at_rest=True)
+    return segment
+
+
+def _count_w033(slowed_at: dict[Span, list], span: Span, make) -> None:
+    """One more execution of a line slowed by a joint velocity limit: its first W033 is built
+    (`make()`), the others are counted (`_once_per_line` words them as a note)."""
+    found = slowed_at.get(span)
+    if found is None:
+        diagnostic = make()
+        if diagnostic is not None:
+            slowed_at[span] = [diagnostic, 1]
+    else:
+        found[1] += 1
 
 
 def _slowed_in_chain(segment: Segment, chain: Chain, k: int, robot: RobotModel) -> Diagnostic | None:
@@ -454,12 +509,11 @@ def _too_long(instruction: ir.Instruction, seconds: float) -> Diagnostic:
         "check DELAY times, SPEED values (mm/s vs %) and REPEAT counts", (), instruction.origin.chain)
 
 
-def _once_per_line(by_span: dict[Span, list[Diagnostic]]) -> list[Diagnostic]:
+def _once_per_line(by_span: dict[Span, list]) -> list[Diagnostic]:
     out = []
-    for found in by_span.values():
-        first = found[0]
-        if len(found) > 1:
+    for first, count in by_span.values():
+        if count > 1:
             first = replace(first, notes=first.notes + (
-                f"slowed the same way in {len(found) - 1} more execution(s) of this line",))
+                f"slowed the same way in {count - 1} more execution(s) of this line",))
         out.append(first)
     return out

@@ -236,3 +236,62 @@ def plan_joint_move(problem: JointMoveProblem) -> JointMove:
         ta[k] = t_k
         vp[k] = math.copysign(d / (T - t_k), disp[k])  # exact-distance form of w
     return _move(start, goal, T, tuple(ta), tuple(vp), sync)
+
+
+def plan_joint_moves(starts, goals, max_velocity, max_acceleration,
+                     synchronization: Synchronization = "phase") -> list[JointMove]:
+    """`plan_joint_move` of many moves of one joint count at once: starts, goals and velocity
+    limits (N, n), acceleration limits (n,) or (N, n). The planner has thousands of MOVEJ; one
+    at a time, each pays Python's per-joint work and numpy nothing, here numpy does the joints of
+    all moves in one step. The operations are `plan_joint_move`'s, elementwise in IEEE double
+    (division, square root, max, min and copysign round alike in both), so the moves are the same
+    floats. A move the batch cannot vouch for (a value not finite, a limit not positive, a step
+    that would divide by zero) is planned by `plan_joint_move` itself, which words the problem."""
+    if synchronization not in ("phase", "time"):
+        raise ValueError(f"synchronization must be 'phase' or 'time', got {synchronization!r}")
+    start = np.array(starts, dtype=float, ndmin=2)
+    goal = np.array(goals, dtype=float, ndmin=2)
+    vmax = np.array(max_velocity, dtype=float, ndmin=2)
+    amax = np.broadcast_to(np.asarray(max_acceleration, dtype=float), vmax.shape)
+    count, n = start.shape
+    if count == 0 or len(starts) == 0:
+        return []
+    with np.errstate(all="ignore"):
+        disp = goal - start
+        good = (np.isfinite(start).all(axis=1) & np.isfinite(goal).all(axis=1) & np.isfinite(disp).all(axis=1)
+                & (np.isfinite(vmax) & (vmax > 0.0) & np.isfinite(amax) & (amax > 0.0)).all(axis=1))
+        dist = np.abs(disp)
+        if synchronization == "phase":
+            tv = (dist / vmax).max(axis=1)
+            ta2 = (dist / amax).max(axis=1)
+            triangle = tv * tv <= ta2
+            t_acc = np.where(triangle, np.sqrt(ta2), ta2 / tv)
+            T = np.where(triangle, 2.0 * t_acc, tv + t_acc)
+            moving = (T > 0.0) & (t_acc > 0.0) & np.isfinite(T)
+            cruise = (T - t_acc)[:, None]
+            good &= ~(moving & (cruise[:, 0] == 0.0))
+            accel = np.where(moving[:, None] & (dist > 0.0), t_acc[:, None], 0.0)
+            peak = np.where(moving[:, None], disp / cruise, 0.0)
+        else:
+            tv, ta2 = dist / vmax, dist / amax
+            T = np.where(dist <= 0.0, 0.0, np.where(tv * tv <= ta2, 2.0 * np.sqrt(ta2), tv + ta2 / tv)).max(axis=1)
+            moving = (T > 0.0) & np.isfinite(T)
+            Tc = T[:, None]
+            # cruise speed w solving d = w (T - w / a), the stable root, capped at the limit
+            w = np.minimum(2.0 * dist / (Tc + np.sqrt(np.maximum(Tc * Tc - 4.0 * (dist / amax), 0.0))), vmax)
+            t_k = w / amax
+            joint = (dist > 0.0) & (t_k > 0.0) & moving[:, None]
+            left = Tc - t_k
+            good &= ~(joint & (left == 0.0)).any(axis=1)
+            accel = np.where(joint, t_k, 0.0)
+            peak = np.where(joint, np.copysign(dist / left, disp), 0.0)
+    durations = np.where(moving, T, 0.0).tolist()
+    rows = zip(start.tolist(), goal.tolist(), durations, accel.tolist(), peak.tolist(), good.tolist())
+    out = []
+    for k, (s, g, duration, ta, vp, fine) in enumerate(rows):
+        if fine:
+            out.append(_move(tuple(s), tuple(g), duration, tuple(ta), tuple(vp), synchronization))
+        else:
+            out.append(plan_joint_move(JointMoveProblem(tuple(s), tuple(g), tuple(vmax[k].tolist()),
+                                                        tuple(amax[k].tolist()), synchronization)))
+    return out
