@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from itertools import repeat
+from itertools import chain, repeat
 from operator import sub, truediv
 from typing import Literal
 
@@ -285,13 +285,23 @@ def plan_joint_moves(starts, goals, max_velocity, max_acceleration,
             good &= ~(joint & (left == 0.0)).any(axis=1)
             accel = np.where(joint, t_k, 0.0)
             peak = np.where(joint, np.copysign(dist / left, disp), 0.0)
-    durations = np.where(moving, T, 0.0).tolist()
-    rows = zip(start.tolist(), goal.tolist(), durations, accel.tolist(), peak.tolist(), good.tolist())
+    # Tuples straight from columns (no row lists); given tuples of floats are kept, as
+    # `plan_joint_move` keeps them.
+    starts = starts if _float_tuples(starts, n) else list(zip(*start.T.tolist()))
+    goals = goals if _float_tuples(goals, n) else list(zip(*goal.T.tolist()))
+    rows = zip(starts, goals, np.where(moving, T, 0.0).tolist(), zip(*accel.T.tolist()),
+               zip(*peak.T.tolist()), good.tolist())
     out = []
     for k, (s, g, duration, ta, vp, fine) in enumerate(rows):
         if fine:
-            out.append(_move(tuple(s), tuple(g), duration, tuple(ta), tuple(vp), synchronization))
+            out.append(_move(s, g, duration, ta, vp, synchronization))
         else:
             out.append(plan_joint_move(JointMoveProblem(tuple(s), tuple(g), tuple(vmax[k].tolist()),
                                                         tuple(amax[k].tolist()), synchronization)))
     return out
+
+
+def _float_tuples(rows, n: int) -> bool:
+    """Whether `rows` is a list or tuple of tuples of n Python floats each."""
+    return (type(rows) in (list, tuple) and all(type(r) is tuple and len(r) == n for r in rows)
+            and _FLOAT.issuperset(map(type, chain.from_iterable(rows))))
