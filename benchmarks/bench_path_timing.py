@@ -1,6 +1,13 @@
 """Benchmark `runtime.motion.path_timing`: planning time, and durations against toppra if installed.
 
 Run:  python benchmarks/bench_path_timing.py [--moves N]
+      python benchmarks/bench_path_timing.py --plan [--lines N] [--repeats R]
+
+`--plan` (issue 17): the plan phase alone (`runtime.motion.planner.build_plan`) of the program
+of benchmarks/bench_check.py generate(lines), compiled and checked once beforehand: the best CPU
+time of R runs with `robolang check`'s collector setting (check_cmd.collect_young_only, entered),
+and in the best run the CPU time of its batched parts (the functions it calls that exist in this
+tree: it also runs copied into a checkout from before them, for the "before" figure).
 
 Part 2 (issue 9): random MOVES of the real arm as the planner times them (its grid, its
 refinement, its limits including the tool-speed cap), against TOPP-RA on a fine grid (4000
@@ -25,6 +32,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import math
+import os
 import random
 import sys
 from pathlib import Path
@@ -179,10 +187,79 @@ def real_moves_against_toppra(count: int) -> None:
           f"{np.median(values):.4f}, worst {values.max():.4f} (goal: <= 1.01)")
 
 
+def plan_phase(lines: int, repeats: int) -> None:
+    """CPU time of build_plan on generate(lines), best of `repeats`, and its parts (see the docstring)."""
+    import functools
+    import gc
+    import importlib
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from bench_check import generate
+
+    from kinematics import default_robot
+    from lang import ir
+    from lang.compiler import compile_source
+    from runtime.motion import planner
+    from runtime.motion.targets import resolve_motion
+
+    robot = default_robot()
+    text = generate(lines)
+    result = compile_source(text, "bench.robot", dof=robot.dof, max_tool_speed=robot.max_cartesian_speed)
+    assert result.program is not None and not result.has_errors
+    steps = resolve_motion(result.program, robot).steps
+    parts = (("runtime.motion.planner", "plan_path_timings", "path time scaling (path_timing)"),
+             ("runtime.motion.planner", "path_derivatives", "path derivatives (gradients)"),
+             ("runtime.motion.planner", "plan_joint_moves", "MOVEJ profiles, batched (profiles)"),
+             ("runtime.motion.planner", "joint_motion", "MOVEJ profiles, one by one (joint_motion)"),
+             ("runtime.motion.planner", "plan_chains", "fly-by zones (blend.plan_chains)"))
+    spent: dict[str, float] = {}
+    for module_name, name, label in parts:
+        module = importlib.import_module(module_name)
+        if not hasattr(module, name):
+            continue
+        original = getattr(module, name)
+
+        def timed(*a, _f=original, _label=label, **k):
+            t = time.process_time()
+            try:
+                return _f(*a, **k)
+            finally:
+                spent[_label] = spent.get(_label, 0.0) + time.process_time() - t
+        setattr(module, name, functools.wraps(original)(timed))
+    try:
+        from runtime.cli.check_cmd import collect_young_only
+    except ImportError:  # a tree from before issue 17's collector setting: the default collector
+        import contextlib
+        collect_young_only = contextlib.nullcontext  # type: ignore[assignment]
+    best, best_parts = math.inf, {}
+    with collect_young_only():
+        for _ in range(max(1, repeats)):
+            spent.clear()
+            gc.collect(0)
+            start = time.process_time()
+            plan = planner.build_plan(result.program, steps, robot)
+            seconds = time.process_time() - start
+            if seconds < best:
+                best, best_parts = seconds, dict(spent)
+    paths = sum(1 for s in plan.segments if isinstance(s.instruction, (ir.MoveS, ir.MoveC)))
+    print(f"plan phase of generate({lines:,}): {len(steps):,} steps, {paths:,} MOVES/MOVEC executed; "
+          f"CPU time, best of {repeats} (load {os.getloadavg()[0]:.2f}):")
+    print(f"  {'build_plan':44s} {best * 1000:7.1f} ms")
+    for label, seconds in best_parts.items():
+        print(f"    {label:42s} {seconds * 1000:7.1f} ms")
+    print(f"    {'rest of build_plan':42s} {(best - sum(best_parts.values())) * 1000:7.1f} ms")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--moves", type=int, default=60, help="random MOVES for part 2")
+    parser.add_argument("--plan", action="store_true", help="the plan phase of a generated program only")
+    parser.add_argument("--lines", type=int, default=10_000, help="with --plan: the program's lines")
+    parser.add_argument("--repeats", type=int, default=5, help="with --plan: runs, the best is shown")
     args = parser.parse_args()
+    if args.plan:
+        plan_phase(args.lines, args.repeats)
+        return
     rng = np.random.default_rng(20180204)
     have_toppra = importlib.util.find_spec("toppra") is not None
     if have_toppra:
