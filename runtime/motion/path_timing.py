@@ -268,13 +268,24 @@ def _prepare_many(problems) -> list:
     problem, or one that fails a check, goes through `_prepare` itself, in order, so the first
     bad problem raises what it raises alone (and zero-length paths are finished there)."""
     out: list = [None] * len(problems)
+    if not problems:
+        return out
     groups: dict[int, list[int]] = {}
     for k, p in enumerate(problems):
         if _usual(p):
             cap, ap = p.max_path_speed, p.max_path_accel
             if 0.0 < cap < math.inf and (ap is None or 0.0 < ap < math.inf):
                 groups.setdefault(p.max_velocity.size, []).append(k)
-    for members in groups.values():
+    batches = []
+    for members in groups.values():  # bounded temporaries: at most about BATCH_ROWS grid points at once
+        start, size = 0, 0
+        for end, k in enumerate(members):
+            if end > start and size + problems[k].s.size > BATCH_ROWS:
+                batches.append(members[start:end])
+                start, size = end, 0
+            size += problems[k].s.size
+        batches.append(members[start:])
+    for members in batches:
         chosen = [problems[k] for k in members]
         counts = np.array([p.s.size for p in chosen])
         starts = np.cumsum(counts) - counts
