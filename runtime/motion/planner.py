@@ -265,20 +265,25 @@ def _time_paths(steps: Sequence[Step], robot: RobotModel, solver: Solver, speeds
             for k, (i, scale) in enumerate(timed)]
     timings = plan_path_timings([w.problem for w in work])
     out: dict[int, _TimedPath | None] = {i: None for i in scales}
-    if timings:
-        # the top path speed of every timing and its first grid point, in a few numpy steps
-        sizes = np.array([t.s_dot.size for t in timings])
+    for first_k in range(0, len(timings), TOP_SPEED_GROUP):
+        # the top path speed of a group of timings and its first grid point, in a few numpy steps
+        group = range(first_k, min(first_k + TOP_SPEED_GROUP, len(timings)))
+        sizes = np.array([timings[k].s_dot.size for k in group])
         starts = np.cumsum(sizes) - sizes
-        s_dot = np.concatenate([t.s_dot for t in timings])
+        s_dot = np.concatenate([timings[k].s_dot for k in group])
         top = np.maximum.reduceat(s_dot, starts)
         at_top = np.where(s_dot == np.repeat(top, sizes), np.arange(s_dot.size), s_dot.size)
         peaks = (np.minimum.reduceat(at_top, starts) - starts).tolist()
-        for (i, scale), w, timing, top_speed, peak in zip(timed, work, timings, top.tolist(), peaks):
+        for k, top_speed, peak in zip(group, top.tolist(), peaks):
+            (i, scale), w, timing = timed[k], work[k], timings[k]
             motion = _path_motion(w, timing, solver)
             reached = top_speed * lengths[i] / scale
             where = float(timing.s[peak] / scale * 100)
             out[i] = _TimedPath(motion, lengths[i], reached, int(timing.limiting[peak]), where)
     return {i: out[j] for i, j in same.items()}
+
+
+TOP_SPEED_GROUP = 256  # timings whose top speeds are found in one set of numpy steps
 
 
 def _path(step: Step) -> FollowedPath:

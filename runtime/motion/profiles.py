@@ -249,6 +249,11 @@ def plan_joint_moves(starts, goals, max_velocity, max_acceleration,
     that would divide by zero) is planned by `plan_joint_move` itself, which words the problem."""
     if synchronization not in ("phase", "time"):
         raise ValueError(f"synchronization must be 'phase' or 'time', got {synchronization!r}")
+    if len(starts) > MOVES_AT_ONCE:  # bounded temporaries, however long the program
+        acceleration = np.asarray(max_acceleration, dtype=float)
+        return [move for k in range(0, len(starts), MOVES_AT_ONCE) for move in plan_joint_moves(
+            starts[k:k + MOVES_AT_ONCE], goals[k:k + MOVES_AT_ONCE], max_velocity[k:k + MOVES_AT_ONCE],
+            acceleration if acceleration.ndim < 2 else acceleration[k:k + MOVES_AT_ONCE], synchronization)]
     start = np.array(starts, dtype=float, ndmin=2)
     goal = np.array(goals, dtype=float, ndmin=2)
     vmax = np.array(max_velocity, dtype=float, ndmin=2)
@@ -299,6 +304,9 @@ def plan_joint_moves(starts, goals, max_velocity, max_acceleration,
             out.append(plan_joint_move(JointMoveProblem(tuple(s), tuple(g), tuple(vmax[k].tolist()),
                                                         tuple(amax[k].tolist()), synchronization)))
     return out
+
+
+MOVES_AT_ONCE = 4096  # joint moves planned in one set of numpy steps
 
 
 def _float_tuples(rows, n: int) -> bool:

@@ -49,6 +49,21 @@ def test_batched_joint_moves_are_plan_joint_move_bit_for_bit(moves, sync):
         assert repr(move) == repr(alone)  # repr: every float exactly, signed zeros included
 
 
+def test_joint_moves_in_bounded_groups_are_the_same(monkeypatch):
+    import runtime.motion.profiles as profiles
+
+    rng = np.random.default_rng(3)
+    starts = [tuple(rng.uniform(-2, 2, 5).tolist()) for _ in range(11)]
+    goals = [tuple(rng.uniform(-2, 2, 5).tolist()) for _ in range(11)]
+    vmax, amax = rng.uniform(0.1, 1.0, (11, 5)), rng.uniform(1.0, 3.0, (11, 5))
+    whole = plan_joint_moves(starts, goals, vmax, amax, "time")
+    monkeypatch.setattr(profiles, "MOVES_AT_ONCE", 4)
+    assert [repr(m) for m in plan_joint_moves(starts, goals, vmax, amax, "time")] == [repr(m) for m in whole]
+    alone = [plan_joint_move(JointMoveProblem(s, g, tuple(v), tuple(a), "time"))
+             for s, g, v, a in zip(starts, goals, vmax.tolist(), amax.tolist())]
+    assert [repr(m) for m in alone] == [repr(m) for m in whole]
+
+
 def test_batched_joint_moves_take_arrays_and_ints_as_the_scalar_form_does():
     starts = np.array([[0, 0, 0, 0, 0], [0.1, 0.2, -0.3, 0.0, 1.0]])
     goals = [(1, 0, 0, 0, 0), (0.1, 0.2, -0.3, 0.0, 1.0)]  # the second does not move
@@ -145,12 +160,15 @@ def _program(seed: int) -> str:
     return "\n".join(out) + "\n"
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_per_path_facts_are_each_steps_own(seed):
+@pytest.mark.parametrize("seed, group", [(0, 256), (1, 3), (2, 1)])
+def test_per_path_facts_are_each_steps_own(seed, group, monkeypatch):
     """Every MOVEJ/HOME segment moves as `joint_motion` plans it alone; every MOVES/MOVEC segment
     reached the top speed of its own timing; W033 is raised for exactly the lines whose top speed
     a joint velocity limit capped, with the count of their slowed executions and the first one's
-    place on the path, as the per-step test wrote them."""
+    place on the path, as the per-step test wrote them (top speeds found in groups of `group`)."""
+    import runtime.motion.planner as planner
+
+    monkeypatch.setattr(planner, "TOP_SPEED_GROUP", group)
     checked = check_source(_program(seed), "t.robot", ROBOT)
     assert checked.plan is not None, checked.render()
     slowed: dict = {}
