@@ -395,8 +395,8 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
             motion, ticks = fitted[key]
         elif motion is not None:
             motion, ticks = fit_to_ticks(motion, period)
-        segment = _segment(index, instruction, tick, ticks, motion if ticks else None, gripper,
-                           grip_end, requested, reached, residual)
+        segment = Segment(index, instruction, tick, ticks, motion if ticks else None, gripper,
+                          grip_end, requested, reached, residual)
         if timed is not None and requested is not None and timed.length >= ZERO_PATH \
                 and reached is not None and reached < SLOWED * requested \
                 and 0 < timed.code <= robot.dof:  # W033: a joint velocity limit, not the request, capped it
@@ -410,19 +410,6 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
             return Plan(robot, tuple(segments), period, (_too_long(instruction, tick * period),))
     return Plan(robot, tuple(segments), period,
                 tuple(_once_per_line(slowed_at)) + chained.diagnostics, tuple(blends))
-
-
-def _segment(index: int, instruction: ir.Instruction, start_tick: int, ticks: int, motion: Motion | None,
-             gripper_start: float, gripper_end: float, requested_speed: float | None,
-             reached_speed: float | None, max_residual: float) -> Segment:
-    """`Segment(...)` of a segment that is no blend and ends at rest, without the frozen
-    dataclass's thirteen `object.__setattr__` calls (a plan has a segment per instruction run)."""
-    segment = object.__new__(Segment)
-    segment.__dict__.update(index=index, instruction=instruction, start_tick=start_tick, ticks=ticks,
-                            motion=motion, gripper_start=gripper_start, gripper_end=gripper_end,
-                            requested_speed=requested_speed, reached_speed=reached_speed,
-                            max_residual=max_residual, blend=None, ends_at_rest=True)
-    return segment
 
 
 def _count_w033(slowed_at: dict[Span, list], span: Span, make) -> None:
