@@ -169,6 +169,27 @@ def _joint_motions(robot: RobotModel, steps: Sequence[Step], indices: list[int],
     return {i: JointMotion(move) for i, move in zip(indices, moves)}
 
 
+class _JointMotionsAhead:
+    """The MOVEJ/HOME motions of `indices` (in program order), planned JOINT_GROUP at a time as
+    the plan reaches them (`take(i)`, in that order): a program cut off by E053 plans its moves
+    up to the cut, and at most one group more."""
+
+    def __init__(self, robot: RobotModel, steps: Sequence[Step], indices: list[int], options: PlanOptions):
+        self._robot, self._steps, self._indices, self._options = robot, steps, indices, options
+        self._next = 0
+        self._ready: dict[int, JointMotion] = {}
+
+    def take(self, index: int) -> JointMotion:
+        if index not in self._ready:
+            group = self._indices[self._next:self._next + JOINT_GROUP]
+            self._next += len(group)
+            self._ready = _joint_motions(self._robot, self._steps, group, self._options)
+        return self._ready.pop(index)
+
+
+JOINT_GROUP = 1024  # joint moves planned in one batch
+
+
 @dataclass(frozen=True, eq=False)
 class _PathWork:
     """A MOVES/MOVEC path's timing problem, kept until all paths are timed together."""
@@ -346,8 +367,8 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
     cuts = {id(chain): _chain_ticks(chain, period) for chain in chained.chains}
     blends: list[Blend] = []
     paths = _time_paths(steps, robot, solver, speeds, skip=frozenset(members))
-    joints = _joint_motions(robot, steps, [i for i, step in enumerate(steps) if i not in members
-                                           and isinstance(step.instruction, (ir.MoveJ, ir.Home))], options)
+    joints = _JointMotionsAhead(robot, steps, [i for i, step in enumerate(steps) if i not in members
+                                               and isinstance(step.instruction, (ir.MoveJ, ir.Home))], options)
     fitted: dict[int, tuple[Motion, int]] = {}  # id(path motion) -> on ticks, for each step that runs it
     for index, step in enumerate(steps):
         instruction = step.instruction
@@ -371,7 +392,7 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
         motion: Motion | None = None
         timed: _TimedPath | None = None
         if isinstance(instruction, (ir.MoveJ, ir.Home)):
-            motion = joints[index]
+            motion = joints.take(index)
         elif isinstance(instruction, (ir.MoveS, ir.MoveC)):
             requested = speeds[index]
             timed = paths[index]

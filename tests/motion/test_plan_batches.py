@@ -165,10 +165,12 @@ def test_per_path_facts_are_each_steps_own(seed, group, monkeypatch):
     """Every MOVEJ/HOME segment moves as `joint_motion` plans it alone; every MOVES/MOVEC segment
     reached the top speed of its own timing; W033 is raised for exactly the lines whose top speed
     a joint velocity limit capped, with the count of their slowed executions and the first one's
-    place on the path, as the per-step test wrote them (top speeds found in groups of `group`)."""
+    place on the path, as the per-step test wrote them (top speeds found and joint moves planned
+    in groups of `group`)."""
     import runtime.motion.planner as planner
 
     monkeypatch.setattr(planner, "TOP_SPEED_GROUP", group)
+    monkeypatch.setattr(planner, "JOINT_GROUP", group)
     checked = check_source(_program(seed), "t.robot", ROBOT)
     assert checked.plan is not None, checked.render()
     slowed: dict = {}
@@ -199,3 +201,22 @@ def test_per_path_facts_are_each_steps_own(seed, group, monkeypatch):
         assert w.primary.message == f"top speed at {where:.0f}% of the path"
         more = [int(m.group(1)) for n in w.notes if (m := re.search(r"in (\d+) more execution", n))]
         assert more == ([count - 1] if count > 1 else [])
+
+
+def test_a_program_cut_off_by_e053_plans_its_joint_moves_up_to_the_cut(monkeypatch):
+    """Past the 8-hour limit the plan stops (E053); the MOVEJ after the cut are not planned."""
+    import runtime.motion.planner as planner
+    import runtime.motion.profiles as profiles
+
+    planned: list[int] = []
+    original = profiles.plan_joint_moves
+
+    def counting(starts, *args):
+        planned.append(len(starts))
+        return original(starts, *args)
+    monkeypatch.setattr(planner, "plan_joint_moves", counting)
+    monkeypatch.setattr(planner, "JOINT_GROUP", 4)
+    text = "".join(f"MOVEJ {10 + k % 2 * 20}, 90, -90, -80, 0\nDELAY 3000 s\n" for k in range(40))
+    checked = check_source(text, "t.robot", ROBOT)
+    assert [d.code for d in checked.diagnostics if d.is_error] == ["E053"]
+    assert sum(planned) == 12  # the cut comes at the 10th move (10 x 3000 s > 8 h): three groups of 4
