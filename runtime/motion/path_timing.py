@@ -487,7 +487,8 @@ def _row_values(table: np.ndarray, column: np.ndarray) -> np.ndarray:
     """table[k, column[k]] for every row k: with `column` its argmin, the row minima (numpy's
     min along a short last axis is several times slower than argmin and this gather)."""
     rows, width = table.shape
-    return np.take(table, np.arange(0, rows * width, width) + column)
+    values: np.ndarray = np.take(table, np.arange(0, rows * width, width) + column)
+    return values
 
 
 # Stage rows per block of the pairwise bound: its (rows, m + 1, m) temporaries stay in cache.

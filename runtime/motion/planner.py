@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -153,14 +153,19 @@ def joint_motion(robot: RobotModel, start: Sequence[float], end: Sequence[float]
     return JointMotion(plan_joint_move(problem))
 
 
+def _joint_fraction(step: Step) -> float:
+    instruction = step.instruction
+    assert isinstance(instruction, (ir.MoveJ, ir.Home))
+    return _speed_fraction(step, instruction.speed)
+
+
 def _joint_motions(robot: RobotModel, steps: Sequence[Step], indices: list[int],
                    options: PlanOptions) -> dict[int, JointMotion]:
     """`joint_motion` of the MOVEJ and HOME steps at `indices`, all planned in one batch
     (`profiles.plan_joint_moves`: the same moves, with numpy over the moves)."""
     if not indices:
         return {}
-    fractions = np.array([_speed_fraction(steps[i], steps[i].instruction.speed)  # type: ignore[attr-defined]
-                          for i in indices])
+    fractions = np.array([_joint_fraction(steps[i]) for i in indices])
     # v * fraction * LIMIT_MARGIN per joint, as `joint_motion` multiplies
     vmax = np.array(robot.max_speeds) * fractions[:, None] * LIMIT_MARGIN
     amax = np.array([a * LIMIT_MARGIN for a in robot.max_accels])
@@ -355,7 +360,7 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
     gripper = robot.gripper.max_opening  # programs start with the gripper open
     tick = 0
     segments: list[Segment] = []
-    slowed_at: dict[Span, list] = {}  # span -> [its first W033, count]: a line run many times is reported once
+    slowed_at: dict[Span, list[Any]] = {}  # span -> [its first W033, count]: a line run many times is reported once
     if not all(step.ok for step in steps):
         raise ValueError("a step failed its check; plan only checked programs")
     speeds = {i: _requested_speed(step, robot) for i, step in enumerate(steps)
@@ -433,7 +438,8 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
                 tuple(_once_per_line(slowed_at)) + chained.diagnostics, tuple(blends))
 
 
-def _count_w033(slowed_at: dict[Span, list], span: Span, make) -> None:
+def _count_w033(slowed_at: dict[Span, list[Any]], span: Span,
+                make: Callable[[], Diagnostic | None]) -> None:
     """One more execution of a line slowed by a joint velocity limit: its first W033 is built
     (`make()`), the others are counted (`_once_per_line` words them as a note)."""
     found = slowed_at.get(span)
@@ -522,7 +528,7 @@ def _too_long(instruction: ir.Instruction, seconds: float) -> Diagnostic:
         "check DELAY times, SPEED values (mm/s vs %) and REPEAT counts", (), instruction.origin.chain)
 
 
-def _once_per_line(by_span: dict[Span, list]) -> list[Diagnostic]:
+def _once_per_line(by_span: dict[Span, list[Any]]) -> list[Diagnostic]:
     out = []
     for first, count in by_span.values():
         if count > 1:

@@ -32,9 +32,10 @@ import math
 from dataclasses import dataclass
 from itertools import chain, repeat
 from operator import sub, truediv
-from typing import Literal
+from typing import Literal, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 Synchronization = Literal["phase", "time"]
 
@@ -238,7 +239,8 @@ def plan_joint_move(problem: JointMoveProblem) -> JointMove:
     return _move(start, goal, T, tuple(ta), tuple(vp), sync)
 
 
-def plan_joint_moves(starts, goals, max_velocity, max_acceleration,
+def plan_joint_moves(starts: Sequence[Sequence[float]] | np.ndarray, goals: Sequence[Sequence[float]] | np.ndarray,
+                     max_velocity: Sequence[Sequence[float]] | np.ndarray, max_acceleration: ArrayLike,
                      synchronization: Synchronization = "phase") -> list[JointMove]:
     """`plan_joint_move` of many moves of one joint count at once: starts, goals and velocity
     limits (N, n), acceleration limits (n,) or (N, n). The planner has thousands of MOVEJ; one
@@ -309,7 +311,7 @@ def plan_joint_moves(starts, goals, max_velocity, max_acceleration,
 MOVES_AT_ONCE = 4096  # joint moves planned in one set of numpy steps
 
 
-def _float_tuples(rows, n: int) -> bool:
+def _float_tuples(rows: Sequence[Sequence[float]] | np.ndarray, n: int) -> bool:
     """Whether `rows` is a list or tuple of tuples of n Python floats each."""
     return (type(rows) in (list, tuple) and all(type(r) is tuple and len(r) == n for r in rows)
             and _FLOAT.issuperset(map(type, chain.from_iterable(rows))))
