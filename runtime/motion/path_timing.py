@@ -140,21 +140,23 @@ def plan_path_timings(problems, refine: bool = True) -> list[PathTiming]:
     The stage constraints are row-wise, so all paths' rows are built in one go; the backward and
     forward passes, sequential along each path, run for many paths side by side (numpy over
     paths instead of Python over one path's stages; in chunks of at most `BATCH_ROWS` stages, so
-    memory stays bounded). For a program's many short MOVES and MOVECs this is several times
-    faster than timing them one by one.
+    memory stays bounded), and so do the checks of the input, the times and the search for
+    segments to refine (`_time_chunk`). A program has thousands of short MOVES and MOVECs: this
+    takes a few numpy steps per chunk where one path at a time took some hundred per path.
     """
-    prepared = [_prepare(problem) for problem in problems]
-    out = _time_prepared(prepared)
+    prepared = _prepare_many(problems)
+    out, lossy = _time_prepared(prepared, refine)
     for _ in range(REFINE_ROUNDS if refine else 0):
-        open_ = [k for k in range(len(out)) if not isinstance(prepared[k], PathTiming)]
-        split = dict(zip(open_, _lossy_segments_many([prepared[k] for k in open_], [out[k] for k in open_])))
-        todo = [k for k, segments in split.items() if segments.size]
+        todo = [k for k, segments in lossy.items() if segments.size]
         if not todo:
             break
         for k in todo:
-            prepared[k] = _refine(prepared[k], split[k])
-        for k, timing in zip(todo, _time_prepared([prepared[k] for k in todo])):
-            out[k] = timing
+            prepared[k] = _refine(prepared[k], lossy[k])
+        timings, again = _time_prepared([prepared[k] for k in todo], True)
+        lossy = {}
+        for j, k in enumerate(todo):
+            out[k] = timings[j]
+            lossy[k] = again[j]
     return out
 
 
@@ -188,55 +190,6 @@ def _lossy_segments(prepared, timing: PathTiming) -> np.ndarray:
     return np.flatnonzero(candidate & (loss > REFINE_LOSS * timing.duration))
 
 
-def _lossy_segments_many(prepared: list, timings: list[PathTiming]) -> list[np.ndarray]:
-    """`_lossy_segments` of many paths, in groups of about STAGE_ROWS grid points (bounded
-    temporaries), each group in one set of numpy steps."""
-    out: list[np.ndarray] = []
-    start = 0
-    while start < len(prepared):
-        end, size = start, 0
-        while end < len(prepared) and (end == start or size + timings[end].s_dot.size <= STAGE_ROWS):
-            size += timings[end].s_dot.size
-            end += 1
-        out += _lossy_group(prepared[start:end], timings[start:end])
-        start = end
-    return out
-
-
-def _lossy_group(prepared: list, timings: list[PathTiming]) -> list[np.ndarray]:
-    """`_lossy_segments` of a group of paths in one set of numpy steps over all their grid
-    points and segments (the same elementwise arithmetic, so the same segments)."""
-    if len({p[4].size for p in prepared}) > 1 or len(prepared) < 2:
-        return [_lossy_segments(p, t) for p, t in zip(prepared, timings)]
-    points = [t.s_dot.size for t in timings]  # K + 1 per path
-    segs = [t.s_ddot.size for t in timings]
-    a = np.concatenate([p[2] for p in prepared])
-    vmax = np.repeat(np.array([p[4] for p in prepared]), points, axis=0)
-    cap = np.repeat(np.array([p[6] for p in prepared]), points)
-    x = np.concatenate([t.s_dot for t in timings]) ** 2
-    with np.errstate(divide="ignore", over="ignore"):
-        ceiling = np.minimum(np.min(np.where(a != 0.0, (vmax / np.abs(a)) ** 2, np.inf), axis=1), cap * cap)
-    at_ceiling = x >= ceiling * (1.0 - 1e-6)
-    starts = np.concatenate(([0], np.cumsum(points)[:-1]))
-    left = np.concatenate([g + np.arange(k) for g, k in zip(starts.tolist(), segs)])  # grid point i of segment i
-    u = np.concatenate([t.s_ddot for t in timings])
-    inner = np.ones(u.size, dtype=bool)  # segment i has a next segment in its path
-    inner[np.cumsum(segs) - 1] = False
-    flips = np.zeros(u.size, dtype=bool)
-    flips[:-1] = (u[:-1] * u[1:] < 0.0) & inner[:-1]
-    turning = flips.copy()
-    turning[1:] |= flips[:-1]
-    candidate = (at_ceiling[left] != at_ceiling[left + 1]) | turning
-    fastest = np.sqrt(np.maximum(x[left], x[left + 1]))
-    times = np.concatenate([t.times for t in timings])
-    ds = np.concatenate([p[1] for p in prepared])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        loss = (times[left + 1] - times[left]) - ds / fastest
-    lossy = candidate & (loss > np.repeat(np.array([REFINE_LOSS * t.duration for t in timings]), segs))
-    bounds = np.concatenate(([0], np.cumsum(segs)))
-    return [np.flatnonzero(lossy[b0:b1]) for b0, b1 in zip(bounds[:-1].tolist(), bounds[1:].tolist())]
-
-
 def _refine(prepared, segments: np.ndarray):
     """`prepared` with each listed segment split into REFINE_SPLIT equal parts."""
     s, ds, a, b, vmax, amax, cap, ap = prepared
@@ -252,19 +205,20 @@ def _refine(prepared, segments: np.ndarray):
     return new_s, np.diff(new_s), new_a, new_b, vmax, amax, cap, ap
 
 
-def _time_prepared(prepared) -> list[PathTiming]:
-    """Time prepared paths (zero-length ones are already PathTimings), batched by shape.
+def _time_prepared(prepared: list, lossy: bool) -> tuple[list, dict[int, np.ndarray]]:
+    """Time prepared paths (zero-length ones are already PathTimings), batched by shape; with
+    `lossy`, also each timed path's segments to refine (`_lossy_segments`), by index.
 
     Within a shape the paths go longest first in chunks of at most `BATCH_ROWS` stages in all
     (a longer path is a chunk of its own): the stage rows of one chunk only are alive at a time,
     so peak memory follows the longest chunk, not the program's longest path times its path count.
     """
-    todo = [k for k, p in enumerate(prepared) if not isinstance(p, PathTiming)]
     out = list(prepared)
+    segments: dict[int, np.ndarray] = {}
     groups: dict[tuple, list[int]] = {}
-    for k in todo:  # paths with the same joint count and constraint set share arrays
-        _, ds, a, b, vmax, amax, cap, ap = prepared[k]
-        groups.setdefault((vmax.size, ap is None), []).append(k)
+    for k, p in enumerate(prepared):  # paths with the same joint count and constraint set share arrays
+        if not isinstance(p, PathTiming):
+            groups.setdefault((p[4].size, p[7] is None), []).append(k)
     for members in groups.values():
         members.sort(key=lambda k: -prepared[k][1].size)
         start = 0
@@ -275,21 +229,85 @@ def _time_prepared(prepared) -> list[PathTiming]:
                 end += 1
             chunk = members[start:end]
             start = end
-            if len(chunk) == 1:
+            if len(chunk) == 1:  # a long path alone: Python floats along its stages (`_passes`)
                 k = chunk[0]
                 out[k] = _finish(prepared[k], _passes(_stage_constraints(*prepared[k][1:])))
+                if lossy:
+                    segments[k] = _lossy_segments(prepared[k], out[k])
                 continue
-            stages = []
-            first = 0
-            while first < len(chunk):  # constraint rows built a cache-sized group of paths at a time
-                last, size = first, 0
-                while last < len(chunk) and (last == first or size + prepared[chunk[last]][1].size <= STAGE_ROWS):
-                    size += prepared[chunk[last]][1].size
-                    last += 1
-                stages += _stages_of_chunk([prepared[k] for k in chunk[first:last]])
-                first = last
-            for k, result in zip(chunk, _passes_batch(stages)):
-                out[k] = _finish(prepared[k], result)
+            timings, found = _time_chunk([prepared[k] for k in chunk], lossy)
+            for j, k in enumerate(chunk):
+                out[k] = timings[j]
+                if found is not None:
+                    segments[k] = found[j]
+    return out, segments
+
+
+_F64 = np.dtype(np.float64)
+
+
+def _usual(problem: PathTimingProblem) -> bool:
+    """Whether `_prepare_many` may check this problem with others: float64 arrays of the shapes
+    the docstring of PathTimingProblem gives, three or more grid points, float limits."""
+    s, v, am = problem.s, problem.max_velocity, problem.max_acceleration
+    if not (type(s) is np.ndarray and type(v) is np.ndarray and type(am) is np.ndarray
+            and s.ndim == 1 and s.size > 2 and v.ndim == 1 and am.shape == v.shape
+            and s.dtype is _F64 and v.dtype is _F64 and am.dtype is _F64
+            and isinstance(problem.max_path_speed, float)
+            and (problem.max_path_accel is None or isinstance(problem.max_path_accel, float))):
+        return False
+    shape = (s.size, v.size)
+    return all(type(m) is np.ndarray and m.shape == shape and m.dtype is _F64
+               for m in (problem.q, problem.dq_ds, problem.d2q_ds2))
+
+
+def _prepare_many(problems) -> list:
+    """`_prepare` of every problem. The usual ones (`_usual`) are checked together, a joint count
+    at a time: one set of numpy steps over their arrays concatenated (finite values, a strictly
+    increasing grid, positive limits), instead of some twenty small numpy calls each. Any other
+    problem, or one that fails a check, goes through `_prepare` itself, in order, so the first
+    bad problem raises what it raises alone (and zero-length paths are finished there)."""
+    out: list = [None] * len(problems)
+    if not problems:
+        return out
+    groups: dict[int, list[int]] = {}
+    for k, p in enumerate(problems):
+        if _usual(p):
+            cap, ap = p.max_path_speed, p.max_path_accel
+            if 0.0 < cap < math.inf and (ap is None or 0.0 < ap < math.inf):
+                groups.setdefault(p.max_velocity.size, []).append(k)
+    batches = []
+    for members in groups.values():  # bounded temporaries: at most about BATCH_ROWS grid points at once
+        start, size = 0, 0
+        for end, k in enumerate(members):
+            if end > start and size + problems[k].s.size > BATCH_ROWS:
+                batches.append(members[start:end])
+                start, size = end, 0
+            size += problems[k].s.size
+        batches.append(members[start:])
+    for members in batches:
+        chosen = [problems[k] for k in members]
+        counts = np.array([p.s.size for p in chosen])
+        starts = np.cumsum(counts) - counts
+        s = np.concatenate([p.s for p in chosen])
+        good = np.isfinite(s)
+        for name in ("q", "dq_ds", "d2q_ds2"):
+            good &= np.isfinite(np.concatenate([getattr(p, name) for p in chosen])).all(axis=1)
+        ds = s[1:] - s[:-1]  # across a boundary between paths: not a step of either
+        rising = np.append(ds > 0.0, True)
+        rising[starts[1:] - 1] = True
+        ok = np.logical_and.reduceat(good & rising, starts)
+        for name in ("max_velocity", "max_acceleration"):
+            limits = np.array([getattr(p, name) for p in chosen])
+            ok &= (np.isfinite(limits) & (limits > 0.0)).all(axis=1)
+        for k, p, start, count, fine in zip(members, chosen, starts.tolist(), counts.tolist(), ok.tolist()):
+            if fine:
+                out[k] = (p.s, ds[start:start + count - 1], p.dq_ds, p.d2q_ds2, p.max_velocity,
+                          p.max_acceleration, float(p.max_path_speed),
+                          None if p.max_path_accel is None else float(p.max_path_accel))
+    for k, p in enumerate(problems):
+        if out[k] is None:
+            out[k] = _prepare(p)
     return out
 
 
@@ -364,110 +382,113 @@ class _Stages:
     dyn_B: np.ndarray
     fw_G: np.ndarray  # (K, m_up) forward pass: u <= G - H * x
     fw_H: np.ndarray
+    xv: np.ndarray  # (K,) the velocity ceiling alone at each stage's start (`_lossy_segments`)
+
+    @staticmethod
+    def empty(K: int, n: int, path_accel: bool) -> _Stages:
+        """Room for K stages' rows of n joints (and a path acceleration cap, if any)."""
+        m = 2 * n + path_accel
+        code = np.concatenate([-(np.arange(n) + 1)] * 2 + ([np.array([n + 1])] if path_accel else []))
+        return _Stages(np.empty(K), np.empty(K), np.empty(K, dtype=np.intp), code, np.empty((K, m)),
+                       np.empty((K, m)), np.empty((K, m)), np.empty((K, m)), np.empty(K))
 
 
 def _stage_constraints(ds, a, b, vmax, amax, cap, ap) -> _Stages:
     """The linear constraints of every stage of one path in (u, x) (see the module docstring)."""
     K, n = ds.size, vmax.size
-    return _stage_rows(ds, a[:-1], a[1:], b[:-1], b[1:], vmax, np.broadcast_to(amax, (K, n)), cap,
-                       None if ap is None else np.full((K, 1), ap))
+    return _stage_rows(ds, a[:-1], a[1:], b[:-1], b[1:], vmax, amax, cap,
+                       None if ap is None else np.full((K, 1), ap), _Stages.empty(K, n, ap is not None))
 
 
-def _stages_of_chunk(chunk: list) -> list[_Stages]:
-    """`_stage_constraints` of many prepared paths (same joint count and constraint set) in one
-    set of row-wise numpy steps over all their stages: the same values, row for row, without
-    the per-path overhead of some forty small numpy calls (a program has thousands of paths)."""
-    if len(chunk) == 1:
-        return [_stage_constraints(*chunk[0][1:])]
-    counts = [p[1].size for p in chunk]
-    ds = np.concatenate([p[1] for p in chunk])
-    a_lo = np.concatenate([p[2][:-1] for p in chunk])
-    a_hi = np.concatenate([p[2][1:] for p in chunk])
-    b_lo = np.concatenate([p[3][:-1] for p in chunk])
-    b_hi = np.concatenate([p[3][1:] for p in chunk])
-    vmax = np.repeat(np.array([p[4] for p in chunk]), counts, axis=0)
-    amax = np.repeat(np.array([p[5] for p in chunk]), counts, axis=0)
-    cap = np.repeat(np.array([p[6] for p in chunk]), counts)[:, None]
-    ap = None if chunk[0][7] is None else np.repeat(np.array([p[7] for p in chunk]), counts)[:, None]
-    rows = _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap)
-    out, start = [], 0
-    for k in counts:
-        end = start + k
-        out.append(_Stages(rows.ds[start:end], rows.xs[start:end], rows.xs_code[start:end], rows.code,
-                           rows.dyn_A[start:end], rows.dyn_B[start:end], rows.fw_G[start:end],
-                           rows.fw_H[start:end]))
-        start = end
-    return out
-
-
-def _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap) -> _Stages:
-    """The constraint rows of stages given row-wise: ds (K,), dq/ds and d²q/ds² at each stage's
-    start (`a_lo`, `b_lo`) and end (`a_hi`, `b_hi`), (K, n); the limits per row or shared:
-    vmax (n,) or (K, n), amax (K, n), cap a scalar or (K, 1), ap None or (K, 1)."""
+def _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap, out: _Stages, at: int = 0) -> _Stages:
+    """The constraint rows of stages given row-wise, written into `out` from row `at` on (and
+    `out` returned): ds (K,), dq/ds and d²q/ds² at each stage's start (`a_lo`, `b_lo`) and end
+    (`a_hi`, `b_hi`), (K, n); the limits per row or shared: vmax, amax (n,) or (K, n), cap a
+    scalar or (K, 1), ap None or (K, 1). In-place ufuncs (`where=` for the guarded divisions)
+    compute exactly the values of the plain expressions in the comments, with fewer passes."""
     K = ds.size
     n = a_lo.shape[1]
+    rows = slice(at, at + K)
+    out.ds[rows] = ds
     two_ds = 2.0 * ds[:, None]
+    inf = np.inf
 
     # Velocity ceiling at every stage's start point: x <= min(cap², (v_k / |dq_k/ds|)²).
+    xv_joint = np.full((K, n), inf)  # where(a_lo != 0, (vmax / |a_lo|) ** 2, inf)
     with np.errstate(divide="ignore", over="ignore"):
-        xv_joint = np.where(a_lo != 0.0, (vmax / np.abs(a_lo)) ** 2, np.inf)
-    kv = np.argmin(xv_joint, axis=1)
-    xv_j = xv_joint[np.arange(K), kv]
+        np.divide(vmax, np.abs(a_lo), out=xv_joint, where=a_lo != 0.0)
+        np.square(xv_joint, out=xv_joint)
+    kv = xv_joint.argmin(axis=1)
+    xv_j = _row_values(xv_joint, kv)
     cap2 = cap * cap
     if np.ndim(cap2):
         cap2 = cap2[:, 0]
-    xv = np.minimum(xv_j, cap2)
-    xv_code = np.where(xv_j < cap2, kv + 1, LIMIT_PATH_SPEED)
+    xs, xs_code = out.xs[rows], out.xs_code[rows]
+    np.minimum(xv_j, cap2, out=xs)
+    out.xv[rows] = xs
+    xs_code[:] = np.where(xv_j < cap2, kv + 1, LIMIT_PATH_SPEED)
 
-    # Constraint lines per stage i: -γ <= α u + β x <= γ, normalised to α >= 0.
-    alpha = [a_lo, a_hi + two_ds * b_hi]  # at s_i, and at s_{i+1} with x_{i+1} = x + 2Δu
-    beta = [b_lo, b_hi]
-    gamma = [amax] * 2
-    line_code = [-(np.arange(n) + 1)] * 2
+    # Constraint lines per stage i: -γ <= α u + β x <= γ, normalised to α >= 0. Columns: the
+    # joints at s_i, at s_{i+1} (with x_{i+1} = x + 2Δu: α = a_hi + 2Δ b_hi), the path cap.
+    m_up = out.dyn_A.shape[1]
+    al, be, ga = np.empty((K, m_up)), np.empty((K, m_up)), np.empty((K, m_up))
+    al[:, :n] = a_lo
+    np.multiply(two_ds, b_hi, out=al[:, n:2 * n])
+    np.add(a_hi, al[:, n:2 * n], out=al[:, n:2 * n])
+    be[:, :n], be[:, n:2 * n] = b_lo, b_hi
+    ga[:, :n] = ga[:, n:2 * n] = amax
     if ap is not None:
-        alpha.append(np.ones((K, 1)))
-        beta.append(np.zeros((K, 1)))
-        gamma.append(ap)
-        line_code.append(np.array([n + 1]))
-    al, be, ga = (np.concatenate(m, axis=1) for m in (alpha, beta, gamma))
-    code = np.concatenate(line_code)
+        al[:, 2 * n], be[:, 2 * n], ga[:, 2 * n] = 1.0, 0.0, ap[:, 0]
+    code = out.code
     sgn = np.where(al < 0.0, -1.0, 1.0)
-    al, be = al * sgn, be * sgn  # now al >= 0: upper row (al, be, ga), lower row (-al, -be, ga)
+    np.multiply(al, sgn, out=al)
+    np.multiply(be, sgn, out=be)  # now al >= 0: upper row (al, be, ga), lower row (-al, -be, ga)
 
     # Static x bound: every (lower j, upper l) pair gives c x <= d with
     # c = al_j be_l - al_l be_j,  d = ga_j al_l + ga_l al_j  (d >= 0 because (0, 0) is feasible).
-    pair_min, jl = _pair_bounds(al, be, ga, two_ds, xv)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        # Lines with α = 0 are plain x bounds: |β| x <= γ.
-        direct = np.where((al == 0.0) & (be != 0.0), ga / np.abs(be), np.inf)
-    m_up = al.shape[1]
-    j_idx, l_idx = np.divmod(jl, m_up)
-    # Label a pair by its lower row's constraint, or the upper's when the lower is x_{i+1} >= 0.
-    pair_code = np.where(j_idx == m_up, code[l_idx], code[np.minimum(j_idx, m_up - 1)])
-    kd = np.argmin(direct, axis=1)
-    direct_min = direct[np.arange(K), kd]
-    xs = xv
-    xs_code = xv_code
-    for cand, cc in ((pair_min, pair_code), (direct_min, code[kd])):
-        better = cand < xs
-        xs[better] = cand[better]
-        xs_code[better] = cc[better]
+    pair_min, jl = _pair_bounds(al, be, ga, two_ds, xs)
+    better = pair_min < xs
+    if better.any():
+        # Label a pair by its lower row's constraint, or the upper's when the lower is x_{i+1} >= 0.
+        j_idx, l_idx = np.divmod(jl[better], m_up)
+        xs[better] = pair_min[better]
+        xs_code[better] = np.where(j_idx == m_up, code[l_idx], code[np.minimum(j_idx, m_up - 1)])
+    flat = (al == 0.0) & (be != 0.0)
+    if flat.any():  # lines with α = 0 are plain x bounds: |β| x <= γ
+        direct = np.full((K, m_up), inf)
+        np.divide(ga, np.abs(be), out=direct, where=flat)
+        kd = direct.argmin(axis=1)
+        direct_min = _row_values(direct, kd)
+        better = direct_min < xs
+        if better.any():
+            xs[better] = direct_min[better]
+            xs_code[better] = code[kd[better]]
 
     # Dynamic part (x_{i+1} <= hi_{i+1}) against each lower row j:
-    # x <= (2Δ ga_j + hi al_j) / (al_j - 2Δ be_j)  when the denominator is positive.
+    # x <= (2Δ ga_j + hi al_j) / (al_j - 2Δ be_j)  when the denominator is positive:
+    # dyn_A = where(den > 0, 2Δ ga / den, inf), dyn_B = where(den > 0, al / den, 0).
+    # Forward pass: u <= (ga_l - be_l x) / al_l for every upper row with al_l > 0:
+    # fw_G = where(al > 0, ga / al, inf), fw_H = where(al > 0, be / al, 0).
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        den = al - two_ds * be
-        ok = den > 0.0
-        safe = np.where(ok, den, 1.0)
-        dyn_A = np.where(ok, two_ds * ga / safe, np.inf)
-        dyn_B = np.where(ok, al / safe, 0.0)
-        # Forward pass: u <= (ga_l - be_l x) / al_l for every upper row with al_l > 0.
-        up_ok = al > 0.0
-        safe_al = np.where(up_ok, al, 1.0)
-        fw_G = np.where(up_ok, ga / safe_al, np.inf)
-        fw_H = np.where(up_ok, be / safe_al, 0.0)
+        den = np.multiply(two_ds, be)
+        np.subtract(al, den, out=den)
+        off_den = ~(den > 0.0)
+        off_al = ~(al > 0.0)
+        for field, num, by, masked, fill in (("dyn_A", np.multiply(two_ds, ga), den, off_den, inf),
+                                              ("dyn_B", al, den, off_den, 0.0), ("fw_G", ga, al, off_al, inf),
+                                              ("fw_H", be, al, off_al, 0.0)):
+            target = getattr(out, field)[rows]
+            np.divide(num, by, out=target)
+            target[masked] = fill
+    return out
 
-    return _Stages(ds, xs, xs_code, code, dyn_A, dyn_B, fw_G, fw_H)
+
+def _row_values(table: np.ndarray, column: np.ndarray) -> np.ndarray:
+    """table[k, column[k]] for every row k: with `column` its argmin, the row minima (numpy's
+    min along a short last axis is several times slower than argmin and this gather)."""
+    rows, width = table.shape
+    values: np.ndarray = np.take(table, np.arange(0, rows * width, width) + column)
+    return values
 
 
 # Stage rows per block of the pairwise bound: its (rows, m + 1, m) temporaries stay in cache.
@@ -489,8 +510,10 @@ def _pair_bounds(al, be, ga, two_ds, xv) -> tuple[np.ndarray, np.ndarray]:
     at 195), so the O(m²) pairs are computed for a few stages only; their rounding is within
     `PAIR_FLOOR_SLACK` of the floor, so no stage where a pair binds is left out."""
     K = al.shape[0]
+    floor = np.full(be.shape, np.inf)  # min over j of where(be != 0, ga / |be|, inf)
     with np.errstate(divide="ignore", over="ignore"):
-        floor = np.min(np.where(be != 0.0, ga / np.abs(be), np.inf), axis=1)
+        np.divide(ga, np.abs(be), out=floor, where=be != 0.0)
+    floor = _row_values(floor, floor.argmin(axis=1))
     rows = np.flatnonzero(floor * (1.0 - PAIR_FLOOR_SLACK) < xv)
     pair_min = np.full(K, np.inf)
     jl = np.zeros(K, dtype=np.intp)
@@ -531,7 +554,7 @@ def _passes(st: _Stages):
     """Backward controllable sets, then the greedy forward pass, for one path.
 
     Sequential over stages: plain Python floats on lists are faster here than numpy ops on rows
-    of ~2n+1 entries. `_passes_batch` is the same arithmetic over many paths at once (the tests
+    of ~2n+1 entries. `_time_chunk` is the same arithmetic over many paths at once (the tests
     hold the two equal). Returns x (K+1,), u (K,), codes (K+1,).
     """
     ds, K = st.ds, st.ds.size
@@ -585,86 +608,170 @@ def _passes(st: _Stages):
     return x_arr, u, np.asarray(codes, dtype=int)
 
 
-def _passes_batch(stages: list[_Stages]) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """`_passes` for many paths side by side: stage i of every path in one numpy step.
+_NO_SEGMENTS = np.zeros(0, dtype=np.intp)
 
-    Paths are sorted longest first, so at stage i the paths still running are a leading slice
-    [:n_i] (no work on paths that have ended). The rows are packed stage-major without padding:
-    stage i of the running paths is the contiguous block [off[i], off[i] + n_i), so memory is the
-    paths' own stage count, whatever the spread of their lengths. A path's grid points beyond its
-    end are not stored; its last one keeps x = 0, the rest state its backward pass starts from.
+
+def _time_chunk(chunk: list, lossy: bool) -> tuple[list[PathTiming], list[np.ndarray] | None]:
+    """`_finish(p, _passes(_stage_constraints(...)))` for many prepared paths (one joint count and
+    constraint set, longest first) side by side, and with `lossy` each one's `_lossy_segments`:
+    the same arithmetic, elementwise and row-wise, so the same floats (the tests hold them equal).
+
+    Two layouts of the same rows: path-major (each path's grid points, or stages, in a run; what
+    the results are sliced from) and stage-major, packed without padding: stage i of the paths
+    longer than i is the contiguous block [off[i], off[i] + n_i), grid point i the block at
+    goff[i], so each step of the passes along the paths is one numpy step over all of them.
+    The constraint rows are built straight into the packed layout, STAGE_ROWS at a time; the
+    passes carry only what the next stage needs (the labels are picked after them, at once).
     """
-    order = sorted(range(len(stages)), key=lambda p: -stages[p].ds.size)
-    ordered = [stages[p] for p in order]
-    P = len(ordered)
-    K = np.array([st.ds.size for st in ordered])
+    P = len(chunk)
+    n = chunk[0][4].size
+    K = np.array([p[1].size for p in chunk])  # stages of each path, non-increasing
+    S = int(K.sum())
     Kmax = int(K[0])
+    path = np.arange(P)
+    sstart = np.cumsum(K) - K  # path-major: stage i of path p is row sstart[p] + i
+    gstart = sstart + path  # grid point i of path p is row gstart[p] + i
+    sp = np.repeat(path, K)  # path of each stage row
+    si = np.arange(S) - np.take(sstart, sp)  # index of each stage in its path
+    lo = np.take(gstart, sp) + si  # grid row of each stage's first point
+    gp = np.repeat(path, K + 1)
     running = np.searchsorted(-K, -np.arange(Kmax), side="left")  # running[i] = #paths with K > i
-    off = np.concatenate(([0], np.cumsum(running)))  # stage i of path p is row off[i] + p
-    # grid point i of path p (i <= K_p) is row goff[i] + p; gcount[i] = #paths with K >= i
-    gcount = np.concatenate(([P], running))
-    goff = np.concatenate(([0], np.cumsum(gcount)))
-    rows = np.concatenate([off[:k] + p for p, k in enumerate(K.tolist())])
-    grows = [goff[:k + 1] + p for p, k in enumerate(K.tolist())]
-    code = ordered[0].code
+    off = np.concatenate(([0], np.cumsum(running)))  # packed: stage i of path p is row off[i] + p
+    goff = np.concatenate(([0], np.cumsum(np.concatenate(([P], running)))))  # point i: goff[i] + p
+    packed_point = np.take(goff, np.arange(S + P) - np.take(gstart, gp)) + gp  # path-major grid row -> packed
+    dest = np.take(off, si) + sp  # path-major stage row -> packed
+    source = np.empty(S, dtype=np.intp)  # packed stage row -> path-major
+    source[dest] = np.arange(S)
+    stage_of_row = np.repeat(np.arange(Kmax), running)  # packed stage row -> its stage i
+    at_point = np.arange(S) + np.take(goff[:Kmax] - off[:Kmax], stage_of_row)  # packed row (i, p) -> point (i, p)
+    at_next = np.arange(S) + np.take(goff[1:Kmax + 1] - off[:Kmax], stage_of_row)  # -> point (i + 1, p)
     inf = math.inf
-    # packed row r holds row source[r] of the paths' rows concatenated: a gather per field
-    # (several times faster than scattering the concatenation to `rows`; the same values)
-    source = np.empty(int(off[-1]), dtype=np.intp)
-    source[rows] = np.arange(rows.size)
 
-    def packed(field: str) -> np.ndarray:
-        return np.take(np.concatenate([getattr(st, field) for st in ordered]), source, axis=0)
+    ds = np.concatenate([p[1] for p in chunk])
+    a = np.concatenate([p[2] for p in chunk])
+    b = np.concatenate([p[3] for p in chunk])
+    vmax = np.array([p[4] for p in chunk])
+    amax = np.array([p[5] for p in chunk])
+    cap = np.array([p[6] for p in chunk])
+    ap = None if chunk[0][7] is None else np.array([p[7] for p in chunk])
+    shared = bool((vmax == vmax[0]).all() and (amax == amax[0]).all())  # (the planner's case)
 
-    A, B, G, H = packed("dyn_A"), packed("dyn_B"), packed("fw_G"), packed("fw_H")
-    xs, xs_code, ds = packed("xs"), packed("xs_code"), packed("ds")
+    st = _Stages.empty(S, n, ap is not None)
+    for r0 in range(0, S, STAGE_ROWS):
+        rows = source[r0:r0 + STAGE_ROWS]
+        first, owner = np.take(lo, rows), np.take(sp, rows)
+        after = first + 1
+        _stage_rows(np.take(ds, rows), np.take(a, first, axis=0), np.take(a, after, axis=0),
+                    np.take(b, first, axis=0), np.take(b, after, axis=0),
+                    vmax[0] if shared else np.take(vmax, owner, axis=0),
+                    amax[0] if shared else np.take(amax, owner, axis=0), np.take(cap, owner)[:, None],
+                    None if ap is None else np.take(ap, owner)[:, None], st, r0)
+    A, B, G, H, xs, code = st.dyn_A, st.dyn_B, st.fw_G, st.fw_H, st.xs, st.code
+    scratch = np.empty((P, A.shape[1]))
+    base = np.arange(0, scratch.size, A.shape[1])  # where each row of `scratch` starts, flat
+    flat = np.empty(P, dtype=np.intp)
+    bounds = [(int(m), int(r0), int(g0), int(g1)) for m, r0, g0, g1 in zip(running, off, goff, goff[1:])]
 
-    G_rows = int(goff[-1])
-    hi = np.zeros(G_rows)
-    hi_code = np.zeros(G_rows, dtype=int)
-    dyn_code = np.zeros(int(off[-1]), dtype=int)
-    h = np.zeros(P)
-    for i in range(Kmax - 1, -1, -1):
-        n = int(running[i])
-        r0, r1 = int(off[i]), int(off[i]) + n
-        cand = A[r0:r1] + B[r0:r1] * h[:n, None]
-        j = cand.argmin(axis=1)
-        best = cand.min(axis=1)
-        cj = code[j]
-        dyn_code[r0:r1] = np.where(best != inf, cj, 0)
-        tighter = best < xs[r0:r1]
-        g0 = int(goff[i])
-        hi_code[g0:g0 + n] = np.where(tighter, cj, xs_code[r0:r1])
-        h[:n] = np.maximum(np.minimum(best, xs[r0:r1]), 0.0)  # = best where tighter, else xs
-        hi[g0:g0 + n] = h[:n]
+    points = int(goff[-1])
+    hi = np.zeros(points)  # at each path's last point: 0, the rest state the backward pass starts from
+    best = np.empty(S)
+    j_back = np.empty(S, dtype=np.intp)
+    for m, r0, g0, g1 in reversed(bounds):  # backward: the largest controllable x at every grid point
+        r1 = r0 + m
+        cand = scratch[:m]  # A + B * h
+        np.multiply(B[r0:r1], hi[g1:g1 + m, None], out=cand)
+        np.add(A[r0:r1], cand, out=cand)
+        j = cand.argmin(axis=1, out=j_back[r0:r1])
+        np.add(j, base[:m], out=flat[:m])
+        np.take(scratch, flat[:m], out=best[r0:r1])  # the row minima (`_row_values`)
+        h = hi[g0:g0 + m]
+        np.minimum(best[r0:r1], xs[r0:r1], out=h)  # = best where tighter, else xs
+        np.maximum(h, 0.0, out=h)
+    labels = np.take(code, j_back)
+    hi_code = np.zeros(points, dtype=int)
+    hi_code[at_point] = np.where(best < xs, labels, st.xs_code)
 
-    x = np.zeros(G_rows)
-    codes = np.zeros(G_rows, dtype=int)
-    xi = np.zeros(P)
-    for i in range(Kmax):
-        n = int(running[i])
-        r0, r1 = int(off[i]), int(off[i]) + n
-        g1 = int(goff[i + 1])  # grid point i + 1 of the running paths: rows [g1, g1 + n)
-        cand = G[r0:r1] - H[r0:r1] * xi[:n, None]
-        j = cand.argmin(axis=1)
-        u_static = cand.min(axis=1)
-        dsi2 = 2.0 * ds[r0:r1]
-        h = hi[g1:g1 + n]
-        step = xi[:n] + dsi2 * u_static
-        brake = h - xi[:n] <= dsi2 * u_static
-        xn = np.where(brake, h, step)
-        codes[g1:g1 + n] = np.where(brake, hi_code[g1:g1 + n], code[j])
-        xi[:n] = np.minimum(np.maximum(xn, 0.0), h)  # h >= 0, so this is the clamp of `_passes`
-        x[g1:g1 + n] = xi[:n]
+    x = np.zeros(points)
+    brake = np.empty(S, dtype=bool)
+    j_fore = np.empty(S, dtype=np.intp)
+    dsi2 = 2.0 * st.ds
+    u_room = np.empty(P)
+    gap = np.empty(P)
+    for m, r0, g0, g1 in bounds:  # forward: from rest, the largest u that keeps x_{i+1} controllable
+        r1 = r0 + m
+        xi, xn, h = x[g0:g0 + m], x[g1:g1 + m], hi[g1:g1 + m]
+        cand = scratch[:m]  # G - H * x_i
+        np.multiply(H[r0:r1], xi[:, None], out=cand)
+        np.subtract(G[r0:r1], cand, out=cand)
+        j = cand.argmin(axis=1, out=j_fore[r0:r1])
+        np.add(j, base[:m], out=flat[:m])
+        step = u_room[:m]
+        np.take(scratch, flat[:m], out=step)  # u_static, the row minima
+        np.multiply(dsi2[r0:r1], step, out=step)  # 2Δ u_static
+        np.subtract(h, xi, out=gap[:m])
+        np.less_equal(gap[:m], step, out=brake[r0:r1])  # the controllable set binds: brake (or follow it)
+        np.add(xi, step, out=xn)
+        np.copyto(xn, h, where=brake[r0:r1])
+        np.maximum(xn, 0.0, out=xn)
+        np.minimum(xn, h, out=xn)  # h >= 0, so this is the clamp of `_passes`
+    codes = np.zeros(points, dtype=int)
+    codes[at_next] = np.where(brake, np.take(hi_code, at_next), np.take(code, j_fore))
 
-    out: list = [None] * P
-    for p, st in enumerate(ordered):
-        k = int(K[p])
-        xp = x[grows[p]]
-        xp[k] = 0.0
-        cp = codes[grows[p]]
-        cp[0] = cp[1]
-        cp[k] = dyn_code[off[k - 1] + p] if st.dyn_A[k - 1].min() < inf else cp[k - 1]
-        u = (xp[1:] - xp[:-1]) / (2.0 * st.ds)
-        out[order[p]] = (xp, u, cp)
-    return out
+    # Back to path-major, with `_passes`' fix-ups at both ends of every path.
+    last = gstart + K  # each path's last grid point
+    last_stage = np.take(off, K - 1) + path  # its last stage, packed
+    x = np.take(x, packed_point)
+    x[last] = 0.0
+    codes = np.take(codes, packed_point)
+    codes[gstart] = np.take(codes, gstart + 1)  # leaving rest: labelled by what limits the first segment
+    ending = np.where(np.take(best, last_stage) != inf, np.take(labels, last_stage), 0)
+    codes[last] = np.where(np.take(A, last_stage, axis=0).min(axis=1) < inf, ending, np.take(codes, last - 1))
+    x_lo, x_hi = np.take(x, lo), np.take(x, lo + 1)
+    u = (x_hi - x_lo) / (2.0 * ds)
+    sd = np.sqrt(x)
+    denom = np.take(sd, lo) + np.take(sd, lo + 1)
+    if (denom <= 0.0).any():  # the message of the first such path, as `_finish` words it
+        for p in range(P):
+            _finish(chunk[p], (x[gstart[p]:last[p] + 1], u[sstart[p]:sstart[p] + K[p]],
+                               codes[gstart[p]:last[p] + 1]))
+    dt = np.take(2.0 * ds / denom, source)  # packed
+    t = np.zeros(points)
+    for m, r0, g0, g1 in bounds:  # the times as np.cumsum adds them, one stage of every path at a time
+        np.add(t[g0:g0 + m], dt[r0:r0 + m], out=t[g1:g1 + m])
+    times = np.take(t, packed_point)
+
+    g_list, s_list, k_list = gstart.tolist(), sstart.tolist(), K.tolist()
+    timings = []
+    for p, prepared in enumerate(chunk):
+        g0, s0, k = g_list[p], s_list[p], k_list[p]
+        timings.append(PathTiming(prepared[0], sd[g0:g0 + k + 1], u[s0:s0 + k], times[g0:g0 + k + 1],
+                                  codes[g0:g0 + k + 1], n))
+    if not lossy:
+        return timings, None
+
+    # `_lossy_segments` of every path at once (see there): the ceiling at a stage's first point
+    # is its velocity ceiling `xv`; at each path's last point it is worked out here.
+    x = sd ** 2
+    ceiling = np.empty(S + P)
+    ceiling[lo] = np.take(st.xv, dest)
+    a_end = np.take(a, last, axis=0)
+    with np.errstate(divide="ignore", over="ignore"):
+        ceiling[last] = np.minimum(np.min(np.where(a_end != 0.0, (vmax / np.abs(a_end)) ** 2, np.inf), axis=1),
+                                   cap * cap)
+    at_ceiling = x >= ceiling * (1.0 - 1e-6)
+    flips = np.zeros(S, dtype=bool)
+    flips[:-1] = u[:-1] * u[1:] < 0.0
+    flips[sstart + K - 1] = False  # a path's last segment has no next one
+    turning = flips.copy()
+    turning[1:] |= flips[:-1]
+    candidate = (np.take(at_ceiling, lo) != np.take(at_ceiling, lo + 1)) | turning
+    fastest = np.sqrt(np.maximum(np.take(x, lo), np.take(x, lo + 1)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        loss = (np.take(times, lo + 1) - np.take(times, lo)) - ds / fastest
+    hit = np.flatnonzero(candidate & (loss > np.take(REFINE_LOSS * np.take(times, last), sp)))
+    found = [_NO_SEGMENTS] * P
+    if hit.size:
+        owners = np.take(sp, hit)
+        for group in np.split(hit, np.flatnonzero(np.diff(owners)) + 1):
+            found[int(sp[group[0]])] = np.take(si, group)
+    return timings, found
