@@ -54,28 +54,37 @@ class Feedforward:
 
         The mid-period states are computed for the whole block in numpy (the same operations,
         element by element, as on floats); only `mj_inverse` runs per row, each row's state
-        copied into MjData as bytes (no array views a row) and the forces out the same way."""
+        copied into MjData as bytes (no array views a row) and the forces out the same way. A
+        row whose state is the previous row's, bit for bit (the arm held at rest: DELAY, OPEN,
+        CLOSE, a FINE wait), has that row's forces: `mj_inverse` is a function of qpos, qvel and
+        qacc alone here (no constraints, no sensors), so the call is not repeated."""
         q, qd, qdd = (np.asarray(x, dtype=float).reshape(-1, len(self._kd)) for x in (q, qd, qdd))
         h, h2 = self._half, self._eighth_t2
-        # C order for the row bytes below: numpy keeps its inputs' layout, and the setpoint
-        # stream hands transposed views (runtime.motion.path_sampling)
-        pos = np.ascontiguousarray(q + qd * h + qdd * h2)
-        vel = np.ascontiguousarray(qd + qdd * h)
-        acc = np.ascontiguousarray(qdd, dtype=float)
+        n, dof = q.shape
+        # one C-ordered (rows, 3 dof) table of the states, for the row bytes and the comparison
+        state = np.empty((n, 3 * dof))
+        state[:, :dof] = q + qd * h + qdd * h2
+        state[:, dof:2 * dof] = qd + qdd * h
+        state[:, 2 * dof:] = qdd
+        bits = state.view(np.int64)
+        fresh = np.empty(n, dtype=bool)
+        fresh[:1] = True
+        np.not_equal(bits[1:], bits[:-1]).any(axis=1, out=fresh[1:])
         d, model, inverse = self._data, self._model, self._mujoco.mj_inverse
         qpos, qvel, qacc = (memoryview(x).cast("B") for x in (d.qpos, d.qvel, d.qacc))
         force = memoryview(d.qfrc_inverse)
-        pos_b, vel_b, acc_b = (x.data.cast("B") for x in (pos, vel, acc))  # C-contiguous rows
+        rows = state.data.cast("B")
         size = qpos.nbytes
         out = bytearray()
-        for start in range(0, pos_b.nbytes, size):
-            end = start + size
-            qpos[:] = pos_b[start:end]
-            qvel[:] = vel_b[start:end]
-            qacc[:] = acc_b[start:end]
+        for start in np.flatnonzero(fresh).tolist():
+            start *= 3 * size
+            qpos[:] = rows[start:start + size]
+            qvel[:] = rows[start + size:start + 2 * size]
+            qacc[:] = rows[start + 2 * size:start + 3 * size]
             inverse(model, d)
             out += force
-        return np.frombuffer(out, dtype=np.float64).reshape(q.shape)
+        forces = np.frombuffer(out, dtype=np.float64).reshape(-1, dof)
+        return forces if forces.shape[0] == n else forces[np.cumsum(fresh) - 1]
 
     def volts_block(self, q, qd, qdd) -> list[list[float]]:
         """The feedforward voltage of each reference row (rows of q, q̇, q̈ in rad, rad/s, rad/s²)."""

@@ -18,6 +18,8 @@ Contacts are off: the planner keeps the arm inside its limits and the model has 
 
 from __future__ import annotations
 
+import copy
+import functools
 import math
 from dataclasses import dataclass
 from xml.sax.saxutils import quoteattr
@@ -163,7 +165,16 @@ def build_mjcf(robot: RobotModel, *, gravity: bool = True, physics_dt: float = 0
 
 
 def load_model(robot: RobotModel, *, gravity: bool = True, physics_dt: float = 0.001):
-    """The compiled `mujoco.MjModel` of the arm."""
+    """The compiled `mujoco.MjModel` of the arm: a copy of the one compiled from this XML before
+    (a copy is the same model, array for array, at a fifth of the compile: every `simulate`
+    builds its arm again, and MuJoCo's compiler was a tenth of a short run's time outside the
+    physics). The copy is the caller's to change (the feedforward turns constraints off in its)."""
+    return copy.deepcopy(_compiled(build_mjcf(robot, gravity=gravity, physics_dt=physics_dt)))
+
+
+@functools.lru_cache(maxsize=8)
+def _compiled(xml: str):
+    """The model compiled from this MJCF text, kept to be copied (never handed out itself)."""
     import mujoco
 
-    return mujoco.MjModel.from_xml_string(build_mjcf(robot, gravity=gravity, physics_dt=physics_dt))
+    return mujoco.MjModel.from_xml_string(xml)
