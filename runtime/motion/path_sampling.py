@@ -42,7 +42,7 @@ Sample = tuple[Array, Array, Array]
 AXIS_CLEARANCE = 1e-6
 _FIRST_AFTER_ZERO = 5e-324  # the smallest positive float: t <= 0 searches below it
 _TWO_PI = np.array(TWO_PI)  # 0-d: see kinematics.inverse.SolverArrays
-TIMING_ROWS = 8
+TIMING_ROWS = 9
 GRID_ROWS = 40
 # Times evaluated per set of numpy calls: their temporaries (about 1 kB a time) then stay under
 # the size at which the allocator hands memory back to the system after each call, so a long
@@ -51,34 +51,43 @@ CHUNK = 512
 
 
 def timing_table(timing: PathTiming) -> tuple[Array, Array] | None:
-    """`PathTiming.at` as one search and one gather: (bounds (K+1,), rows (8, K+2)). Column i+1
-    of `rows` is segment i: t_i, s_i, s_i+1, ṡ_i, s̈_i / 2, s̈_i, min and max of ṡ_i, ṡ_i+1;
-    column 0 is the state before the start and column K+1 the state after the end (every
-    coefficient zero, s fixed). None where the layout cannot give `PathTiming.at`'s values (no
-    motion, or a time scaling that does not start at t = 0 with a first segment of some length)."""
+    """`PathTiming.at` as one search and one gather: (bounds (K+1,), rows (9, K+2)). Column i+1
+    of `rows` is segment i: t_i, s_i, ṡ_i, s̈_i / 2, s̈_i, then the clamps of s and ṡ, lower
+    (s_i, min of ṡ_i, ṡ_i+1) and upper (s_i+1, max of ṡ_i, ṡ_i+1), each pair in adjacent rows so
+    that s and ṡ are evaluated as one (2, N) array; column 0 is the state before the start and
+    column K+1 the state after the end (every coefficient zero, s fixed). None where the layout
+    cannot give `PathTiming.at`'s values (no motion, or a time scaling that does not start at
+    t = 0 with a first segment of some length)."""
     times, s, s_dot, s_ddot = timing.times, timing.s, timing.s_dot, timing.s_ddot
     k = s_ddot.size
     if k == 0 or not timing.duration > 0.0 or times[0] != 0.0 or not times[1] > 0.0:
         return None
     rows = np.zeros((TIMING_ROWS, k + 2))
     rows[0, 1:-1] = times[:k]
-    rows[1, 1:-1], rows[2, 1:-1] = s[:k], s[1:k + 1]
-    rows[3, 1:-1] = s_dot[:k]
-    rows[4, 1:-1], rows[5, 1:-1] = 0.5 * s_ddot, s_ddot
+    rows[1, 1:-1] = rows[5, 1:-1] = s[:k]
+    rows[2, 1:-1] = s_dot[:k]
+    rows[3, 1:-1], rows[4, 1:-1] = 0.5 * s_ddot, s_ddot
     rows[6, 1:-1] = np.minimum(s_dot[:k], s_dot[1:k + 1])
-    rows[7, 1:-1] = np.maximum(s_dot[:k], s_dot[1:k + 1])
-    rows[1:3, 0], rows[1:3, -1] = s[0], s[-1]
+    rows[7, 1:-1] = s[1:k + 1]
+    rows[8, 1:-1] = np.maximum(s_dot[:k], s_dot[1:k + 1])
+    rows[[1, 5, 7], 0], rows[[1, 5, 7], -1] = s[0], s[-1]
     return np.concatenate(([_FIRST_AFTER_ZERO], times[1:k], [timing.duration])), rows
 
 
 def _timing_values(row: Array, t: Array) -> tuple[Array, Array, Array]:
     """(s, ṡ, s̈) from the gathered timing columns at finite times t. Inside segment i, t - t_i
     lies in [0, t_i+1 - t_i] already (rounding is monotonic), so `PathTiming.at`'s clamp of it
-    is the identity; before and after, the zero coefficients give s_first or s_last, 0, 0."""
+    is the identity; before and after, the zero coefficients give s_first or s_last, 0, 0.
+    s = clamp(s_i + τ (ṡ_i + s̈_i/2 τ)) and ṡ = clamp(ṡ_i + s̈_i τ) share their form: one (2, N)
+    array holds both, each sum and product the other way round (the same floats)."""
     tau = t - row[0]
-    s = np.minimum(np.maximum(row[1] + tau * (row[3] + row[4] * tau), row[1]), row[2])
-    sd = np.minimum(np.maximum(row[3] + row[5] * tau, row[6]), row[7])
-    return s, sd, row[5]
+    both = row[3:5] * tau  # s̈/2 τ, s̈ τ
+    both += row[2]
+    both[0] *= tau
+    both[0] += row[1]
+    np.maximum(both, row[5:7], out=both)
+    np.minimum(both, row[7:9], out=both)
+    return both[0], both[1], row[4]
 
 
 @dataclass(frozen=True, eq=False)
@@ -191,9 +200,14 @@ def _grid_values(row: Array, s: Array, widths_positive: bool, clamp_w: bool
         values = row[17:32]
         values *= w
         values += row[2:17]  # row + change * w, added the other way round: the same sum
-    pitch = ((row[38] * w + row[36]) * w + row[34]) * w + row[32]
-    roll = ((row[39] * w + row[37]) * w + row[35]) * w + row[33]
-    return values[0:5], values[5:10], values[10:15], pitch, roll
+    # pitch and roll together: rows 32..39 are their cubics' coefficients, interleaved
+    angles = row[38:40] * w  # ((c3 w + c2) w + c1) w + c0, each sum the other way round
+    angles += row[36:38]
+    angles *= w
+    angles += row[34:36]
+    angles *= w
+    angles += row[32:34]
+    return values[0:5], values[5:10], values[10:15], angles[0], angles[1]
 
 
 def _joints(solver: Solver, branch: int, x: Array, y: Array, z: Array, pitch: Array, roll: Array,
@@ -217,50 +231,69 @@ def sample_many(items: Sequence[tuple[PathSampler, float | None, float, np.ndarr
     """Each (sampler, factor, duration, t) at its times t, as `Stretched(motion, factor).at(t)`
     (`motion.at(t)` when factor is None; duration is the motion's), every value the same, for
     samplers that are `batchable` and share one solver and branch. None when a time is not finite
-    (each motion then validates its own). The arrays are views of the batch's (5, N) ones."""
+    (each motion then validates its own). The arrays are views of the batch's (5, N) ones.
+
+    Each numpy call here costs about a microsecond whatever its size, a window's arrays are a
+    thousand or so setpoints long: the fewer calls, the faster (the three coordinates, pitch
+    and roll are computed as one array each; the bounds are Python ints)."""
     counts = [t.size for _, _, _, t in items]
-    bounds = np.cumsum([0] + counts)
-    n = int(bounds[-1])
+    bounds = [0]
+    for c in counts:
+        bounds.append(bounds[-1] + c)
+    spans = list(zip(bounds[:-1], bounds[1:]))
+    n = bounds[-1]
     first = items[0][0]
-    # Stretched.at: the motion's own time (t * 1.0 and min(t, inf) are t itself)
-    per_row = np.repeat(np.array([(1.0 if f is None else f, math.inf if f is None else d, *p.constants)
+    stretched = any(f is not None for _, f, _, _ in items)
+    # per row: the stretch factor, the motion's duration, its scale, the line's start and change,
+    # the factor squared
+    # (Stretched.at: the motion's own time; t * 1.0 and min(t, inf) are t itself, so a window
+    # without a stretched motion skips them)
+    per_row = np.repeat(np.array([(1.0, math.inf, *p.constants, 1.0) if f is None else (f, d, *p.constants, f * f)
                                   for p, f, d, _ in items]).T, counts, axis=1)
     t_all = np.concatenate([t for _, _, _, t in items])
-    if not np.isfinite(t_all).all():
+    if not math.isfinite(t_all.sum()) and not np.isfinite(t_all).all():  # (a finite sum: all are)
         return None
-    t_all = np.minimum(t_all * per_row[0], per_row[1])
-    timing, grid = np.empty((TIMING_ROWS, n)), np.empty((GRID_ROWS, n))
-    for (p, _, _, _), a, b in zip(items, bounds[:-1], bounds[1:]):
+    if stretched:
+        t_all *= per_row[0]
+        np.minimum(t_all, per_row[1], out=t_all)
+    timing = np.empty((TIMING_ROWS, n))
+    for (p, _, _, _), (a, b) in zip(items, spans):
         assert p.rows is not None and p.bounds is not None
         timing[:, a:b] = p.rows.take(p.bounds.searchsorted(t_all[a:b], "right"), axis=1)
     s, sd, sdd = _timing_values(timing, t_all)
     if any(p.clamp_s for p, _, _, _ in items):  # the identity where it cannot act
         s = np.minimum(np.maximum(s, 0.0), per_row[2])
-    for (p, _, _, _), a, b in zip(items, bounds[:-1], bounds[1:]):
+    grid = np.empty((GRID_ROWS, n))
+    for (p, _, _, _), (a, b) in zip(items, spans):
         grid[:, a:b] = p.grid.take(p.grid_bounds.searchsorted(s[a:b], "right"), axis=1)
     u = s / per_row[2]
     seeds, d1, d2, pitch, roll = _grid_values(grid, s, all(p.widths_positive for p, _, _, _ in items),
                                               any(p.clamp_w for p, _, _, _ in items))
     at_end = u >= 1.0
-    x, y, z = per_row[3] + u * per_row[6], per_row[4] + u * per_row[7], per_row[5] + u * per_row[8]
-    seg = np.repeat(np.arange(len(items)), counts)
-    if at_end.any():
-        ends = np.array([p.path.end for p, _, _, _ in items])[seg[at_end]]
-        x[at_end], y[at_end], z[at_end] = ends.T
-    for (p, _, _, _), a, b in zip(items, bounds[:-1], bounds[1:]):
+    xyz = per_row[6:9] * u  # start + u * change, the three coordinates in one call
+    xyz += per_row[3:6]
+    ends = bool(at_end.any())
+    if ends:
+        seg = np.repeat(np.arange(len(items)), counts)
+    if ends:
+        xyz[:, at_end] = np.array([p.path.end for p, _, _, _ in items])[seg[at_end]].T
+    for (p, _, _, _), (a, b) in zip(items, spans):
         if p.path.arc is not None:
-            x[a:b], y[a:b], z[a:b] = p.path.positions(u[a:b]).T
+            xyz[:, a:b] = p.path.positions(u[a:b]).T
     axis_free = all(p.axis_free for p, _, _, _ in items)
-    q, qd, qdd = np.empty((5, n)), np.empty((5, n)), np.empty((5, n))
-    _joints(first.solver, first.branch, x, y, z, pitch, roll, seeds, None if axis_free else seeds[0],
-            d1, d2, sd, sdd, q, qd, qdd)
-    q[:, at_end] = np.array([p.last for p, _, _, _ in items])[seg[at_end]].T
-    start = u <= 0.0
-    q[:, start] = np.array([p.first for p, _, _, _ in items])[seg[start]].T
-    if any(f is not None for _, f, _, _ in items):  # Stretched.at: rates scaled by the stretch
+    out = np.empty((3, 5, n))
+    q, qd, qdd = out[0], out[1], out[2]
+    _joints(first.solver, first.branch, xyz[0], xyz[1], xyz[2], pitch, roll, seeds,
+            None if axis_free else seeds[0], d1, d2, sd, sdd, q, qd, qdd)
+    if ends:
+        q[:, at_end] = np.array([p.last for p, _, _, _ in items])[seg[at_end]].T
+    if u.min() <= 0.0:
+        start = u <= 0.0
+        q[:, start] = np.array([p.first for p, _, _, _ in items])[np.repeat(np.arange(len(items)), counts)[start]].T
+    if stretched:  # Stretched.at: rates scaled by the stretch
         qd *= per_row[0]
-        qdd *= np.array([1.0 if f is None else f * f for _, f, _, _ in items])[seg]
-    return [(q[:, a:b].T, qd[:, a:b].T, qdd[:, a:b].T) for a, b in zip(bounds[:-1], bounds[1:])]
+        qdd *= per_row[9]
+    return [(q[:, a:b].T, qd[:, a:b].T, qdd[:, a:b].T) for a, b in spans]
 
 
 def _axis_distance(start: Array, delta: Array) -> float:

@@ -102,11 +102,14 @@ def _long_segment(plan: Plan, segment: Segment, block_ticks: int) -> Iterator[Se
 
 def _window(plan: Plan, segments: list[Segment]) -> Iterator[SetpointBlock]:
     """Blocks of short segments, one each; their path motions sampled in batches (one per
-    solver and branch). Every segment's local ticks 1..n and their times n * period are the
-    first n of one range (at_ticks' values, computed once for the window)."""
+    solver and branch). Every segment's local ticks 1..n and their
+    times n * period are the first n of one range (at_ticks' values, computed once for the
+    window), and the window's ticks, times, gripper openings and instruction indices are made
+    once for all its blocks, each block a slice of them."""
     if not segments:
         return
-    local = np.arange(1, max(s.ticks for s in segments) + 1, dtype=np.int64)
+    counts = [s.ticks for s in segments]
+    local = np.arange(1, max(counts) + 1, dtype=np.int64)
     local_time = local * plan.period
     groups: dict[tuple[int, int], list[tuple[int, PathSampler, float | None, float]]] = {}
     for k, segment in enumerate(segments):
@@ -116,26 +119,35 @@ def _window(plan: Plan, segments: list[Segment]) -> Iterator[SetpointBlock]:
             groups.setdefault((id(found[0].solver), found[0].branch), []).append((k, *found))
     batched: dict[int, Sample] = {}
     for members in groups.values():
-        sampled = sample_many([(sampler, factor, duration, local_time[:segments[k].ticks])
+        sampled = sample_many([(sampler, factor, duration, local_time[:counts[k]])
                                for k, sampler, factor, duration in members])
         if sampled is not None:
             batched.update(zip((k for k, _, _, _ in members), sampled))
     # the window's ticks in one range when its segments follow each other (they do: segments
-    # without ticks contribute none), each block a slice of it
+    # without ticks contribute none)
     first = segments[0].start_tick
     contiguous = all(a.start_tick + a.ticks == b.start_tick for a, b in zip(segments, segments[1:]))
-    ticks = np.arange(first + 1, first + 1 + sum(s.ticks for s in segments), dtype=np.int64) if contiguous else None
+    total = sum(counts)
+    ticks = np.arange(first + 1, first + 1 + total, dtype=np.int64) if contiguous else None
     times = None if ticks is None else ticks * plan.period
+    # start + 0 * fraction where the opening does not change (np.repeat copies the values)
+    gripper = np.repeat(np.array([s.gripper_start + 0.0 for s in segments]), counts)
+    instruction = np.repeat(np.array([s.index for s in segments], dtype=np.int64), counts)
     offset = 0
     for k, segment in enumerate(segments):
         assert segment.motion is not None
-        n = segment.ticks
+        n = counts[k]
+        end = offset + n
         sample = batched[k] if k in batched else segment.motion.at(local_time[:n])
+        if segment.gripper_end != segment.gripper_start:
+            gripper[offset:end] = segment.gripper_start + (segment.gripper_end - segment.gripper_start) * (local[:n] / n)
         if ticks is None or times is None:
-            yield _block(plan, segment, local[:n], sample)
+            tick = segment.start_tick + local[:n]
+            time = tick * plan.period
         else:
-            yield _block(plan, segment, local[:n], sample, ticks[offset:offset + n], times[offset:offset + n])
-            offset += n
+            tick, time = ticks[offset:end], times[offset:end]
+        yield SetpointBlock(tick, time, *sample, gripper[offset:end], instruction[offset:end])
+        offset = end
 
 
 def _batchable(motion: Motion) -> tuple[PathSampler, float | None, float] | None:
