@@ -102,10 +102,11 @@ def _long_segment(plan: Plan, segment: Segment, block_ticks: int) -> Iterator[Se
 
 def _window(plan: Plan, segments: list[Segment]) -> Iterator[SetpointBlock]:
     """Blocks of short segments, one each; their path motions sampled in batches (one per
-    solver and branch). Every segment's local ticks 1..n and their
-    times n * period are the first n of one range (at_ticks' values, computed once for the
-    window), and the window's ticks, times, gripper openings and instruction indices are made
-    once for all its blocks, each block a slice of them."""
+    solver and branch). Every segment's local ticks 1..n and their times n * period are the
+    first n of one range (at_ticks' values, computed once for the window), and the window's
+    ticks, times, gripper openings and instruction indices are made once for all its blocks,
+    each block a slice of them (a numpy call costs about a microsecond: per window, not per
+    segment)."""
     if not segments:
         return
     counts = [s.ticks for s in segments]

@@ -408,3 +408,50 @@ def test_window_batch_mixes_stretched_and_unstretched_motions(plans):
         assert got is not None
         for k, sample in zip(members, got):
             assert_same_sample(sample, want[k])
+
+
+def test_window_batch_of_unstretched_motions_only(plans):
+    """A window without a stretched motion skips the stretch (t * 1.0, min(t, inf), rates * 1.0):
+    the values are the motions' own, bit for bit."""
+    checked = 0
+    for plan in plans.values():
+        by_branch: dict[tuple[int, int], list] = {}
+        for segment, _, inner in path_segments(plan):
+            if not inner.sampler.batchable:
+                continue
+            t = np.arange(0, segment.ticks + 3) * plan.period
+            by_branch.setdefault((id(inner.solver), inner.branch), []).append((inner, t))
+        for members in by_branch.values():
+            got = sample_many([(inner.sampler, None, inner.duration, t) for inner, t in members])
+            assert got is not None
+            for sample, (inner, t) in zip(got, members):
+                assert_same_sample(sample, reference_at(inner, t))
+                checked += 1
+    assert checked > 20
+
+
+GRIPPER_WINDOW = """MOVEJ XYZPR(350, 0, 200, -90, 0)
+MOVES XYZPR(330, 60, 180, -90, 10) SPEED 150 mm/s
+CLOSE
+MOVES XYZPR(360, -40, 220, -90, 0) SPEED 150 mm/s
+OPEN
+DELAY 0.1
+MOVES XYZPR(340, 20, 200, -90, 0) SPEED 150 mm/s
+"""
+
+
+def test_stream_gripper_ticks_and_instructions_per_window_are_each_segments():
+    """The window's gripper openings, ticks, times and instruction indices, made once for all its
+    blocks, are each segment's own (`_block`'s values), ramps (OPEN, CLOSE) among holds and moves."""
+    from runtime.motion.setpoints import _block, iter_blocks
+
+    plan = plan_of(GRIPPER_WINDOW)
+    blocks = [b for b in iter_blocks(plan)][1:]
+    segments = [s for s in plan.segments if s.ticks and s.motion is not None]
+    assert len(blocks) == len(segments) and any(s.gripper_start != s.gripper_end for s in segments)
+    for block, segment in zip(blocks, segments):
+        local = np.arange(1, segment.ticks + 1, dtype=np.int64)
+        want = _block(plan, segment, local, (block.q, block.qd, block.qdd))
+        for name in ("tick", "time", "gripper", "instruction"):
+            got, expected = getattr(block, name), getattr(want, name)
+            assert got.dtype == expected.dtype and same_bits(got, expected), name
