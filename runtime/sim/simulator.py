@@ -98,6 +98,7 @@ class ArmSimulator:
         self._ff = Feedforward(copy.deepcopy(self.model), robot, period) if options.feedforward else None
         motors = [t.motor for t in tables]
         self._counts = [m.encoder_counts_per_rad for m in motors] if options.quantize else None
+        self._counts_array = None if self._counts is None else np.asarray(self._counts)
         # the PID reads the encoders itself (see PidBank): `_follow` hands it the true angles
         self._pid = PidBank([t.pid for t in tables], [m.voltage for m in motors], period,
                             anti_windup=options.anti_windup, encoder_counts=self._counts)
@@ -155,7 +156,7 @@ class ArmSimulator:
         q = np.asarray(q, dtype=float)
         if self._counts is None:
             return q
-        counts = np.asarray(self._counts)
+        counts = self._counts_array
         return np.floor(q * counts + 0.5) / counts
 
     def reset(self, q0, gripper: float | None = None) -> ArmState:
@@ -438,7 +439,10 @@ def _hold(sim: ArmSimulator, out: _Rows, row: int, carry, index: int, robot: Rob
 
     Periods are simulated a chunk at a time and their tip errors computed together; when the tip
     arrives inside a chunk, the simulator goes back to the chunk's start (`_save`/`_restore`,
-    MuJoCo's whole integration state: the replay is the same floats) and runs up to there."""
+    MuJoCo's whole integration state: the replay is the same floats) and runs up to there. What
+    does not change during the wait (the references, times, gripper) is written once for the
+    whole wait, and the exact length of a tip error (as np.linalg.norm takes it) is taken only
+    where the decision or the reported error needs it (`_first_in_band`)."""
     from kinematics import tip_positions
 
     target, ff, grip = carry
@@ -450,24 +454,40 @@ def _hold(sim: ArmSimulator, out: _Rows, row: int, carry, index: int, robot: Rob
         size = min(chunk, most - held)
         saved = sim._save()
         trace = sim._run([target] * size, None if ff is None else [ff] * size)
-        errors = []
-        for tip in tip_positions(geometry, sim._measure(trace.q)) - goal:
-            errors.append(math.sqrt(tip.dot(tip)))  # the length as np.linalg.norm takes it
-            if errors[-1] <= band:
-                break
-        if len(errors) < size:  # in position before the chunk's end: run up to there only
-            size = len(errors)
+        arrived, error = _first_in_band(tip_positions(geometry, sim._measure(trace.q)) - goal, band)
+        if arrived < size:  # in position before the chunk's end: run up to there only (inclusive)
+            size = arrived
             sim._restore(saved)
             trace = sim._run([target] * size, None if ff is None else [ff] * size)
-        rows = slice(row + held + 1, row + held + 1 + size)
-        out.record(rows, trace)
-        grips = sim._gripper_follow([grip] * size, sim._gripper)
+        out.record(slice(row + held + 1, row + held + 1 + size), trace)
+        held += size
+        chunk = min(2 * chunk, HOLD_CHUNK[1])
+    if held:
+        rows = slice(row + 1, row + 1 + held)
+        grips = sim._gripper_follow([grip] * held, sim._gripper)
         out.gripper[rows] = grips
         sim._gripper = grips[-1]
         out.time[rows] = np.arange(rows.start, rows.stop) * period
         out.q_ref[rows], out.qd_ref[rows], out.qdd_ref[rows] = target, 0.0, 0.0
         out.gripper_ref[rows], out.instruction[rows] = grip, index
-        held += size
-        error = errors[-1]
-        chunk = min(2 * chunk, HOLD_CHUNK[1])
     return held, error
+
+
+# Relative margin by which a length summed in another order (numpy's row sum against the dot
+# product np.linalg.norm uses) can differ: a few ulps for three squares, taken generously.
+_LENGTH_SLACK = 1e-12
+
+
+def _first_in_band(offsets: np.ndarray, band: float) -> tuple[int, float]:
+    """(rows of tip offsets (n, 3) up to and including the first whose length is within `band`,
+    or n if none is; the length of that row, or of the last). The lengths are np.linalg.norm's (the square root of
+    the row's dot product with itself); all rows are measured in one numpy call, and a row only
+    gets the exact length where that call cannot tell it from the band."""
+    rough = np.sqrt((offsets * offsets).sum(axis=1))
+    for k in np.flatnonzero(rough <= band * (1.0 + _LENGTH_SLACK)).tolist():
+        tip = offsets[k]
+        length = math.sqrt(tip.dot(tip))
+        if length <= band:
+            return k + 1, length
+    tip = offsets[-1]
+    return offsets.shape[0], math.sqrt(tip.dot(tip))

@@ -128,3 +128,58 @@ def test_a_second_run_is_the_first_bit_for_bit():
     again = simulate(plan, robot, SimOptions(feedforward=True))
     for name in ("q", "qd", "torque", "gripper"):
         assert_same_bits(getattr(again, name), getattr(first, name), name)
+
+
+def _plain_first_in_band(offsets, band):
+    """The loop `_hold` had: each row's length as np.linalg.norm takes it, up to the first in band."""
+    errors = []
+    for tip in offsets:
+        errors.append(math.sqrt(tip.dot(tip)))
+        if errors[-1] <= band:
+            break
+    return len(errors), errors[-1]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_first_in_band_is_the_row_by_row_search(seed):
+    from runtime.sim.simulator import _first_in_band
+
+    rng = np.random.default_rng(seed)
+    band = 5e-4
+    offsets = rng.normal(size=(8, 3)) * rng.uniform(1e-4, 2e-3, (8, 1))
+    # rows right at the band, an ulp either side of it, and all far out / all in
+    on = offsets[3] / np.linalg.norm(offsets[3]) * band
+    for rows in (offsets, np.vstack([offsets[:3] * 10, on, offsets[4:]]),
+                 np.vstack([offsets[:2] * 10, on * (1 + 2e-16), on * (1 - 2e-16)]),
+                 offsets * 100, offsets * 1e-3, np.zeros((1, 3)), np.full((2, 3), 1e-170)):
+        assert _first_in_band(rows, band) == _plain_first_in_band(rows, band)
+
+
+def test_fine_waits_log_the_held_target_and_the_fingers():
+    """Every row of a FINE wait holds the move's target at rest, with its instruction, its time
+    on the period grid and the fingers following their setpoint (as `step` gives them)."""
+    import dataclasses
+
+    from kinematics.robot import InPosition
+
+    robot = dataclasses.replace(default_robot(), in_position=InPosition(0.0002, 1.0))
+    plan = check_source(MIXED, "mixed.robot", robot).plan
+    options = SimOptions(in_position=True)
+    run = simulate(plan, robot, options)
+    assert run.waits and sum(w.ticks for w in run.waits) > 20
+    for w in run.waits:
+        rows = slice(w.row + 1, w.row + 1 + w.ticks)
+        assert_same_bits(run.q_ref[rows], np.broadcast_to(run.q_ref[w.row], (w.ticks, robot.dof)), "q_ref")
+        assert not run.qd_ref[rows].any()
+        assert_same_bits(run.time[rows], np.arange(rows.start, rows.stop) * plan.period, "time")
+        assert (run.instruction[rows] == w.instruction).all()
+        assert (run.gripper_ref[rows] == run.gripper_ref[w.row]).all()
+    # the fingers, row by row, as `ArmSimulator.step` follows them (the waits' rows included)
+    from runtime.sim import ArmSimulator
+
+    sim = ArmSimulator(robot, options)
+    sim.reset(run.q_ref[0], run.gripper_ref[0])
+    fingers = [sim._gripper]
+    for k in range(len(run.time) - 1):
+        fingers.append(sim._gripper_follow([float(run.gripper_ref[k])], fingers[-1])[0])
+    assert_same_bits(run.gripper, np.array(fingers), "gripper")
