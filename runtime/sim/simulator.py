@@ -23,7 +23,7 @@ import copy
 import math
 import struct
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING, Callable, Iterator
 
 import numpy as np
 
@@ -36,6 +36,7 @@ from .pid import PidBank
 
 if TYPE_CHECKING:
     from kinematics.robot import RobotModel
+    from runtime.motion.setpoints import SetpointBlock
     from runtime.run_result import RunResult
 
 GRIPPER_TIME_CONSTANT = 0.02  # s: finger lag behind its (already ramped) setpoint; chosen
@@ -351,6 +352,43 @@ def _block_rows(block, shift: int):
     return block.tick + shift
 
 
+SETPOINT_BATCH = 20_000  # setpoints generated before the physics runs them (about 3 MB)
+
+
+def _in_batches(blocks: Iterator[SetpointBlock], volts: Callable | None,
+                ticks: int = SETPOINT_BATCH) -> Iterator[tuple[SetpointBlock, list | None]]:
+    """(block, its feedforward volts or None) in order, the setpoints generated, checked
+    finite and their feedforward computed `ticks` at a time before any block is handed on.
+    Generating a window of setpoints between two segments' physics cost the run several times
+    what it costs alone (measured: 2-5 ms against 0.8 ms on examples/pick_and_place.robot, the
+    numpy temporaries, the inverse dynamics' MjData and the stepped one taking turns in the
+    caches); in batches the phases alternate once per batch, and memory stays bounded for any
+    length of program. `volts` is `Feedforward.volts_block` (None: no feedforward)."""
+    batch: list[SetpointBlock] = []
+    size = 0
+    for block in blocks:
+        if not len(block):
+            continue
+        _finite_block(block)
+        batch.append(block)
+        size += len(block)
+        if size >= ticks:
+            yield from _with_volts(batch, volts)
+            batch, size = [], 0
+    yield from _with_volts(batch, volts)
+
+
+def _with_volts(batch: list[SetpointBlock], volts: Callable | None) -> Iterator[tuple[SetpointBlock, list | None]]:
+    if volts is None or not batch:
+        yield from ((block, None) for block in batch)
+        return
+    rows = volts(*(np.concatenate([getattr(b, name) for b in batch]) for name in ("q", "qd", "qdd")))
+    start = 0
+    for block in batch:
+        yield block, rows[start:start + len(block)]
+        start += len(block)
+
+
 def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),
              progress: Callable[[int, int], None] | None = None, *, program=None) -> RunResult:
     """Run the plan's setpoints through the simulated arm; every array has the plan's N samples
@@ -374,17 +412,13 @@ def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),
     done = 0
     shift = 0  # rows of in-position waits so far: plan tick k is row k + shift
     waits: list[FineWait] = []
-    for block in iter_blocks(plan):
-        if not len(block):
-            continue
-        _finite_block(block)
+    for block, bff in _in_batches(iter_blocks(plan), None if sim._ff is None else sim._ff.volts_block):
         rows = _block_rows(block, shift)
         out.time[rows] = (block.tick + shift) * plan.period
         out.q_ref[rows], out.qd_ref[rows], out.qdd_ref[rows] = block.q, block.qd, block.qdd
         out.gripper_ref[rows] = block.gripper
         out.instruction[rows] = block.instruction
         bq, bg = block.q.tolist(), block.gripper.tolist()
-        bff = sim._ff.volts_block(block.q, block.qd, block.qdd) if sim._ff is not None else None
         first = int(block.tick[0]) + shift
         last = (bq[-1], None if bff is None else bff[-1], bg[-1])
         # the references of the block's periods: the setpoints shifted by one (the lists are
