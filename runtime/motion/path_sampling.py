@@ -43,6 +43,7 @@ AXIS_CLEARANCE = 1e-6
 _FIRST_AFTER_ZERO = 5e-324  # the smallest positive float: t <= 0 searches below it
 _TWO_PI = np.array(TWO_PI)  # 0-d: see kinematics.inverse.SolverArrays
 TIMING_ROWS = 9
+PER_ROW = 10  # sample_many's per-row constants
 GRID_ROWS = 40
 # Times evaluated per set of numpy calls: their temporaries (about 1 kB a time) then stay under
 # the size at which the allocator hands memory back to the system after each call, so a long
@@ -194,12 +195,8 @@ def _grid_values(row: Array, s: Array, widths_positive: bool, clamp_w: bool
         w = np.divide(s - row[0], row[1], out=np.zeros_like(s), where=row[1] > 0)
     if clamp_w:
         w = np.minimum(np.maximum(w, 0.0), 1.0)
-    if s.size <= CHUNK:
-        values = row[2:17] + row[17:32] * w
-    else:  # in place: no second (15, N) temporary
-        values = row[17:32]
-        values *= w
-        values += row[2:17]  # row + change * w, added the other way round: the same sum
+    values = row[17:32] * w  # its own array: the caller can let the (40, N) rows go
+    values += row[2:17]  # row + change * w, added the other way round: the same sum
     # pitch and roll together: rows 32..39 are their cubics' coefficients, interleaved
     angles = row[38:40] * w  # ((c3 w + c2) w + c1) w + c0, each sum the other way round
     angles += row[36:38]
@@ -244,26 +241,33 @@ def sample_many(items: Sequence[tuple[PathSampler, float | None, float, np.ndarr
     n = bounds[-1]
     first = items[0][0]
     stretched = any(f is not None for _, f, _, _ in items)
-    # per row: the stretch factor, the motion's duration, its scale, the line's start and change,
-    # the factor squared
+    # One array for the window's gathered values, let go once they are spent: per row the
+    # stretch factor, the motion's duration, its scale, the line's start and change, the factor
+    # squared (PER_ROW), then the timing and grid columns. It is the window's largest; glibc's
+    # malloc keeps freed memory for reuse up to twice the largest block it has handed back, so
+    # the window's temporaries at their peak (about 800 bytes a setpoint with the previous
+    # window's results) stay below that and are not given back to the system and page-faulted
+    # in again at every stream (the seeds, rates and angles are arrays of their own).
+    gathered = np.empty((PER_ROW + TIMING_ROWS + GRID_ROWS, n))
+    per_row, timing, grid = gathered[:PER_ROW], gathered[PER_ROW:PER_ROW + TIMING_ROWS], gathered[PER_ROW + TIMING_ROWS:]
     # (Stretched.at: the motion's own time; t * 1.0 and min(t, inf) are t itself, so a window
     # without a stretched motion skips them)
-    per_row = np.repeat(np.array([(1.0, math.inf, *p.constants, 1.0) if f is None else (f, d, *p.constants, f * f)
-                                  for p, f, d, _ in items]).T, counts, axis=1)
+    per_row[:] = np.repeat(np.array([(1.0, math.inf, *p.constants, 1.0) if f is None else (f, d, *p.constants, f * f)
+                                     for p, f, d, _ in items]).T, counts, axis=1)
     t_all = np.concatenate([t for _, _, _, t in items])
     if not math.isfinite(t_all.sum()) and not np.isfinite(t_all).all():  # (a finite sum: all are)
         return None
     if stretched:
         t_all *= per_row[0]
         np.minimum(t_all, per_row[1], out=t_all)
-    timing = np.empty((TIMING_ROWS, n))
     for (p, _, _, _), (a, b) in zip(items, spans):
         assert p.rows is not None and p.bounds is not None
         timing[:, a:b] = p.rows.take(p.bounds.searchsorted(t_all[a:b], "right"), axis=1)
     s, sd, sdd = _timing_values(timing, t_all)
+    sdd = sdd.copy()
+    del t_all
     if any(p.clamp_s for p, _, _, _ in items):  # the identity where it cannot act
         s = np.minimum(np.maximum(s, 0.0), per_row[2])
-    grid = np.empty((GRID_ROWS, n))
     for (p, _, _, _), (a, b) in zip(items, spans):
         grid[:, a:b] = p.grid.take(p.grid_bounds.searchsorted(s[a:b], "right"), axis=1)
     u = s / per_row[2]
@@ -272,10 +276,11 @@ def sample_many(items: Sequence[tuple[PathSampler, float | None, float, np.ndarr
     at_end = u >= 1.0
     xyz = per_row[6:9] * u  # start + u * change, the three coordinates in one call
     xyz += per_row[3:6]
+    rates = per_row[[0, 9]] if stretched else None  # (a copy)
+    del gathered, per_row, timing, grid
     ends = bool(at_end.any())
     if ends:
         seg = np.repeat(np.arange(len(items)), counts)
-    if ends:
         xyz[:, at_end] = np.array([p.path.end for p, _, _, _ in items])[seg[at_end]].T
     for (p, _, _, _), (a, b) in zip(items, spans):
         if p.path.arc is not None:
@@ -290,9 +295,9 @@ def sample_many(items: Sequence[tuple[PathSampler, float | None, float, np.ndarr
     if u.min() <= 0.0:
         start = u <= 0.0
         q[:, start] = np.array([p.first for p, _, _, _ in items])[np.repeat(np.arange(len(items)), counts)[start]].T
-    if stretched:  # Stretched.at: rates scaled by the stretch
-        qd *= per_row[0]
-        qdd *= per_row[9]
+    if rates is not None:  # Stretched.at: rates scaled by the stretch
+        qd *= rates[0]
+        qdd *= rates[1]
     return [(q[:, a:b].T, qd[:, a:b].T, qdd[:, a:b].T) for a, b in spans]
 
 

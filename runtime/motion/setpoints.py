@@ -19,9 +19,12 @@ if TYPE_CHECKING:
     from .planner import Plan, Segment
 
 BLOCK_TICKS = 20_000  # samples per block: bounds memory for long segments
-BATCH_TICKS = 1_024  # setpoints of short segments sampled together: their temporaries (about 1 kB a
-# setpoint) stay under the size at which the allocator gives memory back after every window and
-# page-faults it in again (2,048 took 400 faults a pass of 9,703 setpoints and ran slower)
+BATCH_TICKS = 2_048  # setpoints of short segments sampled together. A window's numpy calls cost
+# about 50 us whatever its size, so the larger the fewer; the limit was the allocator: temporaries
+# of about 1 kB a setpoint, above twice the largest block glibc had handed back, were given back
+# to the system at every stream's end and page-faulted in again (2,048 then took 400 faults a
+# pass of 9,703 setpoints and ran slower than 1,024). `sample_many` now keeps its temporaries
+# under that bound by construction (see there): 2,048 runs 1.3x the 1,024 rate, 4,096 no faster
 
 
 @dataclass(frozen=True, eq=False)
