@@ -455,3 +455,34 @@ def test_stream_gripper_ticks_and_instructions_per_window_are_each_segments():
         for name in ("tick", "time", "gripper", "instruction"):
             got, expected = getattr(block, name), getattr(want, name)
             assert got.dtype == expected.dtype and same_bits(got, expected), name
+
+
+def test_window_temporaries_stay_under_twice_the_gathered_block(plans):
+    """`sample_many`'s peak (with the previous window's results still held) stays below twice
+    its largest block, the bound under which glibc's malloc keeps freed memory for reuse
+    instead of handing it back and page-faulting it in again (setpoints.BATCH_TICKS relies on
+    it). Counted by tracemalloc, which sees numpy's allocations."""
+    import tracemalloc
+
+    from runtime.motion.path_sampling import GRID_ROWS, PER_ROW, TIMING_ROWS
+
+    plan = plan_of(random_moves(24, 7))
+    items: list = []
+    for segment, motion, _ in path_segments(plan):
+        found = _batchable(motion)
+        if found is not None and (not items or found[0].branch == items[0][0].branch):
+            items.append((*found, np.arange(1, segment.ticks + 1) * plan.period))
+    n = sum(t.size for _, _, _, t in items)
+    assert n > 1000 and len(items) > 5
+    previous = sample_many(items)  # a window's results, held while the next is sampled
+    tracemalloc.start()
+    try:
+        base = tracemalloc.get_traced_memory()[0]
+        got = sample_many(items)
+        peak = tracemalloc.get_traced_memory()[1] - base
+    finally:
+        tracemalloc.stop()
+    assert got is not None and previous is not None
+    held = sum(q.nbytes + qd.nbytes + qdd.nbytes for q, qd, qdd in previous)
+    largest = 8 * (PER_ROW + TIMING_ROWS + GRID_ROWS) * n
+    assert peak + held < 2 * largest
