@@ -249,7 +249,8 @@ def sample_many(items: Sequence[tuple[PathSampler, float | None, float, np.ndarr
     # window's results) stay below that and are not given back to the system and page-faulted
     # in again at every stream (the seeds, rates and angles are arrays of their own).
     gathered = np.empty((PER_ROW + TIMING_ROWS + GRID_ROWS, n))
-    per_row, timing, grid = gathered[:PER_ROW], gathered[PER_ROW:PER_ROW + TIMING_ROWS], gathered[PER_ROW + TIMING_ROWS:]
+    middle = PER_ROW + TIMING_ROWS
+    per_row, timing, grid = gathered[:PER_ROW], gathered[PER_ROW:middle], gathered[middle:]
     # (Stretched.at: the motion's own time; t * 1.0 and min(t, inf) are t itself, so a window
     # without a stretched motion skips them)
     per_row[:] = np.repeat(np.array([(1.0, math.inf, *p.constants, 1.0) if f is None else (f, d, *p.constants, f * f)

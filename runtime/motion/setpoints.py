@@ -144,7 +144,8 @@ def _window(plan: Plan, segments: list[Segment]) -> Iterator[SetpointBlock]:
         end = offset + n
         sample = batched[k] if k in batched else segment.motion.at(local_time[:n])
         if segment.gripper_end != segment.gripper_start:
-            gripper[offset:end] = segment.gripper_start + (segment.gripper_end - segment.gripper_start) * (local[:n] / n)
+            change = segment.gripper_end - segment.gripper_start
+            gripper[offset:end] = segment.gripper_start + change * (local[:n] / n)
         if ticks is None or times is None:
             tick = segment.start_tick + local[:n]
             time = tick * plan.period

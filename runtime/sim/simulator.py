@@ -514,9 +514,9 @@ _LENGTH_SLACK = 1e-12
 
 def _first_in_band(offsets: np.ndarray, band: float) -> tuple[int, float]:
     """(rows of tip offsets (n, 3) up to and including the first whose length is within `band`,
-    or n if none is; the length of that row, or of the last). The lengths are np.linalg.norm's (the square root of
-    the row's dot product with itself); all rows are measured in one numpy call, and a row only
-    gets the exact length where that call cannot tell it from the band."""
+    or n if none is; the length of that row, or of the last). The lengths are np.linalg.norm's
+    (the square root of the row's dot product with itself); all rows are measured in one numpy
+    call, and a row only gets the exact length where that call cannot tell it from the band."""
     rough = np.sqrt((offsets * offsets).sum(axis=1))
     for k in np.flatnonzero(rough <= band * (1.0 + _LENGTH_SLACK)).tolist():
         tip = offsets[k]
