@@ -2,6 +2,7 @@
 durations against TOPP-RA on the same paths and limits.
 
 Run: python benchmarks/bench_trajectory.py [--moves N]
+     python benchmarks/bench_trajectory.py --stream-against /path/to/other/checkout [--passes N]
 Goals (issue 4): >= 1 million setpoints/s for MOVES expansion including IK (vectorised over
 time); durations within 5 % of TOPP-RA's and never faster than the limits allow.
 `toppra` is a benchmark-only dependency (`pip install toppra`); without it that part is skipped.
@@ -105,12 +106,81 @@ def toppra_ratio(robot) -> None:
           f"{np.median(values):.4f}, max {values.max():.4f}")
 
 
+def _other_stream(root: Path):
+    """`iter_blocks` of another checkout at `root` (its runtime/motion/setpoints.py and
+    path_sampling.py, loaded beside this tree's under other names; its samplers built by its
+    own `PathSampler.of`, the rest of the motion code this tree's)."""
+    def load(name: str, file: Path):
+        spec = importlib.util.spec_from_file_location(f"runtime.motion.{name}", file)
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[spec.name] = module
+        spec.loader.exec_module(module)
+        return module
+
+    sampling = load("_other_path_sampling", root / "runtime" / "motion" / "path_sampling.py")
+    setpoints = load("_other_setpoints", root / "runtime" / "motion" / "setpoints.py")
+    setpoints.sample_many = sampling.sample_many
+    samplers: dict[int, tuple] = {}
+
+    def batchable(motion):
+        factor = None
+        if isinstance(motion, Stretched):
+            factor, motion = motion.factor, motion.motion
+        if isinstance(motion, PathMotion) and motion.s.size >= 2:
+            if id(motion) not in samplers:  # (the motion kept alive beside its sampler)
+                samplers[id(motion)] = (sampling.PathSampler.of(motion), motion)
+            sampler = samplers[id(motion)][0]
+            if sampler.batchable:
+                return sampler, factor, motion.duration
+        return None
+
+    setpoints._batchable = batchable
+    return setpoints.iter_blocks
+
+
+def stream_against(robot, root: Path, moves: int, passes: int) -> None:
+    """The setpoint stream (`iter_blocks`) of the MOVES program, this tree's and the checkout
+    at `root`'s, passes interleaved in one process (CPU time): the same setpoints, bit for bit,
+    and the paired speed ratio."""
+    import time
+
+    from runtime.motion.setpoints import iter_blocks
+
+    plan = check_source(program("MOVES", moves), "moves.robot", robot).plan
+    other = _other_stream(root)
+    names = ("tick", "time", "q", "qd", "qdd", "gripper", "instruction")
+    for a, b in zip(iter_blocks(plan), other(plan), strict=True):
+        for name in names:
+            x, y = np.ascontiguousarray(getattr(a, name)), np.ascontiguousarray(getattr(b, name))
+            assert x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes(), name
+    total = plan.ticks + 1
+    ours, theirs = [], []
+    for k in range(passes):
+        for stream, times in ((iter_blocks, ours), (other, theirs))[::1 if k % 2 else -1]:
+            start = time.process_time()
+            sum(len(block) for block in stream(plan))
+            times.append(time.process_time() - start)
+    ratios = sorted(b / a for a, b in zip(ours, theirs))
+    print(f"setpoint stream, {moves} MOVES ({total:,} setpoints), {passes} interleaved passes: the same "
+          f"setpoints bit for bit; this tree best {total / min(ours) / 1e6:.2f} M/s (median "
+          f"{total / sorted(ours)[passes // 2] / 1e6:.2f}), {root} best {total / min(theirs) / 1e6:.2f} M/s "
+          f"(median {total / sorted(theirs)[passes // 2] / 1e6:.2f}); speed ratio per pair median "
+          f"{ratios[passes // 2]:.2f} [{ratios[passes // 10]:.2f}-{ratios[-1 - passes // 10]:.2f}, 10-90 %]")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--moves", type=int, default=60)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--stream-against", type=Path, metavar="CHECKOUT",
+                        help="only the setpoint stream, paired against another checkout's")
+    parser.add_argument("--passes", type=int, default=200, help="passes of each stream (--stream-against)")
     args = parser.parse_args()
     robot = default_robot()
+    if args.stream_against is not None:
+        stream_against(robot, args.stream_against.resolve(), args.moves, args.passes)
+        return
     for kind in ("MOVEJ", "MOVES", "MOVEC"):
         expansion(robot, kind, args.moves, args.repeats)
     toppra_ratio(robot)
