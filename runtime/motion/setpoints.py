@@ -19,9 +19,12 @@ if TYPE_CHECKING:
     from .planner import Plan, Segment
 
 BLOCK_TICKS = 20_000  # samples per block: bounds memory for long segments
-BATCH_TICKS = 1_024  # setpoints of short segments sampled together: their temporaries (about 1 kB a
-# setpoint) stay under the size at which the allocator gives memory back after every window and
-# page-faults it in again (2,048 took 400 faults a pass of 9,703 setpoints and ran slower)
+BATCH_TICKS = 2_048  # setpoints of short segments sampled together. A window's numpy calls cost
+# about 50 us whatever its size, so the larger the fewer; the limit was the allocator: temporaries
+# of about 1 kB a setpoint, above twice the largest block glibc had handed back, were given back
+# to the system at every stream's end and page-faulted in again (2,048 then took 400 faults a
+# pass of 9,703 setpoints and ran slower than 1,024). `sample_many` now keeps its temporaries
+# under that bound by construction (see there): 2,048 runs 1.3x the 1,024 rate, 4,096 no faster
 
 
 @dataclass(frozen=True, eq=False)
@@ -103,10 +106,14 @@ def _long_segment(plan: Plan, segment: Segment, block_ticks: int) -> Iterator[Se
 def _window(plan: Plan, segments: list[Segment]) -> Iterator[SetpointBlock]:
     """Blocks of short segments, one each; their path motions sampled in batches (one per
     solver and branch). Every segment's local ticks 1..n and their times n * period are the
-    first n of one range (at_ticks' values, computed once for the window)."""
+    first n of one range (at_ticks' values, computed once for the window), and the window's
+    ticks, times, gripper openings and instruction indices are made once for all its blocks,
+    each block a slice of them (a numpy call costs about a microsecond: per window, not per
+    segment)."""
     if not segments:
         return
-    local = np.arange(1, max(s.ticks for s in segments) + 1, dtype=np.int64)
+    counts = [s.ticks for s in segments]
+    local = np.arange(1, max(counts) + 1, dtype=np.int64)
     local_time = local * plan.period
     groups: dict[tuple[int, int], list[tuple[int, PathSampler, float | None, float]]] = {}
     for k, segment in enumerate(segments):
@@ -116,26 +123,36 @@ def _window(plan: Plan, segments: list[Segment]) -> Iterator[SetpointBlock]:
             groups.setdefault((id(found[0].solver), found[0].branch), []).append((k, *found))
     batched: dict[int, Sample] = {}
     for members in groups.values():
-        sampled = sample_many([(sampler, factor, duration, local_time[:segments[k].ticks])
+        sampled = sample_many([(sampler, factor, duration, local_time[:counts[k]])
                                for k, sampler, factor, duration in members])
         if sampled is not None:
             batched.update(zip((k for k, _, _, _ in members), sampled))
     # the window's ticks in one range when its segments follow each other (they do: segments
-    # without ticks contribute none), each block a slice of it
+    # without ticks contribute none)
     first = segments[0].start_tick
     contiguous = all(a.start_tick + a.ticks == b.start_tick for a, b in zip(segments, segments[1:]))
-    ticks = np.arange(first + 1, first + 1 + sum(s.ticks for s in segments), dtype=np.int64) if contiguous else None
+    total = sum(counts)
+    ticks = np.arange(first + 1, first + 1 + total, dtype=np.int64) if contiguous else None
     times = None if ticks is None else ticks * plan.period
+    # start + 0 * fraction where the opening does not change (np.repeat copies the values)
+    gripper = np.repeat(np.array([s.gripper_start + 0.0 for s in segments]), counts)
+    instruction = np.repeat(np.array([s.index for s in segments], dtype=np.int64), counts)
     offset = 0
     for k, segment in enumerate(segments):
         assert segment.motion is not None
-        n = segment.ticks
+        n = counts[k]
+        end = offset + n
         sample = batched[k] if k in batched else segment.motion.at(local_time[:n])
+        if segment.gripper_end != segment.gripper_start:
+            change = segment.gripper_end - segment.gripper_start
+            gripper[offset:end] = segment.gripper_start + change * (local[:n] / n)
         if ticks is None or times is None:
-            yield _block(plan, segment, local[:n], sample)
+            tick = segment.start_tick + local[:n]
+            time = tick * plan.period
         else:
-            yield _block(plan, segment, local[:n], sample, ticks[offset:offset + n], times[offset:offset + n])
-            offset += n
+            tick, time = ticks[offset:end], times[offset:end]
+        yield SetpointBlock(tick, time, *sample, gripper[offset:end], instruction[offset:end])
+        offset = end
 
 
 def _batchable(motion: Motion) -> tuple[PathSampler, float | None, float] | None:

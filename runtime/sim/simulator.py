@@ -23,7 +23,7 @@ import copy
 import math
 import struct
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING, Callable, Iterator
 
 import numpy as np
 
@@ -36,6 +36,7 @@ from .pid import PidBank
 
 if TYPE_CHECKING:
     from kinematics.robot import RobotModel
+    from runtime.motion.setpoints import SetpointBlock
     from runtime.run_result import RunResult
 
 GRIPPER_TIME_CONSTANT = 0.02  # s: finger lag behind its (already ramped) setpoint; chosen
@@ -98,6 +99,7 @@ class ArmSimulator:
         self._ff = Feedforward(copy.deepcopy(self.model), robot, period) if options.feedforward else None
         motors = [t.motor for t in tables]
         self._counts = [m.encoder_counts_per_rad for m in motors] if options.quantize else None
+        self._counts_array = None if self._counts is None else np.asarray(self._counts)
         # the PID reads the encoders itself (see PidBank): `_follow` hands it the true angles
         self._pid = PidBank([t.pid for t in tables], [m.voltage for m in motors], period,
                             anti_windup=options.anti_windup, encoder_counts=self._counts)
@@ -155,7 +157,7 @@ class ArmSimulator:
         q = np.asarray(q, dtype=float)
         if self._counts is None:
             return q
-        counts = np.asarray(self._counts)
+        counts = self._counts_array
         return np.floor(q * counts + 0.5) / counts
 
     def reset(self, q0, gripper: float | None = None) -> ArmState:
@@ -350,6 +352,43 @@ def _block_rows(block, shift: int):
     return block.tick + shift
 
 
+SETPOINT_BATCH = 20_000  # setpoints generated before the physics runs them (about 3 MB)
+
+
+def _in_batches(blocks: Iterator[SetpointBlock], volts: Callable | None,
+                ticks: int = SETPOINT_BATCH) -> Iterator[tuple[SetpointBlock, list | None]]:
+    """(block, its feedforward volts or None) in order, the setpoints generated, checked
+    finite and their feedforward computed `ticks` at a time before any block is handed on.
+    Generating a window of setpoints between two segments' physics cost the run several times
+    what it costs alone (measured: 2-5 ms against 0.8 ms on examples/pick_and_place.robot, the
+    numpy temporaries, the inverse dynamics' MjData and the stepped one taking turns in the
+    caches); in batches the phases alternate once per batch, and memory stays bounded for any
+    length of program. `volts` is `Feedforward.volts_block` (None: no feedforward)."""
+    batch: list[SetpointBlock] = []
+    size = 0
+    for block in blocks:
+        if not len(block):
+            continue
+        _finite_block(block)
+        batch.append(block)
+        size += len(block)
+        if size >= ticks:
+            yield from _with_volts(batch, volts)
+            batch, size = [], 0
+    yield from _with_volts(batch, volts)
+
+
+def _with_volts(batch: list[SetpointBlock], volts: Callable | None) -> Iterator[tuple[SetpointBlock, list | None]]:
+    if volts is None or not batch:
+        yield from ((block, None) for block in batch)
+        return
+    rows = volts(*(np.concatenate([getattr(b, name) for b in batch]) for name in ("q", "qd", "qdd")))
+    start = 0
+    for block in batch:
+        yield block, rows[start:start + len(block)]
+        start += len(block)
+
+
 def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),
              progress: Callable[[int, int], None] | None = None, *, program=None) -> RunResult:
     """Run the plan's setpoints through the simulated arm; every array has the plan's N samples
@@ -373,17 +412,13 @@ def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),
     done = 0
     shift = 0  # rows of in-position waits so far: plan tick k is row k + shift
     waits: list[FineWait] = []
-    for block in iter_blocks(plan):
-        if not len(block):
-            continue
-        _finite_block(block)
+    for block, bff in _in_batches(iter_blocks(plan), None if sim._ff is None else sim._ff.volts_block):
         rows = _block_rows(block, shift)
         out.time[rows] = (block.tick + shift) * plan.period
         out.q_ref[rows], out.qd_ref[rows], out.qdd_ref[rows] = block.q, block.qd, block.qdd
         out.gripper_ref[rows] = block.gripper
         out.instruction[rows] = block.instruction
         bq, bg = block.q.tolist(), block.gripper.tolist()
-        bff = sim._ff.volts_block(block.q, block.qd, block.qdd) if sim._ff is not None else None
         first = int(block.tick[0]) + shift
         last = (bq[-1], None if bff is None else bff[-1], bg[-1])
         # the references of the block's periods: the setpoints shifted by one (the lists are
@@ -438,7 +473,10 @@ def _hold(sim: ArmSimulator, out: _Rows, row: int, carry, index: int, robot: Rob
 
     Periods are simulated a chunk at a time and their tip errors computed together; when the tip
     arrives inside a chunk, the simulator goes back to the chunk's start (`_save`/`_restore`,
-    MuJoCo's whole integration state: the replay is the same floats) and runs up to there."""
+    MuJoCo's whole integration state: the replay is the same floats) and runs up to there. What
+    does not change during the wait (the references, times, gripper) is written once for the
+    whole wait, and the exact length of a tip error (as np.linalg.norm takes it) is taken only
+    where the decision or the reported error needs it (`_first_in_band`)."""
     from kinematics import tip_positions
 
     target, ff, grip = carry
@@ -450,24 +488,40 @@ def _hold(sim: ArmSimulator, out: _Rows, row: int, carry, index: int, robot: Rob
         size = min(chunk, most - held)
         saved = sim._save()
         trace = sim._run([target] * size, None if ff is None else [ff] * size)
-        errors = []
-        for tip in tip_positions(geometry, sim._measure(trace.q)) - goal:
-            errors.append(math.sqrt(tip.dot(tip)))  # the length as np.linalg.norm takes it
-            if errors[-1] <= band:
-                break
-        if len(errors) < size:  # in position before the chunk's end: run up to there only
-            size = len(errors)
+        arrived, error = _first_in_band(tip_positions(geometry, sim._measure(trace.q)) - goal, band)
+        if arrived < size:  # in position before the chunk's end: run up to there only (inclusive)
+            size = arrived
             sim._restore(saved)
             trace = sim._run([target] * size, None if ff is None else [ff] * size)
-        rows = slice(row + held + 1, row + held + 1 + size)
-        out.record(rows, trace)
-        grips = sim._gripper_follow([grip] * size, sim._gripper)
+        out.record(slice(row + held + 1, row + held + 1 + size), trace)
+        held += size
+        chunk = min(2 * chunk, HOLD_CHUNK[1])
+    if held:
+        rows = slice(row + 1, row + 1 + held)
+        grips = sim._gripper_follow([grip] * held, sim._gripper)
         out.gripper[rows] = grips
         sim._gripper = grips[-1]
         out.time[rows] = np.arange(rows.start, rows.stop) * period
         out.q_ref[rows], out.qd_ref[rows], out.qdd_ref[rows] = target, 0.0, 0.0
         out.gripper_ref[rows], out.instruction[rows] = grip, index
-        held += size
-        error = errors[-1]
-        chunk = min(2 * chunk, HOLD_CHUNK[1])
     return held, error
+
+
+# Relative margin by which a length summed in another order (numpy's row sum against the dot
+# product np.linalg.norm uses) can differ: a few ulps for three squares, taken generously.
+_LENGTH_SLACK = 1e-12
+
+
+def _first_in_band(offsets: np.ndarray, band: float) -> tuple[int, float]:
+    """(rows of tip offsets (n, 3) up to and including the first whose length is within `band`,
+    or n if none is; the length of that row, or of the last). The lengths are np.linalg.norm's
+    (the square root of the row's dot product with itself); all rows are measured in one numpy
+    call, and a row only gets the exact length where that call cannot tell it from the band."""
+    rough = np.sqrt((offsets * offsets).sum(axis=1))
+    for k in np.flatnonzero(rough <= band * (1.0 + _LENGTH_SLACK)).tolist():
+        tip = offsets[k]
+        length = math.sqrt(tip.dot(tip))
+        if length <= band:
+            return k + 1, length
+    tip = offsets[-1]
+    return offsets.shape[0], math.sqrt(tip.dot(tip))
