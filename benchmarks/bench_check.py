@@ -218,7 +218,7 @@ PHASES = (("runtime.motion.check", "compile_file", "language (read, parse, resol
           ("runtime.motion.planner", "build_plan", "plan (runtime.motion.planner)"),
           ("runtime.motion.planner", "plan_path_timings", "  path time scaling (path_timing)"),
           ("runtime.motion.planner", "path_derivatives", "  path derivatives (gradients)"),
-          ("runtime.motion.planner", "joint_motion", "  MOVEJ profiles (profiles.plan_joint_move)"))
+          ("runtime.motion.planner", "plan_joint_moves", "  MOVEJ profiles (profiles.plan_joint_moves)"))
 
 
 def phase_times(lines: int) -> None:
