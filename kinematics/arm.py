@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -37,6 +37,8 @@ class PoseSolution:
 class Arm:
     model: RobotModel
     solver: Solver
+    # each pose's raw candidates, for `solve` from another seed (see inverse_scalar.solve_one)
+    memo: dict = field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
     def from_model(cls, model: RobotModel) -> "Arm":
@@ -54,7 +56,7 @@ class Arm:
         `axis_base`: the base angle if the tip is on the base axis (default: the seed's)."""
         seed = tuple(self.model.home if seed is None else seed)
         x, y, z = (float(v) for v in position)
-        return solve_one(self.solver, x, y, z, float(pitch), float(roll), seed, axis_base)
+        return solve_one(self.solver, x, y, z, float(pitch), float(roll), seed, axis_base, self.memo)
 
     def solve_batch(self, positions, pitch, roll, seed=None) -> IKBatch:
         return solve_batch(self.solver, positions, pitch, roll,

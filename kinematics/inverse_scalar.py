@@ -135,41 +135,45 @@ def _branches(s: Solver, x: float, y: float, z: float, pitch: float, roll: float
 
 
 def solve_one(solver: Solver, x: float, y: float, z: float, pitch: float, roll: float,
-              seed: tuple[float, ...], axis_base: float | None = None) -> IKSolution:
+              seed: tuple[float, ...], axis_base: float | None = None,
+              memo: dict | None = None) -> IKSolution:
     """Solve one pose (metres, radians); choose the valid branch nearest `seed`.
 
     With the tip on the base axis the base angle is `axis_base` (the frame's azimuth for a
-    six-value target), or the seed's when None. (`_branches` without its bookkeeping: this is
-    the checker's hot path.)"""
+    six-value target), or the seed's when None. `memo`: a dict that keeps each pose's raw
+    candidates, which do not depend on the seed (off the base axis), for the next solve of the
+    same pose from another seed (a program's moves return to the same positions). (`_branches`
+    without its bookkeeping: this is the checker's hot path.)"""
     s = solver
     if not all(math.isfinite(v) for v in (x, y, z, pitch, roll)):
         return IKSolution(tuple(seed), -1, IKFailure(FailureKind.NON_FINITE))
-    rho, base, cp, zw = _plane(s, x, y, z, pitch, seed, axis_base)
+    if memo is None:
+        found = _raw_candidates(s, x, y, z, pitch, roll, seed, axis_base)
+    else:
+        key = (x, y, z, pitch, roll, axis_base)
+        if 0.0 in key:  # 0.0 and -0.0 are one key; their signs can matter
+            key += tuple(math.copysign(1.0, v) if v == 0.0 else 0.0 for v in key if v is not None)
+        if math.hypot(x, y) < AXIS_EPS and axis_base is None:  # the seed's base angle is used
+            key += (seed[0],)
+        found = memo.get(key)
+        if found is None:
+            if len(memo) >= MEMO_POSES:
+                memo.clear()
+            found = memo[key] = _raw_candidates(s, x, y, z, pitch, roll, seed, axis_base)
+    candidates, nearest_reach = found
     best: tuple[float, ...] | None = None
     best_dist = math.inf
     best_branch = -1
-    nearest_reach: tuple[float, bool] = (math.inf, False)
     unfit: list[tuple[float, ...]] = []  # candidates past a limit: measured only if no candidate fits (the report)
-    reach_tol = REACH_EPS * (s.a2 + s.a3)
-    for b in (0, 1):
-        xw = (rho - s.a1 - s.d5 * cp) if b == 0 else (-rho - s.a1 + s.d5 * cp)
-        excess, too_close, q3, shoulder, k = _elbow(s, xw, zw)
-        if excess > reach_tol:
-            if excess < nearest_reach[0]:
-                nearest_reach = (excess, too_close)
+    for branch, raw in candidates:
+        cand = _fit(s, raw, seed)
+        if cand is None:
+            unfit.append(raw)
             continue
-        plane_pitch = pitch if b == 0 else math.pi - pitch
-        for e, sign in ((0, -1.0), (1, 1.0)):
-            q2 = shoulder - sign * k
-            raw = (base + b * math.pi, q2, sign * q3, plane_pitch - q2 - sign * q3, roll + b * math.pi)
-            cand = _fit(s, raw, seed)
-            if cand is None:
-                unfit.append(raw)
-                continue
-            d = ((cand[0] - seed[0]) ** 2 + (cand[1] - seed[1]) ** 2 + (cand[2] - seed[2]) ** 2
-                 + (cand[3] - seed[3]) ** 2 + (cand[4] - seed[4]) ** 2)
-            if d < best_dist:
-                best, best_dist, best_branch = tuple(cand), d, 2 * b + e
+        d = ((cand[0] - seed[0]) ** 2 + (cand[1] - seed[1]) ** 2 + (cand[2] - seed[2]) ** 2
+             + (cand[3] - seed[3]) ** 2 + (cand[4] - seed[4]) ** 2)
+        if d < best_dist:
+            best, best_dist, best_branch = tuple(cand), d, branch
     if best is not None:
         return IKSolution(best, best_branch, None)
     least_violation: tuple[float, int, float] = (math.inf, -1, 0.0)
@@ -182,6 +186,32 @@ def solve_one(solver: Solver, x: float, y: float, z: float, pitch: float, roll: 
         return IKSolution(tuple(seed), -1, IKFailure(FailureKind.JOINT_LIMIT, amount, j, lim))
     return IKSolution(tuple(seed), -1, IKFailure(FailureKind.OUT_OF_REACH, nearest_reach[0],
                                                  too_close=nearest_reach[1]))
+
+
+MEMO_POSES = 65_536  # poses a memo keeps before it starts again (bounded memory)
+
+
+def _raw_candidates(s: Solver, x: float, y: float, z: float, pitch: float, roll: float, seed,
+                    axis_base: float | None) -> tuple[tuple[tuple[int, tuple[float, ...]], ...], tuple[float, bool]]:
+    """The raw joints of each branch in reach, in branch order, and the nearest reach excess
+    (with whether the wrist centre is too close) for the report when none is."""
+    rho, base, cp, zw = _plane(s, x, y, z, pitch, seed, axis_base)
+    nearest_reach: tuple[float, bool] = (math.inf, False)
+    reach_tol = REACH_EPS * (s.a2 + s.a3)
+    out = []
+    for b in (0, 1):
+        xw = (rho - s.a1 - s.d5 * cp) if b == 0 else (-rho - s.a1 + s.d5 * cp)
+        excess, too_close, q3, shoulder, k = _elbow(s, xw, zw)
+        if excess > reach_tol:
+            if excess < nearest_reach[0]:
+                nearest_reach = (excess, too_close)
+            continue
+        plane_pitch = pitch if b == 0 else math.pi - pitch
+        for e, sign in ((0, -1.0), (1, 1.0)):
+            q2 = shoulder - sign * k
+            out.append((2 * b + e, (base + b * math.pi, q2, sign * q3, plane_pitch - q2 - sign * q3,
+                                    roll + b * math.pi)))
+    return tuple(out), nearest_reach
 
 
 def solve_branches(solver: Solver, x: float, y: float, z: float, pitch: float, roll: float,
