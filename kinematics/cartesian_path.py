@@ -153,14 +153,20 @@ def slerp_terms(r0: np.ndarray, r1: np.ndarray) -> tuple[np.ndarray, np.ndarray,
 
 
 def slerp_rotations(r0: np.ndarray, r0k: np.ndarray, r0k2: np.ndarray, angle: np.ndarray,
-                    u: np.ndarray) -> np.ndarray:
-    """SLERP frames (N, 3, 3) at parameters u (N,) from per-sample terms of `slerp_terms`
-    (r0, r0k, r0k2 (N, 3, 3), angle (N,)): `CartesianPath.rotations` for many paths at once."""
-    turn = np.clip(u, 0.0, 1.0) * angle
-    out = r0 + np.sin(turn)[:, None, None] * r0k + (1.0 - np.cos(turn))[:, None, None] * r0k2
-    still = angle == 0.0
-    if still.any():  # exactly the start frame (adding zeros would turn -0.0 into 0.0)
-        out[still] = r0[still]
+                    u: np.ndarray, owner: np.ndarray) -> np.ndarray:
+    """SLERP frames (N, 3, 3) at parameters u (N,) of the paths `owner` (N,), from the paths'
+    terms of `slerp_terms` (r0, r0k, r0k2 (P, 3, 3), angle (P,)): `CartesianPath.rotations` for
+    many paths at once, its operations in its order, in place where it can."""
+    turn = np.clip(u, 0.0, 1.0) * angle[owner]
+    out = np.take(r0, owner, axis=0)
+    term = np.take(r0k, owner, axis=0)
+    out += np.multiply(term, np.sin(turn)[:, None, None], out=term)
+    term = np.take(r0k2, owner, axis=0, out=term)
+    out += np.multiply(term, (1.0 - np.cos(turn))[:, None, None], out=term)
+    still = np.flatnonzero(angle == 0.0)
+    if still.size:  # exactly the start frame (adding zeros would turn -0.0 into 0.0)
+        rows = np.flatnonzero(np.isin(owner, still))
+        out[rows] = r0[owner[rows]]
     return out
 
 
@@ -224,5 +230,5 @@ def sample_paths(paths: list[CartesianPath], resolution: Resolution = PLAN_RESOL
         positions[a:b] = paths[k].positions(u[a:b])
         midpoints[a - k:b - k - 1] = paths[k].positions(middle[a - k:b - k - 1])
     r0k, r0k2, turn = slerp_terms(r0, r1)
-    rotations = slerp_rotations(r0[owner], r0k[owner], r0k2[owner], turn[owner], u)
+    rotations = slerp_rotations(r0, r0k, r0k2, turn, u, owner)
     return PathSamples(offsets, owner, u, positions, rotations, midpoints)
