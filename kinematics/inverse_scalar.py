@@ -150,13 +150,15 @@ def solve_one(solver: Solver, x: float, y: float, z: float, pitch: float, roll: 
     if memo is None:
         found = _raw_candidates(s, x, y, z, pitch, roll, seed, axis_base)
     else:
-        key = (x, y, z, pitch, roll, axis_base)
+        key: tuple[float | None, ...] = (x, y, z, pitch, roll, axis_base)
         if 0.0 in key:  # 0.0 and -0.0 are one key; their signs can matter
             key += tuple(math.copysign(1.0, v) if v == 0.0 else 0.0 for v in key if v is not None)
         if math.hypot(x, y) < AXIS_EPS and axis_base is None:  # the seed's base angle is used
             key += (seed[0],)
-        found = memo.get(key)
-        if found is None:
+        cached: _Candidates | None = memo.get(key)
+        if cached is not None:
+            found = cached
+        else:
             if len(memo) >= MEMO_POSES:
                 memo.clear()
             found = memo[key] = _raw_candidates(s, x, y, z, pitch, roll, seed, axis_base)
@@ -191,8 +193,12 @@ def solve_one(solver: Solver, x: float, y: float, z: float, pitch: float, roll: 
 MEMO_POSES = 65_536  # poses a memo keeps before it starts again (bounded memory)
 
 
+# a pose's branches in reach with their raw joints, and the nearest reach excess (too close?)
+_Candidates = tuple[tuple[tuple[int, tuple[float, ...]], ...], tuple[float, bool]]
+
+
 def _raw_candidates(s: Solver, x: float, y: float, z: float, pitch: float, roll: float, seed,
-                    axis_base: float | None) -> tuple[tuple[tuple[int, tuple[float, ...]], ...], tuple[float, bool]]:
+                    axis_base: float | None) -> _Candidates:
     """The raw joints of each branch in reach, in branch order, and the nearest reach excess
     (with whether the wrist centre is too close) for the report when none is."""
     rho, base, cp, zw = _plane(s, x, y, z, pitch, seed, axis_base)
