@@ -19,7 +19,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from timing import best_of  # noqa: E402  (benchmarks/timing.py)
+from timing import CALIBRATION_LOOP, best_of, machine_speed  # noqa: E402  (benchmarks/timing.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -267,7 +267,8 @@ def phase_times(lines: int) -> None:
         rendered = time.process_time() - t
     total = imports + checked + rendered
     print(f"`robolang check` of generate({lines:,}), CPU time per phase (inclusive; this process, "
-          f"load {os.getloadavg()[0]:.2f}):")
+          f"load {os.getloadavg()[0]:.2f}; machine speed: sum(range({CALIBRATION_LOOP:,})) in "
+          f"{machine_speed():.3f} s CPU):")
     print(f"  {'imports':52s} {imports * 1000:7.0f} ms {imports / total:5.0%}")
     for _, _, label in PHASES:
         print(f"  {label:52s} {spent[label] * 1000:7.0f} ms {spent[label] / total:5.0%}")

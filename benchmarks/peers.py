@@ -34,6 +34,7 @@ import numpy as np  # noqa: E402
 
 from bench_check import generate  # noqa: E402  (benchmarks/bench_check.py: the program generator)
 from bench_path_timing import AMAX, VMAX, problem_from_spline, random_path  # noqa: E402
+from timing import CALIBRATION_LOOP, machine_speed  # noqa: E402
 
 # A one-hour program (3,493 s of setpoints at 10 ms: 349,309 rows) for the export rows.
 HOUR_PROGRAM = """SPEED 30
@@ -576,6 +577,8 @@ def main() -> None:
     def run(group: str) -> bool:
         return only is None or group in only
 
+    print(f"machine speed: sum(range({CALIBRATION_LOOP:,})) in {machine_speed():.3f} s CPU "
+          f"(absolute times scale with it); load average {os.getloadavg()[0]:.2f}")
     print(f"{'comparison':34s} {'robolang':>14s} {'peer':>14s}  {'ratio':>7s} [spread]")
     for group, rows in (("sim", simulation_rows), ("movej", movej_rows), ("timing", path_timing_rows),
                         ("parse", parse_rows)):
