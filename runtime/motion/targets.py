@@ -102,6 +102,9 @@ class _Walker:
         self.batch = True
         self.source: PathRequest | None = None
         self.requests: list[tuple[PathRequest, int]] = []
+        self.depth: dict[int, int] = {}  # by id of a request: how many paths its start waits for
+        self.met: dict[tuple[Any, ...], PathRequest] = {}  # a path move met from stand-in joints: their source
+        self.looping: set[tuple[Any, ...]] = set()  # ... and met again down the same chain
         self.outcomes: dict[int, Followed] = {}  # by id of the request
         self.assumed: list[_Assumed] = []
         self.speculation_failed = False  # a decision on standing-in joints that cannot be checked again
@@ -281,6 +284,23 @@ class _Walker:
         outcome = self.outcomes[id(source)]
         return None if outcome.path is None else tuple(outcome.path.joints[-1].tolist())
 
+    def loops_back(self, key: tuple[Any, ...]) -> bool:
+        """Whether the move of `key` was met from the same stand-in joints before, with a source
+        on the chain of paths that leads to the current one (checked up to LOOP_SEARCH back)."""
+        assert self.source is not None
+        before = self.met.get(key)
+        self.met[key] = self.source
+        if before is None or before is self.source:  # new, or the same state again (replayed)
+            return False
+        request: PathRequest | None = self.source.after
+        for _ in range(LOOP_SEARCH):
+            if request is None or id(request) in self.outcomes:
+                return False
+            if request is before:
+                return True
+            request = request.after
+        return True  # a chain this long: follow it now either way
+
     def settle(self) -> bool:
         """Follow now the paths whose end the joints stand for (a MOVEC's arc starts at the
         exact tip); False if one cannot be followed."""
@@ -376,6 +396,9 @@ class _Walker:
         return arc
 
 
+LOOP_SEARCH = 64  # paths down a chain that `_Walker.loops_back` looks through
+
+
 def _zero_move(start: tuple[float, ...], end: tuple[float, ...]) -> bool:
     return max(abs(a - b) for a, b in zip(end, start)) < ZERO_MOVE
 
@@ -437,6 +460,18 @@ def _resolve(program: ir.Program, walker: _Walker) -> MotionResolution | None:
         path: Any = None  # FollowedPath, or while batching its PathRequest
         ok = True
         key = _replay_key(instruction, walker)
+        if key is not None and walker.source is not None and instruction.__class__ is not ir.MoveJ:
+            # a path met again from the same stand-in joints, down the chain of paths that led to
+            # it the first time (a loop's next pass): make them exact first, so the passes replay
+            # as they do followed in turn, instead of each pass adding to the chain
+            if key in walker.looping or walker.loops_back(key):
+                walker.looping.add(key)  # and every later pass too, until the passes replay
+                if not walker.settle():
+                    return None
+                start, start_source = walker.joints, walker.source
+                key = _replay_key(instruction, walker)
+        if key is not None:
+            key += (None if walker.source is None else id(walker.source),)  # (alive in walker.requests)
         if key is not None and key in seen:
             path, ok, walker.joints, walker.known, walker.source = seen[key]
             steps.append(Step(instruction, start, walker.joints, speed, path, ok))
@@ -481,12 +516,13 @@ def _follow_requested(walker: _Walker) -> dict[int, FollowedPath] | None:
     the walk decided on the joints their ends stood for; put each W034 where following the path
     in turn would have reported it. None if a path cannot be followed, a decision differs, or a
     W034 would repeat a report made since: the walk must be done following each in turn."""
-    waiting = [request for request, _ in walker.requests if id(request) not in walker.outcomes]
-    while waiting:
-        ready = [r for r in waiting if r.after is None or id(r.after) in walker.outcomes]
-        if not walker._follow_batch(ready):
+    waves: dict[int, list[PathRequest]] = {}
+    for request, _ in walker.requests:
+        if id(request) not in walker.outcomes:
+            waves.setdefault(walker.depth[id(request)], []).append(request)
+    for depth in sorted(waves):  # a path's start path is one wave earlier, or followed already
+        if not walker._follow_batch(waves[depth]):
             return None
-        waiting = [r for r in waiting if id(r) not in walker.outcomes]
     if any(walker.outcomes[id(r)].path is None for r, _ in walker.requests):
         return None
     if not all(walker.holds(assumed) for assumed in walker.assumed):
@@ -513,12 +549,11 @@ def _replay_key(instruction: ir.Instruction, walker: _Walker) -> tuple[Any, ...]
     """What a move's check depends on: the move as written (not which loop pass or call led to
     it) and the walker's state. None for instructions that are cheap to check again."""
     kind = instruction.__class__
-    source = None if walker.source is None else id(walker.source)  # (alive in walker.requests)
     if isinstance(instruction, (ir.MoveS, ir.MoveJ)):
-        return kind, instruction.target, instruction.origin.span, walker.joints, walker.known, source
+        return kind, instruction.target, instruction.origin.span, walker.joints, walker.known
     if isinstance(instruction, ir.MoveC):
         return (kind, instruction.target, instruction.via, instruction.origin.span,
-                walker.joints, walker.known, source)
+                walker.joints, walker.known)
     return None
 
 
@@ -549,6 +584,8 @@ def _follow_move(walker: _Walker, move: ir.MoveS | ir.MoveC) -> FollowedPath | N
         request = PathRequest(walker.joints, move, arc, resolved.pitch, resolved.roll, resolved.joints,
                               after=walker.source)
         walker.requests.append((request, len(walker.diagnostics)))
+        after = walker.source
+        walker.depth[id(request)] = 0 if after is None or id(after) in walker.outcomes else walker.depth[id(after)] + 1
         walker.move_to(resolved, move.target.span, move.origin, warn_zero=warn_zero, end_source=request)
         return request  # type: ignore[return-value]  # the placeholder of its path, until the batch
     outcome = walker.followed.get((id(move), walker.joints, resolved.joints))

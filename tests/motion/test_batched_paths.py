@@ -158,6 +158,10 @@ CHAINS = {
     # an unreachable target after a MOVES: reported from the exact joints (the chain settled)
     "unreachable_after_moves": ("MOVES XYZPR(300, 0, 200, -90, 0)\nMOVEJ XYZPR(900, 0, 200, -90, 0)\n"
                                 "MOVES XYZPR(320, 40, 220, -90, 0)\n", True),
+    # a loop of paths only: each pass would add to one chain; met again, the chain is followed
+    # first, so the passes replay (issue 11's REPEAT 20000 case, shorter)
+    "loop_of_paths": ("REPEAT 60\n  MOVES XYZPR(300, 0, 300, -90, 0)\n  MOVES XYZPR(400, 50, 250, -90, 30)\n"
+                      "  MOVES XYZPR(350, -40, 280, -90, -20)\nEND\n", True),
     # a path that cannot be followed mid-chain (E021 here): the walk is done again in turn
     "jump_mid_chain": ("MOVES XYZPR(320, 0, 200, -90, 0)\n" + (BAD / "path_branch_jump.robot").read_text()
                        + "MOVES XYZPR(300, 40, 220, -90, 0)\nMOVEJ XYZPR(300, 0, 200, -90, 0)\n"
@@ -175,4 +179,16 @@ def test_chains_of_paths_equal_following_each_path_in_turn(name):
 
 
 EXPECTED = {"zero_length_in_chain": ["W060"], "movec_after_moves": [], "unreachable_after_moves": ["E020"],
-            "jump_mid_chain": ["E021"]}
+            "jump_mid_chain": ["E021"], "loop_of_paths": []}
+
+
+def test_a_loop_of_paths_follows_few_paths():
+    """The loop's 180 moves are followed as a handful of paths (the passes replay), not 180."""
+    import runtime.motion.follow as follow
+
+    text, _ = CHAINS["loop_of_paths"]
+    robot = default_robot()
+    program = compile_source(text, "t.robot", dof=robot.dof, max_tool_speed=robot.max_cartesian_speed).program
+    walker = _Walker(robot, CheckOptions())
+    assert _resolve(program, walker) is not None
+    assert len(program.instructions) >= 180 and len(walker.outcomes) <= 12
