@@ -206,13 +206,15 @@ def path_extents(paths: list[CartesianPath]) -> tuple[np.ndarray, np.ndarray]:
     return lengths, angles
 
 
-def sample_paths(paths: list[CartesianPath], resolution: Resolution = PLAN_RESOLUTION) -> PathSamples:
+def sample_paths(paths: list[CartesianPath], resolution: Resolution = PLAN_RESOLUTION,
+                 counts: np.ndarray | None = None) -> PathSamples:
     """`grid`, `positions`, `rotations` and the midpoints of many paths in one set of numpy
     steps: the same floats as each path alone gives (the same elementwise formulas), without
     numpy's per-call cost per path. The paths' `length` and `angle` are cached on them."""
     starts, ends, r0, r1 = _ends(paths)
     arcs = [k for k, p in enumerate(paths) if p.arc is not None]
-    counts = sample_counts(*path_extents(paths), resolution)
+    if counts is None:  # (else the caller's `sample_counts` of these paths)
+        counts = sample_counts(*path_extents(paths), resolution)
     u = np.concatenate([unit_grid(c) for c in counts.tolist()])
     offsets = np.concatenate(([0], np.cumsum(counts + 1)))
     owner = np.repeat(np.arange(len(paths)), counts + 1)

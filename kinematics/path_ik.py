@@ -35,7 +35,6 @@ class PathSolution:
     jump_index: int | None  # first segment [i, i+1] whose midpoint leaves the path
     jump_deviation: float  # m, at jump_index: how far the joint-space midpoint's tip leaves the path
     jump_angle: float = 0.0  # rad, at jump_index: how far its tool frame turns out of the way
-    jumps_checked: bool = True  # False: `solve_path(defer_jumps=True)` left the jump test to the caller
 
     @property
     def ok(self) -> bool:
@@ -96,18 +95,7 @@ def _first_jump(geometry: ArmGeometry, track: np.ndarray, midpoints: np.ndarray,
     no position, only the frame). A sample on the base axis (`on_axis`) takes its base angle
     from the path's frame; if that differs from its neighbour's by more than JUMP_ANGLE the base
     would have to turn with the tip standing still: a jump too."""
-    return first_jumps(geometry, [track], [midpoints], [on_axis])[0]
-
-
-def first_jumps(geometry: ArmGeometry, tracks: list[np.ndarray], midpoints: list[np.ndarray],
-                on_axis: list[np.ndarray]) -> list[tuple[int | None, float, float]]:
-    """`_first_jump` of many paths (tracks (5, K), midpoints (K-1, 3), on_axis (K,) each)."""
-    counts = [t.shape[1] for t in tracks]
-    if not tracks or max(counts) < 2:
-        return [(None, 0.0, 0.0)] * len(tracks)
-    offsets = np.concatenate(([0], np.cumsum(counts)))
-    mids = np.concatenate([m for m, k in zip(midpoints, counts) if k >= 2])
-    return path_jumps(geometry, np.concatenate(tracks, axis=1), offsets, mids, np.concatenate(on_axis))
+    return path_jumps(geometry, track, np.array([0, track.shape[1]]), midpoints, on_axis)[0]
 
 
 def path_jumps(geometry: ArmGeometry, track: np.ndarray, offsets: np.ndarray, midpoints: np.ndarray,
@@ -265,13 +253,11 @@ def solve_paths(solver: Solver, geometry: ArmGeometry, offsets: np.ndarray, posi
 
 
 def solve_path(solver: Solver, geometry: ArmGeometry, positions, pitch, roll, midpoints,
-               start, axis_base=None, defer_jumps: bool = False) -> PathSolution:
+               start, axis_base=None) -> PathSolution:
     """Joints along a path sampled at `positions` (K, 3) with ACL pitch/roll (K,), starting from
     the joints `start`; `midpoints` (K-1, 3) are the path's points halfway between samples.
     `axis_base` (K,): the base angle where a sample is on the base axis (the azimuth of the
-    path's frame there, `OrientationProjection.azimuth`); default the start's base angle.
-    `defer_jumps`: when one branch reproduces the start and reaches every sample, return it
-    with `jumps_checked` False; the caller runs `first_jumps` (for many paths at once)."""
+    path's frame there, `OrientationProjection.azimuth`); default the start's base angle."""
     positions = np.asarray(positions, dtype=float)
     tracks, excess, matching = _tracks(solver, positions, np.asarray(pitch, float),
                                        np.asarray(roll, float), start, axis_base)
@@ -281,8 +267,6 @@ def solve_path(solver: Solver, geometry: ArmGeometry, positions, pitch, roll, mi
     best = None
     for b in matching:
         index, failure = _first_failure(solver, tracks[b], excess[b // 2], geometry)
-        if defer_jumps and len(matching) == 1 and failure is None:
-            return PathSolution(tracks[b].T.copy(), b, None, None, None, 0.0, 0.0, jumps_checked=False)
         jump, deviation, angle = (None, 0.0, 0.0) if failure else _first_jump(geometry, tracks[b], midpoints, on_axis)
         solution = PathSolution(tracks[b].T.copy(), b, index, failure, jump, deviation, angle)
         if solution.ok:

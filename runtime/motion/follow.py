@@ -18,8 +18,8 @@ import numpy as np
 from kinematics.arc import Arc
 from kinematics.arm import Arm
 from kinematics.cartesian_path import CartesianPath, Resolution
-from kinematics.orientation import Orientation, OrientationProjection
-from kinematics.path_ik import PathSolution
+from kinematics.orientation import Orientation
+from kinematics.path_ik import PathSolution, track_frames
 from kinematics.robot import RobotModel
 from lang import ir
 from lang.diagnostics import Severity
@@ -94,13 +94,6 @@ def end_rotation(target: ir.PoseTarget, pitch: float, roll: float) -> np.ndarray
     return Orientation.from_acl(pitch, roll, math.atan2(y, x)).as_matrix()
 
 
-def _frames(joints: np.ndarray) -> np.ndarray:
-    """The tool frames (N, 3, 3) of joint vectors (N, 5): forward kinematics' rotations alone."""
-    frames: np.ndarray = Orientation.from_acl(joints[:, 1] + joints[:, 2] + joints[:, 3], joints[:, 4],
-                                              joints[:, 0]).as_matrix()
-    return frames
-
-
 def follow(walker: PathStart, move: ir.MoveS | ir.MoveC, arc: Arc | None, end_pitch: float, end_roll: float,
            resolution: Resolution, end_joints: tuple[float, ...] | None = None) -> Followed:
     """Solve the path of `move` from the start's joints; what fails comes back as findings.
@@ -121,17 +114,18 @@ def follow_many(arm: Arm, robot: RobotModel, requests: list[PathRequest], resolu
     if not requests:
         return []
     starts = np.array([r.start for r in requests], dtype=float)
-    tips, start_frames = tip_positions(robot.geometry, starts), _frames(starts)
+    tips, start_frames = tip_positions(robot.geometry, starts), track_frames(starts.T)
     solved = [k for k, r in enumerate(requests) if r.end_joints is not None]
     finish = np.empty((len(requests), 3, 3))
     if solved:
-        finish[solved] = _frames(np.array([requests[k].end_joints for k in solved], dtype=float))
+        finish[solved] = track_frames(np.array([requests[k].end_joints for k in solved], dtype=float).T)
     for k, r in enumerate(requests):
         if r.end_joints is None:
             finish[k] = end_rotation(r.move.target, r.end_pitch, r.end_roll)
     paths = [cartesian_path.line(tips[k], r.move.target.position, start_frames[k], finish[k]) if r.arc is None
              else cartesian_path.circular(r.arc, start_frames[k], finish[k]) for k, r in enumerate(requests)]
-    sizes = cartesian_path.sample_counts(*cartesian_path.path_extents(paths), resolution) + 1
+    counts = cartesian_path.sample_counts(*cartesian_path.path_extents(paths), resolution)
+    sizes = counts + 1
     out: list[Followed] = []
     first = 0
     while first < len(requests):  # chunks of about FOLLOW_SAMPLES samples: bounded memory
@@ -139,7 +133,8 @@ def follow_many(arm: Arm, robot: RobotModel, requests: list[PathRequest], resolu
         while last < len(requests) and total + sizes[last] <= FOLLOW_SAMPLES:
             total += int(sizes[last])
             last += 1
-        out += _follow_chunk(arm, robot, requests[first:last], paths[first:last], starts[first:last], resolution)
+        out += _follow_chunk(arm, robot, requests[first:last], paths[first:last], starts[first:last],
+                             counts[first:last], resolution)
         first = last
     return out
 
@@ -148,13 +143,13 @@ FOLLOW_SAMPLES = 4096  # path samples solved in one batch: its arrays stay in th
 
 
 def _follow_chunk(arm: Arm, robot: RobotModel, requests: list[PathRequest], paths: list[CartesianPath],
-                  starts: np.ndarray, resolution: Resolution) -> list[Followed]:
+                  starts: np.ndarray, counts: np.ndarray, resolution: Resolution) -> list[Followed]:
     from kinematics import project, rotation_angles
     from kinematics.cartesian_path import sample_paths
     from kinematics.inverse import AXIS_EPS
-    from kinematics.path_ik import path_jumps, solve_path, solve_paths, track_frames, unwrap_paths
+    from kinematics.path_ik import path_jumps, solve_path, solve_paths, unwrap_paths
 
-    samples = sample_paths(paths, resolution)
+    samples = sample_paths(paths, resolution, counts)
     offsets, positions = samples.offsets, samples.positions
     projection = project(positions, samples.rotations, starts[samples.owner, 0])
     solution = solve_paths(arm.solver, robot.geometry, offsets, positions, projection.pitch, projection.roll,
@@ -165,7 +160,7 @@ def _follow_chunk(arm: Arm, robot: RobotModel, requests: list[PathRequest], path
     frames = track_frames(solution.track)
     jumps = path_jumps(robot.geometry, solution.track, offsets, samples.midpoints, on_axis, frames, positions)
     if not np.array_equal(joints, solution.track.T):  # clamped onto a limit somewhere
-        frames = _frames(joints)
+        frames = track_frames(joints.T)
     turned = rotation_angles(frames, samples.rotations)
     residuals = np.maximum.reduceat(turned, offsets[:-1]).tolist()  # every path has 2+ samples
     pitch, roll = unwrap_paths(projection.pitch, offsets), unwrap_paths(projection.roll, offsets)
@@ -222,7 +217,7 @@ def _outcome(walker: PathStart, request: PathRequest, path: CartesianPath, u: np
                       (("path_fraction", round(float(0.5 * (u[i] + u[i + 1])), 4)),))),))
     joints = np.clip(solution.joints, walker.robot.lower, walker.robot.upper)
     followed = FollowedPath(path, u, joints, pitch, roll, solution.branch, math.nan)
-    return _measured(followed, rotation_angles(_frames(joints), rotations), positions)
+    return _measured(followed, rotation_angles(track_frames(joints.T), rotations), positions)
 
 
 def _measured(followed: FollowedPath, turned: np.ndarray, positions: np.ndarray) -> Followed:
@@ -262,7 +257,8 @@ def _line_alone(arm: Arm, robot: RobotModel, joints: tuple[float, ...], target_p
     from kinematics import cartesian_path, project, solve_path, tip_positions
 
     start = np.array([joints], dtype=float)
-    path = cartesian_path.line(tip_positions(robot.geometry, start)[0], target_position, _frames(start)[0], finish)
+    path = cartesian_path.line(tip_positions(robot.geometry, start)[0], target_position,
+                               track_frames(start.T)[0], finish)
     samples = cartesian_path.sample_paths([path], resolution)
     projection = project(samples.positions, samples.rotations, joints[0])
     return solve_path(arm.solver, robot.geometry, samples.positions, projection.pitch, projection.roll,
