@@ -228,6 +228,11 @@ def phase_times(lines: int) -> None:
     import importlib
     import tempfile
 
+    try:  # the console script's process settings (runtime/cli/process.py), before numpy loads
+        from runtime.cli.process import tune_for
+        tune_for("check")
+    except ImportError:  # (a checkout from before them)
+        pass
     start = time.process_time()
     from kinematics import default_robot
     from lang.render import render, summary_line

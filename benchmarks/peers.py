@@ -503,7 +503,8 @@ def moves_rows(robot, arm, repeats: int) -> None:
     print(f"  tips off their path samples: ours {ours_miss * 1e3:.1e} mm, RTB {miss * 1e3:.1e} mm")
 
 
-# Runs the command and prints its wall time, CPU time, peak RSS (KB) and exit code. A small
+# Runs the command and prints its wall time, CPU time, peak RSS (KB), exit code and minor page
+# faults (fresh pages from the kernel: runtime/cli/process.py keeps freed memory). A small
 # launcher, so the child's peak RSS is its own: a child forked from this big process would count
 # the parent's pages it held until exec.
 _LAUNCHER = """import os, subprocess, sys, time
@@ -511,15 +512,15 @@ start = time.perf_counter()
 child = subprocess.Popen(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 _, status, usage = os.wait4(child.pid, 0)
 print(time.perf_counter() - start, usage.ru_utime + usage.ru_stime, usage.ru_maxrss,
-      os.waitstatus_to_exitcode(status))
+      os.waitstatus_to_exitcode(status), usage.ru_minflt)
 """
 
 
-def run_child(args: list[str], env: dict | None = None) -> tuple[float, float, float, int]:
-    """(wall s, CPU s, peak RSS MB, exit code) of one `python ...` run."""
+def run_child(args: list[str], env: dict | None = None) -> tuple[float, float, float, int, int]:
+    """(wall s, CPU s, peak RSS MB, exit code, minor page faults) of one `python ...` run."""
     out = subprocess.run([sys.executable, "-c", _LAUNCHER, sys.executable, *args], cwd=ROOT, env=env,
                          capture_output=True, text=True, check=True).stdout.split()
-    return float(out[0]), float(out[1]), float(out[2]) / 1024, int(out[3])
+    return float(out[0]), float(out[1]), float(out[2]) / 1024, int(out[3]), int(out[4])
 
 
 def cold_check_rows(repeats: int) -> None:
@@ -560,9 +561,10 @@ def scaling_rows(line_counts: list[int]) -> None:
             path = Path(tmp) / f"gen{k}.robot"
             path.write_text(text, encoding="utf-8")
             for command in ("check", "dryrun"):
-                wall, cpu_s, rss, code = run_child(["-m", "runtime.cli.main", command, str(path)])
+                wall, cpu_s, rss, code, faults = run_child(["-m", "runtime.cli.main", command, str(path)])
                 print(f"  {command:6s} {label}: wall {wall:7.2f} s, CPU {cpu_s:7.2f} s, "
-                      f"{wall / lines * 1e3:6.3f} ms/line, peak RSS {rss:7.0f} MB, exit {code}")
+                      f"{wall / lines * 1e3:6.3f} ms/line, peak RSS {rss:7.0f} MB, "
+                      f"{faults:,} page faults, exit {code}")
 
 
 def main() -> None:

@@ -38,6 +38,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; `argv` None means this process is robolang's own (the console script),
+    which its batch commands tune (runtime.cli.process)."""
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
     if extra:  # a wrong flag of a subcommand: that subcommand's usage, not the top level's
@@ -46,6 +48,10 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return EXIT_USAGE
+    if argv is None:  # before numpy is imported
+        from .process import tune_for
+
+        tune_for(args.command)
     from kinematics.robot_file import RobotFileError
 
     try:
