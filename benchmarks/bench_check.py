@@ -17,6 +17,7 @@ import os
 import random
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 from timing import CALIBRATION_LOOP, best_of, machine_speed  # noqa: E402  (benchmarks/timing.py)
@@ -156,9 +157,12 @@ def main() -> None:
     moves = sum(1 for i in result.program.instructions if type(i).__name__.startswith("Move"))
 
     small = ROOT / "examples" / "pick_and_place.robot"
-    cold = best_of(args.repeats, lambda: subprocess.run(
-        [sys.executable, "-m", "runtime.cli.main", "check", str(small)], cwd=ROOT,
-        capture_output=True, check=True))
+    with tempfile.TemporaryDirectory() as bytecode:  # byte-compiled, as an installed robolang runs
+        compiled = dict(os.environ, PYTHONPYCACHEPREFIX=bytecode)
+        compiled.pop("PYTHONDONTWRITEBYTECODE", None)
+        cold = best_of(args.repeats, lambda: subprocess.run(
+            [sys.executable, "-m", "runtime.cli.main", "check", str(small)], cwd=ROOT, env=compiled,
+            capture_output=True, check=True))
 
     print(f"script: {args.lines:,} lines, {len(text):,} characters; {len(result.program.instructions):,} "
           f"instructions after expansion ({moves:,} moves); {len(result.diagnostics)} diagnostics")
@@ -221,13 +225,22 @@ PHASES = (("runtime.motion.check", "compile_file", "language (read, parse, resol
           ("runtime.motion.planner", "plan_joint_moves", "  MOVEJ profiles (profiles.plan_joint_moves)"))
 
 
+def _compile_project() -> None:
+    """Byte-compile the project first (its __pycache__, as an install does), so that the imports
+    phase measures importing, not compiling, whatever PYTHONDONTWRITEBYTECODE says."""
+    import compileall
+
+    for package in ("kinematics", "lang", "runtime"):
+        compileall.compile_dir(str(ROOT / package), quiet=1)
+
+
 def phase_times(lines: int) -> None:
     """One `robolang check` of generate(lines) in this process, as the CLI runs it (its collector
     settings), with each function of PHASES wrapped to add up its CPU time."""
     import functools
     import importlib
-    import tempfile
 
+    _compile_project()
     try:  # the console script's process settings (runtime/cli/process.py), before numpy loads
         from runtime.cli.process import tune_for
         tune_for("check")

@@ -26,9 +26,13 @@ from bench_check import generate  # noqa: E402
 from timing import CALIBRATION_LOOP, machine_speed  # noqa: E402
 
 
-def run(tree: Path, command: str, path: str) -> tuple[float, float, int]:
-    """(CPU s, wall s, exit code) of one `robolang <command> path` by the tree's own code."""
-    env = dict(os.environ, PYTHONPATH=str(tree))
+def run(tree: Path, command: str, path: str, bytecode: Path) -> tuple[float, float, int]:
+    """(CPU s, wall s, exit code) of one `robolang <command> path` by the tree's own code, with
+    its modules byte-compiled into `bytecode` (as an installed robolang runs: a tree without
+    bytecode compiles every module each run, some 0.1-0.2 s, whatever PYTHONDONTWRITEBYTECODE
+    the caller's shell sets)."""
+    env = dict(os.environ, PYTHONPATH=str(tree), PYTHONPYCACHEPREFIX=str(bytecode))
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     done = subprocess.run([sys.executable, "-m", "runtime.cli.main", command, path], cwd=tree, env=env,
@@ -52,13 +56,14 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         path = str(Path(tmp) / "generated.robot")
         Path(path).write_text(generate(args.lines), encoding="utf-8")
-        for tree in trees.values():  # warm: bytecode, the parser's table cache
-            run(tree, args.command, path)
+        bytecode = {name: Path(tmp) / f"bytecode-{k}" for k, name in enumerate(trees)}
+        for name, tree in trees.items():  # warm: bytecode, the parser's table cache
+            run(tree, args.command, path, bytecode[name])
         times: dict[str, list[tuple[float, float]]] = {name: [] for name in trees}
         for k in range(args.rounds):
             order = list(trees) if k % 2 == 0 else list(trees)[::-1]
             for name in order:
-                cpu, wall, code = run(trees[name], args.command, path)
+                cpu, wall, code = run(trees[name], args.command, path, bytecode[name])
                 times[name].append((cpu, wall))
                 print(f"  round {k + 1} {name:9s}: CPU {cpu:6.2f} s, wall {wall:6.2f} s, exit {code}")
     print(f"machine speed after: {machine_speed():.3f} s CPU; load average {os.getloadavg()[0]:.2f}")

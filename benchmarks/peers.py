@@ -557,11 +557,15 @@ def scaling_rows(line_counts: list[int]) -> None:
     cases = [(f"{lines:>7,} lines", generate(lines), lines) for lines in line_counts]
     cases.append(("10,000 + 2x400 mm MOVES", generate(10_000) + LONG_MOVES, 10_002))
     with tempfile.TemporaryDirectory() as tmp:
+        # byte-compiled, as an installed robolang runs (whatever PYTHONDONTWRITEBYTECODE says)
+        compiled = dict(os.environ, PYTHONPYCACHEPREFIX=str(Path(tmp) / "bytecode"))
+        compiled.pop("PYTHONDONTWRITEBYTECODE", None)
+        run_child(["-m", "runtime.cli.main", "dryrun", str(ROOT / "examples" / "pick_and_place.robot")], compiled)
         for k, (label, text, lines) in enumerate(cases):
             path = Path(tmp) / f"gen{k}.robot"
             path.write_text(text, encoding="utf-8")
             for command in ("check", "dryrun"):
-                wall, cpu_s, rss, code, faults = run_child(["-m", "runtime.cli.main", command, str(path)])
+                wall, cpu_s, rss, code, faults = run_child(["-m", "runtime.cli.main", command, str(path)], compiled)
                 print(f"  {command:6s} {label}: wall {wall:7.2f} s, CPU {cpu_s:7.2f} s, "
                       f"{wall / lines * 1e3:6.3f} ms/line, peak RSS {rss:7.0f} MB, "
                       f"{faults:,} page faults, exit {code}")
