@@ -145,7 +145,8 @@ def solve_one(solver: Solver, x: float, y: float, z: float, pitch: float, roll: 
     same pose from another seed (a program's moves return to the same positions). (`_branches`
     without its bookkeeping: this is the checker's hot path.)"""
     s = solver
-    if not all(math.isfinite(v) for v in (x, y, z, pitch, roll)):
+    finite = math.isfinite
+    if not (finite(x) and finite(y) and finite(z) and finite(pitch) and finite(roll)):
         return IKSolution(tuple(seed), -1, IKFailure(FailureKind.NON_FINITE))
     if memo is None:
         found = _raw_candidates(s, x, y, z, pitch, roll, seed, axis_base)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import operator
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -106,6 +107,7 @@ class _Walker:
         self.met: dict[tuple[Any, ...], PathRequest] = {}  # a path move met from stand-in joints: their source
         self.looping: set[tuple[Any, ...]] = set()  # ... and met again down the same chain
         self.outcomes: dict[int, Followed] = {}  # by id of the request
+        self.path_ends: dict[int, tuple[float, ...] | None] = {}  # ... its path's last joints (`exact`)
         self.assumed: list[_Assumed] = []
         self.speculation_failed = False  # a decision on standing-in joints that cannot be checked again
         self.followed: dict[tuple[int, tuple[float, ...], tuple[float, ...] | None], Followed] = {}
@@ -281,8 +283,12 @@ class _Walker:
         (None if it cannot be followed)."""
         if source is None:
             return joints
-        outcome = self.outcomes[id(source)]
-        return None if outcome.path is None else tuple(outcome.path.joints[-1].tolist())
+        end = self.path_ends.get(id(source), _UNSEEN)
+        if end is _UNSEEN:
+            outcome = self.outcomes[id(source)]
+            end = self.path_ends[id(source)] = \
+                None if outcome.path is None else tuple(outcome.path.joints[-1].tolist())
+        return end
 
     def loops_back(self, key: tuple[Any, ...]) -> bool:
         """Whether the move of `key` was met from the same stand-in joints before, with a source
@@ -396,11 +402,12 @@ class _Walker:
         return arc
 
 
+_UNSEEN: Any = object()  # `exact`: not looked up yet (None: the path cannot be followed)
 LOOP_SEARCH = 64  # paths down a chain that `_Walker.loops_back` looks through
 
 
 def _zero_move(start: tuple[float, ...], end: tuple[float, ...]) -> bool:
-    return max(abs(a - b) for a, b in zip(end, start)) < ZERO_MOVE
+    return max(map(abs, map(operator.sub, end, start))) < ZERO_MOVE
 
 
 class _Assumed(NamedTuple):
