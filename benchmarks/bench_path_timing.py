@@ -2,6 +2,13 @@
 
 Run:  python benchmarks/bench_path_timing.py [--moves N]
       python benchmarks/bench_path_timing.py --plan [--lines N] [--repeats R]
+      python benchmarks/bench_path_timing.py --fingerprint [--tree DIR]
+
+`--fingerprint`: one SHA-256 per program of everything `robolang check` plans for it (every
+segment's fields, every motion's numbers and arrays, blends, diagnostics as rendered, and for
+the small programs the setpoints at every tick), for generate(10,000), generate_structured(6,000),
+examples/*.robot and every .robot under tests/, with the code of DIR (default: this tree)
+imported. Run it in two trees and compare the lines: a faster plan phase must print the same.
 
 `--plan` (issue 17): the plan phase alone (`runtime.motion.planner.build_plan`) of the program
 of benchmarks/bench_check.py generate(lines), compiled and checked once beforehand: the best CPU
@@ -250,13 +257,94 @@ def plan_phase(lines: int, repeats: int) -> None:
     print(f"    {'rest of build_plan':42s} {(best - sum(best_parts.values())) * 1000:7.1f} ms")
 
 
+def _feed(digest, value, seen: set[int]) -> None:
+    """Every number and array reachable from `value` (dataclass fields, sequences, dicts) into
+    `digest`, exactly (float.hex, array bytes with dtype and shape); other objects by type."""
+    import dataclasses
+    import enum
+
+    if isinstance(value, np.ndarray):
+        digest.update(f"a{value.dtype.str}{value.shape}".encode())
+        digest.update(np.ascontiguousarray(value).tobytes())
+    elif isinstance(value, bool) or value is None or isinstance(value, (int, str, enum.Enum)):
+        digest.update(repr(value).encode())
+    elif isinstance(value, float):
+        digest.update(value.hex().encode())
+    elif isinstance(value, np.generic):
+        _feed(digest, value.item(), seen)
+    elif isinstance(value, (tuple, list)):
+        digest.update(b"(")
+        for item in value:
+            _feed(digest, item, seen)
+        digest.update(b")")
+    elif isinstance(value, dict):
+        for key, item in value.items():
+            _feed(digest, key, seen)
+            _feed(digest, item, seen)
+    elif dataclasses.is_dataclass(value) and not isinstance(value, type):
+        digest.update(type(value).__name__.encode())
+        if id(value) in seen:  # shared (a path run by many loop passes): once is enough
+            return
+        seen.add(id(value))
+        for f in dataclasses.fields(value):
+            if f.name not in ("robot", "solver", "instruction", "path", "origin"):
+                _feed(digest, getattr(value, f.name), seen)
+    else:
+        digest.update(type(value).__name__.encode())
+
+
+def fingerprint(tree: str) -> None:
+    """Print one SHA-256 per program of its checked plan (see the module docstring)."""
+    import hashlib
+
+    sys.path.insert(0, str(Path(tree).resolve()))
+    for name in [m for m in list(sys.modules) if m.split(".")[0] in ("runtime", "lang", "kinematics")]:
+        del sys.modules[name]
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from bench_check import generate, generate_structured
+
+    from kinematics import default_robot
+    from lang.render import render
+    from runtime.motion.check import check_source
+
+    robot = default_robot()
+    root = Path(__file__).resolve().parents[1]
+    programs = [("generate(10000)", generate(10_000), None),
+                ("generate_structured(6000)", generate_structured(6_000), None),
+                ("random_moves(300) that check, as one program",
+                 "".join(text for text, _ in random_moves(300)
+                         if not check_source(text, "move.robot", robot, motion=False).result.has_errors
+                         and check_source(text, "move.robot", robot).plan is not None), None)]
+    for path in sorted((root / "examples").glob("*.robot")) + sorted((root / "tests").rglob("*.robot")):
+        programs.append((str(path.relative_to(root)), path.read_bytes().decode("utf-8", "replace"), path))
+    print(f"plans with the code of {Path(tree).resolve()}")
+    for label, text, path in programs:
+        digest = hashlib.sha256()
+        checked = check_source(text, str(path or label), robot)  # INCLUDEs from beside the file
+        digest.update(render(checked.result.diagnostics, checked.result.sources).encode())
+        plan = checked.plan
+        if plan is not None:
+            seen: set[int] = set()
+            _feed(digest, (plan.period, plan.segments, plan.blends, plan.diagnostics), seen)
+            if path is not None:  # every setpoint of a small program
+                sample = plan.at_ticks(np.arange(0, min(plan.ticks, 200_000) + 1))
+                _feed(digest, (sample.q, sample.qd, sample.qdd, sample.gripper, sample.instruction), seen)
+        print(f"{digest.hexdigest()}  {label}  ({plan.ticks if plan is not None else 'no'} ticks)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--moves", type=int, default=60, help="random MOVES for part 2")
     parser.add_argument("--plan", action="store_true", help="the plan phase of a generated program only")
     parser.add_argument("--lines", type=int, default=10_000, help="with --plan: the program's lines")
     parser.add_argument("--repeats", type=int, default=5, help="with --plan: runs, the best is shown")
+    parser.add_argument("--fingerprint", action="store_true", help="a hash of each program's plan")
+    parser.add_argument("--tree", default=str(Path(__file__).resolve().parents[1]),
+                        help="with --fingerprint: the checkout whose code plans")
     args = parser.parse_args()
+    if args.fingerprint:
+        fingerprint(args.tree)
+        return
     if args.plan:
         plan_phase(args.lines, args.repeats)
         return
