@@ -197,11 +197,18 @@ def ticks_for(duration: float, period: float) -> int:
 
 
 def fit_to_ticks(motion: Motion, period: float) -> tuple[Motion, int]:
-    """The motion stretched to a whole number of periods, and that number."""
-    ticks = ticks_for(motion.duration, period)
-    if ticks == 0:
+    """The motion stretched to a whole number of periods, and that number.
+
+    `ticks_for` and `math.isclose(total, duration, rel_tol=0, abs_tol=1e-12)` written out (a
+    plan calls this for each of its thousands of steps), and the Stretched made without the
+    frozen dataclass's `object.__setattr__` calls: the same ticks, factors and durations."""
+    duration = motion.duration
+    if duration <= 0.0:
         return motion, 0
+    ticks = max(1, math.ceil(duration / period - 1e-9))
     total = ticks * period
-    if math.isclose(total, motion.duration, rel_tol=0.0, abs_tol=1e-12):
+    if total == duration or abs(total - duration) <= 1e-12:
         return motion, ticks
-    return Stretched(motion, motion.duration / total, total), ticks
+    stretched = object.__new__(Stretched)
+    stretched.__dict__.update(motion=motion, factor=duration / total, duration=total)
+    return stretched, ticks

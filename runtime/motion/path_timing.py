@@ -404,8 +404,10 @@ def _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap, out: _Stages, a
     """The constraint rows of stages given row-wise, written into `out` from row `at` on (and
     `out` returned): ds (K,), dq/ds and d²q/ds² at each stage's start (`a_lo`, `b_lo`) and end
     (`a_hi`, `b_hi`), (K, n); the limits per row or shared: vmax, amax (n,) or (K, n), cap a
-    scalar or (K, 1), ap None or (K, 1). In-place ufuncs (`where=` for the guarded divisions)
-    compute exactly the values of the plain expressions in the comments, with fewer passes."""
+    scalar or (K, 1), ap None or (K, 1). In-place ufuncs compute exactly the values of the plain
+    expressions in the comments, with fewer passes: the limits are positive, so a guarded
+    division `where(d != 0, v / |d|, inf)` is the plain one (v / 0 is inf), and `where=` (a
+    masked loop, ten times slower than the division) is left to the rows it must guard."""
     K = ds.size
     n = a_lo.shape[1]
     rows = slice(at, at + K)
@@ -414,9 +416,9 @@ def _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap, out: _Stages, a
     inf = np.inf
 
     # Velocity ceiling at every stage's start point: x <= min(cap², (v_k / |dq_k/ds|)²).
-    xv_joint = np.full((K, n), inf)  # where(a_lo != 0, (vmax / |a_lo|) ** 2, inf)
-    with np.errstate(divide="ignore", over="ignore"):
-        np.divide(vmax, np.abs(a_lo), out=xv_joint, where=a_lo != 0.0)
+    with np.errstate(divide="ignore", over="ignore"):  # where(a_lo != 0, (vmax / |a_lo|) ** 2, inf)
+        xv_joint = np.abs(a_lo)
+        np.divide(vmax, xv_joint, out=xv_joint)
         np.square(xv_joint, out=xv_joint)
     kv = xv_joint.argmin(axis=1)
     xv_j = _row_values(xv_joint, kv)
@@ -431,16 +433,21 @@ def _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap, out: _Stages, a
     # Constraint lines per stage i: -γ <= α u + β x <= γ, normalised to α >= 0. Columns: the
     # joints at s_i, at s_{i+1} (with x_{i+1} = x + 2Δu: α = a_hi + 2Δ b_hi), the path cap.
     m_up = out.dyn_A.shape[1]
-    al, be, ga = np.empty((K, m_up)), np.empty((K, m_up)), np.empty((K, m_up))
-    al[:, :n] = a_lo
-    np.multiply(two_ds, b_hi, out=al[:, n:2 * n])
-    np.add(a_hi, al[:, n:2 * n], out=al[:, n:2 * n])
-    be[:, :n], be[:, n:2 * n] = b_lo, b_hi
-    ga[:, :n] = ga[:, n:2 * n] = amax
-    if ap is not None:
-        al[:, 2 * n], be[:, 2 * n], ga[:, 2 * n] = 1.0, 0.0, ap[:, 0]
+    hi_al = np.multiply(two_ds, b_hi)
+    np.add(a_hi, hi_al, out=hi_al)
+    if ap is None:
+        al = np.concatenate((a_lo, hi_al), axis=1)
+        be = np.concatenate((b_lo, b_hi), axis=1)
+        ga = np.concatenate((amax, amax), axis=-1)  # (m,) or (K, m): the same limit at both ends
+    else:
+        al = np.concatenate((a_lo, hi_al, np.ones((K, 1))), axis=1)
+        be = np.concatenate((b_lo, b_hi, np.zeros((K, 1))), axis=1)
+        ga = np.concatenate((np.broadcast_to(amax, (K, n)),) * 2 + (ap,), axis=1)
+    ga = np.broadcast_to(ga, (K, m_up))
     code = out.code
-    sgn = np.where(al < 0.0, -1.0, 1.0)
+    sgn = np.less(al, 0.0).astype(float)  # where(al < 0, -1, 1), as 1 - 2 (al < 0): the same floats
+    np.multiply(sgn, -2.0, out=sgn)
+    np.add(sgn, 1.0, out=sgn)
     np.multiply(al, sgn, out=al)
     np.multiply(be, sgn, out=be)  # now al >= 0: upper row (al, be, ga), lower row (-al, -be, ga)
 
@@ -510,9 +517,9 @@ def _pair_bounds(al, be, ga, two_ds, xv) -> tuple[np.ndarray, np.ndarray]:
     at 195), so the O(m²) pairs are computed for a few stages only; their rounding is within
     `PAIR_FLOOR_SLACK` of the floor, so no stage where a pair binds is left out."""
     K = al.shape[0]
-    floor = np.full(be.shape, np.inf)  # min over j of where(be != 0, ga / |be|, inf)
-    with np.errstate(divide="ignore", over="ignore"):
-        np.divide(ga, np.abs(be), out=floor, where=be != 0.0)
+    with np.errstate(divide="ignore", over="ignore"):  # min over j of where(be != 0, ga / |be|, inf)
+        floor = np.abs(be)
+        np.divide(ga, floor, out=floor)  # γ > 0: γ / 0 is inf
     floor = _row_values(floor, floor.argmin(axis=1))
     rows = np.flatnonzero(floor * (1.0 - PAIR_FLOOR_SLACK) < xv)
     pair_min = np.full(K, np.inf)
@@ -648,8 +655,13 @@ def _time_chunk(chunk: list, lossy: bool) -> tuple[list[PathTiming], list[np.nda
     inf = math.inf
 
     ds = np.concatenate([p[1] for p in chunk])
-    a = np.concatenate([p[2] for p in chunk])
-    b = np.concatenate([p[3] for p in chunk])
+    # dq/ds and d²q/ds² side by side, one grid point a row: a stage's two points are two row
+    # gathers (of 80-byte records: np.take of a 2-D array row by row is several times slower)
+    ab = np.empty((S + P, 2 * n))
+    np.concatenate([p[2] for p in chunk], out=ab[:, :n])
+    np.concatenate([p[3] for p in chunk], out=ab[:, n:])
+    a = ab[:, :n]
+    point_rows = ab.view(np.dtype((np.void, ab.itemsize * 2 * n))).ravel()
     vmax = np.array([p[4] for p in chunk])
     amax = np.array([p[5] for p in chunk])
     cap = np.array([p[6] for p in chunk])
@@ -660,9 +672,9 @@ def _time_chunk(chunk: list, lossy: bool) -> tuple[list[PathTiming], list[np.nda
     for r0 in range(0, S, STAGE_ROWS):
         rows = source[r0:r0 + STAGE_ROWS]
         first, owner = np.take(lo, rows), np.take(sp, rows)
-        after = first + 1
-        _stage_rows(np.take(ds, rows), np.take(a, first, axis=0), np.take(a, after, axis=0),
-                    np.take(b, first, axis=0), np.take(b, after, axis=0),
+        ab_lo = np.take(point_rows, first).view(np.float64).reshape(-1, 2 * n)
+        ab_hi = np.take(point_rows, first + 1).view(np.float64).reshape(-1, 2 * n)
+        _stage_rows(np.take(ds, rows), ab_lo[:, :n], ab_hi[:, :n], ab_lo[:, n:], ab_hi[:, n:],
                     vmax[0] if shared else np.take(vmax, owner, axis=0),
                     amax[0] if shared else np.take(amax, owner, axis=0), np.take(cap, owner)[:, None],
                     None if ap is None else np.take(ap, owner)[:, None], st, r0)

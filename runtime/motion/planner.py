@@ -74,6 +74,20 @@ class Segment:
                 and isinstance(self.instruction, (ir.MoveJ, ir.MoveS, ir.MoveC, ir.Home)))
 
 
+def _segment(index: int, instruction: ir.Instruction, start_tick: int, ticks: int, motion: Motion | None,
+             gripper_start: float, gripper_end: float, requested_speed: float | None = None,
+             reached_speed: float | None = None, max_residual: float = 0.0, blend: Blend | None = None,
+             ends_at_rest: bool = True) -> Segment:
+    """`Segment(...)` without the frozen dataclass's twelve `object.__setattr__` calls (most of
+    what a plan of 12,000 steps spent making its segments); the fields are exactly Segment's."""
+    segment = object.__new__(Segment)
+    segment.__dict__.update(index=index, instruction=instruction, start_tick=start_tick, ticks=ticks,
+                            motion=motion, gripper_start=gripper_start, gripper_end=gripper_end,
+                            requested_speed=requested_speed, reached_speed=reached_speed,
+                            max_residual=max_residual, blend=blend, ends_at_rest=ends_at_rest)
+    return segment
+
+
 @dataclass(frozen=True)
 class PlanSample:
     """The plan at some ticks: joints and their rates, gripper opening, instruction index."""
@@ -171,7 +185,12 @@ def _joint_motions(robot: RobotModel, steps: Sequence[Step], indices: list[int],
     amax = np.array([a * LIMIT_MARGIN for a in robot.max_accels])
     moves = plan_joint_moves([steps[i].start for i in indices], [steps[i].end for i in indices],
                              vmax, amax, options.synchronization)
-    return {i: JointMotion(move) for i, move in zip(indices, moves)}
+    out = {}
+    for i, move in zip(indices, moves):  # JointMotion(move), without the frozen dataclass's setattr
+        motion = object.__new__(JointMotion)
+        motion.__dict__["move"] = move
+        out[i] = motion
+    return out
 
 
 class _JointMotionsAhead:
@@ -421,7 +440,7 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
             motion, ticks = fitted[key]
         elif motion is not None:
             motion, ticks = fit_to_ticks(motion, period)
-        segment = Segment(index, instruction, tick, ticks, motion if ticks else None, gripper,
+        segment = _segment(index, instruction, tick, ticks, motion if ticks else None, gripper,
                           grip_end, requested, reached, residual)
         if timed is not None and requested is not None and timed.length >= ZERO_PATH \
                 and reached is not None and reached < SLOWED * requested \
@@ -511,7 +530,7 @@ def _chain_segments(chain: Chain, k: int, cut: tuple[Motion, list[int]], tick: i
             timing = chain.motion.timing
             inside = (timing.s >= s0) & (timing.s <= chain.boundaries[2 * k])
             reached = float(np.max(timing.s_dot[inside])) * requested if inside.any() else 0.0
-        out.append(Segment(index, instruction, origin + start, ticks, window, gripper, gripper,
+        out.append(_segment(index, instruction, origin + start, ticks, window, gripper, gripper,
                            requested, reached, residual if blend is None else 0.0, blend,
                            ends_at_rest=last and blend is None))
     return out
