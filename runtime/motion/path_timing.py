@@ -385,12 +385,14 @@ class _Stages:
     xv: np.ndarray  # (K,) the velocity ceiling alone at each stage's start (`_lossy_segments`)
 
     @staticmethod
-    def empty(K: int, n: int, path_accel: bool) -> _Stages:
-        """Room for K stages' rows of n joints (and a path acceleration cap, if any)."""
+    def empty(K: int, n: int, path_accel: bool, dynamic: bool = True) -> _Stages:
+        """Room for K stages' rows of n joints (and a path acceleration cap, if any); without
+        `dynamic`, none for dyn_A and dyn_B (the caller gives `_stage_rows` room of its own)."""
         m = 2 * n + path_accel
         code = np.concatenate([-(np.arange(n) + 1)] * 2 + ([np.array([n + 1])] if path_accel else []))
-        return _Stages(np.empty(K), np.empty(K), np.empty(K, dtype=np.intp), code, np.empty((K, m)),
-                       np.empty((K, m)), np.empty((K, m)), np.empty((K, m)), np.empty(K))
+        kd = K if dynamic else 0
+        return _Stages(np.empty(K), np.empty(K), np.empty(K, dtype=np.intp), code, np.empty((kd, m)),
+                       np.empty((kd, m)), np.empty((K, m)), np.empty((K, m)), np.empty(K))
 
 
 def _stage_constraints(ds, a, b, vmax, amax, cap, ap) -> _Stages:
@@ -400,11 +402,13 @@ def _stage_constraints(ds, a, b, vmax, amax, cap, ap) -> _Stages:
                        None if ap is None else np.full((K, 1), ap), _Stages.empty(K, n, ap is not None))
 
 
-def _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap, out: _Stages, at: int = 0) -> _Stages:
+def _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap, out: _Stages, at: int = 0,
+                dynamic: tuple[np.ndarray, np.ndarray] | None = None) -> _Stages:
     """The constraint rows of stages given row-wise, written into `out` from row `at` on (and
     `out` returned): ds (K,), dq/ds and d²q/ds² at each stage's start (`a_lo`, `b_lo`) and end
     (`a_hi`, `b_hi`), (K, n); the limits per row or shared: vmax, amax (n,) or (K, n), cap a
-    scalar or (K, 1), ap None or (K, 1). In-place ufuncs compute exactly the values of the plain
+    scalar or (K, 1), ap None or (K, 1); `dynamic`: (K, m) arrays the dyn_A and dyn_B rows go to
+    instead of `out`'s. In-place ufuncs compute exactly the values of the plain
     expressions in the comments, with fewer passes: the limits are positive, so a guarded
     division `where(d != 0, v / |d|, inf)` is the plain one (v / 0 is inf), and `where=` (a
     masked loop, ten times slower than the division) is left to the rows it must guard."""
@@ -432,7 +436,7 @@ def _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap, out: _Stages, a
 
     # Constraint lines per stage i: -γ <= α u + β x <= γ, normalised to α >= 0. Columns: the
     # joints at s_i, at s_{i+1} (with x_{i+1} = x + 2Δu: α = a_hi + 2Δ b_hi), the path cap.
-    m_up = out.dyn_A.shape[1]
+    m_up = out.fw_G.shape[1]
     hi_al = np.multiply(two_ds, b_hi)
     np.add(a_hi, hi_al, out=hi_al)
     if ap is None:
@@ -484,7 +488,10 @@ def _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap, out: _Stages, a
         for field, num, by, masked, fill in (("dyn_A", np.multiply(two_ds, ga), den, off_den, inf),
                                               ("dyn_B", al, den, off_den, 0.0), ("fw_G", ga, al, off_al, inf),
                                               ("fw_H", be, al, off_al, 0.0)):
-            target = getattr(out, field)[rows]
+            if dynamic is not None and field in ("dyn_A", "dyn_B"):
+                target = dynamic[0] if field == "dyn_A" else dynamic[1]
+            else:
+                target = getattr(out, field)[rows]
             np.divide(num, by, out=target)
             target[masked] = fill
     return out
@@ -668,37 +675,52 @@ def _time_chunk(chunk: list, lossy: bool) -> tuple[list[PathTiming], list[np.nda
     ap = None if chunk[0][7] is None else np.array([p[7] for p in chunk])
     shared = bool((vmax == vmax[0]).all() and (amax == amax[0]).all())  # (the planner's case)
 
-    st = _Stages.empty(S, n, ap is not None)
-    for r0 in range(0, S, STAGE_ROWS):
-        rows = source[r0:r0 + STAGE_ROWS]
-        first, owner = np.take(lo, rows), np.take(sp, rows)
-        ab_lo = np.take(point_rows, first).view(np.float64).reshape(-1, 2 * n)
-        ab_hi = np.take(point_rows, first + 1).view(np.float64).reshape(-1, 2 * n)
-        _stage_rows(np.take(ds, rows), ab_lo[:, :n], ab_hi[:, :n], ab_lo[:, n:], ab_hi[:, n:],
-                    vmax[0] if shared else np.take(vmax, owner, axis=0),
-                    amax[0] if shared else np.take(amax, owner, axis=0), np.take(cap, owner)[:, None],
-                    None if ap is None else np.take(ap, owner)[:, None], st, r0)
-    A, B, G, H, xs, code = st.dyn_A, st.dyn_B, st.fw_G, st.fw_H, st.xs, st.code
-    scratch = np.empty((P, A.shape[1]))
-    base = np.arange(0, scratch.size, A.shape[1])  # where each row of `scratch` starts, flat
-    flat = np.empty(P, dtype=np.intp)
+    st = _Stages.empty(S, n, ap is not None, dynamic=False)
+    m_rows = st.fw_G.shape[1]
     bounds = [(int(m), int(r0), int(g0), int(g1)) for m, r0, g0, g1 in zip(running, off, goff, goff[1:])]
-
+    scratch = np.empty((P, m_rows))
+    base = np.arange(0, scratch.size, m_rows)  # where each row of `scratch` starts, flat
+    flat = np.empty(P, dtype=np.intp)
+    dyn_A, dyn_B = np.empty((STAGE_ROWS + P, m_rows)), np.empty((STAGE_ROWS + P, m_rows))
+    xs, code = st.xs, st.code
     points = int(goff[-1])
     hi = np.zeros(points)  # at each path's last point: 0, the rest state the backward pass starts from
     best = np.empty(S)
     j_back = np.empty(S, dtype=np.intp)
-    for m, r0, g0, g1 in reversed(bounds):  # backward: the largest controllable x at every grid point
-        r1 = r0 + m
-        cand = scratch[:m]  # A + B * h
-        np.multiply(B[r0:r1], hi[g1:g1 + m, None], out=cand)
-        np.add(A[r0:r1], cand, out=cand)
-        j = cand.argmin(axis=1, out=j_back[r0:r1])
-        np.add(j, base[:m], out=flat[:m])
-        np.take(scratch, flat[:m], out=best[r0:r1])  # the row minima (`_row_values`)
-        h = hi[g0:g0 + m]
-        np.minimum(best[r0:r1], xs[r0:r1], out=h)  # = best where tighter, else xs
-        np.maximum(h, 0.0, out=h)
+    last_stage = np.take(off, K - 1) + path  # each path's last stage, packed
+    brakes_at_end = np.empty(P, dtype=bool)  # whether its deceleration rows bound anything (min A < inf)
+    off_l = off.tolist()
+    top = Kmax
+    while top > 0:  # stage groups [low, top), their rows built and walked back while in the cache
+        low = top - 1
+        while low > 0 and off_l[top] - off_l[low - 1] <= STAGE_ROWS:
+            low -= 1
+        b0, b1 = off_l[low], off_l[top]
+        rows = source[b0:b1]
+        first, owner = np.take(lo, rows), np.take(sp, rows)
+        ab_lo = np.take(point_rows, first).view(np.float64).reshape(-1, 2 * n)
+        ab_hi = np.take(point_rows, first + 1).view(np.float64).reshape(-1, 2 * n)
+        A, B = dyn_A[:b1 - b0], dyn_B[:b1 - b0]
+        _stage_rows(np.take(ds, rows), ab_lo[:, :n], ab_hi[:, :n], ab_lo[:, n:], ab_hi[:, n:],
+                    vmax[0] if shared else np.take(vmax, owner, axis=0),
+                    amax[0] if shared else np.take(amax, owner, axis=0), np.take(cap, owner)[:, None],
+                    None if ap is None else np.take(ap, owner)[:, None], st, b0, (A, B))
+        ends_here = np.flatnonzero((last_stage >= b0) & (last_stage < b1))
+        if ends_here.size:
+            brakes_at_end[ends_here] = np.take(A, last_stage[ends_here] - b0, axis=0).min(axis=1) < inf
+        for m, r0, g0, g1 in reversed(bounds[low:top]):  # backward: the largest controllable x at every point
+            r1 = r0 + m
+            cand = scratch[:m]  # A + B * h
+            np.multiply(B[r0 - b0:r1 - b0], hi[g1:g1 + m, None], out=cand)
+            np.add(A[r0 - b0:r1 - b0], cand, out=cand)
+            j = cand.argmin(axis=1, out=j_back[r0:r1])
+            np.add(j, base[:m], out=flat[:m])
+            np.take(scratch, flat[:m], out=best[r0:r1])  # the row minima (`_row_values`)
+            h = hi[g0:g0 + m]
+            np.minimum(best[r0:r1], xs[r0:r1], out=h)  # = best where tighter, else xs
+            np.maximum(h, 0.0, out=h)
+        top = low
+    G, H = st.fw_G, st.fw_H
     labels = np.take(code, j_back)
     hi_code = np.zeros(points, dtype=int)
     hi_code[at_point] = np.where(best < xs, labels, st.xs_code)
@@ -731,13 +753,12 @@ def _time_chunk(chunk: list, lossy: bool) -> tuple[list[PathTiming], list[np.nda
 
     # Back to path-major, with `_passes`' fix-ups at both ends of every path.
     last = gstart + K  # each path's last grid point
-    last_stage = np.take(off, K - 1) + path  # its last stage, packed
     x = np.take(x, packed_point)
     x[last] = 0.0
     codes = np.take(codes, packed_point)
     codes[gstart] = np.take(codes, gstart + 1)  # leaving rest: labelled by what limits the first segment
     ending = np.where(np.take(best, last_stage) != inf, np.take(labels, last_stage), 0)
-    codes[last] = np.where(np.take(A, last_stage, axis=0).min(axis=1) < inf, ending, np.take(codes, last - 1))
+    codes[last] = np.where(brakes_at_end, ending, np.take(codes, last - 1))
     x_lo, x_hi = np.take(x, lo), np.take(x, lo + 1)
     u = (x_hi - x_lo) / (2.0 * ds)
     sd = np.sqrt(x)

@@ -95,3 +95,25 @@ def test_batch_memory_follows_the_stage_count_not_longest_times_paths():
     finally:
         tracemalloc.stop()
     assert peak < 30e6, f"peak {peak / 1e6:.0f} MB"
+
+
+@pytest.mark.parametrize("stage_rows", [1, 5, 23, 4096])
+def test_backward_pass_by_blocks_of_stage_rows_equals_one_by_one(monkeypatch, stage_rows):
+    """The backward pass walks each block of stage rows as soon as it is built (a block: whole
+    stages of every path, at most `STAGE_ROWS` rows, or one stage alone when the paths running
+    there are more): blocks smaller than one stage, splitting a path's stages anywhere, or all
+    of them, give the timings of one by one, deceleration labels at the paths' ends included."""
+    import runtime.motion.path_timing as pt
+
+    rng = np.random.default_rng(29)
+    problems = [random_problem(rng, K, cap) for K, cap in
+                zip((150, 3, 64, 64, 2, 45, 9, 9, 9, 90, 31, 17), (0.3, 0.05, 1e6) * 4)]
+    problems.append(random_problem(rng, 40, 0.2, ap=0.5))
+    s = np.linspace(0.0, 0.05, 12)  # joints at rest along s: no deceleration row binds at its end
+    still = PathTimingProblem(s=s, q=np.zeros((12, 5)), dq_ds=np.zeros((12, 5)), d2q_ds2=np.zeros((12, 5)),
+                              max_velocity=VMAX, max_acceleration=AMAX, max_path_speed=0.1)
+    problems.insert(5, still)
+    alone = [plan_path_timing(p) for p in problems]
+    monkeypatch.setattr(pt, "STAGE_ROWS", stage_rows)
+    for one, many in zip(alone, plan_path_timings(problems)):
+        assert_same(one, many)
