@@ -39,8 +39,9 @@ def path_derivatives(joints: Sequence[np.ndarray], grids: Sequence[np.ndarray]
         start = end
         counts = np.array([grids[k].size for k in group])
         s = np.concatenate([grids[k] for k in group])
-        first = _stacked(np.concatenate([joints[k] for k in group]), s, counts)
-        second = _stacked(first, s, counts)
+        weights = _Weights(s, counts)  # the grid's: the same for both differentiations
+        first = weights.gradient(np.concatenate([joints[k] for k in group]))
+        second = weights.gradient(first)
         bounds = np.concatenate(([0], np.cumsum(counts))).tolist()
         for k, b0, b1 in zip(group, bounds, bounds[1:]):
             dq[k], d2q[k] = first[b0:b1], second[b0:b1]
@@ -61,29 +62,50 @@ def gradients(values: Sequence[np.ndarray], grids: Sequence[np.ndarray]) -> list
 
 def _stacked(f: np.ndarray, s: np.ndarray, counts: np.ndarray) -> np.ndarray:
     """`gradients` of paths stacked: values f (sum K, n) on grids s (sum K,), K = counts."""
-    if counts.min() < 3:
-        raise ValueError("each path needs at least 3 samples for second-order differences")
-    starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
-    ends = starts + counts - 1
-    dx = np.diff(s)  # across a boundary between paths: unused
-    first_dx = dx[starts]
-    # numpy takes a grid whose steps all equal its first as uniform (the scalar formulas)
-    same = dx == np.repeat(first_dx, counts)[:-1]
-    same[ends[:-1]] = True  # the step from one path into the next is not one of either's
-    uniform = np.logical_and.reduceat(same, starts)
-    out = np.empty_like(f)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        dx1, dx2 = dx[:-1], dx[1:]
-        a = (-(dx2) / (dx1 * (dx1 + dx2)))[:, None]
-        b = ((dx2 - dx1) / (dx1 * dx2))[:, None]
-        c = (dx1 / (dx2 * (dx1 + dx2)))[:, None]
-        out[1:-1] = a * f[:-2] + b * f[1:-1] + c * f[2:]
-        rows = np.flatnonzero(np.repeat(uniform, counts)[1:-1]) + 1
-        if rows.size:
-            step = np.repeat(first_dx, counts)[rows][:, None]
-            out[rows] = (f[rows + 1] - f[rows - 1]) / (2. * step)
-        _edges(out, f, dx, starts, ends, uniform)
-    return out
+    return _Weights(s, counts).gradient(f)
+
+
+class _Weights:
+    """numpy's second-order difference weights of stacked grids (sum K,), K = counts, worked out
+    once for any number of value arrays on them (the planner differentiates twice)."""
+
+    def __init__(self, s: np.ndarray, counts: np.ndarray) -> None:
+        if counts.min() < 3:
+            raise ValueError("each path needs at least 3 samples for second-order differences")
+        starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
+        ends = starts + counts - 1
+        dx = np.diff(s)  # across a boundary between paths: unused
+        first_dx = dx[starts]
+        # numpy takes a grid whose steps all equal its first as uniform (the scalar formulas)
+        same = dx == np.repeat(first_dx, counts)[:-1]
+        same[ends[:-1]] = True  # the step from one path into the next is not one of either's
+        uniform = np.logical_and.reduceat(same, starts)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            dx1, dx2 = dx[:-1], dx[1:]
+            self.a = (-(dx2) / (dx1 * (dx1 + dx2)))[:, None]
+            self.b = ((dx2 - dx1) / (dx1 * dx2))[:, None]
+            self.c = (dx1 / (dx2 * (dx1 + dx2)))[:, None]
+        self.rows = np.flatnonzero(np.repeat(uniform, counts)[1:-1]) + 1
+        self.step = np.repeat(first_dx, counts)[self.rows][:, None] if self.rows.size else None
+        self.dx, self.starts, self.ends, self.uniform = dx, starts, ends, uniform
+
+    def gradient(self, f: np.ndarray) -> np.ndarray:
+        """The derivative of f (sum K, n) along the grids: a f[i-1] + b f[i] + c f[i+1] inside
+        (in that order of additions, in place: the same floats as the whole expression), the
+        uniform formula on uniform grids, one-sided at the ends."""
+        out = np.empty_like(f)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            inner = out[1:-1]
+            np.multiply(self.a, f[:-2], out=inner)
+            term = self.b * f[1:-1]
+            inner += term
+            np.multiply(self.c, f[2:], out=term)
+            inner += term
+            rows = self.rows
+            if rows.size:
+                out[rows] = (f[rows + 1] - f[rows - 1]) / (2. * self.step)
+            _edges(out, f, self.dx, self.starts, self.ends, self.uniform)
+        return out
 
 
 def _edges(out: np.ndarray, f: np.ndarray, dx: np.ndarray, starts: np.ndarray, ends: np.ndarray,
