@@ -449,8 +449,7 @@ def plan_chains(steps: Sequence[Step], robot: RobotModel, tool_speeds: dict[int,
     from kinematics import Arm, Solver
 
     report = _Reporter()
-    zoned = [i for i, st in enumerate(steps)
-             if isinstance(st.instruction, MOVES) and cast(Any, st.instruction).zone > 0]
+    zoned = [i for i, st in enumerate(steps) if isinstance(move := st.instruction, MOVES) and move.zone > 0]
     if not zoned:
         return ChainPlan((), ())
     arm = Arm.from_model(robot)

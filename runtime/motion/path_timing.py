@@ -777,8 +777,10 @@ def _time_chunk(chunk: list, lossy: bool) -> tuple[list[PathTiming], list[np.nda
     timings = []
     for p, prepared in enumerate(chunk):
         g0, s0, k = g_list[p], s_list[p], k_list[p]
-        timings.append(PathTiming(prepared[0], sd[g0:g0 + k + 1], u[s0:s0 + k], times[g0:g0 + k + 1],
-                                  codes[g0:g0 + k + 1], n))
+        timing = object.__new__(PathTiming)  # PathTiming(...) without the frozen dataclass's setattr
+        timing.__dict__.update(s=prepared[0], s_dot=sd[g0:g0 + k + 1], s_ddot=u[s0:s0 + k],
+                               times=times[g0:g0 + k + 1], limiting=codes[g0:g0 + k + 1], n_joints=n)
+        timings.append(timing)
     if not lossy:
         return timings, None
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Sequence, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -31,6 +31,8 @@ from .motions import (ROTATION_LENGTH, Array, Hold, JointMotion, Motion, PathMot
 from .path_timing import PathTiming, PathTimingProblem, describe_limit, plan_path_timings
 from .profiles import JointMoveProblem, Synchronization, plan_joint_move, plan_joint_moves
 from .targets import Step
+
+_T = TypeVar("_T")
 
 LIMIT_MARGIN = 0.995  # plan to 99.5 % of every limit; samples between grid points stay inside
 SLOWED = 0.98  # a path whose top speed stays below this share of the request was slowed
@@ -72,6 +74,15 @@ class Segment:
         the simulator and the controller wait until the arm is in position."""
         return (self.ticks > 0 and self.ends_at_rest and self.blend is None
                 and isinstance(self.instruction, (ir.MoveJ, ir.MoveS, ir.MoveC, ir.Home)))
+
+
+def _frozen(cls: type[_T], **fields: Any) -> _T:
+    """`cls(**fields)` of a frozen dataclass without its per-field `object.__setattr__` (the
+    planner makes some of these for each of thousands of paths); `fields` must be all of cls's
+    (tests/motion/test_plan_batches.py holds each use to the dataclass's own fields)."""
+    made = object.__new__(cls)
+    made.__dict__.update(fields)
+    return made
 
 
 def _segment(index: int, instruction: ir.Instruction, start_tick: int, ticks: int, motion: Motion | None,
@@ -253,16 +264,17 @@ def _path_work(followed: FollowedPath, length: float, tool_speed: float, scale: 
     """The path's timing problem, from its grid s and dq/ds, d²q/ds² along it; `length` is
     `followed.path.length`, the limits the robot's joint limits times LIMIT_MARGIN."""
     cap = tool_speed * scale / length if length > 0 else 1e6
-    problem = PathTimingProblem(s=s, q=followed.joints, dq_ds=dq, d2q_ds2=d2q,
-                                max_velocity=max_velocity, max_acceleration=max_acceleration,
-                                max_path_speed=cap)
-    return _PathWork(followed, scale, s, dq, d2q, problem)
+    problem = _frozen(PathTimingProblem, s=s, q=followed.joints, dq_ds=dq, d2q_ds2=d2q,
+                      max_velocity=max_velocity, max_acceleration=max_acceleration,
+                      max_path_speed=cap, max_path_accel=None)
+    return _frozen(_PathWork, followed=followed, scale=scale, s=s, dq=dq, d2q=d2q, problem=problem)
 
 
 def _path_motion(work: _PathWork, timing: PathTiming, solver: Solver) -> PathMotion:
     f = work.followed
-    return PathMotion(f.path, work.s, work.scale, f.joints, f.pitch, f.roll, work.dq, work.d2q,
-                      f.branch, timing, solver)
+    return _frozen(PathMotion, path=f.path, s=work.s, scale=work.scale, joints=f.joints, pitch=f.pitch,
+                   roll=f.roll, dq_ds=work.dq, d2q_ds2=work.d2q, branch=f.branch, timing=timing,
+                   solver=solver)
 
 
 def _requested_speed(step: Step, robot: RobotModel) -> float:
@@ -324,7 +336,8 @@ def _time_paths(steps: Sequence[Step], robot: RobotModel, solver: Solver, speeds
             motion = _path_motion(w, timing, solver)
             reached = top_speed * lengths[i] / scale
             where = float(timing.s[peak] / scale * 100)
-            out[i] = _TimedPath(motion, lengths[i], reached, int(timing.limiting[peak]), where)
+            out[i] = _frozen(_TimedPath, motion=motion, length=lengths[i], reached=reached,
+                             code=int(timing.limiting[peak]), where=where)
     return {i: out[j] for i, j in same.items()}
 
 
@@ -380,10 +393,16 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
     tick = 0
     segments: list[Segment] = []
     slowed_at: dict[Span, list[Any]] = {}  # span -> [its first W033, count]: a line run many times is reported once
-    if not all(step.ok for step in steps):
-        raise ValueError("a step failed its check; plan only checked programs")
-    speeds = {i: _requested_speed(step, robot) for i, step in enumerate(steps)
-              if isinstance(step.instruction, (ir.MoveS, ir.MoveC))}
+    speeds: dict[int, float] = {}
+    joint_steps: list[int] = []  # MOVEJ and HOME
+    for i, step in enumerate(steps):  # one pass over the steps for what the plan needs first
+        if not step.ok:
+            raise ValueError("a step failed its check; plan only checked programs")
+        kind = type(step.instruction)
+        if kind is ir.MoveS or kind is ir.MoveC:
+            speeds[i] = _requested_speed(step, robot)
+        elif kind is ir.MoveJ or kind is ir.Home:
+            joint_steps.append(i)
     chained = plan_chains(steps, robot, speeds)
     if any(d.is_error for d in chained.diagnostics):
         return Plan(robot, (), period, chained.diagnostics)
@@ -391,8 +410,7 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
     cuts = {id(chain): _chain_ticks(chain, period) for chain in chained.chains}
     blends: list[Blend] = []
     paths = _time_paths(steps, robot, solver, speeds, skip=frozenset(members))
-    joints = _JointMotionsAhead(robot, steps, [i for i, step in enumerate(steps) if i not in members
-                                               and isinstance(step.instruction, (ir.MoveJ, ir.Home))], options)
+    joints = _JointMotionsAhead(robot, steps, [i for i in joint_steps if i not in members], options)
     fitted: dict[int, tuple[Motion, int]] = {}  # id(path motion) -> on ticks, for each step that runs it
     for index, step in enumerate(steps):
         instruction = step.instruction
