@@ -662,13 +662,13 @@ def _time_chunk(chunk: list, lossy: bool) -> tuple[list[PathTiming], list[np.nda
     inf = math.inf
 
     ds = np.concatenate([p[1] for p in chunk])
-    # dq/ds and d²q/ds² side by side, one grid point a row: a stage's two points are two row
-    # gathers (of 80-byte records: np.take of a 2-D array row by row is several times slower)
-    ab = np.empty((S + P, 2 * n))
-    np.concatenate([p[2] for p in chunk], out=ab[:, :n])
-    np.concatenate([p[3] for p in chunk], out=ab[:, n:])
-    a = ab[:, :n]
-    point_rows = ab.view(np.dtype((np.void, ab.itemsize * 2 * n))).ravel()
+    a = np.ascontiguousarray(np.concatenate([p[2] for p in chunk]))  # (of column views: Fortran order)
+    b = np.ascontiguousarray(np.concatenate([p[3] for p in chunk]))
+    # a stage's dq/ds and d²q/ds² at its two points: gathers of whole rows as records (np.take of
+    # a 2-D array along axis 0 is several times slower), each into a contiguous array (numpy's
+    # loops over strided (K, n) views are several times slower than over contiguous ones)
+    record = np.dtype((np.void, a.itemsize * n))
+    a_rows, b_rows = a.view(record).ravel(), b.view(record).ravel()
     vmax = np.array([p[4] for p in chunk])
     amax = np.array([p[5] for p in chunk])
     cap = np.array([p[6] for p in chunk])
@@ -698,10 +698,13 @@ def _time_chunk(chunk: list, lossy: bool) -> tuple[list[PathTiming], list[np.nda
         b0, b1 = off_l[low], off_l[top]
         rows = source[b0:b1]
         first, owner = np.take(lo, rows), np.take(sp, rows)
-        ab_lo = np.take(point_rows, first).view(np.float64).reshape(-1, 2 * n)
-        ab_hi = np.take(point_rows, first + 1).view(np.float64).reshape(-1, 2 * n)
+        after = first + 1
+        a_lo, a_hi = (np.take(a_rows, first).view(np.float64).reshape(-1, n),
+                      np.take(a_rows, after).view(np.float64).reshape(-1, n))
+        b_lo, b_hi = (np.take(b_rows, first).view(np.float64).reshape(-1, n),
+                      np.take(b_rows, after).view(np.float64).reshape(-1, n))
         A, B = dyn_A[:b1 - b0], dyn_B[:b1 - b0]
-        _stage_rows(np.take(ds, rows), ab_lo[:, :n], ab_hi[:, :n], ab_lo[:, n:], ab_hi[:, n:],
+        _stage_rows(np.take(ds, rows), a_lo, a_hi, b_lo, b_hi,
                     vmax[0] if shared else np.take(vmax, owner, axis=0),
                     amax[0] if shared else np.take(amax, owner, axis=0), np.take(cap, owner)[:, None],
                     None if ap is None else np.take(ap, owner)[:, None], st, b0, (A, B))
