@@ -309,7 +309,7 @@ def fingerprint(tree: str) -> None:
 
     robot = default_robot()
     root = Path(__file__).resolve().parents[1]
-    programs = [("generate(10000)", generate(10_000), None),
+    programs: list[tuple[str, str, Path | None]] = [("generate(10000)", generate(10_000), None),
                 ("generate_structured(6000)", generate_structured(6_000), None),
                 ("random_moves(300) that check, as one program",
                  "".join(text for text, _ in random_moves(300)

@@ -86,7 +86,7 @@ class _Weights:
             self.b = ((dx2 - dx1) / (dx1 * dx2))[:, None]
             self.c = (dx1 / (dx2 * (dx1 + dx2)))[:, None]
         self.rows = np.flatnonzero(np.repeat(uniform, counts)[1:-1]) + 1
-        self.step = np.repeat(first_dx, counts)[self.rows][:, None] if self.rows.size else None
+        self.step = np.repeat(first_dx, counts)[self.rows][:, None]
         self.dx, self.starts, self.ends, self.uniform = dx, starts, ends, uniform
 
     def gradient(self, f: np.ndarray) -> np.ndarray:

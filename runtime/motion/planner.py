@@ -178,24 +178,26 @@ def joint_motion(robot: RobotModel, start: Sequence[float], end: Sequence[float]
     return JointMotion(plan_joint_move(problem))
 
 
-def _joint_fraction(step: Step) -> float:
-    instruction = step.instruction
-    assert isinstance(instruction, (ir.MoveJ, ir.Home))
-    return _speed_fraction(step, instruction.speed)
-
-
 def _joint_motions(robot: RobotModel, steps: Sequence[Step], indices: list[int],
                    options: PlanOptions) -> dict[int, JointMotion]:
     """`joint_motion` of the MOVEJ and HOME steps at `indices`, all planned in one batch
     (`profiles.plan_joint_moves`: the same moves, with numpy over the moves)."""
     if not indices:
         return {}
-    fractions = np.array([_joint_fraction(steps[i]) for i in indices])
+    fractions, starts, ends = [], [], []
+    for i in indices:  # each move's `_speed_fraction` and its ends, in one pass
+        step = steps[i]
+        instruction = step.instruction
+        assert isinstance(instruction, (ir.MoveJ, ir.Home))
+        override = instruction.speed
+        fractions.append(override.fraction if override is not None and override.fraction is not None
+                         else step.speed)
+        starts.append(step.start)
+        ends.append(step.end)
     # v * fraction * LIMIT_MARGIN per joint, as `joint_motion` multiplies
-    vmax = np.array(robot.max_speeds) * fractions[:, None] * LIMIT_MARGIN
+    vmax = np.array(robot.max_speeds) * np.array(fractions)[:, None] * LIMIT_MARGIN
     amax = np.array([a * LIMIT_MARGIN for a in robot.max_accels])
-    moves = plan_joint_moves([steps[i].start for i in indices], [steps[i].end for i in indices],
-                             vmax, amax, options.synchronization)
+    moves = plan_joint_moves(starts, ends, vmax, amax, options.synchronization)
     out = {}
     for i, move in zip(indices, moves):  # JointMotion(move), without the frozen dataclass's setattr
         motion = object.__new__(JointMotion)
