@@ -1,20 +1,22 @@
 """Benchmark `runtime.motion.path_timing`: planning time, and durations against toppra if installed.
 
 Run:  python benchmarks/bench_path_timing.py [--moves N]
-      python benchmarks/bench_path_timing.py --plan [--lines N] [--repeats R]
+      python benchmarks/bench_path_timing.py --plan [--lines N] [--repeats R] [--tree DIR]
       python benchmarks/bench_path_timing.py --fingerprint [--tree DIR]
 
 `--fingerprint`: one SHA-256 per program of everything `robolang check` plans for it (every
 segment's fields, every motion's numbers and arrays, blends, diagnostics as rendered, and for
 the small programs the setpoints at every tick), for generate(10,000), generate_structured(6,000),
-examples/*.robot and every .robot under tests/, with the code of DIR (default: this tree)
+part 2's random MOVES (those that check, as one program), examples/*.robot and every .robot
+under tests/, with the code of DIR (default: this tree)
 imported. Run it in two trees and compare the lines: a faster plan phase must print the same.
 
 `--plan` (issue 17): the plan phase alone (`runtime.motion.planner.build_plan`) of the program
 of benchmarks/bench_check.py generate(lines), compiled and checked once beforehand: the best CPU
 time of R runs with `robolang check`'s collector setting (check_cmd.collect_young_only, entered),
-and in the best run the CPU time of its batched parts (the functions it calls that exist in this
-tree: it also runs copied into a checkout from before them, for the "before" figure).
+and in the best run the CPU time of its batched parts (the functions it calls that exist in the
+tree). The previous run's plan is freed before the clock starts (a check keeps its plan). With
+`--tree DIR` the code of another checkout plans (run both, one after the other, for a ratio).
 
 Part 2 (issue 9): random MOVES of the real arm as the planner times them (its grid, its
 refinement, its limits including the tool-speed cap), against TOPP-RA on a fine grid (4000
@@ -51,7 +53,7 @@ from scipy.interpolate import CubicSpline
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from runtime.motion.path_timing import PathTimingProblem, plan_path_timing  # noqa: E402
-from timing import best_of  # noqa: E402  (benchmarks/timing.py)
+from timing import CALIBRATION_LOOP, best_of, machine_speed  # noqa: E402  (benchmarks/timing.py)
 
 N_JOINTS = 5
 VMAX = np.array([1.3, 1.1, 1.6, 2.5, 3.0])  # rad/s, roughly SCORBOT-like
@@ -239,18 +241,22 @@ def plan_phase(lines: int, repeats: int) -> None:
         import contextlib
         collect_young_only = contextlib.nullcontext  # type: ignore[assignment]
     best, best_parts = math.inf, {}
+    plan = None
     with collect_young_only():
         for _ in range(max(1, repeats)):
             spent.clear()
+            plan = None  # the previous run's plan freed outside the clock (a check keeps its plan)
             gc.collect(0)
             start = time.process_time()
             plan = planner.build_plan(result.program, steps, robot)
             seconds = time.process_time() - start
             if seconds < best:
                 best, best_parts = seconds, dict(spent)
+    assert plan is not None
     paths = sum(1 for s in plan.segments if isinstance(s.instruction, (ir.MoveS, ir.MoveC)))
-    print(f"plan phase of generate({lines:,}): {len(steps):,} steps, {paths:,} MOVES/MOVEC executed; "
-          f"CPU time, best of {repeats} (load {os.getloadavg()[0]:.2f}):")
+    print(f"plan phase of generate({lines:,}) by {Path(planner.__file__).parents[2]}: {len(steps):,} steps, "
+          f"{paths:,} MOVES/MOVEC executed; CPU time, best of {repeats} (load {os.getloadavg()[0]:.2f}; "
+          f"machine speed: sum(range({CALIBRATION_LOOP:,})) in {machine_speed():.3f} s CPU):")
     print(f"  {'build_plan':44s} {best * 1000:7.1f} ms")
     for label, seconds in best_parts.items():
         print(f"    {label:42s} {seconds * 1000:7.1f} ms")
@@ -293,13 +299,20 @@ def _feed(digest, value, seen: set[int]) -> None:
         digest.update(type(value).__name__.encode())
 
 
-def fingerprint(tree: str) -> None:
-    """Print one SHA-256 per program of its checked plan (see the module docstring)."""
-    import hashlib
+def use_tree(tree: str) -> None:
+    """Import the project from `tree` from now on (a checkout of another commit, to compare)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import bench_check  # noqa: F401  (it puts this checkout first on the path: import it before)
 
     sys.path.insert(0, str(Path(tree).resolve()))
     for name in [m for m in list(sys.modules) if m.split(".")[0] in ("runtime", "lang", "kinematics")]:
         del sys.modules[name]
+
+
+def fingerprint(tree: str) -> None:
+    """Print one SHA-256 per program of its checked plan (see the module docstring)."""
+    import hashlib
+
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from bench_check import generate, generate_structured
 
@@ -317,7 +330,9 @@ def fingerprint(tree: str) -> None:
                          and check_source(text, "move.robot", robot).plan is not None), None)]
     for path in sorted((root / "examples").glob("*.robot")) + sorted((root / "tests").rglob("*.robot")):
         programs.append((str(path.relative_to(root)), path.read_bytes().decode("utf-8", "replace"), path))
-    print(f"plans with the code of {Path(tree).resolve()}")
+    import runtime.motion.check as check_module
+
+    print(f"plans with the code of {Path(check_module.__file__).resolve().parents[2]}")
     for label, text, path in programs:
         digest = hashlib.sha256()
         checked = check_source(text, str(path or label), robot)  # INCLUDEs from beside the file
@@ -339,9 +354,11 @@ def main() -> None:
     parser.add_argument("--lines", type=int, default=10_000, help="with --plan: the program's lines")
     parser.add_argument("--repeats", type=int, default=5, help="with --plan: runs, the best is shown")
     parser.add_argument("--fingerprint", action="store_true", help="a hash of each program's plan")
-    parser.add_argument("--tree", default=str(Path(__file__).resolve().parents[1]),
-                        help="with --fingerprint: the checkout whose code plans")
+    parser.add_argument("--tree", default=str(Path(__file__).resolve().parents[1]),  # this checkout
+                        help="with --fingerprint or --plan: the checkout whose code plans")
     args = parser.parse_args()
+    if Path(args.tree).resolve() != Path(__file__).resolve().parents[1]:
+        use_tree(args.tree)
     if args.fingerprint:
         fingerprint(args.tree)
         return

@@ -316,7 +316,7 @@ def _time_paths(steps: Sequence[Step], robot: RobotModel, solver: Solver, speeds
     angles = _path_angles([followed[i] for i in firsts])
     scales = {i: _path_scale(lengths[i], angle) for i, angle in zip(firsts, angles)}
     timed = [(i, scale) for i, scale in scales.items() if scale is not None]
-    grids = [followed[i].u * scale for i, scale in timed]
+    grids = _grids([followed[i].u for i, _ in timed], [scale for _, scale in timed])
     dq, d2q = path_derivatives([followed[i].joints for i, _ in timed], grids)
     vmax = np.array(robot.max_speeds) * LIMIT_MARGIN
     amax = np.array(robot.max_accels) * LIMIT_MARGIN
@@ -344,6 +344,17 @@ def _time_paths(steps: Sequence[Step], robot: RobotModel, solver: Solver, speeds
 
 
 TOP_SPEED_GROUP = 256  # timings whose top speeds are found in one set of numpy steps
+
+
+def _grids(us: list[np.ndarray], scales: list[float]) -> list[np.ndarray]:
+    """`u * scale` of every path, as views of one product (the same elementwise multiplication
+    in one numpy step instead of one per path)."""
+    if not us:
+        return []
+    counts = [u.size for u in us]
+    product = np.concatenate(us) * np.repeat(np.array(scales), counts)
+    bounds = np.cumsum([0] + counts).tolist()
+    return [product[b0:b1] for b0, b1 in zip(bounds, bounds[1:])]
 
 
 def _path(step: Step) -> FollowedPath:
