@@ -117,3 +117,19 @@ def test_backward_pass_by_blocks_of_stage_rows_equals_one_by_one(monkeypatch, st
     monkeypatch.setattr(pt, "STAGE_ROWS", stage_rows)
     for one, many in zip(alone, plan_path_timings(problems)):
         assert_same(one, many)
+
+
+def test_batch_of_column_views_equals_one_by_one():
+    """The planner's paths come as column views (their joints, and so their derivatives, in
+    Fortran order or strided): the batch gathers their rows into contiguous arrays and gives the
+    timings of one by one."""
+    rng = np.random.default_rng(41)
+    problems = []
+    for K, cap in ((80, 0.3), (35, 0.05), (120, 1e6), (6, 0.3)):
+        p = random_problem(rng, K, cap)
+        wide = np.asfortranarray(np.concatenate([p.dq_ds, p.d2q_ds2, p.q], axis=1))  # (K+1, 15), columns contiguous
+        problems.append(PathTimingProblem(s=p.s, q=wide[:, 10:], dq_ds=wide[:, :5], d2q_ds2=wide[:, 5:10],
+                                          max_velocity=VMAX, max_acceleration=AMAX, max_path_speed=cap))
+        assert not problems[-1].dq_ds.flags.c_contiguous
+    for one, many in zip((plan_path_timing(p) for p in problems), plan_path_timings(problems)):
+        assert_same(one, many)
