@@ -662,8 +662,9 @@ def _time_chunk(chunk: list, lossy: bool) -> tuple[list[PathTiming], list[np.nda
     inf = math.inf
 
     ds = np.concatenate([p[1] for p in chunk])
-    a = np.ascontiguousarray(np.concatenate([p[2] for p in chunk]))  # (of column views: Fortran order)
-    b = np.ascontiguousarray(np.concatenate([p[3] for p in chunk]))
+    a, b = np.empty((S + P, n)), np.empty((S + P, n))  # C order, whatever the paths' (column views)
+    np.concatenate([p[2] for p in chunk], out=a)
+    np.concatenate([p[3] for p in chunk], out=b)
     # a stage's dq/ds and d²q/ds² at its two points: gathers of whole rows as records (np.take of
     # a 2-D array along axis 0 is several times slower), each into a contiguous array (numpy's
     # loops over strided (K, n) views are several times slower than over contiguous ones)
