@@ -385,12 +385,14 @@ class _Stages:
     xv: np.ndarray  # (K,) the velocity ceiling alone at each stage's start (`_lossy_segments`)
 
     @staticmethod
-    def empty(K: int, n: int, path_accel: bool) -> _Stages:
-        """Room for K stages' rows of n joints (and a path acceleration cap, if any)."""
+    def empty(K: int, n: int, path_accel: bool, dynamic: bool = True) -> _Stages:
+        """Room for K stages' rows of n joints (and a path acceleration cap, if any); without
+        `dynamic`, none for dyn_A and dyn_B (the caller gives `_stage_rows` room of its own)."""
         m = 2 * n + path_accel
         code = np.concatenate([-(np.arange(n) + 1)] * 2 + ([np.array([n + 1])] if path_accel else []))
-        return _Stages(np.empty(K), np.empty(K), np.empty(K, dtype=np.intp), code, np.empty((K, m)),
-                       np.empty((K, m)), np.empty((K, m)), np.empty((K, m)), np.empty(K))
+        kd = K if dynamic else 0
+        return _Stages(np.empty(K), np.empty(K), np.empty(K, dtype=np.intp), code, np.empty((kd, m)),
+                       np.empty((kd, m)), np.empty((K, m)), np.empty((K, m)), np.empty(K))
 
 
 def _stage_constraints(ds, a, b, vmax, amax, cap, ap) -> _Stages:
@@ -400,12 +402,16 @@ def _stage_constraints(ds, a, b, vmax, amax, cap, ap) -> _Stages:
                        None if ap is None else np.full((K, 1), ap), _Stages.empty(K, n, ap is not None))
 
 
-def _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap, out: _Stages, at: int = 0) -> _Stages:
+def _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap, out: _Stages, at: int = 0,
+                dynamic: tuple[np.ndarray, np.ndarray] | None = None) -> _Stages:
     """The constraint rows of stages given row-wise, written into `out` from row `at` on (and
     `out` returned): ds (K,), dq/ds and d²q/ds² at each stage's start (`a_lo`, `b_lo`) and end
     (`a_hi`, `b_hi`), (K, n); the limits per row or shared: vmax, amax (n,) or (K, n), cap a
-    scalar or (K, 1), ap None or (K, 1). In-place ufuncs (`where=` for the guarded divisions)
-    compute exactly the values of the plain expressions in the comments, with fewer passes."""
+    scalar or (K, 1), ap None or (K, 1); `dynamic`: (K, m) arrays the dyn_A and dyn_B rows go to
+    instead of `out`'s. In-place ufuncs compute exactly the values of the plain
+    expressions in the comments, with fewer passes: the limits are positive, so a guarded
+    division `where(d != 0, v / |d|, inf)` is the plain one (v / 0 is inf), and `where=` (a
+    masked loop, ten times slower than the division) is left to the rows it must guard."""
     K = ds.size
     n = a_lo.shape[1]
     rows = slice(at, at + K)
@@ -414,9 +420,9 @@ def _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap, out: _Stages, a
     inf = np.inf
 
     # Velocity ceiling at every stage's start point: x <= min(cap², (v_k / |dq_k/ds|)²).
-    xv_joint = np.full((K, n), inf)  # where(a_lo != 0, (vmax / |a_lo|) ** 2, inf)
-    with np.errstate(divide="ignore", over="ignore"):
-        np.divide(vmax, np.abs(a_lo), out=xv_joint, where=a_lo != 0.0)
+    with np.errstate(divide="ignore", over="ignore"):  # where(a_lo != 0, (vmax / |a_lo|) ** 2, inf)
+        xv_joint = np.abs(a_lo)
+        np.divide(vmax, xv_joint, out=xv_joint)
         np.square(xv_joint, out=xv_joint)
     kv = xv_joint.argmin(axis=1)
     xv_j = _row_values(xv_joint, kv)
@@ -430,17 +436,22 @@ def _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap, out: _Stages, a
 
     # Constraint lines per stage i: -γ <= α u + β x <= γ, normalised to α >= 0. Columns: the
     # joints at s_i, at s_{i+1} (with x_{i+1} = x + 2Δu: α = a_hi + 2Δ b_hi), the path cap.
-    m_up = out.dyn_A.shape[1]
-    al, be, ga = np.empty((K, m_up)), np.empty((K, m_up)), np.empty((K, m_up))
-    al[:, :n] = a_lo
-    np.multiply(two_ds, b_hi, out=al[:, n:2 * n])
-    np.add(a_hi, al[:, n:2 * n], out=al[:, n:2 * n])
-    be[:, :n], be[:, n:2 * n] = b_lo, b_hi
-    ga[:, :n] = ga[:, n:2 * n] = amax
-    if ap is not None:
-        al[:, 2 * n], be[:, 2 * n], ga[:, 2 * n] = 1.0, 0.0, ap[:, 0]
+    m_up = out.fw_G.shape[1]
+    hi_al = np.multiply(two_ds, b_hi)
+    np.add(a_hi, hi_al, out=hi_al)
+    if ap is None:
+        al = np.concatenate((a_lo, hi_al), axis=1)
+        be = np.concatenate((b_lo, b_hi), axis=1)
+        ga = np.concatenate((amax, amax), axis=-1)  # (m,) or (K, m): the same limit at both ends
+    else:
+        al = np.concatenate((a_lo, hi_al, np.ones((K, 1))), axis=1)
+        be = np.concatenate((b_lo, b_hi, np.zeros((K, 1))), axis=1)
+        ga = np.concatenate((np.broadcast_to(amax, (K, n)),) * 2 + (ap,), axis=1)
+    ga = np.broadcast_to(ga, (K, m_up))
     code = out.code
-    sgn = np.where(al < 0.0, -1.0, 1.0)
+    sgn = np.less(al, 0.0).astype(float)  # where(al < 0, -1, 1), as 1 - 2 (al < 0): the same floats
+    np.multiply(sgn, -2.0, out=sgn)
+    np.add(sgn, 1.0, out=sgn)
     np.multiply(al, sgn, out=al)
     np.multiply(be, sgn, out=be)  # now al >= 0: upper row (al, be, ga), lower row (-al, -be, ga)
 
@@ -477,7 +488,10 @@ def _stage_rows(ds, a_lo, a_hi, b_lo, b_hi, vmax, amax, cap, ap, out: _Stages, a
         for field, num, by, masked, fill in (("dyn_A", np.multiply(two_ds, ga), den, off_den, inf),
                                               ("dyn_B", al, den, off_den, 0.0), ("fw_G", ga, al, off_al, inf),
                                               ("fw_H", be, al, off_al, 0.0)):
-            target = getattr(out, field)[rows]
+            if dynamic is not None and field in ("dyn_A", "dyn_B"):
+                target = dynamic[0] if field == "dyn_A" else dynamic[1]
+            else:
+                target = getattr(out, field)[rows]
             np.divide(num, by, out=target)
             target[masked] = fill
     return out
@@ -510,9 +524,9 @@ def _pair_bounds(al, be, ga, two_ds, xv) -> tuple[np.ndarray, np.ndarray]:
     at 195), so the O(m²) pairs are computed for a few stages only; their rounding is within
     `PAIR_FLOOR_SLACK` of the floor, so no stage where a pair binds is left out."""
     K = al.shape[0]
-    floor = np.full(be.shape, np.inf)  # min over j of where(be != 0, ga / |be|, inf)
-    with np.errstate(divide="ignore", over="ignore"):
-        np.divide(ga, np.abs(be), out=floor, where=be != 0.0)
+    with np.errstate(divide="ignore", over="ignore"):  # min over j of where(be != 0, ga / |be|, inf)
+        floor = np.abs(be)
+        np.divide(ga, floor, out=floor)  # γ > 0: γ / 0 is inf
     floor = _row_values(floor, floor.argmin(axis=1))
     rows = np.flatnonzero(floor * (1.0 - PAIR_FLOOR_SLACK) < xv)
     pair_min = np.full(K, np.inf)
@@ -648,45 +662,69 @@ def _time_chunk(chunk: list, lossy: bool) -> tuple[list[PathTiming], list[np.nda
     inf = math.inf
 
     ds = np.concatenate([p[1] for p in chunk])
-    a = np.concatenate([p[2] for p in chunk])
-    b = np.concatenate([p[3] for p in chunk])
+    a, b = np.empty((S + P, n)), np.empty((S + P, n))  # C order, whatever the paths' (column views)
+    np.concatenate([p[2] for p in chunk], out=a)
+    np.concatenate([p[3] for p in chunk], out=b)
+    # a stage's dq/ds and d²q/ds² at its two points: gathers of whole rows as records (np.take of
+    # a 2-D array along axis 0 is several times slower), each into a contiguous array (numpy's
+    # loops over strided (K, n) views are several times slower than over contiguous ones)
+    record = np.dtype((np.void, a.itemsize * n))
+    a_rows, b_rows = a.view(record).ravel(), b.view(record).ravel()
     vmax = np.array([p[4] for p in chunk])
     amax = np.array([p[5] for p in chunk])
     cap = np.array([p[6] for p in chunk])
     ap = None if chunk[0][7] is None else np.array([p[7] for p in chunk])
     shared = bool((vmax == vmax[0]).all() and (amax == amax[0]).all())  # (the planner's case)
 
-    st = _Stages.empty(S, n, ap is not None)
-    for r0 in range(0, S, STAGE_ROWS):
-        rows = source[r0:r0 + STAGE_ROWS]
-        first, owner = np.take(lo, rows), np.take(sp, rows)
-        after = first + 1
-        _stage_rows(np.take(ds, rows), np.take(a, first, axis=0), np.take(a, after, axis=0),
-                    np.take(b, first, axis=0), np.take(b, after, axis=0),
-                    vmax[0] if shared else np.take(vmax, owner, axis=0),
-                    amax[0] if shared else np.take(amax, owner, axis=0), np.take(cap, owner)[:, None],
-                    None if ap is None else np.take(ap, owner)[:, None], st, r0)
-    A, B, G, H, xs, code = st.dyn_A, st.dyn_B, st.fw_G, st.fw_H, st.xs, st.code
-    scratch = np.empty((P, A.shape[1]))
-    base = np.arange(0, scratch.size, A.shape[1])  # where each row of `scratch` starts, flat
-    flat = np.empty(P, dtype=np.intp)
+    st = _Stages.empty(S, n, ap is not None, dynamic=False)
+    m_rows = st.fw_G.shape[1]
     bounds = [(int(m), int(r0), int(g0), int(g1)) for m, r0, g0, g1 in zip(running, off, goff, goff[1:])]
-
+    scratch = np.empty((P, m_rows))
+    base = np.arange(0, scratch.size, m_rows)  # where each row of `scratch` starts, flat
+    flat = np.empty(P, dtype=np.intp)
+    dyn_A, dyn_B = np.empty((STAGE_ROWS + P, m_rows)), np.empty((STAGE_ROWS + P, m_rows))
+    xs, code = st.xs, st.code
     points = int(goff[-1])
     hi = np.zeros(points)  # at each path's last point: 0, the rest state the backward pass starts from
     best = np.empty(S)
     j_back = np.empty(S, dtype=np.intp)
-    for m, r0, g0, g1 in reversed(bounds):  # backward: the largest controllable x at every grid point
-        r1 = r0 + m
-        cand = scratch[:m]  # A + B * h
-        np.multiply(B[r0:r1], hi[g1:g1 + m, None], out=cand)
-        np.add(A[r0:r1], cand, out=cand)
-        j = cand.argmin(axis=1, out=j_back[r0:r1])
-        np.add(j, base[:m], out=flat[:m])
-        np.take(scratch, flat[:m], out=best[r0:r1])  # the row minima (`_row_values`)
-        h = hi[g0:g0 + m]
-        np.minimum(best[r0:r1], xs[r0:r1], out=h)  # = best where tighter, else xs
-        np.maximum(h, 0.0, out=h)
+    last_stage = np.take(off, K - 1) + path  # each path's last stage, packed
+    brakes_at_end = np.empty(P, dtype=bool)  # whether its deceleration rows bound anything (min A < inf)
+    off_l = off.tolist()
+    top = Kmax
+    while top > 0:  # stage groups [low, top), their rows built and walked back while in the cache
+        low = top - 1
+        while low > 0 and off_l[top] - off_l[low - 1] <= STAGE_ROWS:
+            low -= 1
+        b0, b1 = off_l[low], off_l[top]
+        rows = source[b0:b1]
+        first, owner = np.take(lo, rows), np.take(sp, rows)
+        after = first + 1
+        a_lo, a_hi = (np.take(a_rows, first).view(np.float64).reshape(-1, n),
+                      np.take(a_rows, after).view(np.float64).reshape(-1, n))
+        b_lo, b_hi = (np.take(b_rows, first).view(np.float64).reshape(-1, n),
+                      np.take(b_rows, after).view(np.float64).reshape(-1, n))
+        A, B = dyn_A[:b1 - b0], dyn_B[:b1 - b0]
+        _stage_rows(np.take(ds, rows), a_lo, a_hi, b_lo, b_hi,
+                    vmax[0] if shared else np.take(vmax, owner, axis=0),
+                    amax[0] if shared else np.take(amax, owner, axis=0), np.take(cap, owner)[:, None],
+                    None if ap is None else np.take(ap, owner)[:, None], st, b0, (A, B))
+        ends_here = np.flatnonzero((last_stage >= b0) & (last_stage < b1))
+        if ends_here.size:
+            brakes_at_end[ends_here] = np.take(A, last_stage[ends_here] - b0, axis=0).min(axis=1) < inf
+        for m, r0, g0, g1 in reversed(bounds[low:top]):  # backward: the largest controllable x at every point
+            r1 = r0 + m
+            cand = scratch[:m]  # A + B * h
+            np.multiply(B[r0 - b0:r1 - b0], hi[g1:g1 + m, None], out=cand)
+            np.add(A[r0 - b0:r1 - b0], cand, out=cand)
+            j = cand.argmin(axis=1, out=j_back[r0:r1])
+            np.add(j, base[:m], out=flat[:m])
+            np.take(scratch, flat[:m], out=best[r0:r1])  # the row minima (`_row_values`)
+            h = hi[g0:g0 + m]
+            np.minimum(best[r0:r1], xs[r0:r1], out=h)  # = best where tighter, else xs
+            np.maximum(h, 0.0, out=h)
+        top = low
+    G, H = st.fw_G, st.fw_H
     labels = np.take(code, j_back)
     hi_code = np.zeros(points, dtype=int)
     hi_code[at_point] = np.where(best < xs, labels, st.xs_code)
@@ -719,13 +757,12 @@ def _time_chunk(chunk: list, lossy: bool) -> tuple[list[PathTiming], list[np.nda
 
     # Back to path-major, with `_passes`' fix-ups at both ends of every path.
     last = gstart + K  # each path's last grid point
-    last_stage = np.take(off, K - 1) + path  # its last stage, packed
     x = np.take(x, packed_point)
     x[last] = 0.0
     codes = np.take(codes, packed_point)
     codes[gstart] = np.take(codes, gstart + 1)  # leaving rest: labelled by what limits the first segment
     ending = np.where(np.take(best, last_stage) != inf, np.take(labels, last_stage), 0)
-    codes[last] = np.where(np.take(A, last_stage, axis=0).min(axis=1) < inf, ending, np.take(codes, last - 1))
+    codes[last] = np.where(brakes_at_end, ending, np.take(codes, last - 1))
     x_lo, x_hi = np.take(x, lo), np.take(x, lo + 1)
     u = (x_hi - x_lo) / (2.0 * ds)
     sd = np.sqrt(x)
@@ -744,8 +781,10 @@ def _time_chunk(chunk: list, lossy: bool) -> tuple[list[PathTiming], list[np.nda
     timings = []
     for p, prepared in enumerate(chunk):
         g0, s0, k = g_list[p], s_list[p], k_list[p]
-        timings.append(PathTiming(prepared[0], sd[g0:g0 + k + 1], u[s0:s0 + k], times[g0:g0 + k + 1],
-                                  codes[g0:g0 + k + 1], n))
+        timing = object.__new__(PathTiming)  # PathTiming(...) without the frozen dataclass's setattr
+        timing.__dict__.update(s=prepared[0], s_dot=sd[g0:g0 + k + 1], s_ddot=u[s0:s0 + k],
+                               times=times[g0:g0 + k + 1], limiting=codes[g0:g0 + k + 1], n_joints=n)
+        timings.append(timing)
     if not lossy:
         return timings, None
 

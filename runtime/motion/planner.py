@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Sequence, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -31,6 +31,8 @@ from .motions import (ROTATION_LENGTH, Array, Hold, JointMotion, Motion, PathMot
 from .path_timing import PathTiming, PathTimingProblem, describe_limit, plan_path_timings
 from .profiles import JointMoveProblem, Synchronization, plan_joint_move, plan_joint_moves
 from .targets import Step
+
+_T = TypeVar("_T")
 
 LIMIT_MARGIN = 0.995  # plan to 99.5 % of every limit; samples between grid points stay inside
 SLOWED = 0.98  # a path whose top speed stays below this share of the request was slowed
@@ -72,6 +74,29 @@ class Segment:
         the simulator and the controller wait until the arm is in position."""
         return (self.ticks > 0 and self.ends_at_rest and self.blend is None
                 and isinstance(self.instruction, (ir.MoveJ, ir.MoveS, ir.MoveC, ir.Home)))
+
+
+def _frozen(cls: type[_T], **fields: Any) -> _T:
+    """`cls(**fields)` of a frozen dataclass without its per-field `object.__setattr__` (the
+    planner makes some of these for each of thousands of paths); `fields` must be all of cls's
+    (tests/motion/test_plan_batches.py holds each use to the dataclass's own fields)."""
+    made = object.__new__(cls)
+    made.__dict__.update(fields)
+    return made
+
+
+def _segment(index: int, instruction: ir.Instruction, start_tick: int, ticks: int, motion: Motion | None,
+             gripper_start: float, gripper_end: float, requested_speed: float | None = None,
+             reached_speed: float | None = None, max_residual: float = 0.0, blend: Blend | None = None,
+             ends_at_rest: bool = True) -> Segment:
+    """`Segment(...)` without the frozen dataclass's twelve `object.__setattr__` calls (most of
+    what a plan of 12,000 steps spent making its segments); the fields are exactly Segment's."""
+    segment = object.__new__(Segment)
+    segment.__dict__.update(index=index, instruction=instruction, start_tick=start_tick, ticks=ticks,
+                            motion=motion, gripper_start=gripper_start, gripper_end=gripper_end,
+                            requested_speed=requested_speed, reached_speed=reached_speed,
+                            max_residual=max_residual, blend=blend, ends_at_rest=ends_at_rest)
+    return segment
 
 
 @dataclass(frozen=True)
@@ -153,25 +178,32 @@ def joint_motion(robot: RobotModel, start: Sequence[float], end: Sequence[float]
     return JointMotion(plan_joint_move(problem))
 
 
-def _joint_fraction(step: Step) -> float:
-    instruction = step.instruction
-    assert isinstance(instruction, (ir.MoveJ, ir.Home))
-    return _speed_fraction(step, instruction.speed)
-
-
 def _joint_motions(robot: RobotModel, steps: Sequence[Step], indices: list[int],
                    options: PlanOptions) -> dict[int, JointMotion]:
     """`joint_motion` of the MOVEJ and HOME steps at `indices`, all planned in one batch
     (`profiles.plan_joint_moves`: the same moves, with numpy over the moves)."""
     if not indices:
         return {}
-    fractions = np.array([_joint_fraction(steps[i]) for i in indices])
+    fractions, starts, ends = [], [], []
+    for i in indices:  # each move's `_speed_fraction` and its ends, in one pass
+        step = steps[i]
+        instruction = step.instruction
+        assert isinstance(instruction, (ir.MoveJ, ir.Home))
+        override = instruction.speed
+        fractions.append(override.fraction if override is not None and override.fraction is not None
+                         else step.speed)
+        starts.append(step.start)
+        ends.append(step.end)
     # v * fraction * LIMIT_MARGIN per joint, as `joint_motion` multiplies
-    vmax = np.array(robot.max_speeds) * fractions[:, None] * LIMIT_MARGIN
+    vmax = np.array(robot.max_speeds) * np.array(fractions)[:, None] * LIMIT_MARGIN
     amax = np.array([a * LIMIT_MARGIN for a in robot.max_accels])
-    moves = plan_joint_moves([steps[i].start for i in indices], [steps[i].end for i in indices],
-                             vmax, amax, options.synchronization)
-    return {i: JointMotion(move) for i, move in zip(indices, moves)}
+    moves = plan_joint_moves(starts, ends, vmax, amax, options.synchronization)
+    out = {}
+    for i, move in zip(indices, moves):  # JointMotion(move), without the frozen dataclass's setattr
+        motion = object.__new__(JointMotion)
+        motion.__dict__["move"] = move
+        out[i] = motion
+    return out
 
 
 class _JointMotionsAhead:
@@ -234,16 +266,17 @@ def _path_work(followed: FollowedPath, length: float, tool_speed: float, scale: 
     """The path's timing problem, from its grid s and dq/ds, d²q/ds² along it; `length` is
     `followed.path.length`, the limits the robot's joint limits times LIMIT_MARGIN."""
     cap = tool_speed * scale / length if length > 0 else 1e6
-    problem = PathTimingProblem(s=s, q=followed.joints, dq_ds=dq, d2q_ds2=d2q,
-                                max_velocity=max_velocity, max_acceleration=max_acceleration,
-                                max_path_speed=cap)
-    return _PathWork(followed, scale, s, dq, d2q, problem)
+    problem = _frozen(PathTimingProblem, s=s, q=followed.joints, dq_ds=dq, d2q_ds2=d2q,
+                      max_velocity=max_velocity, max_acceleration=max_acceleration,
+                      max_path_speed=cap, max_path_accel=None)
+    return _frozen(_PathWork, followed=followed, scale=scale, s=s, dq=dq, d2q=d2q, problem=problem)
 
 
 def _path_motion(work: _PathWork, timing: PathTiming, solver: Solver) -> PathMotion:
     f = work.followed
-    return PathMotion(f.path, work.s, work.scale, f.joints, f.pitch, f.roll, work.dq, work.d2q,
-                      f.branch, timing, solver)
+    return _frozen(PathMotion, path=f.path, s=work.s, scale=work.scale, joints=f.joints, pitch=f.pitch,
+                   roll=f.roll, dq_ds=work.dq, d2q_ds2=work.d2q, branch=f.branch, timing=timing,
+                   solver=solver)
 
 
 def _requested_speed(step: Step, robot: RobotModel) -> float:
@@ -283,7 +316,7 @@ def _time_paths(steps: Sequence[Step], robot: RobotModel, solver: Solver, speeds
     angles = _path_angles([followed[i] for i in firsts])
     scales = {i: _path_scale(lengths[i], angle) for i, angle in zip(firsts, angles)}
     timed = [(i, scale) for i, scale in scales.items() if scale is not None]
-    grids = [followed[i].u * scale for i, scale in timed]
+    grids = _grids([followed[i].u for i, _ in timed], [scale for _, scale in timed])
     dq, d2q = path_derivatives([followed[i].joints for i, _ in timed], grids)
     vmax = np.array(robot.max_speeds) * LIMIT_MARGIN
     amax = np.array(robot.max_accels) * LIMIT_MARGIN
@@ -305,11 +338,23 @@ def _time_paths(steps: Sequence[Step], robot: RobotModel, solver: Solver, speeds
             motion = _path_motion(w, timing, solver)
             reached = top_speed * lengths[i] / scale
             where = float(timing.s[peak] / scale * 100)
-            out[i] = _TimedPath(motion, lengths[i], reached, int(timing.limiting[peak]), where)
+            out[i] = _frozen(_TimedPath, motion=motion, length=lengths[i], reached=reached,
+                             code=int(timing.limiting[peak]), where=where)
     return {i: out[j] for i, j in same.items()}
 
 
 TOP_SPEED_GROUP = 256  # timings whose top speeds are found in one set of numpy steps
+
+
+def _grids(us: list[np.ndarray], scales: list[float]) -> list[np.ndarray]:
+    """`u * scale` of every path, as views of one product (the same elementwise multiplication
+    in one numpy step instead of one per path)."""
+    if not us:
+        return []
+    counts = [u.size for u in us]
+    product = np.concatenate(us) * np.repeat(np.array(scales), counts)
+    bounds = np.cumsum([0] + counts).tolist()
+    return [product[b0:b1] for b0, b1 in zip(bounds, bounds[1:])]
 
 
 def _path(step: Step) -> FollowedPath:
@@ -361,10 +406,16 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
     tick = 0
     segments: list[Segment] = []
     slowed_at: dict[Span, list[Any]] = {}  # span -> [its first W033, count]: a line run many times is reported once
-    if not all(step.ok for step in steps):
-        raise ValueError("a step failed its check; plan only checked programs")
-    speeds = {i: _requested_speed(step, robot) for i, step in enumerate(steps)
-              if isinstance(step.instruction, (ir.MoveS, ir.MoveC))}
+    speeds: dict[int, float] = {}
+    joint_steps: list[int] = []  # MOVEJ and HOME
+    for i, step in enumerate(steps):  # one pass over the steps for what the plan needs first
+        if not step.ok:
+            raise ValueError("a step failed its check; plan only checked programs")
+        kind = type(step.instruction)
+        if kind is ir.MoveS or kind is ir.MoveC:
+            speeds[i] = _requested_speed(step, robot)
+        elif kind is ir.MoveJ or kind is ir.Home:
+            joint_steps.append(i)
     chained = plan_chains(steps, robot, speeds)
     if any(d.is_error for d in chained.diagnostics):
         return Plan(robot, (), period, chained.diagnostics)
@@ -372,8 +423,7 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
     cuts = {id(chain): _chain_ticks(chain, period) for chain in chained.chains}
     blends: list[Blend] = []
     paths = _time_paths(steps, robot, solver, speeds, skip=frozenset(members))
-    joints = _JointMotionsAhead(robot, steps, [i for i, step in enumerate(steps) if i not in members
-                                               and isinstance(step.instruction, (ir.MoveJ, ir.Home))], options)
+    joints = _JointMotionsAhead(robot, steps, [i for i in joint_steps if i not in members], options)
     fitted: dict[int, tuple[Motion, int]] = {}  # id(path motion) -> on ticks, for each step that runs it
     for index, step in enumerate(steps):
         instruction = step.instruction
@@ -421,7 +471,7 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
             motion, ticks = fitted[key]
         elif motion is not None:
             motion, ticks = fit_to_ticks(motion, period)
-        segment = Segment(index, instruction, tick, ticks, motion if ticks else None, gripper,
+        segment = _segment(index, instruction, tick, ticks, motion if ticks else None, gripper,
                           grip_end, requested, reached, residual)
         if timed is not None and requested is not None and timed.length >= ZERO_PATH \
                 and reached is not None and reached < SLOWED * requested \
@@ -511,7 +561,7 @@ def _chain_segments(chain: Chain, k: int, cut: tuple[Motion, list[int]], tick: i
             timing = chain.motion.timing
             inside = (timing.s >= s0) & (timing.s <= chain.boundaries[2 * k])
             reached = float(np.max(timing.s_dot[inside])) * requested if inside.any() else 0.0
-        out.append(Segment(index, instruction, origin + start, ticks, window, gripper, gripper,
+        out.append(_segment(index, instruction, origin + start, ticks, window, gripper, gripper,
                            requested, reached, residual if blend is None else 0.0, blend,
                            ends_at_rest=last and blend is None))
     return out
