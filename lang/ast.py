@@ -375,6 +375,7 @@ Statement = Union[MoveJ, MoveS, MoveC, Home, SetSpeed, Delay, Grip, PosDef, Repe
 
 #: Statements that hold other statements (for walks): type -> its bodies
 BLOCKS = (Repeat, ProcDef, For, While, If, WaitInput, OnTimeout)
+BLOCK_TYPES = frozenset(BLOCKS)  # (the AST classes are final: `s.__class__ in BLOCK_TYPES`)
 
 
 def bodies(statement: "Statement") -> tuple[tuple["Statement", ...], ...]:

@@ -227,10 +227,11 @@ def _branches_never_run(body, runs) -> list[Diagnostic]:
     for run in runs:
         taken |= run.branches_taken
     out = []
-    stack = list(body)
+    blocks = ast.BLOCK_TYPES  # (the same order of IFs as a walk over every statement)
+    stack = [s for s in body if s.__class__ in blocks]
     while stack:
         statement = stack.pop()
-        if isinstance(statement, ast.If):
+        if statement.__class__ is ast.If:
             headers = [b.header for b in statement.branches] + \
                 ([statement.else_span] if statement.else_span is not None else [])
             for header in headers:
@@ -241,7 +242,7 @@ def _branches_never_run(body, runs) -> list[Diagnostic]:
                         "motion", Label(header, "never taken"),
                         help="if it should run, check the condition and the values before it"))
         for inner in ast.bodies(statement):
-            stack.extend(inner)
+            stack.extend(s for s in inner if s.__class__ in blocks)
     return out
 
 

@@ -86,13 +86,14 @@ class _Scripted(Offline):
 
 def _handled_waits(body: Sequence[ast.Statement]) -> frozenset[Span]:
     found = set()
-    stack = list(body)
+    blocks = ast.BLOCK_TYPES  # (only blocks hold WAITs with a handler, or other statements)
+    stack = [s for s in body if s.__class__ in blocks]
     while stack:
         s = stack.pop()
-        if isinstance(s, ast.WaitInput) and s.handler is not None:
+        if s.__class__ is ast.WaitInput and s.handler is not None:
             found.add(s.span)
         for inner in ast.bodies(s):
-            stack.extend(inner)
+            stack.extend(t for t in inner if t.__class__ in blocks)
     return frozenset(found)
 
 

@@ -22,9 +22,13 @@ from dataclasses import dataclass, replace
 from typing import Any, Iterable, Protocol, Sequence
 
 from . import ast, ir, values
+from .construct import dict_constructor
 from .diagnostics import Diagnostic, Label, Severity, error
-from .resolver import (MAX_INSTRUCTIONS, Cart, Expander, Joints, Num, Scope, Unknown, _dedupe,
-                       _fmt)
+from .resolver import (_SLOTS, MAX_INSTRUCTIONS, Cart, Expander, Joints, Num, Scope, Unknown,
+                       _dedupe, _fmt, _target_help)
+from .resolver import _respan as _respan_value
+from .resolver import (_Cart, _Frame, _Home, _MoveC, _MoveJ, _MoveS, _Num, _Origin, _PoseTarget,
+                       _RPY)
 from .source import Span
 
 MAX_WHILE_PASSES = 10_000  # one WHILE execution; more is E077 (the guard)
@@ -195,17 +199,20 @@ class Interpreter(Expander):
             self.report(error("E074", "a move option is given twice", repeated, "second time",
                               help="give SPEED, ZONE and IN at most once on a move"))
             return
-        ok, frame = self.frame_of(s, scope)
-        if not ok:
-            return
+        if s.frame is None:
+            frame = None
+        else:
+            ok, frame = self.frame_of(s, scope)
+            if not ok:
+                return
         zone = self.zone if s.zone is None else self.zone_value(s.zone, scope)
         if zone is None:
             return
-        origin = ir.Origin(s.span, self.chain)
+        origin = _Origin(s.span, self.chain)
         if kind is ast.Home:
             speed = self.move_speed(s.speed, scope, linear_ok=False, command="HOME")
             if speed is not False and not scope.check_only:
-                out.append(ir.Home(origin, speed, zone))
+                out.append(_Home(origin, speed, zone))
             return
         if kind is ast.MoveJ:
             target = self.move_target(s.target, scope, "MOVEJ")
@@ -217,7 +224,7 @@ class Interpreter(Expander):
                                   "a frame", help="remove `IN ...`, or use a Cartesian position"))
                 return
             if not scope.check_only:
-                out.append(ir.MoveJ(_in_frame(target.target, frame), origin, speed, zone))
+                out.append(_MoveJ(_in_frame(target.target, frame), origin, speed, zone))
             return
         command = "MOVES" if kind is ast.MoveS else "MOVEC"
         target = self.move_target(s.target, scope, command)
@@ -228,10 +235,10 @@ class Interpreter(Expander):
         if scope.check_only:
             return
         if kind is ast.MoveS:
-            out.append(ir.MoveS(_in_frame(target.target, frame), origin, speed, zone))
+            out.append(_MoveS(_in_frame(target.target, frame), origin, speed, zone))
         else:
             assert via is not None
-            out.append(ir.MoveC(_in_frame(target.target, frame), _in_frame(via.target, frame),
+            out.append(_MoveC(_in_frame(target.target, frame), _in_frame(via.target, frame),
                                 origin, speed, zone))
 
     def frame_of(self, s: Any, scope: Scope) -> tuple[bool, Frame | None]:
@@ -365,6 +372,10 @@ class Interpreter(Expander):
 
     def value(self, expr, scope: Scope):
         kind = expr.__class__
+        if kind is ast.Name:  # (the most frequent, with numbers: first)
+            return self.lookup(expr, scope)
+        if kind is ast.Number:
+            return self.literal(expr)
         if kind is ast.BinOp:
             return self.binop(expr, scope)
         if kind is ast.Compare:
@@ -377,12 +388,12 @@ class Interpreter(Expander):
             if isinstance(left, Unknown) or isinstance(right, Unknown):
                 return Unknown()
             both = (left and right) if expr.op == "and" else (left or right)
-            return Bool(bool(both), expr.span)
+            return _Bool(bool(both), expr.span)
         if kind is ast.Not:
             inner = self.truth(expr.operand, scope)
             if inner is None or isinstance(inner, Unknown):
                 return inner
-            return Bool(not inner, expr.span)
+            return _Bool(not inner, expr.span)
         if kind is ast.Signal:
             channel = self.channel(expr.channel, scope)
             if channel is None:
@@ -397,7 +408,7 @@ class Interpreter(Expander):
                                   "truth value", help="write NOT ... instead"))
                 return None
             if isinstance(inner, Num):
-                return Num(-inner.value, inner.unit, expr.span)
+                return _Num(-inner.value, inner.unit, expr.span)
             if inner is None or isinstance(inner, Unknown):
                 return inner
         return super().value(expr, scope)
@@ -406,8 +417,6 @@ class Interpreter(Expander):
 
     def convert(self, value, span: Span, slot: str):
         if isinstance(value, Bool):
-            from .resolver import _SLOTS
-
             self.report(error("E071", f"expected {_SLOTS[slot][2]}, but this is a truth value",
                               span, "a truth value"))
             return None
@@ -416,8 +425,6 @@ class Interpreter(Expander):
     def target_value(self, target: ast.Target, scope: Scope, command: str):
         if len(target.values) != 1:
             return super().target_value(target, scope, command)
-        from .resolver import _target_help
-
         value = self.value(target.values[0], scope)
         if isinstance(value, Num):  # as resolver.target_value says it
             self.report(error("E013", f"{command} needs a position, not a single number",
@@ -457,8 +464,7 @@ class Interpreter(Expander):
         if base is None or any(x is None for x in shifts):
             return None
         position = tuple(p + d for p, d in zip(base.target.position, shifts))
-        return Cart(replace(base.target, position=position, span=expr.span, name=None,
-                            defined=None))
+        return _Cart(_PoseTarget(position, base.target.orientation, expr.span, None, None))
 
     def numbers(self, expr, scope: Scope):
         """Both operands of a binary operator as Nums, Unknown(), or None (reported)."""
@@ -500,7 +506,7 @@ class Interpreter(Expander):
             self.report(error("E003", "the result is not a finite number", expr.span,
                               "overflows", help="use smaller values"))
             return None
-        return Num(value, unit, expr.span)
+        return _Num(value, unit, expr.span)
 
     def compare(self, expr: ast.Compare, scope: Scope):
         left = self.value(expr.left, scope)
@@ -511,14 +517,14 @@ class Interpreter(Expander):
             return Unknown()
         if isinstance(left, Bool) and isinstance(right, Bool) and expr.op in ("==", "!=", "<>"):
             same = left.value == right.value
-            return Bool(same if expr.op == "==" else not same, expr.span)
+            return _Bool(same if expr.op == "==" else not same, expr.span)
         pair = self.numbers(expr, scope) if not (isinstance(left, Num) and isinstance(right, Num)) \
             else (left, right)
         if pair is None or isinstance(pair, Unknown):
             return pair
         a, b = pair
         try:
-            return Bool(values.compare(expr.op, a.value, a.unit, b.value, b.unit), expr.span)
+            return _Bool(values.compare(expr.op, a.value, a.unit, b.value, b.unit), expr.span)
         except values.UnitError as exc:
             self.report(error("E070", f"{exc}", expr.span, "units do not fit",
                               secondary=(Label(a.span, _unit_words(a)),
@@ -553,7 +559,7 @@ class Interpreter(Expander):
         except ValueError:
             self.fail("E055", f"SQRT of a negative number ({_fmt(args[0].value)})",  # type: ignore[union-attr]
                       expr.args[0].span, "negative", help="SQRT takes 0 or more")
-        return Num(value, unit, expr.span)
+        return _Num(value, unit, expr.span)
 
     def truth(self, expr, scope: Scope):
         """A condition: True/False, Unknown(), or None (reported)."""
@@ -571,12 +577,12 @@ class Interpreter(Expander):
     def read_signal(self, output: bool, channel: int, name: str | None, span: Span,
                     scope: Scope):
         if output:
-            return Bool(self.outputs.get(channel, False), span)
+            return _Bool(self.outputs.get(channel, False), span)
         if scope.check_only:
             return Unknown()
         self.input_reads += 1
         value = self.oracle.read(channel, span, self.out)
-        return Unknown() if value is None else Bool(value, span)
+        return Unknown() if value is None else _Bool(value, span)
 
     # --- control flow ---------------------------------------------------------------------------
 
@@ -597,7 +603,7 @@ class Interpreter(Expander):
             return
         for iteration in range(1, 2 if scope.check_only else int(count) + 1):
             broke, found = self.loop_pass(s.body, scope, out,
-                                          ir.Frame("loop", "REPEAT", s.header, iteration))
+                                          _Frame("loop", "REPEAT", s.header, iteration))
             if broke or found:  # REPEAT stops at any finding, as the expander did
                 break
 
@@ -620,7 +626,7 @@ class Interpreter(Expander):
     def for_loop(self, s: ast.For, scope: Scope, out: list) -> None:
         start = self.value(s.start, scope)
         stop = self.value(s.stop, scope)
-        step = self.value(s.step, scope) if s.step is not None else Num(1.0, None, s.header)
+        step = self.value(s.step, scope) if s.step is not None else _Num(1.0, None, s.header)
         if start is None or stop is None or step is None:
             return
         passes: Iterable[Any]
@@ -668,12 +674,12 @@ class Interpreter(Expander):
             if count > self.max_instructions:
                 self.fail("E016", f"FOR runs more than {self.max_instructions:,} passes",
                           s.header, "too many passes", help="lower the bounds or raise STEP")
-            passes = (Num(a + k * d, unit, s.var_span) for k in range(count))
+            passes = (_Num(a + k * d, unit, s.var_span) for k in range(count))
         for iteration, index in enumerate(passes, start=1):
             self.store(s.var, index, scope, declare=True)
             shown = "?" if isinstance(index, Unknown) else _fmt(index.value) + \
                 (f" {index.unit}" if index.unit else "")
-            broke, found = self.loop_pass(s.body, scope, out, ir.Frame(
+            broke, found = self.loop_pass(s.body, scope, out, _Frame(
                 "loop", f"FOR {s.var} = {shown}", s.header, iteration))
             if broke or scope.check_only or any(d.is_error for d in found):
                 break
@@ -696,7 +702,7 @@ class Interpreter(Expander):
                                "(`--io`), or wait for it with WAIT IN[n] ON [TIMEOUT t]" if polls
                           else "change a variable of the condition in the loop")
             broke, found = self.loop_pass(s.body, scope, out,
-                                          ir.Frame("loop", "WHILE", s.header, iteration))
+                                          _Frame("loop", "WHILE", s.header, iteration))
             if broke or isinstance(condition, Unknown) or scope.check_only or \
                     any(d.is_error for d in found):
                 return
@@ -756,7 +762,7 @@ class Interpreter(Expander):
         channel, name = found
         self.oracle.output(channel, s.on, self.out)
         self.outputs[channel] = s.on
-        out.append(ir.SetOutput(channel, s.on, ir.Origin(s.span, self.chain), name))
+        out.append(_SetOutput(channel, s.on, _Origin(s.span, self.chain), name))
 
     def wait_input(self, s: ast.WaitInput, scope: Scope, out: list) -> None:
         found = self.signal_of(s.signal, scope, output=False)
@@ -780,7 +786,7 @@ class Interpreter(Expander):
             return
         channel, name = found
         outcome, held = self.oracle.wait(channel, s.on, timeout, s.span, self.out)
-        out.append(ir.WaitInput(channel, s.on, timeout, ir.Origin(s.span, self.chain), name,
+        out.append(_WaitInput(channel, s.on, timeout, _Origin(s.span, self.chain), name,
                                 held, outcome))
         if outcome == "timeout" and timeout is None:  # a source that never gives the input
             self.fail("E094", f"WAIT for {name or f'IN[{channel}]'} {'ON' if s.on else 'OFF'} "
@@ -797,14 +803,15 @@ class Interpreter(Expander):
 
 
 _MOVES = (ast.MoveJ, ast.MoveS, ast.MoveC, ast.Home)
+_Bool = dict_constructor(Bool)
+_SetOutput = dict_constructor(ir.SetOutput)
+_WaitInput = dict_constructor(ir.WaitInput)
 
 
 def _respan(value, span: Span):
-    if isinstance(value, Bool):
-        return Bool(value.value, span)
-    from .resolver import _respan as respan
-
-    return respan(value, span)
+    if value.__class__ is Bool:
+        return _Bool(value.value, span)
+    return _respan_value(value, span)
 
 
 def _span_of(value: Any, default: Span) -> Span:
@@ -826,7 +833,7 @@ def _in_frame(target, frame: Frame | None):
     position = (ox + c * x - s * y, oy + s * x + c * y, oz + z)
     orientation = target.orientation
     if isinstance(orientation, ir.RPY):
-        orientation = ir.RPY(orientation.roll, orientation.pitch, orientation.yaw + frame.rz)
+        orientation = _RPY(orientation.roll, orientation.pitch, orientation.yaw + frame.rz)
     return replace(target, position=position, orientation=orientation)
 
 

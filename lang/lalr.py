@@ -310,8 +310,12 @@ def run(text: str, parser: Parser, record: list | None = None) -> Any:
     dropped = parser.dropped if record is None else frozenset()
     dropped_kind: str | None = None
     dropped_at = dropped_stop = dropped_line = dropped_start = 0
+    space = lexer.space  # a space starts an ignored run of blanks in every state (or None)
     while pos < length:
         char = text[pos]
+        if char == space:  # (a third of all matches: stepped over, see lexer.skip_space)
+            pos += 1
+            continue
         match = dispatch[state].get(char)
         if match is None:
             match = lexer.matcher(state, char)

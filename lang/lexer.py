@@ -256,6 +256,9 @@ class Lexer:
         self._root = spec.lexers.index(spec.root)
         self.allowed = [frozenset(names) - spec.ignore or frozenset({"<END-OF-FILE>"})
                         for names in spec.lexers]
+        #: " " where a space is, in every state, the start of an ignored run of blanks
+        #: (`skip_space`): the parser then steps over it without matching; else None
+        self.space = " " if skip_space(spec) else None
 
     def matcher(self, state: Any, char: str) -> Match:
         """The `match` of state `state`'s alternation narrowed to terminals that may start
@@ -288,6 +291,24 @@ class Lexer:
             return UnexpectedText(pos, line, pos - line_start + 1, allowed, stack)
         return UnexpectedTerminal(make_token(text, m.lastgroup, pos, m.end(), line, line_start,
                                              self.newline_types), allowed, stack)
+
+
+def skip_space(spec: LexerSpec) -> bool:
+    """Whether stepping over a space, one character at a time, lexes as the state lexers do:
+    in each of them the only terminal that can start with a space is one ignored run of
+    blanks (`[ \\t...]+`, not one that may hold a newline), so its match from any of its
+    characters is the rest of the same ignored run, and what follows is lexed alike."""
+    for names in spec.lexers:
+        starting = [n for n in names if spec.first[n] is None or " " in spec.first[n]]  # type: ignore[operator]
+        if len(starting) != 1:
+            return False
+        name = starting[0]
+        expression = spec.expressions[name]
+        if name not in spec.ignore or name in spec.newline_types \
+                or not re.fullmatch(r"\[[^\]\\\n]*\]\+", expression) \
+                or not re.fullmatch(expression, " ", spec.flags):
+            return False
+    return True
 
 
 def make_token(text: str, kind: str, pos: int, stop: int, line: int, line_start: int,

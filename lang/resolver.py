@@ -14,6 +14,7 @@ from dataclasses import dataclass, replace
 from typing import Callable, Sequence, Union
 
 from . import ast, ir, structure
+from .construct import dict_constructor
 from .diagnostics import Diagnostic, Label, error
 from .source import Span
 from .suggest import closest, did_you_mean
@@ -56,6 +57,26 @@ class Unknown:
 
 Value = Union[Num, Cart, Joints, Unknown]
 
+#: Constructors of the values and IR objects made for every statement run (lang/construct.py:
+#: the same objects, without the frozen __init__'s cost); also lang.interpret's.
+_Num = dict_constructor(Num)
+_Cart = dict_constructor(Cart)
+_Joints = dict_constructor(Joints)
+_Origin = dict_constructor(ir.Origin)
+_Frame = dict_constructor(ir.Frame)
+_PoseTarget = dict_constructor(ir.PoseTarget)
+_JointTarget = dict_constructor(ir.JointTarget)
+_RPY = dict_constructor(ir.RPY)
+_PitchRoll = dict_constructor(ir.PitchRoll)
+_Speed = dict_constructor(ir.Speed)
+_MoveJ = dict_constructor(ir.MoveJ)
+_MoveS = dict_constructor(ir.MoveS)
+_MoveC = dict_constructor(ir.MoveC)
+_Home = dict_constructor(ir.Home)
+_SetSpeed = dict_constructor(ir.SetSpeed)
+_Delay = dict_constructor(ir.Delay)
+_Grip = dict_constructor(ir.Grip)
+
 #: slot kind -> (default unit, {unit: factor to SI}, words for messages)
 def _same(value: float) -> float:
     return value
@@ -79,6 +100,10 @@ BUILTINS = {  # name -> (argument slots, argument names); public: the formatter 
     "joints": (None, ""),  # one angle per joint: the names come from _arg_names
     "offs": (("position",) + ("length",) * 3, "position, dx, dy, dz"),
 }
+
+
+#: Statements that expand to no step (measure)
+_NO_STEPS = frozenset({ast.PosDef, ast.ProcDef, ast.Include, ast.Poison})
 
 
 class _TooDeep(Exception):
@@ -165,8 +190,12 @@ class _Resolver:
         out = self.trace()
         total, too_big = 0, False
         for statement in body:
+            kind = statement.__class__
             try:
-                size = self.measure((statement,), _Scope({}), 0)
+                if kind is ast.Repeat or kind is ast.Call:
+                    size = self.measure((statement,), _Scope({}), 0)
+                else:  # (measure's own answer for one statement that holds no expansion)
+                    size = 0 if kind in _NO_STEPS else 1
             except _TooDeep as exc:
                 self.report(error("E016", f"procedure calls nested more than {MAX_DEPTH} deep",
                                   exc.span, "too deep here"))
@@ -228,11 +257,11 @@ class _Resolver:
                 args = tuple(_quiet_number(a, scope) for a in statement.args)
                 key = (statement.name, args)
                 if key not in memo:
-                    inner = _Scope({p.name: Num(a, None, p.span) if a is not None else Unknown()
+                    inner = _Scope({p.name: _Num(a, None, p.span) if a is not None else Unknown()
                                     for p, a in zip(proc.params, args)}, proc)
                     memo[key] = self.measure(proc.body, inner, depth + 1, memo)
                 total += 1 + memo[key]
-            elif not isinstance(statement, (ast.PosDef, ast.ProcDef, ast.Include, ast.Poison)):
+            elif statement.__class__ not in _NO_STEPS:
                 total += 1
             if total > self.max_instructions:
                 return self.max_instructions + 1
@@ -260,7 +289,7 @@ class _Resolver:
             target = self.move_target(s.target, scope, "MOVEJ")
             speed = self.move_speed(s.speed, scope, linear_ok=False, command="MOVEJ")
             if target is not None and speed is not False:
-                out.append(ir.MoveJ(target.target, ir.Origin(s.span, self.chain), speed))
+                out.append(_MoveJ(target.target, _Origin(s.span, self.chain), speed))
         elif kind is ast.MoveS or kind is ast.MoveC:
             command = "MOVES" if kind is ast.MoveS else "MOVEC"
             target = self.move_target(s.target, scope, command)
@@ -270,18 +299,18 @@ class _Resolver:
             if target is None or speed is False or (kind is ast.MoveC and via is None):
                 return
             if kind is ast.MoveS:
-                out.append(ir.MoveS(target.target, ir.Origin(s.span, self.chain), speed))
+                out.append(_MoveS(target.target, _Origin(s.span, self.chain), speed))
             else:
-                out.append(ir.MoveC(target.target, via.target, ir.Origin(s.span, self.chain),
+                out.append(_MoveC(target.target, via.target, _Origin(s.span, self.chain),
                                     speed))
         elif kind is ast.Home:
             speed = self.move_speed(s.speed, scope, linear_ok=False, command="HOME")
             if speed is not False:
-                out.append(ir.Home(ir.Origin(s.span, self.chain), speed))
+                out.append(_Home(_Origin(s.span, self.chain), speed))
         elif kind is ast.SetSpeed:
             percent = self.percent(s.value, scope, "SPEED")
             if percent is not None:
-                out.append(ir.SetSpeed(percent / 100.0, ir.Origin(s.span, self.chain)))
+                out.append(_SetSpeed(percent / 100.0, _Origin(s.span, self.chain)))
         elif kind is ast.Delay:
             seconds = self.number(s.value, scope, "time")
             if isinstance(seconds, Unknown):
@@ -290,9 +319,9 @@ class _Resolver:
                 self.report(error("E051", f"DELAY cannot be negative ({_fmt(seconds)} s)",
                                   s.value.span, "negative", help="write DELAY 0.5 for half a second"))
             elif seconds is not None:
-                out.append(ir.Delay(seconds, ir.Origin(s.span, self.chain)))
+                out.append(_Delay(seconds, _Origin(s.span, self.chain)))
         elif kind is ast.Grip:
-            out.append(ir.Grip(s.close, ir.Origin(s.span, self.chain)))
+            out.append(_Grip(s.close, _Origin(s.span, self.chain)))
         elif kind is ast.Repeat:
             self.repeat(s, scope, out)
         elif kind is ast.Call:
@@ -311,7 +340,7 @@ class _Resolver:
             return
         outer = self.chain
         for iteration in range(1, 2 if scope.check_only else int(count) + 1):
-            self.chain = outer + (ir.Frame("loop", "REPEAT", s.header, iteration),)
+            self.chain = outer + (_Frame("loop", "REPEAT", s.header, iteration),)
             before = len(self.diagnostics)
             self.expand(s.body, scope, out)
             self.chain = outer
@@ -345,7 +374,7 @@ class _Resolver:
                               s.span, "too deep here"))
             return
         outer = self.chain
-        self.chain = outer + (ir.Frame("call", s.name, s.span),)
+        self.chain = outer + (_Frame("call", s.name, s.span),)
         self.expand(proc.body, _Scope(args, proc), out)
         self.chain = outer
 
@@ -390,7 +419,7 @@ class _Resolver:
         checked = _checked(angles)
         if checked is not True:
             return checked
-        return Joints(ir.JointTarget(tuple(angles), span))
+        return _Joints(_JointTarget(tuple(angles), span))
 
     def pose(self, args, scope: _Scope, span: Span, rpy: bool) -> Value | None:
         slots = BUILTINS["xyzrpy" if rpy else "xyzpr"][0]
@@ -400,8 +429,8 @@ class _Resolver:
         if checked is not True:
             return checked
         x, y, z, *angles = numbers
-        orientation = ir.RPY(*angles) if rpy else ir.PitchRoll(*angles)
-        return Cart(ir.PoseTarget((x, y, z), orientation, span))
+        orientation = _RPY(*angles) if rpy else _PitchRoll(*angles)
+        return _Cart(_PoseTarget((x, y, z), orientation, span))
 
     def move_speed(self, expr: ast.Expr | None, scope: _Scope, *, linear_ok: bool, command: str):
         """Speed for one move; False if it was wrong (already reported)."""
@@ -433,11 +462,11 @@ class _Resolver:
                                   help=f"write SPEED {_fmt(top * 1e3)} mm/s or less",
                                   fix=(("speed_mm_s", top * 1e3),)))
                 return False
-            return ir.Speed(linear=metres)
+            return _Speed(linear=metres)
         if isinstance(value, Unknown):
             return False
         percent = self.percent(expr, scope, command + " ... SPEED", value)
-        return False if percent is None else ir.Speed(fraction=percent / 100.0)
+        return False if percent is None else _Speed(fraction=percent / 100.0)
 
     def percent(self, expr: ast.Expr, scope: _Scope, what: str, value=None) -> float | None:
         if value is None:
@@ -513,22 +542,25 @@ class _Resolver:
         if kind is ast.Name:
             return self.lookup(expr, scope)
         if kind is ast.Number:
-            number = float(expr.text)
-            if not math.isfinite(number):
-                self.report(error("E003", f"number `{expr.text}` is not finite", expr.span,
-                                  "too large for a float", help="write a plain decimal number"))
-                return None
-            return Num(number, expr.unit, expr.span)
+            return self.literal(expr)
         if kind is ast.Neg:
             inner = self.value(expr.operand, scope)
             if isinstance(inner, Num):
-                return Num(-inner.value, inner.unit, inner.span)
+                return _Num(-inner.value, inner.unit, inner.span)
             if isinstance(inner, (Cart, Joints)):
                 self.report(error("E013", "a position cannot be negated", expr.span, "position",
                                   help="use OFFS(p, dx, dy, dz) to shift a position"))
                 return None
             return inner
         return self.apply(expr, scope)
+
+    def literal(self, expr: ast.Number) -> Num | None:
+        number = float(expr.text)
+        if not math.isfinite(number):
+            self.report(error("E003", f"number `{expr.text}` is not finite", expr.span,
+                              "too large for a float", help="write a plain decimal number"))
+            return None
+        return _Num(number, expr.unit, expr.span)
 
     def lookup(self, name: ast.Name, scope: _Scope) -> Value | None:
         if name.name in scope.params:
@@ -633,8 +665,7 @@ class _Resolver:
         if base is None or any(s is None for s in shifts):
             return None
         position = tuple(p + d for p, d in zip(base.target.position, shifts))
-        return Cart(replace(base.target, position=position, span=expr.span, name=None,
-                            defined=None))
+        return _Cart(_PoseTarget(position, base.target.orientation, expr.span, None, None))
 
 
 #: The expander, public for lang.interpret (which runs the new statements on top of it).
@@ -650,10 +681,10 @@ def _respan(value: Value | None, span: Span) -> Value | None:
     kind = value.__class__
     if kind is Cart:
         t = value.target
-        return Cart(ir.PoseTarget(t.position, t.orientation, span, t.name, t.defined))
+        return _Cart(_PoseTarget(t.position, t.orientation, span, t.name, t.defined))
     if kind is Joints:
         t = value.target
-        return Joints(ir.JointTarget(t.joints, span, t.name, t.defined))
+        return _Joints(_JointTarget(t.joints, span, t.name, t.defined))
     return value
 
 
@@ -666,9 +697,9 @@ def _checked(numbers: list) -> bool | Unknown | None:
 
 def _renamed(value: Value | None, name: str, defined: Span) -> Value | None:
     if isinstance(value, Cart):
-        return Cart(replace(value.target, name=name, defined=defined))
+        return _Cart(replace(value.target, name=name, defined=defined))
     if isinstance(value, Joints):
-        return Joints(replace(value.target, name=name, defined=defined))
+        return _Joints(replace(value.target, name=name, defined=defined))
     return value
 
 

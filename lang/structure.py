@@ -14,18 +14,19 @@ from .diagnostics import Diagnostic, Label, error, warning
 
 
 def check_nesting(body: tuple[ast.Statement, ...], max_depth: int) -> list[Diagnostic]:
-    """E016 for the first block nested deeper than `max_depth`."""
-    stack = [(s, 1) for s in body]
+    """E016 for the first block nested deeper than `max_depth` (the first popped: the walk
+    holds only blocks, the other statements cannot be too deep)."""
+    blocks = ast.BLOCK_TYPES
+    stack = [(s, 1) for s in body if s.__class__ in blocks]
     while stack:
         statement, depth = stack.pop()
-        if isinstance(statement, ast.BLOCKS):
-            if depth > max_depth:
-                header = getattr(statement, "header", statement.span)
-                return [error("E016", f"blocks nested more than {max_depth} deep",
-                              header, "too deep here",
-                              help="flatten the nesting, or move inner blocks into a PROC")]
-            for body in ast.bodies(statement):
-                stack.extend((s, depth + 1) for s in body)
+        if depth > max_depth:
+            header = getattr(statement, "header", statement.span)
+            return [error("E016", f"blocks nested more than {max_depth} deep",
+                          header, "too deep here",
+                          help="flatten the nesting, or move inner blocks into a PROC")]
+        for body in ast.bodies(statement):
+            stack.extend((s, depth + 1) for s in body if s.__class__ in blocks)
     return []
 
 
@@ -178,25 +179,7 @@ def unused_warnings(body, positions: dict[str, ast.PosDef],
     """W010/W011 for positions never referenced and procedures never called (anywhere)."""
     used_names: set[str] = set()
     used_procs: set[str] = set()
-    for statement, params in walk(body):
-        stack: list[Any] = list(exprs_of(statement))  # names_in, inlined: it runs on every one
-        while stack:
-            e = stack.pop()
-            kind = e.__class__
-            if kind is ast.Name:
-                if e.name not in params:
-                    used_names.add(e.name)
-            elif kind is ast.Neg or kind is ast.Not:
-                stack.append(e.operand)
-            elif kind is ast.Apply:
-                stack.extend(e.args)
-            elif kind is ast.BinOp or kind is ast.Compare or kind is ast.Logic:
-                stack.append(e.left)
-                stack.append(e.right)
-            elif kind is ast.Signal:
-                stack.append(e.channel)
-        if isinstance(statement, ast.Call):
-            used_procs.add(statement.name)
+    _uses(body, used_names, used_procs)
     diagnostics = []
     for name, definition in positions.items():
         if name not in used_names:
@@ -209,6 +192,56 @@ def unused_warnings(body, positions: dict[str, ast.PosDef],
                                        proc.name_span, "defined here",
                                        help=f"call it with `CALL {name}(...)`, or delete it"))
     return diagnostics
+
+
+def _uses(body, used_names: set[str], used_procs: set[str]) -> None:
+    """Add the names every statement of `body` reads (a procedure's own parameters aside) and
+    the procedures it calls, at any depth. The order of the walk is free (sets): one plain
+    loop over the blocks, a move's target values read without building its expression list
+    (the most frequent statements by far)."""
+    blocks: list[tuple[Any, Any]] = [(body, frozenset())]
+    moves = (ast.MoveJ, ast.MoveS)
+    while blocks:
+        statements, params = blocks.pop()
+        for statement in statements:
+            kind = statement.__class__
+            if kind in moves and statement.speed is None and statement.zone is None \
+                    and statement.frame is None:
+                exprs: Any = statement.target.values
+            else:
+                exprs = exprs_of(statement)
+            for e in exprs:
+                if e.__class__ is ast.Name:
+                    if e.name not in params:
+                        used_names.add(e.name)
+                elif e.__class__ is not ast.Number:
+                    _names_used(e, params, used_names)
+            if kind is ast.Call:
+                used_procs.add(statement.name)
+            elif kind is ast.ProcDef:
+                blocks.append((statement.body, frozenset(p.name for p in statement.params)))
+            elif kind in ast.BLOCK_TYPES:
+                for block in ast.bodies(statement):
+                    blocks.append((block, params))
+
+
+def _names_used(expr, params, used_names: set[str]) -> None:
+    stack: list[Any] = [expr]
+    while stack:
+        e = stack.pop()
+        kind = e.__class__
+        if kind is ast.Name:
+            if e.name not in params:
+                used_names.add(e.name)
+        elif kind is ast.Neg or kind is ast.Not:
+            stack.append(e.operand)
+        elif kind is ast.Apply:
+            stack.extend(e.args)
+        elif kind is ast.BinOp or kind is ast.Compare or kind is ast.Logic:
+            stack.append(e.left)
+            stack.append(e.right)
+        elif kind is ast.Signal:
+            stack.append(e.channel)
 
 
 def walk(body, params: frozenset = frozenset()) -> Iterator[tuple[ast.Statement, frozenset]]:

@@ -18,6 +18,7 @@ from .resolver import BUILTINS, MAX_DEPTH
 from .source import Span
 
 _LOOPS = (ast.For, ast.While, ast.Repeat)
+_LEAVES = frozenset({ast.Name, ast.Number})
 
 
 class _Checker:
@@ -92,6 +93,8 @@ class _Checker:
 
     def statement(self, s, scope: dict[str, str | None] | None, loops: tuple) -> None:
         for expr in structure.exprs_of(s):
+            if expr.__class__ in _LEAVES:
+                continue  # (depth 1: never too deep)
             deep = _too_deep(expr)
             if deep is not None:
                 self.report(error("E016", f"expression nested more than {MAX_DEPTH} deep", deep,

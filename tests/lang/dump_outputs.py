@@ -25,7 +25,9 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 def programs() -> list[tuple[str, str]]:
     """(name, text) of every program dumped, in a fixed order."""
-    from bench_check import generate, generate_structured
+    saved = list(sys.path)
+    from bench_check import generate, generate_structured  # (it puts its own tree first)
+    sys.path[:] = saved  # the code compared stays the PYTHONPATH tree's
 
     files = sorted(ROOT.glob("examples/*.robot")) + sorted(ROOT.glob("tests/**/*.robot"))
     out = [(str(p.relative_to(ROOT)), p.read_bytes().decode("utf-8", "replace")) for p in files]
@@ -78,8 +80,10 @@ def main() -> None:
     from kinematics import default_robot
 
     import lang
+    import runtime
 
-    print(f"(lang from {Path(lang.__file__).parent})", file=sys.stderr)
+    print(f"(lang from {Path(lang.__file__).parent}, runtime from "
+          f"{Path(runtime.__file__).parent})", file=sys.stderr)
     robot = default_robot()
     digest = "--digest" in sys.argv
     for name, text in programs():
