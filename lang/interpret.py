@@ -399,8 +399,10 @@ class Interpreter(Expander):
             if channel is None:
                 return None
             return self.read_signal(expr.output, channel, None, expr.span, scope)
-        if kind is ast.Apply and expr.func.lower() in values.FUNCTIONS:
-            return self.math(expr, scope)
+        if kind is ast.Apply:  # (the expander's, but for the math functions)
+            if expr.func.lower() in values.FUNCTIONS:
+                return self.math(expr, scope)
+            return self.apply(expr, scope)
         if kind is ast.Neg:
             inner = self.value(expr.operand, scope)
             if isinstance(inner, Bool):

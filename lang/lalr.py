@@ -250,9 +250,9 @@ class Parser:
         #: `steps` as a list when the states are 0..n-1 (Lark's are): faster to index
         self.rows: Any = as_list(self.steps)
         self.dropped = tables.dropped
-        #: (state below, goal of a unit reduction, lookahead) -> the state after it and every
-        #: unit reduction that follows it (only the top state changes), filled in by `run`
-        self.chains: dict[tuple[Any, str, str], Any] = {}
+        #: (top state, state below, lookahead) -> the run of one-child reductions it causes
+        #: (`reduce_chain`), filled in by `run`
+        self.chains: dict[tuple[Any, Any, str], tuple[Any, tuple, Any]] = {}
 
 
 def as_list(by_state: dict) -> Any:
@@ -262,16 +262,21 @@ def as_list(by_state: dict) -> Any:
     return [by_state[i] for i in range(len(by_state))]
 
 
-def unit_chain(steps: Steps, below: Any, goal: str, lookahead: str) -> Any:
-    """The top state after a unit reduction to `goal` over state `below`, and the unit
-    reductions that lookahead `lookahead` causes after it (`_expr: _or`, `_or: _and`, ...:
-    a value climbs the precedence levels)."""
-    top = steps[below][goal]
+def reduce_chain(steps: Steps, top: Any, below: Any, lookahead: str) -> tuple[Any, tuple, Any]:
+    """The run of one-child reductions that lookahead `lookahead` causes in state `top` over
+    state `below` (`name` -> `_atom` -> `_unary` ... `_expr` -> `target`: a value climbs the
+    precedence levels): each replaces only the top state, so the run depends on these three
+    alone. Returns the top state after it, what it does to the top value in order (a callback
+    on the one-value list; None for an inlined rule: the list itself; a unit rule, whose value
+    is its child's, nothing) and the step that follows it (a shift, a longer reduction or None)."""
+    transforms = []
     step = steps[top].get(lookahead)
-    while step.__class__ is Reduction and step.unit:  # type: ignore[union-attr]
+    while step.__class__ is Reduction and step.size == 1:  # type: ignore[union-attr]
+        if not step.unit:  # type: ignore[union-attr]
+            transforms.append(step.callback)  # type: ignore[union-attr]
         top = steps[below][step.goal]  # type: ignore[union-attr]
         step = steps[top].get(lookahead)
-    return top
+    return top, tuple(transforms), step
 
 
 def _is_unit(spec: RuleSpec) -> bool:
@@ -369,26 +374,28 @@ def run(text: str, parser: Parser, record: list | None = None) -> Any:
                     token = make_token(text, kind, pos, stop, dropped_line, dropped_start,
                                        newline_types)
                 raise _unexpected(token, steps, state_stack)
-            size, goal, callback, unit = step  # type: ignore[misc]
-            if unit:
-                below = state_stack[-2]
-                top = chains.get((below, goal, kind))
-                if top is None:
-                    top = chains[below, goal, kind] = unit_chain(steps, below, goal, kind)
+            size, goal, callback, _ = step  # type: ignore[misc]
+            if size == 1:  # (the most frequent: a value, a statement): the whole run, in place
+                key = (state_stack[-1], state_stack[-2], kind)
+                chain = chains.get(key)
+                if chain is None:
+                    chain = chains[key] = reduce_chain(steps, *key)
+                top, transforms, step = chain
+                if transforms:
+                    value = value_stack[-1]
+                    for transform in transforms:
+                        value = [value] if transform is None else transform([value])
+                    value_stack[-1] = value
                 state_stack[-1] = top
-            elif size == 1:  # (the most frequent: a value, a statement): in place
-                state_stack[-1] = steps[state_stack[-2]][goal]  # type: ignore[assignment]
-                values = [value_stack[-1]]
-                value_stack[-1] = values if callback is None else callback(values)
+                continue
+            if size:
+                values = value_stack[-size:]
+                del state_stack[-size:]
+                del value_stack[-size:]
             else:
-                if size:
-                    values = value_stack[-size:]
-                    del state_stack[-size:]
-                    del value_stack[-size:]
-                else:
-                    values = []
-                push_state(steps[state_stack[-1]][goal])  # type: ignore[arg-type]
-                push_value(values if callback is None else callback(values))
+                values = []
+            push_state(steps[state_stack[-1]][goal])  # type: ignore[arg-type]
+            push_value(values if callback is None else callback(values))
             step = steps[state_stack[-1]].get(kind)
         push_state(step)
         push_value(token)

@@ -639,9 +639,9 @@ class _Resolver:
                            "function")
             return None
         slots, _ = BUILTINS[func]
-        names = _arg_names(func, self.dof)
         count = self.dof if slots is None else len(slots)
         if len(expr.args) != count:
+            names = _arg_names(func, self.dof)
             self.report(error("E012", f"{func.upper()} takes {count} values ({names}), "
                                       f"got {len(expr.args)}", expr.span, f"expected {count}"))
             return None
@@ -690,8 +690,9 @@ def _respan(value: Value | None, span: Span) -> Value | None:
 
 def _checked(numbers: list) -> bool | Unknown | None:
     """True if every value is a number; else Unknown() if one is unknown, or None (failed)."""
-    if None in numbers or any(n.__class__ is Unknown for n in numbers):
-        return Unknown() if any(n.__class__ is Unknown for n in numbers) else None
+    for n in numbers:
+        if n is None or n.__class__ is Unknown:
+            return Unknown() if any(n.__class__ is Unknown for n in numbers) else None
     return True
 
 

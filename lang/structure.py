@@ -205,9 +205,10 @@ def _uses(body, used_names: set[str], used_procs: set[str]) -> None:
         statements, params = blocks.pop()
         for statement in statements:
             kind = statement.__class__
-            if kind in moves and statement.speed is None and statement.zone is None \
-                    and statement.frame is None:
+            if kind in moves and statement.zone is None and statement.frame is None:
                 exprs: Any = statement.target.values
+                if statement.speed is not None:
+                    exprs = (*exprs, statement.speed)
             else:
                 exprs = exprs_of(statement)
             for e in exprs:
