@@ -544,9 +544,14 @@ def _filter(include: list[tuple[int, bool, int]], append_none: int, size: int,
         return lambda children: builder([children[i] for i in kept])
     if not append_none and all(expand and not add for _, expand, add in include):
         return _spliced([i for i, _, _ in include], builder)
+    return _straight_filter(include, append_none, builder)
 
-    def filtered(children: list) -> Any:
-        out: list = []
+
+def _straight_filter(include: list[tuple[int, bool, int]], append_none: int,
+                     builder: Callback | None) -> Callback:
+    """The filter as straight-line code for this rule, the same steps as the loop
+
+        out = []
         for i, expand, add_none in include:
             if add_none:
                 out += [None] * add_none
@@ -560,7 +565,39 @@ def _filter(include: list[tuple[int, bool, int]], append_none: int, size: int,
         if append_none:
             out += [None] * append_none
         return out if builder is None else builder(out)
-    return filtered
+
+    without the loop and with the `if out` tests that are known in advance left out (after a
+    kept child, `out` is not empty); it runs for every reduction of the rule."""
+    lines = []
+    state = "new"  # `out` not made yet; "some": may be empty (a reused child); "full": not empty
+    for i, expand, add_none in include:
+        if add_none:
+            lines.append(f"out = [None] * {add_none}" if state == "new"
+                         else f"out += [None] * {add_none}")
+            state = "full"
+        if expand:
+            if state == "new":
+                lines.append(f"out = children[{i}]")
+                state = "some"
+            elif state == "some":
+                lines += ["if out:", f"    out += children[{i}]", "else:",
+                          f"    out = children[{i}]"]
+            else:
+                lines.append(f"out += children[{i}]")
+        else:
+            lines.append(f"out = [children[{i}]]" if state == "new"
+                         else f"out.append(children[{i}])")
+            state = "full"
+    if append_none:
+        lines.append(f"out = [None] * {append_none}" if state == "new"
+                     else f"out += [None] * {append_none}")
+    elif state == "new":
+        lines.append("out = []")
+    lines.append("return out" if builder is None else "return builder(out)")
+    namespace: dict[str, Any] = {"builder": builder}
+    body = "".join(f"    {line}\n" for line in lines)
+    exec(f"def filtered(children):\n{body}", namespace)  # noqa: S102 - from the rule's shape
+    return namespace["filtered"]
 
 
 def _spliced(indices: list[int], builder: Callback | None) -> Callback:

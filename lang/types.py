@@ -19,6 +19,8 @@ from .source import Span
 
 _LOOPS = (ast.For, ast.While, ast.Repeat)
 _LEAVES = frozenset({ast.Name, ast.Number})
+_MOVING = frozenset({ast.MoveJ, ast.MoveS, ast.MoveC, ast.Home, ast.Call})
+_PLAIN_MOVES = frozenset({ast.MoveJ, ast.MoveS})  # (one target, options: speed, zone, frame)
 
 
 class _Checker:
@@ -44,7 +46,8 @@ class _Checker:
                 self.globals.setdefault(statement.var, None)
         moved = False
         for statement in body:
-            if isinstance(statement, ast.ProcDef):
+            kind = statement.__class__  # (the AST classes are final)
+            if kind is ast.ProcDef:
                 local: dict[str, str | None] = {p.name: None for p in statement.params}
                 for inner in _walk(statement.body):
                     if isinstance(inner, ast.VarDef):
@@ -53,14 +56,14 @@ class _Checker:
                         local.setdefault(inner.var, None)
                 self.block(statement.body, local, loops=())
                 continue
-            if isinstance(statement, ast.SignalDef):
+            if kind is ast.SignalDef:
                 first = self.seen_signals.get(statement.name)
                 if first is not None:
                     self.report(error("E079", f"signal `{statement.name}` is declared twice",
                                       statement.name_span, "declared again",
                                       secondary=(Label(first.name_span, "first declared here"),)))
                 self.seen_signals.setdefault(statement.name, statement)
-            if isinstance(statement, ast.Tool):
+            if kind is ast.Tool:
                 if self.tool is not None:
                     self.report(error("E081", "TOOL is given twice", statement.span,
                                       "second TOOL", secondary=(Label(self.tool.span, "first"),),
@@ -70,7 +73,7 @@ class _Checker:
                                       statement.span, "after a move",
                                       help="move the TOOL line to the top of the program"))
                 self.tool = statement
-            if isinstance(statement, (ast.MoveJ, ast.MoveS, ast.MoveC, ast.Home, ast.Call)):
+            if kind in _MOVING:
                 moved = True
             self.statement(statement, None, ())
         for name in self.globals:
@@ -92,15 +95,19 @@ class _Checker:
             self.statement(statement, scope, loops)
 
     def statement(self, s, scope: dict[str, str | None] | None, loops: tuple) -> None:
-        for expr in structure.exprs_of(s):
-            if expr.__class__ in _LEAVES:
-                continue  # (depth 1: never too deep)
-            deep = _too_deep(expr)
-            if deep is not None:
-                self.report(error("E016", f"expression nested more than {MAX_DEPTH} deep", deep,
-                                  "too deep here", help="split it with VAR name = ... lines"))
-                return
         kind = s.__class__
+        if kind in _PLAIN_MOVES and s.zone is None and s.frame is None and not s.repeated:
+            # (the most frequent statement, checked as below without building two lists)
+            exprs = s.target.values if s.speed is None else (*s.target.values, s.speed)
+            for expr in exprs:
+                if expr.__class__ not in _LEAVES and self.too_deep(expr):
+                    return
+            for expr in exprs:
+                self.dim(expr, scope)
+            return
+        for expr in structure.exprs_of(s):
+            if expr.__class__ not in _LEAVES and self.too_deep(expr):  # (a leaf never is)
+                return
         if kind in (ast.MoveJ, ast.MoveS, ast.MoveC, ast.Home):
             for repeated in s.repeated:
                 self.report(error("E074", "a move option is given twice", repeated, "second time",
@@ -171,6 +178,15 @@ class _Checker:
         elif kind is ast.FrameDef:
             for value in s.values:
                 self.dim(value, scope)
+
+    def too_deep(self, expr) -> bool:
+        """Whether `expr` is nested too deep (E016, reported)."""
+        deep = _too_deep(expr)
+        if deep is None:
+            return False
+        self.report(error("E016", f"expression nested more than {MAX_DEPTH} deep", deep,
+                          "too deep here", help="split it with VAR name = ... lines"))
+        return True
 
     def assign(self, s: ast.Assign, scope: dict[str, str | None] | None, loops: tuple) -> None:
         dim = self.dim(s.value, scope)
