@@ -83,6 +83,8 @@ class Logic:
 
 @dataclass(frozen=True, slots=True)
 class Not:
+    """`NOT operand`: the opposite truth value."""
+
     operand: "Expr"
     span: Span
 
@@ -119,6 +121,8 @@ class Target:
 
 @dataclass(frozen=True, slots=True)
 class MoveJ:
+    """MOVEJ target [SPEED s] [ZONE z] [IN frame]: a joint move (each joint at its own pace)."""
+
     target: Target
     speed: Expr | None
     span: Span
@@ -129,6 +133,8 @@ class MoveJ:
 
 @dataclass(frozen=True, slots=True)
 class MoveS:
+    """MOVES target [options]: a straight line of the tool to the target."""
+
     target: Target
     speed: Expr | None
     span: Span
@@ -139,6 +145,8 @@ class MoveS:
 
 @dataclass(frozen=True, slots=True)
 class MoveC:
+    """MOVEC target VIA via [options]: an arc of the tool through `via` to the target."""
+
     target: Target
     via: Target
     speed: Expr | None
@@ -150,6 +158,8 @@ class MoveC:
 
 @dataclass(frozen=True, slots=True)
 class Home:
+    """HOME [options]: a joint move to the arm's home position."""
+
     speed: Expr | None
     span: Span
     zone: "Expr | Fine | None" = None
@@ -159,18 +169,24 @@ class Home:
 
 @dataclass(frozen=True, slots=True)
 class SetSpeed:
+    """SPEED n: the percentage of the arm's speed for the moves that follow."""
+
     value: Expr
     span: Span
 
 
 @dataclass(frozen=True, slots=True)
 class Delay:
+    """DELAY t: a pause (seconds unless a unit says otherwise)."""
+
     value: Expr
     span: Span
 
 
 @dataclass(frozen=True, slots=True)
 class Grip:
+    """OPEN / CLOSE: the gripper."""
+
     close: bool
     span: Span
 
@@ -188,6 +204,8 @@ class PosDef:
 
 @dataclass(frozen=True, slots=True)
 class Repeat:
+    """REPEAT n ... END: the body n times."""
+
     count: Expr
     body: tuple["Statement", ...]
     header: Span  # the `REPEAT n` line, which loop frames point at
@@ -196,12 +214,16 @@ class Repeat:
 
 @dataclass(frozen=True, slots=True)
 class Param:
+    """One parameter of a PROC, where it is named."""
+
     name: str
     span: Span
 
 
 @dataclass(frozen=True, slots=True)
 class ProcDef:
+    """PROC name(params) ... END: a procedure, expanded where it is called."""
+
     name: str
     name_span: Span
     params: tuple[Param, ...]
@@ -212,6 +234,8 @@ class ProcDef:
 
 @dataclass(frozen=True, slots=True)
 class Call:
+    """CALL name(args): runs a procedure with values for its parameters."""
+
     name: str
     name_span: Span
     args: tuple[Expr, ...]
@@ -220,6 +244,8 @@ class Call:
 
 @dataclass(frozen=True, slots=True)
 class Include:
+    """INCLUDE "file": another script's statements, spliced in once."""
+
     path: str
     path_span: Span
     span: Span
@@ -247,6 +273,8 @@ class VarDef:
 
 @dataclass(frozen=True, slots=True)
 class Assign:
+    """`name = value`: a new value for a declared variable."""
+
     name: str
     name_span: Span
     value: Expr
@@ -269,6 +297,8 @@ class For:
 
 @dataclass(frozen=True, slots=True)
 class While:
+    """WHILE condition ... END: the body as long as the condition holds."""
+
     condition: Expr
     body: tuple["Statement", ...]
     header: Span
@@ -286,6 +316,8 @@ class Branch:
 
 @dataclass(frozen=True, slots=True)
 class If:
+    """IF ... THEN, ELSEIF ... THEN, ELSE, END: the first branch whose condition holds."""
+
     branches: tuple[Branch, ...]  # IF, then each ELSEIF
     orelse: tuple["Statement", ...] | None  # the ELSE statements, None without ELSE
     else_span: Span | None
@@ -295,11 +327,15 @@ class If:
 
 @dataclass(frozen=True, slots=True)
 class Break:
+    """BREAK: leaves the innermost loop."""
+
     span: Span
 
 
 @dataclass(frozen=True, slots=True)
 class Continue:
+    """CONTINUE: starts the innermost loop's next pass."""
+
     span: Span
 
 
@@ -342,6 +378,8 @@ class SignalDef:
 
 @dataclass(frozen=True, slots=True)
 class SetOutput:
+    """SET OUT[n] ON|OFF (or an OUTPUT name): a digital output changes."""
+
     signal: Expr  # OUT[n] or an OUTPUT name
     on: bool
     span: Span

@@ -36,6 +36,8 @@ MAX_INCLUDE_DEPTH = 32
 
 @dataclass(frozen=True)
 class CompileResult:
+    """The language phase's result: the program (None after errors), diagnostics, files read."""
+
     program: Program | None
     diagnostics: tuple[Diagnostic, ...]
     sources: dict[str, SourceFile] = field(default_factory=dict)  # every file read, for rendering

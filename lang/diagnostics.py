@@ -21,12 +21,16 @@ class Severity(str, Enum):
 
 @dataclass(frozen=True)
 class Label:
+    """A span with a short text, underlined in a code frame."""
+
     span: Span
     message: str = ""
 
 
 @dataclass(frozen=True)
 class Diagnostic:
+    """One problem found: code, severity, message, where (labels) and how to fix it."""
+
     code: str
     severity: Severity
     message: str

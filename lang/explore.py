@@ -32,6 +32,8 @@ POLLS_BEFORE_ON = 3
 
 @dataclass(frozen=True)
 class Exploration:
+    """The runs of a program, one per input story checked, and the notes about the others."""
+
     default: Execution  # inputs OFF, waits met
     others: tuple[Execution, ...]  # the other input stories
     notes: tuple[Diagnostic, ...]  # I070 / I072

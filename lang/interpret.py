@@ -37,6 +37,8 @@ MAX_CHANNEL = 16  # IN[1..16], OUT[1..16]: the SCORBOT controller's 16 inputs an
 
 @dataclass(frozen=True)
 class Bool:
+    """A truth value, while expressions are evaluated."""
+
     value: bool
     span: Span
 
@@ -91,6 +93,8 @@ class _Continue(Exception):
 
 @dataclass(frozen=True)
 class Signal:
+    """A declared digital signal (INPUT / OUTPUT name = IN[n] / OUT[n])."""
+
     output: bool
     channel: int
     name: str

@@ -26,6 +26,8 @@ class Frame:
 
 @dataclass(frozen=True)
 class Origin:
+    """Where an instruction comes from: its statement, and the calls and loop passes to it."""
+
     span: Span
     chain: tuple[Frame, ...] = ()  # outermost first
 
@@ -55,6 +57,8 @@ class PitchRoll:
 
 @dataclass(frozen=True)
 class PoseTarget:
+    """A Cartesian target: position (m) and orientation (rad), where it was written."""
+
     position: tuple[float, float, float]
     orientation: Union[RPY, PitchRoll]
     span: Span  # where the target was written (a name or a literal)
@@ -65,6 +69,8 @@ class PoseTarget:
 
 @dataclass(frozen=True)
 class JointTarget:
+    """A target in joint angles (rad), where it was written."""
+
     joints: tuple[float, ...]
     span: Span
     name: str | None = None
@@ -87,6 +93,8 @@ class Speed:
 
 @dataclass(frozen=True)
 class MoveJ:
+    """A joint move to a target."""
+
     target: Target
     origin: Origin
     speed: Speed | None = None
@@ -95,6 +103,8 @@ class MoveJ:
 
 @dataclass(frozen=True)
 class MoveS:
+    """A straight-line move of the tool to a target."""
+
     target: PoseTarget
     origin: Origin
     speed: Speed | None = None
@@ -103,6 +113,8 @@ class MoveS:
 
 @dataclass(frozen=True)
 class MoveC:
+    """An arc of the tool through `via` to a target."""
+
     target: PoseTarget
     via: PoseTarget
     origin: Origin
@@ -112,6 +124,8 @@ class MoveC:
 
 @dataclass(frozen=True)
 class Home:
+    """A joint move to the arm's home position."""
+
     origin: Origin
     speed: Speed | None = None
     zone: float = 0.0  # m: fly-by radius around the target; 0 is FINE (stop at it)
@@ -119,18 +133,24 @@ class Home:
 
 @dataclass(frozen=True)
 class SetSpeed:
+    """The fraction of the arm's speed for the moves that follow."""
+
     fraction: float  # SPEED n  ->  n / 100
     origin: Origin
 
 
 @dataclass(frozen=True)
 class Delay:
+    """A pause of `seconds`."""
+
     seconds: float
     origin: Origin
 
 
 @dataclass(frozen=True)
 class Grip:
+    """The gripper closes or opens."""
+
     close: bool  # True for CLOSE, False for OPEN
     origin: Origin
 
@@ -172,5 +192,7 @@ Move = Union[MoveJ, MoveS, MoveC, Home]
 
 @dataclass(frozen=True)
 class Program:
+    """The executed trace: every instruction in order, and the files it was read from."""
+
     instructions: tuple[Instruction, ...]
     files: tuple[str, ...]  # every file read, the main one first

@@ -24,11 +24,10 @@ for the tests that hold this one to Lark's; importing it imports Lark.
 
 from __future__ import annotations
 
-import hashlib
 import os
 import pickle
 import sys
-from functools import partial
+from functools import cache, partial
 from operator import itemgetter
 from typing import Any, Callable, NamedTuple
 
@@ -154,7 +153,20 @@ def rule_spec(rule: Any, callback: Callback) -> RuleSpec:
 def tables_key(grammar: str) -> str:
     """The cache key: grammar text, Lark's version, Python's version, this file's format."""
     text = f"{grammar}\0{lark_version()}\0{sys.version_info[:2]}\0{TABLES_FORMAT}"
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    return sha256_hex(text.encode())[:16]
+
+
+def sha256_hex(data: bytes) -> str:
+    """The SHA-256 of `data` in hex, from the interpreter's own SHA-256 module where it has one:
+    hashlib would load OpenSSL first, a few ms of every cold check, for the same digest."""
+    try:
+        from _sha256 import sha256  # type: ignore[import-not-found, unused-ignore]  # (3.11)
+    except ImportError:
+        try:
+            from _sha2 import sha256  # type: ignore[import-not-found, no-redef, unused-ignore]
+        except ImportError:
+            from hashlib import sha256  # type: ignore[assignment, unused-ignore]
+    return str(sha256(data).hexdigest())
 
 
 def lark_version() -> str:
@@ -191,7 +203,7 @@ def load_tables(grammar: str, folder: str | None, build: Callable[[], Any]) -> T
             with open(path, "rb") as file:
                 content = file.read()
             head, digest, payload = content.split(b"\n", 2)
-            if head == _MAGIC and digest == hashlib.sha256(payload).hexdigest().encode():
+            if head == _MAGIC and digest == sha256_hex(payload).encode():
                 tables = pickle.loads(payload)
                 if _sound(tables, key):
                     return tables
@@ -220,7 +232,7 @@ def _write(path: str, tables: Tables) -> None:
     payload = pickle.dumps(tables, protocol=pickle.HIGHEST_PROTOCOL)
     try:
         with open(temporary, "wb") as file:
-            file.write(_MAGIC + b"\n" + hashlib.sha256(payload).hexdigest().encode() + b"\n" + payload)
+            file.write(_MAGIC + b"\n" + sha256_hex(payload).encode() + b"\n" + payload)
         os.replace(temporary, path)
     except OSError:  # a read-only cache: rebuild next time
         try:
@@ -567,7 +579,15 @@ def _straight_filter(include: list[tuple[int, bool, int]], append_none: int,
         return out if builder is None else builder(out)
 
     without the loop and with the `if out` tests that are known in advance left out (after a
-    kept child, `out` is not empty); it runs for every reduction of the rule."""
+    kept child, `out` is not empty); it runs for every reduction of the rule. Made once per
+    shape of filter (rules share them: `neg`, `delay`, `move_speed`, ...)."""
+    return _filter_factory(tuple(include), append_none, builder is None)(builder)
+
+
+@cache
+def _filter_factory(include: tuple[tuple[int, bool, int], ...], append_none: int, inlined: bool
+                    ) -> Callable[[Callback | None], Callback]:
+    """The function of a builder that gives `_straight_filter`'s filter of this shape."""
     lines = []
     state = "new"  # `out` not made yet; "some": may be empty (a reused child); "full": not empty
     for i, expand, add_none in include:
@@ -593,11 +613,12 @@ def _straight_filter(include: list[tuple[int, bool, int]], append_none: int,
                      else f"out += [None] * {append_none}")
     elif state == "new":
         lines.append("out = []")
-    lines.append("return out" if builder is None else "return builder(out)")
-    namespace: dict[str, Any] = {"builder": builder}
-    body = "".join(f"    {line}\n" for line in lines)
-    exec(f"def filtered(children):\n{body}", namespace)  # noqa: S102 - from the rule's shape
-    return namespace["filtered"]
+    lines.append("return out" if inlined else "return builder(out)")
+    namespace: dict[str, Any] = {}
+    body = "".join(f"        {line}\n" for line in lines)
+    exec(f"def factory(builder):\n    def filtered(children):\n{body}    return filtered\n",
+         namespace)  # noqa: S102 - built from the rule's shape
+    return namespace["factory"]
 
 
 def _spliced(indices: list[int], builder: Callback | None) -> Callback:

@@ -35,6 +35,8 @@ MIN_TOOL_SPEED = 0.1e-3  # m/s (0.1 mm/s)
 
 @dataclass(frozen=True)
 class Num:
+    """A number as written (value in its unit), while expressions are evaluated."""
+
     value: float  # in the unit as written
     unit: str | None
     span: Span
@@ -42,11 +44,15 @@ class Num:
 
 @dataclass(frozen=True)
 class Cart:
+    """A Cartesian position, while expressions are evaluated."""
+
     target: ir.PoseTarget
 
 
 @dataclass(frozen=True)
 class Joints:
+    """Joint angles, while expressions are evaluated."""
+
     target: ir.JointTarget
 
 

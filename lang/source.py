@@ -12,6 +12,8 @@ from dataclasses import dataclass, field, fields
 
 @dataclass(frozen=True, slots=True)
 class Span:
+    """A half-open range [start, end) of one file, with the line and column of both ends."""
+
     file: str
     start: int
     end: int
