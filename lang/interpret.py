@@ -155,6 +155,10 @@ class Interpreter(Expander):
         kind = s.__class__  # dispatch on the exact class: `s` is the matching node
         if kind in _MOVES:
             self.move(s, scope, out)
+        elif kind is ast.Call:  # (the expander's; the most frequent after moves: first)
+            self.call(s, scope, out)
+        elif kind in _SETTINGS:
+            super().statement(s, scope, out)
         elif kind is ast.VarDef:
             self.define_var(s, scope)
         elif kind is ast.Assign:
@@ -220,7 +224,8 @@ class Interpreter(Expander):
             return
         if kind is ast.MoveJ:
             target = self.move_target(s.target, scope, "MOVEJ")
-            speed = self.move_speed(s.speed, scope, linear_ok=False, command="MOVEJ")
+            speed = None if s.speed is None else \
+                self.move_speed(s.speed, scope, linear_ok=False, command="MOVEJ")
             if target is None or speed is False:
                 return
             if frame is not None and isinstance(target, Joints):
@@ -228,7 +233,8 @@ class Interpreter(Expander):
                                   "a frame", help="remove `IN ...`, or use a Cartesian position"))
                 return
             if not scope.check_only:
-                out.append(_MoveJ(_in_frame(target.target, frame), origin, speed, zone))
+                out.append(_MoveJ(target.target if frame is None else
+                                  _in_frame(target.target, frame), origin, speed, zone))
             return
         command = "MOVES" if kind is ast.MoveS else "MOVEC"
         target = self.move_target(s.target, scope, command)
@@ -808,7 +814,8 @@ class Interpreter(Expander):
             self.body(s.handler, scope, out)
 
 
-_MOVES = (ast.MoveJ, ast.MoveS, ast.MoveC, ast.Home)
+_MOVES = frozenset({ast.MoveJ, ast.MoveS, ast.MoveC, ast.Home})
+_SETTINGS = frozenset({ast.SetSpeed, ast.Delay, ast.Grip})  # run by the expander as they are
 _Bool = dict_constructor(Bool)
 _SetOutput = dict_constructor(ir.SetOutput)
 _WaitInput = dict_constructor(ir.WaitInput)

@@ -249,12 +249,13 @@ class _Resolver:
         memo = {} if memo is None else memo
         total = 0
         for statement in body:
-            if isinstance(statement, ast.Repeat):
+            kind = statement.__class__
+            if kind is ast.Repeat:
                 count = _quiet_number(statement.count, scope)
                 n = int(count) if count is not None and count >= 1 and count.is_integer() else 0
                 if n:
                     total += n * (1 + self.measure(statement.body, scope, depth + 1, memo))
-            elif isinstance(statement, ast.Call):
+            elif kind is ast.Call:
                 proc = self.procs.get(statement.name)
                 if proc is None or id(statement) in self.recursive_calls:
                     continue
@@ -267,7 +268,7 @@ class _Resolver:
                                     for p, a in zip(proc.params, args)}, proc)
                     memo[key] = self.measure(proc.body, inner, depth + 1, memo)
                 total += 1 + memo[key]
-            elif statement.__class__ not in _NO_STEPS:
+            elif kind not in _NO_STEPS:
                 total += 1
             if total > self.max_instructions:
                 return self.max_instructions + 1
