@@ -288,7 +288,19 @@ def reduce_chain(steps: Steps, top: Any, below: Any, lookahead: str) -> tuple[An
             transforms.append(step.callback)  # type: ignore[union-attr]
         top = steps[below][step.goal]  # type: ignore[union-attr]
         step = steps[top].get(lookahead)
-    return top, tuple(transforms), step
+    found = tuple(transforms)
+    return top, WRAP if found == WRAP else NOTHING if found == NOTHING else found, step
+
+
+def _nothing(children: list) -> list:
+    """The value of an inlined rule that keeps none of its children (`_NL+`)."""
+    return []
+
+
+#: `reduce_chain`'s transforms of the two most frequent runs, which `run` does in place: one
+#: inlined rule over the value (its one-value list), and one that keeps nothing (`_NL+`).
+WRAP: tuple = (None,)
+NOTHING: tuple = (_nothing,)
 
 
 def _is_unit(spec: RuleSpec) -> bool:
@@ -393,7 +405,11 @@ def run(text: str, parser: Parser, record: list | None = None) -> Any:
                 if chain is None:
                     chain = chains[key] = reduce_chain(steps, *key)
                 top, transforms, step = chain
-                if transforms:
+                if transforms is WRAP:  # (an inlined rule over one child: the most frequent)
+                    value_stack[-1] = [value_stack[-1]]
+                elif transforms is NOTHING:  # (`_NL+` after a statement)
+                    value_stack[-1] = []
+                elif transforms:
                     value = value_stack[-1]
                     for transform in transforms:
                         value = [value] if transform is None else transform([value])
@@ -550,7 +566,7 @@ def _filter(include: list[tuple[int, bool, int]], append_none: int, size: int,
         if kept == list(range(size)):  # every child, as it is: the values list itself
             return builder
         if not kept:  # `_NL+`: nothing
-            return (lambda children: []) if builder is None else lambda children: builder([])
+            return _nothing if builder is None else lambda children: builder([])
         if builder is None:
             return lambda children: [children[i] for i in kept]
         return lambda children: builder([children[i] for i in kept])
