@@ -26,9 +26,9 @@ _PLAIN_MOVES = frozenset({ast.MoveJ, ast.MoveS})  # (one target, options: speed,
 class _Checker:
     def __init__(self, body: Sequence[ast.Statement]):
         self.diagnostics: list[Diagnostic] = []
-        self.positions = {s.name for s in body if isinstance(s, ast.PosDef)}
-        self.frames = {s.name for s in body if isinstance(s, ast.FrameDef)}
-        self.signals = {s.name: s for s in body if isinstance(s, ast.SignalDef)}
+        self.positions = {s.name for s in body if s.__class__ is ast.PosDef}
+        self.frames = {s.name for s in body if s.__class__ is ast.FrameDef}
+        self.signals = {s.name: s for s in body if s.__class__ is ast.SignalDef}
         self.globals: dict[str, str | None] = {}
         self.seen_signals: dict[str, ast.SignalDef] = {}
         self.tool: ast.Tool | None = None
@@ -40,9 +40,9 @@ class _Checker:
 
     def program(self, body: Sequence[ast.Statement]) -> None:
         for statement in body:
-            if isinstance(statement, ast.VarDef):
+            if statement.__class__ is ast.VarDef:
                 self.globals.setdefault(statement.name, None)
-            elif isinstance(statement, ast.For):
+            elif statement.__class__ is ast.For:
                 self.globals.setdefault(statement.var, None)
         moved = False
         for statement in body:
@@ -76,18 +76,23 @@ class _Checker:
             if kind in _MOVING:
                 moved = True
             self.statement(statement, None, ())
+        first_var: dict[str, ast.VarDef] = {}  # (one pass: a scan of the body per name was
+        for statement in body:  # quadratic in a program of many variables)
+            if statement.__class__ is ast.VarDef:
+                first_var.setdefault(statement.name, statement)
         for name in self.globals:
-            self.clash(name, body)
+            self.clash(name, first_var.get(name))
 
-    def clash(self, name: str, body: Sequence[ast.Statement]) -> None:
-        for statement in body:
-            if isinstance(statement, ast.VarDef) and statement.name == name:
-                kind = "a position" if name in self.positions else "a frame" \
-                    if name in self.frames else "a signal" if name in self.signals else None
-                if kind:
-                    self.report(error("E073", f"`{name}` is already {kind}", statement.name_span,
-                                      "name taken", help="give the variable another name"))
-                return
+    def clash(self, name: str, first: ast.VarDef | None) -> None:
+        """E073 where the first top-level VAR of `name` takes a position's, frame's or
+        signal's name."""
+        if first is None:
+            return
+        kind = "a position" if name in self.positions else "a frame" \
+            if name in self.frames else "a signal" if name in self.signals else None
+        if kind:
+            self.report(error("E073", f"`{name}` is already {kind}", first.name_span,
+                              "name taken", help="give the variable another name"))
 
     def block(self, body: Sequence[ast.Statement], scope: dict[str, str | None] | None,
               loops: tuple) -> None:
