@@ -645,7 +645,11 @@ def attach_handlers(statements: tuple) -> tuple:
     The handler is a statement of its own in the grammar (one token of lookahead cannot tell
     a WAIT's handler from the next statement), so the folding happens here, for every body;
     one that follows no WAIT with a TIMEOUT stays an ast.OnTimeout, reported as E080."""
-    if not any(s.__class__ is ast.OnTimeout for s in statements):
+    on_timeout = ast.OnTimeout
+    for s in statements:  # (a plain loop: no generator step per statement of every body)
+        if s.__class__ is on_timeout:
+            break
+    else:
         return statements
     out: list = []
     for statement in statements:

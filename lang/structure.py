@@ -231,6 +231,8 @@ def _names_used(expr, params, used_names: set[str]) -> None:
     while stack:
         e = stack.pop()
         kind = e.__class__
+        if kind is ast.Number:  # (the most frequent: a constructor's values)
+            continue
         if kind is ast.Name:
             if e.name not in params:
                 used_names.add(e.name)
