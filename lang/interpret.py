@@ -26,6 +26,7 @@ from .construct import dict_constructor
 from .diagnostics import Diagnostic, Label, Severity, error
 from .resolver import (_SLOTS, MAX_INSTRUCTIONS, Cart, Expander, Joints, Num, Scope, Unknown,
                        _dedupe, _fmt, _target_help)
+from .resolver import _checked, _shifted
 from .resolver import _respan as _respan_value
 from .resolver import (_Cart, _Frame, _Home, _MoveC, _MoveJ, _MoveS, _Num, _Origin, _PoseTarget,
                        _RPY)
@@ -462,6 +463,8 @@ class Interpreter(Expander):
     def _offs(self, expr: ast.Apply, scope: Scope, base):
         """OFFS with its base already evaluated (resolver._apply's, without reading it twice)."""
         shifts = [self.number(a, scope, "length") for a in expr.args[1:]]
+        if base.__class__ is Cart and _checked(shifts) is True:  # (the usual case: as below)
+            return _shifted(base, shifts, expr.span)
         if isinstance(base, Joints):
             self.report(error("E013", "OFFS shifts a Cartesian position, not joint angles",
                               expr.args[0].span, "joint angles",
@@ -693,7 +696,7 @@ class Interpreter(Expander):
                 (f" {index.unit}" if index.unit else "")
             broke, found = self.loop_pass(s.body, scope, out, _Frame(
                 "loop", f"FOR {s.var} = {shown}", s.header, iteration))
-            if broke or scope.check_only or any(d.is_error for d in found):
+            if broke or scope.check_only or (found and any(d.is_error for d in found)):
                 break
 
     def while_loop(self, s: ast.While, scope: Scope, out: list) -> None:
@@ -716,7 +719,7 @@ class Interpreter(Expander):
             broke, found = self.loop_pass(s.body, scope, out,
                                           _Frame("loop", "WHILE", s.header, iteration))
             if broke or isinstance(condition, Unknown) or scope.check_only or \
-                    any(d.is_error for d in found):
+                    (found and any(d.is_error for d in found)):
                 return
 
     def if_block(self, s: ast.If, scope: Scope, out: list) -> None:

@@ -658,6 +658,8 @@ class _Resolver:
             return self.pose(expr.args, scope, expr.span, rpy=func == "xyzrpy")
         base = self.value(expr.args[0], scope)
         shifts = [self.number(a, scope, "length") for a in expr.args[1:]]
+        if base.__class__ is Cart and _checked(shifts) is True:  # (the usual case: as below)
+            return _shifted(base, shifts, span=expr.span)
         if isinstance(base, Joints):
             self.report(error("E013", "OFFS shifts a Cartesian position, not joint angles",
                               expr.args[0].span, "joint angles",
@@ -693,6 +695,14 @@ def _respan(value: Value | None, span: Span) -> Value | None:
         t = value.target
         return _Joints(_JointTarget(t.joints, span, t.name, t.defined))
     return value
+
+
+def _shifted(base: Cart, shifts: list, span: Span) -> Cart:
+    """OFFS: the Cartesian position `base` moved by three numbers (m), as used at `span`."""
+    t = base.target
+    x, y, z = t.position
+    dx, dy, dz = shifts
+    return _Cart(_PoseTarget((x + dx, y + dy, z + dz), t.orientation, span, None, None))
 
 
 def _checked(numbers: list) -> bool | Unknown | None:
