@@ -14,7 +14,7 @@ import re
 import stat
 import traceback
 from dataclasses import dataclass, field, replace
-from typing import Callable
+from typing import Any, Callable
 
 from . import ast
 from .diagnostics import Diagnostic, Label, error
@@ -230,7 +230,7 @@ def _branches_never_run(body, runs) -> list[Diagnostic]:
         taken |= run.branches_taken
     out = []
     blocks = ast.BLOCK_TYPES  # (the same order of IFs as a walk over every statement)
-    stack = [s for s in body if s.__class__ in blocks]
+    stack: list[Any] = [s for s in body if s.__class__ in blocks]
     while stack:
         statement = stack.pop()
         if statement.__class__ is ast.If:

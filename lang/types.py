@@ -39,6 +39,7 @@ class _Checker:
     # --- statements ------------------------------------------------------------------------------
 
     def program(self, body: Sequence[ast.Statement]) -> None:
+        statement: Any  # (dispatched on its exact class, which mypy does not narrow on)
         for statement in body:
             if statement.__class__ is ast.VarDef:
                 self.globals.setdefault(statement.name, None)
