@@ -11,10 +11,14 @@ or unreadable file is rebuilt (with Lark) and rewritten, silently.
 state scans for its own terminals), then shifts it after the reductions it causes. Reductions
 carry their size, goal and callback; an inlined rule's value is the list of its children, which
 the parent splices in, so a unit rule costs no Python call (`_atom: number` none at all, `_or:
-_and` not even a list: the value stays where it is). The callbacks keep the semantics of Lark's
-child filters (kept children in order, inlined ones spliced, `None` placeholders for missing
-`[...]`), so every callback of ours sees the children Lark would give it
-(tests/lang/test_lalr.py compares whole ASTs and errors with Lark's own parser).
+_and` not even a list: the value stays where it is). A run of one-child reductions (a value
+climbing the precedence levels, a statement into its body) changes only the top state and the
+top value, so it is worked out once per top state, state below and lookahead (`reduce_chain`)
+and then applied at once. The callbacks keep the semantics of Lark's child filters (kept
+children in order, inlined ones spliced, `None` placeholders for missing `[...]`; each rule's
+as straight-line code, `_straight_filter`), so every callback of ours sees the children Lark
+would give it (tests/lang/test_lalr.py compares whole ASTs and errors with Lark's own parser).
+A space is stepped over without a match where the grammar makes that the same (lexer.skip_space).
 
 Errors are raised as lang.lexer's UnexpectedText / UnexpectedTerminal with the state stack, and
 `accepts` says which terminals that stack would take (Lark's `interactive_parser.accepts()`).

@@ -294,21 +294,35 @@ class Lexer:
 
 
 def skip_space(spec: LexerSpec) -> bool:
-    """Whether stepping over a space, one character at a time, lexes as the state lexers do:
-    in each of them the only terminal that can start with a space is one ignored run of
-    blanks (`[ \\t...]+`, not one that may hold a newline), so its match from any of its
-    characters is the rest of the same ignored run, and what follows is lexed alike."""
+    """Whether stepping over a space, one character at a time, lexes as the state lexers do.
+
+    So it is where a space starts, in every state, only one terminal: an ignored run of blanks
+    written as one set of plain characters (`[ \\t...]+`, no newline, ranges or escapes), and
+    each character of that set starts that terminal alone too: from any character of a run,
+    the state's lexer matches the rest of the same ignored run, and what follows is lexed alike.
+    """
+    first = spec.first
     for names in spec.lexers:
-        starting = [n for n in names if spec.first[n] is None or " " in spec.first[n]]  # type: ignore[operator]
+        starting = _starting(names, first, " ")
         if len(starting) != 1:
             return False
         name = starting[0]
         expression = spec.expressions[name]
-        if name not in spec.ignore or name in spec.newline_types \
-                or not re.fullmatch(r"\[[^\]\\\n]*\]\+", expression) \
-                or not re.fullmatch(expression, " ", spec.flags):
+        blanks = first[name]
+        if name not in spec.ignore or name in spec.newline_types or blanks is None \
+                or not re.fullmatch(r"\[[^\]\\\n^-]+\]\+", expression) \
+                or set(expression[1:-2]) != blanks:
             return False
+        for char in blanks:
+            if _starting(names, first, char) != [name]:
+                return False
     return True
+
+
+def _starting(names: tuple[str, ...], first: dict[str, frozenset[str] | None], char: str
+              ) -> list[str]:
+    """The terminals among `names` that may start with `char`."""
+    return [n for n in names if first[n] is None or char in first[n]]  # type: ignore[operator]
 
 
 def make_token(text: str, kind: str, pos: int, stop: int, line: int, line_start: int,

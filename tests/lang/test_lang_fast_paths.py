@@ -170,10 +170,11 @@ def test_spaces_are_stepped_over_only_where_nothing_else_starts_with_one():
     parser.parse(SourceFile.from_text("t.robot", "HOME\n"))
     spec = parser._tables().lexer
     assert skip_space(spec) and parser._lexer().space == " "
-    for first in ({"WS": frozenset(" "), "STRING": frozenset(" \"")},
-                  {"WS": frozenset(" "), "STRING": None}):
-        other = spec._replace(first={**spec.first, **first})
+    for string_first in (frozenset(' "'), frozenset('\t"'), None):  # another terminal's start
+        other = spec._replace(first={**spec.first, "STRING": string_first})
         assert not skip_space(other)
+    ranged = spec._replace(expressions={**spec.expressions, "WS": "[\t-\r ]+"})
+    assert not skip_space(ranged)
     kept = LexerSpec(spec.expressions, spec.flags, spec.first, spec.lexers, spec.state_lexer,
                      spec.root, spec.ignore - {"WS"}, spec.newline_types)
     assert not skip_space(kept)
