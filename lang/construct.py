@@ -2,12 +2,14 @@
 
 A frozen dataclass's generated __init__ stores each field with `object.__setattr__` (the class's
 own __setattr__ refuses): a call per field, most of the cost of making a small object. The
-interpreter makes several per executed move (the target as used there, its origin, the
-instruction, the values in between), so `dict_constructor(cls)` gives a function with the same
+interpreter makes several values per executed move (numbers, positions, truth values, thrown
+away once the instruction is made), so `dict_constructor(cls)` gives a function with the same
 parameters (and defaults) that fills the new object's attribute dictionary directly, in field
 order, as that __init__ leaves it: the same fields, equality, hash, repr and pickle
-(tests/lang/test_construct.py holds every one of them to the class's own constructor).
-For slotted dataclasses see source.fast_constructor.
+(tests/lang/test_lang_fast_paths.py holds every one of them to the class's own constructor).
+The price is memory: the object then has a dictionary of its own (64 bytes more in Python
+3.11) instead of values stored inline, so objects that are kept (the IR) are made by their
+class. For slotted dataclasses see source.fast_constructor.
 """
 
 from __future__ import annotations

@@ -28,8 +28,7 @@ from .resolver import (_SLOTS, MAX_INSTRUCTIONS, Cart, Expander, Joints, Num, Sc
                        _dedupe, _fmt, _target_help)
 from .resolver import _checked, _shifted
 from .resolver import _respan as _respan_value
-from .resolver import (_Cart, _Frame, _Home, _MoveC, _MoveJ, _MoveS, _Num, _Origin, _PoseTarget,
-                       _RPY)
+from .resolver import _Cart, _Num
 from .source import Span
 
 MAX_WHILE_PASSES = 10_000  # one WHILE execution; more is E077 (the guard)
@@ -217,11 +216,11 @@ class Interpreter(Expander):
         zone = self.zone if s.zone is None else self.zone_value(s.zone, scope)
         if zone is None:
             return
-        origin = _Origin(s.span, self.chain)
+        origin = ir.Origin(s.span, self.chain)
         if kind is ast.Home:
             speed = self.move_speed(s.speed, scope, linear_ok=False, command="HOME")
             if speed is not False and not scope.check_only:
-                out.append(_Home(origin, speed, zone))
+                out.append(ir.Home(origin, speed, zone))
             return
         if kind is ast.MoveJ:
             target = self.move_target(s.target, scope, "MOVEJ")
@@ -234,7 +233,7 @@ class Interpreter(Expander):
                                   "a frame", help="remove `IN ...`, or use a Cartesian position"))
                 return
             if not scope.check_only:
-                out.append(_MoveJ(target.target if frame is None else
+                out.append(ir.MoveJ(target.target if frame is None else
                                   _in_frame(target.target, frame), origin, speed, zone))
             return
         command = "MOVES" if kind is ast.MoveS else "MOVEC"
@@ -246,10 +245,10 @@ class Interpreter(Expander):
         if scope.check_only:
             return
         if kind is ast.MoveS:
-            out.append(_MoveS(_in_frame(target.target, frame), origin, speed, zone))
+            out.append(ir.MoveS(_in_frame(target.target, frame), origin, speed, zone))
         else:
             assert via is not None
-            out.append(_MoveC(_in_frame(target.target, frame), _in_frame(via.target, frame),
+            out.append(ir.MoveC(_in_frame(target.target, frame), _in_frame(via.target, frame),
                                 origin, speed, zone))
 
     def frame_of(self, s: Any, scope: Scope) -> tuple[bool, Frame | None]:
@@ -479,7 +478,7 @@ class Interpreter(Expander):
         if base is None or any(x is None for x in shifts):
             return None
         position = tuple(p + d for p, d in zip(base.target.position, shifts))
-        return _Cart(_PoseTarget(position, base.target.orientation, expr.span, None, None))
+        return _Cart(ir.PoseTarget(position, base.target.orientation, expr.span, None, None))
 
     def numbers(self, expr, scope: Scope):
         """Both operands of a binary operator as Nums, Unknown(), or None (reported)."""
@@ -618,7 +617,7 @@ class Interpreter(Expander):
             return
         for iteration in range(1, 2 if scope.check_only else int(count) + 1):
             broke, found = self.loop_pass(s.body, scope, out,
-                                          _Frame("loop", "REPEAT", s.header, iteration))
+                                          ir.Frame("loop", "REPEAT", s.header, iteration))
             if broke or found:  # REPEAT stops at any finding, as the expander did
                 break
 
@@ -694,7 +693,7 @@ class Interpreter(Expander):
             self.store(s.var, index, scope, declare=True)
             shown = "?" if isinstance(index, Unknown) else _fmt(index.value) + \
                 (f" {index.unit}" if index.unit else "")
-            broke, found = self.loop_pass(s.body, scope, out, _Frame(
+            broke, found = self.loop_pass(s.body, scope, out, ir.Frame(
                 "loop", f"FOR {s.var} = {shown}", s.header, iteration))
             if broke or scope.check_only or (found and any(d.is_error for d in found)):
                 break
@@ -717,7 +716,7 @@ class Interpreter(Expander):
                                "(`--io`), or wait for it with WAIT IN[n] ON [TIMEOUT t]" if polls
                           else "change a variable of the condition in the loop")
             broke, found = self.loop_pass(s.body, scope, out,
-                                          _Frame("loop", "WHILE", s.header, iteration))
+                                          ir.Frame("loop", "WHILE", s.header, iteration))
             if broke or isinstance(condition, Unknown) or scope.check_only or \
                     (found and any(d.is_error for d in found)):
                 return
@@ -777,7 +776,7 @@ class Interpreter(Expander):
         channel, name = found
         self.oracle.output(channel, s.on, self.out)
         self.outputs[channel] = s.on
-        out.append(_SetOutput(channel, s.on, _Origin(s.span, self.chain), name))
+        out.append(ir.SetOutput(channel, s.on, ir.Origin(s.span, self.chain), name))
 
     def wait_input(self, s: ast.WaitInput, scope: Scope, out: list) -> None:
         found = self.signal_of(s.signal, scope, output=False)
@@ -801,7 +800,7 @@ class Interpreter(Expander):
             return
         channel, name = found
         outcome, held = self.oracle.wait(channel, s.on, timeout, s.span, self.out)
-        out.append(_WaitInput(channel, s.on, timeout, _Origin(s.span, self.chain), name,
+        out.append(ir.WaitInput(channel, s.on, timeout, ir.Origin(s.span, self.chain), name,
                                 held, outcome))
         if outcome == "timeout" and timeout is None:  # a source that never gives the input
             self.fail("E094", f"WAIT for {name or f'IN[{channel}]'} {'ON' if s.on else 'OFF'} "
@@ -820,8 +819,6 @@ class Interpreter(Expander):
 _MOVES = frozenset({ast.MoveJ, ast.MoveS, ast.MoveC, ast.Home})
 _SETTINGS = frozenset({ast.SetSpeed, ast.Delay, ast.Grip})  # run by the expander as they are
 _Bool = dict_constructor(Bool)
-_SetOutput = dict_constructor(ir.SetOutput)
-_WaitInput = dict_constructor(ir.WaitInput)
 
 
 def _respan(value, span: Span):
@@ -849,7 +846,7 @@ def _in_frame(target, frame: Frame | None):
     position = (ox + c * x - s * y, oy + s * x + c * y, oz + z)
     orientation = target.orientation
     if isinstance(orientation, ir.RPY):
-        orientation = _RPY(orientation.roll, orientation.pitch, orientation.yaw + frame.rz)
+        orientation = ir.RPY(orientation.roll, orientation.pitch, orientation.yaw + frame.rz)
     return replace(target, position=position, orientation=orientation)
 
 

@@ -63,25 +63,13 @@ class Unknown:
 
 Value = Union[Num, Cart, Joints, Unknown]
 
-#: Constructors of the values and IR objects made for every statement run (lang/construct.py:
-#: the same objects, without the frozen __init__'s cost); also lang.interpret's.
+#: Constructors of the values made while expressions are evaluated (lang/construct.py: the same
+#: objects, without the frozen __init__'s cost); also lang.interpret's. Not for what stays in
+#: the IR: an object with an attribute dictionary is 64 bytes bigger than one made by its
+#: class (the IR of 10,000 lines: 2.4 MB more, for a percent of the time).
 _Num = dict_constructor(Num)
 _Cart = dict_constructor(Cart)
 _Joints = dict_constructor(Joints)
-_Origin = dict_constructor(ir.Origin)
-_Frame = dict_constructor(ir.Frame)
-_PoseTarget = dict_constructor(ir.PoseTarget)
-_JointTarget = dict_constructor(ir.JointTarget)
-_RPY = dict_constructor(ir.RPY)
-_PitchRoll = dict_constructor(ir.PitchRoll)
-_Speed = dict_constructor(ir.Speed)
-_MoveJ = dict_constructor(ir.MoveJ)
-_MoveS = dict_constructor(ir.MoveS)
-_MoveC = dict_constructor(ir.MoveC)
-_Home = dict_constructor(ir.Home)
-_SetSpeed = dict_constructor(ir.SetSpeed)
-_Delay = dict_constructor(ir.Delay)
-_Grip = dict_constructor(ir.Grip)
 
 #: slot kind -> (default unit, {unit: factor to SI}, words for messages)
 def _same(value: float) -> float:
@@ -296,7 +284,7 @@ class _Resolver:
             target = self.move_target(s.target, scope, "MOVEJ")
             speed = self.move_speed(s.speed, scope, linear_ok=False, command="MOVEJ")
             if target is not None and speed is not False:
-                out.append(_MoveJ(target.target, _Origin(s.span, self.chain), speed))
+                out.append(ir.MoveJ(target.target, ir.Origin(s.span, self.chain), speed))
         elif kind is ast.MoveS or kind is ast.MoveC:
             command = "MOVES" if kind is ast.MoveS else "MOVEC"
             target = self.move_target(s.target, scope, command)
@@ -306,18 +294,18 @@ class _Resolver:
             if target is None or speed is False or (kind is ast.MoveC and via is None):
                 return
             if kind is ast.MoveS:
-                out.append(_MoveS(target.target, _Origin(s.span, self.chain), speed))
+                out.append(ir.MoveS(target.target, ir.Origin(s.span, self.chain), speed))
             else:
-                out.append(_MoveC(target.target, via.target, _Origin(s.span, self.chain),
+                out.append(ir.MoveC(target.target, via.target, ir.Origin(s.span, self.chain),
                                     speed))
         elif kind is ast.Home:
             speed = self.move_speed(s.speed, scope, linear_ok=False, command="HOME")
             if speed is not False:
-                out.append(_Home(_Origin(s.span, self.chain), speed))
+                out.append(ir.Home(ir.Origin(s.span, self.chain), speed))
         elif kind is ast.SetSpeed:
             percent = self.percent(s.value, scope, "SPEED")
             if percent is not None:
-                out.append(_SetSpeed(percent / 100.0, _Origin(s.span, self.chain)))
+                out.append(ir.SetSpeed(percent / 100.0, ir.Origin(s.span, self.chain)))
         elif kind is ast.Delay:
             seconds = self.number(s.value, scope, "time")
             if isinstance(seconds, Unknown):
@@ -326,9 +314,9 @@ class _Resolver:
                 self.report(error("E051", f"DELAY cannot be negative ({_fmt(seconds)} s)",
                                   s.value.span, "negative", help="write DELAY 0.5 for half a second"))
             elif seconds is not None:
-                out.append(_Delay(seconds, _Origin(s.span, self.chain)))
+                out.append(ir.Delay(seconds, ir.Origin(s.span, self.chain)))
         elif kind is ast.Grip:
-            out.append(_Grip(s.close, _Origin(s.span, self.chain)))
+            out.append(ir.Grip(s.close, ir.Origin(s.span, self.chain)))
         elif kind is ast.Repeat:
             self.repeat(s, scope, out)
         elif kind is ast.Call:
@@ -347,7 +335,7 @@ class _Resolver:
             return
         outer = self.chain
         for iteration in range(1, 2 if scope.check_only else int(count) + 1):
-            self.chain = outer + (_Frame("loop", "REPEAT", s.header, iteration),)
+            self.chain = outer + (ir.Frame("loop", "REPEAT", s.header, iteration),)
             before = len(self.diagnostics)
             self.expand(s.body, scope, out)
             self.chain = outer
@@ -381,7 +369,7 @@ class _Resolver:
                               s.span, "too deep here"))
             return
         outer = self.chain
-        self.chain = outer + (_Frame("call", s.name, s.span),)
+        self.chain = outer + (ir.Frame("call", s.name, s.span),)
         self.expand(proc.body, _Scope(args, proc), out)
         self.chain = outer
 
@@ -426,7 +414,7 @@ class _Resolver:
         checked = _checked(angles)
         if checked is not True:
             return checked
-        return _Joints(_JointTarget(tuple(angles), span))
+        return _Joints(ir.JointTarget(tuple(angles), span))
 
     def pose(self, args, scope: _Scope, span: Span, rpy: bool) -> Value | None:
         slots = BUILTINS["xyzrpy" if rpy else "xyzpr"][0]
@@ -436,8 +424,8 @@ class _Resolver:
         if checked is not True:
             return checked
         x, y, z, *angles = numbers
-        orientation = _RPY(*angles) if rpy else _PitchRoll(*angles)
-        return _Cart(_PoseTarget((x, y, z), orientation, span))
+        orientation = ir.RPY(*angles) if rpy else ir.PitchRoll(*angles)
+        return _Cart(ir.PoseTarget((x, y, z), orientation, span))
 
     def move_speed(self, expr: ast.Expr | None, scope: _Scope, *, linear_ok: bool, command: str):
         """Speed for one move; False if it was wrong (already reported)."""
@@ -469,11 +457,11 @@ class _Resolver:
                                   help=f"write SPEED {_fmt(top * 1e3)} mm/s or less",
                                   fix=(("speed_mm_s", top * 1e3),)))
                 return False
-            return _Speed(linear=metres)
+            return ir.Speed(linear=metres)
         if isinstance(value, Unknown):
             return False
         percent = self.percent(expr, scope, command + " ... SPEED", value)
-        return False if percent is None else _Speed(fraction=percent / 100.0)
+        return False if percent is None else ir.Speed(fraction=percent / 100.0)
 
     def percent(self, expr: ast.Expr, scope: _Scope, what: str, value=None) -> float | None:
         if value is None:
@@ -674,7 +662,7 @@ class _Resolver:
         if base is None or any(s is None for s in shifts):
             return None
         position = tuple(p + d for p, d in zip(base.target.position, shifts))
-        return _Cart(_PoseTarget(position, base.target.orientation, expr.span, None, None))
+        return _Cart(ir.PoseTarget(position, base.target.orientation, expr.span, None, None))
 
 
 #: The expander, public for lang.interpret (which runs the new statements on top of it).
@@ -690,10 +678,10 @@ def _respan(value: Value | None, span: Span) -> Value | None:
     kind = value.__class__
     if kind is Cart:
         t = value.target
-        return _Cart(_PoseTarget(t.position, t.orientation, span, t.name, t.defined))
+        return _Cart(ir.PoseTarget(t.position, t.orientation, span, t.name, t.defined))
     if kind is Joints:
         t = value.target
-        return _Joints(_JointTarget(t.joints, span, t.name, t.defined))
+        return _Joints(ir.JointTarget(t.joints, span, t.name, t.defined))
     return value
 
 
@@ -702,7 +690,7 @@ def _shifted(base: Cart, shifts: list, span: Span) -> Cart:
     t = base.target
     x, y, z = t.position
     dx, dy, dz = shifts
-    return _Cart(_PoseTarget((x + dx, y + dy, z + dz), t.orientation, span, None, None))
+    return _Cart(ir.PoseTarget((x + dx, y + dy, z + dz), t.orientation, span, None, None))
 
 
 def _checked(numbers: list) -> bool | Unknown | None:
