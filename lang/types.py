@@ -337,7 +337,10 @@ def _too_deep(expr: Any) -> Span | None:
         elif kind in (ast.Neg, ast.Not):
             stack.append((e.operand, depth + 1))
         elif kind is ast.Apply:
-            stack += [(a, depth + 1) for a in e.args]
+            if depth < MAX_DEPTH:  # (a name or number within the depth holds nothing deeper)
+                stack += [(a, depth + 1) for a in e.args if a.__class__ not in _LEAVES]
+            else:
+                stack += [(a, depth + 1) for a in e.args]
         elif kind is ast.Signal:
             stack.append((e.channel, depth + 1))
     return None

@@ -277,3 +277,60 @@ def test_a_variable_named_like_a_position_is_reported_at_its_first_var():
     result = compile_source(text, "c.robot")
     clashes = [d for d in result.diagnostics if d.code == "E073"]
     assert len(clashes) == 1 and clashes[0].primary.span.line == 3
+
+
+def _too_deep_every_node(expr):
+    """types._too_deep as it was: every node on the walk, leaves too."""
+    stack = [(expr, 1)]
+    while stack:
+        e, depth = stack.pop()
+        if depth > resolver.MAX_DEPTH:
+            return e.span
+        kind = e.__class__
+        if kind in (ast.BinOp, ast.Compare, ast.Logic):
+            stack += [(e.left, depth + 1), (e.right, depth + 1)]
+        elif kind in (ast.Neg, ast.Not):
+            stack.append((e.operand, depth + 1))
+        elif kind is ast.Apply:
+            stack += [(a, depth + 1) for a in e.args]
+        elif kind is ast.Signal:
+            stack.append((e.channel, depth + 1))
+    return None
+
+
+def test_too_deep_finds_the_node_a_walk_over_every_node_finds():
+    import random
+
+    rng = random.Random(17)
+    counter = iter(range(10**9))
+
+    def span() -> Span:
+        k = next(counter)
+        return Span("d.robot", k, k + 1, 1, 1, 1, 2)
+
+    def leaf():
+        return ast.Number("1", None, span()) if rng.random() < 0.5 else ast.Name("a", span())
+
+    def expression(depth: int):
+        """A spine `depth` deep (operators, calls), with shallow branches off it."""
+        if depth <= 1:
+            return leaf()
+        pick = rng.random()
+        if pick < 0.5:
+            args = [leaf() if rng.random() < 0.7 else expression(rng.randint(1, 3))
+                    for _ in range(rng.randint(0, 3))]
+            args.insert(rng.randint(0, len(args)), expression(depth - 1))
+            return ast.Apply("offs", span(), tuple(args), span())
+        if pick < 0.7:
+            return ast.Neg(expression(depth - 1), span())
+        sides = [expression(depth - 1), leaf()]
+        rng.shuffle(sides)
+        return ast.BinOp("+", sides[0], sides[1], span(), span())
+
+    deep = 0
+    for _ in range(600):
+        expr = expression(rng.randint(resolver.MAX_DEPTH - 5, resolver.MAX_DEPTH + 5))
+        found = types._too_deep(expr)
+        assert found == _too_deep_every_node(expr)
+        deep += found is not None
+    assert 100 < deep < 500  # both answers were met often
