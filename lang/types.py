@@ -308,19 +308,22 @@ class _Checker:
                 return None
         if kind is ast.Apply:
             func = expr.func.lower()
+            if func not in values.FUNCTIONS:  # a position: its values checked, their kinds unused
+                for a in expr.args:
+                    if a.__class__ not in _LEAVES:  # (a name's or number's kind reports nothing)
+                        self.dim(a, scope)
+                return "position" if func in BUILTINS else None
             dims = [self.dim(a, scope) for a in expr.args]
-            if func in values.FUNCTIONS:
-                least, most = values.FUNCTIONS[func]
-                if not least <= len(dims) <= most or any(d is None for d in dims):
-                    return None
-                if any(d in ("bool", "position") for d in dims):
-                    return None  # reported when run, with the value
-                try:
-                    return values.function_dim(func, dims)  # type: ignore[arg-type]
-                except values.UnitError as exc:
-                    self.report(error("E070", str(exc), expr.span, "units do not fit"))
-                    return None
-            return "position" if func in BUILTINS else None
+            least, most = values.FUNCTIONS[func]
+            if not least <= len(dims) <= most or any(d is None for d in dims):
+                return None
+            if any(d in ("bool", "position") for d in dims):
+                return None  # reported when run, with the value
+            try:
+                return values.function_dim(func, dims)  # type: ignore[arg-type]
+            except values.UnitError as exc:
+                self.report(error("E070", str(exc), expr.span, "units do not fit"))
+                return None
         return None
 
 
