@@ -32,6 +32,8 @@ POLLS_BEFORE_ON = 3
 
 @dataclass(frozen=True)
 class Exploration:
+    """The runs of a program, one per input story checked, and the notes about the others."""
+
     default: Execution  # inputs OFF, waits met
     others: tuple[Execution, ...]  # the other input stories
     notes: tuple[Diagnostic, ...]  # I070 / I072
@@ -86,13 +88,14 @@ class _Scripted(Offline):
 
 def _handled_waits(body: Sequence[ast.Statement]) -> frozenset[Span]:
     found = set()
-    stack = list(body)
+    blocks = ast.BLOCK_TYPES  # (only blocks hold WAITs with a handler, or other statements)
+    stack = [s for s in body if s.__class__ in blocks]
     while stack:
         s = stack.pop()
-        if isinstance(s, ast.WaitInput) and s.handler is not None:
+        if s.__class__ is ast.WaitInput and s.handler is not None:
             found.add(s.span)
         for inner in ast.bodies(s):
-            stack.extend(inner)
+            stack.extend(t for t in inner if t.__class__ in blocks)
     return frozenset(found)
 
 

@@ -22,9 +22,13 @@ from dataclasses import dataclass, replace
 from typing import Any, Iterable, Protocol, Sequence
 
 from . import ast, ir, values
+from .construct import dict_constructor
 from .diagnostics import Diagnostic, Label, Severity, error
-from .resolver import (MAX_INSTRUCTIONS, Cart, Expander, Joints, Num, Scope, Unknown, _dedupe,
-                       _fmt)
+from .resolver import (_SLOTS, MAX_INSTRUCTIONS, Cart, Expander, Joints, Num, Scope, Unknown,
+                       _dedupe, _fmt, _target_help)
+from .resolver import _checked, _shifted
+from .resolver import _respan as _respan_value
+from .resolver import _Cart, _Num
 from .source import Span
 
 MAX_WHILE_PASSES = 10_000  # one WHILE execution; more is E077 (the guard)
@@ -33,6 +37,8 @@ MAX_CHANNEL = 16  # IN[1..16], OUT[1..16]: the SCORBOT controller's 16 inputs an
 
 @dataclass(frozen=True)
 class Bool:
+    """A truth value, while expressions are evaluated."""
+
     value: bool
     span: Span
 
@@ -87,6 +93,8 @@ class _Continue(Exception):
 
 @dataclass(frozen=True)
 class Signal:
+    """A declared digital signal (INPUT / OUTPUT name = IN[n] / OUT[n])."""
+
     output: bool
     channel: int
     name: str
@@ -147,6 +155,10 @@ class Interpreter(Expander):
         kind = s.__class__  # dispatch on the exact class: `s` is the matching node
         if kind in _MOVES:
             self.move(s, scope, out)
+        elif kind is ast.Call:  # (the expander's; the most frequent after moves: first)
+            self.call(s, scope, out)
+        elif kind in _SETTINGS:
+            super().statement(s, scope, out)
         elif kind is ast.VarDef:
             self.define_var(s, scope)
         elif kind is ast.Assign:
@@ -195,9 +207,12 @@ class Interpreter(Expander):
             self.report(error("E074", "a move option is given twice", repeated, "second time",
                               help="give SPEED, ZONE and IN at most once on a move"))
             return
-        ok, frame = self.frame_of(s, scope)
-        if not ok:
-            return
+        if s.frame is None:
+            frame = None
+        else:
+            ok, frame = self.frame_of(s, scope)
+            if not ok:
+                return
         zone = self.zone if s.zone is None else self.zone_value(s.zone, scope)
         if zone is None:
             return
@@ -209,7 +224,8 @@ class Interpreter(Expander):
             return
         if kind is ast.MoveJ:
             target = self.move_target(s.target, scope, "MOVEJ")
-            speed = self.move_speed(s.speed, scope, linear_ok=False, command="MOVEJ")
+            speed = None if s.speed is None else \
+                self.move_speed(s.speed, scope, linear_ok=False, command="MOVEJ")
             if target is None or speed is False:
                 return
             if frame is not None and isinstance(target, Joints):
@@ -217,7 +233,8 @@ class Interpreter(Expander):
                                   "a frame", help="remove `IN ...`, or use a Cartesian position"))
                 return
             if not scope.check_only:
-                out.append(ir.MoveJ(_in_frame(target.target, frame), origin, speed, zone))
+                out.append(ir.MoveJ(target.target if frame is None else
+                                  _in_frame(target.target, frame), origin, speed, zone))
             return
         command = "MOVES" if kind is ast.MoveS else "MOVEC"
         target = self.move_target(s.target, scope, command)
@@ -365,6 +382,10 @@ class Interpreter(Expander):
 
     def value(self, expr, scope: Scope):
         kind = expr.__class__
+        if kind is ast.Name:  # (the most frequent, with numbers: first)
+            return self.lookup(expr, scope)
+        if kind is ast.Number:
+            return self.literal(expr)
         if kind is ast.BinOp:
             return self.binop(expr, scope)
         if kind is ast.Compare:
@@ -377,19 +398,21 @@ class Interpreter(Expander):
             if isinstance(left, Unknown) or isinstance(right, Unknown):
                 return Unknown()
             both = (left and right) if expr.op == "and" else (left or right)
-            return Bool(bool(both), expr.span)
+            return _Bool(bool(both), expr.span)
         if kind is ast.Not:
             inner = self.truth(expr.operand, scope)
             if inner is None or isinstance(inner, Unknown):
                 return inner
-            return Bool(not inner, expr.span)
+            return _Bool(not inner, expr.span)
         if kind is ast.Signal:
             channel = self.channel(expr.channel, scope)
             if channel is None:
                 return None
             return self.read_signal(expr.output, channel, None, expr.span, scope)
-        if kind is ast.Apply and expr.func.lower() in values.FUNCTIONS:
-            return self.math(expr, scope)
+        if kind is ast.Apply:  # (the expander's, but for the math functions)
+            if expr.func.lower() in values.FUNCTIONS:
+                return self.math(expr, scope)
+            return self.apply(expr, scope)
         if kind is ast.Neg:
             inner = self.value(expr.operand, scope)
             if isinstance(inner, Bool):
@@ -397,7 +420,7 @@ class Interpreter(Expander):
                                   "truth value", help="write NOT ... instead"))
                 return None
             if isinstance(inner, Num):
-                return Num(-inner.value, inner.unit, expr.span)
+                return _Num(-inner.value, inner.unit, expr.span)
             if inner is None or isinstance(inner, Unknown):
                 return inner
         return super().value(expr, scope)
@@ -406,8 +429,6 @@ class Interpreter(Expander):
 
     def convert(self, value, span: Span, slot: str):
         if isinstance(value, Bool):
-            from .resolver import _SLOTS
-
             self.report(error("E071", f"expected {_SLOTS[slot][2]}, but this is a truth value",
                               span, "a truth value"))
             return None
@@ -416,8 +437,6 @@ class Interpreter(Expander):
     def target_value(self, target: ast.Target, scope: Scope, command: str):
         if len(target.values) != 1:
             return super().target_value(target, scope, command)
-        from .resolver import _target_help
-
         value = self.value(target.values[0], scope)
         if isinstance(value, Num):  # as resolver.target_value says it
             self.report(error("E013", f"{command} needs a position, not a single number",
@@ -443,6 +462,8 @@ class Interpreter(Expander):
     def _offs(self, expr: ast.Apply, scope: Scope, base):
         """OFFS with its base already evaluated (resolver._apply's, without reading it twice)."""
         shifts = [self.number(a, scope, "length") for a in expr.args[1:]]
+        if base.__class__ is Cart and _checked(shifts) is True:  # (the usual case: as below)
+            return _shifted(base, shifts, expr.span)
         if isinstance(base, Joints):
             self.report(error("E013", "OFFS shifts a Cartesian position, not joint angles",
                               expr.args[0].span, "joint angles",
@@ -457,8 +478,7 @@ class Interpreter(Expander):
         if base is None or any(x is None for x in shifts):
             return None
         position = tuple(p + d for p, d in zip(base.target.position, shifts))
-        return Cart(replace(base.target, position=position, span=expr.span, name=None,
-                            defined=None))
+        return _Cart(ir.PoseTarget(position, base.target.orientation, expr.span, None, None))
 
     def numbers(self, expr, scope: Scope):
         """Both operands of a binary operator as Nums, Unknown(), or None (reported)."""
@@ -500,7 +520,7 @@ class Interpreter(Expander):
             self.report(error("E003", "the result is not a finite number", expr.span,
                               "overflows", help="use smaller values"))
             return None
-        return Num(value, unit, expr.span)
+        return _Num(value, unit, expr.span)
 
     def compare(self, expr: ast.Compare, scope: Scope):
         left = self.value(expr.left, scope)
@@ -511,14 +531,14 @@ class Interpreter(Expander):
             return Unknown()
         if isinstance(left, Bool) and isinstance(right, Bool) and expr.op in ("==", "!=", "<>"):
             same = left.value == right.value
-            return Bool(same if expr.op == "==" else not same, expr.span)
+            return _Bool(same if expr.op == "==" else not same, expr.span)
         pair = self.numbers(expr, scope) if not (isinstance(left, Num) and isinstance(right, Num)) \
             else (left, right)
         if pair is None or isinstance(pair, Unknown):
             return pair
         a, b = pair
         try:
-            return Bool(values.compare(expr.op, a.value, a.unit, b.value, b.unit), expr.span)
+            return _Bool(values.compare(expr.op, a.value, a.unit, b.value, b.unit), expr.span)
         except values.UnitError as exc:
             self.report(error("E070", f"{exc}", expr.span, "units do not fit",
                               secondary=(Label(a.span, _unit_words(a)),
@@ -553,7 +573,7 @@ class Interpreter(Expander):
         except ValueError:
             self.fail("E055", f"SQRT of a negative number ({_fmt(args[0].value)})",  # type: ignore[union-attr]
                       expr.args[0].span, "negative", help="SQRT takes 0 or more")
-        return Num(value, unit, expr.span)
+        return _Num(value, unit, expr.span)
 
     def truth(self, expr, scope: Scope):
         """A condition: True/False, Unknown(), or None (reported)."""
@@ -571,12 +591,12 @@ class Interpreter(Expander):
     def read_signal(self, output: bool, channel: int, name: str | None, span: Span,
                     scope: Scope):
         if output:
-            return Bool(self.outputs.get(channel, False), span)
+            return _Bool(self.outputs.get(channel, False), span)
         if scope.check_only:
             return Unknown()
         self.input_reads += 1
         value = self.oracle.read(channel, span, self.out)
-        return Unknown() if value is None else Bool(value, span)
+        return Unknown() if value is None else _Bool(value, span)
 
     # --- control flow ---------------------------------------------------------------------------
 
@@ -620,7 +640,7 @@ class Interpreter(Expander):
     def for_loop(self, s: ast.For, scope: Scope, out: list) -> None:
         start = self.value(s.start, scope)
         stop = self.value(s.stop, scope)
-        step = self.value(s.step, scope) if s.step is not None else Num(1.0, None, s.header)
+        step = self.value(s.step, scope) if s.step is not None else _Num(1.0, None, s.header)
         if start is None or stop is None or step is None:
             return
         passes: Iterable[Any]
@@ -668,14 +688,14 @@ class Interpreter(Expander):
             if count > self.max_instructions:
                 self.fail("E016", f"FOR runs more than {self.max_instructions:,} passes",
                           s.header, "too many passes", help="lower the bounds or raise STEP")
-            passes = (Num(a + k * d, unit, s.var_span) for k in range(count))
+            passes = (_Num(a + k * d, unit, s.var_span) for k in range(count))
         for iteration, index in enumerate(passes, start=1):
             self.store(s.var, index, scope, declare=True)
             shown = "?" if isinstance(index, Unknown) else _fmt(index.value) + \
                 (f" {index.unit}" if index.unit else "")
             broke, found = self.loop_pass(s.body, scope, out, ir.Frame(
                 "loop", f"FOR {s.var} = {shown}", s.header, iteration))
-            if broke or scope.check_only or any(d.is_error for d in found):
+            if broke or scope.check_only or (found and any(d.is_error for d in found)):
                 break
 
     def while_loop(self, s: ast.While, scope: Scope, out: list) -> None:
@@ -698,7 +718,7 @@ class Interpreter(Expander):
             broke, found = self.loop_pass(s.body, scope, out,
                                           ir.Frame("loop", "WHILE", s.header, iteration))
             if broke or isinstance(condition, Unknown) or scope.check_only or \
-                    any(d.is_error for d in found):
+                    (found and any(d.is_error for d in found)):
                 return
 
     def if_block(self, s: ast.If, scope: Scope, out: list) -> None:
@@ -796,15 +816,15 @@ class Interpreter(Expander):
             self.body(s.handler, scope, out)
 
 
-_MOVES = (ast.MoveJ, ast.MoveS, ast.MoveC, ast.Home)
+_MOVES = frozenset({ast.MoveJ, ast.MoveS, ast.MoveC, ast.Home})
+_SETTINGS = frozenset({ast.SetSpeed, ast.Delay, ast.Grip})  # run by the expander as they are
+_Bool = dict_constructor(Bool)
 
 
 def _respan(value, span: Span):
-    if isinstance(value, Bool):
-        return Bool(value.value, span)
-    from .resolver import _respan as respan
-
-    return respan(value, span)
+    if value.__class__ is Bool:
+        return _Bool(value.value, span)
+    return _respan_value(value, span)
 
 
 def _span_of(value: Any, default: Span) -> Span:

@@ -11,10 +11,14 @@ or unreadable file is rebuilt (with Lark) and rewritten, silently.
 state scans for its own terminals), then shifts it after the reductions it causes. Reductions
 carry their size, goal and callback; an inlined rule's value is the list of its children, which
 the parent splices in, so a unit rule costs no Python call (`_atom: number` none at all, `_or:
-_and` not even a list: the value stays where it is). The callbacks keep the semantics of Lark's
-child filters (kept children in order, inlined ones spliced, `None` placeholders for missing
-`[...]`), so every callback of ours sees the children Lark would give it
-(tests/lang/test_lalr.py compares whole ASTs and errors with Lark's own parser).
+_and` not even a list: the value stays where it is). A run of one-child reductions (a value
+climbing the precedence levels, a statement into its body) changes only the top state and the
+top value, so it is worked out once per top state, state below and lookahead (`reduce_chain`)
+and then applied at once. The callbacks keep the semantics of Lark's child filters (kept
+children in order, inlined ones spliced, `None` placeholders for missing `[...]`; each rule's
+as straight-line code, `_straight_filter`), so every callback of ours sees the children Lark
+would give it (tests/lang/test_lalr.py compares whole ASTs and errors with Lark's own parser).
+A space is stepped over without a match where the grammar makes that the same (lexer.skip_space).
 
 Errors are raised as lang.lexer's UnexpectedText / UnexpectedTerminal with the state stack, and
 `accepts` says which terminals that stack would take (Lark's `interactive_parser.accepts()`).
@@ -24,11 +28,10 @@ for the tests that hold this one to Lark's; importing it imports Lark.
 
 from __future__ import annotations
 
-import hashlib
 import os
 import pickle
 import sys
-from functools import partial
+from functools import cache, partial
 from operator import itemgetter
 from typing import Any, Callable, NamedTuple
 
@@ -154,7 +157,20 @@ def rule_spec(rule: Any, callback: Callback) -> RuleSpec:
 def tables_key(grammar: str) -> str:
     """The cache key: grammar text, Lark's version, Python's version, this file's format."""
     text = f"{grammar}\0{lark_version()}\0{sys.version_info[:2]}\0{TABLES_FORMAT}"
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    return sha256_hex(text.encode())[:16]
+
+
+def sha256_hex(data: bytes) -> str:
+    """The SHA-256 of `data` in hex, from the interpreter's own SHA-256 module where it has one:
+    hashlib would load OpenSSL first, a few ms of every cold check, for the same digest."""
+    try:
+        from _sha256 import sha256  # type: ignore[import-not-found, unused-ignore]  # (3.11)
+    except ImportError:
+        try:
+            from _sha2 import sha256  # type: ignore[import-not-found, no-redef, unused-ignore]
+        except ImportError:
+            from hashlib import sha256  # type: ignore[assignment, unused-ignore]
+    return str(sha256(data).hexdigest())
 
 
 def lark_version() -> str:
@@ -191,7 +207,7 @@ def load_tables(grammar: str, folder: str | None, build: Callable[[], Any]) -> T
             with open(path, "rb") as file:
                 content = file.read()
             head, digest, payload = content.split(b"\n", 2)
-            if head == _MAGIC and digest == hashlib.sha256(payload).hexdigest().encode():
+            if head == _MAGIC and digest == sha256_hex(payload).encode():
                 tables = pickle.loads(payload)
                 if _sound(tables, key):
                     return tables
@@ -220,7 +236,7 @@ def _write(path: str, tables: Tables) -> None:
     payload = pickle.dumps(tables, protocol=pickle.HIGHEST_PROTOCOL)
     try:
         with open(temporary, "wb") as file:
-            file.write(_MAGIC + b"\n" + hashlib.sha256(payload).hexdigest().encode() + b"\n" + payload)
+            file.write(_MAGIC + b"\n" + sha256_hex(payload).encode() + b"\n" + payload)
         os.replace(temporary, path)
     except OSError:  # a read-only cache: rebuild next time
         try:
@@ -250,9 +266,9 @@ class Parser:
         #: `steps` as a list when the states are 0..n-1 (Lark's are): faster to index
         self.rows: Any = as_list(self.steps)
         self.dropped = tables.dropped
-        #: (state below, goal of a unit reduction, lookahead) -> the state after it and every
-        #: unit reduction that follows it (only the top state changes), filled in by `run`
-        self.chains: dict[tuple[Any, str, str], Any] = {}
+        #: (top state, state below, lookahead) -> the run of one-child reductions it causes
+        #: (`reduce_chain`), filled in by `run`
+        self.chains: dict[tuple[Any, Any, str], tuple[Any, tuple, Any]] = {}
 
 
 def as_list(by_state: dict) -> Any:
@@ -262,16 +278,33 @@ def as_list(by_state: dict) -> Any:
     return [by_state[i] for i in range(len(by_state))]
 
 
-def unit_chain(steps: Steps, below: Any, goal: str, lookahead: str) -> Any:
-    """The top state after a unit reduction to `goal` over state `below`, and the unit
-    reductions that lookahead `lookahead` causes after it (`_expr: _or`, `_or: _and`, ...:
-    a value climbs the precedence levels)."""
-    top = steps[below][goal]
+def reduce_chain(steps: Steps, top: Any, below: Any, lookahead: str) -> tuple[Any, tuple, Any]:
+    """The run of one-child reductions that lookahead `lookahead` causes in state `top` over
+    state `below` (`name` -> `_atom` -> `_unary` ... `_expr` -> `target`: a value climbs the
+    precedence levels): each replaces only the top state, so the run depends on these three
+    alone. Returns the top state after it, what it does to the top value in order (a callback
+    on the one-value list; None for an inlined rule: the list itself; a unit rule, whose value
+    is its child's, nothing) and the step that follows it (a shift, a longer reduction or None)."""
+    transforms = []
     step = steps[top].get(lookahead)
-    while step.__class__ is Reduction and step.unit:  # type: ignore[union-attr]
+    while step.__class__ is Reduction and step.size == 1:  # type: ignore[union-attr]
+        if not step.unit:  # type: ignore[union-attr]
+            transforms.append(step.callback)  # type: ignore[union-attr]
         top = steps[below][step.goal]  # type: ignore[union-attr]
         step = steps[top].get(lookahead)
-    return top
+    found = tuple(transforms)
+    return top, WRAP if found == WRAP else NOTHING if found == NOTHING else found, step
+
+
+def _nothing(children: list) -> list:
+    """The value of an inlined rule that keeps none of its children (`_NL+`)."""
+    return []
+
+
+#: `reduce_chain`'s transforms of the two most frequent runs, which `run` does in place: one
+#: inlined rule over the value (its one-value list), and one that keeps nothing (`_NL+`).
+WRAP: tuple = (None,)
+NOTHING: tuple = (_nothing,)
 
 
 def _is_unit(spec: RuleSpec) -> bool:
@@ -310,8 +343,12 @@ def run(text: str, parser: Parser, record: list | None = None) -> Any:
     dropped = parser.dropped if record is None else frozenset()
     dropped_kind: str | None = None
     dropped_at = dropped_stop = dropped_line = dropped_start = 0
+    space = lexer.space  # a space starts an ignored run of blanks in every state (or None)
     while pos < length:
         char = text[pos]
+        if char == space:  # (a third of all matches: stepped over, see lexer.skip_space)
+            pos += 1
+            continue
         match = dispatch[state].get(char)
         if match is None:
             match = lexer.matcher(state, char)
@@ -365,26 +402,32 @@ def run(text: str, parser: Parser, record: list | None = None) -> Any:
                     token = make_token(text, kind, pos, stop, dropped_line, dropped_start,
                                        newline_types)
                 raise _unexpected(token, steps, state_stack)
-            size, goal, callback, unit = step  # type: ignore[misc]
-            if unit:
-                below = state_stack[-2]
-                top = chains.get((below, goal, kind))
-                if top is None:
-                    top = chains[below, goal, kind] = unit_chain(steps, below, goal, kind)
+            size, goal, callback, _ = step  # type: ignore[misc]
+            if size == 1:  # (the most frequent: a value, a statement): the whole run, in place
+                key = (state_stack[-1], state_stack[-2], kind)
+                chain = chains.get(key)
+                if chain is None:
+                    chain = chains[key] = reduce_chain(steps, *key)
+                top, transforms, step = chain
+                if transforms is WRAP:  # (an inlined rule over one child: the most frequent)
+                    value_stack[-1] = [value_stack[-1]]
+                elif transforms is NOTHING:  # (`_NL+` after a statement)
+                    value_stack[-1] = []
+                elif transforms:
+                    value = value_stack[-1]
+                    for transform in transforms:
+                        value = [value] if transform is None else transform([value])
+                    value_stack[-1] = value
                 state_stack[-1] = top
-            elif size == 1:  # (the most frequent: a value, a statement): in place
-                state_stack[-1] = steps[state_stack[-2]][goal]  # type: ignore[assignment]
-                values = [value_stack[-1]]
-                value_stack[-1] = values if callback is None else callback(values)
+                continue
+            if size:
+                values = value_stack[-size:]
+                del state_stack[-size:]
+                del value_stack[-size:]
             else:
-                if size:
-                    values = value_stack[-size:]
-                    del state_stack[-size:]
-                    del value_stack[-size:]
-                else:
-                    values = []
-                push_state(steps[state_stack[-1]][goal])  # type: ignore[arg-type]
-                push_value(values if callback is None else callback(values))
+                values = []
+            push_state(steps[state_stack[-1]][goal])  # type: ignore[arg-type]
+            push_value(values if callback is None else callback(values))
             step = steps[state_stack[-1]].get(kind)
         push_state(step)
         push_value(token)
@@ -527,15 +570,20 @@ def _filter(include: list[tuple[int, bool, int]], append_none: int, size: int,
         if kept == list(range(size)):  # every child, as it is: the values list itself
             return builder
         if not kept:  # `_NL+`: nothing
-            return (lambda children: []) if builder is None else lambda children: builder([])
+            return _nothing if builder is None else lambda children: builder([])
         if builder is None:
             return lambda children: [children[i] for i in kept]
         return lambda children: builder([children[i] for i in kept])
     if not append_none and all(expand and not add for _, expand, add in include):
         return _spliced([i for i, _, _ in include], builder)
+    return _straight_filter(include, append_none, builder)
 
-    def filtered(children: list) -> Any:
-        out: list = []
+
+def _straight_filter(include: list[tuple[int, bool, int]], append_none: int,
+                     builder: Callback | None) -> Callback:
+    """The filter as straight-line code for this rule, the same steps as the loop
+
+        out = []
         for i, expand, add_none in include:
             if add_none:
                 out += [None] * add_none
@@ -549,7 +597,48 @@ def _filter(include: list[tuple[int, bool, int]], append_none: int, size: int,
         if append_none:
             out += [None] * append_none
         return out if builder is None else builder(out)
-    return filtered
+
+    without the loop and with the `if out` tests that are known in advance left out (after a
+    kept child, `out` is not empty); it runs for every reduction of the rule. Made once per
+    shape of filter (rules share them: `neg`, `delay`, `move_speed`, ...)."""
+    return _filter_factory(tuple(include), append_none, builder is None)(builder)
+
+
+@cache
+def _filter_factory(include: tuple[tuple[int, bool, int], ...], append_none: int, inlined: bool
+                    ) -> Callable[[Callback | None], Callback]:
+    """The function of a builder that gives `_straight_filter`'s filter of this shape."""
+    lines = []
+    state = "new"  # `out` not made yet; "some": may be empty (a reused child); "full": not empty
+    for i, expand, add_none in include:
+        if add_none:
+            lines.append(f"out = [None] * {add_none}" if state == "new"
+                         else f"out += [None] * {add_none}")
+            state = "full"
+        if expand:
+            if state == "new":
+                lines.append(f"out = children[{i}]")
+                state = "some"
+            elif state == "some":
+                lines += ["if out:", f"    out += children[{i}]", "else:",
+                          f"    out = children[{i}]"]
+            else:
+                lines.append(f"out += children[{i}]")
+        else:
+            lines.append(f"out = [children[{i}]]" if state == "new"
+                         else f"out.append(children[{i}])")
+            state = "full"
+    if append_none:
+        lines.append(f"out = [None] * {append_none}" if state == "new"
+                     else f"out += [None] * {append_none}")
+    elif state == "new":
+        lines.append("out = []")
+    lines.append("return out" if inlined else "return builder(out)")
+    namespace: dict[str, Any] = {}
+    body = "".join(f"        {line}\n" for line in lines)
+    exec(f"def factory(builder):\n    def filtered(children):\n{body}    return filtered\n",
+         namespace)  # noqa: S102 - built from the rule's shape
+    return namespace["factory"]
 
 
 def _spliced(indices: list[int], builder: Callback | None) -> Callback:

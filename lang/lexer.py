@@ -256,6 +256,9 @@ class Lexer:
         self._root = spec.lexers.index(spec.root)
         self.allowed = [frozenset(names) - spec.ignore or frozenset({"<END-OF-FILE>"})
                         for names in spec.lexers]
+        #: " " where a space is, in every state, the start of an ignored run of blanks
+        #: (`skip_space`): the parser then steps over it without matching; else None
+        self.space = " " if skip_space(spec) else None
 
     def matcher(self, state: Any, char: str) -> Match:
         """The `match` of state `state`'s alternation narrowed to terminals that may start
@@ -288,6 +291,38 @@ class Lexer:
             return UnexpectedText(pos, line, pos - line_start + 1, allowed, stack)
         return UnexpectedTerminal(make_token(text, m.lastgroup, pos, m.end(), line, line_start,
                                              self.newline_types), allowed, stack)
+
+
+def skip_space(spec: LexerSpec) -> bool:
+    """Whether stepping over a space, one character at a time, lexes as the state lexers do.
+
+    So it is where a space starts, in every state, only one terminal: an ignored run of blanks
+    written as one set of plain characters (`[ \\t...]+`, no newline, ranges or escapes), and
+    each character of that set starts that terminal alone too: from any character of a run,
+    the state's lexer matches the rest of the same ignored run, and what follows is lexed alike.
+    """
+    first = spec.first
+    for names in spec.lexers:
+        starting = _starting(names, first, " ")
+        if len(starting) != 1:
+            return False
+        name = starting[0]
+        expression = spec.expressions[name]
+        blanks = first[name]
+        if name not in spec.ignore or name in spec.newline_types or blanks is None \
+                or not re.fullmatch(r"\[[^\]\\\n^-]+\]\+", expression) \
+                or set(expression[1:-2]) != blanks:
+            return False
+        for char in blanks:
+            if _starting(names, first, char) != [name]:
+                return False
+    return True
+
+
+def _starting(names: tuple[str, ...], first: dict[str, frozenset[str] | None], char: str
+              ) -> list[str]:
+    """The terminals among `names` that may start with `char`."""
+    return [n for n in names if first[n] is None or char in first[n]]  # type: ignore[operator]
 
 
 def make_token(text: str, kind: str, pos: int, stop: int, line: int, line_start: int,

@@ -14,6 +14,7 @@ from dataclasses import dataclass, replace
 from typing import Callable, Sequence, Union
 
 from . import ast, ir, structure
+from .construct import dict_constructor
 from .diagnostics import Diagnostic, Label, error
 from .source import Span
 from .suggest import closest, did_you_mean
@@ -34,6 +35,8 @@ MIN_TOOL_SPEED = 0.1e-3  # m/s (0.1 mm/s)
 
 @dataclass(frozen=True)
 class Num:
+    """A number as written (value in its unit), while expressions are evaluated."""
+
     value: float  # in the unit as written
     unit: str | None
     span: Span
@@ -41,11 +44,15 @@ class Num:
 
 @dataclass(frozen=True)
 class Cart:
+    """A Cartesian position, while expressions are evaluated."""
+
     target: ir.PoseTarget
 
 
 @dataclass(frozen=True)
 class Joints:
+    """Joint angles, while expressions are evaluated."""
+
     target: ir.JointTarget
 
 
@@ -55,6 +62,14 @@ class Unknown:
 
 
 Value = Union[Num, Cart, Joints, Unknown]
+
+#: Constructors of the values made while expressions are evaluated (lang/construct.py: the same
+#: objects, without the frozen __init__'s cost); also lang.interpret's. Not for what stays in
+#: the IR: an object with an attribute dictionary is 64 bytes bigger than one made by its
+#: class (the IR of 10,000 lines: 2.4 MB more, for a percent of the time).
+_Num = dict_constructor(Num)
+_Cart = dict_constructor(Cart)
+_Joints = dict_constructor(Joints)
 
 #: slot kind -> (default unit, {unit: factor to SI}, words for messages)
 def _same(value: float) -> float:
@@ -79,6 +94,10 @@ BUILTINS = {  # name -> (argument slots, argument names); public: the formatter 
     "joints": (None, ""),  # one angle per joint: the names come from _arg_names
     "offs": (("position",) + ("length",) * 3, "position, dx, dy, dz"),
 }
+
+
+#: Statements that expand to no step (measure)
+_NO_STEPS = frozenset({ast.PosDef, ast.ProcDef, ast.Include, ast.Poison})
 
 
 class _TooDeep(Exception):
@@ -165,8 +184,12 @@ class _Resolver:
         out = self.trace()
         total, too_big = 0, False
         for statement in body:
+            kind = statement.__class__
             try:
-                size = self.measure((statement,), _Scope({}), 0)
+                if kind is ast.Repeat or kind is ast.Call:
+                    size = self.measure((statement,), _Scope({}), 0)
+                else:  # (measure's own answer for one statement that holds no expansion)
+                    size = 0 if kind in _NO_STEPS else 1
             except _TooDeep as exc:
                 self.report(error("E016", f"procedure calls nested more than {MAX_DEPTH} deep",
                                   exc.span, "too deep here"))
@@ -214,12 +237,13 @@ class _Resolver:
         memo = {} if memo is None else memo
         total = 0
         for statement in body:
-            if isinstance(statement, ast.Repeat):
+            kind = statement.__class__
+            if kind is ast.Repeat:
                 count = _quiet_number(statement.count, scope)
                 n = int(count) if count is not None and count >= 1 and count.is_integer() else 0
                 if n:
                     total += n * (1 + self.measure(statement.body, scope, depth + 1, memo))
-            elif isinstance(statement, ast.Call):
+            elif kind is ast.Call:
                 proc = self.procs.get(statement.name)
                 if proc is None or id(statement) in self.recursive_calls:
                     continue
@@ -228,11 +252,11 @@ class _Resolver:
                 args = tuple(_quiet_number(a, scope) for a in statement.args)
                 key = (statement.name, args)
                 if key not in memo:
-                    inner = _Scope({p.name: Num(a, None, p.span) if a is not None else Unknown()
+                    inner = _Scope({p.name: _Num(a, None, p.span) if a is not None else Unknown()
                                     for p, a in zip(proc.params, args)}, proc)
                     memo[key] = self.measure(proc.body, inner, depth + 1, memo)
                 total += 1 + memo[key]
-            elif not isinstance(statement, (ast.PosDef, ast.ProcDef, ast.Include, ast.Poison)):
+            elif kind not in _NO_STEPS:
                 total += 1
             if total > self.max_instructions:
                 return self.max_instructions + 1
@@ -390,7 +414,7 @@ class _Resolver:
         checked = _checked(angles)
         if checked is not True:
             return checked
-        return Joints(ir.JointTarget(tuple(angles), span))
+        return _Joints(ir.JointTarget(tuple(angles), span))
 
     def pose(self, args, scope: _Scope, span: Span, rpy: bool) -> Value | None:
         slots = BUILTINS["xyzrpy" if rpy else "xyzpr"][0]
@@ -401,7 +425,7 @@ class _Resolver:
             return checked
         x, y, z, *angles = numbers
         orientation = ir.RPY(*angles) if rpy else ir.PitchRoll(*angles)
-        return Cart(ir.PoseTarget((x, y, z), orientation, span))
+        return _Cart(ir.PoseTarget((x, y, z), orientation, span))
 
     def move_speed(self, expr: ast.Expr | None, scope: _Scope, *, linear_ok: bool, command: str):
         """Speed for one move; False if it was wrong (already reported)."""
@@ -513,22 +537,25 @@ class _Resolver:
         if kind is ast.Name:
             return self.lookup(expr, scope)
         if kind is ast.Number:
-            number = float(expr.text)
-            if not math.isfinite(number):
-                self.report(error("E003", f"number `{expr.text}` is not finite", expr.span,
-                                  "too large for a float", help="write a plain decimal number"))
-                return None
-            return Num(number, expr.unit, expr.span)
+            return self.literal(expr)
         if kind is ast.Neg:
             inner = self.value(expr.operand, scope)
             if isinstance(inner, Num):
-                return Num(-inner.value, inner.unit, inner.span)
+                return _Num(-inner.value, inner.unit, inner.span)
             if isinstance(inner, (Cart, Joints)):
                 self.report(error("E013", "a position cannot be negated", expr.span, "position",
                                   help="use OFFS(p, dx, dy, dz) to shift a position"))
                 return None
             return inner
         return self.apply(expr, scope)
+
+    def literal(self, expr: ast.Number) -> Num | None:
+        number = float(expr.text)
+        if not math.isfinite(number):
+            self.report(error("E003", f"number `{expr.text}` is not finite", expr.span,
+                              "too large for a float", help="write a plain decimal number"))
+            return None
+        return _Num(number, expr.unit, expr.span)
 
     def lookup(self, name: ast.Name, scope: _Scope) -> Value | None:
         if name.name in scope.params:
@@ -607,9 +634,9 @@ class _Resolver:
                            "function")
             return None
         slots, _ = BUILTINS[func]
-        names = _arg_names(func, self.dof)
         count = self.dof if slots is None else len(slots)
         if len(expr.args) != count:
+            names = _arg_names(func, self.dof)
             self.report(error("E012", f"{func.upper()} takes {count} values ({names}), "
                                       f"got {len(expr.args)}", expr.span, f"expected {count}"))
             return None
@@ -619,6 +646,8 @@ class _Resolver:
             return self.pose(expr.args, scope, expr.span, rpy=func == "xyzrpy")
         base = self.value(expr.args[0], scope)
         shifts = [self.number(a, scope, "length") for a in expr.args[1:]]
+        if base.__class__ is Cart and _checked(shifts) is True:  # (the usual case: as below)
+            return _shifted(base, shifts, span=expr.span)
         if isinstance(base, Joints):
             self.report(error("E013", "OFFS shifts a Cartesian position, not joint angles",
                               expr.args[0].span, "joint angles",
@@ -633,8 +662,7 @@ class _Resolver:
         if base is None or any(s is None for s in shifts):
             return None
         position = tuple(p + d for p, d in zip(base.target.position, shifts))
-        return Cart(replace(base.target, position=position, span=expr.span, name=None,
-                            defined=None))
+        return _Cart(ir.PoseTarget(position, base.target.orientation, expr.span, None, None))
 
 
 #: The expander, public for lang.interpret (which runs the new statements on top of it).
@@ -650,25 +678,34 @@ def _respan(value: Value | None, span: Span) -> Value | None:
     kind = value.__class__
     if kind is Cart:
         t = value.target
-        return Cart(ir.PoseTarget(t.position, t.orientation, span, t.name, t.defined))
+        return _Cart(ir.PoseTarget(t.position, t.orientation, span, t.name, t.defined))
     if kind is Joints:
         t = value.target
-        return Joints(ir.JointTarget(t.joints, span, t.name, t.defined))
+        return _Joints(ir.JointTarget(t.joints, span, t.name, t.defined))
     return value
+
+
+def _shifted(base: Cart, shifts: list, span: Span) -> Cart:
+    """OFFS: the Cartesian position `base` moved by three numbers (m), as used at `span`."""
+    t = base.target
+    x, y, z = t.position
+    dx, dy, dz = shifts
+    return _Cart(ir.PoseTarget((x + dx, y + dy, z + dz), t.orientation, span, None, None))
 
 
 def _checked(numbers: list) -> bool | Unknown | None:
     """True if every value is a number; else Unknown() if one is unknown, or None (failed)."""
-    if None in numbers or any(n.__class__ is Unknown for n in numbers):
-        return Unknown() if any(n.__class__ is Unknown for n in numbers) else None
+    for n in numbers:
+        if n is None or n.__class__ is Unknown:
+            return Unknown() if any(n.__class__ is Unknown for n in numbers) else None
     return True
 
 
 def _renamed(value: Value | None, name: str, defined: Span) -> Value | None:
     if isinstance(value, Cart):
-        return Cart(replace(value.target, name=name, defined=defined))
+        return _Cart(replace(value.target, name=name, defined=defined))
     if isinstance(value, Joints):
-        return Joints(replace(value.target, name=name, defined=defined))
+        return _Joints(replace(value.target, name=name, defined=defined))
     return value
 
 

@@ -18,14 +18,17 @@ from .resolver import BUILTINS, MAX_DEPTH
 from .source import Span
 
 _LOOPS = (ast.For, ast.While, ast.Repeat)
+_LEAVES = frozenset({ast.Name, ast.Number})
+_MOVING = frozenset({ast.MoveJ, ast.MoveS, ast.MoveC, ast.Home, ast.Call})
+_PLAIN_MOVES = frozenset({ast.MoveJ, ast.MoveS})  # (one target, options: speed, zone, frame)
 
 
 class _Checker:
     def __init__(self, body: Sequence[ast.Statement]):
         self.diagnostics: list[Diagnostic] = []
-        self.positions = {s.name for s in body if isinstance(s, ast.PosDef)}
-        self.frames = {s.name for s in body if isinstance(s, ast.FrameDef)}
-        self.signals = {s.name: s for s in body if isinstance(s, ast.SignalDef)}
+        self.positions = {s.name for s in body if s.__class__ is ast.PosDef}
+        self.frames = {s.name for s in body if s.__class__ is ast.FrameDef}
+        self.signals = {s.name: s for s in body if s.__class__ is ast.SignalDef}
         self.globals: dict[str, str | None] = {}
         self.seen_signals: dict[str, ast.SignalDef] = {}
         self.tool: ast.Tool | None = None
@@ -36,14 +39,16 @@ class _Checker:
     # --- statements ------------------------------------------------------------------------------
 
     def program(self, body: Sequence[ast.Statement]) -> None:
+        statement: Any  # (dispatched on its exact class, which mypy does not narrow on)
         for statement in body:
-            if isinstance(statement, ast.VarDef):
+            if statement.__class__ is ast.VarDef:
                 self.globals.setdefault(statement.name, None)
-            elif isinstance(statement, ast.For):
+            elif statement.__class__ is ast.For:
                 self.globals.setdefault(statement.var, None)
         moved = False
         for statement in body:
-            if isinstance(statement, ast.ProcDef):
+            kind = statement.__class__  # (the AST classes are final)
+            if kind is ast.ProcDef:
                 local: dict[str, str | None] = {p.name: None for p in statement.params}
                 for inner in _walk(statement.body):
                     if isinstance(inner, ast.VarDef):
@@ -52,14 +57,14 @@ class _Checker:
                         local.setdefault(inner.var, None)
                 self.block(statement.body, local, loops=())
                 continue
-            if isinstance(statement, ast.SignalDef):
+            if kind is ast.SignalDef:
                 first = self.seen_signals.get(statement.name)
                 if first is not None:
                     self.report(error("E079", f"signal `{statement.name}` is declared twice",
                                       statement.name_span, "declared again",
                                       secondary=(Label(first.name_span, "first declared here"),)))
                 self.seen_signals.setdefault(statement.name, statement)
-            if isinstance(statement, ast.Tool):
+            if kind is ast.Tool:
                 if self.tool is not None:
                     self.report(error("E081", "TOOL is given twice", statement.span,
                                       "second TOOL", secondary=(Label(self.tool.span, "first"),),
@@ -69,21 +74,26 @@ class _Checker:
                                       statement.span, "after a move",
                                       help="move the TOOL line to the top of the program"))
                 self.tool = statement
-            if isinstance(statement, (ast.MoveJ, ast.MoveS, ast.MoveC, ast.Home, ast.Call)):
+            if kind in _MOVING:
                 moved = True
             self.statement(statement, None, ())
+        first_var: dict[str, ast.VarDef] = {}  # (one pass: a scan of the body per name was
+        for statement in body:  # quadratic in a program of many variables)
+            if statement.__class__ is ast.VarDef:
+                first_var.setdefault(statement.name, statement)
         for name in self.globals:
-            self.clash(name, body)
+            self.clash(name, first_var.get(name))
 
-    def clash(self, name: str, body: Sequence[ast.Statement]) -> None:
-        for statement in body:
-            if isinstance(statement, ast.VarDef) and statement.name == name:
-                kind = "a position" if name in self.positions else "a frame" \
-                    if name in self.frames else "a signal" if name in self.signals else None
-                if kind:
-                    self.report(error("E073", f"`{name}` is already {kind}", statement.name_span,
-                                      "name taken", help="give the variable another name"))
-                return
+    def clash(self, name: str, first: ast.VarDef | None) -> None:
+        """E073 where the first top-level VAR of `name` takes a position's, frame's or
+        signal's name."""
+        if first is None:
+            return
+        kind = "a position" if name in self.positions else "a frame" \
+            if name in self.frames else "a signal" if name in self.signals else None
+        if kind:
+            self.report(error("E073", f"`{name}` is already {kind}", first.name_span,
+                              "name taken", help="give the variable another name"))
 
     def block(self, body: Sequence[ast.Statement], scope: dict[str, str | None] | None,
               loops: tuple) -> None:
@@ -91,13 +101,19 @@ class _Checker:
             self.statement(statement, scope, loops)
 
     def statement(self, s, scope: dict[str, str | None] | None, loops: tuple) -> None:
-        for expr in structure.exprs_of(s):
-            deep = _too_deep(expr)
-            if deep is not None:
-                self.report(error("E016", f"expression nested more than {MAX_DEPTH} deep", deep,
-                                  "too deep here", help="split it with VAR name = ... lines"))
-                return
         kind = s.__class__
+        if kind in _PLAIN_MOVES and s.zone is None and s.frame is None and not s.repeated:
+            # (the most frequent statement, checked as below without building two lists)
+            exprs = s.target.values if s.speed is None else (*s.target.values, s.speed)
+            for expr in exprs:
+                if expr.__class__ not in _LEAVES and self.too_deep(expr):
+                    return
+            for expr in exprs:
+                self.dim(expr, scope)
+            return
+        for expr in structure.exprs_of(s):
+            if expr.__class__ not in _LEAVES and self.too_deep(expr):  # (a leaf never is)
+                return
         if kind in (ast.MoveJ, ast.MoveS, ast.MoveC, ast.Home):
             for repeated in s.repeated:
                 self.report(error("E074", "a move option is given twice", repeated, "second time",
@@ -168,6 +184,15 @@ class _Checker:
         elif kind is ast.FrameDef:
             for value in s.values:
                 self.dim(value, scope)
+
+    def too_deep(self, expr) -> bool:
+        """Whether `expr` is nested too deep (E016, reported)."""
+        deep = _too_deep(expr)
+        if deep is None:
+            return False
+        self.report(error("E016", f"expression nested more than {MAX_DEPTH} deep", deep,
+                          "too deep here", help="split it with VAR name = ... lines"))
+        return True
 
     def assign(self, s: ast.Assign, scope: dict[str, str | None] | None, loops: tuple) -> None:
         dim = self.dim(s.value, scope)
@@ -283,19 +308,22 @@ class _Checker:
                 return None
         if kind is ast.Apply:
             func = expr.func.lower()
+            if func not in values.FUNCTIONS:  # a position: its values checked, their kinds unused
+                for a in expr.args:
+                    if a.__class__ not in _LEAVES:  # (a name's or number's kind reports nothing)
+                        self.dim(a, scope)
+                return "position" if func in BUILTINS else None
             dims = [self.dim(a, scope) for a in expr.args]
-            if func in values.FUNCTIONS:
-                least, most = values.FUNCTIONS[func]
-                if not least <= len(dims) <= most or any(d is None for d in dims):
-                    return None
-                if any(d in ("bool", "position") for d in dims):
-                    return None  # reported when run, with the value
-                try:
-                    return values.function_dim(func, dims)  # type: ignore[arg-type]
-                except values.UnitError as exc:
-                    self.report(error("E070", str(exc), expr.span, "units do not fit"))
-                    return None
-            return "position" if func in BUILTINS else None
+            least, most = values.FUNCTIONS[func]
+            if not least <= len(dims) <= most or any(d is None for d in dims):
+                return None
+            if any(d in ("bool", "position") for d in dims):
+                return None  # reported when run, with the value
+            try:
+                return values.function_dim(func, dims)  # type: ignore[arg-type]
+            except values.UnitError as exc:
+                self.report(error("E070", str(exc), expr.span, "units do not fit"))
+                return None
         return None
 
 
@@ -312,7 +340,10 @@ def _too_deep(expr: Any) -> Span | None:
         elif kind in (ast.Neg, ast.Not):
             stack.append((e.operand, depth + 1))
         elif kind is ast.Apply:
-            stack += [(a, depth + 1) for a in e.args]
+            if depth < MAX_DEPTH:  # (a name or number within the depth holds nothing deeper)
+                stack += [(a, depth + 1) for a in e.args if a.__class__ not in _LEAVES]
+            else:
+                stack += [(a, depth + 1) for a in e.args]
         elif kind is ast.Signal:
             stack.append((e.channel, depth + 1))
     return None
