@@ -15,10 +15,12 @@ class. For slotted dataclasses see source.fast_constructor.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Callable
+from typing import Any, Callable, TypeVar
+
+T = TypeVar("T")
 
 
-def dict_constructor(cls: type) -> Callable[..., Any]:
+def dict_constructor(cls: type[T]) -> Callable[..., T]:
     """`cls(...)` for a frozen dataclass with an attribute dictionary, faster; TypeError for
     one it cannot stand in for (slots, __post_init__, fields outside __init__, a default
     factory)."""

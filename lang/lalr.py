@@ -161,16 +161,10 @@ def tables_key(grammar: str) -> str:
 
 
 def sha256_hex(data: bytes) -> str:
-    """The SHA-256 of `data` in hex, from the interpreter's own SHA-256 module where it has one:
-    hashlib would load OpenSSL first, a few ms of every cold check, for the same digest."""
-    try:
-        from _sha256 import sha256  # type: ignore[import-not-found, unused-ignore]  # (3.11)
-    except ImportError:
-        try:
-            from _sha2 import sha256  # type: ignore[import-not-found, no-redef, unused-ignore]
-        except ImportError:
-            from hashlib import sha256  # type: ignore[assignment, unused-ignore]
-    return str(sha256(data).hexdigest())
+    """The SHA-256 of `data` in hex (the table cache's key and checksum)."""
+    import hashlib
+
+    return hashlib.sha256(data).hexdigest()
 
 
 def lark_version() -> str:

@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from kinematics.cartesian_path import CartesianPath
 from kinematics.inverse import Solver
+from lang.construct import dict_constructor
 
 from .path_sampling import PathSampler
 from .path_timing import PathTiming
@@ -189,6 +190,9 @@ class Stretched:
         return q, qd * self.factor, qdd * (self.factor * self.factor)
 
 
+_new_stretched = dict_constructor(Stretched)  # Stretched(...) without the frozen setattr (lang.construct)
+
+
 def ticks_for(duration: float, period: float) -> int:
     """Whole controller periods a motion takes (a move never ends between two setpoints)."""
     if duration <= 0.0:
@@ -209,6 +213,4 @@ def fit_to_ticks(motion: Motion, period: float) -> tuple[Motion, int]:
     total = ticks * period
     if total == duration or abs(total - duration) <= 1e-12:
         return motion, ticks
-    stretched = object.__new__(Stretched)
-    stretched.__dict__.update(motion=motion, factor=duration / total, duration=total)
-    return stretched, ticks
+    return _new_stretched(motion, duration / total, total), ticks

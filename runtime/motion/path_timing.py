@@ -30,6 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lang.construct import dict_constructor
+
 LIMIT_PATH_SPEED = 0
 _SINGLE_SEGMENT_SPLIT = 32
 
@@ -99,6 +101,9 @@ class PathTiming:
         s[before], sd[before], sdd[before] = s0, 0.0, 0.0
         s[after], sd[after], sdd[after] = s_end, 0.0, 0.0
         return s, sd, sdd
+
+
+_new_timing = dict_constructor(PathTiming)  # PathTiming(...) without the frozen setattr (lang.construct)
 
 
 def _check_array(name: str, arr, shape: tuple[int, ...]) -> np.ndarray:
@@ -781,10 +786,8 @@ def _time_chunk(chunk: list, lossy: bool) -> tuple[list[PathTiming], list[np.nda
     timings = []
     for p, prepared in enumerate(chunk):
         g0, s0, k = g_list[p], s_list[p], k_list[p]
-        timing = object.__new__(PathTiming)  # PathTiming(...) without the frozen dataclass's setattr
-        timing.__dict__.update(s=prepared[0], s_dot=sd[g0:g0 + k + 1], s_ddot=u[s0:s0 + k],
-                               times=times[g0:g0 + k + 1], limiting=codes[g0:g0 + k + 1], n_joints=n)
-        timings.append(timing)
+        timings.append(_new_timing(prepared[0], sd[g0:g0 + k + 1], u[s0:s0 + k], times[g0:g0 + k + 1],
+                                   codes[g0:g0 + k + 1], n))
     if not lossy:
         return timings, None
 

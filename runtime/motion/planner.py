@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Any, Callable, Sequence, TypeVar
+from typing import Any, Callable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike
 from kinematics.inverse import Solver
 from kinematics.robot import RobotModel
 from lang import ir
+from lang.construct import dict_constructor
 from lang.diagnostics import Diagnostic, Label, Severity
 from lang.source import Span
 
@@ -32,7 +33,6 @@ from .path_timing import PathTiming, PathTimingProblem, describe_limit, plan_pat
 from .profiles import JointMoveProblem, Synchronization, plan_joint_move, plan_joint_moves
 from .targets import Step
 
-_T = TypeVar("_T")
 
 LIMIT_MARGIN = 0.995  # plan to 99.5 % of every limit; samples between grid points stay inside
 SLOWED = 0.98  # a path whose top speed stays below this share of the request was slowed
@@ -76,27 +76,12 @@ class Segment:
                 and isinstance(self.instruction, (ir.MoveJ, ir.MoveS, ir.MoveC, ir.Home)))
 
 
-def _frozen(cls: type[_T], **fields: Any) -> _T:
-    """`cls(**fields)` of a frozen dataclass without its per-field `object.__setattr__` (the
-    planner makes some of these for each of thousands of paths); `fields` must be all of cls's
-    (tests/motion/test_plan_batches.py holds each use to the dataclass's own fields)."""
-    made = object.__new__(cls)
-    made.__dict__.update(fields)
-    return made
-
-
-def _segment(index: int, instruction: ir.Instruction, start_tick: int, ticks: int, motion: Motion | None,
-             gripper_start: float, gripper_end: float, requested_speed: float | None = None,
-             reached_speed: float | None = None, max_residual: float = 0.0, blend: Blend | None = None,
-             ends_at_rest: bool = True) -> Segment:
-    """`Segment(...)` without the frozen dataclass's twelve `object.__setattr__` calls (most of
-    what a plan of 12,000 steps spent making its segments); the fields are exactly Segment's."""
-    segment = object.__new__(Segment)
-    segment.__dict__.update(index=index, instruction=instruction, start_tick=start_tick, ticks=ticks,
-                            motion=motion, gripper_start=gripper_start, gripper_end=gripper_end,
-                            requested_speed=requested_speed, reached_speed=reached_speed,
-                            max_residual=max_residual, blend=blend, ends_at_rest=ends_at_rest)
-    return segment
+# The plan makes some of these for each of thousands of steps and paths: built without the
+# frozen dataclasses' per-field object.__setattr__ (lang.construct; a segment 2.7 -> 0.7 us).
+_new_segment = dict_constructor(Segment)
+_new_problem = dict_constructor(PathTimingProblem)
+_new_path_motion = dict_constructor(PathMotion)
+_new_joint_motion = dict_constructor(JointMotion)
 
 
 @dataclass(frozen=True)
@@ -199,10 +184,8 @@ def _joint_motions(robot: RobotModel, steps: Sequence[Step], indices: list[int],
     amax = np.array([a * LIMIT_MARGIN for a in robot.max_accels])
     moves = plan_joint_moves(starts, ends, vmax, amax, options.synchronization)
     out = {}
-    for i, move in zip(indices, moves):  # JointMotion(move), without the frozen dataclass's setattr
-        motion = object.__new__(JointMotion)
-        motion.__dict__["move"] = move
-        out[i] = motion
+    for i, move in zip(indices, moves):
+        out[i] = _new_joint_motion(move)
     return out
 
 
@@ -239,6 +222,9 @@ class _PathWork:
     problem: PathTimingProblem
 
 
+_new_path_work = dict_constructor(_PathWork)
+
+
 def _path_scale(length: float, angle: float) -> float | None:
     """The path parameter's length scale, or None for a zero-length move (nothing to time);
     `length` and `angle` are the path's `length` and turn, `angle` (see `_path_angles`)."""
@@ -266,15 +252,15 @@ def _path_work(followed: FollowedPath, length: float, tool_speed: float, scale: 
     """The path's timing problem, from its grid s and dq/ds, d²q/ds² along it; `length` is
     `followed.path.length`, the limits the robot's joint limits times LIMIT_MARGIN."""
     cap = tool_speed * scale / length if length > 0 else 1e6
-    problem = _frozen(PathTimingProblem, s=s, q=followed.joints, dq_ds=dq, d2q_ds2=d2q,
+    problem = _new_problem(s=s, q=followed.joints, dq_ds=dq, d2q_ds2=d2q,
                       max_velocity=max_velocity, max_acceleration=max_acceleration,
                       max_path_speed=cap, max_path_accel=None)
-    return _frozen(_PathWork, followed=followed, scale=scale, s=s, dq=dq, d2q=d2q, problem=problem)
+    return _new_path_work(followed=followed, scale=scale, s=s, dq=dq, d2q=d2q, problem=problem)
 
 
 def _path_motion(work: _PathWork, timing: PathTiming, solver: Solver) -> PathMotion:
     f = work.followed
-    return _frozen(PathMotion, path=f.path, s=work.s, scale=work.scale, joints=f.joints, pitch=f.pitch,
+    return _new_path_motion(path=f.path, s=work.s, scale=work.scale, joints=f.joints, pitch=f.pitch,
                    roll=f.roll, dq_ds=work.dq, d2q_ds2=work.d2q, branch=f.branch, timing=timing,
                    solver=solver)
 
@@ -299,6 +285,9 @@ class _TimedPath:
     reached: float  # m/s, the tool tip's top linear speed along the path
     code: int  # limit code where the path speed is highest (its first such grid point)
     where: float  # percent of the path there (on the timing's, refined, grid): W033's label
+
+
+_new_timed_path = dict_constructor(_TimedPath)
 
 
 def _time_paths(steps: Sequence[Step], robot: RobotModel, solver: Solver, speeds: dict[int, float],
@@ -338,7 +327,7 @@ def _time_paths(steps: Sequence[Step], robot: RobotModel, solver: Solver, speeds
             motion = _path_motion(w, timing, solver)
             reached = top_speed * lengths[i] / scale
             where = float(timing.s[peak] / scale * 100)
-            out[i] = _frozen(_TimedPath, motion=motion, length=lengths[i], reached=reached,
+            out[i] = _new_timed_path(motion=motion, length=lengths[i], reached=reached,
                              code=int(timing.limiting[peak]), where=where)
     return {i: out[j] for i, j in same.items()}
 
@@ -471,7 +460,7 @@ def build_plan(program: ir.Program, steps: Sequence[Step], robot: RobotModel,
             motion, ticks = fitted[key]
         elif motion is not None:
             motion, ticks = fit_to_ticks(motion, period)
-        segment = _segment(index, instruction, tick, ticks, motion if ticks else None, gripper,
+        segment = _new_segment(index, instruction, tick, ticks, motion if ticks else None, gripper,
                           grip_end, requested, reached, residual)
         if timed is not None and requested is not None and timed.length >= ZERO_PATH \
                 and reached is not None and reached < SLOWED * requested \
@@ -561,7 +550,7 @@ def _chain_segments(chain: Chain, k: int, cut: tuple[Motion, list[int]], tick: i
             timing = chain.motion.timing
             inside = (timing.s >= s0) & (timing.s <= chain.boundaries[2 * k])
             reached = float(np.max(timing.s_dot[inside])) * requested if inside.any() else 0.0
-        out.append(_segment(index, instruction, origin + start, ticks, window, gripper, gripper,
+        out.append(_new_segment(index, instruction, origin + start, ticks, window, gripper, gripper,
                            requested, reached, residual if blend is None else 0.0, blend,
                            ends_at_rest=last and blend is None))
     return out

@@ -37,6 +37,8 @@ from typing import Literal, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from lang.construct import dict_constructor
+
 Synchronization = Literal["phase", "time"]
 
 
@@ -158,14 +160,9 @@ def _floats(name: str, values: tuple[float, ...], n: int | None) -> tuple[float,
     return tuple(_as_vector(name, values, n).tolist())
 
 
-def _move(start: tuple[float, ...], goal: tuple[float, ...], duration: float, accel_time: tuple[float, ...],
-          peak_velocity: tuple[float, ...], synchronization: Synchronization) -> JointMove:
-    """A JointMove without the frozen dataclass's six `object.__setattr__` calls (a quarter of a
-    plan's time); the fields are exactly those of `JointMove(...)`."""
-    move = object.__new__(JointMove)
-    move.__dict__.update(start=start, goal=goal, duration=duration, accel_time=accel_time,
-                         peak_velocity=peak_velocity, synchronization=synchronization)
-    return move
+# JointMove(...) without the frozen dataclass's six object.__setattr__ calls (a quarter of a
+# plan's time; lang.construct), positional in its fields' order
+_move = dict_constructor(JointMove)
 
 
 def plan_joint_move(problem: JointMoveProblem) -> JointMove:

@@ -407,7 +407,7 @@ LOOP_SEARCH = 64  # paths down a chain that `_Walker.loops_back` looks through
 
 
 def _zero_move(start: tuple[float, ...], end: tuple[float, ...]) -> bool:
-    return max(map(abs, map(operator.sub, end, start))) < ZERO_MOVE
+    return bool(max(map(abs, map(operator.sub, end, start))) < ZERO_MOVE)
 
 
 class _Assumed(NamedTuple):

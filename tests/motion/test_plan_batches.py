@@ -223,31 +223,22 @@ def test_a_program_cut_off_by_e053_plans_its_joint_moves_up_to_the_cut(monkeypat
 
 
 def test_objects_made_without_their_dataclass_init_have_exactly_its_fields():
-    """The plan phase makes segments, stretched and joint motions, path motions, timings and
-    their problems without the frozen dataclasses' per-field setattr (`planner._frozen`,
-    `planner._segment`, `motions.fit_to_ticks`, `path_timing._time_chunk`): each such object of
-    a checked program holds exactly its dataclass's fields, equal to `cls(**fields)`'s."""
+    """The plan phase makes segments, stretched and joint motions, path motions and timings
+    without the frozen dataclasses' per-field setattr (`lang.construct.dict_constructor`, in
+    planner, motions, profiles and path_timing): each such object of a checked program holds
+    exactly its dataclass's fields, equal to `cls(**fields)`'s."""
     import dataclasses
 
     from runtime.motion import planner as planner_module
     from runtime.motion.path_timing import PathTiming
+    from runtime.motion.profiles import JointMove
 
     text = ("MOVEJ XYZPR(350, 0, 200, -90, 0)\nMOVES XYZPR(350, 40, 200, -90, 0)\n"
             "MOVES XYZPR(350, 40, 240, -90, 0) SPEED 50 mm/s\nMOVEJ XYZPR(300, 0, 250, -90, 0)\n"
             "DELAY 0.25\nMOVEC XYZPR(300, 50, 250, -90, 0) VIA XYZPR(335, 35, 250, -90, 0)\n")
-    made: list[object] = []
-    original = planner_module._frozen
-
-    def recording(cls, **fields):
-        made.append(original(cls, **fields))
-        return made[-1]
-    planner_module._frozen = recording
-    try:
-        checked = check_source(text, "fields.robot", ROBOT)
-    finally:
-        planner_module._frozen = original
+    checked = check_source(text, "fields.robot", ROBOT)
     assert checked.plan is not None
-    objects = made + list(checked.plan.segments)
+    objects: list[object] = list(checked.plan.segments)
     for segment in checked.plan.segments:
         motion = segment.motion
         objects.append(motion)
@@ -256,8 +247,10 @@ def test_objects_made_without_their_dataclass_init_have_exactly_its_fields():
             objects.append(motion)
         if isinstance(motion, PathMotion):
             objects.append(motion.timing)
+        if isinstance(motion, JointMotion):
+            objects.append(motion.move)
     kinds = {type(o) for o in objects}
-    assert {JointMotion, PathMotion, Stretched, PathTiming, planner_module.Segment} <= kinds
+    assert {JointMotion, JointMove, PathMotion, Stretched, PathTiming, planner_module.Segment} <= kinds
     for o in objects:
         if o is None or not dataclasses.is_dataclass(o):
             continue
