@@ -34,7 +34,11 @@ class Feedforward:
         self._mujoco = mujoco
         self._model = model
         # constraints off: joint limits and friction loss would answer qacc with contact forces
-        model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+        # (a shared model, mjcf.compiled_model(constraints=False), has them off already and is
+        # not written to)
+        off = int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+        if not model.opt.disableflags & off:
+            model.opt.disableflags |= off
         self._data = mujoco.MjData(model)
         self._half = period / 2.0
         self._eighth_t2 = period * period / 8.0

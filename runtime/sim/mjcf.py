@@ -172,9 +172,29 @@ def load_model(robot: RobotModel, *, gravity: bool = True, physics_dt: float = 0
     return copy.deepcopy(_compiled(build_mjcf(robot, gravity=gravity, physics_dt=physics_dt)))
 
 
+def compiled_model(robot: RobotModel, *, gravity: bool = True, physics_dt: float = 0.001,
+                   constraints: bool = True):
+    """The model compiled from this robot's MJCF before, itself (`load_model` copies it), for
+    callers that only read it (mj_step, mj_inverse): shared by all of them, so never to be
+    changed. `constraints=False`: the same model with MuJoCo's constraints turned off (what the
+    feedforward's inverse dynamics needs), compiled once too."""
+    xml = build_mjcf(robot, gravity=gravity, physics_dt=physics_dt)
+    return _compiled(xml) if constraints else _unconstrained(xml)
+
+
 @functools.lru_cache(maxsize=8)
 def _compiled(xml: str):
-    """The model compiled from this MJCF text, kept to be copied (never handed out itself)."""
+    """The model compiled from this MJCF text, kept to be copied or read, never changed."""
     import mujoco
 
     return mujoco.MjModel.from_xml_string(xml)
+
+
+@functools.lru_cache(maxsize=8)
+def _unconstrained(xml: str):
+    """`_compiled(xml)` with constraints off (a copy), kept to be read, never changed."""
+    import mujoco
+
+    model = copy.deepcopy(_compiled(xml))
+    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+    return model

@@ -31,7 +31,7 @@ from runtime.arm_state import ArmState
 
 from .control_loop import compile_loop, gains_row
 from .feedforward import Feedforward
-from .mjcf import load_model, simulated_joints
+from .mjcf import compiled_model, load_model, simulated_joints
 from .pid import PidBank
 
 if TYPE_CHECKING:
@@ -74,7 +74,11 @@ class FineWait:
 class ArmSimulator:
     """The arm and its controller, advanced one controller period at a time."""
 
-    def __init__(self, robot: RobotModel, options: SimOptions = SimOptions()):
+    def __init__(self, robot: RobotModel, options: SimOptions = SimOptions(), *, share_model: bool = False):
+        """`share_model`: step the compiled model itself (and give the feedforward the compiled
+        one without constraints) instead of copies, for a simulator that never leaves its
+        caller and whose models nobody changes (`simulate`'s): a copy is most of the time a
+        short run spends building its arm outside MuJoCo's data."""
         import mujoco
 
         tables = simulated_joints(robot)  # ValueError naming what the robot file lacks
@@ -92,11 +96,18 @@ class ArmSimulator:
         self._period = period
         self._substeps = substeps
         self._n = robot.dof
-        self.model = load_model(robot, gravity=options.gravity, physics_dt=dt)
+        if share_model:
+            self.model = compiled_model(robot, gravity=options.gravity, physics_dt=dt)
+        else:
+            self.model = load_model(robot, gravity=options.gravity, physics_dt=dt)
         self.data = mujoco.MjData(self.model)
-        # the feedforward gets its own copy of the model (it turns constraints off in it): a
-        # copy is ~5x cheaper than compiling the MJCF again
-        self._ff = Feedforward(copy.deepcopy(self.model), robot, period) if options.feedforward else None
+        # the feedforward gets its own model, constraints off (a copy is ~5x cheaper than
+        # compiling the MJCF again; shared, the one compiled that way before)
+        self._ff = None
+        if options.feedforward:
+            inverse = (compiled_model(robot, gravity=options.gravity, physics_dt=dt, constraints=False)
+                       if share_model else copy.deepcopy(self.model))
+            self._ff = Feedforward(inverse, robot, period)
         motors = [t.motor for t in tables]
         self._counts = [m.encoder_counts_per_rad for m in motors] if options.quantize else None
         self._counts_array = None if self._counts is None else np.asarray(self._counts)
@@ -253,22 +264,29 @@ class ArmSimulator:
         """The finger opening after each period: first-order follow of its setpoint, rate-limited
         by the gripper's open/close time (independent of the arm, so computed apart). Under a
         constant setpoint the follow stops changing g after a while (the step rounds to nothing,
-        often an ulp short of the setpoint): from there on every period is that g."""
+        often an ulp short of the setpoint): from there on every period is that g, for as long
+        as the setpoint stays the same (the rest of the run of equal setpoints is copied)."""
         alpha = self._grip_alpha
         step_open, step_close = self._open_rate * self._period, self._close_rate * self._period
-        constant = bool(refs) and min(refs) == max(refs)
         out: list[float] = []
-        for ref in refs:
+        k, n = 0, len(refs)
+        while k < n:
+            ref = refs[k]
             move = (ref - g) * alpha
             if move > step_open:
                 move = step_open
             elif move < -step_close:
                 move = -step_close
-            if constant and g + move == g:
-                out += [g] * (len(refs) - len(out))
-                break
+            if g + move == g:  # g stays: the same step from the same g while the setpoint stays
+                end = k + 1
+                while end < n and refs[end] == ref:
+                    end += 1
+                out += [g] * (end - k)
+                k = end
+                continue
             g = g + move
             out.append(g)
+            k += 1
         return out
 
 
@@ -343,50 +361,90 @@ class _Rows:
         return arrays
 
 
-def _block_rows(block, shift: int):
-    """The rows of a block of setpoints: a slice (a block's ticks are consecutive), else the
-    ticks themselves (numpy indexes with either)."""
-    first, count = int(block.tick[0]), len(block)
-    if int(block.tick[-1]) - first == count - 1:
+def _rows(ticks: np.ndarray, shift: int):
+    """The run's rows of these setpoint ticks: a slice where the ticks are consecutive (they are
+    unless a segment is skipped), else the ticks themselves (numpy indexes with either)."""
+    first, count = int(ticks[0]), ticks.size
+    if int(ticks[-1]) - first == count - 1:
         return slice(first + shift, first + shift + count)
-    return block.tick + shift
+    return ticks + shift
 
 
 SETPOINT_BATCH = 20_000  # setpoints generated before the physics runs them (about 3 MB)
+_FIELDS = ("tick", "q", "qd", "qdd", "gripper", "instruction")
 
 
-def _in_batches(blocks: Iterator[SetpointBlock], volts: Callable | None,
-                ticks: int = SETPOINT_BATCH) -> Iterator[tuple[SetpointBlock, list | None]]:
-    """(block, its feedforward volts or None) in order, the setpoints generated, checked
-    finite and their feedforward computed `ticks` at a time before any block is handed on.
-    Generating a window of setpoints between two segments' physics cost the run several times
-    what it costs alone (measured: 2-5 ms against 0.8 ms on examples/pick_and_place.robot, the
-    numpy temporaries, the inverse dynamics' MjData and the stepped one taking turns in the
-    caches); in batches the phases alternate once per batch, and memory stays bounded for any
-    length of program. `volts` is `Feedforward.volts_block` (None: no feedforward)."""
+@dataclass(frozen=True, eq=False)
+class _Batch:
+    """Setpoint blocks joined end to end: their arrays, the references as lists (one `tolist` a
+    batch, not one a block) and the feedforward volts, and the row after each block (`ends`)."""
+
+    tick: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    gripper: np.ndarray
+    instruction: np.ndarray
+    ends: list[int]
+    q_list: list
+    gripper_list: list
+    ff: list | None
+
+
+def _batches(blocks: Iterator[SetpointBlock], volts: Callable | None) -> Iterator[_Batch]:
+    """The setpoints in order, `ticks` or so at a time: generated, checked finite and their
+    feedforward computed before any of them is simulated. Generating a window of setpoints
+    between two segments' physics cost the run several times what it costs alone (measured:
+    2-5 ms against 0.8 ms on examples/pick_and_place.robot, the numpy temporaries, the inverse
+    dynamics' MjData and the stepped one taking turns in the caches); in batches the phases
+    alternate once per batch, and memory stays bounded for any length of program. `volts` is
+    `Feedforward.volts_block` (None: no feedforward)."""
+    ticks = SETPOINT_BATCH  # (read here: the tests run small batches)
     batch: list[SetpointBlock] = []
     size = 0
     for block in blocks:
         if not len(block):
             continue
-        _finite_block(block)
         batch.append(block)
         size += len(block)
         if size >= ticks:
-            yield from _with_volts(batch, volts)
+            yield _join(batch, volts)
             batch, size = [], 0
-    yield from _with_volts(batch, volts)
+    if batch:
+        yield _join(batch, volts)
 
 
-def _with_volts(batch: list[SetpointBlock], volts: Callable | None) -> Iterator[tuple[SetpointBlock, list | None]]:
-    if volts is None or not batch:
-        yield from ((block, None) for block in batch)
-        return
-    rows = volts(*(np.concatenate([getattr(b, name) for b in batch]) for name in ("q", "qd", "qdd")))
-    start = 0
-    for block in batch:
-        yield block, rows[start:start + len(block)]
-        start += len(block)
+def _join(blocks: list[SetpointBlock], volts: Callable | None) -> _Batch:
+    arrays = [np.concatenate([getattr(b, name) for b in blocks]) if len(blocks) > 1
+              else getattr(blocks[0], name) for name in _FIELDS]
+    tick, q, qd, qdd, gripper, instruction = arrays
+    # a sum of finite numbers is finite unless it overflows: one sum per array clears the batch,
+    # else each block is searched in turn, as the stream meets them (`_finite_block`)
+    if not all(math.isfinite(float(a.sum())) for a in (q, qd, qdd, gripper)):
+        for block in blocks:
+            _finite_block(block)
+    ends, end = [], 0
+    for block in blocks:
+        end += len(block)
+        ends.append(end)
+    return _Batch(tick, q, qd, qdd, gripper, instruction, ends, q.tolist(), gripper.tolist(),
+                  None if volts is None else volts(q, qd, qdd))
+
+
+def _stretches(batch: _Batch, fine: dict, done: int) -> list[tuple[int, int]]:
+    """The batch cut into runs of the loop, [start, end) in its rows: at every block end that
+    is a FINE stop (its in-position wait follows) or that reaches a progress mark (`done`
+    setpoints before the batch), so that the waits and the progress calls come where they came
+    a block at a time; one loop call for everything in between."""
+    cuts, start = [], 0
+    ticks = batch.tick
+    for end in batch.ends:
+        if int(ticks[end - 1]) in fine or (done + end) // PROGRESS_EVERY > (done + start) // PROGRESS_EVERY:
+            cuts.append((start, end))
+            start = end
+    if start < len(ticks):
+        cuts.append((start, len(ticks)))
+    return cuts
 
 
 def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),
@@ -401,7 +459,7 @@ def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),
     from runtime.report import measured_tool
     from runtime.run_result import from_arrays
 
-    sim = ArmSimulator(robot, options)
+    sim = ArmSimulator(robot, options, share_model=True)
     tool = measured_tool(robot, plan)  # FINE waits measure the tip at the program's TOOL
     n = sample_count(plan)
     fine = _fine_ends(plan) if options.in_position else {}
@@ -412,50 +470,51 @@ def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),
     done = 0
     shift = 0  # rows of in-position waits so far: plan tick k is row k + shift
     waits: list[FineWait] = []
-    for block, bff in _in_batches(iter_blocks(plan), None if sim._ff is None else sim._ff.volts_block):
-        rows = _block_rows(block, shift)
-        out.time[rows] = (block.tick + shift) * plan.period
-        out.q_ref[rows], out.qd_ref[rows], out.qdd_ref[rows] = block.q, block.qd, block.qdd
-        out.gripper_ref[rows] = block.gripper
-        out.instruction[rows] = block.instruction
-        bq, bg = block.q.tolist(), block.gripper.tolist()
-        first = int(block.tick[0]) + shift
-        last = (bq[-1], None if bff is None else bff[-1], bg[-1])
-        # the references of the block's periods: the setpoints shifted by one (the lists are
-        # shifted in place: no copy of a block's rows)
-        if carry is None:  # row 0: the arm at rest at the first setpoint
-            state = sim.reset(bq[0], bg[0])
-            out.true_q[first], out.qd[first], out.gripper[first] = sim._q, state.qd, state.gripper
-            targets = slice(first + 1, first + len(block)) if isinstance(rows, slice) else rows[1:]
-        else:  # row k follows the period whose reference is setpoint k - 1
-            targets = rows
-            bq.insert(0, carry[0])
-            bg.insert(0, carry[2])
-            if bff is not None and carry[1] is not None:
-                bff.insert(0, carry[1])
-        bq.pop()
-        bg.pop()
-        if bff is not None:
-            bff.pop()
-        refs_q, refs_g, refs_ff = bq, bg, bff
-        carry = last
-        if refs_q:
-            out.record(targets, sim._run(refs_q, refs_ff))
-            grips = sim._gripper_follow(refs_g, sim._gripper)
-            out.gripper[targets] = grips
-            sim._gripper = grips[-1]
-        end = int(block.tick[-1])
-        if end in fine:
-            index, line = fine[end]
-            row = end + shift
-            held, error = _hold(sim, out, row, carry, index, tool, most, plan.period)
-            waits.append(FineWait(line, index, end, row, held, held * plan.period,
-                                  error <= robot.in_position.band, error))
-            shift += held
-        before, done = done, done + len(block)
-        if progress is not None:
-            for mark in range((before // PROGRESS_EVERY + 1) * PROGRESS_EVERY, done + 1, PROGRESS_EVERY):
-                progress(mark, n)
+    for batch in _batches(iter_blocks(plan), None if sim._ff is None else sim._ff.volts_block):
+        q_list, g_list, ff = batch.q_list, batch.gripper_list, batch.ff
+        for start, end in _stretches(batch, fine, done):
+            ticks = batch.tick[start:end]
+            rows = _rows(ticks, shift)
+            out.time[rows] = (ticks + shift) * plan.period
+            out.q_ref[rows], out.qd_ref[rows] = batch.q[start:end], batch.qd[start:end]
+            out.qdd_ref[rows] = batch.qdd[start:end]
+            out.gripper_ref[rows] = batch.gripper[start:end]
+            out.instruction[rows] = batch.instruction[start:end]
+            # the references of the stretch's periods: the setpoints shifted by one (setpoint
+            # k - 1 leads to row k)
+            if carry is None:  # row 0: the arm at rest at the first setpoint
+                first = int(ticks[0]) + shift
+                state = sim.reset(q_list[start], g_list[start])
+                out.true_q[first], out.qd[first], out.gripper[first] = sim._q, state.qd, state.gripper
+                targets = slice(first + 1, first + end - start) if isinstance(rows, slice) else rows[1:]
+                refs_q, refs_g = q_list[start:end - 1], g_list[start:end - 1]
+                refs_ff = None if ff is None else ff[start:end - 1]
+            elif start:  # the previous setpoint is the batch's row before
+                targets = rows
+                refs_q, refs_g = q_list[start - 1:end - 1], g_list[start - 1:end - 1]
+                refs_ff = None if ff is None else ff[start - 1:end - 1]
+            else:  # the first stretch of a later batch: the previous setpoint is the carried one
+                targets = rows
+                refs_q, refs_g = [carry[0], *q_list[:end - 1]], [carry[2], *g_list[:end - 1]]
+                refs_ff = None if ff is None or carry[1] is None else [carry[1], *ff[:end - 1]]
+            carry = (q_list[end - 1], None if ff is None else ff[end - 1], g_list[end - 1])
+            if refs_q:
+                out.record(targets, sim._run(refs_q, refs_ff))
+                grips = sim._gripper_follow(refs_g, sim._gripper)
+                out.gripper[targets] = grips
+                sim._gripper = grips[-1]
+            last = int(ticks[-1])
+            if last in fine:
+                index, line = fine[last]
+                row = last + shift
+                held, error = _hold(sim, out, row, carry, index, tool, most, plan.period)
+                waits.append(FineWait(line, index, last, row, held, held * plan.period,
+                                      error <= robot.in_position.band, error))
+                shift += held
+            before, done = done, done + end - start
+            if progress is not None:
+                for mark in range((before // PROGRESS_EVERY + 1) * PROGRESS_EVERY, done + 1, PROGRESS_EVERY):
+                    progress(mark, n)
     if progress is not None:
         progress(n, n)
     return from_arrays(plan, robot, program, out.finish(n + shift, sim), tuple(waits))
