@@ -28,7 +28,9 @@ FRICTION_SPEED = 1e-3  # rad/s: below this the friction feedforward fades linear
 
 
 class Feedforward:
-    def __init__(self, model, robot: RobotModel, period: float):
+    def __init__(self, model, robot: RobotModel, period: float, data=None):
+        """`data`: an MjData of a model of the same sizes to compute in (its state is then
+        overwritten by every call), by default one of its own."""
         import mujoco
 
         self._mujoco = mujoco
@@ -39,7 +41,7 @@ class Feedforward:
         off = int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
         if not model.opt.disableflags & off:
             model.opt.disableflags |= off
-        self._data = mujoco.MjData(model)
+        self._data = mujoco.MjData(model) if data is None else data
         self._half = period / 2.0
         self._eighth_t2 = period * period / 8.0
         from .mjcf import simulated_joints

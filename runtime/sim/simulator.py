@@ -102,12 +102,15 @@ class ArmSimulator:
             self.model = load_model(robot, gravity=options.gravity, physics_dt=dt)
         self.data = mujoco.MjData(self.model)
         # the feedforward gets its own model, constraints off (a copy is ~5x cheaper than
-        # compiling the MJCF again; shared, the one compiled that way before)
+        # compiling the MJCF again; shared, the one compiled that way before). Shared, it also
+        # computes in the arm's MjData (a second one costs as much as the model's copy): the
+        # arm's integration state is put back after it (`_feedforward`)
         self._ff = None
+        self._ff_on_arm = share_model
         if options.feedforward:
             inverse = (compiled_model(robot, gravity=options.gravity, physics_dt=dt, constraints=False)
                        if share_model else copy.deepcopy(self.model))
-            self._ff = Feedforward(inverse, robot, period)
+            self._ff = Feedforward(inverse, robot, period, data=self.data if share_model else None)
         motors = [t.motor for t in tables]
         self._counts = [m.encoder_counts_per_rad for m in motors] if options.quantize else None
         self._counts_array = None if self._counts is None else np.asarray(self._counts)
@@ -197,7 +200,7 @@ class ArmSimulator:
         qd_ref = self._check("qd_ref", qd_ref)
         qdd_ref = self._check("qdd_ref", qdd_ref)
         gripper_ref = self._check("gripper_ref", [gripper_ref], 1)[0]
-        ff = self._ff.volts(q_ref, qd_ref, qdd_ref) if self._ff is not None else None
+        ff = self._feedforward(self._ff.volts, q_ref, qd_ref, qdd_ref) if self._ff is not None else None
         q0 = self._q
         _, speeds, _, q = self._loop_once([q_ref], None if ff is None else [ff])
         self._gripper = self._gripper_follow([gripper_ref], self._gripper)[0]
@@ -207,6 +210,25 @@ class ArmSimulator:
                        for gain, v, emf, after, before in zip(self._gain, self._volts, self._emf, q, q0))
         return ArmState(self._tick * self._period, tuple(self._measured), struct.unpack(self._row, speeds),
                         torque, self._gripper)
+
+    def _feedforward(self, volts: Callable, q, qd, qdd):
+        """`volts(q, qd, qdd)` (a method of the feedforward); when it computes in the arm's MjData,
+        the arm's integration state is saved before and set back after (the next steps are then
+        the same floats: see `_save`)."""
+        if not self._ff_on_arm:
+            return volts(q, qd, qdd)
+        m, d, mujoco = self.model, self.data, self._mujoco
+        physics = np.empty(self._state_size)
+        mujoco.mj_getState(m, d, physics, mujoco.mjtState.mjSTATE_INTEGRATION)
+        try:
+            return volts(q, qd, qdd)
+        finally:
+            mujoco.mj_setState(m, d, physics, mujoco.mjtState.mjSTATE_INTEGRATION)
+
+    def _feedforward_block(self, q, qd, qdd) -> list[list[float]]:
+        """The feedforward volts of rows of references (`Feedforward.volts_block`)."""
+        assert self._ff is not None
+        return self._feedforward(self._ff.volts_block, q, qd, qdd)
 
     @property
     def _measured(self) -> list[float]:
@@ -470,7 +492,7 @@ def simulate(plan, robot: RobotModel, options: SimOptions = SimOptions(),
     done = 0
     shift = 0  # rows of in-position waits so far: plan tick k is row k + shift
     waits: list[FineWait] = []
-    for batch in _batches(iter_blocks(plan), None if sim._ff is None else sim._ff.volts_block):
+    for batch in _batches(iter_blocks(plan), None if sim._ff is None else sim._feedforward_block):
         q_list, g_list, ff = batch.q_list, batch.gripper_list, batch.ff
         for start, end in _stretches(batch, fine, done):
             ticks = batch.tick[start:end]

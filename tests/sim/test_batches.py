@@ -107,3 +107,23 @@ def test_fingers_follow_runs_of_equal_setpoints_as_period_by_period(runs, g):
     sim = _simulator()
     refs = [ref for ref, count in runs for _ in range(count)]
     assert sim._gripper_follow(refs, g) == _plain_follow(sim, refs, g)
+
+
+def test_an_arm_on_the_shared_models_steps_as_one_on_copies():
+    """`share_model`: the compiled models themselves, and the feedforward computing in the arm's
+    own MjData (its state put back after each call): every step the same floats as an arm on
+    copies, with its own feedforward MjData."""
+    from runtime.motion.setpoints import collect
+    from runtime.sim import ArmSimulator
+
+    robot = default_robot()
+    plan = check_source(PROGRAM, "batches.robot", robot).plan
+    sp = collect(plan)
+    options = SimOptions(feedforward=True)
+    arms = [ArmSimulator(robot, options), ArmSimulator(robot, options, share_model=True)]
+    states = [[arm.reset(sp.q[0], sp.gripper[0])] for arm in arms]
+    for k in range(0, 400):
+        for arm, log in zip(arms, states):
+            log.append(arm.step(sp.q[k], sp.qd[k], sp.qdd[k], sp.gripper[k]))
+    assert states[0] == states[1]
+    assert max(abs(v) for state in states[1] for v in state.torque) > 0.5  # the arm moved
