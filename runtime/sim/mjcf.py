@@ -177,8 +177,21 @@ def compiled_model(robot: RobotModel, *, gravity: bool = True, physics_dt: float
     """The model compiled from this robot's MJCF before, itself (`load_model` copies it), for
     callers that only read it (mj_step, mj_inverse): shared by all of them, so never to be
     changed. `constraints=False`: the same model with MuJoCo's constraints turned off (what the
-    feedforward's inverse dynamics needs), compiled once too."""
-    xml = build_mjcf(robot, gravity=gravity, physics_dt=physics_dt)
+    feedforward's inverse dynamics needs), compiled once too. Looked up by the robot itself
+    (a frozen dataclass: writing its MJCF again to find the model was a tenth of building an
+    arm), by its MJCF text for a robot that cannot be hashed."""
+    try:
+        return _model_of(robot, bool(gravity), float(physics_dt), bool(constraints))
+    except TypeError:  # unhashable: a field the robot file filled with a list
+        return _model_of_xml(build_mjcf(robot, gravity=gravity, physics_dt=physics_dt), constraints)
+
+
+@functools.lru_cache(maxsize=8)
+def _model_of(robot: RobotModel, gravity: bool, physics_dt: float, constraints: bool):
+    return _model_of_xml(build_mjcf(robot, gravity=gravity, physics_dt=physics_dt), constraints)
+
+
+def _model_of_xml(xml: str, constraints: bool):
     return _compiled(xml) if constraints else _unconstrained(xml)
 
 

@@ -127,3 +127,29 @@ def test_an_arm_on_the_shared_models_steps_as_one_on_copies():
             log.append(arm.step(sp.q[k], sp.qd[k], sp.qdd[k], sp.gripper[k]))
     assert states[0] == states[1]
     assert max(abs(v) for state in states[1] for v in state.torque) > 0.5  # the arm moved
+
+
+def test_shared_models_are_the_ones_compiled_from_the_robots_mjcf():
+    """`compiled_model` looks the model up by the robot (by its MJCF text when the robot cannot
+    be hashed): an equal robot gets the same model, a changed one its own, and the model is
+    the MJCF's (the same arrays as compiling it here)."""
+    import mujoco
+
+    from runtime.sim.mjcf import build_mjcf, compiled_model, load_model
+
+    robot = default_robot()
+    renamed = dataclasses.replace(robot, name=robot.name + " (copy)")
+    model = compiled_model(robot)
+    assert compiled_model(dataclasses.replace(robot)) is model
+    assert compiled_model(robot, gravity=False) is not model
+    off = compiled_model(robot, constraints=False)
+    assert off is not model and off.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+    assert not model.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+    fresh = mujoco.MjModel.from_xml_string(build_mjcf(renamed, gravity=False, physics_dt=0.002))
+    shared = compiled_model(renamed, gravity=False, physics_dt=0.002)
+    for name in ("body_mass", "body_inertia", "dof_armature", "dof_damping", "actuator_gainprm",
+                 "jnt_range", "opt.timestep"):
+        owner_a, owner_b = (fresh.opt, shared.opt) if name.startswith("opt.") else (fresh, shared)
+        field = name.removeprefix("opt.")
+        assert np.array_equal(getattr(owner_a, field), getattr(owner_b, field)), name
+    assert load_model(robot) is not model  # load_model: the caller's own copy
