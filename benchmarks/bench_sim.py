@@ -1,20 +1,35 @@
 """Real-time factor of the simulated arm at the controller period (simulated s per wall s).
 
     python benchmarks/bench_sim.py
+    python benchmarks/bench_sim.py --outside [--against /path/to/other/checkout] [--rounds N]
 
 Prints: MuJoCo stepping alone (no controller), the controller loop with plain PID and with
 feedforward, `simulate` on every example (including setpoint generation), and the PID in plain
 Python against numpy for five joints. Goal: >= 100x real time for the whole loop.
+
+--outside: the CPU time `simulate` spends outside `mj_step` on examples/pick_and_place.robot
+(PID, PID+FF, PID with the FINE waits), the total less the time inside each `mj_step` call (a
+timing wrapper around it, whose own cost, the same in every tree, lands outside; wall time,
+medians). The physics
+is most of a run and its time the noisiest part on a shared machine: what the simulator adds
+to it is measured apart. With --against, this tree and the other checkout are run in turn in
+child processes, round after round, and the medians of both are printed side by side.
 """
 
 from __future__ import annotations
 
+import argparse
+import json
+import os
+import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+# (--outside --against runs this file on the other checkout's code: its children import from it)
+sys.path.insert(0, os.environ.get("BENCH_SIM_TREE", str(ROOT)))
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
@@ -83,7 +98,76 @@ def pid_python_vs_numpy(robot) -> tuple[float, float]:
     return t_py * 1e6, t_np * 1e6
 
 
+OUTSIDE_CASES = (("PID", SimOptions()), ("PID+FF", SimOptions(feedforward=True)),
+                 ("PID, FINE waits", SimOptions(in_position=True)))
+
+
+def outside_mj_step(repeats: int) -> dict[str, tuple[float, float]]:
+    """Per case: (median s of `simulate` outside mj_step, median s inside it), wall time."""
+    robot = default_robot()
+    plan = check_file(str(ROOT / "examples" / "pick_and_place.robot"), robot).plan
+    real, inside = mujoco.mj_step, [0.0]
+    clock = time.perf_counter  # (process_time is a system call: twice a period would weigh)
+
+    def timed_step(m, d, nstep=1):
+        start = clock()
+        real(m, d, nstep)
+        inside[0] += clock() - start
+
+    out = {}
+    mujoco.mj_step = timed_step
+    try:
+        for label, options in OUTSIDE_CASES:
+            simulate(plan, robot, options)
+            outside, within = [], []
+            for _ in range(repeats):
+                inside[0] = 0.0
+                start = clock()
+                simulate(plan, robot, options)
+                total = clock() - start
+                outside.append(total - inside[0])
+                within.append(inside[0])
+            out[label] = (statistics.median(outside), statistics.median(within))
+    finally:
+        mujoco.mj_step = real
+    return out
+
+
+def outside_against(other: Path | None, rounds: int, repeats: int) -> None:
+    trees = [ROOT] + ([other] if other is not None else [])
+    results: dict[Path, list[dict]] = {tree: [] for tree in trees}
+    for k in range(rounds):
+        for tree in trees[::1 if k % 2 == 0 else -1]:
+            env = dict(os.environ, PYTHONPATH=str(tree), BENCH_SIM_TREE=str(tree))
+            child = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--outside-json",
+                                    "--repeats", str(repeats)], env=env, cwd=str(tree),
+                                   capture_output=True, text=True, check=True)
+            results[tree].append(json.loads(child.stdout.strip().splitlines()[-1]))
+    print(f"simulate on examples/pick_and_place.robot, ms outside mj_step (median of {rounds} rounds "
+          f"x {repeats} runs; inside mj_step in brackets):")
+    for label, _ in OUTSIDE_CASES:
+        cells = []
+        for tree in trees:
+            outside = statistics.median(r[label][0] for r in results[tree]) * 1e3
+            inside = statistics.median(r[label][1] for r in results[tree]) * 1e3
+            cells.append(f"{tree}: {outside:6.2f} [{inside:5.1f}]")
+        print(f"  {label:16s} " + "   ".join(cells))
+
+
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--outside", action="store_true", help="simulate's CPU time outside mj_step")
+    parser.add_argument("--against", type=Path, help="with --outside: another checkout, run in turn")
+    parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=9)
+    parser.add_argument("--outside-json", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.outside_json:  # a child of --outside: this tree's figures as one JSON line
+        print(json.dumps(outside_mj_step(args.repeats)))
+        return
+    if args.outside:
+        outside_against(None if args.against is None else args.against.resolve(), args.rounds, args.repeats)
+        return
     robot = default_robot()
     print(f"arm: {robot.name}, controller period {robot.controller_period * 1000:g} ms, "
           f"physics dt 1 ms (10 substeps per period)")
