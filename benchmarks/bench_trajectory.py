@@ -3,6 +3,7 @@ durations against TOPP-RA on the same paths and limits.
 
 Run: python benchmarks/bench_trajectory.py [--moves N]
      python benchmarks/bench_trajectory.py --stream-against /path/to/other/checkout [--passes N]
+     python benchmarks/bench_trajectory.py --stream-faults [--passes N]
 Goals (issue 4): >= 1 million setpoints/s for MOVES expansion including IK (vectorised over
 time); durations within 5 % of TOPP-RA's and never faster than the limits allow.
 `toppra` is a benchmark-only dependency (`pip install toppra`); without it that part is skipped.
@@ -169,6 +170,46 @@ def stream_against(robot, root: Path, moves: int, passes: int) -> None:
           f"{ratios[passes // 2]:.2f} [{ratios[passes // 10]:.2f}-{ratios[-1 - passes // 10]:.2f}, 10-90 %]")
 
 
+def stream_faults(robot, moves: int, passes: int) -> None:
+    """The setpoint stream's speed beside the minor page faults of each pass (getrusage), its
+    passes alone and then each after a pass of motion-by-motion sampling (as peers.py runs
+    them): a pass whose temporaries the allocator gave back to the system at the previous
+    pass's end faults them in again, and whether that happens depends on what the process
+    allocated before: a slow median with hundreds of faults a pass is the allocator, not the
+    code (the same passes run a third faster without them)."""
+    import resource
+    import statistics
+    import time
+
+    from runtime.motion.setpoints import iter_blocks
+
+    plan = check_source(program("MOVES", moves), "moves.robot", robot).plan
+    segments = [s for s in plan.segments if type(s.instruction).__name__ == "MoveS" and s.ticks]
+    total = plan.ticks + 1
+
+    def each() -> None:
+        for segment in segments:
+            segment.motion.at(np.arange(1, segment.ticks + 1) * plan.period)
+
+    def faults() -> int:
+        return resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+
+    each()  # the motions' tables built (and the allocator's state left) as peers.py leaves them
+    sum(len(b) for b in iter_blocks(plan))
+    for label, between in (("alone", None), ("after motion-by-motion sampling", each)):
+        rates, counts = [], []
+        for _ in range(passes):
+            if between is not None:
+                between()
+            before, start = faults(), time.process_time()
+            sum(len(b) for b in iter_blocks(plan))
+            rates.append(total / (time.process_time() - start) / 1e6)
+            counts.append(faults() - before)
+        print(f"setpoint stream, {moves} MOVES ({total:,} setpoints), {label}: best {max(rates):.2f} M/s, "
+              f"median {statistics.median(rates):.2f} M/s; minor page faults a pass: median "
+              f"{statistics.median(counts):.0f}, max {max(counts)}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--moves", type=int, default=60)
@@ -176,8 +217,13 @@ def main() -> None:
     parser.add_argument("--stream-against", type=Path, metavar="CHECKOUT",
                         help="only the setpoint stream, paired against another checkout's")
     parser.add_argument("--passes", type=int, default=200, help="passes of each stream (--stream-against)")
+    parser.add_argument("--stream-faults", action="store_true",
+                        help="only the setpoint stream, with the page faults of each pass")
     args = parser.parse_args()
     robot = default_robot()
+    if args.stream_faults:
+        stream_faults(robot, args.moves, min(args.passes, 60))
+        return
     if args.stream_against is not None:
         stream_against(robot, args.stream_against.resolve(), args.moves, args.passes)
         return
