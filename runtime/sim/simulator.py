@@ -300,9 +300,7 @@ class ArmSimulator:
             elif move < -step_close:
                 move = -step_close
             if g + move == g:  # g stays: the same step from the same g while the setpoint stays
-                end = k + 1
-                while end < n and refs[end] == ref:
-                    end += 1
+                end = _run_end(refs, k, ref)
                 out += [g] * (end - k)
                 k = end
                 continue
@@ -310,6 +308,20 @@ class ArmSimulator:
             out.append(g)
             k += 1
         return out
+
+
+def _run_end(values: list, start: int, value) -> int:
+    """The index after the run of `value` that starts at values[start]: slices of doubling
+    length compared at once (a DELAY of an hour is one run), the last one element by element."""
+    n, end, size = len(values), start + 1, 8
+    while end < n:
+        stop = min(n, end + size)
+        if values[end:stop] != [value] * (stop - end):
+            while values[end] == value:
+                end += 1
+            return end
+        end, size = stop, 2 * size
+    return end
 
 
 @dataclass(frozen=True)

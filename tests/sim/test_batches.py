@@ -153,3 +153,15 @@ def test_shared_models_are_the_ones_compiled_from_the_robots_mjcf():
         field = name.removeprefix("opt.")
         assert np.array_equal(getattr(owner_a, field), getattr(owner_b, field)), name
     assert load_model(robot) is not model  # load_model: the caller's own copy
+
+
+@given(st.lists(st.sampled_from([0.0, -0.0, 0.5, 1.0]), min_size=1, max_size=300), st.data())
+@settings(max_examples=200, deadline=None)
+def test_a_run_ends_where_the_values_first_change(values, data):
+    from runtime.sim.simulator import _run_end
+
+    start = data.draw(st.integers(0, len(values) - 1))
+    end = start + 1
+    while end < len(values) and values[end] == values[start]:
+        end += 1
+    assert _run_end(values, start, values[start]) == end
