@@ -38,7 +38,7 @@ from kinematics import default_robot  # noqa: E402
 from runtime.motion.check import check_file  # noqa: E402
 from runtime.sim import ArmSimulator, SimOptions, simulate  # noqa: E402
 from runtime.sim.pid import PidBank  # noqa: E402
-from timing import best_of  # noqa: E402  (benchmarks/timing.py)
+from timing import CALIBRATION_LOOP, best_of, machine_speed  # noqa: E402  (benchmarks/timing.py)
 
 SIM_SECONDS = 20.0
 
@@ -143,6 +143,7 @@ def outside_against(other: Path | None, rounds: int, repeats: int) -> None:
                                     "--repeats", str(repeats)], env=env, cwd=str(tree),
                                    capture_output=True, text=True, check=True)
             results[tree].append(json.loads(child.stdout.strip().splitlines()[-1]))
+    print(f"machine speed: sum(range({CALIBRATION_LOOP:,})) in {machine_speed():.3f} s CPU")
     print(f"simulate on examples/pick_and_place.robot, ms outside mj_step (median of {rounds} rounds "
           f"x {repeats} runs; inside mj_step in brackets):")
     for label, _ in OUTSIDE_CASES:
