@@ -10,7 +10,10 @@ Peers are the optional `[bench]` extra (pip install -e .[bench]: ruckig, toppra,
 roboticstoolbox-python); a missing one is named and its row skipped. Times are CPU seconds of
 this process (time.process_time: other helpers' load on the machine counts less than in wall
 time); the scaling rows run `robolang` in a subprocess and print its wall time, CPU time and
-peak RSS (os.wait4). Goals from issue 17 are printed next to the ratios.
+peak RSS (os.wait4). Goals from issue 17 are printed next to the ratios. This process's memory
+allocator and BLAS threads are set as `robolang`'s batch commands set theirs
+(runtime/cli/process.py): without it, a run's allocator state decided whether each setpoint
+stream pass came with ~400 fresh page faults (3.8 against 5.3 M/s, the same code).
 """
 
 from __future__ import annotations
@@ -29,6 +32,12 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+
+try:  # this process set as robolang's batch commands set theirs (both sides of every pair share it)
+    from runtime.cli.process import tune_for
+    tune_for("run")
+except ImportError:  # (a checkout from before runtime/cli/process.py)
+    pass
 
 import numpy as np  # noqa: E402
 

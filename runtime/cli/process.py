@@ -1,12 +1,13 @@
-"""Settings of the whole process for the batch commands (check, compile, dryrun), applied only
+"""Settings of the whole process for the batch commands (check, compile, dryrun, run), applied only
 when the process is robolang's own: the console script, never a program that calls
 `runtime.cli.main.main(argv)` (the tests, a user's script), whose process is not ours to tune.
 
 - glibc's malloc hands a block over its mmap threshold back to the kernel when it is freed, and
   trims the top of its heap past a trim threshold; both thresholds start small (128 kB) and grow
-  with what is freed. A check allocates and frees numpy arrays of 100 kB to a few MB thousands of
-  times (path batches, path time scaling chunks), so many of them came back as fresh pages,
-  zeroed by the kernel: half of a 10,000-line check's 78,000 page faults. Fixed thresholds of
+  with what is freed. A check allocates and frees numpy arrays of 100 kB to a few MB thousands
+  of times (path batches, path time scaling chunks, setpoint windows), so many of them came
+  back as fresh pages, zeroed by the kernel: half of a 10,000-line check's 78,000 page faults
+  (`peers.py --only scaling` prints them). Fixed thresholds of
   32 MB (mmap) and 64 MB (trim) keep freed memory for the next array; what a batch process
   keeps is at most the trim threshold beyond what it uses, and larger arrays are mapped as before.
 - OpenBLAS starts a thread per core when numpy is imported, which spin waiting for work; no
@@ -20,7 +21,7 @@ import os
 import sys
 from dataclasses import dataclass
 
-BATCH_COMMANDS = frozenset({"check", "compile", "dryrun"})
+BATCH_COMMANDS = frozenset({"check", "compile", "dryrun", "run"})  # not the long-lived servers
 MMAP_THRESHOLD = 32 << 20  # bytes: blocks at least this large are still mapped and unmapped
 TRIM_THRESHOLD = 64 << 20  # bytes of free heap top kept before it is given back
 

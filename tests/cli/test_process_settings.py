@@ -45,9 +45,9 @@ def test_the_users_blas_threads_are_kept():
     assert _probe("check", env)[1:] == [False, "2"]
 
 
-def test_other_commands_are_not_tuned():
-    assert _probe("run", _env_without_blas()) == [False, False, None]
-    assert _probe("panel", _env_without_blas()) == [False, False, None]
+def test_the_long_lived_commands_are_not_tuned():
+    for command in ("controller", "panel", "lsp"):
+        assert _probe(command, _env_without_blas()) == [False, False, None]
 
 
 def test_after_numpy_is_imported_blas_is_left_alone(monkeypatch):

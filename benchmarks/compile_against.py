@@ -1,13 +1,13 @@
 """The language phase alone (lang.compiler.compile_source) in this tree and another, paired.
 
-Run: python tests/lang/compile_against.py OTHER_TREE [--rounds 12] [--shape flat|structured|parse]
+Run: python benchmarks/compile_against.py OTHER_TREE [--rounds 12] [--shape flat|structured|parse]
 One long-lived worker process per tree (its own code: PYTHONPATH is set to the tree), asked in
 turn, this tree first in odd rounds, to compile benchmarks/bench_check.generate(10000) (`flat`)
 or generate_structured(6000) (`structured`), or only to parse the flat one (`parse`), with the
 CLI's collector settings; prints each side's CPU time and the median ratio with its spread,
 with the machine's speed (benchmarks/timing.machine_speed). Pairing round by round holds the
 ratio while the shared machine's speed drifts; benchmarks/check_against.py does the same for
-the whole `robolang check`, where the language is a fifth of the time. Not a test.
+the whole `robolang check`, where the language is a fifth of the time.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 
 WORKER = r"""
 import gc, sys, time
