@@ -4,7 +4,8 @@ holds while the shared machine's speed drifts (the absolute figures do not).
 Run: python benchmarks/check_against.py OTHER_TREE [--lines 10000] [--rounds 5] [--command check]
 OTHER_TREE: a checkout of another commit (e.g. `git worktree add /tmp/before <commit>`). Each
 round runs both trees' CLI on the same file (benchmarks/bench_check.generate), in a fresh
-process each, this tree first in odd rounds; prints each run's CPU and wall time and the
+process each, this tree first in odd rounds; prints each run's CPU and wall time, its minor
+page faults (fresh pages from the kernel; see runtime/cli/process.py), and the
 medians, with the machine's speed before and after (benchmarks/timing.machine_speed).
 """
 
@@ -26,11 +27,11 @@ from bench_check import generate  # noqa: E402
 from timing import CALIBRATION_LOOP, machine_speed  # noqa: E402
 
 
-def run(tree: Path, command: str, path: str, bytecode: Path) -> tuple[float, float, int]:
-    """(CPU s, wall s, exit code) of one `robolang <command> path` by the tree's own code, with
-    its modules byte-compiled into `bytecode` (as an installed robolang runs: a tree without
-    bytecode compiles every module each run, some 0.1-0.2 s, whatever PYTHONDONTWRITEBYTECODE
-    the caller's shell sets)."""
+def run(tree: Path, command: str, path: str, bytecode: Path) -> tuple[float, float, int, int]:
+    """(CPU s, wall s, exit code, minor page faults) of one `robolang <command> path` by the
+    tree's own code, with its modules byte-compiled into `bytecode` (as an installed robolang
+    runs: a tree without bytecode compiles every module each run, some 0.1-0.2 s, whatever
+    PYTHONDONTWRITEBYTECODE the caller's shell sets)."""
     env = dict(os.environ, PYTHONPATH=str(tree), PYTHONPYCACHEPREFIX=str(bytecode))
     env.pop("PYTHONDONTWRITEBYTECODE", None)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -40,7 +41,7 @@ def run(tree: Path, command: str, path: str, bytecode: Path) -> tuple[float, flo
     wall = time.perf_counter() - start
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    return cpu, wall, done.returncode
+    return cpu, wall, done.returncode, after.ru_minflt - before.ru_minflt
 
 
 def main() -> None:
@@ -63,9 +64,10 @@ def main() -> None:
         for k in range(args.rounds):
             order = list(trees) if k % 2 == 0 else list(trees)[::-1]
             for name in order:
-                cpu, wall, code = run(trees[name], args.command, path, bytecode[name])
+                cpu, wall, code, faults = run(trees[name], args.command, path, bytecode[name])
                 times[name].append((cpu, wall))
-                print(f"  round {k + 1} {name:9s}: CPU {cpu:6.2f} s, wall {wall:6.2f} s, exit {code}")
+                print(f"  round {k + 1} {name:9s}: CPU {cpu:6.2f} s, wall {wall:6.2f} s, "
+                      f"{faults:,} page faults, exit {code}")
     print(f"machine speed after: {machine_speed():.3f} s CPU; load average {os.getloadavg()[0]:.2f}")
     medians = {name: statistics.median(c for c, _ in t) for name, t in times.items()}
     for name, t in times.items():
