@@ -33,7 +33,7 @@ import pickle
 import sys
 from functools import cache, partial
 from operator import itemgetter
-from typing import Any, Callable, NamedTuple
+from typing import Any, Callable, NamedTuple, TypeVar
 
 from .lexer import Lexer, LexerSpec, Token, UnexpectedTerminal, lexer_spec, make_token
 
@@ -56,6 +56,7 @@ class Reduction(NamedTuple):
 
 #: state -> symbol -> the next state (a shift, an int) or a Reduction
 Steps = dict[Any, dict[str, "int | Reduction"]]
+_R = TypeVar("_R")  # what `table_rows` keeps of a reduction
 
 
 class RuleSpec(NamedTuple):
@@ -100,32 +101,42 @@ def build_tables(lark: Any, key: str) -> Tables:
 
 
 def _build_tables(lark: Any, key: str) -> Tables:
-    from lark.parsers.lalr_analysis import Shift
-
     parser = lark.parser.parser.parser
     table = parser.parse_table
-    rule_index: dict[int, int] = {}
     rules: list[RuleSpec] = []
     kept: set[str] = set()
-    actions: dict[Any, dict[str, int]] = {}
-    for state, row in table.states.items():
-        out: dict[str, int] = {}
-        for symbol, (action, arg) in row.items():
-            if action is Shift:
-                out[str(symbol)] = arg
-                continue
-            index = rule_index.get(id(arg))
-            if index is None:
-                index = rule_index[id(arg)] = len(rules)
-                spec = rule_spec(arg, parser.callbacks[arg])
-                rules.append(spec)
-                positions = range(spec.size) if spec.include is None else [i for i, _, _ in spec.include]
-                kept.update(str(arg.expansion[i].name) for i in positions)
-            out[str(symbol)] = ~index
-        actions[state] = out
+
+    def reduction(rule: Any) -> int:  # a rule's number, its RuleSpec appended to `rules`
+        spec = rule_spec(rule, parser.callbacks[rule])
+        rules.append(spec)
+        positions = range(spec.size) if spec.include is None else [i for i, _, _ in spec.include]
+        kept.update(str(rule.expansion[i].name) for i in positions)
+        return ~(len(rules) - 1)
+
+    actions = table_rows(table, reduction)
     lexer = lexer_spec(lark.parser.lexer)
     return Tables(key, table.start_states["start"], table.end_states["start"], actions, rules,
                   lexer, frozenset(lexer.expressions) - kept - lexer.ignore)
+
+
+def table_rows(parse_table: Any, reduction: Callable[[Any], _R]) -> dict[Any, dict[str, int | _R]]:
+    """Lark's parse table as plain rows, state -> {terminal: the state to shift to, or
+    `reduction(rule)`}, made once per rule (what both drivers keep of a reduction differs)."""
+    from lark.parsers.lalr_analysis import Shift
+
+    made: dict[int, _R] = {}
+    rows: dict[Any, dict[str, int | _R]] = {}
+    for state, actions in parse_table.states.items():
+        row: dict[str, int | _R] = {}
+        for symbol, (action, arg) in actions.items():
+            if action is Shift:
+                row[str(symbol)] = arg
+                continue
+            if id(arg) not in made:
+                made[id(arg)] = reduction(arg)
+            row[str(symbol)] = made[id(arg)]
+        rows[state] = row
+    return rows
 
 
 def rule_spec(rule: Any, callback: Callback) -> RuleSpec:
@@ -496,23 +507,8 @@ def accepts(steps: Steps, stack: list, end_state: Any) -> set[str] | None:
 
 def compile_steps(parse_table: Any, callbacks: dict[Any, Callback | None]) -> Steps:
     """Lark's parse table with each reduction's rule replaced by its `Reduction`."""
-    from lark.parsers.lalr_analysis import Shift
-
-    reductions: dict[int, Reduction] = {}
-    steps: Steps = {}
-    for state, actions in parse_table.states.items():
-        row: dict[str, int | Reduction] = {}
-        for symbol, (action, arg) in actions.items():
-            if action is Shift:
-                row[str(symbol)] = arg
-                continue
-            reduction = reductions.get(id(arg))
-            if reduction is None:
-                reduction = Reduction(len(arg.expansion), str(arg.origin.name), callbacks[arg])
-                reductions[id(arg)] = reduction
-            row[str(symbol)] = reduction
-        steps[state] = row
-    return steps
+    return table_rows(parse_table, lambda rule: Reduction(len(rule.expansion), str(rule.origin.name),
+                                                          callbacks[rule]))
 
 
 def list_callbacks(lark_callbacks: dict[Any, Callback], rebind: Callable[[Callback], Callback]
