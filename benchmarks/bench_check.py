@@ -20,7 +20,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from timing import CALIBRATION_LOOP, best_of, machine_speed  # noqa: E402  (benchmarks/timing.py)
+from timing import CALIBRATION_LOOP, add_cpu_time, best_of, machine_speed  # noqa: E402  (benchmarks/timing.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -237,7 +237,6 @@ def _compile_project() -> None:
 def phase_times(lines: int) -> None:
     """One `robolang check` of generate(lines) in this process, as the CLI runs it (its collector
     settings), with each function of PHASES wrapped to add up its CPU time."""
-    import functools
     import importlib
 
     _compile_project()
@@ -265,15 +264,7 @@ def phase_times(lines: int) -> None:
         *path, attr = name.split(".")
         for part in path:
             owner = getattr(owner, part)
-        original = getattr(owner, attr)
-
-        def timed(*a, _f=original, _label=label, **k):
-            t = time.process_time()
-            try:
-                return _f(*a, **k)
-            finally:
-                spent[_label] += time.process_time() - t
-        setattr(owner, attr, functools.wraps(original)(timed))
+        add_cpu_time(owner, attr, label, spent)
     with tempfile.TemporaryDirectory() as tmp, collector:
         path = Path(tmp) / "gen.robot"
         path.write_text(generate(lines), encoding="utf-8")

@@ -53,7 +53,7 @@ from scipy.interpolate import CubicSpline
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from runtime.motion.path_timing import PathTimingProblem, plan_path_timing  # noqa: E402
-from timing import CALIBRATION_LOOP, best_of, machine_speed  # noqa: E402  (benchmarks/timing.py)
+from timing import CALIBRATION_LOOP, add_cpu_time, best_of, machine_speed  # noqa: E402  (benchmarks/timing.py)
 
 N_JOINTS = 5
 VMAX = np.array([1.3, 1.1, 1.6, 2.5, 3.0])  # rad/s, roughly SCORBOT-like
@@ -198,7 +198,6 @@ def real_moves_against_toppra(count: int) -> None:
 
 def plan_phase(lines: int, repeats: int) -> None:
     """CPU time of build_plan on generate(lines), best of `repeats`, and its parts (see the docstring)."""
-    import functools
     import gc
     import importlib
 
@@ -224,17 +223,8 @@ def plan_phase(lines: int, repeats: int) -> None:
     spent: dict[str, float] = {}
     for module_name, name, label in parts:
         module = importlib.import_module(module_name)
-        if not hasattr(module, name):
-            continue
-        original = getattr(module, name)
-
-        def timed(*a, _f=original, _label=label, **k):
-            t = time.process_time()
-            try:
-                return _f(*a, **k)
-            finally:
-                spent[_label] = spent.get(_label, 0.0) + time.process_time() - t
-        setattr(module, name, functools.wraps(original)(timed))
+        if hasattr(module, name):
+            add_cpu_time(module, name, label, spent)
     try:
         from runtime.cli.check_cmd import collect_young_only
     except ImportError:  # a tree from before issue 17's collector setting: the default collector

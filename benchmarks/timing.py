@@ -29,3 +29,19 @@ def machine_speed(repeats: int = 3) -> float:
         sum(range(CALIBRATION_LOOP))
         best = min(best, time.process_time() - start)
     return best
+
+
+def add_cpu_time(owner: object, attr: str, label: str, spent: dict[str, float]) -> None:
+    """Replace `owner.attr` (a function of a module or class) by one that adds the CPU time of
+    each call to spent[label]: where a phase's time goes, inclusive of what it calls."""
+    import functools
+
+    original = getattr(owner, attr)
+
+    def timed(*args, **kwargs):
+        start = time.process_time()
+        try:
+            return original(*args, **kwargs)
+        finally:
+            spent[label] = spent.get(label, 0.0) + time.process_time() - start
+    setattr(owner, attr, functools.wraps(original)(timed))
