@@ -54,9 +54,9 @@ def _keep_freed_memory() -> bool:
         import ctypes
 
         libc = ctypes.CDLL(None)
-        mallopt = libc.mallopt  # musl has none: AttributeError
-        gnu = libc.gnu_get_libc_version  # glibc's own: the parameters' numbers are glibc's
+        if not hasattr(libc, "gnu_get_libc_version"):  # not glibc: its parameter numbers may differ
+            return False
+        mallopt = libc.mallopt
     except (OSError, AttributeError):
         return False
-    del gnu
     return bool(mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD)) and bool(mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD))
