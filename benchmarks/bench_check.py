@@ -199,6 +199,8 @@ def _hostile_text(case: str) -> str:
     if case == "repeat":
         return ("POS a = XYZPR(300, 0, 300, -90, 0)\nPOS b = XYZPR(400, 50, 250, -90, 0)\n"
                 "REPEAT 20000\n  MOVES a\n  MOVES b\nEND\n")
+    if case == "vars":
+        return "".join(f"VAR v{i} = {i}\n" for i in range(10_000))
     return "\n" * (4 * 1024 * 1024 - 5) + "HOME\n"
 
 
@@ -206,7 +208,8 @@ def _hostile_text(case: str) -> str:
 HOSTILE = {"chain": "18,000-procedure call chain, full check (recursion check, E016)",
            "ring": "18,000-procedure call ring, full check (recursion check, E014)",
            "repeat": "REPEAT 20000 around two MOVES, full check (E053)",
-           "blank": "4 MiB of blank lines, full check"}
+           "blank": "4 MiB of blank lines, full check",
+           "vars": "10,000 VARs, full check (E073's scan for a redefinition was once a scan per VAR)"}
 
 
 #: (module, function, phase): the functions `phases` times, inclusive CPU time; indented
